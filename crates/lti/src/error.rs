@@ -1,0 +1,149 @@
+//! The crate's one error type.
+
+/// Everything that can go wrong when building, converting or simulating a system.
+///
+/// Each variant names the offending field so that a message can be acted on.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// A coefficient vector is empty.
+    #[error("{field} is empty: give at least one coefficient")]
+    EmptyPolynomial {
+        /// The field, for example `"den"`.
+        field: &'static str,
+    },
+    /// A coefficient vector has only zeros.
+    #[error("{field} is all zeros")]
+    ZeroPolynomial {
+        /// The field, for example `"den"`.
+        field: &'static str,
+    },
+    /// The leading denominator coefficient is zero.
+    #[error("{field}[0] is zero: the leading denominator coefficient must be non-zero")]
+    LeadingZero {
+        /// The field, for example `"den"`.
+        field: &'static str,
+    },
+    /// A coefficient, matrix entry or signal sample is NaN or infinite.
+    #[error("{field}[{index}] is not finite ({value})")]
+    NonFinite {
+        /// The field, for example `"num"` or `"a"`.
+        field: &'static str,
+        /// The position of the value (column-major for matrices).
+        index: usize,
+        /// The value found.
+        value: f64,
+    },
+    /// The numerator degree exceeds the denominator degree.
+    #[error(
+        "improper transfer function: numerator degree {num_degree} > denominator degree {den_degree}"
+    )]
+    Improper {
+        /// Degree of the numerator.
+        num_degree: usize,
+        /// Degree of the denominator.
+        den_degree: usize,
+    },
+    /// The sample time is not a positive finite number.
+    #[error("sample time must be positive and finite, got {value}")]
+    InvalidSampleTime {
+        /// The value given.
+        value: f64,
+    },
+    /// The dead time is negative or not finite.
+    #[error("dead time must be non-negative and finite, got {value}")]
+    InvalidDeadTime {
+        /// The value given.
+        value: f64,
+    },
+    /// A state-space matrix or a vector has the wrong shape.
+    #[error("{field} has shape {found:?}, expected {expected:?}")]
+    ShapeMismatch {
+        /// The field, for example `"b"` or `"x0"`.
+        field: &'static str,
+        /// The shape required by the other fields (rows, columns).
+        expected: (usize, usize),
+        /// The shape given (rows, columns).
+        found: (usize, usize),
+    },
+    /// Two signals that must be equally long are not.
+    #[error("{field} has length {found}, expected {expected}")]
+    LengthMismatch {
+        /// The field, for example `"y"` or `"initial_state"`.
+        field: &'static str,
+        /// The length required.
+        expected: usize,
+        /// The length given.
+        found: usize,
+    },
+    /// An operation on two discrete systems with different sample times.
+    #[error("sample times differ: {left} s and {right} s")]
+    SampleTimeMismatch {
+        /// Sample time of the left operand.
+        left: f64,
+        /// Sample time of the right operand.
+        right: f64,
+    },
+    /// A feedback loop whose algebraic loop has no solution (1 + G(∞)H(∞) = 0).
+    #[error("ill-posed feedback: 1 + G·H has no direct term (algebraic loop with gain -1)")]
+    IllPosedFeedback,
+    /// A method that cannot represent a dead time that is not a multiple of the sample time.
+    #[error(
+        "{method} cannot represent a dead time of {dead_time} s at sample time {sample_time} s \
+         (not a whole number of samples); use the ZOH method"
+    )]
+    FractionalDelay {
+        /// The discretisation method.
+        method: &'static str,
+        /// The dead time in seconds.
+        dead_time: f64,
+        /// The sample time in seconds.
+        sample_time: f64,
+    },
+    /// The operation is defined here for single-input single-output systems only.
+    #[error("{operation} needs a SISO system, got {n_inputs} inputs and {n_outputs} outputs")]
+    NotSiso {
+        /// What was asked for.
+        operation: &'static str,
+        /// Number of inputs.
+        n_inputs: usize,
+        /// Number of outputs.
+        n_outputs: usize,
+    },
+    /// The eigenvalue iteration did not converge.
+    #[error("eigenvalue computation of {field} did not converge")]
+    EigenFailed {
+        /// The matrix, for example `"a"` or `"den"`.
+        field: &'static str,
+    },
+    /// Tustin's method needs `2/ts` not to be an eigenvalue of `A` (a pole at s = 2/ts).
+    #[error("Tustin discretisation is singular: the system has a pole at s = 2/ts = {pole}")]
+    SingularTustin {
+        /// The offending value 2/ts.
+        pole: f64,
+    },
+}
+
+/// Result with this crate's [`Error`].
+pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+/// Checks that every value is finite, naming the field and index of the first that is not.
+pub(crate) fn check_finite(field: &'static str, values: &[f64]) -> Result<()> {
+    match values.iter().position(|v| !v.is_finite()) {
+        Some(index) => Err(Error::NonFinite {
+            field,
+            index,
+            value: values[index],
+        }),
+        None => Ok(()),
+    }
+}
+
+/// Validates a sample time.
+pub(crate) fn check_sample_time(ts: f64) -> Result<f64> {
+    if ts.is_finite() && ts > 0.0 {
+        Ok(ts)
+    } else {
+        Err(Error::InvalidSampleTime { value: ts })
+    }
+}

@@ -1,0 +1,55 @@
+//! Linear time-invariant systems: the vocabulary of nomsens.
+//!
+//! This crate defines the systems every other nomsens crate speaks of, and nothing else:
+//! it depends on no sibling crate, does no I/O and prints nothing.
+//!
+//! - [`ContinuousTf`]: num(s)/den(s)·e^(−τs), descending powers of s, dead time τ in seconds.
+//! - [`DiscreteTf`]: z^(−d)·num(z⁻¹)/den(z⁻¹), ascending powers of z⁻¹, whole-sample delay d.
+//! - [`StateSpace<T>`]: (A, B, C, D) with the time domain `T` in the type, [`Continuous`] or
+//!   [`Discrete`] with its sample time; shapes B n×m, C p×n, D p×m, so MIMO fits the type.
+//!   Only discrete systems can be simulated or used as filters.
+//!
+//! Conversions go both ways (controllable canonical realisation, scipy's `tf2ss`;
+//! numerator from Markov parameters and denominator from the eigenvalues), with poles,
+//! zeros, DC gain and stability. [`ContinuousTf::zoh`] is the exact zero-order hold by the
+//! matrix exponential of the augmented matrix [[A, B], [0, 0]], a dead time that is not a
+//! multiple of the sample time included (MATLAB's `c2d`); [`ContinuousTf::tustin`] is the
+//! bilinear transform.
+//!
+//! # Timing convention
+//! At sample k the output y(k) is measured, then u(k) is computed and held over [k, k+1).
+//! Plants and models are strictly proper after ZOH, so y(k) depends on u(k−1) and
+//! earlier. All simulation here follows it: y(k) = C x(k) + D u(k), x(k+1) = A x(k) + B u(k).
+//!
+//! # Example
+//! The paper's controller model 3.04/(63.1 s + 1) at ts = 15 s, and its step response:
+//! ```
+//! use nomsens_lti::ContinuousTf;
+//!
+//! let g = ContinuousTf::new(vec![3.04], vec![63.1, 1.0])?;
+//! let gd = g.zoh(15.0)?;
+//! // y(k) = 0.7884 y(k−1) + 0.6432 u(k−1): one sample of delay from the hold.
+//! assert_eq!(gd.delay(), 1);
+//! let step = gd.step(60);
+//! println!("{:?}", &step[..5]);
+//! assert_eq!(step[0], 0.0);
+//! assert!((gd.den()[1] + (-15.0f64 / 63.1).exp()).abs() < 1e-15);
+//! assert!((step[59] - 3.04).abs() < 1e-5);
+//! # Ok::<(), nomsens_lti::Error>(())
+//! ```
+#![deny(missing_docs)]
+
+mod connect;
+mod discretize;
+mod error;
+pub mod poly;
+mod sim;
+mod ss;
+mod tf;
+
+pub use discretize::{Method, split_dead_time, zoh_matrices};
+pub use error::{Error, Result};
+pub use nalgebra::{Complex, DMatrix};
+pub use sim::BLOCKED_MIN_STATES;
+pub use ss::{Continuous, ContinuousSs, Discrete, DiscreteSs, StateSpace, TimeDomain};
+pub use tf::{Bode, ContinuousTf, DiscreteTf};

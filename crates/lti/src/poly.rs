@@ -1,0 +1,139 @@
+//! Real polynomials: products, sums, roots and reconstruction from roots.
+//!
+//! Two orderings are in use. Continuous transfer functions store coefficients in
+//! descending powers of s; discrete ones store them in ascending powers of z⁻¹,
+//! which is the same array as descending powers of z once both polynomials of a
+//! transfer function are padded to one length.
+
+use nalgebra::{Complex, DMatrix};
+
+use crate::{Error, Result};
+
+/// Product of two polynomials (convolution of their coefficient vectors).
+///
+/// The ordering is preserved: ascending in, ascending out; descending in, descending out.
+pub fn mul(a: &[f64], b: &[f64]) -> Vec<f64> {
+    if a.is_empty() || b.is_empty() {
+        return Vec::new();
+    }
+    let mut out = vec![0.0; a.len() + b.len() - 1];
+    for (i, &ai) in a.iter().enumerate() {
+        for (j, &bj) in b.iter().enumerate() {
+            out[i + j] += ai * bj;
+        }
+    }
+    out
+}
+
+/// Sum of two polynomials in ascending powers (aligned at index 0).
+pub fn add_ascending(a: &[f64], b: &[f64]) -> Vec<f64> {
+    let mut out = vec![0.0; a.len().max(b.len())];
+    for (o, &v) in out.iter_mut().zip(a) {
+        *o += v;
+    }
+    for (o, &v) in out.iter_mut().zip(b) {
+        *o += v;
+    }
+    out
+}
+
+/// Sum of two polynomials in descending powers (aligned at the last index).
+pub fn add_descending(a: &[f64], b: &[f64]) -> Vec<f64> {
+    let n = a.len().max(b.len());
+    let mut out = vec![0.0; n];
+    for (o, &v) in out[n - a.len()..].iter_mut().zip(a) {
+        *o += v;
+    }
+    for (o, &v) in out[n - b.len()..].iter_mut().zip(b) {
+        *o += v;
+    }
+    out
+}
+
+/// Multiplies by z⁻ᵏ a polynomial in ascending powers of z⁻¹.
+pub fn shift_ascending(a: &[f64], k: usize) -> Vec<f64> {
+    let mut out = vec![0.0; k];
+    out.extend_from_slice(a);
+    out
+}
+
+/// Strips leading zeros of a polynomial in descending powers.
+pub fn trim_leading_zeros(p: &[f64]) -> &[f64] {
+    let first = p.iter().position(|&c| c != 0.0).unwrap_or(p.len());
+    &p[first..]
+}
+
+/// Strips trailing zeros of a polynomial in ascending powers (keeps at least one entry).
+pub fn trim_trailing_zeros(p: &[f64]) -> &[f64] {
+    let last = p.iter().rposition(|&c| c != 0.0).map_or(1, |i| i + 1);
+    &p[..last.min(p.len())]
+}
+
+/// Roots of a polynomial in descending powers, as eigenvalues of its companion matrix
+/// (the method of MATLAB's and numpy's `roots`). Leading zeros are ignored.
+pub fn roots(p: &[f64], field: &'static str) -> Result<Vec<Complex<f64>>> {
+    let p = trim_leading_zeros(p);
+    if p.len() <= 1 {
+        return Ok(Vec::new());
+    }
+    // Trailing zeros are roots at the origin, exactly.
+    let n_trailing = p.iter().rev().take_while(|&&c| c == 0.0).count();
+    let core = &p[..p.len() - n_trailing];
+    let mut out = vec![Complex::new(0.0, 0.0); n_trailing];
+    let degree = core.len() - 1;
+    if degree > 0 {
+        let mut companion = DMatrix::<f64>::zeros(degree, degree);
+        for j in 0..degree {
+            companion[(0, j)] = -core[j + 1] / core[0];
+        }
+        for i in 1..degree {
+            companion[(i, i - 1)] = 1.0;
+        }
+        out.extend(eigenvalues(companion, field)?);
+    }
+    Ok(out)
+}
+
+/// Complex eigenvalues of a real square matrix.
+pub(crate) fn eigenvalues(m: DMatrix<f64>, field: &'static str) -> Result<Vec<Complex<f64>>> {
+    if m.nrows() == 0 {
+        return Ok(Vec::new());
+    }
+    let schur = nalgebra::linalg::Schur::try_new(m, f64::EPSILON, 10_000)
+        .ok_or(Error::EigenFailed { field })?;
+    Ok(schur.complex_eigenvalues().iter().copied().collect())
+}
+
+/// The monic polynomial (descending powers) whose roots are given.
+///
+/// Complex roots are expected in conjugate pairs; the imaginary residue is dropped.
+pub fn from_roots(roots: &[Complex<f64>]) -> Vec<f64> {
+    let mut acc = vec![Complex::new(1.0, 0.0)];
+    for &r in roots {
+        let mut next = vec![Complex::new(0.0, 0.0); acc.len() + 1];
+        for (i, &c) in acc.iter().enumerate() {
+            next[i] += c;
+            next[i + 1] -= c * r;
+        }
+        acc = next;
+    }
+    acc.into_iter().map(|c| c.re).collect()
+}
+
+/// Evaluates a polynomial in descending powers at a complex point (Horner).
+pub fn eval_descending(p: &[f64], x: Complex<f64>) -> Complex<f64> {
+    p.iter()
+        .fold(Complex::new(0.0, 0.0), |acc, &c| acc * x + Complex::new(c, 0.0))
+}
+
+/// Evaluates a polynomial in ascending powers of `w` at a complex point (Horner).
+pub fn eval_ascending(p: &[f64], w: Complex<f64>) -> Complex<f64> {
+    p.iter()
+        .rev()
+        .fold(Complex::new(0.0, 0.0), |acc, &c| acc * w + Complex::new(c, 0.0))
+}
+
+/// Characteristic polynomial det(zI − A), monic, descending powers, from the eigenvalues.
+pub(crate) fn characteristic(a: &DMatrix<f64>, field: &'static str) -> Result<Vec<f64>> {
+    Ok(from_roots(&eigenvalues(a.clone(), field)?))
+}

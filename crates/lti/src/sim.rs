@@ -1,0 +1,305 @@
+//! Simulation of discrete systems.
+//!
+//! Timing (METHOD.md §1): at sample k the output y(k) is formed from the state and, for a
+//! system with direct feedthrough, from u(k); then the state advances with u(k), which is
+//! held over [k, k+1). A strictly proper system (D = 0, or a ZOH plant) therefore gives
+//! y(k) from u(k−1) and earlier.
+//!
+//! Two routes exist. Transfer functions run in direct form II transposed (as scipy's
+//! `lfilter`), with fixed-size kernels for low orders. State-space systems run the plain
+//! recursion for low orders and, above [`BLOCKED_MIN_STATES`] states, a blocked update that
+//! advances `L` samples at a time with dense matrix products: the same arithmetic as the
+//! recursion regrouped, so that high orders are bounded by memory and multiply speed
+//! instead of a serial chain of n² operations per sample.
+
+use nalgebra::{DMatrix, DMatrixView, DMatrixViewMut, DVector};
+
+use crate::ss::{Discrete, StateSpace};
+use crate::tf::DiscreteTf;
+use crate::{Error, Result};
+
+/// State-space systems with at least this many states use the blocked update.
+pub const BLOCKED_MIN_STATES: usize = 5;
+
+fn check_len(field: &'static str, expected: usize, found: usize) -> Result<()> {
+    if expected == found {
+        Ok(())
+    } else {
+        Err(Error::LengthMismatch {
+            field,
+            expected,
+            found,
+        })
+    }
+}
+
+impl DiscreteTf {
+    /// Filters `u` from zero initial state (lfilter's convention, delay included).
+    pub fn filter(&self, u: &[f64]) -> Vec<f64> {
+        let mut y = vec![0.0; u.len()];
+        let mut state = vec![0.0; self.order()];
+        self.run_df2t(u, &mut y, &mut state);
+        y
+    }
+
+    /// Filters `u` from the direct-form II transposed state `state` (length [`order`]),
+    /// writing into `y` and leaving the final state in `state`.
+    ///
+    /// The state has lfilter's meaning, so `zi` from scipy can be used as it is.
+    ///
+    /// [`order`]: DiscreteTf::order
+    pub fn filter_into(&self, u: &[f64], y: &mut [f64], state: &mut [f64]) -> Result<()> {
+        check_len("y", u.len(), y.len())?;
+        check_len("state", self.order(), state.len())?;
+        self.run_df2t(u, y, state);
+        Ok(())
+    }
+
+    /// Step response over `n_samples` samples (unit step applied at k = 0).
+    pub fn step(&self, n_samples: usize) -> Vec<f64> {
+        self.filter(&vec![1.0; n_samples])
+    }
+
+    /// Response to a unit pulse at k = 0 (the Markov parameters; MATLAB's `impulse`
+    /// scales the discrete pulse by 1/ts, this does not).
+    pub fn impulse(&self, n_samples: usize) -> Vec<f64> {
+        let mut u = vec![0.0; n_samples];
+        if let Some(first) = u.first_mut() {
+            *first = 1.0;
+        }
+        self.filter(&u)
+    }
+
+    fn run_df2t(&self, u: &[f64], y: &mut [f64], state: &mut [f64]) {
+        let n = self.order();
+        let mut b = self.delayed_num();
+        b.resize(n + 1, 0.0);
+        let mut a = self.den().to_vec();
+        a.resize(n + 1, 0.0);
+        df2t(&b, &a, state, u, y);
+    }
+}
+
+/// Direct form II transposed with monic `a` (a[0] = 1), `b` and `a` of length n+1.
+fn df2t(b: &[f64], a: &[f64], z: &mut [f64], u: &[f64], y: &mut [f64]) {
+    macro_rules! dispatch {
+        ($($n:literal)*) => {
+            match z.len() {
+                0 => {
+                    for (yk, &uk) in y.iter_mut().zip(u) {
+                        *yk = b[0] * uk;
+                    }
+                }
+                $($n => df2t_fixed::<$n>(b, a, z, u, y),)*
+                _ => df2t_dyn(b, a, z, u, y),
+            }
+        };
+    }
+    dispatch!(1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16);
+}
+
+/// The fixed-order kernel: the state lives in registers and the inner loop unrolls.
+#[inline(always)]
+fn df2t_fixed<const N: usize>(b: &[f64], a: &[f64], z: &mut [f64], u: &[f64], y: &mut [f64]) {
+    let b0 = b[0];
+    let bb: [f64; N] = std::array::from_fn(|i| b[i + 1]);
+    let aa: [f64; N] = std::array::from_fn(|i| a[i + 1]);
+    let mut s: [f64; N] = std::array::from_fn(|i| z[i]);
+    for (yk, &uk) in y.iter_mut().zip(u) {
+        let out = b0 * uk + s[0];
+        for i in 0..N - 1 {
+            s[i] = s[i + 1] + bb[i] * uk - aa[i] * out;
+        }
+        s[N - 1] = bb[N - 1] * uk - aa[N - 1] * out;
+        *yk = out;
+    }
+    z.copy_from_slice(&s);
+}
+
+fn df2t_dyn(b: &[f64], a: &[f64], z: &mut [f64], u: &[f64], y: &mut [f64]) {
+    let n = z.len();
+    for (yk, &uk) in y.iter_mut().zip(u) {
+        let out = b[0] * uk + z[0];
+        for i in 0..n - 1 {
+            z[i] = z[i + 1] + b[i + 1] * uk - a[i + 1] * out;
+        }
+        z[n - 1] = b[n] * uk - a[n] * out;
+        *yk = out;
+    }
+}
+
+impl StateSpace<Discrete> {
+    /// Simulates a SISO system from initial state `x0` (length n): y(k) = C x(k) + D u(k),
+    /// x(k+1) = A x(k) + B u(k).
+    pub fn simulate(&self, u: &[f64], x0: &[f64]) -> Result<Vec<f64>> {
+        let mut y = vec![0.0; u.len()];
+        let mut x = x0.to_vec();
+        self.simulate_into(u, &mut y, &mut x)?;
+        Ok(y)
+    }
+
+    /// Simulates a SISO system into `y`, starting from `state` and leaving the final state there.
+    pub fn simulate_into(&self, u: &[f64], y: &mut [f64], state: &mut [f64]) -> Result<()> {
+        self.require_siso("simulate")?;
+        check_len("y", u.len(), y.len())?;
+        check_len("x0", self.n_states(), state.len())?;
+        if self.n_states() >= BLOCKED_MIN_STATES && u.len() >= 4 * block_len(self.n_states()) {
+            BlockedSiso::new(self).run(self, u, y, state);
+        } else {
+            self.recursion_siso(u, y, state);
+        }
+        Ok(())
+    }
+
+    /// Step response of a SISO system from zero state.
+    pub fn step(&self, n_samples: usize) -> Result<Vec<f64>> {
+        self.simulate(&vec![1.0; n_samples], &vec![0.0; self.n_states()])
+    }
+
+    /// Unit-pulse response of a SISO system from zero state (see [`DiscreteTf::impulse`]).
+    pub fn impulse(&self, n_samples: usize) -> Result<Vec<f64>> {
+        let mut u = vec![0.0; n_samples];
+        if let Some(first) = u.first_mut() {
+            *first = 1.0;
+        }
+        self.simulate(&u, &vec![0.0; self.n_states()])
+    }
+
+    /// Simulates a MIMO system: `u` has one row per sample and one column per input; the
+    /// result has one row per sample and one column per output.
+    pub fn simulate_mimo(&self, u: &DMatrix<f64>, x0: &[f64]) -> Result<DMatrix<f64>> {
+        if u.ncols() != self.n_inputs() {
+            return Err(Error::ShapeMismatch {
+                field: "u",
+                expected: (u.nrows(), self.n_inputs()),
+                found: u.shape(),
+            });
+        }
+        check_len("x0", self.n_states(), x0.len())?;
+        let mut x = DVector::from_column_slice(x0);
+        let mut y = DMatrix::zeros(u.nrows(), self.n_outputs());
+        for k in 0..u.nrows() {
+            let uk = u.row(k).transpose();
+            let yk = self.c() * &x + self.d() * &uk;
+            y.row_mut(k).copy_from(&yk.transpose());
+            x = self.a() * &x + self.b() * &uk;
+        }
+        Ok(y)
+    }
+
+    fn recursion_siso(&self, u: &[f64], y: &mut [f64], x: &mut [f64]) {
+        let n = self.n_states();
+        let a = self.a().as_slice();
+        let b = self.b().as_slice();
+        let c = self.c().as_slice();
+        let d = self.d()[(0, 0)];
+        let mut next = vec![0.0; n];
+        for (yk, &uk) in y.iter_mut().zip(u) {
+            let mut out = d * uk;
+            for i in 0..n {
+                out += c[i] * x[i];
+            }
+            *yk = out;
+            for i in 0..n {
+                next[i] = b[i] * uk;
+            }
+            // Column-major A: accumulate x_j·A[:, j].
+            for j in 0..n {
+                let xj = x[j];
+                let col = &a[j * n..(j + 1) * n];
+                for i in 0..n {
+                    next[i] += col[i] * xj;
+                }
+            }
+            x.copy_from_slice(&next);
+        }
+    }
+}
+
+/// Samples per block of the blocked update: long enough that the n² state step is shared
+/// by many samples, short enough that the L² Toeplitz product stays small.
+fn block_len(n_states: usize) -> usize {
+    (2 * n_states).clamp(16, 256)
+}
+
+/// Blocks per chunk: the workspace holds this many states (n × K).
+const CHUNK_BLOCKS: usize = 64;
+
+/// The lifted system over a block of L samples:
+/// y_blk = O·x + H·u_blk and x⁺ = A^L·x + R·u_blk, with O = [C; CA; …; CA^(L−1)],
+/// R = [A^(L−1)B, …, AB, B] and H the lower-triangular Toeplitz matrix of Markov parameters.
+struct BlockedSiso {
+    len: usize,
+    obs: DMatrix<f64>,
+    reach: DMatrix<f64>,
+    toeplitz: DMatrix<f64>,
+    a_pow: DMatrix<f64>,
+}
+
+impl BlockedSiso {
+    fn new(sys: &StateSpace<Discrete>) -> Self {
+        let n = sys.n_states();
+        let len = block_len(n);
+        let a = sys.a();
+        let mut obs = DMatrix::zeros(len, n);
+        let mut row = sys.c().clone();
+        for i in 0..len {
+            obs.row_mut(i).copy_from(&row);
+            row = &row * a;
+        }
+        let mut reach = DMatrix::zeros(n, len);
+        let mut col = sys.b().clone();
+        for j in (0..len).rev() {
+            reach.column_mut(j).copy_from(&col);
+            col = a * &col;
+        }
+        // Markov parameters h_0 = D, h_k = C A^(k−1) B = obs[k−1]·B.
+        let mut markov = vec![sys.d()[(0, 0)]];
+        markov.extend((0..len - 1).map(|k| (obs.row(k) * sys.b())[(0, 0)]));
+        let toeplitz = DMatrix::from_fn(len, len, |i, j| if i >= j { markov[i - j] } else { 0.0 });
+        let mut a_pow = DMatrix::identity(n, n);
+        for _ in 0..len {
+            a_pow = &a_pow * a;
+        }
+        Self {
+            len,
+            obs,
+            reach,
+            toeplitz,
+            a_pow,
+        }
+    }
+
+    fn run(&self, sys: &StateSpace<Discrete>, u: &[f64], y: &mut [f64], state: &mut [f64]) {
+        let n = state.len();
+        let len = self.len;
+        let mut x = DVector::from_column_slice(state);
+        let mut x_next = DVector::zeros(n);
+        let mut drive = DMatrix::zeros(n, CHUNK_BLOCKS);
+        let mut states = DMatrix::zeros(n, CHUNK_BLOCKS);
+        let n_full = u.len() / len * len;
+        for (u_chunk, y_chunk) in u[..n_full]
+            .chunks(len * CHUNK_BLOCKS)
+            .zip(y[..n_full].chunks_mut(len * CHUNK_BLOCKS))
+        {
+            let n_blocks = u_chunk.len() / len;
+            let u_mat = DMatrixView::from_slice(u_chunk, len, n_blocks);
+            let mut drive = drive.columns_mut(0, n_blocks);
+            drive.gemm(1.0, &self.reach, &u_mat, 0.0);
+            for j in 0..n_blocks {
+                states.column_mut(j).copy_from(&x);
+                x_next.gemv(1.0, &self.a_pow, &x, 0.0);
+                x_next += drive.column(j);
+                std::mem::swap(&mut x, &mut x_next);
+            }
+            let mut y_mat = DMatrixViewMut::from_slice(y_chunk, len, n_blocks);
+            y_mat.gemm(1.0, &self.toeplitz, &u_mat, 0.0);
+            y_mat.gemm(1.0, &self.obs, &states.columns(0, n_blocks), 1.0);
+        }
+        state.copy_from_slice(x.as_slice());
+        // The tail shorter than a block runs the plain recursion from the last block's state.
+        if n_full < u.len() {
+            sys.recursion_siso(&u[n_full..], &mut y[n_full..], state);
+        }
+    }
+}

@@ -1,0 +1,435 @@
+//! Transfer functions: continuous in descending powers of s with a dead time in
+//! seconds, discrete in ascending powers of z⁻¹ with an integer delay in samples.
+
+use nalgebra::{Complex, DMatrix};
+
+use crate::error::{check_finite, check_sample_time};
+use crate::poly;
+use crate::ss::{Continuous, ContinuousSs, Discrete, DiscreteSs, StateSpace};
+use crate::{Error, Result};
+
+/// Validates a denominator: non-empty, finite, not all zero, leading coefficient non-zero.
+fn check_den(den: &[f64]) -> Result<()> {
+    if den.is_empty() {
+        return Err(Error::EmptyPolynomial { field: "den" });
+    }
+    check_finite("den", den)?;
+    if den.iter().all(|&c| c == 0.0) {
+        return Err(Error::ZeroPolynomial { field: "den" });
+    }
+    if den[0] == 0.0 {
+        return Err(Error::LeadingZero { field: "den" });
+    }
+    Ok(())
+}
+
+fn check_num(num: &[f64]) -> Result<()> {
+    if num.is_empty() {
+        return Err(Error::EmptyPolynomial { field: "num" });
+    }
+    check_finite("num", num)
+}
+
+/// A continuous transfer function G(s) = num(s)/den(s)·e^(−τs).
+///
+/// `num` and `den` are in descending powers of s, as in MATLAB's `tf` and scipy;
+/// `dead_time` τ is in seconds (an input delay).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ContinuousTf {
+    num: Vec<f64>,
+    den: Vec<f64>,
+    dead_time: f64,
+}
+
+impl ContinuousTf {
+    /// A delay-free continuous transfer function.
+    ///
+    /// Leading zeros of `num` are dropped; `den[0]` must be non-zero. Improper
+    /// transfer functions are representable, but cannot be realised or discretised.
+    pub fn new(num: Vec<f64>, den: Vec<f64>) -> Result<Self> {
+        check_num(&num)?;
+        check_den(&den)?;
+        let num = match poly::trim_leading_zeros(&num) {
+            [] => vec![0.0],
+            trimmed => trimmed.to_vec(),
+        };
+        Ok(Self {
+            num,
+            den,
+            dead_time: 0.0,
+        })
+    }
+
+    /// The same system with an input dead time in seconds (non-negative, finite).
+    pub fn with_dead_time(mut self, dead_time: f64) -> Result<Self> {
+        if !(dead_time.is_finite() && dead_time >= 0.0) {
+            return Err(Error::InvalidDeadTime { value: dead_time });
+        }
+        self.dead_time = dead_time;
+        Ok(self)
+    }
+
+    /// Numerator, descending powers of s.
+    pub fn num(&self) -> &[f64] {
+        &self.num
+    }
+    /// Denominator, descending powers of s.
+    pub fn den(&self) -> &[f64] {
+        &self.den
+    }
+    /// Dead time in seconds.
+    pub fn dead_time(&self) -> f64 {
+        self.dead_time
+    }
+    /// Degree of the denominator (the order of a minimal realisation without cancellations).
+    pub fn order(&self) -> usize {
+        self.den.len() - 1
+    }
+    /// True when deg num ≤ deg den.
+    pub fn is_proper(&self) -> bool {
+        self.num.len() <= self.den.len()
+    }
+    /// True when deg num < deg den.
+    pub fn is_strictly_proper(&self) -> bool {
+        self.num.len() < self.den.len() || self.num.iter().all(|&c| c == 0.0)
+    }
+
+    fn require_proper(&self) -> Result<()> {
+        if self.is_proper() {
+            Ok(())
+        } else {
+            Err(Error::Improper {
+                num_degree: self.num.len() - 1,
+                den_degree: self.den.len() - 1,
+            })
+        }
+    }
+
+    /// Poles: roots of the denominator.
+    pub fn poles(&self) -> Result<Vec<Complex<f64>>> {
+        poly::roots(&self.den, "den")
+    }
+    /// Zeros: roots of the numerator (the dead time adds none).
+    pub fn zeros(&self) -> Result<Vec<Complex<f64>>> {
+        poly::roots(&self.num, "num")
+    }
+    /// Steady-state gain num(0)/den(0); infinite for an integrating system.
+    pub fn dc_gain(&self) -> f64 {
+        let n = *self.num.last().unwrap_or(&0.0);
+        let d = *self.den.last().unwrap_or(&0.0);
+        n / d
+    }
+    /// True when every pole has a negative real part.
+    pub fn is_stable(&self) -> Result<bool> {
+        Ok(self.poles()?.iter().all(|p| p.re < 0.0))
+    }
+
+    /// The controllable canonical realisation of the rational part (scipy's `tf2ss`).
+    ///
+    /// The dead time is not a state-space quantity: discretisation handles it.
+    pub fn to_ss(&self) -> Result<ContinuousSs> {
+        self.require_proper()?;
+        let (a, b, c, d) = controllable_canonical(&self.num, &self.den);
+        StateSpace::new(a, b, c, d, Continuous)
+    }
+
+    /// Frequency response G(jω)·e^(−jωτ) at angular frequencies in rad/s.
+    pub fn freq_response(&self, omegas: &[f64]) -> Vec<Complex<f64>> {
+        omegas
+            .iter()
+            .map(|&w| {
+                let s = Complex::new(0.0, w);
+                let delay = Complex::new(0.0, -w * self.dead_time).exp();
+                poly::eval_descending(&self.num, s) / poly::eval_descending(&self.den, s) * delay
+            })
+            .collect()
+    }
+
+    /// Magnitude and unwrapped phase for a Bode plot, at frequencies in rad/s.
+    pub fn bode(&self, omegas: &[f64]) -> Bode {
+        Bode::from_response(omegas, &self.freq_response(omegas))
+    }
+}
+
+/// The controllable canonical form of num/den (descending powers), scipy's `tf2ss`:
+/// A's first row is −den[1..]/den[0], B = e₁, C = num − num₀·den (normalised), D = num₀.
+fn controllable_canonical(
+    num: &[f64],
+    den: &[f64],
+) -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>, DMatrix<f64>) {
+    let n = den.len() - 1;
+    let lead = den[0];
+    let den: Vec<f64> = den.iter().map(|c| c / lead).collect();
+    let mut padded = vec![0.0; den.len() - num.len()];
+    padded.extend(num.iter().map(|c| c / lead));
+    let d0 = padded[0];
+    let mut a = DMatrix::zeros(n, n);
+    for j in 0..n {
+        a[(0, j)] = -den[j + 1];
+    }
+    for i in 1..n {
+        a[(i, i - 1)] = 1.0;
+    }
+    let mut b = DMatrix::zeros(n, 1);
+    if n > 0 {
+        b[(0, 0)] = 1.0;
+    }
+    let c = DMatrix::from_fn(1, n, |_, j| padded[j + 1] - d0 * den[j + 1]);
+    let d = DMatrix::from_element(1, 1, d0);
+    (a, b, c, d)
+}
+
+/// A discrete transfer function H(z) = z^(−d)·num(z⁻¹)/den(z⁻¹).
+///
+/// `num` and `den` are in ascending powers of z⁻¹ (`num[0] + num[1] z⁻¹ + …`), as in
+/// MATLAB's `filt` and scipy's `lfilter`; `delay` d is a whole number of samples.
+/// The denominator is stored monic (`den[0] = 1`). The difference equation is
+/// y(k) = Σᵢ num[i]·u(k − d − i) − Σ_{j≥1} den[j]·y(k − j).
+#[derive(Debug, Clone, PartialEq)]
+pub struct DiscreteTf {
+    num: Vec<f64>,
+    den: Vec<f64>,
+    delay: usize,
+    domain: Discrete,
+}
+
+impl DiscreteTf {
+    /// A discrete transfer function with sample time `sample_time` in seconds.
+    ///
+    /// `den[0]` must be non-zero; both polynomials are divided by it.
+    pub fn new(num: Vec<f64>, den: Vec<f64>, sample_time: f64) -> Result<Self> {
+        check_num(&num)?;
+        check_den(&den)?;
+        let domain = Discrete::new(check_sample_time(sample_time)?)?;
+        let lead = den[0];
+        Ok(Self {
+            num: num.iter().map(|c| c / lead).collect(),
+            den: den.iter().map(|c| c / lead).collect(),
+            delay: 0,
+            domain,
+        })
+    }
+
+    /// The same system with an extra input delay of `delay` samples (added to any present).
+    pub fn with_delay(mut self, delay: usize) -> Self {
+        self.delay += delay;
+        self
+    }
+
+    /// A static gain.
+    pub fn gain(k: f64, sample_time: f64) -> Result<Self> {
+        Self::new(vec![k], vec![1.0], sample_time)
+    }
+
+    /// The pure delay z^(−d).
+    pub fn delay_only(delay: usize, sample_time: f64) -> Result<Self> {
+        Ok(Self::gain(1.0, sample_time)?.with_delay(delay))
+    }
+
+    /// Numerator, ascending powers of z⁻¹ (after normalisation by the original den[0]).
+    pub fn num(&self) -> &[f64] {
+        &self.num
+    }
+    /// Monic denominator, ascending powers of z⁻¹.
+    pub fn den(&self) -> &[f64] {
+        &self.den
+    }
+    /// Input delay in samples.
+    pub fn delay(&self) -> usize {
+        self.delay
+    }
+    /// Sample time in seconds.
+    pub fn sample_time(&self) -> f64 {
+        self.domain.sample_time()
+    }
+    /// The time domain.
+    pub fn domain(&self) -> Discrete {
+        self.domain
+    }
+
+    /// The numerator with the delay folded in: z^(−d)·num as one polynomial in z⁻¹.
+    pub fn delayed_num(&self) -> Vec<f64> {
+        poly::shift_ascending(&self.num, self.delay)
+    }
+
+    /// The state dimension of the direct-form realisation: max(d + nb, na).
+    pub fn order(&self) -> usize {
+        (self.delay + self.num.len()).max(self.den.len()) - 1
+    }
+
+    /// True when the output at sample k does not depend on u(k).
+    pub fn is_strictly_proper(&self) -> bool {
+        self.delay > 0 || self.num[0] == 0.0
+    }
+
+    /// Numerator and denominator as polynomials in descending powers of z, equally long.
+    fn z_polynomials(&self) -> (Vec<f64>, Vec<f64>) {
+        let mut num = self.delayed_num();
+        let mut den = self.den.clone();
+        let len = num.len().max(den.len());
+        num.resize(len, 0.0);
+        den.resize(len, 0.0);
+        (num, den)
+    }
+
+    /// Poles, including those at z = 0 that the delay brings.
+    pub fn poles(&self) -> Result<Vec<Complex<f64>>> {
+        poly::roots(&self.z_polynomials().1, "den")
+    }
+    /// Zeros, including those at z = 0 when the numerator is longer than the denominator.
+    pub fn zeros(&self) -> Result<Vec<Complex<f64>>> {
+        poly::roots(&self.z_polynomials().0, "num")
+    }
+    /// Steady-state gain H(1) = Σ num / Σ den; infinite for an integrator.
+    pub fn dc_gain(&self) -> f64 {
+        self.num.iter().sum::<f64>() / self.den.iter().sum::<f64>()
+    }
+    /// The largest pole modulus.
+    pub fn spectral_radius(&self) -> Result<f64> {
+        Ok(self.poles()?.iter().map(|p| p.norm()).fold(0.0, f64::max))
+    }
+    /// True when every pole lies strictly inside the unit circle.
+    pub fn is_stable(&self) -> Result<bool> {
+        Ok(self.spectral_radius()? < 1.0)
+    }
+
+    /// The controllable canonical realisation, the delay absorbed into states.
+    pub fn to_ss(&self) -> Result<DiscreteSs> {
+        let (num, den) = self.z_polynomials();
+        let (a, b, c, d) = controllable_canonical(&num, &den);
+        StateSpace::new(a, b, c, d, self.domain)
+    }
+
+    /// Frequency response H(e^(jωts)) at angular frequencies in rad/s.
+    pub fn freq_response(&self, omegas: &[f64]) -> Vec<Complex<f64>> {
+        let ts = self.sample_time();
+        omegas
+            .iter()
+            .map(|&w| {
+                let zinv = Complex::new(0.0, -w * ts).exp();
+                poly::eval_ascending(&self.num, zinv) / poly::eval_ascending(&self.den, zinv)
+                    * zinv.powu(self.delay as u32)
+            })
+            .collect()
+    }
+
+    /// Magnitude and unwrapped phase for a Bode plot, at frequencies in rad/s.
+    pub fn bode(&self, omegas: &[f64]) -> Bode {
+        Bode::from_response(omegas, &self.freq_response(omegas))
+    }
+
+    /// Moves leading zeros of the numerator into the delay, and drops trailing zeros:
+    /// the form MATLAB displays, `z^(-d) * (...)`.
+    pub fn normalized(&self) -> Self {
+        let lead = self.num.iter().take_while(|&&c| c == 0.0).count();
+        if lead == self.num.len() {
+            return Self {
+                num: vec![0.0],
+                den: vec![1.0],
+                delay: 0,
+                domain: self.domain,
+            };
+        }
+        Self {
+            num: poly::trim_trailing_zeros(&self.num[lead..]).to_vec(),
+            den: poly::trim_trailing_zeros(&self.den).to_vec(),
+            delay: self.delay + lead,
+            domain: self.domain,
+        }
+    }
+
+    pub(crate) fn from_parts(num: Vec<f64>, den: Vec<f64>, delay: usize, domain: Discrete) -> Self {
+        let lead = den[0];
+        Self {
+            num: num.iter().map(|c| c / lead).collect(),
+            den: den.iter().map(|c| c / lead).collect(),
+            delay,
+            domain,
+        }
+    }
+}
+
+impl StateSpace<Continuous> {
+    /// The transfer function of a SISO system (no dead time).
+    pub fn to_tf(&self) -> Result<ContinuousTf> {
+        let (num, den) = self.siso_polynomials()?;
+        ContinuousTf::new(num, den)
+    }
+}
+
+impl StateSpace<Discrete> {
+    /// The transfer function of a SISO system, in z⁻¹, with zero delay.
+    pub fn to_tf(&self) -> Result<DiscreteTf> {
+        let (num, den) = self.siso_polynomials()?;
+        Ok(DiscreteTf::from_parts(num, den, 0, self.domain()))
+    }
+
+    /// Frequency response C (zI − A)⁻¹ B + D at z = e^(jωts), ω in rad/s (SISO).
+    pub fn freq_response(&self, omegas: &[f64]) -> Result<Vec<Complex<f64>>> {
+        self.require_siso("freq_response")?;
+        let ts = self.sample_time();
+        Ok(omegas
+            .iter()
+            .map(|&w| self.eval_siso(Complex::new(0.0, w * ts).exp()))
+            .collect())
+    }
+}
+
+impl StateSpace<Continuous> {
+    /// Frequency response C (jωI − A)⁻¹ B + D, ω in rad/s (SISO).
+    pub fn freq_response(&self, omegas: &[f64]) -> Result<Vec<Complex<f64>>> {
+        self.require_siso("freq_response")?;
+        Ok(omegas
+            .iter()
+            .map(|&w| self.eval_siso(Complex::new(0.0, w)))
+            .collect())
+    }
+}
+
+/// Magnitude (absolute, not dB) and phase (degrees, unwrapped) over frequency.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Bode {
+    /// Angular frequencies in rad/s.
+    pub omega: Vec<f64>,
+    /// |H(jω)|.
+    pub magnitude: Vec<f64>,
+    /// arg H(jω) in degrees, unwrapped along the frequency axis.
+    pub phase_deg: Vec<f64>,
+}
+
+impl Bode {
+    /// Magnitude and unwrapped phase of a sampled frequency response.
+    pub fn from_response(omegas: &[f64], response: &[Complex<f64>]) -> Self {
+        let magnitude = response.iter().map(|h| h.norm()).collect();
+        let mut phase_deg: Vec<f64> = Vec::with_capacity(response.len());
+        let mut offset = 0.0;
+        let mut previous: Option<f64> = None;
+        for h in response {
+            let raw = h.arg().to_degrees();
+            if let Some(prev) = previous {
+                let mut candidate = raw + offset;
+                while candidate - prev > 180.0 {
+                    offset -= 360.0;
+                    candidate -= 360.0;
+                }
+                while candidate - prev < -180.0 {
+                    offset += 360.0;
+                    candidate += 360.0;
+                }
+            }
+            let value = raw + offset;
+            previous = Some(value);
+            phase_deg.push(value);
+        }
+        Self {
+            omega: omegas.to_vec(),
+            magnitude,
+            phase_deg,
+        }
+    }
+
+    /// Magnitude in decibels, 20·log10|H|.
+    pub fn magnitude_db(&self) -> Vec<f64> {
+        self.magnitude.iter().map(|m| 20.0 * m.log10()).collect()
+    }
+}
