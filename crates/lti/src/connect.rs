@@ -36,14 +36,10 @@ impl DiscreteTf {
     pub fn parallel(&self, other: &DiscreteTf) -> Result<DiscreteTf> {
         same_sample_time(self.sample_time(), other.sample_time())?;
         let common = self.delay().min(other.delay());
-        let left = poly::shift_ascending(
-            &poly::mul(self.num(), other.den()),
-            self.delay() - common,
-        );
-        let right = poly::shift_ascending(
-            &poly::mul(other.num(), self.den()),
-            other.delay() - common,
-        );
+        let left =
+            poly::shift_ascending(&poly::mul(self.num(), other.den()), self.delay() - common);
+        let right =
+            poly::shift_ascending(&poly::mul(other.num(), self.den()), other.delay() - common);
         Ok(DiscreteTf::from_parts(
             poly::add_ascending(&left, &right),
             poly::mul(self.den(), other.den()),
@@ -94,14 +90,16 @@ fn block_diag(a1: &DMatrix<f64>, a2: &DMatrix<f64>) -> DMatrix<f64> {
 fn stack_rows(top: &DMatrix<f64>, bottom: &DMatrix<f64>) -> DMatrix<f64> {
     let mut m = DMatrix::zeros(top.nrows() + bottom.nrows(), top.ncols());
     m.view_mut((0, 0), top.shape()).copy_from(top);
-    m.view_mut((top.nrows(), 0), bottom.shape()).copy_from(bottom);
+    m.view_mut((top.nrows(), 0), bottom.shape())
+        .copy_from(bottom);
     m
 }
 
 fn stack_cols(left: &DMatrix<f64>, right: &DMatrix<f64>) -> DMatrix<f64> {
     let mut m = DMatrix::zeros(left.nrows(), left.ncols() + right.ncols());
     m.view_mut((0, 0), left.shape()).copy_from(left);
-    m.view_mut((0, left.ncols()), right.shape()).copy_from(right);
+    m.view_mut((0, left.ncols()), right.shape())
+        .copy_from(right);
     m
 }
 
@@ -157,8 +155,10 @@ impl StateSpace<Discrete> {
         let mut a = block_diag(self.a(), other.a());
         let bg = self.b();
         let bh = other.b();
-        a.view_mut((0, 0), (ng, ng + nh)).add_assign_from(&(bg * &ce));
-        a.view_mut((ng, 0), (nh, ng + nh)).add_assign_from(&(bh * &cy));
+        a.view_mut((0, 0), (ng, ng + nh))
+            .add_assign_from(&(bg * &ce));
+        a.view_mut((ng, 0), (nh, ng + nh))
+            .add_assign_from(&(bh * &cy));
         let b = stack_rows(&(bg * de), &(bh * dy));
         StateSpace::new(a, b, cy, DMatrix::from_element(1, 1, dy), self.domain())
     }

@@ -122,15 +122,16 @@ pub fn from_roots(roots: &[Complex<f64>]) -> Vec<f64> {
 
 /// Evaluates a polynomial in descending powers at a complex point (Horner).
 pub fn eval_descending(p: &[f64], x: Complex<f64>) -> Complex<f64> {
-    p.iter()
-        .fold(Complex::new(0.0, 0.0), |acc, &c| acc * x + Complex::new(c, 0.0))
+    p.iter().fold(Complex::new(0.0, 0.0), |acc, &c| {
+        acc * x + Complex::new(c, 0.0)
+    })
 }
 
 /// Evaluates a polynomial in ascending powers of `w` at a complex point (Horner).
 pub fn eval_ascending(p: &[f64], w: Complex<f64>) -> Complex<f64> {
-    p.iter()
-        .rev()
-        .fold(Complex::new(0.0, 0.0), |acc, &c| acc * w + Complex::new(c, 0.0))
+    p.iter().rev().fold(Complex::new(0.0, 0.0), |acc, &c| {
+        acc * w + Complex::new(c, 0.0)
+    })
 }
 
 /// Characteristic polynomial det(zI − A), monic, descending powers, from the eigenvalues.

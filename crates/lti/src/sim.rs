@@ -18,8 +18,10 @@ use crate::ss::{Discrete, StateSpace};
 use crate::tf::DiscreteTf;
 use crate::{Error, Result};
 
-/// State-space systems with at least this many states use the blocked update.
-pub const BLOCKED_MIN_STATES: usize = 5;
+/// State-space systems with at least this many states use the blocked update; smaller
+/// ones run the recursion with fixed-size kernels, which is as fast there and rounds less
+/// on non-normal (companion-form) realisations.
+pub const BLOCKED_MIN_STATES: usize = 9;
 
 fn check_len(field: &'static str, expected: usize, found: usize) -> Result<()> {
     if expected == found {
@@ -188,6 +190,44 @@ impl StateSpace<Discrete> {
     }
 
     fn recursion_siso(&self, u: &[f64], y: &mut [f64], x: &mut [f64]) {
+        macro_rules! dispatch {
+            ($($n:literal)*) => {
+                match x.len() {
+                    $($n => self.recursion_fixed::<$n>(u, y, x),)*
+                    _ => self.recursion_dyn(u, y, x),
+                }
+            };
+        }
+        dispatch!(0 1 2 3 4 5 6 7 8);
+    }
+
+    /// The recursion with the state in registers: A is read row by row from a copy.
+    #[inline(always)]
+    fn recursion_fixed<const N: usize>(&self, u: &[f64], y: &mut [f64], x: &mut [f64]) {
+        let a: [[f64; N]; N] = std::array::from_fn(|i| std::array::from_fn(|j| self.a()[(i, j)]));
+        let b: [f64; N] = std::array::from_fn(|i| self.b()[(i, 0)]);
+        let c: [f64; N] = std::array::from_fn(|j| self.c()[(0, j)]);
+        let d = self.d()[(0, 0)];
+        let mut s: [f64; N] = std::array::from_fn(|i| x[i]);
+        for (yk, &uk) in y.iter_mut().zip(u) {
+            let mut out = d * uk;
+            for j in 0..N {
+                out += c[j] * s[j];
+            }
+            *yk = out;
+            let next: [f64; N] = std::array::from_fn(|i| {
+                let mut acc = b[i] * uk;
+                for j in 0..N {
+                    acc += a[i][j] * s[j];
+                }
+                acc
+            });
+            s = next;
+        }
+        x.copy_from_slice(&s);
+    }
+
+    fn recursion_dyn(&self, u: &[f64], y: &mut [f64], x: &mut [f64]) {
         let n = self.n_states();
         let a = self.a().as_slice();
         let b = self.b().as_slice();
