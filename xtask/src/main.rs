@@ -1,4 +1,57 @@
 //! Project automation: `cargo xtask <command>`.
-fn main() -> anyhow::Result<()> {
-    anyhow::bail!("no xtask commands yet")
+//!
+//! - `golden [--check]`: run every reference-vector generator `crates/*/tests/data/gen_*.py`
+//!   (Python with numpy, scipy, python-control and mpmath). Without `--check` it rewrites
+//!   the committed vectors; with `--check` it runs each generator in a scratch copy of its
+//!   folder and fails when any output differs from the committed file.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use anyhow::{Context, Result, bail};
+
+mod golden;
+
+fn main() -> Result<()> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let root = workspace_root()?;
+    match args.first().map(String::as_str) {
+        Some("golden") => golden::run(&root, args.iter().any(|a| a == "--check")),
+        Some("--help") | Some("-h") | None => {
+            print_help();
+            Ok(())
+        }
+        Some(other) => {
+            print_help();
+            bail!("unknown xtask command {other:?}")
+        }
+    }
+}
+
+#[allow(clippy::print_stdout)]
+fn print_help() {
+    println!(
+        "cargo xtask <command>\n\n\
+         commands:\n  \
+         golden [--check]   regenerate (or check) the committed reference vectors"
+    );
+}
+
+fn workspace_root() -> Result<PathBuf> {
+    let manifest = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    manifest
+        .parent()
+        .map(Path::to_path_buf)
+        .context("xtask lives one level below the workspace root")
+}
+
+/// Runs a command, failing with its name when it cannot start or exits non-zero.
+pub(crate) fn run_checked(cmd: &mut Command) -> Result<()> {
+    let status = cmd
+        .status()
+        .with_context(|| format!("cannot run {cmd:?}"))?;
+    if !status.success() {
+        bail!("{cmd:?} failed with {status}");
+    }
+    Ok(())
 }

@@ -82,7 +82,7 @@ impl DiscreteTf {
     }
 }
 
-/// Direct form II transposed with monic `a` (a[0] = 1), `b` and `a` of length n+1.
+/// Direct form II transposed with monic `a` (`a[0] = 1`), `b` and `a` of length n+1.
 fn df2t(b: &[f64], a: &[f64], z: &mut [f64], u: &[f64], y: &mut [f64]) {
     macro_rules! dispatch {
         ($($n:literal)*) => {
@@ -145,10 +145,16 @@ impl StateSpace<Discrete> {
         self.require_siso("simulate")?;
         check_len("y", u.len(), y.len())?;
         check_len("x0", self.n_states(), state.len())?;
-        if self.n_states() >= BLOCKED_MIN_STATES && u.len() >= 4 * block_len(self.n_states()) {
-            BlockedSiso::new(self).run(self, u, y, state);
+        // Lifting costs about L·n² + n³·log L once: worth it for signals much longer than n·L.
+        let n = self.n_states();
+        let lifted = if n >= BLOCKED_MIN_STATES && u.len() >= 16 * n * max_block_len(n) / 8 {
+            BlockedSiso::new(self)
         } else {
-            self.recursion_siso(u, y, state);
+            None
+        };
+        match lifted {
+            Some(lifted) => lifted.run(self, u, y, state),
+            None => self.recursion_siso(u, y, state),
         }
         Ok(())
     }
@@ -256,11 +262,22 @@ impl StateSpace<Discrete> {
     }
 }
 
-/// Samples per block of the blocked update: long enough that the n² state step is shared
-/// by many samples, short enough that the L² Toeplitz product stays small.
-fn block_len(n_states: usize) -> usize {
+/// The longest block the blocked update uses: long enough that the n² state step is
+/// shared by many samples, short enough that the L² Toeplitz product stays small.
+fn max_block_len(n_states: usize) -> usize {
     (2 * n_states).clamp(16, 256)
 }
+
+/// Shortest block worth lifting; below it the recursion runs instead.
+const MIN_BLOCK_LEN: usize = 8;
+
+/// Largest tolerated transient growth max_i ‖C·Aⁱ‖/‖C‖ or max_i ‖Aⁱ·B‖/‖B‖ within a block.
+///
+/// The lifted output O·x + H·u forms C·Aⁱ·x from the block's first state: where ‖C·Aⁱ‖ is
+/// much larger than the output (non-normal A, as in long cascades of resonant sections)
+/// the products cancel and lose digits that the sample-by-sample recursion keeps. Bounding
+/// the growth by 16 keeps the extra rounding within a few units of the recursion's.
+const MAX_GROWTH: f64 = 16.0;
 
 /// Blocks per chunk: the workspace holds this many states (n × K).
 const CHUNK_BLOCKS: usize = 64;
@@ -277,37 +294,52 @@ struct BlockedSiso {
 }
 
 impl BlockedSiso {
-    fn new(sys: &StateSpace<Discrete>) -> Self {
+    /// The lifted system, or `None` when no block length passes the growth guard.
+    fn new(sys: &StateSpace<Discrete>) -> Option<Self> {
         let n = sys.n_states();
-        let len = block_len(n);
         let a = sys.a();
-        let mut obs = DMatrix::zeros(len, n);
+        let max_len = max_block_len(n);
+        // Rows C·Aⁱ and columns Aⁱ·B for i < max_len, with their growth.
+        let mut rows = Vec::with_capacity(max_len);
+        let mut cols = Vec::with_capacity(max_len);
         let mut row = sys.c().clone();
-        for i in 0..len {
-            obs.row_mut(i).copy_from(&row);
-            row = &row * a;
-        }
-        let mut reach = DMatrix::zeros(n, len);
         let mut col = sys.b().clone();
-        for j in (0..len).rev() {
-            reach.column_mut(j).copy_from(&col);
+        let (c_norm, b_norm) = (
+            row.norm().max(f64::MIN_POSITIVE),
+            col.norm().max(f64::MIN_POSITIVE),
+        );
+        let mut len = 0;
+        while len < max_len {
+            let growth = (row.norm() / c_norm).max(col.norm() / b_norm);
+            if growth > MAX_GROWTH {
+                break;
+            }
+            rows.push(row.clone());
+            cols.push(col.clone());
+            row = &row * a;
             col = a * &col;
+            len += 1;
         }
-        // Markov parameters h_0 = D, h_k = C A^(k−1) B = obs[k−1]·B.
+        if len < MIN_BLOCK_LEN {
+            return None;
+        }
+        let mut obs = DMatrix::zeros(len, n);
+        let mut reach = DMatrix::zeros(n, len);
+        for i in 0..len {
+            obs.row_mut(i).copy_from(&rows[i]);
+            reach.column_mut(len - 1 - i).copy_from(&cols[i]);
+        }
+        // Markov parameters h_0 = D, h_k = C A^(k−1) B.
         let mut markov = vec![sys.d()[(0, 0)]];
-        markov.extend((0..len - 1).map(|k| (obs.row(k) * sys.b())[(0, 0)]));
+        markov.extend((0..len - 1).map(|k| (&rows[k] * sys.b())[(0, 0)]));
         let toeplitz = DMatrix::from_fn(len, len, |i, j| if i >= j { markov[i - j] } else { 0.0 });
-        let mut a_pow = DMatrix::identity(n, n);
-        for _ in 0..len {
-            a_pow = &a_pow * a;
-        }
-        Self {
+        Some(Self {
             len,
             obs,
             reach,
             toeplitz,
-            a_pow,
-        }
+            a_pow: matrix_power(a, len),
+        })
     }
 
     fn run(&self, sys: &StateSpace<Discrete>, u: &[f64], y: &mut [f64], state: &mut [f64]) {
@@ -341,5 +373,77 @@ impl BlockedSiso {
         if n_full < u.len() {
             sys.recursion_siso(&u[n_full..], &mut y[n_full..], state);
         }
+    }
+}
+
+/// A^k by binary powering.
+fn matrix_power(a: &DMatrix<f64>, mut k: usize) -> DMatrix<f64> {
+    let n = a.nrows();
+    let mut result = DMatrix::identity(n, n);
+    let mut base = a.clone();
+    while k > 0 {
+        if k & 1 == 1 {
+            result = &result * &base;
+        }
+        k >>= 1;
+        if k > 0 {
+            base = &base * &base;
+        }
+    }
+    result
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{Complex, poly};
+
+    fn comb(order: usize) -> StateSpace<Discrete> {
+        let poles: Vec<Complex<f64>> = (0..order)
+            .map(|k| {
+                let angle = std::f64::consts::PI * (2.0 * k as f64 + 1.0) / order as f64;
+                Complex::from_polar(0.9, angle)
+            })
+            .collect();
+        let num: Vec<f64> = (0..=order)
+            .map(|k| ((k * 37 % 17) as f64 - 8.0) / 8.0)
+            .collect();
+        DiscreteTf::new(num, poly::from_roots(&poles), 1.0)
+            .unwrap()
+            .to_ss()
+            .unwrap()
+    }
+
+    /// The lifted path is taken for a benign order-60 system and equals the recursion.
+    #[test]
+    fn lifted_path_is_used_and_exact_for_a_benign_system() {
+        let sys = comb(60);
+        let lifted = BlockedSiso::new(&sys).expect("growth guard accepts the comb system");
+        assert_eq!(lifted.len, max_block_len(60));
+        let u: Vec<f64> = (0..10_000)
+            .map(|k| ((k * 7919 % 1000) as f64 / 500.0) - 1.0)
+            .collect();
+        let mut y_lifted = vec![0.0; u.len()];
+        let mut x = vec![0.0; 60];
+        lifted.run(&sys, &u, &mut y_lifted, &mut x);
+        let mut y_plain = vec![0.0; u.len()];
+        let mut x_plain = vec![0.0; 60];
+        sys.recursion_siso(&u, &mut y_plain, &mut x_plain);
+        let scale = y_plain.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let diff = y_lifted
+            .iter()
+            .zip(&y_plain)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(diff <= 1e-12 * scale, "diff {diff:e} scale {scale}");
+        let state_diff = x
+            .iter()
+            .zip(&x_plain)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(
+            state_diff <= 1e-12 * scale,
+            "final state differs by {state_diff:e}"
+        );
     }
 }

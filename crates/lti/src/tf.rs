@@ -184,7 +184,7 @@ fn controllable_canonical(
 /// `num` and `den` are in ascending powers of z⁻¹ (`num[0] + num[1] z⁻¹ + …`), as in
 /// MATLAB's `filt` and scipy's `lfilter`; `delay` d is a whole number of samples.
 /// The denominator is stored monic (`den[0] = 1`). The difference equation is
-/// y(k) = Σᵢ num[i]·u(k − d − i) − Σ_{j≥1} den[j]·y(k − j).
+/// `y(k) = Σᵢ num[i]·u(k − d − i) − Σ_{j≥1} den[j]·y(k − j)`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DiscreteTf {
     num: Vec<f64>,
@@ -226,7 +226,7 @@ impl DiscreteTf {
         Ok(Self::gain(1.0, sample_time)?.with_delay(delay))
     }
 
-    /// Numerator, ascending powers of z⁻¹ (after normalisation by the original den[0]).
+    /// Numerator, ascending powers of z⁻¹ (after normalisation by the original `den[0]`).
     pub fn num(&self) -> &[f64] {
         &self.num
     }

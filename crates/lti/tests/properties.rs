@@ -1,0 +1,248 @@
+//! Identities on random stable systems (proptest, fixed seed through the default config).
+
+use nomsens_lti::{Complex, ContinuousTf, DiscreteTf, poly};
+use proptest::prelude::*;
+
+/// Random stable discrete denominators: real poles and complex pairs of modulus < 0.95.
+fn stable_den(max_order: usize) -> impl Strategy<Value = Vec<f64>> {
+    prop::collection::vec(
+        (0.05f64..0.95, 0.0f64..std::f64::consts::PI, any::<bool>()),
+        1..=max_order,
+    )
+    .prop_map(|specs| {
+        let mut roots = Vec::new();
+        for (radius, angle, pair) in specs {
+            if pair {
+                roots.push(Complex::from_polar(radius, angle));
+                roots.push(Complex::from_polar(radius, -angle));
+            } else {
+                roots.push(Complex::new(radius * angle.cos(), 0.0));
+            }
+        }
+        poly::from_roots(&roots)
+    })
+}
+
+fn discrete_system(max_order: usize) -> impl Strategy<Value = DiscreteTf> {
+    (
+        stable_den(max_order),
+        prop::collection::vec(-2.0f64..2.0, 1..6),
+        0usize..4,
+    )
+        .prop_map(|(den, num, delay)| DiscreteTf::new(num, den, 1.0).unwrap().with_delay(delay))
+}
+
+fn signal(len: std::ops::Range<usize>) -> impl Strategy<Value = Vec<f64>> {
+    prop::collection::vec(-1.0f64..1.0, len)
+}
+
+fn max_abs(v: &[f64]) -> f64 {
+    v.iter().fold(0.0f64, |m, x| m.max(x.abs()))
+}
+
+fn max_diff(a: &[f64], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
+}
+
+/// One step of direct form II transposed, for the sample-by-sample loop below.
+struct Df2t {
+    b: Vec<f64>,
+    a: Vec<f64>,
+    z: Vec<f64>,
+}
+
+impl Df2t {
+    fn new(sys: &DiscreteTf) -> Self {
+        let n = sys.order();
+        let mut b = sys.delayed_num();
+        b.resize(n + 1, 0.0);
+        let mut a = sys.den().to_vec();
+        a.resize(n + 1, 0.0);
+        Self {
+            b,
+            a,
+            z: vec![0.0; n],
+        }
+    }
+    /// The output at this sample before the input is known (valid when b[0] = 0).
+    fn peek(&self) -> f64 {
+        self.z.first().copied().unwrap_or(0.0)
+    }
+    fn step(&mut self, u: f64) -> f64 {
+        let n = self.z.len();
+        let y = self.b[0] * u + self.peek();
+        for i in 0..n {
+            let next = if i + 1 < n { self.z[i + 1] } else { 0.0 };
+            self.z[i] = next + self.b[i + 1] * u - self.a[i + 1] * y;
+        }
+        y
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 128, ..ProptestConfig::default() })]
+
+    /// Direct form II transposed and the state-space realisation give the same response,
+    /// over short signals (plain recursion) and long ones (blocked update above 8 states).
+    #[test]
+    fn transfer_function_and_state_space_simulation_agree(
+        sys in discrete_system(7),
+        u in signal(1..1500),
+    ) {
+        let y_tf = sys.filter(&u);
+        let ss = sys.to_ss().unwrap();
+        let y_ss = ss.simulate(&u, &vec![0.0; ss.n_states()]).unwrap();
+        let scale = max_abs(&y_tf).max(1.0);
+        // Companion forms of order up to 14 amplify rounding: 1e-10 of the output scale.
+        prop_assert!(max_diff(&y_tf, &y_ss) <= 1e-10 * scale, "diff {}", max_diff(&y_tf, &y_ss));
+    }
+
+    /// The step response of a stable system settles to its DC gain.
+    #[test]
+    fn step_response_settles_to_dc_gain(
+        poles in prop::collection::vec(0.05f64..2.0, 1..5),
+        zero in -3.0f64..3.0,
+        gain in -5.0f64..5.0,
+        ts in 0.1f64..2.0,
+    ) {
+        let den = poly::from_roots(&poles.iter().map(|p| Complex::new(-p, 0.0)).collect::<Vec<_>>());
+        let g = ContinuousTf::new(vec![gain * zero, gain], den).unwrap();
+        let gd = g.zoh(ts).unwrap();
+        // Slowest pole 0.05 s⁻¹: e^(−0.05·ts·n) < 1e-13 needs n·ts ≥ 600 s.
+        let n = (700.0 / ts) as usize;
+        let step = gd.step(n);
+        let dc = g.dc_gain();
+        prop_assert!((step[n - 1] - dc).abs() <= 1e-9 * dc.abs().max(1.0),
+            "{} vs {}", step[n - 1], dc);
+        prop_assert!((gd.dc_gain() - dc).abs() <= 1e-9 * dc.abs().max(1.0));
+    }
+
+    /// ZOH of K/(Ts + 1) is K(1 − a) z⁻¹/(1 − a z⁻¹) with a = e^(−ts/T).
+    #[test]
+    fn zoh_of_first_order_equals_closed_form(
+        k in -10.0f64..10.0,
+        tau in 0.01f64..100.0,
+        ts in 0.01f64..20.0,
+    ) {
+        let gd = ContinuousTf::new(vec![k], vec![tau, 1.0]).unwrap().zoh(ts).unwrap();
+        let a = (-ts / tau).exp();
+        prop_assert_eq!(gd.delay(), 1);
+        prop_assert!((gd.den()[1] + a).abs() <= 4.0 * f64::EPSILON);
+        prop_assert!((gd.num()[0] - k * (1.0 - a)).abs() <= 1e-14 * k.abs().max(1e-300) + 8.0 * f64::EPSILON * k.abs());
+    }
+
+    /// Negative feedback G/(1 + G·H) equals simulating the loop sample by sample, for the
+    /// transfer-function and the state-space interconnection.
+    #[test]
+    fn feedback_equals_loop_simulated_sample_by_sample(
+        g in discrete_system(3),
+        h in discrete_system(2),
+        r in signal(1..300),
+        gain in 0.05f64..0.5,
+    ) {
+        // A strictly proper forward path (delay ≥ 1) keeps the loop causal.
+        let g = DiscreteTf::new(g.num().iter().map(|c| c * gain).collect(), g.den().to_vec(), 1.0)
+            .unwrap()
+            .with_delay(g.delay() + 1);
+        let closed = g.feedback(&h).unwrap();
+        let (mut fg, mut fh) = (Df2t::new(&g), Df2t::new(&h));
+        let mut y_loop = Vec::with_capacity(r.len());
+        for &rk in &r {
+            let y = fg.peek();
+            let e = rk - fh.step(y);
+            fg.step(e);
+            y_loop.push(y);
+        }
+        let scale = max_abs(&y_loop).max(1.0);
+        let y_tf = closed.filter(&r);
+        prop_assume!(y_tf.iter().all(|v| v.abs() < 1e6));
+        prop_assert!(max_diff(&y_tf, &y_loop) <= 1e-9 * scale);
+        let ss = g.to_ss().unwrap().feedback(&h.to_ss().unwrap()).unwrap();
+        let y_ss = ss.simulate(&r, &vec![0.0; ss.n_states()]).unwrap();
+        prop_assert!(max_diff(&y_ss, &y_loop) <= 1e-9 * scale);
+    }
+
+    /// Series and parallel connections, and 1 − T, against combining simulated signals.
+    #[test]
+    fn series_parallel_and_complement_match_signals(
+        g in discrete_system(3),
+        h in discrete_system(3),
+        u in signal(1..300),
+    ) {
+        let yg = g.filter(&u);
+        let series = g.series(&h).unwrap().filter(&u);
+        let expect = h.filter(&yg);
+        let scale = max_abs(&expect).max(1.0);
+        prop_assert!(max_diff(&series, &expect) <= 1e-9 * scale);
+        let parallel = g.parallel(&h).unwrap().filter(&u);
+        let expect: Vec<f64> = yg.iter().zip(h.filter(&u)).map(|(a, b)| a + b).collect();
+        prop_assert!(max_diff(&parallel, &expect) <= 1e-9 * max_abs(&expect).max(1.0));
+        let complement = g.one_minus().filter(&u);
+        let expect: Vec<f64> = u.iter().zip(&yg).map(|(a, b)| a - b).collect();
+        prop_assert!(max_diff(&complement, &expect) <= 1e-9 * max_abs(&expect).max(1.0));
+        let gs = g.to_ss().unwrap();
+        let hs = h.to_ss().unwrap();
+        let ss_series = gs.series(&hs).unwrap().simulate(&u, &vec![0.0; gs.n_states() + hs.n_states()]).unwrap();
+        prop_assert!(max_diff(&ss_series, &series) <= 1e-9 * max_abs(&series).max(1.0));
+        let ss_par = gs.parallel(&hs).unwrap().simulate(&u, &vec![0.0; gs.n_states() + hs.n_states()]).unwrap();
+        prop_assert!(max_diff(&ss_par, &parallel) <= 1e-9 * max_abs(&parallel).max(1.0));
+        let ss_comp = gs.one_minus().unwrap().simulate(&u, &vec![0.0; gs.n_states()]).unwrap();
+        prop_assert!(max_diff(&ss_comp, &complement) <= 1e-9 * max_abs(&complement).max(1.0));
+    }
+
+    /// The state-space → transfer-function conversion inverts the canonical realisation.
+    #[test]
+    fn ss_to_tf_round_trip(sys in discrete_system(6), u in signal(1..200)) {
+        let back = sys.to_ss().unwrap().to_tf().unwrap();
+        let (a, b) = (sys.filter(&u), back.filter(&u));
+        prop_assert!(max_diff(&a, &b) <= 1e-9 * max_abs(&a).max(1.0));
+    }
+}
+
+/// The blocked state update equals the plain recursion on a high-order system whose
+/// realisation is not a companion form (a cascade of second-order sections).
+#[test]
+fn blocked_update_matches_recursion_at_order_sixty() {
+    let mut sys: Option<nomsens_lti::DiscreteSs> = None;
+    for k in 0..30 {
+        let angle = 0.1 + 0.1 * k as f64;
+        let radius = 0.5 + 0.015 * k as f64;
+        let den = poly::from_roots(&[
+            Complex::from_polar(radius, angle),
+            Complex::from_polar(radius, -angle),
+        ]);
+        // Unit DC gain per section keeps the cascade's output of order one.
+        let dc: f64 = den.iter().sum();
+        let section = DiscreteTf::new(vec![0.0, dc], den, 1.0)
+            .unwrap()
+            .to_ss()
+            .unwrap();
+        sys = Some(match sys {
+            None => section,
+            Some(s) => s.series(&section).unwrap(),
+        });
+    }
+    let sys = sys.unwrap();
+    assert_eq!(sys.n_states(), 60);
+    let u: Vec<f64> = (0..20_000)
+        .map(|k| ((k * 7919 % 1000) as f64 / 500.0) - 1.0)
+        .collect();
+    let blocked = sys.simulate(&u, &vec![0.0; 60]).unwrap();
+    // Feed the same signal in pieces shorter than a block: each runs the plain recursion,
+    // carrying the state across calls.
+    let mut state = vec![0.0; 60];
+    let mut plain = vec![0.0; u.len()];
+    for (uc, yc) in u.chunks(50).zip(plain.chunks_mut(50)) {
+        sys.simulate_into(uc, yc, &mut state).unwrap();
+    }
+    let scale = max_abs(&plain);
+    assert!(
+        scale > 0.1,
+        "the test signal must pass the cascade (scale {scale})"
+    );
+    let diff = max_diff(&blocked, &plain);
+    assert!(diff <= 1e-12 * scale, "diff {diff:e}, scale {scale}");
+}
