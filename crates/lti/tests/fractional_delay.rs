@@ -156,3 +156,32 @@ fn dead_time_that_is_a_whole_number_of_samples_adds_only_delay() {
     assert_eq!(delayed.num(), plain.num());
     assert_eq!(delayed.den(), plain.den());
 }
+
+/// A biproper system with fractional dead time: (2s + 1)/(0.5s + 1) = 4 − 3/(0.5s + 1).
+/// The feedthrough part sees u(k·ts − τ), which with τ′ > 0 is u(k − d − 1); the
+/// first-order part follows the modified z-transform above.
+#[test]
+fn biproper_fractional_delay_equals_feedthrough_plus_first_order() {
+    let (ts, dead) = (0.1, 0.27);
+    let g = ContinuousTf::new(vec![2.0, 1.0], vec![0.5, 1.0])
+        .unwrap()
+        .with_dead_time(dead)
+        .unwrap();
+    let gd = g.zoh(ts).unwrap();
+    let (whole, _) = split_dead_time(dead, ts);
+    let (lag_num, lag_den) = first_order_closed_form(-3.0, 0.5, dead, ts);
+    // 4 z^(−d−1)·(1 − a z⁻¹) + lag_num, all over (1 − a z⁻¹).
+    let a = -lag_den[1];
+    let mut num = vec![0.0; whole + 3];
+    num[whole + 1] += 4.0;
+    num[whole + 2] -= 4.0 * a;
+    for (n, l) in num.iter_mut().zip(&lag_num) {
+        *n += l;
+    }
+    let mut ours = gd.delayed_num();
+    ours.resize(num.len(), 0.0);
+    for (x, y) in ours.iter().zip(&num) {
+        assert!((x - y).abs() <= 1e-14, "{ours:?} vs {num:?}");
+    }
+    assert!((gd.den()[1] + a).abs() <= 4.0 * f64::EPSILON);
+}
