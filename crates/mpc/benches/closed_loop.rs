@@ -1,0 +1,166 @@
+//! Control steps per second: the unconstrained closed form, the constrained QP, and a whole
+//! closed-loop simulation of the paper's size.
+
+use std::hint::black_box;
+
+use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
+use nomsens_lti::{ContinuousTf, DiscreteTf};
+use nomsens_mpc::{
+    Bounds, Constraints, Dmc, DmcConfig, Estimator, ExternalSignals, ModelHorizon,
+    WeightConvention, simulate_closed_loop,
+};
+
+const N_STEPS: usize = 1000;
+
+fn model(gain: f64, time_constant: f64) -> DiscreteTf {
+    ContinuousTf::new(vec![gain], vec![time_constant, 1.0])
+        .unwrap()
+        .zoh(15.0)
+        .unwrap()
+}
+
+fn config(model_horizon: usize, constraints: Option<Constraints>) -> DmcConfig {
+    DmcConfig {
+        prediction_horizon: 32,
+        control_horizon: 8,
+        model_horizon: ModelHorizon::Fixed(model_horizon),
+        settling_tolerance: 1e-6,
+        cv_weight: 550.0,
+        move_suppression: 100.0,
+        weight_convention: WeightConvention::Linear,
+        estimator: Estimator::Bias,
+        preview: false,
+        constraints,
+    }
+}
+
+/// A square-wave set-point between 0 and 2, switching every 50 samples: large enough steps
+/// that the bounds below are active on most transients.
+fn square_wave(n: usize) -> Vec<f64> {
+    (0..n)
+        .map(|k| if (k / 50) % 2 == 0 { 2.0 } else { 0.0 })
+        .collect()
+}
+
+/// Runs `n` control steps against the first-order plant 4/(80 s + 1) stepped inline
+/// (y(k+1) = a y(k) + b u(k)), so that the time is the controller's.
+fn run_steps(
+    dmc: &Dmc,
+    state: &mut nomsens_mpc::DmcState,
+    setpoint: &[f64],
+    always_solve: bool,
+) -> f64 {
+    let a = (-15.0f64 / 80.0).exp();
+    let b = 4.0 * (1.0 - a);
+    let mut y = 0.0;
+    for r in setpoint.chunks(1) {
+        let u = if always_solve {
+            dmc.step_solving_qp(state, y, r).unwrap()
+        } else {
+            dmc.step(state, y, r).unwrap()
+        };
+        y = a * y + b * u;
+    }
+    y
+}
+
+fn unconstrained_step(c: &mut Criterion) {
+    let mut group = c.benchmark_group("unconstrained_step");
+    group.throughput(Throughput::Elements(N_STEPS as u64));
+    let setpoint = square_wave(N_STEPS);
+    for model_horizon in [60, 100] {
+        let dmc = Dmc::new(config(model_horizon, None), &model(3.04, 63.1)).unwrap();
+        let mut state = dmc.new_state().unwrap();
+        group.bench_with_input(
+            BenchmarkId::from_parameter(model_horizon),
+            &setpoint,
+            |bench, setpoint| {
+                bench.iter(|| black_box(run_steps(&dmc, &mut state, setpoint, false)))
+            },
+        );
+    }
+    group.finish();
+}
+
+/// Input box and rate bound, both binding on every set-point transient of the square wave.
+fn active_constraints() -> Constraints {
+    Constraints {
+        input: Bounds::new(-0.2, 0.6),
+        rate: Bounds::symmetric(0.1),
+        output: Bounds::UNBOUNDED,
+        output_slack_weight: 1.0,
+    }
+}
+
+/// The constrained controller as it runs: a QP on the steps where the unconstrained plan
+/// violates a bound (about a quarter of the steps of this wave), the plan itself elsewhere.
+fn constrained_step(c: &mut Criterion) {
+    let mut group = c.benchmark_group("constrained_step");
+    let n_steps = 200;
+    group.throughput(Throughput::Elements(n_steps as u64));
+    let setpoint = square_wave(n_steps);
+    for model_horizon in [60, 100] {
+        let config = config(model_horizon, Some(active_constraints()));
+        let dmc = Dmc::new(config, &model(3.04, 63.1)).unwrap();
+        let mut state = dmc.new_state().unwrap();
+        group.bench_with_input(
+            BenchmarkId::from_parameter(model_horizon),
+            &setpoint,
+            |bench, setpoint| {
+                bench.iter(|| black_box(run_steps(&dmc, &mut state, setpoint, false)))
+            },
+        );
+    }
+    group.finish();
+}
+
+/// One clarabel solve per step (8 moves, box and rate bounds, updated in place), whether
+/// or not a bound binds: the cost of the QP itself.
+fn constrained_qp_solve(c: &mut Criterion) {
+    let mut group = c.benchmark_group("constrained_qp_solve");
+    let n_steps = 200;
+    group.throughput(Throughput::Elements(n_steps as u64));
+    let setpoint = square_wave(n_steps);
+    for model_horizon in [60, 100] {
+        let config = config(model_horizon, Some(active_constraints()));
+        let dmc = Dmc::new(config, &model(3.04, 63.1)).unwrap();
+        let mut state = dmc.new_state().unwrap();
+        group.bench_with_input(
+            BenchmarkId::from_parameter(model_horizon),
+            &setpoint,
+            |bench, setpoint| bench.iter(|| black_box(run_steps(&dmc, &mut state, setpoint, true))),
+        );
+    }
+    group.finish();
+}
+
+fn closed_loop_simulation(c: &mut Criterion) {
+    let mut group = c.benchmark_group("simulate_closed_loop");
+    group.throughput(Throughput::Elements(N_STEPS as u64));
+    let setpoint = square_wave(N_STEPS);
+    let plant = model(4.0, 80.0);
+    for model_horizon in [59, 100] {
+        group.bench_with_input(
+            BenchmarkId::from_parameter(model_horizon),
+            &setpoint,
+            |bench, setpoint| {
+                bench.iter(|| {
+                    // Building the controller is part of the cost a calibration search pays.
+                    let dmc = Dmc::new(config(model_horizon, None), &model(3.04, 63.1)).unwrap();
+                    let signals = ExternalSignals::setpoint_only(setpoint);
+                    black_box(simulate_closed_loop(&dmc, &plant, &signals).unwrap())
+                })
+            },
+        );
+    }
+    group.finish();
+}
+
+criterion_group!(
+    benches,
+    unconstrained_step,
+    constrained_step,
+    constrained_qp_solve,
+    closed_loop_simulation
+);
+criterion_main!(benches);

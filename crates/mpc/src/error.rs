@@ -1,0 +1,198 @@
+//! The crate's one error type.
+
+pub use clarabel::solver::SolverStatus;
+
+/// Everything that can go wrong when configuring, running or analysing a DMC.
+///
+/// Each variant names the offending field, sample or solver status so that a message can
+/// be acted on.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// An error from the LTI layer (building, converting or simulating a system).
+    #[error(transparent)]
+    Lti(#[from] nomsens_lti::Error),
+    /// A horizon is zero.
+    #[error("{field} is zero: horizons must be at least one sample")]
+    ZeroHorizon {
+        /// `"prediction_horizon"`, `"control_horizon"` or `"model_horizon"`.
+        field: &'static str,
+    },
+    /// The control horizon M exceeds the prediction horizon P.
+    #[error(
+        "control_horizon M = {control_horizon} exceeds prediction_horizon P = {prediction_horizon}: \
+         moves beyond P have no effect on the cost"
+    )]
+    ControlHorizonExceedsPrediction {
+        /// M.
+        control_horizon: usize,
+        /// P.
+        prediction_horizon: usize,
+    },
+    /// A weight is zero, negative or not finite.
+    #[error("{field} must be positive and finite, got {value}")]
+    InvalidWeight {
+        /// `"cv_weight"`, `"move_suppression"` or `"constraints.output_slack_weight"`.
+        field: &'static str,
+        /// The value given.
+        value: f64,
+    },
+    /// The filtered-bias gain is outside (0, 1].
+    #[error("estimator gain must lie in (0, 1], got {value}")]
+    InvalidEstimatorGain {
+        /// The value given.
+        value: f64,
+    },
+    /// The settling tolerance is not a positive number below one.
+    #[error("settling_tolerance must lie in (0, 1), got {value}")]
+    InvalidSettlingTolerance {
+        /// The value given.
+        value: f64,
+    },
+    /// The controller's model is not stable, so its step response never settles.
+    #[error(
+        "the model is unstable (spectral radius {spectral_radius}): DMC needs a stable model \
+         whose step response settles"
+    )]
+    UnstableModel {
+        /// The largest pole modulus of the model.
+        spectral_radius: f64,
+    },
+    /// The controller's model has direct feedthrough, which the timing convention forbids.
+    #[error(
+        "the model has direct feedthrough: y(k) must not depend on u(k) (measure, then compute, \
+         then hold)"
+    )]
+    ModelNotStrictlyProper,
+    /// The model's step response is zero over the whole prediction horizon (dead time ≥ P).
+    #[error(
+        "prediction_horizon P = {prediction_horizon} does not reach past the model's dead time: \
+         no move affects the predicted outputs"
+    )]
+    DeadTimeCoversHorizon {
+        /// P.
+        prediction_horizon: usize,
+    },
+    /// The given model horizon N ends before the step response has settled.
+    #[error(
+        "model_horizon N = {model_horizon} is too short: the step response settles to within \
+         {tolerance} (relative) only from sample {required} on"
+    )]
+    ModelHorizonTooShort {
+        /// The N given.
+        model_horizon: usize,
+        /// The smallest N that settles.
+        required: usize,
+        /// The relative settling tolerance.
+        tolerance: f64,
+    },
+    /// The model settles so slowly that the model horizon would exceed the limit.
+    #[error(
+        "the model needs a model horizon above {limit} samples to settle to within {tolerance}"
+    )]
+    ModelTooSlow {
+        /// [`crate::MAX_MODEL_HORIZON`].
+        limit: usize,
+        /// The relative settling tolerance.
+        tolerance: f64,
+    },
+    /// A bound pair is NaN or has min > max.
+    #[error("constraints.{field}: min = {min} and max = {max} are not a valid interval")]
+    InvalidBounds {
+        /// `"input"`, `"rate"` or `"output"`.
+        field: &'static str,
+        /// The lower bound.
+        min: f64,
+        /// The upper bound.
+        max: f64,
+    },
+    /// A noise standard deviation is negative or not finite.
+    #[error("standard_deviation must be non-negative and finite, got {value}")]
+    InvalidStandardDeviation {
+        /// The value given.
+        value: f64,
+    },
+    /// A signal sample is NaN or infinite.
+    #[error("{field}[{sample_idx}] is not finite ({value})")]
+    NonFiniteSample {
+        /// The signal, for example `"setpoint"` or `"measured_output"`.
+        field: &'static str,
+        /// The sample index.
+        sample_idx: usize,
+        /// The value found.
+        value: f64,
+    },
+    /// Two signals that must be equally long are not, or one that must be non-empty is empty.
+    #[error("{field} has length {found}, expected {expected}")]
+    LengthMismatch {
+        /// The signal, for example `"output_disturbance"`.
+        field: &'static str,
+        /// The length required.
+        expected: usize,
+        /// The length given.
+        found: usize,
+    },
+    /// Plant and model run on different clocks.
+    #[error("the plant's sample time {plant} s differs from the model's {model} s")]
+    SampleTimeMismatch {
+        /// The model's sample time.
+        model: f64,
+        /// The plant's sample time.
+        plant: f64,
+    },
+    /// The plant has direct feedthrough (or is not SISO), so the loop would be algebraic.
+    #[error("the plant must be SISO and strictly proper (D = 0): {reason}")]
+    InvalidPlant {
+        /// What is wrong.
+        reason: &'static str,
+    },
+    /// The unconstrained closed loop is unstable: simulating it would only produce growth.
+    #[error("the closed loop is unstable: spectral radius {spectral_radius} ≥ 1")]
+    UnstableLoop {
+        /// The largest closed-loop pole modulus.
+        spectral_radius: f64,
+    },
+    /// A constrained closed-loop simulation grew without bound.
+    #[error(
+        "the closed loop diverged at sample {sample_idx} (|y| or |u| = {magnitude}); the \
+         unconstrained law's closed-loop spectral radius is {unconstrained_spectral_radius}"
+    )]
+    Diverged {
+        /// The first sample where the divergence test fired.
+        sample_idx: usize,
+        /// The offending magnitude.
+        magnitude: f64,
+        /// The spectral radius of the loop under the unconstrained law (its linearisation
+        /// when no constraint is active).
+        unconstrained_spectral_radius: f64,
+    },
+    /// Clarabel could not be set up with the QP data.
+    #[error("QP setup failed: {message}")]
+    QpSetup {
+        /// Clarabel's message.
+        message: String,
+    },
+    /// The per-step QP was infeasible or the solver failed.
+    #[error("QP at control step {step_idx} returned {status:?}")]
+    QpFailed {
+        /// The control step (sample) index.
+        step_idx: usize,
+        /// Clarabel's status.
+        status: SolverStatus,
+    },
+}
+
+/// Result with this crate's [`Error`].
+pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+/// Checks that every sample is finite, naming the signal and the first bad sample.
+pub(crate) fn check_finite_signal(field: &'static str, values: &[f64]) -> Result<()> {
+    match values.iter().position(|v| !v.is_finite()) {
+        Some(sample_idx) => Err(Error::NonFiniteSample {
+            field,
+            sample_idx,
+            value: values[sample_idx],
+        }),
+        None => Ok(()),
+    }
+}

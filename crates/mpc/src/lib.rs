@@ -1,0 +1,90 @@
+//! Dynamic matrix control (DMC): the paper's controller, a constrained QP extension,
+//! closed-loop simulation, and the controller's linear realisation.
+//!
+//! # Main types and how they interact
+//! - [`DmcConfig`] is plain data: horizons P, M and N (or a settling tolerance that derives
+//!   N), CV weight and move suppression with their [`WeightConvention`], the disturbance
+//!   [`Estimator`], set-point preview, optional [`Constraints`].
+//! - [`Dmc::new`] validates it against the controller's model (a stable, strictly proper
+//!   [`nomsens_lti::DiscreteTf`], dead time included), takes the step coefficients from the
+//!   model and computes the unconstrained gain once. [`Dmc::new_state`] makes the mutable
+//!   [`DmcState`]; [`Dmc::step`] takes y(k) and the set-point and returns u(k). The
+//!   unconstrained step is a closed form that allocates nothing; a constrained one solves a
+//!   QP with clarabel, set up once per state and updated in place (module `qp`).
+//! - [`simulate_closed_loop`] runs a plant ([`Plant`]: a `DiscreteTf` or `DiscreteSs` that
+//!   may differ from the model) under the controller with [`ExternalSignals`] (set-point,
+//!   optional output disturbance and measurement noise, see [`gaussian_noise`]) and returns
+//!   a [`ClosedLoopRecord`] of r, u, measured y, ŷ = G0·u and Δu.
+//! - [`Dmc::linear_realisation`] is the unconstrained law as a `DiscreteSs` from (r, y) to u;
+//!   [`LinearLoop`] closes it around a plant and gives T (r → y), the output sensitivity S
+//!   (additive output disturbance → y) and the closed-loop poles. [`Dmc::nominal_loop`]
+//!   closes it around the controller's own model: T0 and S0 of the paper (eq. 2) and of
+//!   METHOD.md §2, as state-space systems ready for filtering long signals.
+//!
+//! # Timing
+//! At sample k the output y(k) is measured, then u(k) is computed and held over [k, k+1)
+//! (METHOD.md §1). Models and plants are strictly proper, so y(k) depends on u(k−1) and earlier.
+//!
+//! # One or two degrees of freedom
+//! With the plain output bias and no preview, u depends on r − y only, and S0 = 1 − T0
+//! (the paper's eq. 4). Preview or the filtered bias make the law two-degree-of-freedom;
+//! then S0 ≠ 1 − T0 and only S0 gives y − y0 = S0·(y − ŷ).
+//!
+//! # Example
+//! The paper's fast tuning (Table 2, linear convention) on its model 3.04/(63.1 s + 1):
+//! ```
+//! use nomsens_lti::ContinuousTf;
+//! use nomsens_mpc::{
+//!     Dmc, DmcConfig, Estimator, ExternalSignals, ModelHorizon, WeightConvention,
+//!     simulate_closed_loop,
+//! };
+//!
+//! let model = ContinuousTf::new(vec![3.04], vec![63.1, 1.0])?.zoh(15.0)?;
+//! let config = DmcConfig {
+//!     prediction_horizon: 32,
+//!     control_horizon: 8,
+//!     model_horizon: ModelHorizon::Settled,
+//!     settling_tolerance: 1e-6,
+//!     cv_weight: 550.0,
+//!     move_suppression: 100.0,
+//!     weight_convention: WeightConvention::Linear,
+//!     estimator: Estimator::Bias,
+//!     preview: false,
+//!     constraints: None,
+//! };
+//! let dmc = Dmc::new(config, &model)?;
+//! let setpoint = vec![1.0; 200];
+//! let run = simulate_closed_loop(&dmc, &model, &ExternalSignals::setpoint_only(&setpoint))?;
+//! // The bias gives integral action: no offset once the step has settled.
+//! assert!((run.output[199] - 1.0).abs() < 1e-9);
+//! // The nominal loop as state-space systems: T0 (r → y), S0 (output disturbance → y).
+//! let nominal = dmc.nominal_loop()?;
+//! assert!(nominal.spectral_radius()? < 1.0);
+//! let s0 = nominal.output_sensitivity();
+//! let step = s0.step(400)?;
+//! // S0 starts at one (the disturbance shows at once) and ends at zero (integral action).
+//! assert!((step[0] - 1.0).abs() < 1e-12 && step[399].abs() < 1e-9);
+//! # Ok::<(), nomsens_mpc::Error>(())
+//! ```
+#![deny(missing_docs)]
+
+mod closed_loop;
+mod config;
+mod dmc;
+mod error;
+mod linear;
+mod noise;
+mod plant;
+mod qp;
+
+pub use closed_loop::{
+    ClosedLoopRecord, DIVERGENCE_FACTOR, ExternalSignals, QP_BREAKDOWN_FACTOR, simulate_closed_loop,
+};
+pub use config::{
+    Bounds, Constraints, DmcConfig, Estimator, ModelHorizon, WeightConvention, kalman_bias_gain,
+};
+pub use dmc::{Dmc, DmcState, MAX_MODEL_HORIZON};
+pub use error::{Error, Result, SolverStatus};
+pub use linear::LinearLoop;
+pub use noise::gaussian_noise;
+pub use plant::Plant;

@@ -1,0 +1,77 @@
+//! Shared fixtures: the paper's models (Table 1) and tunings (Table 2).
+#![allow(dead_code)]
+
+use nomsens_lti::{ContinuousTf, DiscreteTf};
+use nomsens_mpc::{DmcConfig, Estimator, ModelHorizon, WeightConvention};
+
+/// Table 2: sample time in seconds.
+pub const SAMPLE_TIME: f64 = 15.0;
+/// Table 2: fast tuning's move suppression.
+pub const FAST_MOVE_SUPPRESSION: f64 = 100.0;
+/// Table 2: slow tuning's move suppression.
+pub const SLOW_MOVE_SUPPRESSION: f64 = 50_000.0;
+
+/// Table 1, model 1: 3.04/(63.1 s + 1), the controller's model in every scenario.
+pub fn model1() -> DiscreteTf {
+    ContinuousTf::new(vec![3.04], vec![63.1, 1.0])
+        .unwrap()
+        .zoh(SAMPLE_TIME)
+        .unwrap()
+}
+
+/// Table 1, model 2: 3.04/(960 s² + 33 s + 1).
+pub fn model2() -> DiscreteTf {
+    ContinuousTf::new(vec![3.04], vec![960.0, 33.0, 1.0])
+        .unwrap()
+        .zoh(SAMPLE_TIME)
+        .unwrap()
+}
+
+/// Table 1, model 3: 4/(80 s + 1).
+pub fn model3() -> DiscreteTf {
+    ContinuousTf::new(vec![4.0], vec![80.0, 1.0])
+        .unwrap()
+        .zoh(SAMPLE_TIME)
+        .unwrap()
+}
+
+/// Table 2 with the given move suppression, plain bias, no preview, no constraints.
+pub fn paper_config(move_suppression: f64, weight_convention: WeightConvention) -> DmcConfig {
+    DmcConfig {
+        prediction_horizon: 32,
+        control_horizon: 8,
+        model_horizon: ModelHorizon::Settled,
+        settling_tolerance: 1e-9,
+        cv_weight: 550.0,
+        move_suppression,
+        weight_convention,
+        estimator: Estimator::Bias,
+        preview: false,
+        constraints: None,
+    }
+}
+
+/// A set-point sequence of steps that each settle: zero for the first 40 samples (longer
+/// than P, so a previewing realisation from zero state sees the same past), then a step
+/// every `period` samples.
+pub fn setpoint_steps(n_samples: usize, period: usize) -> Vec<f64> {
+    let levels = [1.0, -0.5, 2.0, 0.0, 1.5, -1.0, 0.5];
+    (0..n_samples)
+        .map(|k| {
+            if k < 40 {
+                0.0
+            } else {
+                levels[(k - 40) / period % levels.len()]
+            }
+        })
+        .collect()
+}
+
+/// The largest absolute difference between two equally long signals.
+pub fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
+    assert_eq!(a.len(), b.len());
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
+}

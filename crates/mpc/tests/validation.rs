@@ -1,0 +1,344 @@
+//! Configuration and input validation: every bad value is a typed error naming its field.
+
+mod common;
+
+use common::{FAST_MOVE_SUPPRESSION, model1, paper_config};
+use nomsens_lti::DiscreteTf;
+use nomsens_mpc::{
+    Bounds, Constraints, Dmc, DmcConfig, Error, Estimator, ExternalSignals, ModelHorizon,
+    WeightConvention, gaussian_noise, simulate_closed_loop,
+};
+
+fn base() -> DmcConfig {
+    paper_config(FAST_MOVE_SUPPRESSION, WeightConvention::Linear)
+}
+
+fn check(config: DmcConfig, model: &DiscreteTf, expected: Error) {
+    match Dmc::new(config, model) {
+        Err(e) => assert_eq!(e, expected, "message: {e}"),
+        Ok(_) => panic!("expected {expected:?}, got a controller"),
+    }
+}
+
+#[test]
+fn horizons_are_checked() {
+    let model = model1();
+    check(
+        DmcConfig {
+            prediction_horizon: 0,
+            ..base()
+        },
+        &model,
+        Error::ZeroHorizon {
+            field: "prediction_horizon",
+        },
+    );
+    check(
+        DmcConfig {
+            control_horizon: 0,
+            ..base()
+        },
+        &model,
+        Error::ZeroHorizon {
+            field: "control_horizon",
+        },
+    );
+    check(
+        DmcConfig {
+            model_horizon: ModelHorizon::Fixed(0),
+            ..base()
+        },
+        &model,
+        Error::ZeroHorizon {
+            field: "model_horizon",
+        },
+    );
+    check(
+        DmcConfig {
+            control_horizon: 33,
+            ..base()
+        },
+        &model,
+        Error::ControlHorizonExceedsPrediction {
+            control_horizon: 33,
+            prediction_horizon: 32,
+        },
+    );
+}
+
+#[test]
+fn weights_are_checked() {
+    let model = model1();
+    for value in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+        let e = Dmc::new(
+            DmcConfig {
+                cv_weight: value,
+                ..base()
+            },
+            &model,
+        )
+        .unwrap_err();
+        assert!(
+            matches!(
+                e,
+                Error::InvalidWeight {
+                    field: "cv_weight",
+                    ..
+                }
+            ),
+            "{e}"
+        );
+        let e = Dmc::new(
+            DmcConfig {
+                move_suppression: value,
+                ..base()
+            },
+            &model,
+        )
+        .unwrap_err();
+        assert!(
+            matches!(
+                e,
+                Error::InvalidWeight {
+                    field: "move_suppression",
+                    ..
+                }
+            ),
+            "{e}"
+        );
+        let e = Dmc::new(
+            DmcConfig {
+                settling_tolerance: value,
+                ..base()
+            },
+            &model,
+        )
+        .unwrap_err();
+        assert!(matches!(e, Error::InvalidSettlingTolerance { .. }), "{e}");
+    }
+    for gain in [0.0, 1.5, f64::NAN] {
+        let config = DmcConfig {
+            estimator: Estimator::FilteredBias { gain },
+            ..base()
+        };
+        let e = Dmc::new(config, &model).unwrap_err();
+        assert!(matches!(e, Error::InvalidEstimatorGain { .. }), "{e}");
+    }
+}
+
+#[test]
+fn models_are_checked() {
+    let unstable = DiscreteTf::new(vec![0.0, 1.0], vec![1.0, -1.1], 15.0).unwrap();
+    let e = Dmc::new(base(), &unstable).unwrap_err();
+    assert!(
+        matches!(e, Error::UnstableModel { spectral_radius } if (spectral_radius - 1.1).abs() < 1e-12),
+        "{e}"
+    );
+    let integrator = DiscreteTf::new(vec![0.0, 1.0], vec![1.0, -1.0], 15.0).unwrap();
+    assert!(matches!(
+        Dmc::new(base(), &integrator),
+        Err(Error::UnstableModel { .. })
+    ));
+    let feedthrough = DiscreteTf::new(vec![1.0, 0.5], vec![1.0, -0.5], 15.0).unwrap();
+    check(base(), &feedthrough, Error::ModelNotStrictlyProper);
+    let dead = model1().with_delay(40);
+    check(
+        base(),
+        &dead,
+        Error::DeadTimeCoversHorizon {
+            prediction_horizon: 32,
+        },
+    );
+    let slow = DiscreteTf::new(vec![0.0, 1e-7], vec![1.0, -(1.0 - 1e-7)], 15.0).unwrap();
+    let e = Dmc::new(base(), &slow).unwrap_err();
+    assert!(matches!(e, Error::ModelTooSlow { .. }), "{e}");
+}
+
+/// Model 1 settles to 1e-6 (relative) after ln(1e-6)/ln(e^(−15/63.1)) ≈ 58.1 samples, so a
+/// fixed N = 40 is too short and the error says from where on it settles.
+#[test]
+fn model_horizon_must_cover_settling() {
+    let config = DmcConfig {
+        model_horizon: ModelHorizon::Fixed(40),
+        settling_tolerance: 1e-6,
+        ..base()
+    };
+    match Dmc::new(config.clone(), &model1()) {
+        Err(Error::ModelHorizonTooShort {
+            model_horizon: 40,
+            required,
+            tolerance,
+        }) => {
+            assert_eq!(required, 59);
+            assert_eq!(tolerance, 1e-6);
+        }
+        other => panic!("expected ModelHorizonTooShort, got {other:?}"),
+    }
+    let settled = Dmc::new(
+        DmcConfig {
+            model_horizon: ModelHorizon::Settled,
+            ..config.clone()
+        },
+        &model1(),
+    );
+    assert_eq!(settled.unwrap().model_horizon(), 59);
+    let fixed = Dmc::new(
+        DmcConfig {
+            model_horizon: ModelHorizon::Fixed(59),
+            ..config
+        },
+        &model1(),
+    );
+    assert_eq!(fixed.unwrap().model_horizon(), 59);
+}
+
+#[test]
+fn constraints_are_checked() {
+    let good = Constraints {
+        input: Bounds::UNBOUNDED,
+        rate: Bounds::UNBOUNDED,
+        output: Bounds::UNBOUNDED,
+        output_slack_weight: 1.0,
+    };
+    let cases = [
+        (
+            Constraints {
+                input: Bounds::new(1.0, 0.0),
+                ..good
+            },
+            "input",
+        ),
+        (
+            Constraints {
+                rate: Bounds::new(f64::NAN, 1.0),
+                ..good
+            },
+            "rate",
+        ),
+        (
+            Constraints {
+                output: Bounds::new(f64::INFINITY, f64::INFINITY),
+                ..good
+            },
+            "output",
+        ),
+    ];
+    for (constraints, field) in cases {
+        let e = Dmc::new(
+            DmcConfig {
+                constraints: Some(constraints),
+                ..base()
+            },
+            &model1(),
+        )
+        .unwrap_err();
+        assert!(
+            matches!(e, Error::InvalidBounds { field: f, .. } if f == field),
+            "{e}"
+        );
+    }
+    let soft = Constraints {
+        output: Bounds::new(-1.0, 1.0),
+        output_slack_weight: 0.0,
+        ..good
+    };
+    let e = Dmc::new(
+        DmcConfig {
+            constraints: Some(soft),
+            ..base()
+        },
+        &model1(),
+    )
+    .unwrap_err();
+    assert!(
+        matches!(
+            e,
+            Error::InvalidWeight {
+                field: "constraints.output_slack_weight",
+                ..
+            }
+        ),
+        "{e}"
+    );
+}
+
+#[test]
+fn signals_are_checked() {
+    let dmc = Dmc::new(base(), &model1()).unwrap();
+    let model = model1();
+    let mut setpoint = vec![1.0; 50];
+    let short = vec![0.0; 49];
+    let signals = ExternalSignals {
+        output_disturbance: Some(&short),
+        ..ExternalSignals::setpoint_only(&setpoint)
+    };
+    assert_eq!(
+        simulate_closed_loop(&dmc, &model, &signals).unwrap_err(),
+        Error::LengthMismatch {
+            field: "output_disturbance",
+            expected: 50,
+            found: 49
+        }
+    );
+    let mut noise = vec![0.0; 50];
+    noise[7] = f64::NAN;
+    let signals = ExternalSignals {
+        measurement_noise: Some(&noise),
+        ..ExternalSignals::setpoint_only(&setpoint)
+    };
+    assert!(matches!(
+        simulate_closed_loop(&dmc, &model, &signals),
+        Err(Error::NonFiniteSample {
+            field: "measurement_noise",
+            sample_idx: 7,
+            ..
+        })
+    ));
+    setpoint[3] = f64::INFINITY;
+    assert!(matches!(
+        simulate_closed_loop(&dmc, &model, &ExternalSignals::setpoint_only(&setpoint)),
+        Err(Error::NonFiniteSample {
+            field: "setpoint",
+            sample_idx: 3,
+            ..
+        })
+    ));
+    let mut state = dmc.new_state().unwrap();
+    assert!(matches!(
+        dmc.step(&mut state, f64::NAN, &[1.0]),
+        Err(Error::NonFiniteSample {
+            field: "measured_output",
+            sample_idx: 0,
+            ..
+        })
+    ));
+    assert!(matches!(
+        dmc.step(&mut state, 0.0, &[]),
+        Err(Error::LengthMismatch {
+            field: "setpoint",
+            ..
+        })
+    ));
+    let other_clock = DiscreteTf::new(vec![0.0, 1.0], vec![1.0, -0.5], 1.0).unwrap();
+    assert!(matches!(
+        simulate_closed_loop(
+            &dmc,
+            &other_clock,
+            &ExternalSignals::setpoint_only(&[1.0; 5])
+        ),
+        Err(Error::SampleTimeMismatch { .. })
+    ));
+    let feedthrough = DiscreteTf::new(vec![1.0], vec![1.0, -0.5], 15.0).unwrap();
+    assert!(matches!(
+        simulate_closed_loop(
+            &dmc,
+            &feedthrough,
+            &ExternalSignals::setpoint_only(&[1.0; 5])
+        ),
+        Err(Error::InvalidPlant { .. })
+    ));
+    assert!(matches!(
+        gaussian_noise(10, -1.0, 0),
+        Err(Error::InvalidStandardDeviation { .. })
+    ));
+}
