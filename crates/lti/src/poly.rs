@@ -134,7 +134,47 @@ pub fn eval_ascending(p: &[f64], w: Complex<f64>) -> Complex<f64> {
     })
 }
 
-/// Characteristic polynomial det(zI − A), monic, descending powers, from the eigenvalues.
-pub(crate) fn characteristic(a: &DMatrix<f64>, field: &'static str) -> Result<Vec<f64>> {
-    Ok(from_roots(&eigenvalues(a.clone(), field)?))
+/// Characteristic polynomial det(zI − A), monic, descending powers.
+///
+/// A is first reduced to upper Hessenberg form H = QᵀAQ by orthogonal similarity, then
+/// det(zI − H) follows from Hyman's recurrence over the leading principal submatrices
+/// (Wilkinson, *The Algebraic Eigenvalue Problem*, §7.11):
+/// p_k = (z − h_kk)·p_(k−1) − Σ_(i<k) h_ik·(h_(i+1,i)⋯h_(k,k−1))·p_(i−1).
+/// Unlike multiplying out computed eigenvalues, this does not lose the polynomial of a
+/// defective matrix: the shift register of an FIR model (a 60-fold eigenvalue at zero,
+/// which an eigenvalue solver scatters to |z| ≈ ε^(1/60) ≈ 0.55) gives exactly z^60.
+pub(crate) fn characteristic(a: &DMatrix<f64>, _field: &'static str) -> Result<Vec<f64>> {
+    let n = a.nrows();
+    if n == 0 {
+        return Ok(vec![1.0]);
+    }
+    let h = nalgebra::linalg::Hessenberg::new(a.clone()).unpack_h();
+    // p[k] holds p_k in ascending powers of z.
+    let mut p: Vec<Vec<f64>> = Vec::with_capacity(n + 1);
+    p.push(vec![1.0]);
+    for k in 1..=n {
+        let prev = &p[k - 1];
+        let mut next = vec![0.0; k + 1];
+        let hkk = h[(k - 1, k - 1)];
+        for (j, &c) in prev.iter().enumerate() {
+            next[j + 1] += c;
+            next[j] -= hkk * c;
+        }
+        // The product of subdiagonal entries h(i+1,i)…h(k,k−1), built from i = k−1 down.
+        let mut sub = 1.0;
+        for i in (1..k).rev() {
+            sub *= h[(i, i - 1)];
+            if sub == 0.0 {
+                break;
+            }
+            let coef = h[(i - 1, k - 1)] * sub;
+            for (j, &c) in p[i - 1].iter().enumerate() {
+                next[j] -= coef * c;
+            }
+        }
+        p.push(next);
+    }
+    let mut out = p.pop().expect("n ≥ 1");
+    out.reverse();
+    Ok(out)
 }

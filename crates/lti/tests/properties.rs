@@ -246,3 +246,24 @@ fn blocked_update_matches_recursion_at_order_sixty() {
     let diff = max_diff(&blocked, &plain);
     assert!(diff <= 1e-12 * scale, "diff {diff:e}, scale {scale}");
 }
+
+/// The characteristic polynomial of a defective matrix survives the conversion to a
+/// transfer function: the shift register of an FIR model of 60 taps.
+#[test]
+fn fir_shift_register_converts_to_its_transfer_function() {
+    let taps: Vec<f64> = (0..60)
+        .map(|k| 0.9f64.powi(k) * (1.0 + 0.1 * (k % 3) as f64))
+        .collect();
+    let fir = DiscreteTf::new(taps.clone(), vec![1.0], 1.0).unwrap();
+    let back = fir.to_ss().unwrap().to_tf().unwrap();
+    // den = 1 exactly (z^59 in positive powers), num = the taps.
+    assert!(
+        back.den()[1..].iter().all(|&c| c == 0.0),
+        "{:?}",
+        &back.den()[..4]
+    );
+    for (a, b) in back.num().iter().zip(&taps) {
+        assert!((a - b).abs() <= 1e-14, "{a} vs {b}");
+    }
+    assert_eq!(back.spectral_radius().unwrap(), 0.0);
+}
