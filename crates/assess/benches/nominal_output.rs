@@ -1,0 +1,103 @@
+//! The whole nominal-output computation (ŷ = G0·u, then y0 = y − S0·(y − ŷ), eq. 4) over
+//! 10⁶ and 10⁷ samples, in samples per second, into caller-provided buffers.
+//!
+//! Systems: the paper's model 3.04/(63.1 s + 1) at 15 s under integral control (S0 of
+//! order 2, three states with the model), and a DMC-like internal-model loop with 60
+//! FIR coefficients, unreduced (S0 of order 61; with its FIR model, 121 states). The
+//! one-pass filter is measured against the three-pass pipeline through `nomsens-lti`.
+
+#[path = "../tests/common/mod.rs"]
+mod common;
+
+use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
+use nomsens_assess::{NominalModel, NominalOutputFilter, NominalSensitivity};
+use nomsens_lti::{DiscreteSs, DiscreteTf};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+const SIZES: [usize; 2] = [1_000_000, 10_000_000];
+
+fn signals(n: usize) -> (Vec<f64>, Vec<f64>) {
+    let mut rng = ChaCha8Rng::seed_from_u64(85);
+    let u = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
+    let y = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
+    (u, y)
+}
+
+fn paper_second_order() -> (NominalModel, NominalSensitivity) {
+    let model = NominalModel::from_tf(&common::paper_model()).unwrap();
+    let controller = DiscreteTf::new(vec![0.08], vec![1.0, -1.0], common::TS).unwrap();
+    let sensitivity = NominalSensitivity::from_loop_tf(&model, &controller).unwrap();
+    (model, sensitivity)
+}
+
+fn dmc60() -> (NominalModel, NominalSensitivity) {
+    let (fir, sensitivity) = common::dmc_like_loop(60);
+    (
+        NominalModel::from_ss(fir).unwrap(),
+        NominalSensitivity::from_ss(sensitivity).unwrap(),
+    )
+}
+
+fn dmc60_first_order_model() -> (NominalModel, NominalSensitivity) {
+    let (_, sensitivity) = common::dmc_like_loop(60);
+    (
+        NominalModel::from_tf(&common::paper_model()).unwrap(),
+        NominalSensitivity::from_ss(sensitivity).unwrap(),
+    )
+}
+
+fn one_pass(c: &mut Criterion, name: &str, systems: (NominalModel, NominalSensitivity)) {
+    let (model, sensitivity) = systems;
+    let filter = NominalOutputFilter::new(&sensitivity, &model).unwrap();
+    let mut group = c.benchmark_group(name);
+    for n in SIZES {
+        let (u, y) = signals(n);
+        let mut y0 = vec![0.0; n];
+        group.throughput(Throughput::Elements(n as u64));
+        group.bench_with_input(BenchmarkId::from_parameter(n), &n, |b, _| {
+            b.iter(|| filter.nominal_output_into(&u, &y, &mut y0).unwrap())
+        });
+    }
+    group.finish();
+}
+
+/// The textbook pipeline on `nomsens-lti`: simulate ŷ, form y − ŷ, filter by S0, subtract;
+/// every buffer allocated once outside the loop.
+fn three_pass(c: &mut Criterion, name: &str, systems: (NominalModel, NominalSensitivity)) {
+    let (model, sensitivity) = systems;
+    let (g0, s0): (&DiscreteSs, &DiscreteSs) = (model.state_space(), sensitivity.state_space());
+    let mut group = c.benchmark_group(name);
+    for n in SIZES {
+        let (u, y) = signals(n);
+        let (mut y_hat, mut filtered) = (vec![0.0; n], vec![0.0; n]);
+        let (mut xg, mut xs) = (vec![0.0; g0.n_states()], vec![0.0; s0.n_states()]);
+        group.throughput(Throughput::Elements(n as u64));
+        group.bench_with_input(BenchmarkId::from_parameter(n), &n, |b, _| {
+            b.iter(|| {
+                xg.iter_mut().for_each(|v| *v = 0.0);
+                xs.iter_mut().for_each(|v| *v = 0.0);
+                g0.simulate_into(&u, &mut y_hat, &mut xg).unwrap();
+                y_hat.iter_mut().zip(&y).for_each(|(h, y)| *h = y - *h);
+                s0.simulate_into(&y_hat, &mut filtered, &mut xs).unwrap();
+                filtered.iter_mut().zip(&y).for_each(|(f, y)| *f = y - *f);
+            })
+        });
+    }
+    group.finish();
+}
+
+fn benches(c: &mut Criterion) {
+    one_pass(c, "y0_one_pass_second_order", paper_second_order());
+    one_pass(c, "y0_one_pass_dmc60", dmc60());
+    one_pass(
+        c,
+        "y0_one_pass_dmc60_first_order_model",
+        dmc60_first_order_model(),
+    );
+    three_pass(c, "y0_lti_three_pass_second_order", paper_second_order());
+    three_pass(c, "y0_lti_three_pass_dmc60", dmc60());
+}
+
+criterion_group!(nominal_output, benches);
+criterion_main!(nominal_output);

@@ -1,0 +1,261 @@
+//! The diagnosis of Section 3 / Fig. 2: Ivar against explicit thresholds, the ACF of the
+//! measured and nominal control errors, and sentences a control engineer can act on.
+
+use std::fmt;
+
+use crate::error::{Error, Result};
+use crate::indices::{Autocorrelation, variance_index};
+
+/// The thresholds of the diagnosis. The defaults are real recommendations, not
+/// placeholders: ±5 % on Ivar, 30 lags of ACF, and an oscillation flagged when the ACF's
+/// first negative lobe reaches −0.2 (and the ±1.96/√n band).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DiagnosisSettings {
+    /// Ivar below this means the mismatch happens to help (default 0.95; in (0, 1]).
+    pub ivar_lower: f64,
+    /// Ivar above this means the mismatch degrades control (default 1.05; at least 1).
+    pub ivar_upper: f64,
+    /// The largest ACF lag examined (default 30; at least 1 and below the record length).
+    pub max_lag: usize,
+    /// The depth the ACF's first negative lobe must reach, below −max(this, band), to
+    /// count as an oscillation (default 0.2; in (0, 1)). The white-noise band alone is
+    /// too narrow: a slowly decaying, non-oscillating error has sample ACF values beyond
+    /// it at large lags.
+    pub oscillation_depth: f64,
+}
+
+impl Default for DiagnosisSettings {
+    fn default() -> Self {
+        Self {
+            ivar_lower: 0.95,
+            ivar_upper: 1.05,
+            max_lag: 30,
+            oscillation_depth: 0.2,
+        }
+    }
+}
+
+impl DiagnosisSettings {
+    /// Checks the ranges stated on each field.
+    pub fn validate(&self) -> Result<()> {
+        if !(self.ivar_lower.is_finite() && self.ivar_lower > 0.0 && self.ivar_lower <= 1.0) {
+            return Err(Error::InvalidSetting {
+                setting: "ivar_lower",
+                value: self.ivar_lower,
+                requirement: "must be finite and in (0, 1]",
+            });
+        }
+        if !(self.ivar_upper.is_finite() && self.ivar_upper >= 1.0) {
+            return Err(Error::InvalidSetting {
+                setting: "ivar_upper",
+                value: self.ivar_upper,
+                requirement: "must be finite and at least 1",
+            });
+        }
+        if !(self.oscillation_depth > 0.0 && self.oscillation_depth < 1.0) {
+            return Err(Error::InvalidSetting {
+                setting: "oscillation_depth",
+                value: self.oscillation_depth,
+                requirement: "must lie in (0, 1)",
+            });
+        }
+        if self.max_lag == 0 {
+            return Err(Error::InvalidSetting {
+                setting: "max_lag",
+                value: 0.0,
+                requirement: "must be at least 1",
+            });
+        }
+        Ok(())
+    }
+}
+
+/// What the mismatch does to control at the current tuning (Fig. 2).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MismatchEffect {
+    /// Ivar within [ivar_lower, ivar_upper]: the mismatch does not matter for control.
+    Negligible,
+    /// Ivar above ivar_upper: the mismatch degrades control.
+    Degrades,
+    /// Ivar below ivar_lower: the mismatch happens to help.
+    Helps,
+}
+
+/// The oscillation signature in an ACF: a sign change whose first negative lobe is deep.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Oscillation {
+    /// The first lag with a negative ACF.
+    pub first_sign_change: usize,
+    /// The lag of the most negative value of the first negative lobe.
+    pub most_negative_lag: usize,
+    /// That value (below −max(oscillation_depth, band)).
+    pub most_negative_value: f64,
+}
+
+fn oscillation(acf: &Autocorrelation, depth: f64) -> Option<Oscillation> {
+    let first_sign_change = acf.first_sign_change()?;
+    let lobe = acf.values()[first_sign_change..]
+        .iter()
+        .take_while(|&&v| v < 0.0)
+        .copied()
+        .enumerate()
+        .min_by(|a, b| a.1.total_cmp(&b.1))?;
+    let (offset, most_negative_value) = lobe;
+    (most_negative_value < -depth.max(acf.band())).then_some(Oscillation {
+        first_sign_change,
+        most_negative_lag: first_sign_change + offset,
+        most_negative_value,
+    })
+}
+
+/// The result of the diagnosis: the indices, the verdicts and the sentences.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Diagnosis {
+    settings: DiagnosisSettings,
+    variance_index: f64,
+    effect: MismatchEffect,
+    measured_acf: Autocorrelation,
+    nominal_acf: Autocorrelation,
+    measured_oscillation: Option<Oscillation>,
+    nominal_oscillation: Option<Oscillation>,
+    sentences: Vec<String>,
+}
+
+/// Diagnoses a loop from r, the measured y and the nominal output y0.
+pub fn diagnose(
+    set_point: &[f64],
+    output: &[f64],
+    nominal_output: &[f64],
+    settings: &DiagnosisSettings,
+) -> Result<Diagnosis> {
+    settings.validate()?;
+    let variance_index = variance_index(set_point, output, nominal_output)?;
+    let measured_error: Vec<f64> = output.iter().zip(set_point).map(|(y, r)| y - r).collect();
+    let nominal_error: Vec<f64> = nominal_output
+        .iter()
+        .zip(set_point)
+        .map(|(y, r)| y - r)
+        .collect();
+    let measured_acf = Autocorrelation::new(&measured_error, settings.max_lag)?;
+    let nominal_acf = Autocorrelation::new(&nominal_error, settings.max_lag)?;
+    let effect = if variance_index > settings.ivar_upper {
+        MismatchEffect::Degrades
+    } else if variance_index < settings.ivar_lower {
+        MismatchEffect::Helps
+    } else {
+        MismatchEffect::Negligible
+    };
+    let measured_oscillation = oscillation(&measured_acf, settings.oscillation_depth);
+    let nominal_oscillation = oscillation(&nominal_acf, settings.oscillation_depth);
+    let mut diagnosis = Diagnosis {
+        settings: *settings,
+        variance_index,
+        effect,
+        measured_acf,
+        nominal_acf,
+        measured_oscillation,
+        nominal_oscillation,
+        sentences: Vec::new(),
+    };
+    diagnosis.sentences = diagnosis.compose();
+    Ok(diagnosis)
+}
+
+impl Diagnosis {
+    /// Ivar (eq. 14).
+    pub fn variance_index(&self) -> f64 {
+        self.variance_index
+    }
+    /// The verdict on Ivar.
+    pub fn effect(&self) -> MismatchEffect {
+        self.effect
+    }
+    /// The settings used.
+    pub fn settings(&self) -> &DiagnosisSettings {
+        &self.settings
+    }
+    /// The ACF of y − r.
+    pub fn measured_acf(&self) -> &Autocorrelation {
+        &self.measured_acf
+    }
+    /// The ACF of y0 − r.
+    pub fn nominal_acf(&self) -> &Autocorrelation {
+        &self.nominal_acf
+    }
+    /// The oscillation signature in the ACF of y − r, if any.
+    pub fn measured_oscillation(&self) -> Option<Oscillation> {
+        self.measured_oscillation
+    }
+    /// The oscillation signature in the ACF of y0 − r, if any.
+    pub fn nominal_oscillation(&self) -> Option<Oscillation> {
+        self.nominal_oscillation
+    }
+    /// The findings, one sentence each, in the order: Ivar, ACF, caveat.
+    pub fn sentences(&self) -> &[String] {
+        &self.sentences
+    }
+
+    fn compose(&self) -> Vec<String> {
+        let s = &self.settings;
+        let ivar = self.variance_index;
+        let ivar_sentence = match self.effect {
+            MismatchEffect::Degrades => format!(
+                "Ivar = {ivar:.3} > {:.3}: the mismatch degrades control at this tuning; \
+                 re-identify the model, or detune (more move suppression) until it is done.",
+                s.ivar_upper
+            ),
+            MismatchEffect::Helps => format!(
+                "Ivar = {ivar:.3} < {:.3}: the mismatch happens to improve control at this \
+                 tuning; keep the model, but expect the benefit to vanish if the tuning changes.",
+                s.ivar_lower
+            ),
+            MismatchEffect::Negligible => format!(
+                "Ivar = {ivar:.3} is within [{:.3}, {:.3}]: the mismatch does not matter for \
+                 control at this tuning; no re-identification is needed on its account.",
+                s.ivar_lower, s.ivar_upper
+            ),
+        };
+        let band = self.measured_acf.band();
+        let lags = s.max_lag;
+        let depth = -s.oscillation_depth.max(band);
+        let acf_sentence = match (self.measured_oscillation, self.nominal_oscillation) {
+            (Some(m), None) => format!(
+                "The ACF of y − r changes sign at lag {} and reaches {:.2} at lag {} \
+                 (band ±{band:.2}): oscillation, which the nominal loop does not show \
+                 (the ACF of y0 − r has no negative lobe below {depth:.2} up to lag {lags}), \
+                 so the mismatch causes it.",
+                m.first_sign_change, m.most_negative_value, m.most_negative_lag
+            ),
+            (Some(m), Some(nominal)) => format!(
+                "The ACF of y − r changes sign at lag {} and reaches {:.2} at lag {} \
+                 (band ±{band:.2}): oscillation; the nominal loop oscillates too (the ACF of \
+                 y0 − r changes sign at lag {}), so the tuning itself is oscillatory.",
+                m.first_sign_change,
+                m.most_negative_value,
+                m.most_negative_lag,
+                nominal.first_sign_change
+            ),
+            (None, Some(nominal)) => format!(
+                "The ACF of y0 − r changes sign at lag {} and reaches {:.2} (band ±{band:.2}), \
+                 that of y − r has no negative lobe below {depth:.2} up to lag {lags}: the \
+                 nominal loop would oscillate and the mismatch damps it.",
+                nominal.first_sign_change, nominal.most_negative_value
+            ),
+            (None, None) => format!(
+                "The ACF of y − r has no negative lobe below {depth:.2} up to lag {lags} \
+                 (band ±{band:.2}): no oscillation."
+            ),
+        };
+        let caveat = "Note that y0 also removes the effect of unmeasured disturbances and \
+                      measurement noise, so Ivar > 1 may come from disturbances as well as from \
+                      model-plant mismatch."
+            .to_string();
+        vec![ivar_sentence, acf_sentence, caveat]
+    }
+}
+
+impl fmt::Display for Diagnosis {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}", self.sentences.join(" "))
+    }
+}

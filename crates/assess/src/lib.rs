@@ -1,0 +1,92 @@
+//! Model-plant mismatch assessment by the nominal sensitivity: what the loop would have
+//! done without mismatch, and how much the mismatch matters at the current tuning.
+//!
+//! The crate works on recorded data only; it knows nothing about MPC (any linear
+//! controller will do) and depends on `nomsens-lti` for systems and simulation and on
+//! `nomsens-ident` for the identified S0 and the Badwe et al. comparison.
+//!
+//! - [`RecordedLoop`]: the validated record r, u, y and ŷ = G0·u (given, or simulated from
+//!   a [`NominalModel`]).
+//! - [`NominalSensitivity`]: S0, the nominal output sensitivity, from the controller's
+//!   linear realisation (exact, S0 = 1/(1 + G0·C_y)), from T0 as 1 − T0 (the paper's
+//!   eq. 4, exact for one-degree-of-freedom controllers), or from coefficients.
+//! - The nominal output y0 = y − S0·(y − ŷ) (eq. 4): [`RecordedLoop::nominal_output`]
+//!   in three passes, or [`NominalOutputFilter`] in one pass from u and y into a
+//!   caller's buffer.
+//! - Indices: [`variance_index`] (Ivar, eq. 14), [`Autocorrelation`] with its
+//!   ±1.96/√n band, [`squared_residual`] (SQR, Table 5).
+//! - [`complementary_from_set_point_experiment`] and
+//!   [`sensitivity_from_disturbance_experiment`]: S0 identified (ARX, `nomsens-ident`) from
+//!   nominal closed-loop data, as the paper recommends.
+//! - [`badwe_nominal_output`]: the Badwe et al. (2010) estimate (eqs. 15–17) for comparison.
+//! - [`diagnose`]: Section 3's diagnosis with user-set [`DiagnosisSettings`] and sentences
+//!   an engineer can act on.
+//!
+//! # Why y0 is exact
+//! For a linear controller u = C_r·r − C_y·y, y − y0 = S0·(y − ŷ) holds as an identity,
+//! with y0 the response of the nominal loop to the same r (METHOD.md §2). Unmeasured
+//! output disturbances and noise are removed from y0 too, so Ivar > 1 can come from them.
+//!
+//! # Example
+//! An integral controller on the paper's model 3.04/(63.1 s + 1) at 15 s, with a plant
+//! of 20 % more gain. The nominal output equals the nominal loop's response.
+//! ```
+//! use nomsens_assess::{NominalModel, NominalSensitivity, RecordedLoop, variance_index};
+//! use nomsens_lti::{ContinuousTf, DiscreteTf};
+//!
+//! let ts = 15.0;
+//! let model_tf = ContinuousTf::new(vec![3.04], vec![63.1, 1.0])?.zoh(ts)?;
+//! let model = NominalModel::from_tf(&model_tf)?;
+//! let (a, b) = (-model_tf.den()[1], model_tf.num()[0]);
+//! let ki = 0.1;
+//! // C_y = ki / (1 − z⁻¹): u(k) = u(k−1) + ki·(r(k) − y(k)), a one-degree-of-freedom loop.
+//! let controller = DiscreteTf::new(vec![ki], vec![1.0, -1.0], ts)?;
+//! let sensitivity = NominalSensitivity::from_loop_tf(&model, &controller)?;
+//!
+//! let run = |gain: f64| {
+//!     let (mut y, mut u) = (vec![0.0; 200], vec![0.0; 200]);
+//!     for k in 0..200 {
+//!         let (y_prev, u_prev) = if k > 0 { (y[k - 1], u[k - 1]) } else { (0.0, 0.0) };
+//!         y[k] = a * y_prev + gain * b * u_prev;
+//!         u[k] = u_prev + ki * (1.0 - y[k]);
+//!     }
+//!     (y, u)
+//! };
+//! let r = vec![1.0; 200];
+//! let (y, u) = run(1.2);
+//! let (y_nominal, _) = run(1.0);
+//!
+//! let data = RecordedLoop::with_model(&r, &u, &y, &model)?;
+//! let y0 = data.nominal_output(&sensitivity);
+//! assert!(y0.iter().zip(&y_nominal).all(|(a, b)| (a - b).abs() < 1e-12));
+//! let ivar = variance_index(&r, &y, &y0)?;
+//! assert!(ivar > 0.0);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+#![deny(missing_docs)]
+
+mod badwe;
+mod diagnosis;
+mod error;
+mod identify;
+mod indices;
+mod nominal_output;
+mod realise;
+mod record;
+mod split;
+mod systems;
+
+pub use badwe::{BadweEstimate, BadweSettings, badwe_nominal_output};
+pub use diagnosis::{Diagnosis, DiagnosisSettings, MismatchEffect, Oscillation, diagnose};
+pub use error::{Error, Result};
+pub use identify::{
+    IdentifiedSensitivity, complementary_from_set_point_experiment,
+    sensitivity_from_disturbance_experiment,
+};
+pub use indices::{
+    ACF_BAND_QUANTILE, Autocorrelation, SquaredResidual, control_error_acf, population_variance,
+    squared_residual, variance_index,
+};
+pub use nominal_output::{CASCADE_MAX_ORDER, FIXED_MAX_STATES, NominalOutputFilter};
+pub use record::{MIN_SAMPLES, RecordedLoop};
+pub use systems::{NominalModel, NominalSensitivity};

@@ -1,0 +1,442 @@
+//! The nominal output in one pass: y0 = y − S0·(y − G0·u) as one two-input system.
+//!
+//! Expanding eq. 4 gives y0 = (1 − S0)·y + S0·G0·u, a system with inputs (u, y) whose
+//! state is the model's state followed by the sensitivity's. Running it directly reads
+//! u and y once and writes y0 once, where the textbook form needs three passes (ŷ, the
+//! model error, the filter) and two temporary signals.
+//!
+//! Three kernels run it, chosen once when the filter is built:
+//! - the cascade: when G0 and S0 are known as transfer functions of order at most
+//!   [`CASCADE_MAX_ORDER`] (given as such, or converted from low-order state space), both
+//!   run in direct form II transposed, fused per sample with the state in registers;
+//! - the dense recursion: up to [`FIXED_MAX_STATES`] states, the two-input state-space
+//!   recursion with a fixed-size kernel per order (and a dynamic one beyond, where
+//!   lifting would be inaccurate);
+//! - the split kernel (`split.rs`): above that, G0 and S0 as two single-input stages over
+//!   cache-sized chunks, each advancing `L` samples at a time with dense matrix products
+//!   (the lifted system, as in `nomsens-lti`'s blocked simulation): the same arithmetic
+//!   regrouped, bounded by multiply throughput rather than by the serial chain of n²
+//!   operations per sample. A stage is lifted only when the powers of its A stay moderate
+//!   (see `MAX_LIFTING_GROWTH`), since rounding in the lifted matrices grows with them.
+
+use nalgebra::DMatrix;
+use nomsens_lti::{DiscreteSs, StateSpace};
+
+use crate::error::{Error, Result, check_len, check_same_sample_time};
+use crate::split::Split;
+use crate::systems::{NominalModel, NominalSensitivity};
+
+/// Combined orders up to this run the fixed-size recursion; higher ones the split kernel.
+pub const FIXED_MAX_STATES: usize = 12;
+
+/// Samples validated and filtered per chunk by the recursion kernels: small enough to
+/// stay in the first-level cache between the finiteness check and the filter.
+const CHUNK_SAMPLES: usize = 512;
+
+/// The one-pass nominal-output filter built from S0 and G0.
+///
+/// It is the checked form of the pair: both SISO, S0 stable, the same sample time.
+/// Its realisation is the two-input system (inputs u, y; output y0)
+/// A = [[A_g, 0], [−B_s C_g, A_s]], B = [[B_g, 0], [−B_s D_g, B_s]],
+/// C = [D_s C_g, −C_s], D = [D_s D_g, 1 − D_s].
+#[derive(Debug, Clone)]
+pub struct NominalOutputFilter {
+    system: DiscreteSs,
+    cascade: Option<Cascade>,
+    split: Option<Split>,
+}
+
+impl NominalOutputFilter {
+    /// The filter for the nominal sensitivity `sensitivity` and the model `model`.
+    pub fn new(sensitivity: &NominalSensitivity, model: &NominalModel) -> Result<Self> {
+        check_same_sample_time(
+            "nominal sensitivity",
+            sensitivity.sample_time(),
+            "nominal model",
+            model.sample_time(),
+        )?;
+        let system = combined_realisation(sensitivity.state_space(), model.state_space())?;
+        let cascade = match (model.transfer_function(), sensitivity.transfer_function()) {
+            (Some(g), Some(s)) => Cascade::new(g, s),
+            _ => None,
+        };
+        // The split kernel lifts its stages only where that is both faster and accurate
+        // (see `MAX_LIFTING_GROWTH`); otherwise the dense recursion runs, whatever the order.
+        let split = if cascade.is_none() && system.n_states() > FIXED_MAX_STATES {
+            Split::new(model.state_space(), sensitivity.state_space())
+        } else {
+            None
+        };
+        Ok(Self {
+            system,
+            cascade,
+            split,
+        })
+    }
+
+    /// The two-input realisation (inputs u then y, output y0).
+    pub fn state_space(&self) -> &DiscreteSs {
+        &self.system
+    }
+
+    /// True when the high-order split kernel runs (G0 and S0 as two single-input stages,
+    /// each lifted or recursive, over cache-sized chunks).
+    pub fn is_split(&self) -> bool {
+        self.cascade.is_none() && self.split.is_some()
+    }
+
+    /// True when the low-order cascade kernel (two direct forms II transposed, G0 then
+    /// S0, fused per sample) runs.
+    pub fn is_cascade(&self) -> bool {
+        self.cascade.is_some()
+    }
+
+    /// The number of states: the model's plus the sensitivity's.
+    pub fn n_states(&self) -> usize {
+        self.system.n_states()
+    }
+
+    /// y0 from the measured input u and output y, zero initial state.
+    pub fn nominal_output(&self, input: &[f64], output: &[f64]) -> Result<Vec<f64>> {
+        let mut nominal_output = vec![0.0; input.len()];
+        self.nominal_output_into(input, output, &mut nominal_output)?;
+        Ok(nominal_output)
+    }
+
+    /// y0 from u and y into the caller's buffer `nominal_output`, zero initial state.
+    ///
+    /// Fails when the three lengths differ or a sample of u or y is not finite (the check
+    /// runs chunk by chunk, interleaved with the filter, so it costs no extra pass over
+    /// memory; on failure the buffer holds partial results).
+    pub fn nominal_output_into(
+        &self,
+        input: &[f64],
+        output: &[f64],
+        nominal_output: &mut [f64],
+    ) -> Result<()> {
+        check_len("output", output.len(), "input", input.len())?;
+        check_len("nominal_output", nominal_output.len(), "input", input.len())?;
+        if let Some(cascade) = &self.cascade {
+            return cascade.run(input, output, nominal_output);
+        }
+        if let Some(split) = &self.split {
+            return split.run(input, output, nominal_output, check_finite_pair);
+        }
+        let mut state = vec![0.0; self.n_states()];
+        run_recursion(&self.system, input, output, nominal_output, &mut state)
+    }
+}
+
+/// The two-input realisation of y0 = y − S0·(y − G0·u); see [`NominalOutputFilter`].
+fn combined_realisation(sensitivity: &DiscreteSs, model: &DiscreteSs) -> Result<DiscreteSs> {
+    let (ng, ns) = (model.n_states(), sensitivity.n_states());
+    let n = ng + ns;
+    let (ag, bg, cg, dg) = (model.a(), model.b(), model.c(), model.d()[(0, 0)]);
+    let (as_, bs, cs, ds) = (
+        sensitivity.a(),
+        sensitivity.b(),
+        sensitivity.c(),
+        sensitivity.d()[(0, 0)],
+    );
+    let mut a = DMatrix::zeros(n, n);
+    a.view_mut((0, 0), (ng, ng)).copy_from(ag);
+    a.view_mut((ng, 0), (ns, ng)).copy_from(&(-(bs * cg)));
+    a.view_mut((ng, ng), (ns, ns)).copy_from(as_);
+    let mut b = DMatrix::zeros(n, 2);
+    b.view_mut((0, 0), (ng, 1)).copy_from(bg);
+    b.view_mut((ng, 0), (ns, 1)).copy_from(&(bs * (-dg)));
+    b.view_mut((ng, 1), (ns, 1)).copy_from(bs);
+    let mut c = DMatrix::zeros(1, n);
+    c.view_mut((0, 0), (1, ng)).copy_from(&(cg * ds));
+    c.view_mut((0, ng), (1, ns)).copy_from(&(-cs));
+    let d = DMatrix::from_row_slice(1, 2, &[ds * dg, 1.0 - ds]);
+    Ok(StateSpace::new(a, b, c, d, model.domain())?)
+}
+
+/// Finds the first non-finite sample of `signal` (offset by `start`) without a branch per
+/// sample: 0·v is 0 for finite v and NaN otherwise, and eight accumulators let the sum
+/// vectorise; only a failed chunk is searched sample by sample.
+fn check_finite_chunk(name: &'static str, signal: &[f64], start: usize) -> Result<()> {
+    let mut acc = [0.0f64; 8];
+    let mut blocks = signal.chunks_exact(8);
+    for block in &mut blocks {
+        for i in 0..8 {
+            acc[i] += block[i] * 0.0;
+        }
+    }
+    let tail: f64 = blocks.remainder().iter().map(|v| v * 0.0).sum();
+    if acc.iter().sum::<f64>() + tail == 0.0 {
+        return Ok(());
+    }
+    let sample = signal
+        .iter()
+        .position(|v| !v.is_finite())
+        .expect("a NaN sum has a non-finite term");
+    Err(Error::NonFinite {
+        signal: name,
+        sample: start + sample,
+        value: signal[sample],
+    })
+}
+
+/// Names the first non-finite sample of a chunk whose output was found non-finite: in u or
+/// y if there is one, else in y0 itself (an overflow of finite data).
+fn non_finite_in_chunk(
+    input: &[f64],
+    output: &[f64],
+    nominal_output: &[f64],
+    start: usize,
+) -> Result<()> {
+    check_finite_pair(input, output, start)?;
+    check_finite_chunk("nominal_output", nominal_output, start)
+}
+
+fn check_finite_pair(input: &[f64], output: &[f64], start: usize) -> Result<()> {
+    check_finite_chunk("input", input, start)?;
+    check_finite_chunk("output", output, start)
+}
+
+/// Runs the per-sample recursion chunk by chunk, dispatching to a fixed-size kernel.
+fn run_recursion(
+    sys: &DiscreteSs,
+    input: &[f64],
+    output: &[f64],
+    nominal_output: &mut [f64],
+    state: &mut [f64],
+) -> Result<()> {
+    macro_rules! dispatch {
+        ($($n:literal)*) => {
+            match sys.n_states() {
+                $($n => run_chunks(input, output, nominal_output, |u, y, out| {
+                    recursion_fixed::<$n>(sys, u, y, out, state)
+                }),)*
+                _ => run_chunks(input, output, nominal_output, |u, y, out| {
+                    recursion_dyn(sys, u, y, out, state)
+                }),
+            }
+        };
+    }
+    dispatch!(0 1 2 3 4 5 6 7 8 9 10 11 12)
+}
+
+fn run_chunks(
+    input: &[f64],
+    output: &[f64],
+    nominal_output: &mut [f64],
+    mut kernel: impl FnMut(&[f64], &[f64], &mut [f64]),
+) -> Result<()> {
+    for (chunk_idx, ((u, y), out)) in input
+        .chunks(CHUNK_SAMPLES)
+        .zip(output.chunks(CHUNK_SAMPLES))
+        .zip(nominal_output.chunks_mut(CHUNK_SAMPLES))
+        .enumerate()
+    {
+        check_finite_pair(u, y, chunk_idx * CHUNK_SAMPLES)?;
+        kernel(u, y, out);
+    }
+    Ok(())
+}
+
+/// The recursion with the state in registers.
+///
+/// Each new state component sums the input terms and the other components first and
+/// adds its own term last: the self-loop, the shortest recurrence, then carries one
+/// multiply-add of latency per sample instead of n.
+#[inline(always)]
+fn recursion_fixed<const N: usize>(
+    sys: &DiscreteSs,
+    input: &[f64],
+    output: &[f64],
+    nominal_output: &mut [f64],
+    state: &mut [f64],
+) {
+    let a: [[f64; N]; N] = std::array::from_fn(|i| std::array::from_fn(|j| sys.a()[(i, j)]));
+    let bu: [f64; N] = std::array::from_fn(|i| sys.b()[(i, 0)]);
+    let by: [f64; N] = std::array::from_fn(|i| sys.b()[(i, 1)]);
+    let c: [f64; N] = std::array::from_fn(|i| sys.c()[(0, i)]);
+    let (du, dy) = (sys.d()[(0, 0)], sys.d()[(0, 1)]);
+    let mut x: [f64; N] = std::array::from_fn(|i| state[i]);
+    for ((out, &uk), &yk) in nominal_output.iter_mut().zip(input).zip(output) {
+        let mut acc = du * uk + dy * yk;
+        for i in 0..N {
+            acc += c[i] * x[i];
+        }
+        *out = acc;
+        x = std::array::from_fn(|i| {
+            let mut v = bu[i] * uk + by[i] * yk;
+            for j in (0..N).rev() {
+                if j != i {
+                    v += a[i][j] * x[j];
+                }
+            }
+            v + a[i][i] * x[i]
+        });
+    }
+    state.copy_from_slice(&x);
+}
+
+/// The recursion for any order (where lifting would be inaccurate).
+fn recursion_dyn(
+    sys: &DiscreteSs,
+    input: &[f64],
+    output: &[f64],
+    nominal_output: &mut [f64],
+    x: &mut [f64],
+) {
+    let n = sys.n_states();
+    let a = sys.a();
+    let (du, dy) = (sys.d()[(0, 0)], sys.d()[(0, 1)]);
+    let mut next = vec![0.0; n];
+    for ((out, &uk), &yk) in nominal_output.iter_mut().zip(input).zip(output) {
+        let mut acc = du * uk + dy * yk;
+        for i in 0..n {
+            acc += sys.c()[(0, i)] * x[i];
+        }
+        *out = acc;
+        for i in 0..n {
+            next[i] = sys.b()[(i, 0)] * uk + sys.b()[(i, 1)] * yk;
+        }
+        for j in 0..n {
+            let xj = x[j];
+            for (i, next_i) in next.iter_mut().enumerate() {
+                *next_i += a[(i, j)] * xj;
+            }
+        }
+        x.copy_from_slice(&next);
+    }
+}
+
+/// Largest order of G0 and of S0 for the cascade kernel.
+pub const CASCADE_MAX_ORDER: usize = 6;
+
+/// The low-order kernel: G0 and S0 each in direct form II transposed (the observer
+/// canonical form, x_i⁺ = x_(i+1) + c_i·w − a_i·x_0, output x_0 + b_0·w), fused per
+/// sample: ŷ, e = y − ŷ, S0·e and y0 = y − S0·e without leaving registers. Its sparsity
+/// (2n + 1 multiply-adds per system and sample, against (n_g + n_s)² for the dense
+/// two-input recursion) and its short recurrence (one multiply and one add through x_0)
+/// are what make a low-order y0 run near memory speed.
+#[derive(Debug, Clone)]
+struct Cascade {
+    model: Direct,
+    sensitivity: Direct,
+}
+
+/// One transfer function in observer canonical form: b_0, c_i = b_(i+1) − a_(i+1)·b_0 and a_i = a_(i+1).
+#[derive(Debug, Clone)]
+struct Direct {
+    b0: f64,
+    c: Vec<f64>,
+    a: Vec<f64>,
+}
+
+impl Direct {
+    fn new(tf: &nomsens_lti::DiscreteTf) -> Self {
+        let mut b = tf.delayed_num();
+        let mut a = tf.den().to_vec();
+        let n = b.len().max(a.len()) - 1;
+        b.resize(n + 1, 0.0);
+        a.resize(n + 1, 0.0);
+        Self {
+            b0: b[0],
+            c: (1..=n).map(|i| b[i] - a[i] * b[0]).collect(),
+            a: a[1..].to_vec(),
+        }
+    }
+
+    fn order(&self) -> usize {
+        self.a.len()
+    }
+}
+
+/// One sample of a direct form in registers: returns the output for input `w` and
+/// advances the state.
+#[inline(always)]
+fn direct_step<const N: usize>(
+    x: &mut [f64; N],
+    b0: f64,
+    c: &[f64; N],
+    a: &[f64; N],
+    w: f64,
+) -> f64 {
+    if N == 0 {
+        return b0 * w;
+    }
+    let x0 = x[0];
+    let out = x0 + b0 * w;
+    for i in 0..N - 1 {
+        x[i] = (x[i + 1] + c[i] * w) - a[i] * x0;
+    }
+    x[N - 1] = c[N - 1] * w - a[N - 1] * x0;
+    out
+}
+
+#[inline(always)]
+fn cascade_fixed<const NG: usize, const NS: usize>(
+    model: &Direct,
+    sensitivity: &Direct,
+    input: &[f64],
+    output: &[f64],
+    nominal_output: &mut [f64],
+    xg: &mut [f64; NG],
+    xs: &mut [f64; NS],
+) {
+    let gc: [f64; NG] = std::array::from_fn(|i| model.c[i]);
+    let ga: [f64; NG] = std::array::from_fn(|i| model.a[i]);
+    let sc: [f64; NS] = std::array::from_fn(|i| sensitivity.c[i]);
+    let sa: [f64; NS] = std::array::from_fn(|i| sensitivity.a[i]);
+    let (gb0, sb0) = (model.b0, sensitivity.b0);
+    for ((out, &uk), &yk) in nominal_output.iter_mut().zip(input).zip(output) {
+        let y_hat = direct_step(xg, gb0, &gc, &ga, uk);
+        let filtered = direct_step(xs, sb0, &sc, &sa, yk - y_hat);
+        *out = yk - filtered;
+    }
+}
+
+impl Cascade {
+    fn new(model: &nomsens_lti::DiscreteTf, sensitivity: &nomsens_lti::DiscreteTf) -> Option<Self> {
+        let (model, sensitivity) = (Direct::new(model), Direct::new(sensitivity));
+        (model.order() <= CASCADE_MAX_ORDER && sensitivity.order() <= CASCADE_MAX_ORDER)
+            .then_some(Self { model, sensitivity })
+    }
+
+    fn run(&self, input: &[f64], output: &[f64], nominal_output: &mut [f64]) -> Result<()> {
+        macro_rules! inner {
+            ($ng:literal; $($ns:literal)*) => {
+                match self.sensitivity.order() {
+                    $($ns => {
+                        let mut xg = [0.0; $ng];
+                        let mut xs = [0.0; $ns];
+                        for (chunk_idx, ((u, y), out)) in input
+                            .chunks(CHUNK_SAMPLES)
+                            .zip(output.chunks(CHUNK_SAMPLES))
+                            .zip(nominal_output.chunks_mut(CHUNK_SAMPLES))
+                            .enumerate()
+                        {
+                            cascade_fixed::<$ng, $ns>(
+                                &self.model, &self.sensitivity, u, y, out, &mut xg, &mut xs,
+                            );
+                            // A non-finite u(k) or y(k) always makes y0(k) non-finite
+                            // (0·∞ and 0·NaN are NaN, and both enter y0(k) through at
+                            // least a product with b_0), so checking the chunk of y0,
+                            // still in cache, replaces checking both inputs.
+                            if check_finite_chunk("nominal_output", out, 0).is_err() {
+                                return non_finite_in_chunk(u, y, out, chunk_idx * CHUNK_SAMPLES);
+                            }
+                        }
+                        Ok(())
+                    })*
+                    _ => unreachable!("orders are bounded by CASCADE_MAX_ORDER"),
+                }
+            };
+        }
+        macro_rules! outer {
+            ($($ng:literal)*) => {
+                match self.model.order() {
+                    $($ng => inner!($ng; 0 1 2 3 4 5 6),)*
+                    _ => unreachable!("orders are bounded by CASCADE_MAX_ORDER"),
+                }
+            };
+        }
+        outer!(0 1 2 3 4 5 6)
+    }
+}

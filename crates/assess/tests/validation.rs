@@ -1,0 +1,408 @@
+//! User input never panics: bad data, wrong lengths, unsuitable systems and settings are
+//! typed errors naming the signal, sample, system or setting.
+
+use nalgebra::DMatrix;
+use nomsens_assess::{
+    Autocorrelation, DiagnosisSettings, Error, NominalModel, NominalOutputFilter,
+    NominalSensitivity, RecordedLoop, diagnose, squared_residual, variance_index,
+};
+use nomsens_lti::{Discrete, DiscreteTf, StateSpace};
+
+const TS: f64 = 15.0;
+
+fn model() -> NominalModel {
+    NominalModel::from_tf(
+        &DiscreteTf::new(vec![0.6], vec![1.0, -0.8], TS)
+            .unwrap()
+            .with_delay(1),
+    )
+    .unwrap()
+}
+
+fn sensitivity() -> NominalSensitivity {
+    NominalSensitivity::from_coefficients(vec![1.0, -1.0], vec![1.0, -0.5], TS).unwrap()
+}
+
+#[test]
+fn record_lengths_are_checked_and_named() {
+    let a = [0.0; 5];
+    let b = [0.0; 4];
+    let err = RecordedLoop::new(&a, &b, &a, &a).unwrap_err();
+    assert_eq!(
+        err,
+        Error::LengthMismatch {
+            signal: "input",
+            reference: "set_point",
+            expected: 5,
+            found: 4
+        }
+    );
+    let err = RecordedLoop::new(&a, &a, &b, &a).unwrap_err();
+    assert!(matches!(
+        err,
+        Error::LengthMismatch {
+            signal: "output",
+            ..
+        }
+    ));
+    let err = RecordedLoop::new(&a, &a, &a, &b).unwrap_err();
+    assert!(matches!(
+        err,
+        Error::LengthMismatch {
+            signal: "model_output",
+            ..
+        }
+    ));
+    let err = RecordedLoop::with_model(&a, &a, &b, &model()).unwrap_err();
+    assert!(matches!(
+        err,
+        Error::LengthMismatch {
+            signal: "output",
+            ..
+        }
+    ));
+}
+
+#[test]
+fn non_finite_samples_are_named() {
+    let good = [0.0; 6];
+    let mut bad = [0.0; 6];
+    bad[3] = f64::NAN;
+    let err = RecordedLoop::new(&good, &good, &bad, &good).unwrap_err();
+    assert!(
+        matches!(
+            err,
+            Error::NonFinite {
+                signal: "output",
+                sample: 3,
+                ..
+            }
+        ),
+        "{err:?}"
+    );
+    bad[3] = f64::INFINITY;
+    let err = RecordedLoop::new(&bad, &good, &good, &good).unwrap_err();
+    assert!(matches!(
+        err,
+        Error::NonFinite {
+            signal: "set_point",
+            sample: 3,
+            ..
+        }
+    ));
+    let err = RecordedLoop::with_model(&good, &bad, &good, &model()).unwrap_err();
+    assert!(matches!(
+        err,
+        Error::NonFinite {
+            signal: "input",
+            sample: 3,
+            ..
+        }
+    ));
+}
+
+#[test]
+fn too_short_record_is_rejected() {
+    let one = [1.0];
+    let err = RecordedLoop::new(&one, &one, &one, &one).unwrap_err();
+    assert!(matches!(
+        err,
+        Error::TooFewSamples {
+            required: 2,
+            found: 1,
+            ..
+        }
+    ));
+    let record = RecordedLoop::new(&[1.0, 2.0], &[0.0; 2], &[0.0; 2], &[0.0; 2]).unwrap();
+    assert!(matches!(
+        record.require_samples(10, "a test"),
+        Err(Error::TooFewSamples {
+            purpose: "a test",
+            required: 10,
+            found: 2
+        })
+    ));
+}
+
+#[test]
+fn unstable_sensitivity_is_rejected() {
+    let err = NominalSensitivity::from_coefficients(vec![1.0], vec![1.0, -1.2], TS).unwrap_err();
+    match err {
+        Error::Unstable {
+            system: "nominal sensitivity",
+            spectral_radius,
+        } => {
+            assert!((spectral_radius - 1.2).abs() < 1e-12)
+        }
+        other => panic!("unexpected {other:?}"),
+    }
+    // An integrator is not stable either: S0 must decay.
+    let err = NominalSensitivity::from_coefficients(vec![1.0], vec![1.0, -1.0], TS).unwrap_err();
+    assert!(matches!(err, Error::Unstable { .. }));
+}
+
+#[test]
+fn non_siso_systems_are_rejected() {
+    let domain = Discrete::new(TS).unwrap();
+    let two_inputs = StateSpace::new(
+        DMatrix::from_element(1, 1, 0.5),
+        DMatrix::from_element(1, 2, 1.0),
+        DMatrix::from_element(1, 1, 1.0),
+        DMatrix::zeros(1, 2),
+        domain,
+    )
+    .unwrap();
+    let err = NominalSensitivity::from_ss(two_inputs.clone()).unwrap_err();
+    assert!(matches!(
+        err,
+        Error::NotSiso {
+            system: "nominal sensitivity",
+            n_inputs: 2,
+            ..
+        }
+    ));
+    let err = NominalModel::from_ss(two_inputs).unwrap_err();
+    assert!(matches!(
+        err,
+        Error::NotSiso {
+            system: "nominal model",
+            ..
+        }
+    ));
+}
+
+#[test]
+fn sample_time_mismatch_is_rejected() {
+    let other =
+        NominalSensitivity::from_coefficients(vec![1.0, -1.0], vec![1.0, -0.5], 1.0).unwrap();
+    let err = NominalOutputFilter::new(&other, &model()).unwrap_err();
+    assert!(matches!(
+        err,
+        Error::SampleTimeMismatch {
+            left_time: 1.0,
+            right_time: 15.0,
+            ..
+        }
+    ));
+    let controller = DiscreteTf::new(vec![0.1], vec![1.0, -1.0], 1.0).unwrap();
+    let err = NominalSensitivity::from_loop_tf(&model(), &controller).unwrap_err();
+    assert!(matches!(err, Error::SampleTimeMismatch { .. }));
+}
+
+#[test]
+fn lti_errors_are_wrapped() {
+    let err = NominalSensitivity::from_coefficients(vec![1.0], vec![0.0, 1.0], TS).unwrap_err();
+    assert!(
+        matches!(err, Error::Lti(nomsens_lti::Error::LeadingZero { .. })),
+        "{err:?}"
+    );
+}
+
+#[test]
+fn one_pass_filter_checks_lengths_and_samples() {
+    let filter = NominalOutputFilter::new(&sensitivity(), &model()).unwrap();
+    let u = vec![0.0; 10];
+    let mut out = vec![0.0; 9];
+    let err = filter.nominal_output_into(&u, &u, &mut out).unwrap_err();
+    assert!(matches!(
+        err,
+        Error::LengthMismatch {
+            signal: "nominal_output",
+            ..
+        }
+    ));
+    let err = filter.nominal_output(&u, &u[..9]).unwrap_err();
+    assert!(matches!(
+        err,
+        Error::LengthMismatch {
+            signal: "output",
+            ..
+        }
+    ));
+    // A bad sample far into the record, past the first chunks, is found and named.
+    let mut y = vec![0.0; 10_000];
+    y[7777] = f64::NAN;
+    let u = vec![0.0; 10_000];
+    let err = filter.nominal_output(&u, &y).unwrap_err();
+    assert!(
+        matches!(
+            err,
+            Error::NonFinite {
+                signal: "output",
+                sample: 7777,
+                ..
+            }
+        ),
+        "{err:?}"
+    );
+}
+
+#[test]
+fn one_pass_filter_reports_overflow_of_finite_data() {
+    let filter = NominalOutputFilter::new(&sensitivity(), &model()).unwrap();
+    assert!(filter.is_cascade());
+    let u = vec![f64::MAX; 100];
+    let y = vec![0.0; 100];
+    let err = filter.nominal_output(&u, &y).unwrap_err();
+    assert!(
+        matches!(
+            err,
+            Error::NonFinite {
+                signal: "nominal_output",
+                ..
+            }
+        ),
+        "{err:?}"
+    );
+}
+
+#[test]
+fn blocked_filter_checks_samples_too() {
+    // An order-20 sensitivity puts the combined system on the blocked kernel.
+    let mut den = vec![1.0];
+    for _ in 0..20 {
+        den = nomsens_lti::poly::mul(&den, &[1.0, -0.5]);
+    }
+    let sensitivity = NominalSensitivity::from_coefficients(den.clone(), den, TS).unwrap();
+    let filter = NominalOutputFilter::new(&sensitivity, &model()).unwrap();
+    assert!(filter.n_states() > nomsens_assess::FIXED_MAX_STATES);
+    let mut u = vec![0.0; 5000];
+    let y = vec![0.0; 5000];
+    u[4999] = f64::NEG_INFINITY;
+    let err = filter.nominal_output(&u, &y).unwrap_err();
+    assert!(
+        matches!(
+            err,
+            Error::NonFinite {
+                signal: "input",
+                sample: 4999,
+                ..
+            }
+        ),
+        "{err:?}"
+    );
+    u[4999] = 0.0;
+    u[12] = f64::NAN;
+    let err = filter.nominal_output(&u, &y).unwrap_err();
+    assert!(
+        matches!(
+            err,
+            Error::NonFinite {
+                signal: "input",
+                sample: 12,
+                ..
+            }
+        ),
+        "{err:?}"
+    );
+}
+
+#[test]
+fn index_inputs_are_checked() {
+    let r = vec![0.0; 50];
+    let y: Vec<f64> = (0..50).map(|k| (k as f64 * 0.3).sin()).collect();
+    let err = variance_index(&r, &y, &r).unwrap_err();
+    assert!(matches!(
+        err,
+        Error::ZeroVariance {
+            signal: "y0 - r",
+            quantity: "Ivar",
+            ..
+        }
+    ));
+    let err = variance_index(&r, &y[..49], &y).unwrap_err();
+    assert!(matches!(
+        err,
+        Error::LengthMismatch {
+            signal: "output",
+            ..
+        }
+    ));
+    let err = Autocorrelation::new(&y, 50).unwrap_err();
+    assert!(matches!(
+        err,
+        Error::TooFewSamples {
+            required: 51,
+            found: 50,
+            ..
+        }
+    ));
+    let err = Autocorrelation::new(&r, 5).unwrap_err();
+    assert!(matches!(err, Error::ZeroVariance { .. }));
+    let err = squared_residual(&y, &y[..10]).unwrap_err();
+    assert!(matches!(
+        err,
+        Error::LengthMismatch {
+            signal: "base_output",
+            ..
+        }
+    ));
+    let mut bad = y.clone();
+    bad[5] = f64::NAN;
+    let err = squared_residual(&y, &bad).unwrap_err();
+    assert!(matches!(
+        err,
+        Error::NonFinite {
+            signal: "base_output",
+            sample: 5,
+            ..
+        }
+    ));
+}
+
+#[test]
+fn diagnosis_settings_are_checked() {
+    let r = vec![0.0; 100];
+    let y: Vec<f64> = (0..100).map(|k| (k as f64 * 0.3).sin()).collect();
+    for (settings, name) in [
+        (
+            DiagnosisSettings {
+                ivar_lower: 1.2,
+                ..DiagnosisSettings::default()
+            },
+            "ivar_lower",
+        ),
+        (
+            DiagnosisSettings {
+                ivar_lower: f64::NAN,
+                ..DiagnosisSettings::default()
+            },
+            "ivar_lower",
+        ),
+        (
+            DiagnosisSettings {
+                ivar_upper: 0.9,
+                ..DiagnosisSettings::default()
+            },
+            "ivar_upper",
+        ),
+        (
+            DiagnosisSettings {
+                max_lag: 0,
+                ..DiagnosisSettings::default()
+            },
+            "max_lag",
+        ),
+        (
+            DiagnosisSettings {
+                oscillation_depth: 1.0,
+                ..DiagnosisSettings::default()
+            },
+            "oscillation_depth",
+        ),
+    ] {
+        let err = diagnose(&r, &y, &y, &settings).unwrap_err();
+        assert!(
+            matches!(err, Error::InvalidSetting { setting, .. } if setting == name),
+            "{err:?}"
+        );
+    }
+    let long_lag = DiagnosisSettings {
+        max_lag: 100,
+        ..DiagnosisSettings::default()
+    };
+    assert!(matches!(
+        diagnose(&r, &y, &y, &long_lag),
+        Err(Error::TooFewSamples { .. })
+    ));
+}
