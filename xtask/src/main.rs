@@ -1,5 +1,7 @@
 //! Project automation: `cargo xtask <command>`.
 //!
+//! - `reproduce-paper [--out DIR] [--check] [--bless]`: the paper's tables and figures
+//!   from scratch (see `reproduce.rs`).
 //! - `golden [--check]`: run every reference-vector generator `crates/*/tests/data/gen_*.py`
 //!   (Python with numpy, scipy, python-control and mpmath). Without `--check` it rewrites
 //!   the committed vectors; with `--check` it runs each generator in a scratch copy of its
@@ -10,13 +12,19 @@ use std::process::Command;
 
 use anyhow::{Context, Result, bail};
 
+mod figures;
 mod golden;
+mod reproduce;
 
 fn main() -> Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let root = workspace_root()?;
     match args.first().map(String::as_str) {
         Some("golden") => golden::run(&root, args.iter().any(|a| a == "--check")),
+        Some("reproduce-paper") => {
+            let options = reproduce::Options::parse(&root, &args[1..])?;
+            reproduce::run(&root, &options)
+        }
         Some("--help") | Some("-h") | None => {
             print_help();
             Ok(())
@@ -33,6 +41,10 @@ fn print_help() {
     println!(
         "cargo xtask <command>\n\n\
          commands:\n  \
+         reproduce-paper [--out DIR] [--check] [--bless]\n      \
+             the paper's tables and figures from scratch (default DIR: target/paper);\n      \
+             --check fails when the numbers drift from crates/scenarios/golden/summary.json,\n      \
+             --bless rewrites that record\n  \
          golden [--check]   regenerate (or check) the committed reference vectors"
     );
 }
