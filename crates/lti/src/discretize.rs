@@ -23,6 +23,23 @@ pub enum Method {
 /// 0.3 s at 0.1 s is three samples despite 0.3/0.1 = 2.9999999999999996.
 const WHOLE_SAMPLES_RTOL: f64 = 1e-9;
 
+/// The longest delay, in samples, that discretisation accepts: 2²⁴ (194 days at 1 s). The
+/// direct-form state holds one value per sample of delay, so a longer one is an input error
+/// rather than a system to simulate.
+pub const MAX_DELAY_SAMPLES: usize = 1 << 24;
+
+fn check_delay(dead_time: f64, sample_time: f64, whole: usize) -> Result<()> {
+    if whole > MAX_DELAY_SAMPLES {
+        return Err(Error::DelayTooLong {
+            dead_time,
+            sample_time,
+            samples: whole,
+            max: MAX_DELAY_SAMPLES,
+        });
+    }
+    Ok(())
+}
+
 /// Splits a dead time into whole samples and a fractional remainder in seconds, 0 ≤ rem < ts.
 pub fn split_dead_time(dead_time: f64, sample_time: f64) -> (usize, f64) {
     let q = dead_time / sample_time;
@@ -103,6 +120,7 @@ impl ContinuousTf {
         let ts = check_sample_time(sample_time)?;
         let ct = self.to_ss()?;
         let (whole, frac) = split_dead_time(self.dead_time(), ts);
+        check_delay(self.dead_time(), ts, whole)?;
         let (a, b, c) = (ct.a(), ct.b(), ct.c());
         let d0 = ct.d()[(0, 0)];
         let domain = Discrete::new(ts)?;
@@ -145,6 +163,7 @@ impl ContinuousTf {
             });
         }
         let (whole, frac) = split_dead_time(self.dead_time(), ts);
+        check_delay(self.dead_time(), ts, whole)?;
         if frac != 0.0 {
             return Err(Error::FractionalDelay {
                 method: "Tustin",

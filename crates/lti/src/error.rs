@@ -110,6 +110,20 @@ pub enum Error {
         /// Number of outputs.
         n_outputs: usize,
     },
+    /// A dead time longer than [`crate::MAX_DELAY_SAMPLES`] samples.
+    #[error(
+        "dead time of {dead_time} s is {samples} samples at sample time {sample_time} s, more than the {max} supported"
+    )]
+    DelayTooLong {
+        /// The dead time in seconds.
+        dead_time: f64,
+        /// The sample time in seconds.
+        sample_time: f64,
+        /// The delay in samples (saturated).
+        samples: usize,
+        /// The limit.
+        max: usize,
+    },
     /// The eigenvalue iteration did not converge.
     #[error("eigenvalue computation of {field} did not converge")]
     EigenFailed {

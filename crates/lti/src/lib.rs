@@ -47,7 +47,7 @@ mod sim;
 mod ss;
 mod tf;
 
-pub use discretize::{Method, split_dead_time, zoh_matrices};
+pub use discretize::{MAX_DELAY_SAMPLES, Method, split_dead_time, zoh_matrices};
 pub use error::{Error, Result};
 pub use nalgebra::{Complex, DMatrix};
 pub use sim::BLOCKED_MIN_STATES;

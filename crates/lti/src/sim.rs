@@ -8,12 +8,16 @@
 //! Two routes exist. Transfer functions run in direct form II transposed (as scipy's
 //! `lfilter`), with fixed-size kernels for low orders. State-space systems run the plain
 //! recursion for low orders and, above [`BLOCKED_MIN_STATES`] states, a blocked update that
-//! advances `L` samples at a time with dense matrix products: the same arithmetic as the
-//! recursion regrouped, so that high orders are bounded by memory and multiply speed
-//! instead of a serial chain of n² operations per sample.
+//! advances `L` samples at a time with dense matrix products: the recursion's algebra
+//! regrouped (it rounds differently, within 1e-12 of the output scale in the tests), so
+//! that high orders are bounded by memory and multiply speed instead of a serial chain of
+//! n² operations per sample. Within a block every output depends on every input of the
+//! block, so the checked entry points refuse non-finite inputs instead of letting a NaN
+//! reach earlier samples.
 
 use nalgebra::{DMatrix, DMatrixView, DMatrixViewMut, DVector};
 
+use crate::error::check_finite;
 use crate::ss::{Discrete, StateSpace};
 use crate::tf::DiscreteTf;
 use crate::{Error, Result};
@@ -37,6 +41,9 @@ fn check_len(field: &'static str, expected: usize, found: usize) -> Result<()> {
 
 impl DiscreteTf {
     /// Filters `u` from zero initial state (lfilter's convention, delay included).
+    ///
+    /// A non-finite input sample propagates forward only, as in the difference equation;
+    /// [`DiscreteTf::filter_into`] refuses it instead.
     pub fn filter(&self, u: &[f64]) -> Vec<f64> {
         let mut y = vec![0.0; u.len()];
         let mut state = vec![0.0; self.order()];
@@ -53,6 +60,8 @@ impl DiscreteTf {
     pub fn filter_into(&self, u: &[f64], y: &mut [f64], state: &mut [f64]) -> Result<()> {
         check_len("y", u.len(), y.len())?;
         check_len("state", self.order(), state.len())?;
+        check_finite("u", u)?;
+        check_finite("state", state)?;
         self.run_df2t(u, y, state);
         Ok(())
     }
@@ -145,6 +154,8 @@ impl StateSpace<Discrete> {
         self.require_siso("simulate")?;
         check_len("y", u.len(), y.len())?;
         check_len("x0", self.n_states(), state.len())?;
+        check_finite("u", u)?;
+        check_finite("x0", state)?;
         // Lifting costs about L·n² + n³·log L once: worth it for signals much longer than n·L.
         let n = self.n_states();
         let lifted = if n >= BLOCKED_MIN_STATES && u.len() >= 16 * n * max_block_len(n) / 8 {
@@ -412,6 +423,53 @@ mod tests {
             .unwrap()
             .to_ss()
             .unwrap()
+    }
+
+    /// The growth guard refuses a strongly non-normal realisation: a cascade of 30 resonant
+    /// second-order sections, where ‖C·Aⁱ‖/‖C‖ exceeds the bound within two samples.
+    #[test]
+    fn growth_guard_rejects_a_resonant_cascade() {
+        let mut sys: Option<StateSpace<Discrete>> = None;
+        for k in 0..30 {
+            let (radius, angle) = (0.5 + 0.015 * k as f64, 0.1 + 0.1 * k as f64);
+            let den = poly::from_roots(&[
+                Complex::from_polar(radius, angle),
+                Complex::from_polar(radius, -angle),
+            ]);
+            let dc: f64 = den.iter().sum();
+            let section = DiscreteTf::new(vec![0.0, dc], den, 1.0)
+                .unwrap()
+                .to_ss()
+                .unwrap();
+            sys = Some(match sys {
+                None => section,
+                Some(s) => s.series(&section).unwrap(),
+            });
+        }
+        assert!(BlockedSiso::new(&sys.unwrap()).is_none());
+    }
+
+    /// The guard accepts a normal realisation (30 damped rotations), the system of the
+    /// integration test `blocked_update_matches_recursion_at_order_sixty`.
+    #[test]
+    fn growth_guard_accepts_a_modal_realisation() {
+        let n = 60;
+        let mut a = DMatrix::zeros(n, n);
+        for k in 0..30 {
+            let (radius, angle) = (0.5 + 0.015 * k as f64, 0.1 + 0.1 * k as f64);
+            let (c, s) = (radius * angle.cos(), radius * angle.sin());
+            let i = 2 * k;
+            a[(i, i)] = c;
+            a[(i, i + 1)] = -s;
+            a[(i + 1, i)] = s;
+            a[(i + 1, i + 1)] = c;
+        }
+        let b = DMatrix::from_fn(n, 1, |i, _| 1.0 - 0.02 * i as f64);
+        let c = DMatrix::from_fn(1, n, |_, j| if j % 3 == 0 { 0.5 } else { -0.25 });
+        let sys =
+            StateSpace::new(a, b, c, DMatrix::zeros(1, 1), Discrete::new(1.0).unwrap()).unwrap();
+        let lifted = BlockedSiso::new(&sys).expect("a normal A never grows");
+        assert_eq!(lifted.len, max_block_len(n));
     }
 
     /// The lifted path is taken for a benign order-60 system and equals the recursion.

@@ -202,17 +202,23 @@ impl DiscreteTf {
         check_den(&den)?;
         let domain = Discrete::new(check_sample_time(sample_time)?)?;
         let lead = den[0];
+        let num: Vec<f64> = num.iter().map(|c| c / lead).collect();
+        let den: Vec<f64> = den.iter().map(|c| c / lead).collect();
+        // Dividing by a tiny den[0] can overflow coefficients that were finite.
+        check_finite("num (divided by den[0])", &num)?;
+        check_finite("den (divided by den[0])", &den)?;
         Ok(Self {
-            num: num.iter().map(|c| c / lead).collect(),
-            den: den.iter().map(|c| c / lead).collect(),
+            num,
+            den,
             delay: 0,
             domain,
         })
     }
 
-    /// The same system with an extra input delay of `delay` samples (added to any present).
+    /// The same system with an extra input delay of `delay` samples (added to any present,
+    /// saturating). Discretisation bounds delays from dead times by [`crate::MAX_DELAY_SAMPLES`].
     pub fn with_delay(mut self, delay: usize) -> Self {
-        self.delay += delay;
+        self.delay = self.delay.saturating_add(delay);
         self
     }
 
@@ -254,7 +260,10 @@ impl DiscreteTf {
 
     /// The state dimension of the direct-form realisation: max(d + nb, na).
     pub fn order(&self) -> usize {
-        (self.delay + self.num.len()).max(self.den.len()) - 1
+        self.delay
+            .saturating_add(self.num.len())
+            .max(self.den.len())
+            - 1
     }
 
     /// True when the output at sample k does not depend on u(k).

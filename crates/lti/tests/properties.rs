@@ -202,38 +202,33 @@ proptest! {
     }
 }
 
-/// The blocked state update equals the plain recursion on a high-order system whose
-/// realisation is not a companion form (a cascade of second-order sections).
+/// The blocked state update equals the plain recursion on a high-order system that is not
+/// in companion form: a modal realisation of 30 damped rotations (A normal, so ‖C·Aⁱ‖ and
+/// ‖Aⁱ·B‖ never grow and the lifted path is taken; `sim.rs` checks that it is).
 #[test]
 fn blocked_update_matches_recursion_at_order_sixty() {
-    let mut sys: Option<nomsens_lti::DiscreteSs> = None;
+    use nomsens_lti::{DMatrix, Discrete, StateSpace};
+    let n = 60;
+    let mut a = DMatrix::zeros(n, n);
     for k in 0..30 {
-        let angle = 0.1 + 0.1 * k as f64;
-        let radius = 0.5 + 0.015 * k as f64;
-        let den = poly::from_roots(&[
-            Complex::from_polar(radius, angle),
-            Complex::from_polar(radius, -angle),
-        ]);
-        // Unit DC gain per section keeps the cascade's output of order one.
-        let dc: f64 = den.iter().sum();
-        let section = DiscreteTf::new(vec![0.0, dc], den, 1.0)
-            .unwrap()
-            .to_ss()
-            .unwrap();
-        sys = Some(match sys {
-            None => section,
-            Some(s) => s.series(&section).unwrap(),
-        });
+        let (radius, angle) = (0.5 + 0.015 * k as f64, 0.1 + 0.1 * k as f64);
+        let (c, s) = (radius * angle.cos(), radius * angle.sin());
+        let i = 2 * k;
+        a[(i, i)] = c;
+        a[(i, i + 1)] = -s;
+        a[(i + 1, i)] = s;
+        a[(i + 1, i + 1)] = c;
     }
-    let sys = sys.unwrap();
-    assert_eq!(sys.n_states(), 60);
+    let b = DMatrix::from_fn(n, 1, |i, _| 1.0 - 0.02 * i as f64);
+    let c = DMatrix::from_fn(1, n, |_, j| if j % 3 == 0 { 0.5 } else { -0.25 });
+    let sys = StateSpace::new(a, b, c, DMatrix::zeros(1, 1), Discrete::new(1.0).unwrap()).unwrap();
     let u: Vec<f64> = (0..20_000)
         .map(|k| ((k * 7919 % 1000) as f64 / 500.0) - 1.0)
         .collect();
-    let blocked = sys.simulate(&u, &vec![0.0; 60]).unwrap();
+    let blocked = sys.simulate(&u, &vec![0.0; n]).unwrap();
     // Feed the same signal in pieces shorter than a block: each runs the plain recursion,
     // carrying the state across calls.
-    let mut state = vec![0.0; 60];
+    let mut state = vec![0.0; n];
     let mut plain = vec![0.0; u.len()];
     for (uc, yc) in u.chunks(50).zip(plain.chunks_mut(50)) {
         sys.simulate_into(uc, yc, &mut state).unwrap();
@@ -241,10 +236,72 @@ fn blocked_update_matches_recursion_at_order_sixty() {
     let scale = max_abs(&plain);
     assert!(
         scale > 0.1,
-        "the test signal must pass the cascade (scale {scale})"
+        "the test signal must pass the system (scale {scale})"
     );
     let diff = max_diff(&blocked, &plain);
     assert!(diff <= 1e-12 * scale, "diff {diff:e}, scale {scale}");
+}
+
+/// Non-finite input is refused by the checked entry points, naming the sample.
+#[test]
+fn non_finite_input_is_refused() {
+    use nomsens_lti::Error;
+    let sys = DiscreteTf::new(vec![0.0, 1.0], vec![1.0, -0.5], 1.0).unwrap();
+    let mut u = vec![1.0; 100];
+    u[40] = f64::NAN;
+    let mut y = vec![0.0; 100];
+    let err = sys.filter_into(&u, &mut y, &mut [0.0]).unwrap_err();
+    assert!(
+        matches!(
+            err,
+            Error::NonFinite {
+                field: "u",
+                index: 40,
+                ..
+            }
+        ),
+        "{err:?}"
+    );
+    let ss = sys.to_ss().unwrap();
+    let err = ss.simulate(&u, &[0.0]).unwrap_err();
+    assert!(
+        matches!(
+            err,
+            Error::NonFinite {
+                field: "u",
+                index: 40,
+                ..
+            }
+        ),
+        "{err:?}"
+    );
+    let err = ss.simulate(&[1.0], &[f64::INFINITY]).unwrap_err();
+    assert!(
+        matches!(
+            err,
+            Error::NonFinite {
+                field: "x0",
+                index: 0,
+                ..
+            }
+        ),
+        "{err:?}"
+    );
+    // Coefficients that overflow when divided by a tiny den[0].
+    let err = DiscreteTf::new(vec![0.0, 1e10], vec![1e-300, 1.0], 1.0).unwrap_err();
+    assert!(matches!(err, Error::NonFinite { .. }), "{err:?}");
+    // A dead time of more than MAX_DELAY_SAMPLES samples.
+    let g = nomsens_lti::ContinuousTf::new(vec![1.0], vec![1.0, 1.0])
+        .unwrap()
+        .with_dead_time(1e12)
+        .unwrap();
+    assert!(matches!(g.zoh(1.0), Err(Error::DelayTooLong { .. })));
+    // Saturating delays do not overflow.
+    let huge = DiscreteTf::delay_only(usize::MAX, 1.0)
+        .unwrap()
+        .with_delay(1);
+    assert_eq!(huge.delay(), usize::MAX);
+    assert_eq!(huge.order(), usize::MAX - 1);
 }
 
 /// The characteristic polynomial of a defective matrix survives the conversion to a
