@@ -65,6 +65,12 @@ impl Dmc {
                     field: "model_horizon",
                 });
             }
+            ModelHorizon::Fixed(n) if n > MAX_MODEL_HORIZON => {
+                return Err(Error::ModelTooSlow {
+                    limit: MAX_MODEL_HORIZON,
+                    tolerance,
+                });
+            }
             ModelHorizon::Fixed(n) if n < required => {
                 return Err(Error::ModelHorizonTooShort {
                     model_horizon: n,
@@ -96,11 +102,26 @@ impl Dmc {
             m,
             |row, j| if row + 1 > j { s(row + 1 - j) } else { 0.0 },
         );
+        let out_of_range = || Error::WeightsOutOfRange {
+            cv_weight_effective,
+            move_suppression_effective: move_weight_effective,
+        };
+        // Validated weights are positive and finite, but squaring (or q·AᵀA) can overflow
+        // to infinity or underflow to zero.
+        if !(cv_weight_effective.is_finite()
+            && cv_weight_effective > 0.0
+            && move_weight_effective.is_finite()
+            && move_weight_effective > 0.0)
+        {
+            return Err(out_of_range());
+        }
         let hessian = hessian(&dynamic_matrix, cv_weight_effective, move_weight_effective);
-        // The Hessian is q AᵀA + λI with λ > 0, so it is symmetric positive definite.
-        let cholesky = hessian
-            .cholesky()
-            .expect("q AᵀA + λI with λ > 0 is positive definite");
+        if hessian.iter().any(|v| !v.is_finite()) {
+            return Err(out_of_range());
+        }
+        // The Hessian is q AᵀA + λI with λ > 0, so it is symmetric positive definite in
+        // exact arithmetic; in floating point λ can vanish against q·AᵀA.
+        let cholesky = hessian.cholesky().ok_or_else(out_of_range)?;
         let rhs = dynamic_matrix.transpose() * cv_weight_effective;
         let full_gain = cholesky.solve(&rhs);
         let gain: Vec<f64> = full_gain.row(0).iter().copied().collect();
@@ -332,6 +353,12 @@ impl Dmc {
         measured_output: f64,
         setpoint: &[f64],
     ) -> Result<(f64, f64)> {
+        if state.past_moves.len() != 2 * (self.model_horizon() - 1) {
+            return Err(Error::ForeignState {
+                expected: self.model_horizon() - 1,
+                found: state.past_moves.len() / 2,
+            });
+        }
         if !measured_output.is_finite() {
             return Err(Error::NonFiniteSample {
                 field: "measured_output",

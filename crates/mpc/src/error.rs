@@ -86,6 +86,29 @@ pub enum Error {
         /// The relative settling tolerance.
         tolerance: f64,
     },
+    /// The weights, as the convention applies them, overflow or underflow in floating point
+    /// so that the Hessian q·AᵀA + λI is not numerically positive definite.
+    #[error(
+        "the effective weights q = {cv_weight_effective} and λ = {move_suppression_effective} \
+         (cv_weight and move_suppression under the weight convention) make q·AᵀA + λI \
+         singular or infinite in floating point: bring the weights closer to each other and to one"
+    )]
+    WeightsOutOfRange {
+        /// q as applied.
+        cv_weight_effective: f64,
+        /// λ as applied.
+        move_suppression_effective: f64,
+    },
+    /// A run-time state made by another controller.
+    #[error(
+        "the DmcState holds {found} past moves, this controller needs {expected}: make it with this Dmc's new_state()"
+    )]
+    ForeignState {
+        /// Past moves this controller keeps (N − 1).
+        expected: usize,
+        /// Past moves the state holds.
+        found: usize,
+    },
     /// The model settles so slowly that the model horizon would exceed the limit.
     #[error(
         "the model needs a model horizon above {limit} samples to settle to within {tolerance}"

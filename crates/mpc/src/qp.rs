@@ -244,9 +244,14 @@ impl QpProblem {
             move_weight: lambda,
             full_gain: {
                 let h = a.transpose() * a * q + DMatrix::identity(m, m) * lambda;
+                // Dmc::new factored the same Hessian, so this succeeds; the error is kept
+                // rather than a panic should the two roundings ever differ.
                 let gain = h
                     .cholesky()
-                    .expect("q AᵀA + λI with λ > 0 is positive definite")
+                    .ok_or(Error::WeightsOutOfRange {
+                        cv_weight_effective: q,
+                        move_suppression_effective: lambda,
+                    })?
                     .solve(&(a.transpose() * q));
                 (0..m)
                     .flat_map(|j| (0..p).map(move |i| (j, i)))

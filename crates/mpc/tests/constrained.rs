@@ -150,25 +150,27 @@ fn active_bounds_hold_and_the_law_is_unconstrained_elsewhere() {
     assert!(n_free > 300, "only {n_free} unconstrained steps");
 }
 
-/// `Dmc::unconstrained_move` agrees with a constrained controller's move where the test's
-/// plan is free, and with the unconstrained controller's own step everywhere.
+/// `Dmc::unconstrained_move` (the closed form) agrees with the move a constrained
+/// controller with bounds that never bind gets from clarabel, solving the QP at every step.
 #[test]
 fn unconstrained_move_is_the_closed_form() {
     let setpoint = setpoint_steps(300, 100);
-    let dmc = Dmc::new(
-        paper_config(FAST_MOVE_SUPPRESSION, WeightConvention::Linear),
-        &model1(),
-    )
-    .unwrap();
+    let dmc = Dmc::new(constrained_config(loose()), &model1()).unwrap();
     let mut state = dmc.new_state().unwrap();
     let mut y = 0.0;
+    let mut worst: f64 = 0.0;
     for k in 0..setpoint.len() {
         let predicted = dmc.unconstrained_move(&state, y, &setpoint[k..]).unwrap();
         let previous = state.previous_input();
-        let u = dmc.step(&mut state, y, &setpoint[k..]).unwrap();
-        assert!((u - previous - predicted).abs() < 1e-15);
+        let u = dmc.step_solving_qp(&mut state, y, &setpoint[k..]).unwrap();
+        worst = worst.max((u - previous - predicted).abs());
         y = 0.8 * y + 0.3 * u;
     }
+    // clarabel's default tolerances are 1e-8; the measured agreement is about 2e-9.
+    assert!(
+        worst < 1e-8,
+        "QP move differs from the closed form by {worst:e}"
+    );
 }
 
 /// Soft output bounds: with a large slack weight the output stays under its upper bound

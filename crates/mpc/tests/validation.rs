@@ -342,3 +342,66 @@ fn signals_are_checked() {
         Err(Error::InvalidStandardDeviation { .. })
     ));
 }
+
+/// Weights that are valid as given but overflow or underflow under the convention, a fixed
+/// model horizon beyond the limit, and a state made by another controller: typed errors.
+#[test]
+fn extreme_weights_huge_horizons_and_foreign_states_are_errors() {
+    use nomsens_mpc::{Error, MAX_MODEL_HORIZON, ModelHorizon};
+    let cases = [
+        (1e160, 100.0, WeightConvention::Squared),
+        (550.0, 1e-170, WeightConvention::Squared),
+        (1e308, 100.0, WeightConvention::Linear),
+    ];
+    for (cv_weight, move_suppression, convention) in cases {
+        let config = DmcConfig {
+            cv_weight,
+            move_suppression,
+            ..paper_config(100.0, convention)
+        };
+        let err = Dmc::new(config, &model1()).unwrap_err();
+        assert!(
+            matches!(err, Error::WeightsOutOfRange { .. }),
+            "{cv_weight} {move_suppression}: {err:?}"
+        );
+        assert!(err.to_string().contains("cv_weight and move_suppression"));
+    }
+    for n in [MAX_MODEL_HORIZON + 1, usize::MAX] {
+        let config = DmcConfig {
+            model_horizon: ModelHorizon::Fixed(n),
+            ..paper_config(100.0, WeightConvention::Linear)
+        };
+        assert!(matches!(
+            Dmc::new(config, &model1()),
+            Err(Error::ModelTooSlow { .. })
+        ));
+    }
+    let short = Dmc::new(
+        DmcConfig {
+            model_horizon: ModelHorizon::Fixed(100),
+            ..paper_config(100.0, WeightConvention::Linear)
+        },
+        &model1(),
+    )
+    .unwrap();
+    let long = Dmc::new(
+        DmcConfig {
+            model_horizon: ModelHorizon::Fixed(120),
+            ..paper_config(100.0, WeightConvention::Linear)
+        },
+        &model1(),
+    )
+    .unwrap();
+    let mut foreign = short.new_state().unwrap();
+    let err = long.step(&mut foreign, 0.0, &[1.0]).unwrap_err();
+    assert!(
+        matches!(
+            err,
+            Error::ForeignState {
+                expected: 119,
+                found: 99
+            }
+        ),
+        "{err:?}"
+    );
+}
