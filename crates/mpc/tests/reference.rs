@@ -52,6 +52,8 @@ fn model_named(name: &str) -> DiscreteTf {
         "model1" => model1(),
         "model2" => model2(),
         "model3" => model3(),
+        // Model 2 with 30 s (two samples) of dead time.
+        "model2_delayed" => model2().with_delay(2),
         other => panic!("unknown model {other} in the reference file"),
     }
 }

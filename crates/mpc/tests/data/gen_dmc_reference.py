@@ -24,13 +24,23 @@ MODELS = {
 }
 
 
+# Dead times, in whole samples, of the delayed variants ("model2_delayed" = Model 2 with
+# 30 s = 2 samples of dead time).
+DELAYS = {"model2_delayed": ("model2", 2)}
+
+
 def zoh(name):
-    num, den = MODELS[name]
+    base, delay = DELAYS.get(name, (name, 0))
+    num, den = MODELS[base]
     numd, dend, _ = sig.cont2discrete((num, den), TS, method="zoh")
     numd = np.ravel(numd)
     # Pad to the denominator's length: descending powers of z equal ascending powers of z^-1.
     numd = np.concatenate([np.zeros(len(dend) - len(numd)), numd])
-    return numd, np.asarray(dend, dtype=float)
+    dend = np.asarray(dend, dtype=float)
+    # A dead time of d samples multiplies the numerator by z^-d.
+    numd = np.concatenate([np.zeros(delay), numd])
+    dend = np.concatenate([dend, np.zeros(delay)])
+    return numd, dend
 
 
 class DifferenceEquation:
@@ -124,6 +134,9 @@ def main():
         dict(base, name="squared_slow_plant2_filtered_preview", plant="model2",
              convention="squared", move_suppression=50000.0, disturbance=True,
              filter_gain=0.5, preview=True),
+        dict(base, name="linear_model2_delayed_controller_disturbed", model="model2_delayed",
+             plant="model2_delayed", convention="linear", move_suppression=3000.0,
+             disturbance=True),
     ]
     out = dict(sample_time=TS, setpoint=setpoint.tolist(), step_disturbance=step_disturbance.tolist(),
                cases=[])
