@@ -95,13 +95,30 @@ pub fn roots(p: &[f64], field: &'static str) -> Result<Vec<Complex<f64>>> {
 }
 
 /// Complex eigenvalues of a real square matrix.
+///
+/// nalgebra's QR iteration deflates when a subdiagonal entry falls below ε times the sum of
+/// its two diagonal neighbours, a relative test that a block with zero diagonal (the
+/// nilpotent shift registers of FIR models and set-point preview) never passes. LAPACK
+/// falls back to the matrix norm there; here the iteration is retried on A + σI with
+/// σ = max(1, ‖A‖_F), whose eigenvalues are λ + σ, at the same absolute accuracy ε‖A‖.
 pub(crate) fn eigenvalues(m: DMatrix<f64>, field: &'static str) -> Result<Vec<Complex<f64>>> {
-    if m.nrows() == 0 {
+    let n = m.nrows();
+    if n == 0 {
         return Ok(Vec::new());
     }
-    let schur = nalgebra::linalg::Schur::try_new(m, f64::EPSILON, 10_000)
+    let max_iterations = 100 * n.max(10);
+    if let Some(schur) = nalgebra::linalg::Schur::try_new(m.clone(), f64::EPSILON, max_iterations) {
+        return Ok(schur.complex_eigenvalues().iter().copied().collect());
+    }
+    let shift = m.norm().max(1.0);
+    let shifted = m + DMatrix::identity(n, n) * shift;
+    let schur = nalgebra::linalg::Schur::try_new(shifted, f64::EPSILON, max_iterations)
         .ok_or(Error::EigenFailed { field })?;
-    Ok(schur.complex_eigenvalues().iter().copied().collect())
+    Ok(schur
+        .complex_eigenvalues()
+        .iter()
+        .map(|l| Complex::new(l.re - shift, l.im))
+        .collect())
 }
 
 /// The monic polynomial (descending powers) whose roots are given.

@@ -324,3 +324,30 @@ fn fir_shift_register_converts_to_its_transfer_function() {
     }
     assert_eq!(back.spectral_radius().unwrap(), 0.0);
 }
+
+/// Poles of a system with a nilpotent block (a shift register with zero diagonal, which a
+/// relative deflation test alone never converges on) next to an ordinary mode.
+#[test]
+fn poles_of_a_shift_register_beside_a_mode() {
+    use nomsens_lti::{DMatrix, Discrete, StateSpace};
+    let n = 40;
+    let mut a = DMatrix::zeros(n, n);
+    for i in 1..n - 1 {
+        a[(i, i - 1)] = 1.0;
+    }
+    a[(n - 1, n - 1)] = 0.7;
+    a[(n - 1, n - 2)] = 0.3;
+    a[(0, n - 1)] = 0.05;
+    let sys = StateSpace::new(
+        a,
+        DMatrix::from_fn(n, 1, |i, _| if i == 0 { 1.0 } else { 0.0 }),
+        DMatrix::from_fn(1, n, |_, j| if j == n - 1 { 1.0 } else { 0.0 }),
+        DMatrix::zeros(1, 1),
+        Discrete::new(1.0).unwrap(),
+    )
+    .unwrap();
+    let radius = sys.spectral_radius().unwrap();
+    // numpy.linalg.eigvals of the same matrix: 0.932168772600013 (mpmath on its
+    // characteristic polynomial agrees to 1e-14).
+    assert!((radius - 0.932168772600013).abs() < 1e-12, "{radius}");
+}
