@@ -75,8 +75,14 @@ pub fn badwe_nominal_output(
         (settings.sensitivity_orders, "the OE fit of S_d"),
         (settings.mismatch_orders, "the OE fit of ΔG·C"),
     ] {
-        let lag = orders.nf.max(orders.nk + orders.nb.saturating_sub(1));
-        data.require_samples(lag + 2 * (orders.nb + orders.nf) + 1, purpose)?;
+        // Saturating: absurd orders must fail this check, not overflow it.
+        let lag = orders
+            .nf
+            .max(orders.nk.saturating_add(orders.nb.saturating_sub(1)));
+        let required = lag
+            .saturating_add(orders.nb.saturating_add(orders.nf).saturating_mul(2))
+            .saturating_add(1);
+        data.require_samples(required, purpose)?;
     }
     let (r, y, y_hat) = (data.set_point(), data.output(), data.model_output());
     // w = r − y + ŷ, the signal both models are driven by.

@@ -41,8 +41,13 @@ impl IdentifiedSensitivity {
 fn require_samples(n_samples: usize, orders: ArxOrders, purpose: &'static str) -> Result<()> {
     // Each regression row needs max(na, nk + nb − 1) past samples, and a well-posed
     // least-squares problem needs more rows than parameters.
-    let lag = orders.na.max(orders.nk + orders.nb.saturating_sub(1));
-    let required = lag + 2 * (orders.na + orders.nb) + 1;
+    // Saturating: absurd orders must fail this check, not overflow it.
+    let lag = orders
+        .na
+        .max(orders.nk.saturating_add(orders.nb.saturating_sub(1)));
+    let required = lag
+        .saturating_add(orders.na.saturating_add(orders.nb).saturating_mul(2))
+        .saturating_add(1);
     if n_samples < required {
         return Err(Error::TooFewSamples {
             purpose,

@@ -105,7 +105,8 @@ impl NominalOutputFilter {
 
     /// y0 from u and y into the caller's buffer `nominal_output`, zero initial state.
     ///
-    /// Fails when the three lengths differ or a sample of u or y is not finite (the check
+    /// Fails when the three lengths differ, a sample of u or y is not finite, or y0 itself
+    /// overflows (an unstable model on finite data); the input check
     /// runs chunk by chunk, interleaved with the filter, so it costs no extra pass over
     /// memory; on failure the buffer holds partial results).
     pub fn nominal_output_into(
@@ -120,7 +121,9 @@ impl NominalOutputFilter {
             return cascade.run(input, output, nominal_output);
         }
         if let Some(split) = &self.split {
-            return split.run(input, output, nominal_output, check_finite_pair);
+            split.run(input, output, nominal_output, check_finite_pair)?;
+            // Finite u and y can still give a non-finite y0 (an unstable model overflows).
+            return check_finite_chunk("nominal_output", nominal_output, 0);
         }
         let mut state = vec![0.0; self.n_states()];
         run_recursion(&self.system, input, output, nominal_output, &mut state)
@@ -233,6 +236,9 @@ fn run_chunks(
     {
         check_finite_pair(u, y, chunk_idx * CHUNK_SAMPLES)?;
         kernel(u, y, out);
+        // Finite u and y can still give a non-finite y0 (an unstable model overflows); the
+        // chunk is still in cache.
+        check_finite_chunk("nominal_output", out, chunk_idx * CHUNK_SAMPLES)?;
     }
     Ok(())
 }

@@ -406,3 +406,66 @@ fn diagnosis_settings_are_checked() {
         Err(Error::TooFewSamples { .. })
     ));
 }
+
+/// Absurd orders fail the sample check instead of overflowing it, and an unstable model
+/// that overflows on finite data is an error from every kernel of the one-pass filter.
+#[test]
+fn absurd_orders_and_overflowing_models_are_errors() {
+    use nomsens_assess::{
+        BadweSettings, Error, NominalModel, NominalOutputFilter, NominalSensitivity, RecordedLoop,
+        badwe_nominal_output, complementary_from_set_point_experiment,
+    };
+    use nomsens_ident::{ArxOrders, OeOrders};
+    use nomsens_lti::DiscreteTf;
+    let r: Vec<f64> = (0..200)
+        .map(|k| if (k / 20) % 2 == 0 { 1.0 } else { -1.0 })
+        .collect();
+    let y: Vec<f64> = r.iter().map(|v| 0.5 * v).collect();
+    let orders = ArxOrders {
+        na: usize::MAX / 2,
+        nb: 1,
+        nk: 1,
+    };
+    assert!(matches!(
+        complementary_from_set_point_experiment(&r, &y, 1.0, orders),
+        Err(Error::TooFewSamples { .. })
+    ));
+    let data = RecordedLoop::new(&r, &r, &y, &y).unwrap();
+    let settings = BadweSettings {
+        sensitivity_orders: OeOrders {
+            nb: usize::MAX / 2,
+            nf: 3,
+            nk: 0,
+        },
+        ..BadweSettings::default()
+    };
+    assert!(matches!(
+        badwe_nominal_output(&data, 1.0, &settings),
+        Err(Error::TooFewSamples { .. })
+    ));
+    // An unstable G0 (pole 1.5) padded to several orders, so each kernel runs.
+    let s0 = NominalSensitivity::from_tf(
+        &DiscreteTf::new(vec![1.0, -0.8], vec![1.0, -0.5], 1.0).unwrap(),
+    )
+    .unwrap();
+    let u = vec![1.0; 3000];
+    for extra in [0usize, 8, 30] {
+        let mut den = vec![1.0, -1.5];
+        den.extend(std::iter::repeat_n(0.0, extra));
+        let g0 =
+            NominalModel::from_tf(&DiscreteTf::new(vec![0.0, 1.0], den, 1.0).unwrap()).unwrap();
+        let filter = NominalOutputFilter::new(&s0, &g0).unwrap();
+        let result = filter.nominal_output(&u, &u);
+        assert!(
+            matches!(
+                result,
+                Err(Error::NonFinite {
+                    signal: "nominal_output",
+                    ..
+                })
+            ),
+            "{extra} extra states: {:?}",
+            result.map(|v| v.iter().filter(|x| !x.is_finite()).count())
+        );
+    }
+}

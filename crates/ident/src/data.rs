@@ -51,14 +51,16 @@ impl<'a> IdData<'a> {
         self.u.len()
     }
 
-    /// Fails with [`Error::ConstantInput`] when every input sample is the same.
+    /// Fails with [`Error::ConstantInput`] when every input sample is zero.
+    ///
+    /// A constant non-zero input is a step from the zero initial state the models assume
+    /// (the textbook experiment for T0), so it is accepted; whether it excites the chosen
+    /// orders is for the rank test to say.
     pub(crate) fn check_input_varies(&self) -> Result<()> {
-        match self.u.first() {
-            Some(&first) if self.u.iter().all(|&v| v == first) => {
-                Err(Error::ConstantInput { value: first })
-            }
-            _ => Ok(()),
+        if !self.u.is_empty() && self.u.iter().all(|&v| v == 0.0) {
+            return Err(Error::ConstantInput { value: 0.0 });
         }
+        Ok(())
     }
 }
 

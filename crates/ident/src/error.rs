@@ -64,7 +64,7 @@ pub enum Error {
         /// Parameters of the model.
         n_parameters: usize,
     },
-    /// The input is constant, so it excites nothing but the static gain.
+    /// The input is zero throughout, so it excites nothing.
     #[error("the input u is constant ({value}) over all samples: it does not excite the model")]
     ConstantInput {
         /// The constant value.

@@ -60,7 +60,7 @@ mod validate;
 
 pub use data::IdData;
 pub use error::{Error, Result};
-pub use linear::{arx, arx_with_solver, fir, fir_with_solver};
+pub use linear::{MAX_PARAMETERS, arx, arx_with_solver, fir, fir_with_solver};
 pub use model::{
     ArxOrders, Diagnostics, FirOrders, Fit, LstsqSolver, ModelStructure, OeOptions, OeOrders,
     SolveMethod, StopReason,

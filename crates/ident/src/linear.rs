@@ -36,15 +36,60 @@ pub(crate) fn arx_regression<'s>(
     }
 }
 
-fn check_arx_orders(orders: ArxOrders) -> Result<()> {
-    if orders.nb == 0 {
+/// The most parameters a model may have. The streaming QR holds a (9p)×p block and the
+/// structured path a p×p Gram matrix, so this bounds memory (about 300 MB at the limit);
+/// an order beyond it is an input error, not a problem to allocate for.
+pub const MAX_PARAMETERS: usize = 2000;
+
+fn too_large(field: &'static str, value: usize) -> Error {
+    Error::InvalidOrders {
+        field,
+        value,
+        reason: "the orders exceed MAX_PARAMETERS (2000) parameters or overflow",
+    }
+}
+
+/// Checks lag orders before anything is allocated: `n_lagged` output (or F) lags, `nb`
+/// numerator coefficients from delay `nk`. Returns (parameters, first full regression row);
+/// fails with [`Error::InvalidOrders`] on overflow or more than [`MAX_PARAMETERS`]
+/// parameters, and [`Error::TooFewSamples`] when no more rows than parameters remain.
+pub(crate) fn check_lagged_orders(
+    n_samples: usize,
+    (lag_field, n_lagged): (&'static str, usize),
+    nb: usize,
+    nk: usize,
+) -> Result<(usize, usize)> {
+    if nb == 0 {
         return Err(Error::InvalidOrders {
             field: "nb",
             value: 0,
             reason: "the numerator needs at least one coefficient",
         });
     }
-    Ok(())
+    let p = n_lagged
+        .checked_add(nb)
+        .ok_or_else(|| too_large(lag_field, n_lagged))?;
+    if p > MAX_PARAMETERS {
+        return Err(too_large(
+            if n_lagged >= nb { lag_field } else { "nb" },
+            n_lagged.max(nb),
+        ));
+    }
+    let last_input_lag = nk.checked_add(nb - 1).ok_or_else(|| too_large("nk", nk))?;
+    let first_row = n_lagged.max(last_input_lag);
+    let n_rows = n_samples.saturating_sub(first_row);
+    if n_rows <= p {
+        return Err(Error::TooFewSamples {
+            n_samples,
+            n_rows,
+            n_parameters: p,
+        });
+    }
+    Ok((p, first_row))
+}
+
+fn check_arx_orders(orders: ArxOrders, n_samples: usize) -> Result<()> {
+    check_lagged_orders(n_samples, ("na", orders.na), orders.nb, orders.nk).map(|_| ())
 }
 
 /// Estimates an FIR model y(t) = b1 u(t−nk) + … + b_L u(t−nk−L+1) + e(t) by QR least
@@ -84,7 +129,7 @@ pub fn arx(data: &IdData<'_>, orders: ArxOrders) -> Result<Fit> {
 
 /// [`arx`] with a choice of least-squares algorithm.
 pub fn arx_with_solver(data: &IdData<'_>, orders: ArxOrders, solver: LstsqSolver) -> Result<Fit> {
-    check_arx_orders(orders)?;
+    check_arx_orders(orders, data.n_samples())?;
     data.check_input_varies()?;
     let regression = arx_regression(data.u(), data.y(), orders);
     let solution = lstsq::solve(&regression, solver)?;

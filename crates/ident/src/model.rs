@@ -72,11 +72,16 @@ impl OeOptions {
                 reason: "must lie in (0, 1)",
             });
         }
-        if !(self.initial_damping.is_finite() && self.initial_damping > 0.0) {
+        // The damping loop gives up at 1e16: a start above it would stop before any step
+        // and report convergence.
+        if !(self.initial_damping.is_finite()
+            && self.initial_damping > 0.0
+            && self.initial_damping < 1e16)
+        {
             return Err(Error::InvalidOption {
                 field: "initial_damping",
                 value: self.initial_damping,
-                reason: "must be positive and finite",
+                reason: "must be positive and below 1e16",
             });
         }
         if self.max_iterations == 0 {

@@ -22,24 +22,8 @@ use crate::signal::{filter_inverse, fit_percent, is_stable_monic, simulate_ratio
 use crate::{Error, IdData, Result};
 
 fn check_oe_orders(orders: OeOrders, n_samples: usize) -> Result<()> {
-    if orders.nb == 0 {
-        return Err(Error::InvalidOrders {
-            field: "nb",
-            value: 0,
-            reason: "the numerator needs at least one coefficient",
-        });
-    }
-    let p = orders.nb + orders.nf;
-    let first_row = orders.nf.max(orders.nk + orders.nb - 1);
-    let n_rows = n_samples.saturating_sub(first_row);
-    if n_rows <= p {
-        return Err(Error::TooFewSamples {
-            n_samples,
-            n_rows,
-            n_parameters: p,
-        });
-    }
-    Ok(())
+    crate::linear::check_lagged_orders(n_samples, ("nf", orders.nf), orders.nb, orders.nk)
+        .map(|_| ())
 }
 
 /// Estimates an output-error model by Levenberg–Marquardt from an ARX/IV start.

@@ -76,11 +76,18 @@ pub fn select_arx_orders(
     if candidates.is_empty() {
         return Err(Error::NoCandidates);
     }
-    let first_row = candidates
-        .iter()
-        .map(|o| o.na.max(o.nk + o.nb.max(1) - 1))
-        .max()
-        .unwrap_or(0);
+    // Every candidate is checked before any is fitted: orders too large for the data are an
+    // error naming them, not an index out of range.
+    let mut first_row = 0;
+    for orders in candidates {
+        let (_, row) = crate::linear::check_lagged_orders(
+            data.n_samples(),
+            ("na", orders.na),
+            orders.nb,
+            orders.nk,
+        )?;
+        first_row = first_row.max(row);
+    }
     let n = data.n_samples();
     let (u, y) = (data.u(), data.y());
     let mut scores = Vec::with_capacity(candidates.len());
@@ -116,8 +123,16 @@ pub fn select_arx_orders(
                 let theta = &fit.diagnostics().parameters;
                 let e = equation_error(&theta[..orders.na], &theta[orders.na..], orders.nk, u, y);
                 let start = split.max(first_row);
-                let count = (n - start).max(1) as f64;
-                e[start..].iter().map(|v| v * v).sum::<f64>() / count
+                let n_validation = n.saturating_sub(start);
+                let n_parameters = orders.na + orders.nb;
+                if n_validation <= n_parameters {
+                    return Err(Error::TooFewSamples {
+                        n_samples: n,
+                        n_rows: n_validation,
+                        n_parameters,
+                    });
+                }
+                e[start..].iter().map(|v| v * v).sum::<f64>() / n_validation as f64
             }
         };
         scores.push((orders, score));

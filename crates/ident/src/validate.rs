@@ -100,8 +100,26 @@ pub fn residual_analysis(
         }
         acc / n as f64
     };
+    if !(z.is_finite() && z > 0.0) {
+        return Err(Error::InvalidOption {
+            field: "z",
+            value: z,
+            reason: "the confidence multiplier must be positive and finite",
+        });
+    }
     let ree0 = corr(&e, &e, 0);
     let ruu0 = corr(&uc, &uc, 0);
+    // Constant residuals or a constant input have no correlation to normalise: saying
+    // "white" of them would be a verdict on nothing.
+    for (field, value) in [("residuals", ree0), ("u", ruu0)] {
+        if value.is_nan() || value <= 0.0 {
+            return Err(Error::InvalidOption {
+                field,
+                value,
+                reason: "has zero variance: its correlations are undefined",
+            });
+        }
+    }
     let autocorrelation: Vec<f64> = (0..=max_lag as isize)
         .map(|k| corr(&e, &e, k) / ree0)
         .collect();

@@ -92,24 +92,164 @@ fn too_few_samples_for_the_orders() {
     ));
 }
 
+/// An input that is zero throughout excites nothing; a constant non-zero input is a step
+/// from the models' zero initial state, and identifies a first-order system exactly.
 #[test]
-fn constant_input_does_not_excite() {
-    let u = vec![2.5; 100];
+fn zero_input_does_not_excite_but_a_step_does() {
+    let u = vec![0.0; 100];
     let y = white_noise(3, 100, 1.0);
     let data = IdData::new(&u, &y, 1.0).unwrap();
+    let orders = ArxOrders {
+        na: 1,
+        nb: 1,
+        nk: 1,
+    };
     assert_eq!(
+        arx(&data, orders).unwrap_err(),
+        Error::ConstantInput { value: 0.0 }
+    );
+    let oe_orders = OeOrders {
+        nb: 1,
+        nf: 1,
+        nk: 1,
+    };
+    assert_eq!(
+        oe(&data, oe_orders, &OeOptions::default()).unwrap_err(),
+        Error::ConstantInput { value: 0.0 }
+    );
+    // y(t) = 0.8 y(t−1) + 0.5 u(t−1) driven by a unit step from rest.
+    let u = vec![1.0; 60];
+    let mut y = vec![0.0; 60];
+    for t in 1..60 {
+        y[t] = 0.8 * y[t - 1] + 0.5 * u[t - 1];
+    }
+    let fit = arx(&IdData::new(&u, &y, 1.0).unwrap(), orders).unwrap();
+    assert!((fit.model().den()[1] + 0.8).abs() < 1e-12);
+    assert!((fit.model().num()[0] - 0.5).abs() < 1e-12);
+}
+
+/// Orders far too large for the data, or large enough to overflow, are errors naming the
+/// order, found before anything is allocated (they used to abort the process).
+#[test]
+fn huge_orders_are_errors_not_allocations() {
+    use nomsens_ident::{MAX_PARAMETERS, OrderCriterion, select_arx_orders};
+    let u = white_noise(1, 100, 1.0);
+    let y = white_noise(2, 100, 1.0);
+    let data = IdData::new(&u, &y, 1.0).unwrap();
+    for orders in [
+        ArxOrders {
+            na: 1 << 40,
+            nb: 1,
+            nk: 1,
+        },
+        ArxOrders {
+            na: usize::MAX,
+            nb: 1,
+            nk: 1,
+        },
+        ArxOrders {
+            na: 1,
+            nb: 2,
+            nk: usize::MAX,
+        },
+        ArxOrders {
+            na: 0,
+            nb: MAX_PARAMETERS + 1,
+            nk: 0,
+        },
+    ] {
+        assert!(
+            matches!(arx(&data, orders), Err(Error::InvalidOrders { .. })),
+            "{orders:?}"
+        );
+    }
+    assert!(matches!(
+        fir(
+            &data,
+            FirOrders {
+                length: 1 << 40,
+                nk: 0
+            }
+        ),
+        Err(Error::InvalidOrders { .. })
+    ));
+    assert!(matches!(
+        oe(
+            &data,
+            OeOrders {
+                nb: 2,
+                nf: 1,
+                nk: usize::MAX
+            },
+            &OeOptions::default()
+        ),
+        Err(Error::InvalidOrders { .. })
+    ));
+    // Within the cap but longer than the data.
+    assert!(matches!(
         arx(
             &data,
             ArxOrders {
-                na: 1,
+                na: 500,
                 nb: 1,
                 nk: 1
             }
-        )
-        .unwrap_err(),
-        Error::ConstantInput { value: 2.5 }
-    );
-    assert_eq!(
+        ),
+        Err(Error::TooFewSamples { .. })
+    ));
+    let candidates = [
+        ArxOrders {
+            na: 1,
+            nb: 1,
+            nk: 1,
+        },
+        ArxOrders {
+            na: 500,
+            nb: 1,
+            nk: 1,
+        },
+    ];
+    for criterion in [
+        OrderCriterion::Aic,
+        OrderCriterion::Validation {
+            estimation_fraction: 0.5,
+        },
+    ] {
+        assert!(matches!(
+            select_arx_orders(&data, &candidates, criterion),
+            Err(Error::TooFewSamples { .. })
+        ));
+    }
+    // A validation split that leaves no rows to validate on.
+    let small = [ArxOrders {
+        na: 1,
+        nb: 1,
+        nk: 1,
+    }];
+    assert!(matches!(
+        select_arx_orders(
+            &data,
+            &small,
+            OrderCriterion::Validation {
+                estimation_fraction: 0.999
+            }
+        ),
+        Err(Error::TooFewSamples { .. })
+    ));
+}
+
+/// OE damping beyond the loop's limit, and residual analysis of degenerate signals.
+#[test]
+fn damping_and_degenerate_residuals_are_errors() {
+    use nomsens_ident::{NORMAL_99, residual_analysis};
+    let u = white_noise(1, 200, 1.0);
+    let y = white_noise(2, 200, 1.0);
+    let data = IdData::new(&u, &y, 1.0).unwrap();
+    let options = OeOptions {
+        initial_damping: 1e17,
+        ..OeOptions::default()
+    };
+    assert!(matches!(
         oe(
             &data,
             OeOrders {
@@ -117,11 +257,29 @@ fn constant_input_does_not_excite() {
                 nf: 1,
                 nk: 1
             },
-            &OeOptions::default()
-        )
-        .unwrap_err(),
-        Error::ConstantInput { value: 2.5 }
-    );
+            &options
+        ),
+        Err(Error::InvalidOption {
+            field: "initial_damping",
+            ..
+        })
+    ));
+    let zeros = vec![0.0; 200];
+    assert!(matches!(
+        residual_analysis(&zeros, &u, 10, NORMAL_99),
+        Err(Error::InvalidOption {
+            field: "residuals",
+            ..
+        })
+    ));
+    assert!(matches!(
+        residual_analysis(&y, &vec![1.0; 200], 10, NORMAL_99),
+        Err(Error::InvalidOption { field: "u", .. })
+    ));
+    assert!(matches!(
+        residual_analysis(&y, &u, 10, f64::NAN),
+        Err(Error::InvalidOption { field: "z", .. })
+    ));
 }
 
 /// A sinusoid excites two parameters only: FIR(6) on it has rank 2.
