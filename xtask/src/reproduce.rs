@@ -410,9 +410,10 @@ fn report_markdown(repro: &Reproduction) -> String {
         are close to one. Ordering by Ivar, paper: {ordering_paper}; reproduced: {ordering_ours}. T0 identified \
         by ARX({}, {}, 1) from a {}-sample nominal closed-loop experiment gives the same Ivar to the digits shown, \
         as the paper recommends. **What does not.** The literal Table 2 numbers do not reproduce Table 4: M2F is \
-        unstable under both conventions, and the remaining Ivar values differ (see the table). The calibrated \
-        slow-tuning values sit below the paper's because no single move suppression gives both M2S = 0.94 and \
-        M3S = 0.86 with this controller.\n",
+        unstable under both conventions, and the remaining Ivar values differ (see the table). Calibrated, \
+        M2S, M3S and M3F sit 0.01–0.02 below the paper's: with one move suppression per tuning no value \
+        gives both M2S = 0.94 and M3S = 0.86 (nor M2F = 1.12 and M3F = 0.96) with this controller, so the fit \
+        splits the difference.\n",
         repro.settings.identification.na,
         repro.settings.identification.nb,
         repro.settings.identification.n_samples
@@ -490,7 +491,7 @@ fn report_markdown(repro: &Reproduction) -> String {
         md,
         "\nWhen every step settles before the next, Ivar hardly depends on the levels: the control error is a \
         sum of the same transient scaled by each step, in y and y0 alike. Holds too short for the slow tuning to \
-        settle (`short-holds`) move it more.\n"
+        settle (`short-holds`) move it most, by a few thousandths.\n"
     );
 
     let _ = writeln!(md, "## Figures\n");
