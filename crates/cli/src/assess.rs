@@ -1,0 +1,596 @@
+//! One assessment, from a checked config to an [`Assessment`]: load, build G0 and S0,
+//! compute ŷ, y0, the indices and the diagnosis.
+
+use std::path::{Path, PathBuf};
+
+use nomsens_assess::{
+    DiagnosisSettings, MismatchEffect, NominalModel, NominalSensitivity, Oscillation, RecordedLoop,
+    diagnose, squared_residual,
+};
+use nomsens_ident::{ArxOrders, FirOrders, IdData, OrderCriterion};
+use nomsens_lti::DiscreteTf;
+use nomsens_mpc::{Dmc, DmcConfig, Estimator, ModelHorizon};
+
+use crate::config::{
+    AssessConfig, EstimatorSpec, GivenKind, GivenSpec, IdentifySpec, IdentifyStructure,
+    NominalSpec, WeightConvention,
+};
+use crate::data::{ColumnRequest, TimeCheck, read_columns};
+use crate::error::{Error, Result};
+use crate::model::{TfJson, controller_model};
+use crate::report::{
+    Assessment, Contents, DiagnosisJson, OscillationJson, SensitivityJson, Signal, Signals,
+    SqrJson, standard_notes,
+};
+
+/// S0 with its reported form and provenance.
+struct Sensitivity {
+    filter: NominalSensitivity,
+    tf: DiscreteTf,
+    source: String,
+}
+
+/// Reads, checks and assesses the loop of the config at `config_path`.
+pub fn assess_config_file(config_path: &Path) -> Result<Assessment> {
+    let config = AssessConfig::from_file(config_path)?;
+    assess(&config)
+}
+
+/// Assesses the loop `config` describes.
+pub fn assess(config: &AssessConfig) -> Result<Assessment> {
+    let measured = measure(config)?;
+    let conclusions = conclude(config, &measured)?;
+    Ok(assemble(config, measured, conclusions))
+}
+
+/// The signals of an assessment and the systems that made them, before any index.
+#[derive(Debug)]
+pub struct Measured {
+    data_path: PathBuf,
+    g0: DiscreteTf,
+    s0: SensitivityJson,
+    signals: Signals,
+    base_output: Option<Vec<f64>>,
+}
+
+impl Measured {
+    /// The signals, for writing `y0.csv` while the indices are computed.
+    pub fn signals(&self) -> &Signals {
+        &self.signals
+    }
+}
+
+/// The indices and the diagnosis of a measured loop.
+#[derive(Debug)]
+pub struct Conclusions {
+    ivar: f64,
+    var_control_error: f64,
+    var_nominal_control_error: f64,
+    acf_band: f64,
+    acf_y: Vec<f64>,
+    acf_y0: Vec<f64>,
+    diagnosis: DiagnosisJson,
+    sqr: Option<SqrJson>,
+}
+
+/// Loads the data, builds G0 and S0 and computes ŷ and y0.
+pub fn measure(config: &AssessConfig) -> Result<Measured> {
+    let ts = config.sample_time;
+    let g0 = controller_model(&config.path, &config.model, ts)?;
+    let assess_error = |path: &Path, what: &str| {
+        let path = path.to_path_buf();
+        let what = what.to_string();
+        move |source| Error::Assess { path, what, source }
+    };
+    let model = NominalModel::from_tf(&g0).map_err(assess_error(
+        &config.path,
+        "[model] (the controller's model G0)",
+    ))?;
+
+    // S0 first: a bad tuning or nominal experiment is reported before a large file is read.
+    let sensitivity = nominal_sensitivity(config, &g0, &model)?;
+
+    let columns = &config.data.columns;
+    let mut requests = vec![
+        ColumnRequest::required(&columns.set_point, "the set-point r", "[data] r"),
+        ColumnRequest::required(&columns.input, "the controller output u", "[data] u"),
+        ColumnRequest::required(&columns.output, "the measured output y", "[data] y"),
+    ];
+    let mut time_check = None;
+    if let Some((name, explicit)) = &columns.time {
+        requests.push(ColumnRequest {
+            header: name.clone(),
+            role: "the time stamps".to_string(),
+            rename_key: "[data] time".to_string(),
+            required: *explicit,
+        });
+        time_check = Some(TimeCheck {
+            column: 3,
+            sample_time: ts,
+        });
+    }
+    let data_path = &config.data.path;
+    let mut table = read_columns(data_path, &requests, time_check, true)?;
+    let n_samples = table.n_rows;
+    let required = (config.assess.acf_lags + 1).max(nomsens_assess::MIN_SAMPLES);
+    if n_samples < required {
+        return Err(Error::TooFewSamples {
+            path: data_path.clone(),
+            purpose: format!("acf_lags = {}", config.assess.acf_lags),
+            required,
+            found: n_samples,
+        });
+    }
+    let take = |table: &mut crate::data::Columns, index| {
+        table
+            .take(index)
+            .map(|(name, values)| Signal { name, values })
+    };
+    let time = if requests.len() > 3 {
+        take(&mut table, 3)
+    } else {
+        None
+    };
+    let set_point = take(&mut table, 0).expect("required column");
+    let input = take(&mut table, 1).expect("required column");
+    let output = take(&mut table, 2).expect("required column");
+
+    // ŷ is simulated here and borrowed by the record, so that it exists once in memory.
+    let model_output = model.simulate(&input.values);
+    let record = RecordedLoop::new(
+        &set_point.values,
+        &input.values,
+        &output.values,
+        &model_output,
+    )
+    .map_err(assess_error(data_path, "the record"))?;
+    let nominal_output = record.nominal_output(&sensitivity.filter);
+    // The base case is input too: read it here so that a bad one fails before any output.
+    let base_output = match &config.assess.base {
+        None => None,
+        Some(base) => {
+            let mut base_table = read_columns(
+                &base.path,
+                &[ColumnRequest::required(
+                    &base.column,
+                    "the base-case output",
+                    "[assess] base_column",
+                )],
+                None,
+                false,
+            )?;
+            if base_table.n_rows != n_samples {
+                return Err(Error::LengthMismatch {
+                    path: base.path.clone(),
+                    reference: data_path.clone(),
+                    expected: n_samples,
+                    found: base_table.n_rows,
+                });
+            }
+            base_table.take(0).map(|(_, values)| values)
+        }
+    };
+    Ok(Measured {
+        data_path: data_path.clone(),
+        base_output,
+        s0: SensitivityJson {
+            tf: TfJson::from_tf_trimmed(&sensitivity.tf),
+            source: sensitivity.source,
+            spectral_radius: sensitivity.filter.spectral_radius(),
+        },
+        g0,
+        signals: Signals {
+            time,
+            set_point,
+            input,
+            output,
+            model_output_name: unused_name("yhat", &table.headers),
+            nominal_output_name: unused_name("y0", &table.headers),
+            model_output,
+            nominal_output,
+            raw: table.raw.take(),
+        },
+    })
+}
+
+/// Computes the indices and the diagnosis (and SQR against the base case, if any).
+pub fn conclude(config: &AssessConfig, measured: &Measured) -> Result<Conclusions> {
+    let assess_error = |path: &Path, what: &str| {
+        let path = path.to_path_buf();
+        let what = what.to_string();
+        move |source| Error::Assess { path, what, source }
+    };
+    let data_path = &measured.data_path;
+    let signals = &measured.signals;
+    let (output, nominal_output) = (&signals.output, &signals.nominal_output);
+    let r = &signals.set_point.values;
+
+    let settings = DiagnosisSettings {
+        ivar_lower: config.assess.ivar_lower,
+        ivar_upper: config.assess.ivar_upper,
+        max_lag: config.assess.acf_lags,
+        ..DiagnosisSettings::default()
+    };
+    let diagnosis = diagnose(r, &output.values, nominal_output, &settings)
+        .map_err(assess_error(data_path, "the diagnosis"))?;
+    let var_control_error = error_variance(&output.values, r);
+    let var_nominal_control_error = error_variance(nominal_output, r);
+
+    let sqr = match (&config.assess.base, &measured.base_output) {
+        (Some(base), Some(base_output)) => {
+            let sqr = squared_residual(nominal_output, base_output)
+                .map_err(assess_error(&base.path, "SQR against the base case"))?;
+            Some(SqrJson {
+                sum: sqr.sum,
+                mean: sqr.mean,
+                n_samples: sqr.n_samples,
+                base: base.path.clone(),
+            })
+        }
+        _ => None,
+    };
+
+    let oscillation = |o: Option<Oscillation>| {
+        o.map(|o| OscillationJson {
+            first_sign_change: o.first_sign_change,
+            most_negative_lag: o.most_negative_lag,
+            most_negative_value: o.most_negative_value,
+        })
+    };
+    let effect = match diagnosis.effect() {
+        MismatchEffect::Degrades => "degrades",
+        MismatchEffect::Helps => "helps",
+        _ => "negligible",
+    };
+    Ok(Conclusions {
+        ivar: diagnosis.variance_index(),
+        var_control_error,
+        var_nominal_control_error,
+        acf_band: diagnosis.measured_acf().band(),
+        acf_y: diagnosis.measured_acf().values().to_vec(),
+        acf_y0: diagnosis.nominal_acf().values().to_vec(),
+        diagnosis: DiagnosisJson {
+            effect: effect.to_string(),
+            ivar_lower: settings.ivar_lower,
+            ivar_upper: settings.ivar_upper,
+            oscillation_y: oscillation(diagnosis.measured_oscillation()),
+            oscillation_y0: oscillation(diagnosis.nominal_oscillation()),
+            sentences: diagnosis.sentences().to_vec(),
+        },
+        sqr,
+    })
+}
+
+/// The assessment from its two halves.
+pub fn assemble(config: &AssessConfig, measured: Measured, conclusions: Conclusions) -> Assessment {
+    Assessment {
+        nomsens_version: env!("CARGO_PKG_VERSION").to_string(),
+        config: config.path.clone(),
+        data: measured.data_path,
+        n_samples: measured.signals.nominal_output.len(),
+        sample_time: config.sample_time,
+        ivar: conclusions.ivar,
+        var_control_error: conclusions.var_control_error,
+        var_nominal_control_error: conclusions.var_nominal_control_error,
+        acf_lags: config.assess.acf_lags,
+        acf_band: conclusions.acf_band,
+        acf_y: conclusions.acf_y,
+        acf_y0: conclusions.acf_y0,
+        diagnosis: conclusions.diagnosis,
+        g0: TfJson::from_tf(&measured.g0),
+        s0: measured.s0,
+        sqr: conclusions.sqr,
+        notes: standard_notes(),
+        signals: measured.signals,
+    }
+}
+
+/// The population variance of `signal − set_point` (divide by n), without allocating.
+///
+/// Two passes (mean, then squared deviations) as `nomsens_assess::population_variance`
+/// does, so that the reported variances and Ivar agree to rounding.
+fn error_variance(signal: &[f64], set_point: &[f64]) -> f64 {
+    let n = signal.len() as f64;
+    let errors = || signal.iter().zip(set_point).map(|(s, r)| s - r);
+    let mean = errors().sum::<f64>() / n;
+    errors().map(|e| (e - mean) * (e - mean)).sum::<f64>() / n
+}
+
+/// `name`, or `nomsens_<name>` when the input already has a column of that name.
+fn unused_name(name: &str, headers: &[String]) -> String {
+    if headers.iter().any(|h| h == name) {
+        format!("nomsens_{name}")
+    } else {
+        name.to_string()
+    }
+}
+
+/// S0 from the configured source.
+fn nominal_sensitivity(
+    config: &AssessConfig,
+    g0: &DiscreteTf,
+    model: &NominalModel,
+) -> Result<Sensitivity> {
+    let path = &config.path;
+    let lti_error = |what: &str| {
+        let what = what.to_string();
+        move |source| Error::Lti {
+            path: path.clone(),
+            what,
+            source,
+        }
+    };
+    let assess_error = |path: &Path, what: &str| {
+        let path = path.to_path_buf();
+        let what = what.to_string();
+        move |source| Error::Assess { path, what, source }
+    };
+    match &config.nominal {
+        NominalSpec::Dmc(spec) => {
+            const WHAT: &str = "[nominal.dmc]";
+            let mpc_error = |source| Error::Mpc {
+                path: path.clone(),
+                what: WHAT.to_string(),
+                source,
+            };
+            let dmc_config = DmcConfig {
+                prediction_horizon: spec.prediction_horizon,
+                control_horizon: spec.control_horizon,
+                model_horizon: match spec.model_horizon {
+                    Some(n) => ModelHorizon::Fixed(n),
+                    None => ModelHorizon::Settled,
+                },
+                settling_tolerance: spec.settling_tolerance,
+                cv_weight: spec.cv_weight,
+                move_suppression: spec.move_suppression,
+                weight_convention: match spec.weight_convention {
+                    WeightConvention::Linear => nomsens_mpc::WeightConvention::Linear,
+                    WeightConvention::Squared => nomsens_mpc::WeightConvention::Squared,
+                },
+                estimator: match spec.estimator {
+                    EstimatorSpec::Bias => Estimator::Bias,
+                    EstimatorSpec::FilteredBias { gain } => Estimator::FilteredBias { gain },
+                },
+                // S0 = 1/(1 + G0·C_y) depends only on how u responds to y; preview changes
+                // only how future set-points enter (C_r), so the loop without preview has the
+                // same S0 (tests/dmc_two_dof.rs checks it against a simulated preview loop).
+                // Its realisation is smaller too: with preview the nominal loop carries the
+                // P future set-points as extra states, which S0 would filter for nothing.
+                preview: false,
+                constraints: None,
+            };
+            let dmc = Dmc::new(dmc_config, g0).map_err(mpc_error)?;
+            let nominal = dmc.nominal_loop().map_err(mpc_error)?;
+            let s0 = nominal.output_sensitivity().clone();
+            let tf = s0.to_tf().map_err(lti_error("S0 of [nominal.dmc]"))?;
+            let filter = NominalSensitivity::from_ss(s0).map_err(assess_error(
+                path,
+                "S0 of [nominal.dmc] (the nominal loop of this tuning)",
+            ))?;
+            Ok(Sensitivity {
+                filter,
+                tf,
+                source: format!(
+                    "dmc: exact, from the controller's linear realisation (P = {}, M = {}, N = {}{})",
+                    dmc.prediction_horizon(),
+                    dmc.control_horizon(),
+                    dmc.model_horizon(),
+                    if spec.preview {
+                        "; set-point preview does not change S0"
+                    } else {
+                        ""
+                    }
+                ),
+            })
+        }
+        NominalSpec::Identify(spec) => identified_sensitivity(config, spec, g0),
+        NominalSpec::Given(spec) => given_sensitivity(config, spec, model),
+    }
+}
+
+fn given_sensitivity(
+    config: &AssessConfig,
+    spec: &GivenSpec,
+    _model: &NominalModel,
+) -> Result<Sensitivity> {
+    let path = &config.path;
+    let (name, what) = match spec.kind {
+        GivenKind::Complementary => ("T0", "[nominal.given] (T0, S0 = 1 − T0)"),
+        GivenKind::Sensitivity => ("S0", "[nominal.given] (S0)"),
+    };
+    let given = DiscreteTf::new(spec.num.clone(), spec.den.clone(), config.sample_time)
+        .map_err(|source| Error::Lti {
+            path: path.clone(),
+            what: what.to_string(),
+            source,
+        })?
+        .with_delay(spec.delay);
+    let tf = match spec.kind {
+        GivenKind::Complementary => given.one_minus(),
+        GivenKind::Sensitivity => given,
+    };
+    let filter = NominalSensitivity::from_tf(&tf).map_err(|source| Error::Assess {
+        path: path.clone(),
+        what: what.to_string(),
+        source,
+    })?;
+    Ok(Sensitivity {
+        filter,
+        tf,
+        source: format!("given: {name} coefficients from the config"),
+    })
+}
+
+fn identified_sensitivity(
+    config: &AssessConfig,
+    spec: &IdentifySpec,
+    g0: &DiscreteTf,
+) -> Result<Sensitivity> {
+    let ts = config.sample_time;
+    let mut table = read_columns(
+        &spec.path,
+        &[
+            ColumnRequest::required(
+                &spec.set_point,
+                "the nominal simulation's set-point r",
+                "[nominal.identify] r",
+            ),
+            ColumnRequest::required(
+                &spec.output,
+                "the nominal simulation's output y",
+                "[nominal.identify] y",
+            ),
+        ],
+        None,
+        false,
+    )?;
+    let (_, r) = table.take(0).expect("required column");
+    let (_, y) = table.take(1).expect("required column");
+    let what = format!("T0 identified from {}", spec.path.display());
+    let ident_error = |source| Error::Ident {
+        path: spec.path.clone(),
+        what: what.clone(),
+        source,
+    };
+    // T0 = G0·Q has the model's delay: Q passes r(k) to u(k) without delay.
+    let nk = g0.delay() + usize::from(g0.num()[0] == 0.0);
+    let data = IdData::new(&r, &y, ts).map_err(ident_error)?;
+    let too_few = |required: usize, purpose: String| Error::TooFewSamples {
+        path: spec.path.clone(),
+        purpose,
+        required,
+        found: r.len(),
+    };
+    let (fit, description) = match spec.structure {
+        IdentifyStructure::Arx { orders } => {
+            let candidates: Vec<ArxOrders> = match orders {
+                Some((na, nb, nk)) => vec![ArxOrders { na, nb, nk }],
+                None => (1..=spec.max_order)
+                    .flat_map(|na| (1..=spec.max_order).map(move |nb| ArxOrders { na, nb, nk }))
+                    .collect(),
+            };
+            let largest = candidates
+                .iter()
+                .map(|o| o.na.max(o.nk + o.nb - 1) + 2 * (o.na + o.nb) + 1)
+                .max()
+                .unwrap_or(0);
+            if r.len() < largest {
+                let purpose = match orders {
+                    Some((na, nb, nk)) => {
+                        format!("the ARX fit of T0 with na = {na}, nb = {nb}, nk = {nk}")
+                    }
+                    None => format!(
+                        "the ARX fit of T0 with orders up to max_order = {}",
+                        spec.max_order
+                    ),
+                };
+                return Err(too_few(largest, purpose));
+            }
+            let selection =
+                nomsens_ident::select_arx_orders(&data, &candidates, OrderCriterion::Bic)
+                    .map_err(ident_error)?;
+            let o = selection.best;
+            let automatic = if orders.is_none() {
+                ", selected by BIC"
+            } else {
+                ""
+            };
+            (
+                selection.fit,
+                format!(
+                    "identify: ARX r → y (na = {}, nb = {}, nk = {}{automatic}), S0 = 1 − T0",
+                    o.na, o.nb, o.nk
+                ),
+            )
+        }
+        IdentifyStructure::Fir { orders } => {
+            let (lengths, nk): (Vec<usize>, usize) = match orders {
+                Some((length, nk)) => (vec![length], nk),
+                None => ((1..=12).map(|k| 10 * k).collect(), nk),
+            };
+            let largest = lengths
+                .iter()
+                .map(|l| nk + l + 2 * l + 1)
+                .max()
+                .unwrap_or(0);
+            if r.len() < largest {
+                let longest = lengths.iter().max().copied().unwrap_or(0);
+                return Err(too_few(
+                    largest,
+                    format!("the FIR fit of T0 of length {longest}"),
+                ));
+            }
+            let selection =
+                nomsens_ident::select_fir_length(&data, nk, &lengths, OrderCriterion::Bic)
+                    .map_err(ident_error)?;
+            let automatic = if orders.is_none() {
+                ", selected by BIC"
+            } else {
+                ""
+            };
+            let FirOrders { length, nk } = selection.best;
+            (
+                selection.fit,
+                format!(
+                    "identify: FIR r → y (length = {length}, nk = {nk}{automatic}), S0 = 1 − T0"
+                ),
+            )
+        }
+    };
+    let tf = fit.model().one_minus();
+    let filter = NominalSensitivity::from_tf(&tf).map_err(|source| Error::Assess {
+        path: spec.path.clone(),
+        what: format!(
+            "S0 = 1 − T0 of the model identified from {}",
+            spec.path.display()
+        ),
+        source,
+    })?;
+    Ok(Sensitivity {
+        filter,
+        tf,
+        source: format!(
+            "{description}; fit {:.2} % on {}",
+            fit.diagnostics().fit_percent,
+            spec.path.display()
+        ),
+    })
+}
+
+/// Where the outputs of an assessment go and which files were written.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Written {
+    /// The assessment.
+    pub assessment: Assessment,
+    /// The files written.
+    pub files: Vec<PathBuf>,
+}
+
+/// Assesses the config at `config_path` and writes the reports into `out`.
+///
+/// `y0.csv`, the largest output, is written (under a temporary name) while the indices
+/// are computed, since it needs only the signals; all files are renamed into place only
+/// once everything has succeeded.
+pub fn assess_and_write(config_path: &Path, out: &Path) -> Result<Written> {
+    let config = AssessConfig::from_file(config_path)?;
+    let measured = measure(&config)?;
+    std::fs::create_dir_all(out).map_err(|source| Error::Write {
+        path: out.to_path_buf(),
+        source,
+    })?;
+    let (conclusions, staged_csv) = rayon::join(
+        || conclude(&config, &measured),
+        || crate::report::stage(out, "y0.csv", Contents::Csv(measured.signals())),
+    );
+    let staged_csv = staged_csv?;
+    let conclusions = match conclusions {
+        Ok(conclusions) => conclusions,
+        Err(error) => {
+            crate::report::discard(&[staged_csv]);
+            return Err(error);
+        }
+    };
+    let assessment = assemble(&config, measured, conclusions);
+    let files = crate::report::write_reports(&assessment, out, vec![staged_csv])?;
+    Ok(Written { assessment, files })
+}

@@ -1,0 +1,569 @@
+//! CSV loading: named numeric columns, every cell checked, an optional time column checked
+//! for uniform sampling while reading.
+//!
+//! The file is read whole. A file without quote characters (the usual historian export)
+//! is split at line ends into chunks that are parsed in parallel, straight into columns
+//! allocated once for the whole file; a file with quotes, whose records may span lines, is
+//! parsed in one piece by the `csv` crate. Either way the first bad cell in file order is
+//! the one reported, with its line and column, so a year of 3-second data (1e7 rows) loads
+//! in about a second without a per-row allocation.
+
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+
+use rayon::prelude::*;
+
+use crate::error::{Error, Result};
+use crate::suggest::closest;
+
+/// One column to read.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ColumnRequest {
+    /// The header to look for.
+    pub header: String,
+    /// What the column is for, for messages ("the output y").
+    pub role: String,
+    /// The config key that renames it, for messages (`[data] y`).
+    pub rename_key: String,
+    /// Whether a missing column is an error (a default time column is optional).
+    pub required: bool,
+}
+
+impl ColumnRequest {
+    /// A required column.
+    pub fn required(header: &str, role: &str, rename_key: &str) -> Self {
+        Self {
+            header: header.to_string(),
+            role: role.to_string(),
+            rename_key: rename_key.to_string(),
+            required: true,
+        }
+    }
+}
+
+/// A uniform-sampling check on one of the requested columns.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TimeCheck {
+    /// Index into the requests of the time column.
+    pub column: usize,
+    /// The sample time the steps must equal, in seconds.
+    pub sample_time: f64,
+}
+
+/// The file's text with where each record starts, so that outputs can repeat the input
+/// rows verbatim (in the user's own number format) instead of re-formatting them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RawRecords {
+    bytes: Vec<u8>,
+    header: Range<usize>,
+    row_starts: Vec<usize>,
+    body_end: usize,
+}
+
+impl RawRecords {
+    /// The header row, without its line end or a byte-order mark.
+    pub fn header(&self) -> &[u8] {
+        &self.bytes[self.header.clone()]
+    }
+
+    /// Record `row` (0-based) as written, without its line end.
+    pub fn row(&self, row: usize) -> &[u8] {
+        let end = self
+            .row_starts
+            .get(row + 1)
+            .copied()
+            .unwrap_or(self.body_end);
+        trim_line_end(&self.bytes[self.row_starts[row]..end])
+    }
+
+    /// The number of records.
+    pub fn n_rows(&self) -> usize {
+        self.row_starts.len()
+    }
+}
+
+/// `bytes` without trailing line ends (blank lines after a record included).
+fn trim_line_end(bytes: &[u8]) -> &[u8] {
+    let keep = bytes
+        .iter()
+        .rposition(|&b| b != b'\n' && b != b'\r')
+        .map_or(0, |last| last + 1);
+    &bytes[..keep]
+}
+
+/// The requested columns of a CSV file.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Columns {
+    /// The file read.
+    pub path: PathBuf,
+    /// For each request, its header and values, or `None` for an absent optional column.
+    pub columns: Vec<Option<(String, Vec<f64>)>>,
+    /// Number of data rows.
+    pub n_rows: usize,
+    /// The header row.
+    pub headers: Vec<String>,
+    /// The records as written, when asked for.
+    pub raw: Option<RawRecords>,
+}
+
+impl Columns {
+    /// The values of request `index`, when present.
+    pub fn values(&self, index: usize) -> Option<&[f64]> {
+        self.columns[index].as_ref().map(|(_, v)| v.as_slice())
+    }
+
+    /// Takes the values of request `index` out, leaving it absent.
+    pub fn take(&mut self, index: usize) -> Option<(String, Vec<f64>)> {
+        self.columns[index].take()
+    }
+}
+
+/// The relative tolerance on time steps: historians round time stamps (to the millisecond,
+/// typically), so steps equal to the sample time within 0.1 % count as uniform.
+pub const TIME_STEP_RELATIVE_TOLERANCE: f64 = 1e-3;
+
+/// Bytes of data per parallel chunk: large enough that the per-chunk set-up is noise,
+/// small enough that both cores get work on a file of a few megabytes.
+const CHUNK_BYTES: usize = 4 << 20;
+
+/// Reads the requested numeric columns of a CSV file with a header row.
+///
+/// Fields are trimmed; other columns are not parsed, so they may hold anything. Empty
+/// lines are skipped. With `keep_raw` the file's text is kept in [`Columns::raw`].
+pub fn read_columns(
+    path: &Path,
+    requests: &[ColumnRequest],
+    time_check: Option<TimeCheck>,
+    keep_raw: bool,
+) -> Result<Columns> {
+    let bytes = std::fs::read(path).map_err(|source| Error::Read {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let mut header_reader = csv::ReaderBuilder::new()
+        .has_headers(true)
+        .trim(csv::Trim::All)
+        .from_reader(bytes.as_slice());
+    let headers: Vec<String> = header_reader
+        .headers()
+        .map_err(|error| Error::Csv {
+            path: path.to_path_buf(),
+            message: error.to_string(),
+        })?
+        .iter()
+        .map(str::to_string)
+        .collect();
+    let body_start = usize::try_from(header_reader.position().byte())
+        .unwrap_or(bytes.len())
+        .min(bytes.len());
+    let body_first_line = 1 + count_lines(&bytes[..body_start]);
+
+    // Where each requested column sits in a record, or None when absent and optional.
+    let mut positions = Vec::with_capacity(requests.len());
+    for request in requests {
+        match headers.iter().position(|h| *h == request.header) {
+            Some(position) => positions.push(Some(position)),
+            None if !request.required => positions.push(None),
+            None => {
+                return Err(Error::MissingColumn {
+                    path: path.to_path_buf(),
+                    column: request.header.clone(),
+                    role: request.role.clone(),
+                    // Headers other requests name are not candidates: `y` missing
+                    // should not suggest the `u` that is already the input.
+                    suggestion: closest(
+                        &request.header,
+                        headers
+                            .iter()
+                            .map(String::as_str)
+                            .filter(|h| requests.iter().all(|other| other.header != *h)),
+                    )
+                    .map(str::to_string),
+                    headers: headers.clone(),
+                    rename_key: request.rename_key.clone(),
+                });
+            }
+        }
+    }
+    // For each field position, the requests that read it.
+    let mut wanted: Vec<Vec<usize>> = vec![Vec::new(); headers.len()];
+    for (request_index, position) in positions.iter().enumerate() {
+        if let Some(position) = *position {
+            wanted[position].push(request_index);
+        }
+    }
+    let time_check = time_check.filter(|check| positions[check.column].is_some());
+    let context = ChunkContext {
+        path,
+        headers: &headers,
+        requests,
+        wanted: &wanted,
+        time_check,
+        quoted: bytes[body_start..].contains(&b'"'),
+    };
+
+    let body = &bytes[body_start..];
+    let chunks: Vec<Range<usize>> = if context.quoted {
+        std::iter::once(0..body.len()).collect()
+    } else {
+        split_at_line_ends(body, CHUNK_BYTES)
+    };
+    // Each chunk holds at most as many records as lines; the columns are allocated once
+    // for the whole file and each chunk parses into its own disjoint slice of them.
+    let line_counts: Vec<u64> = chunks
+        .par_iter()
+        .map(|chunk| count_lines(&body[chunk.clone()]))
+        .collect();
+    let capacities: Vec<usize> = chunks
+        .iter()
+        .zip(&line_counts)
+        .map(|(chunk, &count)| {
+            let unterminated = body[chunk.clone()].last().is_some_and(|&b| b != b'\n');
+            count as usize + usize::from(unterminated)
+        })
+        .collect();
+    let first_lines: Vec<u64> = line_counts
+        .iter()
+        .scan(body_first_line, |line, count| {
+            let first = *line;
+            *line += count;
+            Some(first)
+        })
+        .collect();
+    let total_capacity: usize = capacities.iter().sum();
+    let mut values: Vec<Vec<f64>> = positions
+        .iter()
+        .map(|p| {
+            if p.is_some() {
+                vec![0.0; total_capacity]
+            } else {
+                Vec::new()
+            }
+        })
+        .collect();
+    let mut row_starts: Vec<usize> = if keep_raw {
+        vec![0; total_capacity]
+    } else {
+        Vec::new()
+    };
+    let mut targets: Vec<ChunkTarget<'_>> = chunks
+        .iter()
+        .map(|_| ChunkTarget {
+            values: Vec::with_capacity(values.len()),
+            row_starts: &mut [],
+        })
+        .collect();
+    for column in values.iter_mut() {
+        let mut rest: &mut [f64] = column.as_mut_slice();
+        for (target, &capacity) in targets.iter_mut().zip(&capacities) {
+            let (mine, others) = rest.split_at_mut(if rest.is_empty() { 0 } else { capacity });
+            target.values.push(mine);
+            rest = others;
+        }
+    }
+    {
+        let mut rest: &mut [usize] = row_starts.as_mut_slice();
+        for (target, &capacity) in targets.iter_mut().zip(&capacities) {
+            let (mine, others) = rest.split_at_mut(if rest.is_empty() { 0 } else { capacity });
+            target.row_starts = mine;
+            rest = others;
+        }
+    }
+    let parsed: Vec<Result<Chunk>> = chunks
+        .par_iter()
+        .zip(&first_lines)
+        .zip(targets)
+        .map(|((chunk, &first_line), mut target)| {
+            let offset = body_start + chunk.start;
+            context.parse(&body[chunk.clone()], offset, first_line, &mut target)
+        })
+        .collect();
+
+    let mut previous_time: Option<f64> = None;
+    let mut n_rows = 0usize;
+    let mut offset = 0usize;
+    for (chunk, capacity) in parsed.into_iter().zip(&capacities) {
+        let chunk = chunk?;
+        if let (Some(check), Some(previous), Some((line, time))) =
+            (time_check, previous_time, chunk.first_time)
+        {
+            context.check_step(check, line, previous, time)?;
+        }
+        if chunk.last_time.is_some() {
+            previous_time = chunk.last_time;
+        }
+        // Empty lines hold no record: close the gap they leave (rare, so a copy is fine).
+        if offset != n_rows {
+            for column in values.iter_mut().filter(|c| !c.is_empty()) {
+                column.copy_within(offset..offset + chunk.n_rows, n_rows);
+            }
+            if !row_starts.is_empty() {
+                row_starts.copy_within(offset..offset + chunk.n_rows, n_rows);
+            }
+        }
+        n_rows += chunk.n_rows;
+        offset += capacity;
+    }
+    for column in values.iter_mut() {
+        column.truncate(n_rows);
+    }
+    row_starts.truncate(n_rows);
+    let columns = positions
+        .iter()
+        .zip(values)
+        .map(|(position, values)| position.map(|p| (headers[p].clone(), values)))
+        .collect();
+    let raw = keep_raw.then(|| {
+        let bom = if bytes.starts_with(b"\xEF\xBB\xBF") {
+            3
+        } else {
+            0
+        };
+        let header_end = bom + trim_line_end(&bytes[bom..body_start]).len();
+        RawRecords {
+            header: bom..header_end,
+            row_starts,
+            body_end: bytes.len(),
+            bytes,
+        }
+    });
+    Ok(Columns {
+        path: path.to_path_buf(),
+        columns,
+        n_rows,
+        headers,
+        raw,
+    })
+}
+
+/// The number of line ends in `bytes`.
+fn count_lines(bytes: &[u8]) -> u64 {
+    bytes.iter().filter(|&&b| b == b'\n').count() as u64
+}
+
+/// Splits `body` into ranges of about `target` bytes, each ending just after a line end
+/// (the last one at the end of the body).
+fn split_at_line_ends(body: &[u8], target: usize) -> Vec<Range<usize>> {
+    let mut chunks = Vec::with_capacity(body.len() / target + 1);
+    let mut start = 0;
+    while start < body.len() {
+        let tentative = (start + target).min(body.len());
+        let end = match body[tentative..].iter().position(|&b| b == b'\n') {
+            Some(offset) => tentative + offset + 1,
+            None => body.len(),
+        };
+        chunks.push(start..end);
+        start = end;
+    }
+    chunks
+}
+
+/// What every chunk's parser needs to know.
+struct ChunkContext<'a> {
+    path: &'a Path,
+    headers: &'a [String],
+    requests: &'a [ColumnRequest],
+    wanted: &'a [Vec<usize>],
+    time_check: Option<TimeCheck>,
+    quoted: bool,
+}
+
+/// Where one chunk's parser writes: one slice per request (empty for absent columns),
+/// and the records' byte offsets (empty unless the raw text is kept), each long enough
+/// for every line of the chunk.
+struct ChunkTarget<'a> {
+    values: Vec<&'a mut [f64]>,
+    row_starts: &'a mut [usize],
+}
+
+/// What parsing one chunk found: its number of records, and its first and last time
+/// stamps so that the step across the chunk boundary can be checked.
+struct Chunk {
+    n_rows: usize,
+    first_time: Option<(u64, f64)>,
+    last_time: Option<f64>,
+}
+
+impl ChunkContext<'_> {
+    fn check_step(&self, check: TimeCheck, line: u64, previous: f64, time: f64) -> Result<()> {
+        let step = time - previous;
+        let tolerance = TIME_STEP_RELATIVE_TOLERANCE * check.sample_time;
+        if (step - check.sample_time).abs() > tolerance {
+            return Err(Error::NonUniformTime {
+                path: self.path.to_path_buf(),
+                line,
+                column: self.requests[check.column].header.clone(),
+                previous,
+                current: time,
+                sample_time: check.sample_time,
+            });
+        }
+        Ok(())
+    }
+
+    /// The error for a bad cell.
+    fn cell_error(&self, problem: CellProblem, line: u64, position: usize, cell: &[u8]) -> Error {
+        let path = self.path.to_path_buf();
+        let column = self.headers[position].clone();
+        let text = String::from_utf8_lossy(cell).into_owned();
+        match problem {
+            CellProblem::NotANumber => Error::NonNumeric {
+                path,
+                line,
+                column,
+                value: text,
+            },
+            CellProblem::Empty => Error::MissingValue {
+                path,
+                line,
+                column,
+                what: "empty cell".to_string(),
+            },
+            CellProblem::NotFinite => Error::MissingValue {
+                path,
+                line,
+                column,
+                what: format!("\"{text}\" is not finite"),
+            },
+        }
+    }
+
+    /// Stores one record's fields (already split) as row `n_rows` of `target`.
+    fn store<'f>(
+        &self,
+        fields: impl Iterator<Item = &'f [u8]>,
+        line: u64,
+        n_rows: usize,
+        target: &mut ChunkTarget<'_>,
+    ) -> Result<usize> {
+        let mut n_fields = 0;
+        for (position, field) in fields.enumerate() {
+            n_fields = position + 1;
+            let Some(requests) = self.wanted.get(position) else {
+                continue;
+            };
+            for &request in requests {
+                let cell = field.trim_ascii();
+                let value = parse_cell(cell)
+                    .map_err(|problem| self.cell_error(problem, line, position, cell))?;
+                target.values[request][n_rows] = value;
+            }
+        }
+        Ok(n_fields)
+    }
+
+    /// Parses one chunk, whose first byte is at `offset` in the file and on line
+    /// `first_line`, into `target`.
+    fn parse(
+        &self,
+        chunk: &[u8],
+        offset: usize,
+        first_line: u64,
+        target: &mut ChunkTarget<'_>,
+    ) -> Result<Chunk> {
+        let mut state = Chunk {
+            n_rows: 0,
+            first_time: None,
+            last_time: None,
+        };
+        if self.quoted {
+            let mut reader = csv::ReaderBuilder::new()
+                .has_headers(false)
+                .flexible(true)
+                .from_reader(chunk);
+            let mut record = csv::ByteRecord::new();
+            loop {
+                let more = reader
+                    .read_byte_record(&mut record)
+                    .map_err(|error| Error::Csv {
+                        path: self.path.to_path_buf(),
+                        message: error.to_string(),
+                    })?;
+                if !more {
+                    break;
+                }
+                let position = record
+                    .position()
+                    .cloned()
+                    .unwrap_or_else(csv::Position::new);
+                let line = first_line + position.line().max(1) - 1;
+                let n_fields = self.store(record.iter(), line, state.n_rows, target)?;
+                let start = offset + usize::try_from(position.byte()).unwrap_or(0);
+                self.finish_record(&mut state, target, line, start, n_fields)?;
+            }
+        } else {
+            let mut start = 0usize;
+            let mut line = first_line;
+            while start < chunk.len() {
+                let end = chunk[start..]
+                    .iter()
+                    .position(|&b| b == b'\n')
+                    .map_or(chunk.len(), |p| start + p);
+                let content = trim_line_end(&chunk[start..end]);
+                // Empty lines are no records, as for the csv crate.
+                if !content.is_empty() {
+                    let fields = content.split(|&b| b == b',');
+                    let n_fields = self.store(fields, line, state.n_rows, target)?;
+                    self.finish_record(&mut state, target, line, offset + start, n_fields)?;
+                }
+                start = end + 1;
+                line += 1;
+            }
+        }
+        Ok(state)
+    }
+
+    /// Checks a stored record's field count and time step, records where it starts
+    /// (`start`, in the file) and counts it.
+    fn finish_record(
+        &self,
+        state: &mut Chunk,
+        target: &mut ChunkTarget<'_>,
+        line: u64,
+        start: usize,
+        n_fields: usize,
+    ) -> Result<()> {
+        if n_fields != self.headers.len() {
+            return Err(Error::RaggedRow {
+                path: self.path.to_path_buf(),
+                line,
+                expected: self.headers.len() as u64,
+                found: n_fields as u64,
+            });
+        }
+        if !target.row_starts.is_empty() {
+            target.row_starts[state.n_rows] = start;
+        }
+        if let Some(check) = self.time_check {
+            let time = target.values[check.column][state.n_rows];
+            match state.last_time {
+                Some(previous) => self.check_step(check, line, previous, time)?,
+                None => state.first_time = Some((line, time)),
+            }
+            state.last_time = Some(time);
+        }
+        state.n_rows += 1;
+        Ok(())
+    }
+}
+
+enum CellProblem {
+    Empty,
+    NotANumber,
+    NotFinite,
+}
+
+fn parse_cell(cell: &[u8]) -> Result<f64, CellProblem> {
+    if cell.is_empty() {
+        return Err(CellProblem::Empty);
+    }
+    let value = std::str::from_utf8(cell)
+        .ok()
+        .and_then(|text| text.parse::<f64>().ok())
+        .ok_or(CellProblem::NotANumber)?;
+    if value.is_finite() {
+        Ok(value)
+    } else {
+        Err(CellProblem::NotFinite)
+    }
+}

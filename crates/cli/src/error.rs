@@ -1,0 +1,260 @@
+//! The crate's one error type: every message names the file, the place in it and what to do.
+
+use std::path::{Path, PathBuf};
+
+/// Everything that can go wrong between reading a configuration and writing a report.
+///
+/// Each variant carries the file and the place (key, line, column) so that its one-line
+/// message can be acted on without reading the source code.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// A file could not be opened or read.
+    #[error("cannot read {}: {source}", path.display())]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// The operating system's reason.
+        source: std::io::Error,
+    },
+    /// A file or directory could not be written.
+    #[error("cannot write {}: {source}", path.display())]
+    Write {
+        /// The file or directory.
+        path: PathBuf,
+        /// The operating system's reason.
+        source: std::io::Error,
+    },
+    /// The TOML is malformed or a value has the wrong type.
+    #[error("{}: {message}", at_line(path, *line))]
+    ConfigSyntax {
+        /// The configuration file.
+        path: PathBuf,
+        /// The 1-based line, when known.
+        line: Option<usize>,
+        /// The parser's explanation, on one line.
+        message: String,
+    },
+    /// A key that nomsens does not know, usually a typo.
+    #[error(
+        "{}: unknown key `{key}` in {table}{}",
+        at_line(path, *line),
+        crate::suggest::did_you_mean(suggestion.as_deref())
+    )]
+    UnknownKey {
+        /// The configuration file.
+        path: PathBuf,
+        /// The 1-based line, when found.
+        line: Option<usize>,
+        /// The table, for example `[data]`.
+        table: String,
+        /// The key as written.
+        key: String,
+        /// The closest valid key, when one is close.
+        suggestion: Option<String>,
+    },
+    /// A required key is absent.
+    #[error("{}: missing key `{key}` in {table}{hint}", path.display())]
+    MissingKey {
+        /// The configuration file.
+        path: PathBuf,
+        /// The table, for example `[nominal.dmc]`.
+        table: String,
+        /// The key.
+        key: String,
+        /// A hint on what to put there, starting with "; " (or empty).
+        hint: String,
+    },
+    /// A value is present but not acceptable.
+    #[error("{}: `{field}` {requirement}", path.display())]
+    InvalidSetting {
+        /// The configuration file.
+        path: PathBuf,
+        /// The key, dotted (`nominal.dmc.control_horizon`).
+        field: String,
+        /// What is wrong and what is accepted.
+        requirement: String,
+    },
+    /// A column the configuration asks for is not in the header row.
+    #[error(
+        "{}: no column \"{column}\" for {role} (the header row has: {}); {}",
+        path.display(),
+        headers.join(", "),
+        match suggestion {
+            Some(header) => format!("did you mean \"{header}\"? If so, set {rename_key} = \"{header}\""),
+            None => format!("set {rename_key} = \"…\" to the header that holds it"),
+        }
+    )]
+    MissingColumn {
+        /// The CSV file.
+        path: PathBuf,
+        /// The header looked for.
+        column: String,
+        /// What the column is for, for example "the output y".
+        role: String,
+        /// The closest header, when one is close.
+        suggestion: Option<String>,
+        /// The headers that are there.
+        headers: Vec<String>,
+        /// The config key that renames the column, for example `[data] y`.
+        rename_key: String,
+    },
+    /// A cell that does not parse as a number.
+    #[error(
+        "{} line {line}, column \"{column}\": \"{value}\" is not a number",
+        path.display()
+    )]
+    NonNumeric {
+        /// The CSV file.
+        path: PathBuf,
+        /// The 1-based line.
+        line: u64,
+        /// The column's header.
+        column: String,
+        /// The cell as written.
+        value: String,
+    },
+    /// An empty cell, or NaN or infinity: nomsens needs a finite value at every sample.
+    #[error(
+        "{} line {line}, column \"{column}\": {what}; every sample needs a finite value (fill the gap or cut the record there)",
+        path.display()
+    )]
+    MissingValue {
+        /// The CSV file.
+        path: PathBuf,
+        /// The 1-based line.
+        line: u64,
+        /// The column's header.
+        column: String,
+        /// "empty cell" or "\"NaN\" is not finite".
+        what: String,
+    },
+    /// A row with a different number of fields than the header.
+    #[error(
+        "{} line {line}: {found} fields, but the header row has {expected}",
+        path.display()
+    )]
+    RaggedRow {
+        /// The CSV file.
+        path: PathBuf,
+        /// The 1-based line.
+        line: u64,
+        /// Fields in the header.
+        expected: u64,
+        /// Fields in this row.
+        found: u64,
+    },
+    /// The CSV reader failed for another reason (invalid UTF-8 in the header, I/O).
+    #[error("{}: {message}", path.display())]
+    Csv {
+        /// The CSV file.
+        path: PathBuf,
+        /// The reader's explanation.
+        message: String,
+    },
+    /// The time column is not uniformly sampled at the configured sample time.
+    #[error(
+        "{} line {line}: time column \"{column}\" steps from {previous} to {current} ({} s), but sample_time is {sample_time} s; resample the data or cut the record at this gap",
+        path.display(),
+        current - previous
+    )]
+    NonUniformTime {
+        /// The CSV file.
+        path: PathBuf,
+        /// The 1-based line of the later sample.
+        line: u64,
+        /// The time column's header.
+        column: String,
+        /// The time of the previous sample.
+        previous: f64,
+        /// The time of this sample.
+        current: f64,
+        /// The configured sample time in seconds.
+        sample_time: f64,
+    },
+    /// Too few samples for what was asked.
+    #[error("{}: {found} samples, but {purpose} needs at least {required}", path.display())]
+    TooFewSamples {
+        /// The data file.
+        path: PathBuf,
+        /// What needs them, for example "acf_lags = 40".
+        purpose: String,
+        /// The minimum.
+        required: usize,
+        /// The number in the file.
+        found: usize,
+    },
+    /// Two files that must be sample-aligned are not equally long.
+    #[error(
+        "{} has {found} samples but {} has {expected}; they must cover the same samples",
+        path.display(),
+        reference.display()
+    )]
+    LengthMismatch {
+        /// The file that is off.
+        path: PathBuf,
+        /// The file it must match.
+        reference: PathBuf,
+        /// Samples in the reference.
+        expected: usize,
+        /// Samples in this file.
+        found: usize,
+    },
+    /// A model from the configuration is not a usable system (improper, bad coefficients).
+    #[error("{}: {what}: {source}", path.display())]
+    Lti {
+        /// The configuration file (or `--num`/`--den` for `discretize`).
+        path: PathBuf,
+        /// Which system, for example `"[model] (the controller's model G0)"`.
+        what: String,
+        /// The reason from `nomsens-lti`.
+        source: nomsens_lti::Error,
+    },
+    /// The DMC described in the config cannot be built or its nominal loop is unusable.
+    #[error("{}: {what}: {source}", path.display())]
+    Mpc {
+        /// The configuration file.
+        path: PathBuf,
+        /// What was being built, for example "[nominal.dmc]".
+        what: String,
+        /// The reason from `nomsens-mpc`.
+        source: nomsens_mpc::Error,
+    },
+    /// Identification of the nominal loop failed.
+    #[error("{}: {what}: {source}", path.display())]
+    Ident {
+        /// The file whose data was identified.
+        path: PathBuf,
+        /// What was being identified.
+        what: String,
+        /// The reason from `nomsens-ident`.
+        source: nomsens_ident::Error,
+    },
+    /// The assessment itself failed (unstable S0, constant signals, too few samples).
+    #[error("{}: {what}: {source}", path.display())]
+    Assess {
+        /// The file the failing quantity comes from.
+        path: PathBuf,
+        /// What was being computed.
+        what: String,
+        /// The reason from `nomsens-assess`.
+        source: nomsens_assess::Error,
+    },
+    /// A plot of the HTML report could not be drawn.
+    #[error("cannot render report.html: {message}")]
+    Render {
+        /// The plotting library's reason.
+        message: String,
+    },
+}
+
+/// `path:line` when the line is known, else `path`.
+fn at_line(path: &Path, line: Option<usize>) -> String {
+    match line {
+        Some(line) => format!("{} line {line}", path.display()),
+        None => path.display().to_string(),
+    }
+}
+
+/// The crate's result type.
+pub type Result<T, E = Error> = std::result::Result<T, E>;

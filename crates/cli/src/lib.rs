@@ -1,0 +1,132 @@
+//! The `nomsens` command: assess model–plant mismatch of an MPC loop from the files a plant
+//! historian exports, and write a report a control engineer wants to read.
+//!
+//! The binary (`src/main.rs`) parses the command line with clap, calls this library and
+//! maps every error to exit code 2 and one line on stderr. The library does the file
+//! work; the numerics are those of `nomsens-lti`, `nomsens-mpc`, `nomsens-ident` and
+//! `nomsens-assess`.
+//!
+//! # How the pieces fit
+//! - [`config`]: the TOML config, checked against a schema first (an unknown key is named,
+//!   with the closest valid key from [`suggest`]), then into an [`config::AssessConfig`]
+//!   whose paths are resolved against the config file's directory.
+//! - [`data`]: CSV columns by header, every cell checked (line and column in the message),
+//!   an optional time column checked for uniform sampling, parsed in parallel chunks.
+//! - [`model`]: the controller's model G0 (ZOH of a continuous model, or discrete).
+//! - [`assess`]: [`assess::measure`] (data, G0, S0, ŷ = G0·u, y0 = y − S0·(y − ŷ)) and
+//!   [`assess::conclude`] (Ivar, ACFs, SQR, diagnosis); [`assess::assess_and_write`]
+//!   writes `y0.csv` while the indices are computed.
+//! - [`report`]: `report.json` and `y0.csv`, staged under temporary names and renamed into
+//!   place only when every output succeeded; `report.md` and the self-contained
+//!   `report.html` (inline SVG plots from plotters) come from a private `html` module.
+//! - [`batch`]: `assess-batch`, loops in parallel with rayon, one loop's error kept in its
+//!   row of the summary.
+//! - [`discretize`]: `nomsens discretize`, a model's ZOH discretisation as JSON.
+//!
+//! # Commands
+//! ```text
+//! nomsens assess CONFIG.toml [--out DIR]        # default DIR: ./nomsens-report
+//! nomsens assess-batch MANIFEST.toml [--out DIR] # default DIR: ./nomsens-batch
+//! nomsens discretize --num 3.04 --den 63.1 1 [--dead-time 30] --ts 15
+//! ```
+//! Exit codes: 0 success; 2 for any error of the input or the command line (one line on
+//! stderr: file, place, what to do); `assess-batch` exits with 1 when the batch ran but
+//! some loops failed (their errors are in `summary.csv`).
+//!
+//! # The config
+//! ```toml
+//! sample_time = 15.0                 # seconds
+//! [data]
+//! path = "data.csv"                  # header row; columns r, u, y by default
+//! # r = "SP"  u = "MV"  y = "CV"      # renames
+//! # time = "t"                       # a time column "t" is checked when present; a named one must exist
+//! [model]                            # the controller's model G0
+//! num = [3.04]                       # continuous: descending powers of s
+//! den = [63.1, 1.0]
+//! dead_time = 0.0                    # seconds
+//! # domain = "discrete"              # then num/den are in z^-1 and dead_time a whole number of samples
+//! [nominal]
+//! source = "dmc"                     # "dmc", "identify" or "given"
+//! [nominal.dmc]                      # S0 exact from the controller's linear realisation
+//! prediction_horizon = 32
+//! control_horizon = 8
+//! # model_horizon = 200              # default: until the step response settles (settling_tolerance, 1e-6)
+//! cv_weight = 550.0
+//! move_suppression = 100.0
+//! weight_convention = "linear"       # required: "linear" (textbook DMC) or "squared" (MATLAB)
+//! # estimator = "bias"               # or "filtered_bias" with bias_gain = L or disturbance_to_noise_ratio = σ
+//! # preview = false
+//! # [nominal.identify]               # S0 = 1 − T0, T0 identified from a nominal simulation r → y
+//! # path = "nominal.csv"   r = "r"   y = "y"
+//! # structure = "arx"                # na, nb, nk (nk defaults to G0's delay); or "fir": length, nk;
+//! #                                  # orders omitted: selected by BIC up to max_order (default 6)
+//! # [nominal.given]                  # coefficients in z^-1 at sample_time
+//! # kind = "t0"                      # or "s0"
+//! # num = [...]   den = [...]   delay = 0
+//! [assess]
+//! acf_lags = 40                      # default 30
+//! # base = "base.csv"                # base case for SQR (column base_column, default "y")
+//! # ivar_lower = 0.95   ivar_upper = 1.05
+//! ```
+//! The batch manifest is `[[loop]]` tables with `name` (the loop's output sub-directory)
+//! and `config`.
+//!
+//! # Outputs
+//! - `report.json`: `ivar`, `var_control_error`, `var_nominal_control_error` (population
+//!   variances), `acf_y`, `acf_y0` (lags 0..=`acf_lags`), `acf_band` (1.96/√n),
+//!   `diagnosis` (`effect`, thresholds, oscillation, sentences), `g0` and `s0`
+//!   (`num`, `den` in z⁻¹, `delay`, `sample_time`; S0 also `source` and `spectral_radius`),
+//!   `n_samples`, `sqr` (`sum`, `mean`) when a base case is given, and `notes`.
+//! - `y0.csv`: the input rows as written (every column, the user's number format), then
+//!   `yhat` and `y0` (`nomsens_yhat`/`nomsens_y0` if the input already has those names).
+//! - `report.md`, `report.html`: the verdict, the indices, plots of r, y, y0 and of y, ŷ
+//!   over time and of both ACFs with their band, the models and the caveats. The page has
+//!   no script and fetches nothing.
+//!
+//! # Checks that are not in CI
+//! The end-to-end time on a year of 3-second data (1e7 samples), in release:
+//! ```sh
+//! cargo build --release -p nomsens-cli --bin nomsens --example m2f_data
+//! target/release/examples/m2f_data --samples 10000000 /tmp/nomsens-1e7
+//! grep -v '^base' examples/m2f/m2f.toml > /tmp/nomsens-1e7/m2f.toml
+//! /usr/bin/time -v target/release/nomsens assess /tmp/nomsens-1e7/m2f.toml --out /tmp/nomsens-1e7/out
+//! ```
+//! The rendering of `report.html` in headless Chromium (Debian package `chromium`):
+//! ```sh
+//! target/release/nomsens assess examples/m2f/m2f.toml --out /tmp/m2f-report
+//! chromium --headless --no-sandbox --disable-gpu --disable-background-networking \
+//!   --disable-component-update --disable-sync --no-first-run --user-data-dir="$(mktemp -d)" \
+//!   --screenshot=/tmp/m2f-report.png --window-size=1200,2400 file:///tmp/m2f-report/report.html
+//! ```
+//! then look at `/tmp/m2f-report.png`: the verdict box, the indices table, three plots
+//! with axes, legends and the ACF band, the models and the notes.
+//!
+//! # Example
+//! The ZOH model `nomsens discretize` prints, and a suggestion for a misspelled key:
+//! ```
+//! let model = nomsens_cli::discretize::discretize(&[3.04], &[63.1, 1.0], 0.0, 15.0)?;
+//! // 3.04/(63.1 s + 1) at 15 s: 0.6432 z⁻¹/(1 − 0.7884 z⁻¹).
+//! assert_eq!(model.tf.delay, 1);
+//! assert!((model.tf.den[1] + (-15.0f64 / 63.1).exp()).abs() < 1e-15);
+//! assert!(model.stable);
+//! let keys = ["path", "r", "u", "y", "time"];
+//! assert_eq!(nomsens_cli::suggest::closest("pth", keys), Some("path"));
+//! # Ok::<(), nomsens_cli::Error>(())
+//! ```
+#![deny(missing_docs)]
+// Errors carry the file, place and candidates a message needs; one is built per run at
+// most, never on a hot path, so their size does not matter.
+#![allow(clippy::result_large_err)]
+
+pub mod assess;
+pub mod batch;
+pub mod config;
+pub mod data;
+pub mod discretize;
+mod error;
+mod html;
+pub mod model;
+pub mod report;
+pub mod suggest;
+
+pub use error::{Error, Result};

@@ -1,0 +1,158 @@
+//! The `nomsens` command: assess model–plant mismatch of an MPC loop from recorded data.
+//!
+//! Errors are reported as one line on stderr and exit with code 2; `--help` and
+//! `--version` exit with 0. See the crate documentation of `nomsens_cli` for the formats.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::{Context, Result};
+use clap::{Parser, Subcommand};
+
+/// Assess whether the model inside an MPC is still good enough for control, from the
+/// loop's own closed-loop data (set-point r, input u, output y).
+#[derive(Debug, Parser)]
+#[command(name = "nomsens", version, about, long_about = None, propagate_version = true)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Assess one loop from a TOML config; writes report.json, y0.csv, report.md, report.html.
+    Assess {
+        /// The assessment config (TOML); paths in it are relative to its directory.
+        config: PathBuf,
+        /// The output directory (created if needed).
+        #[arg(long, default_value = "nomsens-report")]
+        out: PathBuf,
+    },
+    /// Assess many loops in parallel from a manifest of loop tables (name, config).
+    ///
+    /// Exit code 0 when every loop was assessed, 1 when some failed (their errors are in
+    /// the summary), 2 when the manifest itself is unusable.
+    AssessBatch {
+        /// The manifest (TOML): one "loop" table per loop, each with name and config.
+        manifest: PathBuf,
+        /// The output directory: one sub-directory per loop, plus summary.csv.
+        #[arg(long, default_value = "nomsens-batch")]
+        out: PathBuf,
+    },
+    /// Print the ZOH discretisation of num(s)/den(s)·e^(−dead_time·s) as JSON.
+    Discretize {
+        /// Numerator coefficients, descending powers of s (space- or comma-separated).
+        #[arg(long, required = true, num_args = 1.., value_delimiter = ',', allow_negative_numbers = true)]
+        num: Vec<f64>,
+        /// Denominator coefficients, descending powers of s (space- or comma-separated).
+        #[arg(long, required = true, num_args = 1.., value_delimiter = ',', allow_negative_numbers = true)]
+        den: Vec<f64>,
+        /// Dead time in seconds.
+        #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+        dead_time: f64,
+        /// Sample time in seconds.
+        #[arg(long, allow_negative_numbers = true)]
+        ts: f64,
+    },
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(code) => code,
+        Err(error) => {
+            // One line: a person reads it, a script greps it. Our errors already include
+            // their cause in their message, so the chain is not printed again.
+            let message = format!("{error}").replace(['\n', '\r'], " ");
+            #[allow(clippy::print_stderr)]
+            {
+                eprintln!("nomsens: error: {message}");
+            }
+            ExitCode::from(2)
+        }
+    }
+}
+
+/// Writes `text` to stdout. A closed pipe (`nomsens … | head`) ends the output quietly:
+/// the reports are files, stdout is a summary for a person.
+fn say(text: &str) -> Result<()> {
+    use std::io::Write;
+    let mut stdout = std::io::stdout().lock();
+    match stdout
+        .write_all(text.as_bytes())
+        .and_then(|()| stdout.flush())
+    {
+        Err(error) if error.kind() != std::io::ErrorKind::BrokenPipe => {
+            Err(error).context("cannot write to stdout")
+        }
+        _ => Ok(()),
+    }
+}
+
+fn run(cli: Cli) -> Result<ExitCode> {
+    match cli.command {
+        Command::Discretize {
+            num,
+            den,
+            dead_time,
+            ts,
+        } => {
+            let discretized = nomsens_cli::discretize::discretize(&num, &den, dead_time, ts)?;
+            let json = serde_json::to_string_pretty(&discretized)
+                .context("cannot format the model as JSON")?;
+            say(&format!("{json}\n"))?;
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Assess { config, out } => {
+            let written = nomsens_cli::assess::assess_and_write(&config, &out)?;
+            let a = &written.assessment;
+            let mut text = format!(
+                "Ivar = {:.4} ({}), {} samples\n",
+                a.ivar, a.diagnosis.effect, a.n_samples
+            );
+            for sentence in &a.diagnosis.sentences {
+                text.push_str(&format!("  {sentence}\n"));
+            }
+            text.push_str(&format!("wrote {}\n", out.join("report.html").display()));
+            say(&text)?;
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::AssessBatch { manifest, out } => {
+            let n_loops = nomsens_cli::config::read_manifest(&manifest)?.len();
+            let bar = indicatif::ProgressBar::new(n_loops as u64);
+            bar.set_style(
+                indicatif::ProgressStyle::with_template(
+                    "{bar:40} {pos}/{len} loops, {elapsed} {msg}",
+                )
+                .context("progress bar template")?,
+            );
+            let outcomes = nomsens_cli::batch::run_batch(&manifest, &out, &|name| {
+                bar.set_message(name.to_string());
+                bar.inc(1);
+            })?;
+            bar.finish_and_clear();
+            let summary = nomsens_cli::batch::summary_csv(&outcomes);
+            nomsens_cli::report::write_files(
+                &out,
+                &[(
+                    "summary.csv",
+                    nomsens_cli::report::Contents::Bytes(&summary),
+                )],
+            )?;
+            let n_failed = outcomes.iter().filter(|o| o.result.is_err()).count();
+            say(&format!(
+                "{}{} of {} loops assessed; summary in {}\n",
+                nomsens_cli::batch::summary_table(&outcomes),
+                outcomes.len() - n_failed,
+                outcomes.len(),
+                out.join("summary.csv").display()
+            ))?;
+            // Some loops failed, the batch did not: a distinct code lets scripts tell.
+            Ok(if n_failed == 0 {
+                ExitCode::SUCCESS
+            } else {
+                ExitCode::from(1)
+            })
+        }
+    }
+}

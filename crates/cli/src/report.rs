@@ -1,0 +1,393 @@
+//! The outputs of one assessment: `report.json`, `y0.csv`, `report.md` and `report.html`.
+//!
+//! All four are rendered in memory first and then written under temporary names and
+//! renamed into place, so that a failure never leaves a partial report that looks
+//! complete next to older complete files.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::data::RawRecords;
+use crate::error::{Error, Result};
+use crate::model::TfJson;
+
+/// A named signal.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Signal {
+    /// Its column header in the input (or output) CSV.
+    pub name: String,
+    /// Its samples.
+    pub values: Vec<f64>,
+}
+
+/// The signals of the assessed record, in the order `y0.csv` writes them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Signals {
+    /// The time column, when the input had one.
+    pub time: Option<Signal>,
+    /// The set-point r.
+    pub set_point: Signal,
+    /// The controller output u.
+    pub input: Signal,
+    /// The measured output y.
+    pub output: Signal,
+    /// ŷ = G0·u.
+    pub model_output: Vec<f64>,
+    /// The nominal output y0 = y − S0·(y − ŷ).
+    pub nominal_output: Vec<f64>,
+    /// The header of ŷ in `y0.csv`: `yhat` (or `nomsens_yhat` if the input has a `yhat`).
+    pub model_output_name: String,
+    /// The header of y0 in `y0.csv`: `y0` (or `nomsens_y0` if the input has a `y0`).
+    pub nominal_output_name: String,
+    /// The input file's records, which `y0.csv` repeats verbatim when present.
+    pub raw: Option<RawRecords>,
+}
+
+impl Signals {
+    /// The time of each sample: the time column, or k·ts from zero.
+    pub fn time_axis(&self, sample_time: f64) -> Vec<f64> {
+        match &self.time {
+            Some(time) => time.values.clone(),
+            None => (0..self.set_point.values.len())
+                .map(|k| k as f64 * sample_time)
+                .collect(),
+        }
+    }
+}
+
+/// Where an ACF first changes sign and how negative it gets (oscillation flags).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct OscillationJson {
+    /// The first lag at which the ACF has the opposite sign to lag 0.
+    pub first_sign_change: usize,
+    /// The lag of the most negative value.
+    pub most_negative_lag: usize,
+    /// The most negative value.
+    pub most_negative_value: f64,
+}
+
+/// The diagnosis as reported.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct DiagnosisJson {
+    /// `"negligible"`, `"degrades"` or `"helps"`.
+    pub effect: String,
+    /// The Ivar threshold below which the mismatch helps.
+    pub ivar_lower: f64,
+    /// The Ivar threshold above which the mismatch degrades control.
+    pub ivar_upper: f64,
+    /// Oscillation in the measured control error y − r, if any.
+    pub oscillation_y: Option<OscillationJson>,
+    /// Oscillation in the nominal control error y0 − r, if any.
+    pub oscillation_y0: Option<OscillationJson>,
+    /// Sentences an engineer can act on.
+    pub sentences: Vec<String>,
+}
+
+/// SQR against a base case (Table 5).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SqrJson {
+    /// Σ (y0 − y_base)².
+    pub sum: f64,
+    /// Σ / n.
+    pub mean: f64,
+    /// n.
+    pub n_samples: usize,
+    /// The base-case file.
+    pub base: PathBuf,
+}
+
+/// S0 as reported: its coefficients and where it came from.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SensitivityJson {
+    /// The coefficients.
+    #[serde(flatten)]
+    pub tf: TfJson,
+    /// `"dmc"`, `"identify"` or `"given"`, with details.
+    pub source: String,
+    /// The largest pole modulus of S0.
+    pub spectral_radius: f64,
+}
+
+/// Everything one assessment found, ready to be written.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Assessment {
+    /// The nomsens version that wrote the report.
+    pub nomsens_version: String,
+    /// The configuration file.
+    pub config: PathBuf,
+    /// The data file.
+    pub data: PathBuf,
+    /// Number of samples assessed.
+    pub n_samples: usize,
+    /// Sample time in seconds.
+    pub sample_time: f64,
+    /// Ivar = var(y − r)/var(y0 − r) (eq. 14), population variances.
+    pub ivar: f64,
+    /// var(y − r), population variance (divide by n).
+    pub var_control_error: f64,
+    /// var(y0 − r), population variance (divide by n).
+    pub var_nominal_control_error: f64,
+    /// The largest ACF lag.
+    pub acf_lags: usize,
+    /// The ±1.96/√n band of the ACFs.
+    pub acf_band: f64,
+    /// ACF of y − r at lags 0..=acf_lags.
+    pub acf_y: Vec<f64>,
+    /// ACF of y0 − r at lags 0..=acf_lags.
+    pub acf_y0: Vec<f64>,
+    /// The diagnosis.
+    pub diagnosis: DiagnosisJson,
+    /// The controller's model G0, discrete.
+    pub g0: TfJson,
+    /// The nominal output sensitivity S0.
+    pub s0: SensitivityJson,
+    /// SQR, when a base case was given.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sqr: Option<SqrJson>,
+    /// Caveats that hold for every report (disturbances, variance convention).
+    pub notes: Vec<String>,
+    /// The signals, written to `y0.csv` and plotted, not put in the JSON.
+    #[serde(skip)]
+    pub signals: Signals,
+}
+
+/// The notes every report carries, since they change how Ivar is read (METHOD.md §2–3).
+pub fn standard_notes() -> Vec<String> {
+    vec![
+        "Variances are population variances (divided by n).".to_string(),
+        "y0 removes the effect of unmeasured disturbances and noise as well as of the mismatch, so Ivar > 1 can come from disturbances too.".to_string(),
+        "ŷ = G0·u is simulated from zero initial state: the record should start with the loop at rest in deviation variables (or the first samples carry a start-up transient).".to_string(),
+    ]
+}
+
+/// What to write into one file.
+#[derive(Debug, Clone, Copy)]
+pub enum Contents<'a> {
+    /// These bytes.
+    Bytes(&'a [u8]),
+    /// `y0.csv` of these signals, rendered while writing (see [`write_csv`]).
+    Csv(&'a Signals),
+}
+
+/// Writes the four outputs into `directory` (created if needed).
+pub fn write_all(assessment: &Assessment, directory: &Path) -> Result<Vec<PathBuf>> {
+    std::fs::create_dir_all(directory).map_err(|source| Error::Write {
+        path: directory.to_path_buf(),
+        source,
+    })?;
+    let csv = stage(directory, "y0.csv", Contents::Csv(&assessment.signals))?;
+    write_reports(assessment, directory, vec![csv])
+}
+
+/// Renders and stages `report.md`, `report.html` and `report.json`, then commits them
+/// together with the already `staged` files.
+pub fn write_reports(
+    assessment: &Assessment,
+    directory: &Path,
+    mut staged: Vec<Staged>,
+) -> Result<Vec<PathBuf>> {
+    let json = serde_json::to_string_pretty(assessment).expect("the report has only plain fields");
+    let markdown = crate::html::render_markdown(assessment);
+    let rendered =
+        crate::html::render_html(assessment).map_err(|message| Error::Render { message });
+    let html = match rendered {
+        Ok(html) => html,
+        Err(error) => {
+            discard(&staged);
+            return Err(error);
+        }
+    };
+    for (name, bytes) in [
+        ("report.md", markdown.as_bytes()),
+        ("report.html", html.as_bytes()),
+        ("report.json", json.as_bytes()),
+    ] {
+        match stage(directory, name, Contents::Bytes(bytes)) {
+            Ok(file) => staged.push(file),
+            Err(error) => {
+                discard(&staged);
+                return Err(error);
+            }
+        }
+    }
+    commit(staged)
+}
+
+/// A file written under a temporary name, waiting to be renamed into place.
+#[derive(Debug)]
+pub struct Staged {
+    temporary: PathBuf,
+    target: PathBuf,
+}
+
+/// Writes `contents` to a temporary file beside `directory/name` (the directory must exist).
+pub fn stage(directory: &Path, name: &str, contents: Contents<'_>) -> Result<Staged> {
+    let target = directory.join(name);
+    let temporary = directory.join(format!(".{name}.partial"));
+    let result = std::fs::File::create(&temporary).and_then(|file| {
+        let mut file = std::io::BufWriter::with_capacity(1 << 20, file);
+        match contents {
+            Contents::Bytes(bytes) => file.write_all(bytes)?,
+            Contents::Csv(signals) => write_csv(&mut file, signals)?,
+        }
+        file.flush()
+    });
+    match result {
+        Ok(()) => Ok(Staged { temporary, target }),
+        Err(source) => {
+            // Removal is best effort: the write error is the one worth reporting.
+            let _ = std::fs::remove_file(&temporary);
+            Err(Error::Write {
+                path: temporary,
+                source,
+            })
+        }
+    }
+}
+
+/// Removes staged files (best effort: used on the way out of an error).
+pub fn discard(staged: &[Staged]) {
+    for file in staged {
+        let _ = std::fs::remove_file(&file.temporary);
+    }
+}
+
+/// Renames every staged file into place; on failure removes those not yet renamed.
+pub fn commit(staged: Vec<Staged>) -> Result<Vec<PathBuf>> {
+    for (index, file) in staged.iter().enumerate() {
+        if let Err(source) = std::fs::rename(&file.temporary, &file.target) {
+            discard(&staged[index..]);
+            return Err(Error::Write {
+                path: file.target.clone(),
+                source,
+            });
+        }
+    }
+    Ok(staged.into_iter().map(|file| file.target).collect())
+}
+
+/// Writes each file under a temporary name, then renames them all into place; on any
+/// failure the temporary files are removed and nothing is renamed.
+pub fn write_files(directory: &Path, files: &[(&str, Contents<'_>)]) -> Result<Vec<PathBuf>> {
+    std::fs::create_dir_all(directory).map_err(|source| Error::Write {
+        path: directory.to_path_buf(),
+        source,
+    })?;
+    let mut staged = Vec::with_capacity(files.len());
+    for (name, contents) in files {
+        match stage(directory, name, *contents) {
+            Ok(file) => staged.push(file),
+            Err(error) => {
+                discard(&staged);
+                return Err(error);
+            }
+        }
+    }
+    commit(staged)
+}
+
+/// Rows per piece of `y0.csv`; pieces are rendered in parallel, a batch at a time.
+const CSV_ROWS_PER_PIECE: usize = 1 << 15;
+/// Pieces per batch: enough to keep every core busy, few enough that the reused buffers
+/// stay small (a few tens of megabytes) whatever the record length.
+const CSV_PIECES_PER_BATCH: usize = 8;
+
+/// Writes `y0.csv`: the input's columns, then ŷ and y0.
+///
+/// When the input's records are kept ([`Signals::raw`]) each row repeats the input row
+/// verbatim, every column and the user's number format included; otherwise the columns
+/// used (time, r, u, y) are written under their headers. ŷ and y0 are written in the
+/// shortest form that reads back to the same f64. Rows are rendered in parallel into
+/// reused buffers and written in order.
+pub fn write_csv(writer: &mut (impl Write + Send), signals: &Signals) -> std::io::Result<()> {
+    let mut columns: Vec<(&str, &[f64])> = Vec::with_capacity(6);
+    if signals.raw.is_none() {
+        if let Some(time) = &signals.time {
+            columns.push((&time.name, &time.values));
+        }
+        columns.push((&signals.set_point.name, &signals.set_point.values));
+        columns.push((&signals.input.name, &signals.input.values));
+        columns.push((&signals.output.name, &signals.output.values));
+    }
+    columns.push((&signals.model_output_name, &signals.model_output));
+    columns.push((&signals.nominal_output_name, &signals.nominal_output));
+    let n_rows = signals.set_point.values.len();
+    let header: Vec<String> = columns.iter().map(|(name, _)| csv_field(name)).collect();
+    if let Some(raw) = &signals.raw {
+        assert_eq!(
+            raw.n_rows(),
+            n_rows,
+            "raw records and signals must be equally long"
+        );
+        writer.write_all(raw.header())?;
+        writer.write_all(b",")?;
+    }
+    writer.write_all(header.join(",").as_bytes())?;
+    writer.write_all(b"\n")?;
+    let n_pieces = n_rows.div_ceil(CSV_ROWS_PER_PIECE);
+    // 25 bytes holds the longest shortest-form f64 plus its separator; raw rows are
+    // appended to the same buffers, which grow once to fit.
+    let mut buffers: Vec<Vec<u8>> = (0..CSV_PIECES_PER_BATCH.min(n_pieces))
+        .map(|_| Vec::with_capacity(CSV_ROWS_PER_PIECE * columns.len() * 25))
+        .collect();
+    let render = |batch_start: usize, buffers: &mut [Vec<u8>]| {
+        let in_batch = CSV_PIECES_PER_BATCH.min(n_pieces.saturating_sub(batch_start));
+        buffers[..in_batch]
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(offset, out)| {
+                let piece = batch_start + offset;
+                let rows =
+                    piece * CSV_ROWS_PER_PIECE..((piece + 1) * CSV_ROWS_PER_PIECE).min(n_rows);
+                out.clear();
+                let mut buffer = zmij::Buffer::new();
+                for row in rows {
+                    if let Some(raw) = &signals.raw {
+                        out.extend_from_slice(raw.row(row));
+                        out.push(b',');
+                    }
+                    for (index, (_, values)) in columns.iter().enumerate() {
+                        if index > 0 {
+                            out.push(b',');
+                        }
+                        out.extend_from_slice(buffer.format(values[row]).as_bytes());
+                    }
+                    out.push(b'\n');
+                }
+            });
+        in_batch
+    };
+    // Double buffering: the next batch is rendered while this one is written.
+    let mut next: Vec<Vec<u8>> = buffers.clone();
+    let mut in_batch = render(0, &mut buffers);
+    let mut batch_start = 0;
+    while in_batch > 0 {
+        let following = batch_start + CSV_PIECES_PER_BATCH;
+        let (written, in_next) = rayon::join(
+            || -> std::io::Result<()> {
+                for out in &buffers[..in_batch] {
+                    writer.write_all(out)?;
+                }
+                Ok(())
+            },
+            || render(following, &mut next),
+        );
+        written?;
+        std::mem::swap(&mut buffers, &mut next);
+        in_batch = in_next;
+        batch_start = following;
+    }
+    Ok(())
+}
+
+/// A header quoted when it needs to be.
+fn csv_field(name: &str) -> String {
+    if name.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", name.replace('"', "\"\""))
+    } else {
+        name.to_string()
+    }
+}

@@ -1,0 +1,157 @@
+//! Helpers shared by the integration tests: run the binary, make scratch copies of the
+//! shipped example, read its outputs.
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// The workspace's `examples/` directory.
+pub fn examples_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples")
+}
+
+/// Runs `nomsens` with `args` from `directory`.
+pub fn nomsens_in(directory: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_nomsens"))
+        .args(args)
+        .current_dir(directory)
+        .output()
+        .expect("the nomsens binary runs")
+}
+
+/// Runs `nomsens` with `args` from the crate directory.
+pub fn nomsens(args: &[&str]) -> Output {
+    nomsens_in(Path::new(env!("CARGO_MANIFEST_DIR")), args)
+}
+
+/// The stderr of a run, as text.
+pub fn stderr(output: &Output) -> String {
+    String::from_utf8_lossy(&output.stderr).into_owned()
+}
+
+/// The stdout of a run, as text.
+pub fn stdout(output: &Output) -> String {
+    String::from_utf8_lossy(&output.stdout).into_owned()
+}
+
+/// A fresh, empty scratch directory named after the test.
+pub fn scratch(name: &str) -> PathBuf {
+    let directory = Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join("nomsens-cli")
+        .join(name);
+    let _ = std::fs::remove_dir_all(&directory);
+    std::fs::create_dir_all(&directory).expect("scratch directory");
+    directory
+}
+
+/// A scratch copy of the M2F example (data.csv, nominal.csv, m2f.toml, m2f-identify.toml).
+pub fn m2f_copy(name: &str) -> PathBuf {
+    let directory = scratch(name);
+    for file in ["data.csv", "nominal.csv", "m2f.toml", "m2f-identify.toml"] {
+        std::fs::copy(examples_dir().join("m2f").join(file), directory.join(file))
+            .expect("copy of the example");
+    }
+    directory
+}
+
+/// Replaces `from` by `to` in `file` (which must contain it).
+pub fn edit(file: &Path, from: &str, to: &str) {
+    let text = std::fs::read_to_string(file).expect("readable file");
+    assert!(
+        text.contains(from),
+        "{} does not contain {from:?}",
+        file.display()
+    );
+    std::fs::write(file, text.replacen(from, to, 1)).expect("writable file");
+}
+
+/// Replaces line `line` (1-based) of `file`.
+pub fn replace_line(file: &Path, line: usize, with: &str) {
+    let text = std::fs::read_to_string(file).expect("readable file");
+    let mut lines: Vec<&str> = text.lines().collect();
+    lines[line - 1] = with;
+    std::fs::write(file, lines.join("\n") + "\n").expect("writable file");
+}
+
+/// Asserts that a run failed with exit code 2 and a one-line message containing every
+/// fragment, and returns the message.
+#[track_caller]
+pub fn assert_user_error(output: &Output, fragments: &[&str]) -> String {
+    let message = stderr(output);
+    assert_eq!(
+        output.status.code(),
+        Some(2),
+        "expected exit code 2, stderr: {message}"
+    );
+    assert!(
+        message.starts_with("nomsens: error: "),
+        "message: {message}"
+    );
+    assert_eq!(message.trim_end().lines().count(), 1, "one line: {message}");
+    for fragment in fragments {
+        assert!(
+            message.contains(fragment),
+            "message lacks {fragment:?}: {message}"
+        );
+    }
+    message
+}
+
+/// Reads a numeric CSV with a header into (headers, columns).
+pub fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
+    let text = std::fs::read_to_string(path).expect("readable CSV");
+    let mut lines = text.lines();
+    let headers: Vec<String> = lines
+        .next()
+        .expect("header")
+        .split(',')
+        .map(str::to_string)
+        .collect();
+    let mut columns = vec![Vec::new(); headers.len()];
+    for line in lines {
+        for (column, cell) in columns.iter_mut().zip(line.split(',')) {
+            column.push(cell.parse::<f64>().expect("numeric cell"));
+        }
+    }
+    (headers, columns)
+}
+
+/// The column `name` of a CSV read by [`read_csv`].
+pub fn column<'a>(table: &'a (Vec<String>, Vec<Vec<f64>>), name: &str) -> &'a [f64] {
+    let index = table
+        .0
+        .iter()
+        .position(|h| h == name)
+        .expect("column present");
+    &table.1[index]
+}
+
+/// The population variance (divide by n).
+pub fn population_variance(values: &[f64]) -> f64 {
+    let mean = values.iter().sum::<f64>() / values.len() as f64;
+    values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / values.len() as f64
+}
+
+/// Asserts that `out` holds no file: never a partial report that looks complete.
+#[track_caller]
+pub fn assert_no_output(out: &Path) {
+    if let Ok(entries) = std::fs::read_dir(out) {
+        let names: Vec<String> = entries
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        assert!(
+            names.is_empty(),
+            "{} holds {names:?} after an error",
+            out.display()
+        );
+    }
+}
+
+/// The 1-based number of the first line of `file` containing `needle`.
+pub fn line_containing(file: &Path, needle: &str) -> usize {
+    let text = std::fs::read_to_string(file).expect("readable file");
+    text.lines()
+        .position(|line| line.contains(needle))
+        .unwrap_or_else(|| panic!("{} has no line with {needle:?}", file.display()))
+        + 1
+}
