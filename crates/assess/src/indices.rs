@@ -76,6 +76,27 @@ pub struct Autocorrelation {
     band: f64,
 }
 
+/// Samples per block of the ACF: 2 × 32 KiB, about what the first-level cache holds.
+const ACF_BLOCK: usize = 4096;
+
+/// A dot product with eight independent accumulators, so that it vectorises.
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let mut acc = [0.0f64; 8];
+    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
+    let tail: f64 = ca
+        .remainder()
+        .iter()
+        .zip(cb.remainder())
+        .map(|(x, y)| x * y)
+        .sum();
+    for (x, y) in ca.zip(cb) {
+        for i in 0..8 {
+            acc[i] += x[i] * y[i];
+        }
+    }
+    acc.iter().sum::<f64>() + tail
+}
+
 impl Autocorrelation {
     /// The ACF of `signal` up to `max_lag`; needs more than `max_lag` samples and a
     /// signal that is not constant.
@@ -91,7 +112,20 @@ impl Autocorrelation {
         }
         let m = mean(signal);
         let centred: Vec<f64> = signal.iter().map(|v| v - m).collect();
-        let denominator: f64 = centred.iter().map(|v| v * v).sum();
+        // All lags per block of samples, so each block is read from cache max_lag + 1
+        // times instead of the whole signal from memory.
+        let mut sums = vec![0.0; max_lag + 1];
+        for start in (0..n).step_by(ACF_BLOCK) {
+            let end = (start + ACF_BLOCK).min(n);
+            for (lag, sum) in sums.iter_mut().enumerate() {
+                let stop = end.min(n - lag);
+                if stop > start {
+                    *sum += dot(&centred[start..stop], &centred[start + lag..stop + lag]);
+                }
+            }
+        }
+        // The lag-0 sum is the denominator, so ρ(0) = 1 exactly.
+        let denominator = sums[0];
         if denominator <= f64::MIN_POSITIVE {
             return Err(Error::ZeroVariance {
                 signal: "signal",
@@ -99,16 +133,7 @@ impl Autocorrelation {
                 variance: denominator / n as f64,
             });
         }
-        let values = (0..=max_lag)
-            .map(|lag| {
-                centred[..n - lag]
-                    .iter()
-                    .zip(&centred[lag..])
-                    .map(|(a, b)| a * b)
-                    .sum::<f64>()
-                    / denominator
-            })
-            .collect();
+        let values = sums.iter().map(|s| s / denominator).collect();
         Ok(Self {
             values,
             band: ACF_BAND_QUANTILE / (n as f64).sqrt(),

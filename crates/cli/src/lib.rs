@@ -89,8 +89,11 @@
 //! cargo build --release -p nomsens-cli --bin nomsens --example m2f_data
 //! target/release/examples/m2f_data --samples 10000000 /tmp/nomsens-1e7
 //! grep -v '^base' examples/m2f/m2f.toml > /tmp/nomsens-1e7/m2f.toml
+//! sync   # let the writeback of earlier runs finish, or it competes with this one
 //! /usr/bin/time -v target/release/nomsens assess /tmp/nomsens-1e7/m2f.toml --out /tmp/nomsens-1e7/out
 //! ```
+//! On this 2-core machine that takes 4.3–4.8 s (517 MB in, 886 MB of `y0.csv` out, 1.3 GB
+//! peak memory); about half is kernel time for first-touched memory and the write.
 //! The rendering of `report.html` in headless Chromium (Debian package `chromium`):
 //! ```sh
 //! target/release/nomsens assess examples/m2f/m2f.toml --out /tmp/m2f-report
