@@ -58,6 +58,25 @@ fn require_samples(n_samples: usize, orders: ArxOrders, purpose: &'static str) -
     Ok(())
 }
 
+/// The ARX fit shared by both experiments: `excitation` → `nominal_output`.
+fn fit_experiment(
+    (excitation_name, excitation): (&'static str, &[f64]),
+    nominal_output: &[f64],
+    sample_time: f64,
+    orders: ArxOrders,
+    purpose: &'static str,
+) -> Result<Fit> {
+    check_len(
+        "nominal_output",
+        nominal_output.len(),
+        excitation_name,
+        excitation.len(),
+    )?;
+    require_samples(excitation.len(), orders, purpose)?;
+    let data = IdData::new(excitation, nominal_output, sample_time)?;
+    Ok(arx(&data, orders)?)
+}
+
 /// S0 = 1 − T0 from a set-point experiment on the nominal loop: ARX r → y with `orders`
 /// (na = order of T0, nb numerator coefficients, nk = the loop's delay, at least 1).
 pub fn complementary_from_set_point_experiment(
@@ -66,15 +85,13 @@ pub fn complementary_from_set_point_experiment(
     sample_time: f64,
     orders: ArxOrders,
 ) -> Result<IdentifiedSensitivity> {
-    check_len(
-        "nominal_output",
-        nominal_output.len(),
-        "set_point",
-        set_point.len(),
+    let fit = fit_experiment(
+        ("set_point", set_point),
+        nominal_output,
+        sample_time,
+        orders,
+        "the ARX fit of T0",
     )?;
-    require_samples(set_point.len(), orders, "the ARX fit of T0")?;
-    let data = IdData::new(set_point, nominal_output, sample_time)?;
-    let fit = arx(&data, orders)?;
     let sensitivity = NominalSensitivity::from_complementary_tf(fit.model())?;
     Ok(IdentifiedSensitivity { sensitivity, fit })
 }
@@ -87,15 +104,13 @@ pub fn sensitivity_from_disturbance_experiment(
     sample_time: f64,
     orders: ArxOrders,
 ) -> Result<IdentifiedSensitivity> {
-    check_len(
-        "nominal_output",
-        nominal_output.len(),
-        "disturbance",
-        disturbance.len(),
+    let fit = fit_experiment(
+        ("disturbance", disturbance),
+        nominal_output,
+        sample_time,
+        orders,
+        "the ARX fit of S0",
     )?;
-    require_samples(disturbance.len(), orders, "the ARX fit of S0")?;
-    let data = IdData::new(disturbance, nominal_output, sample_time)?;
-    let fit = arx(&data, orders)?;
     let sensitivity = NominalSensitivity::from_tf(fit.model())?;
     Ok(IdentifiedSensitivity { sensitivity, fit })
 }
