@@ -129,7 +129,7 @@ impl ContinuousTf {
             let sys = StateSpace::new(phi.clone(), gamma, c.clone(), DMatrix::zeros(1, 1), domain)?;
             Ok(sys.siso_numerator(den))
         };
-        let den = poly::characteristic(&phi, "a")?;
+        let den = poly::characteristic(&phi);
         let num = if frac == 0.0 {
             let gamma = zoh_matrices(a, b, ts).1;
             let mut num = num_of(gamma, &den)?;

@@ -160,10 +160,10 @@ pub fn eval_ascending(p: &[f64], w: Complex<f64>) -> Complex<f64> {
 /// Unlike multiplying out computed eigenvalues, this does not lose the polynomial of a
 /// defective matrix: the shift register of an FIR model (a 60-fold eigenvalue at zero,
 /// which an eigenvalue solver scatters to |z| ≈ ε^(1/60) ≈ 0.55) gives exactly z^60.
-pub(crate) fn characteristic(a: &DMatrix<f64>, _field: &'static str) -> Result<Vec<f64>> {
+pub(crate) fn characteristic(a: &DMatrix<f64>) -> Vec<f64> {
     let n = a.nrows();
     if n == 0 {
-        return Ok(vec![1.0]);
+        return vec![1.0];
     }
     let h = nalgebra::linalg::Hessenberg::new(a.clone()).unpack_h();
     // p[k] holds p_k in ascending powers of z.
@@ -193,5 +193,5 @@ pub(crate) fn characteristic(a: &DMatrix<f64>, _field: &'static str) -> Result<V
     }
     let mut out = p.pop().expect("n ≥ 1");
     out.reverse();
-    Ok(out)
+    out
 }

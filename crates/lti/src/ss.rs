@@ -179,7 +179,7 @@ impl<T: TimeDomain> StateSpace<T> {
     /// SISO system: C (sI − A)⁻¹ B + D.
     pub(crate) fn siso_polynomials(&self) -> Result<(Vec<f64>, Vec<f64>)> {
         self.require_siso("conversion to a transfer function")?;
-        let den = poly::characteristic(&self.a, "a")?;
+        let den = poly::characteristic(&self.a);
         let num = self.siso_numerator(&den);
         Ok((num, den))
     }
