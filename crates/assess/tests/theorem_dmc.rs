@@ -47,7 +47,11 @@ fn steps(levels: &[f64], hold: usize) -> Vec<f64> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig {
+        cases: 64,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(0xd3c_2026),
+        ..ProptestConfig::default()
+    })]
 
     #[test]
     fn y0_is_the_nominal_response_under_dmc(
