@@ -2,8 +2,11 @@
 //! 10⁶ and 10⁷ samples, in samples per second, into caller-provided buffers.
 //!
 //! Systems: the paper's model 3.04/(63.1 s + 1) at 15 s under integral control (S0 of
-//! order 2, three states with the model), and a DMC-like internal-model loop with 60
-//! FIR coefficients, unreduced (S0 of order 61; with its FIR model, 121 states). The
+//! order 2, three states with the model); a DMC-like internal-model loop with 60 FIR
+//! coefficients, unreduced (S0 of order 61; with its FIR model, 121 states), also with
+//! the first-order model; and the paper's DMC itself from `nomsens-mpc` (N = 60, P = 32,
+//! M = 8: S0 of order 61 with a 61st-order denominator). The high-order cases run the
+//! rational kernel, on the machine's threads (parallel segments) and on one thread. The
 //! one-pass filter is measured against the three-pass pipeline through `nomsens-lti`.
 
 #[path = "../tests/common/mod.rs"]
@@ -47,7 +50,52 @@ fn dmc60_first_order_model() -> (NominalModel, NominalSensitivity) {
     )
 }
 
+/// The paper's DMC itself (`nomsens-mpc`): P = 32, M = 8, model horizon N = 60 on the
+/// paper's model, its exact S0 from the nominal loop (61 states, unreduced, a genuine
+/// 61st-order denominator), with the first-order G0.
+fn dmc60_controller() -> (NominalModel, NominalSensitivity) {
+    use nomsens_mpc::{Dmc, DmcConfig, Estimator, ModelHorizon, WeightConvention};
+    let config = DmcConfig {
+        prediction_horizon: 32,
+        control_horizon: 8,
+        model_horizon: ModelHorizon::Fixed(60),
+        settling_tolerance: 1e-5,
+        cv_weight: 550.0,
+        move_suppression: 1.5779e4,
+        weight_convention: WeightConvention::Linear,
+        estimator: Estimator::Bias,
+        preview: false,
+        constraints: None,
+    };
+    let dmc = Dmc::new(config, &common::paper_model()).unwrap();
+    let sensitivity = dmc.nominal_loop().unwrap().output_sensitivity().clone();
+    assert_eq!(sensitivity.n_states(), 61);
+    (
+        NominalModel::from_tf(&common::paper_model()).unwrap(),
+        NominalSensitivity::from_ss(sensitivity).unwrap(),
+    )
+}
+
 fn one_pass(c: &mut Criterion, name: &str, systems: (NominalModel, NominalSensitivity)) {
+    one_pass_on(c, name, systems, None);
+}
+
+/// The same on a one-thread pool: what one core does (the rational kernel's parallel
+/// segments then run one after the other).
+fn one_pass_one_thread(c: &mut Criterion, name: &str, systems: (NominalModel, NominalSensitivity)) {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    one_pass_on(c, name, systems, Some(&pool));
+}
+
+fn one_pass_on(
+    c: &mut Criterion,
+    name: &str,
+    systems: (NominalModel, NominalSensitivity),
+    pool: Option<&rayon::ThreadPool>,
+) {
     let (model, sensitivity) = systems;
     let filter = NominalOutputFilter::new(&sensitivity, &model).unwrap();
     let mut group = c.benchmark_group(name);
@@ -56,7 +104,13 @@ fn one_pass(c: &mut Criterion, name: &str, systems: (NominalModel, NominalSensit
         let mut y0 = vec![0.0; n];
         group.throughput(Throughput::Elements(n as u64));
         group.bench_with_input(BenchmarkId::from_parameter(n), &n, |b, _| {
-            b.iter(|| filter.nominal_output_into(&u, &y, &mut y0).unwrap())
+            b.iter(|| {
+                let mut run = || filter.nominal_output_into(&u, &y, &mut y0).unwrap();
+                match pool {
+                    Some(pool) => pool.install(run),
+                    None => run(),
+                }
+            })
         });
     }
     group.finish();
@@ -94,6 +148,18 @@ fn benches(c: &mut Criterion) {
         c,
         "y0_one_pass_dmc60_first_order_model",
         dmc60_first_order_model(),
+    );
+    one_pass(c, "y0_one_pass_dmc60_controller", dmc60_controller());
+    one_pass_one_thread(c, "y0_one_pass_one_thread_dmc60", dmc60());
+    one_pass_one_thread(
+        c,
+        "y0_one_pass_one_thread_dmc60_first_order_model",
+        dmc60_first_order_model(),
+    );
+    one_pass_one_thread(
+        c,
+        "y0_one_pass_one_thread_dmc60_controller",
+        dmc60_controller(),
     );
     three_pass(c, "y0_lti_three_pass_second_order", paper_second_order());
     three_pass(c, "y0_lti_three_pass_dmc60", dmc60());

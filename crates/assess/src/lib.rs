@@ -71,6 +71,7 @@ mod error;
 mod identify;
 mod indices;
 mod nominal_output;
+mod rational;
 mod realise;
 mod record;
 mod split;

@@ -12,8 +12,15 @@
 //! - the dense recursion: up to [`FIXED_MAX_STATES`] states, the two-input state-space
 //!   recursion with a fixed-size kernel per order (and a dynamic one beyond, where
 //!   lifting would be inaccurate);
-//! - the split kernel (`split.rs`): above that, G0 and S0 as two single-input stages over
-//!   cache-sized chunks, each advancing `L` samples at a time with dense matrix products
+//! - the rational kernel (`rational.rs`): above that, G0 and S0 as transfer functions
+//!   (given as such, or converted from state space and accepted only when the impulse
+//!   responses agree to 1e-12 in ℓ1), each a vectorised numerator FIR and a blocked
+//!   denominator recursion, over cache-sized chunks; long records run in parallel
+//!   segments, each started from zero state after a warm-up long enough for G0 and S0 to
+//!   forget their initial state to rounding;
+//! - the split kernel (`split.rs`): where the rational one cannot run (a high-order
+//!   realisation that is not stable or fails the conversion check), G0 and S0 as two
+//!   single-input stages over cache-sized chunks, each advancing `L` samples at a time with dense matrix products
 //!   (the lifted system, as in `nomsens-lti`'s blocked simulation): the same arithmetic
 //!   regrouped, bounded by multiply throughput rather than by the serial chain of n²
 //!   operations per sample. A stage is lifted only when the powers of its A stay moderate
@@ -23,6 +30,7 @@ use nalgebra::DMatrix;
 use nomsens_lti::{DiscreteSs, StateSpace};
 
 use crate::error::{Error, Result, check_len, check_same_sample_time};
+use crate::rational::{self, Polynomial, Rational};
 use crate::split::Split;
 use crate::systems::{NominalModel, NominalSensitivity};
 
@@ -43,6 +51,7 @@ const CHUNK_SAMPLES: usize = 512;
 pub struct NominalOutputFilter {
     system: DiscreteSs,
     cascade: Option<Cascade>,
+    rational: Option<Rational>,
     split: Option<Split>,
 }
 
@@ -60,9 +69,25 @@ impl NominalOutputFilter {
             (Some(g), Some(s)) => Cascade::new(g, s),
             _ => None,
         };
-        // The split kernel lifts its stages only where that is both faster and accurate
-        // (see `MAX_LIFTING_GROWTH`); otherwise the dense recursion runs, whatever the order.
-        let split = if cascade.is_none() && system.n_states() > FIXED_MAX_STATES {
+        let high_order = cascade.is_none() && system.n_states() > FIXED_MAX_STATES;
+        // The rational kernel needs both stages as accurate polynomial filters (given as
+        // transfer functions, or converted and checked); the split kernel lifts its stages
+        // only where that is both faster and accurate (see `MAX_LIFTING_GROWTH`); otherwise
+        // the dense recursion runs, whatever the order.
+        let rational = if high_order {
+            rational_stage(model.transfer_function(), model.state_space(), || {
+                model.state_space().spectral_radius().ok()
+            })
+            .zip(rational_stage(
+                sensitivity.transfer_function(),
+                sensitivity.state_space(),
+                || Some(sensitivity.spectral_radius()),
+            ))
+            .map(|(g, s)| Rational::new(g, s))
+        } else {
+            None
+        };
+        let split = if high_order && rational.is_none() {
             Split::new(model.state_space(), sensitivity.state_space())
         } else {
             None
@@ -70,6 +95,7 @@ impl NominalOutputFilter {
         Ok(Self {
             system,
             cascade,
+            rational,
             split,
         })
     }
@@ -82,7 +108,22 @@ impl NominalOutputFilter {
     /// True when the high-order split kernel runs (G0 and S0 as two single-input stages,
     /// each lifted or recursive, over cache-sized chunks).
     pub fn is_split(&self) -> bool {
-        self.cascade.is_none() && self.split.is_some()
+        self.split.is_some()
+    }
+
+    /// The warm-up, in samples, of the rational kernel's parallel segments: long records
+    /// are cut into segments of 2¹⁷ samples that run in parallel, each from zero state
+    /// after this many samples before it (enough for G0 and S0 to forget their initial
+    /// state to rounding). `None` when the records run in one pass (another kernel, or a
+    /// model or sensitivity that forgets too slowly or never, such as an integrator).
+    pub fn segment_warmup(&self) -> Option<usize> {
+        self.rational.as_ref().and_then(Rational::warmup)
+    }
+
+    /// True when the high-order rational kernel runs (G0 and S0 as transfer functions,
+    /// each a numerator FIR and a blocked denominator recursion, over cache-sized chunks).
+    pub fn is_rational(&self) -> bool {
+        self.rational.is_some()
     }
 
     /// True when the low-order cascade kernel (two direct forms II transposed, G0 then
@@ -120,6 +161,9 @@ impl NominalOutputFilter {
         if let Some(cascade) = &self.cascade {
             return cascade.run(input, output, nominal_output);
         }
+        if let Some(rational) = &self.rational {
+            return rational.run(input, output, nominal_output, non_finite_in_chunk);
+        }
         if let Some(split) = &self.split {
             split.run(input, output, nominal_output, check_finite_pair)?;
             // Finite u and y can still give a non-finite y0 (an unstable model overflows).
@@ -127,6 +171,19 @@ impl NominalOutputFilter {
         }
         let mut state = vec![0.0; self.n_states()];
         run_recursion(&self.system, input, output, nominal_output, &mut state)
+    }
+}
+
+/// One stage of the rational kernel: the transfer function as given, or the realisation
+/// converted and checked (stable realisations only; `radius` gives the spectral radius).
+fn rational_stage(
+    transfer: Option<&nomsens_lti::DiscreteTf>,
+    system: &DiscreteSs,
+    radius: impl FnOnce() -> Option<f64>,
+) -> Option<Polynomial> {
+    match transfer {
+        Some(tf) => Polynomial::new(&tf.delayed_num(), tf.den()),
+        None => rational::from_state_space(system, radius()?),
     }
 }
 

@@ -11,9 +11,8 @@ use crate::realise::{
 };
 
 /// Systems up to this order given in state space are also converted to a transfer
-/// function (for the cascade kernel): from the eigenvalues, which is accurate for low
-/// orders and not for high ones (a nilpotent FIR shift register of order 60 has
-/// eigenvalues computed at ε^(1/60) ≈ 0.5 from zero).
+/// function here (for the cascade kernel); higher orders are converted, and checked
+/// against the realisation's impulse response, only when the one-pass filter is built.
 const TRANSFER_MAX_ORDER: usize = crate::nominal_output::CASCADE_MAX_ORDER;
 
 fn low_order_transfer(system: &DiscreteSs) -> Option<DiscreteTf> {

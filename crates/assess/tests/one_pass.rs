@@ -1,5 +1,6 @@
-//! The one-pass filter (fixed-size and blocked kernels) equals the three-pass eq. 4
-//! through `nomsens-lti`, for every order and for lengths that cut chunks and blocks.
+//! The one-pass filter (cascade, fixed-size, rational and split kernels) equals the
+//! three-pass eq. 4 through `nomsens-lti`, for every order and for lengths that cut chunks,
+//! blocks and parallel segments.
 
 mod common;
 
@@ -72,55 +73,103 @@ proptest! {
     }
 }
 
-/// A DMC-like S0 of order 61 with its FIR model (121 states): the split kernel (two
-/// lifted stages) runs and agrees with the three-pass route.
+fn random_record(seed: u64, n: usize) -> (Vec<f64>, Vec<f64>) {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let u = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
+    let y = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
+    (u, y)
+}
+
+/// A DMC-like S0 of order 61 with its FIR model (121 states): the rational kernel runs
+/// (the FIR model and S0 converted to transfer functions and checked), in one pass on a
+/// short record and in parallel segments on a long one, and agrees with the three-pass
+/// route.
 #[test]
-fn dmc_like_loop_uses_the_split_kernel() {
+fn dmc_like_loop_uses_the_rational_kernel() {
     let (fir, sensitivity_ss) = dmc_like_loop(60);
     let model = NominalModel::from_ss(fir).unwrap();
     let sensitivity = NominalSensitivity::from_ss(sensitivity_ss).unwrap();
     let filter = NominalOutputFilter::new(&sensitivity, &model).unwrap();
     assert_eq!(filter.n_states(), 121);
-    assert!(filter.is_split());
-    let mut rng = ChaCha8Rng::seed_from_u64(60);
-    let n = 20_011;
-    let u: Vec<f64> = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
-    let y: Vec<f64> = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
-    let one_pass = filter.nominal_output(&u, &y).unwrap();
-    let r = vec![0.0; n];
-    let data = RecordedLoop::with_model(&r, &u, &y, &model).unwrap();
-    let three_pass = data.nominal_output(&sensitivity);
-    let scale = signal_scale(&[&three_pass, &y]);
-    // The realisation is well conditioned (‖A^i‖∞ ≤ 1 + ‖Q‖): rounding stays near ε.
-    let err = max_abs_diff(&one_pass, &three_pass);
-    assert!(err <= 1e-12 * scale, "{err:e}");
+    assert!(filter.is_rational() && !filter.is_split());
+    // The FIR forgets its input after 60 samples, S0's pole at 0.8 in about 200 more.
+    let warmup = filter.segment_warmup().unwrap();
+    assert!((60..1000).contains(&warmup), "{warmup}");
+    for n in [20_011, 300_001] {
+        let (u, y) = random_record(60, n);
+        let one_pass = filter.nominal_output(&u, &y).unwrap();
+        let r = vec![0.0; n];
+        let data = RecordedLoop::with_model(&r, &u, &y, &model).unwrap();
+        let three_pass = data.nominal_output(&sensitivity);
+        let scale = signal_scale(&[&three_pass, &y]);
+        // Both realisations are well conditioned (‖A^i‖∞ ≤ 1 + ‖Q‖) and the converted
+        // transfer functions match them to 1e-12 in ℓ1: rounding stays near ε.
+        let err = max_abs_diff(&one_pass, &three_pass);
+        assert!(err <= 1e-12 * scale, "n {n}: {err:e}");
+    }
 }
 
-/// Stages with different block lengths (an FIR model of 30 coefficients against the
-/// 61-state S0, and a one-state model against it) share chunks correctly.
+/// A bad sample in a later parallel segment is found and named, and an earlier one wins.
 #[test]
-fn split_kernel_with_mixed_stages() {
+fn rational_kernel_names_the_first_bad_sample_of_a_long_record() {
+    let (fir, sensitivity_ss) = dmc_like_loop(60);
+    let model = NominalModel::from_ss(fir).unwrap();
+    let sensitivity = NominalSensitivity::from_ss(sensitivity_ss).unwrap();
+    let filter = NominalOutputFilter::new(&sensitivity, &model).unwrap();
+    let (mut u, mut y) = random_record(61, 600_000);
+    u[555_555] = f64::INFINITY;
+    let err = filter.nominal_output(&u, &y).unwrap_err();
+    assert!(
+        matches!(
+            err,
+            nomsens_assess::Error::NonFinite {
+                signal: "input",
+                sample: 555_555,
+                ..
+            }
+        ),
+        "{err:?}"
+    );
+    y[262_200] = f64::NAN;
+    let err = filter.nominal_output(&u, &y).unwrap_err();
+    assert!(
+        matches!(
+            err,
+            nomsens_assess::Error::NonFinite {
+                signal: "output",
+                sample: 262_200,
+                ..
+            }
+        ),
+        "{err:?}"
+    );
+}
+
+/// The split kernel (lifted state-space stages) runs where the rational one cannot: a
+/// high-order model that never forgets its state (an FIR model of 30 coefficients behind an
+/// integrator has no finite impulse-response check), against the 61-state S0.
+#[test]
+fn split_kernel_for_an_integrating_high_order_model() {
     let (_, sensitivity_ss) = dmc_like_loop(60);
     let sensitivity = NominalSensitivity::from_ss(sensitivity_ss).unwrap();
     let (short_fir, _) = dmc_like_loop(30);
-    let models = [
-        NominalModel::from_ss(short_fir).unwrap(),
-        NominalModel::from_tf(&paper_model()).unwrap(),
-    ];
+    let integrator = DiscreteTf::new(vec![0.0, 1.0], vec![1.0, -1.0], TS)
+        .unwrap()
+        .to_ss()
+        .unwrap();
+    let model = NominalModel::from_ss(integrator.series(&short_fir).unwrap()).unwrap();
+    let filter = NominalOutputFilter::new(&sensitivity, &model).unwrap();
+    assert!(filter.is_split() && !filter.is_rational());
     let mut rng = ChaCha8Rng::seed_from_u64(30);
-    for model in &models {
-        let filter = NominalOutputFilter::new(&sensitivity, model).unwrap();
-        assert!(filter.is_split());
-        for n in [5, 64, 3001, 40_000] {
-            let u: Vec<f64> = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
-            let y: Vec<f64> = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
-            let one_pass = filter.nominal_output(&u, &y).unwrap();
-            let r = vec![0.0; n];
-            let data = RecordedLoop::with_model(&r, &u, &y, model).unwrap();
-            let three_pass = data.nominal_output(&sensitivity);
-            let scale = signal_scale(&[&three_pass, &y]);
-            let err = max_abs_diff(&one_pass, &three_pass);
-            assert!(err <= 1e-12 * scale, "n {n}: {err:e}");
-        }
+    for n in [5, 64, 3001, 40_000] {
+        let u: Vec<f64> = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
+        let y: Vec<f64> = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
+        let one_pass = filter.nominal_output(&u, &y).unwrap();
+        let r = vec![0.0; n];
+        let data = RecordedLoop::with_model(&r, &u, &y, &model).unwrap();
+        let three_pass = data.nominal_output(&sensitivity);
+        let scale = signal_scale(&[&three_pass, &y]);
+        let err = max_abs_diff(&one_pass, &three_pass);
+        assert!(err <= 1e-12 * scale, "n {n}: {err:e}");
     }
 }

@@ -2,9 +2,10 @@
 //! on `nomsens-mpc`), random stable plants that differ from the model, random set-point
 //! steps and output disturbances. y0 computed with the exact S0 of the DMC's nominal loop
 //! equals the nominal loop's response to the same set-point (T0·r) to 1e-9 of the signal
-//! scale; for the plain bias estimator without preview, S0 = 1 − T0 does too (1-DOF).
+//! scale, through the three-pass route and the one-pass filter; for the plain bias
+//! estimator without preview, S0 = 1 − T0 does too (1-DOF).
 
-use nomsens_assess::{NominalModel, NominalSensitivity, RecordedLoop};
+use nomsens_assess::{NominalModel, NominalOutputFilter, NominalSensitivity, RecordedLoop};
 use nomsens_lti::{Complex, ContinuousTf, DiscreteTf, poly};
 use nomsens_mpc::{
     Dmc, DmcConfig, Estimator, ExternalSignals, LinearLoop, ModelHorizon, WeightConvention,
@@ -100,6 +101,13 @@ proptest! {
         let scale = run.output.iter().chain(&r).fold(1.0f64, |m, v| m.max(v.abs()));
         let err = y0.iter().zip(&nominal.output).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
         prop_assert!(err <= 1e-9 * scale, "exact S0: error {err:e} (scale {scale})");
+        // The one-pass filter (the rational kernel for these realisations of tens to
+        // hundreds of states) gives the same.
+        let filter = NominalOutputFilter::new(&s0, &nominal_model).unwrap();
+        prop_assert!(filter.is_rational());
+        let y0_one_pass = filter.nominal_output(&run.input, &run.output).unwrap();
+        let err = y0_one_pass.iter().zip(&nominal.output).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        prop_assert!(err <= 1e-9 * scale, "one pass: error {err:e} (scale {scale}, rational {})", filter.is_rational());
 
         if estimator_gain.is_none() && !preview {
             let s0_from_t0 = NominalSensitivity::from_complementary_ss(nominal_loop.complementary_sensitivity()).unwrap();
