@@ -92,8 +92,10 @@ fn active_constraints() -> Constraints {
     }
 }
 
-/// The constrained controller as it runs: a QP on the steps where the unconstrained plan
-/// violates a bound (about a quarter of the steps of this wave), the plan itself elsewhere.
+/// The constrained controller as it runs: the unconstrained plan where it satisfies every
+/// bound; elsewhere (about a quarter of the steps of this wave, box and rate bounds
+/// binding) the last step's active set, shifted and corrected, when it is certified optimal,
+/// and a clarabel solve when it is not (on this wave: none after the first transient).
 fn constrained_step(c: &mut Criterion) {
     let mut group = c.benchmark_group("constrained_step");
     let n_steps = 200;
@@ -114,8 +116,35 @@ fn constrained_step(c: &mut Criterion) {
     group.finish();
 }
 
+/// Steps with bounds binding at every sample: a set-point switching between ±5 every 10
+/// samples, far beyond what the input box allows, so that the input ramps at the rate bound
+/// from one end of the box to the other and holds there (the unconstrained plan is never
+/// feasible). Each step is a constrained step: certified active set, or clarabel.
+fn constrained_step_bounds_active(c: &mut Criterion) {
+    let mut group = c.benchmark_group("constrained_step_bounds_active");
+    let n_steps = 200;
+    group.throughput(Throughput::Elements(n_steps as u64));
+    let setpoint: Vec<f64> = (0..n_steps)
+        .map(|k| if (k / 10) % 2 == 0 { 5.0 } else { -5.0 })
+        .collect();
+    for model_horizon in [60, 100] {
+        let config = config(model_horizon, Some(active_constraints()));
+        let dmc = Dmc::new(config, &model(3.04, 63.1)).unwrap();
+        let mut state = dmc.new_state().unwrap();
+        group.bench_with_input(
+            BenchmarkId::from_parameter(model_horizon),
+            &setpoint,
+            |bench, setpoint| {
+                bench.iter(|| black_box(run_steps(&dmc, &mut state, setpoint, false)))
+            },
+        );
+    }
+    group.finish();
+}
+
 /// One clarabel solve per step (8 moves, box and rate bounds, updated in place), whether
-/// or not a bound binds: the cost of the QP itself.
+/// or not a bound binds, and no active-set certificate: the cost of the interior-point
+/// solve itself.
 fn constrained_qp_solve(c: &mut Criterion) {
     let mut group = c.benchmark_group("constrained_qp_solve");
     let n_steps = 200;
@@ -160,6 +189,7 @@ criterion_group!(
     benches,
     unconstrained_step,
     constrained_step,
+    constrained_step_bounds_active,
     constrained_qp_solve,
     closed_loop_simulation
 );

@@ -248,8 +248,11 @@ impl Dmc {
     ///
     /// A constrained controller first forms the unconstrained plan over all M moves; when it
     /// satisfies every bound it is the QP's solution and is applied without a solve (so the
-    /// law equals the unconstrained one exactly where no constraint is active); otherwise the
-    /// QP is updated in place and solved, and its status checked.
+    /// law equals the unconstrained one exactly where no constraint is active). Otherwise the
+    /// QP is updated in place; the previous step's active set is tried first (its
+    /// equality-constrained optimum, accepted only when it satisfies every bound with
+    /// non-negative multipliers, which proves it the QP's minimiser), and clarabel solves
+    /// the QP when it fails, its status checked.
     pub fn step(
         &self,
         state: &mut DmcState,
@@ -259,9 +262,10 @@ impl Dmc {
         self.step_with(state, measured_output, setpoint, false)
     }
 
-    /// As [`Dmc::step`], but a constrained controller always solves the QP, even when the
-    /// unconstrained plan is feasible: for checking the QP against the closed form and for
-    /// timing solves. For an unconstrained controller it is [`Dmc::step`].
+    /// As [`Dmc::step`], but a constrained controller always solves the QP with clarabel,
+    /// even when the unconstrained plan or the last active set would do: for checking the
+    /// QP against the closed form and for timing solves. For an unconstrained controller
+    /// it is [`Dmc::step`].
     pub fn step_solving_qp(
         &self,
         state: &mut DmcState,
@@ -310,6 +314,7 @@ impl Dmc {
                         &state.free_response,
                         state.previous_input,
                         state.step_idx,
+                        !always_solve,
                     )?,
                 }
             }
@@ -454,9 +459,9 @@ impl DmcState {
         self.previous_disturbance
     }
 
-    /// The interior-point iterations of the last step's QP solve: zero when the unconstrained
-    /// plan was feasible and no solve was needed, `None` for an unconstrained controller or
-    /// before the first step.
+    /// The interior-point iterations of the last step's QP solve: zero when no solve was
+    /// needed (the unconstrained plan was feasible, or the last active set was certified
+    /// optimal), `None` for an unconstrained controller or before the first step.
     pub fn qp_iterations(&self) -> Option<u32> {
         self.qp
             .as_ref()

@@ -9,7 +9,9 @@
 //!   [`nomsens_lti::DiscreteTf`], dead time included), takes the step coefficients from the
 //!   model and computes the unconstrained gain once. [`Dmc::new_state`] makes the mutable
 //!   [`DmcState`]; [`Dmc::step`] takes y(k) and the set-point and returns u(k). The
-//!   unconstrained step is a closed form that allocates nothing; a constrained one solves a
+//!   unconstrained step is a closed form that allocates nothing; a constrained one takes
+//!   the unconstrained plan when it is feasible, else the last step's active set (shifted
+//!   by one move and corrected) when its KKT conditions prove it optimal, else solves the
 //!   QP with clarabel, set up once per state and updated in place (module `qp`).
 //! - [`simulate_closed_loop`] runs a plant ([`Plant`]: a `DiscreteTf` or `DiscreteSs` that
 //!   may differ from the model) under the controller with [`ExternalSignals`] (set-point,

@@ -96,6 +96,251 @@ pub(crate) struct QpProblem {
     rhs: Vec<f64>,
     error: Vec<f64>,
     offset: Vec<f64>,
+    /// The optimal active set of the last step, tried first at the next one.
+    active: ActiveSet,
+}
+
+/// The last step's active set and the dense data to certify it at the next step.
+///
+/// At an optimum of the convex QP min ½zᵀHz + cᵀz s.t. Gz ≤ b with active rows W, the
+/// KKT conditions H z + c + G_Wᵀλ = 0, G_W z = b_W, λ ≥ 0 and G z ≤ b hold, and they are
+/// sufficient: a z satisfying them is the minimiser (H is positive definite, so it is the
+/// only one). Consecutive control steps mostly share their active set (an input held at a
+/// bound over a transient), so solving that equality-constrained system for the last W
+/// (k ≤ M + 1 unknowns, by the Schur complement G_W H⁻¹ G_Wᵀ) and checking the conditions
+/// either proves the step's optimum without an interior-point solve, or fails and the step
+/// goes to clarabel, whose solution then gives the next W.
+struct ActiveSet {
+    /// H⁻¹, n × n row-major.
+    hessian_inverse: Vec<f64>,
+    /// G, one row of n entries per constraint row (row-major).
+    rows: Vec<f64>,
+    n_vars: usize,
+    /// Indices of the active rows (at most n; empty when unknown or degenerate).
+    active: Vec<usize>,
+    /// The working set while certifying.
+    work: Vec<usize>,
+    /// For each row, the row of the same bound one move (or prediction) earlier: where
+    /// it is in the next step's plan; `None` for a block's first row and the slack row.
+    shift: Vec<Option<usize>>,
+    /// Whether a row is the last of its block (the last move or prediction), which also
+    /// stays active when the plan shifts.
+    is_last_of_block: Vec<bool>,
+    /// Workspace: z, z0 = −H⁻¹c, H⁻¹G_Wᵀ (k columns of n), the Schur complement (k × k),
+    /// and λ.
+    z: Vec<f64>,
+    z0: Vec<f64>,
+    hinv_gt: Vec<f64>,
+    schur: Vec<f64>,
+    lambda: Vec<f64>,
+}
+
+/// Working-set changes tried before a step goes to clarabel.
+const ACTIVE_SET_TRIES: usize = 12;
+
+/// Primal feasibility of the certified point: G z ≤ b + this × (1 + |b|).
+const CERTIFY_PRIMAL_TOLERANCE: f64 = 1e-10;
+/// Dual feasibility: λ ≥ −this × (1 + max |λ|).
+const CERTIFY_DUAL_TOLERANCE: f64 = 1e-10;
+
+impl ActiveSet {
+    fn new(
+        hessian: &DMatrix<f64>,
+        a_matrix: &CscMatrix<f64>,
+        layout: &RowLayout,
+        m: usize,
+        p: usize,
+    ) -> Option<Self> {
+        let n = hessian.nrows();
+        let inverse = hessian.clone().cholesky()?.inverse();
+        let mut rows = vec![0.0; a_matrix.m * n];
+        for col in 0..a_matrix.n {
+            for idx in a_matrix.colptr[col]..a_matrix.colptr[col + 1] {
+                rows[a_matrix.rowval[idx] * n + col] = a_matrix.nzval[idx];
+            }
+        }
+        let mut shift = vec![None; a_matrix.m];
+        let mut is_last_of_block = vec![false; a_matrix.m];
+        let blocks = [
+            (layout.input_max, m),
+            (layout.input_min, m),
+            (layout.rate_max, m),
+            (layout.rate_min, m),
+            (layout.output_max, p),
+            (layout.output_min, p),
+        ];
+        for (start, len) in blocks {
+            if let Some(start) = start {
+                for j in 1..len {
+                    shift[start + j] = Some(start + j - 1);
+                }
+                is_last_of_block[start + len - 1] = true;
+            }
+        }
+        if let Some(slack) = layout.slack {
+            is_last_of_block[slack] = true;
+        }
+        Some(Self {
+            hessian_inverse: (0..n * n).map(|i| inverse[(i / n, i % n)]).collect(),
+            rows,
+            n_vars: n,
+            active: Vec::with_capacity(2 * n),
+            work: Vec::with_capacity(4 * n + ACTIVE_SET_TRIES),
+            shift,
+            is_last_of_block,
+            z: vec![0.0; n],
+            z0: vec![0.0; n],
+            hinv_gt: vec![0.0; n * n],
+            schur: vec![0.0; n * n],
+            lambda: vec![0.0; n],
+        })
+    }
+
+    fn row(&self, i: usize) -> &[f64] {
+        &self.rows[i * self.n_vars..(i + 1) * self.n_vars]
+    }
+
+    /// Solves the equality-constrained QP on the working set (rows `self.work`), dropping
+    /// rows that depend on earlier ones (a degenerate vertex); z in `self.z`, λ in
+    /// `self.lambda` (in working-set order). `false` when the system cannot be solved.
+    fn solve_working_set(&mut self, c: &[f64], b: &[f64]) -> bool {
+        let n = self.n_vars;
+        for i in 0..n {
+            self.z0[i] = -dot(&self.hessian_inverse[i * n..(i + 1) * n], c);
+        }
+        // Column j of H⁻¹G_Wᵀ is H⁻¹ g_j (H⁻¹ is symmetric). A row whose Cholesky pivot of
+        // S = G_W H⁻¹ G_Wᵀ vanishes is a combination of the rows before it and is dropped.
+        let mut j = 0;
+        while j < self.work.len() {
+            if j == n {
+                // n independent rows fix z; any further row depends on them.
+                self.work.truncate(n);
+                break;
+            }
+            let row_j = self.work[j];
+            let g = &self.rows[row_j * n..(row_j + 1) * n];
+            for i in 0..n {
+                self.hinv_gt[j * n + i] = dot(&self.hessian_inverse[i * n..(i + 1) * n], g);
+            }
+            // Row j of S's Cholesky factor L (row-major, stride n): off-diagonal entries,
+            // then the pivot, whose vanishing (relative to S_jj) marks a dependent row.
+            let h_j = &self.hinv_gt[j * n..(j + 1) * n];
+            for p in 0..j {
+                let row_p = self.work[p];
+                let mut v = dot(&self.rows[row_p * n..(row_p + 1) * n], h_j);
+                for q in 0..p {
+                    v -= self.schur[j * n + q] * self.schur[p * n + q];
+                }
+                self.schur[j * n + p] = v / self.schur[p * n + p];
+            }
+            let diagonal = dot(g, h_j);
+            let pivot = diagonal - (0..j).map(|q| self.schur[j * n + q].powi(2)).sum::<f64>();
+            if pivot > 1e-10 * diagonal && pivot.is_finite() {
+                self.schur[j * n + j] = pivot.sqrt();
+                j += 1;
+            } else {
+                self.work.remove(j);
+            }
+        }
+        let k = self.work.len();
+        // S λ = G_W z0 − b_W by the two triangular solves.
+        for a in 0..k {
+            let row_a = self.work[a];
+            let mut v = dot(&self.rows[row_a * n..(row_a + 1) * n], &self.z0) - b[row_a];
+            for q in 0..a {
+                v -= self.schur[a * n + q] * self.lambda[q];
+            }
+            self.lambda[a] = v / self.schur[a * n + a];
+        }
+        for a in (0..k).rev() {
+            let mut v = self.lambda[a];
+            for q in a + 1..k {
+                v -= self.schur[q * n + a] * self.lambda[q];
+            }
+            self.lambda[a] = v / self.schur[a * n + a];
+        }
+        // z = z0 − H⁻¹G_Wᵀλ.
+        self.z.copy_from_slice(&self.z0);
+        for a in 0..k {
+            let l = self.lambda[a];
+            for i in 0..n {
+                self.z[i] -= self.hinv_gt[a * n + i] * l;
+            }
+        }
+        self.z
+            .iter()
+            .chain(&self.lambda[..k])
+            .all(|v| v.is_finite())
+    }
+
+    /// The QP's minimiser for linear term `c` and right-hand side `b` (in `self.z`), found
+    /// from the last step's active set shifted by one move and corrected by at most
+    /// [`ACTIVE_SET_TRIES`] single-row changes (drop the most negative multiplier, else
+    /// add the most violated row), and accepted only when it satisfies the KKT conditions
+    /// (see [`ActiveSet`]); `false` sends the step to clarabel.
+    fn certify(&mut self, c: &[f64], b: &[f64]) -> bool {
+        // The plan one step later: move j's rows become move j − 1's, the last move's stay.
+        self.work.clear();
+        for &row in &self.active {
+            if let Some(shifted) = self.shift[row] {
+                self.work.push(shifted);
+            }
+            if self.is_last_of_block[row] {
+                self.work.push(row);
+            }
+        }
+        self.work.sort_unstable();
+        self.work.dedup();
+        for _ in 0..ACTIVE_SET_TRIES {
+            if !self.solve_working_set(c, b) {
+                return false;
+            }
+            let k = self.work.len();
+            let lambda_scale = self.lambda[..k].iter().fold(1.0f64, |m, l| m.max(l.abs()));
+            let (most_negative, _) = self.lambda[..k].iter().enumerate().fold(
+                (None, -CERTIFY_DUAL_TOLERANCE * lambda_scale),
+                |best, (i, &l)| {
+                    if l < best.1 { (Some(i), l) } else { best }
+                },
+            );
+            if let Some(i) = most_negative {
+                self.work.remove(i);
+                continue;
+            }
+            let mut worst: Option<(usize, f64)> = None;
+            for i in 0..b.len() {
+                let excess = (dot(self.row(i), &self.z) - b[i]) / (1.0 + b[i].abs());
+                if excess > CERTIFY_PRIMAL_TOLERANCE && worst.is_none_or(|(_, w)| excess > w) {
+                    worst = Some((i, excess));
+                }
+            }
+            match worst {
+                None => {
+                    self.active.clear();
+                    self.active.extend_from_slice(&self.work);
+                    return true;
+                }
+                // (Within the capacity reserved at set-up: no allocation per step.)
+                Some((i, _)) if self.work.len() < self.work.capacity() => {
+                    let at = self.work.partition_point(|&r| r < i);
+                    self.work.insert(at, i);
+                }
+                Some(_) => return false,
+            }
+        }
+        false
+    }
+
+    /// The active set of an interior-point solution: the rows whose dual exceeds the slack
+    /// (at a degenerate vertex more than n; the dependent ones are dropped when solving).
+    fn set_from_solution(&mut self, slacks: &[f64], duals: &[f64]) {
+        self.active.clear();
+        for (i, (&s, &z)) in slacks.iter().zip(duals).enumerate() {
+            if z > s && self.active.len() < 2 * self.n_vars {
+                self.active.push(i);
+            }
+        }
+    }
 }
 
 impl std::fmt::Debug for QpProblem {
@@ -205,6 +450,16 @@ impl QpProblem {
             colptr.push(rowval.len());
         }
         let a_matrix = CscMatrix::new(layout.n_rows, n_vars, colptr, rowval, nzval);
+        let mut hessian = DMatrix::zeros(n_vars, n_vars);
+        hessian.view_mut((0, 0), (m, m)).copy_from(&h);
+        if has_slack {
+            hessian[(m, m)] = constraints.output_slack_weight;
+        }
+        let active =
+            ActiveSet::new(&hessian, &a_matrix, &layout, m, p).ok_or(Error::WeightsOutOfRange {
+                cv_weight_effective: q,
+                move_suppression_effective: lambda,
+            })?;
 
         let weighted_input_dynamic_transpose = (0..m)
             .flat_map(|j| (0..p).map(move |i| (i, j)))
@@ -269,6 +524,7 @@ impl QpProblem {
             rhs: vec![0.0; layout.n_rows],
             error: vec![0.0; p],
             offset: vec![0.0; p],
+            active,
         };
         problem.fill_constant_rhs();
         Ok(problem)
@@ -347,10 +603,15 @@ impl QpProblem {
             }
         }
         self.iterations = 0;
+        // No row is active at this step's optimum.
+        self.active.active.clear();
         Some(self.plan[0])
     }
 
     /// Updates c and b for this step, solves, and returns the first move Δu(k).
+    ///
+    /// With `try_active_set`, the last step's active set is tried first (see
+    /// [`ActiveSet`]): when it is certified optimal no interior-point solve runs.
     pub(crate) fn solve(
         &mut self,
         dmc: &Dmc,
@@ -358,6 +619,7 @@ impl QpProblem {
         free_response: &[f64],
         previous_input: f64,
         step_idx: usize,
+        try_active_set: bool,
     ) -> Result<f64> {
         let p = dmc.prediction_horizon();
         let m = dmc.control_horizon();
@@ -388,6 +650,10 @@ impl QpProblem {
                 self.rhs[start + i] = self.offset[i] - bounds.output.min;
             }
         }
+        if try_active_set && self.active.certify(&self.linear_term, &self.rhs) {
+            self.iterations = 0;
+            return Ok(self.active.z[0] - previous_input);
+        }
         let update_failed = |e: clarabel::solver::DataUpdateError| Error::QpSetup {
             message: e.to_string(),
         };
@@ -401,10 +667,13 @@ impl QpProblem {
             return Err(Error::QpFailed { step_idx, status });
         }
         self.iterations = self.solver.solution.iterations;
-        Ok(self.solver.solution.x[0] - previous_input)
+        let solution = &self.solver.solution;
+        self.active.set_from_solution(&solution.s, &solution.z);
+        Ok(solution.x[0] - previous_input)
     }
 
-    /// Iterations of the last step's solve (zero when the unconstrained plan was feasible).
+    /// Iterations of the last step's solve (zero when no solve ran: the unconstrained plan
+    /// was feasible, or the last active set was certified optimal).
     pub(crate) fn iterations(&self) -> u32 {
         self.iterations
     }
