@@ -251,9 +251,24 @@ fn non_finite_in_chunk(
     check_finite_chunk("nominal_output", nominal_output, start)
 }
 
+/// The first non-finite sample of u or y in a chunk, whichever comes first in time (u at
+/// a tie), so that every kernel names the same sample whatever its chunk length.
 fn check_finite_pair(input: &[f64], output: &[f64], start: usize) -> Result<()> {
-    check_finite_chunk("input", input, start)?;
-    check_finite_chunk("output", output, start)
+    match (
+        check_finite_chunk("input", input, start),
+        check_finite_chunk("output", output, start),
+    ) {
+        (Ok(()), Ok(())) => Ok(()),
+        (Err(e), Ok(())) | (Ok(()), Err(e)) => Err(e),
+        (Err(a), Err(b)) => match (&a, &b) {
+            (Error::NonFinite { sample: sa, .. }, Error::NonFinite { sample: sb, .. })
+                if sb < sa =>
+            {
+                Err(b)
+            }
+            _ => Err(a),
+        },
+    }
 }
 
 /// Runs the per-sample recursion chunk by chunk, dispatching to a fixed-size kernel.

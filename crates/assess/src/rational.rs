@@ -25,8 +25,8 @@ pub(crate) const BLOCK: usize = 16;
 /// hide the multiply-add latency on two pipes.
 const FIR_WIDTH: usize = 32;
 
-/// Largest entry allowed in the block matrices T and M (and in the numerator relative to
-/// the impulse response), as `MAX_LIFTING_GROWTH` for the lifted state-space update.
+/// Largest entry allowed in the block matrices T and M, as `MAX_LIFTING_GROWTH` for the
+/// lifted state-space update.
 pub(crate) const MAX_BLOCK_GROWTH: f64 = 1e3;
 
 /// One rational SISO filter y = B(z⁻¹)/A(z⁻¹)·u, A monic.
@@ -486,6 +486,9 @@ const MAX_CHECKED_SAMPLES: usize = 20_000;
 /// unit circle: the Schur–Cohn test (every reflection coefficient of the step-down
 /// recursion below one in magnitude).
 pub(crate) fn is_schur_stable(den: &[f64]) -> bool {
+    if den.is_empty() || !(den[0] != 0.0 && den[0].is_finite()) {
+        return false;
+    }
     let mut a = den.to_vec();
     while a.len() > 1 {
         let n = a.len() - 1;
@@ -500,6 +503,9 @@ pub(crate) fn is_schur_stable(den: &[f64]) -> bool {
 }
 
 fn trim_trailing(coefficients: &[f64]) -> &[f64] {
+    if coefficients.is_empty() {
+        return coefficients;
+    }
     let norm: f64 = coefficients.iter().map(|c| c.abs()).sum();
     let keep = coefficients
         .iter()
@@ -566,7 +572,17 @@ pub(crate) fn from_state_space(
     let tf = system.to_tf().ok()?;
     let den = trim_trailing(tf.den());
     let num = trim_trailing(tf.num());
-    if !is_schur_stable(den) {
+    // All roots within R = (1 + ρ)/2, not just the unit circle: a spurious slow mode left by
+    // rounding or trimming then decays at least as R^k, so one too small to show in the
+    // compared window's last 2n + 2 samples (below 1e-15 of the scale) adds at most
+    // 1e-15·R^(2n+2)/(1 − R) of the scale after it.
+    let radius = 0.5 * (1.0 + spectral_radius);
+    let scaled: Vec<f64> = den
+        .iter()
+        .enumerate()
+        .map(|(i, a)| a / radius.powi(i as i32))
+        .collect();
+    if !is_schur_stable(&scaled) {
         return None;
     }
     let reference = realisation_impulse(system, len);
@@ -635,7 +651,7 @@ mod tests {
     #[test]
     fn kernels_match_the_plain_recursion() {
         let shapes = [(0, 0), (1, 1), (60, 0), (61, 1), (7, 61), (61, 61), (3, 17)];
-        for (n, &(gb, ga)) in [5usize, 16, 1023, 5000].iter().zip(shapes.iter().cycle()) {
+        for (n, &(gb, ga)) in [5usize, 16, 1023, 5000].iter().cycle().zip(shapes.iter()) {
             for &(sb, sa) in &shapes {
                 let kernel = Rational::new(polynomial(gb, ga), polynomial(sb, sa));
                 let (u, y) = record(*n);

@@ -145,6 +145,42 @@ fn rational_kernel_names_the_first_bad_sample_of_a_long_record() {
     );
 }
 
+/// Every kernel names the first bad sample in time, u or y, whatever its chunk length.
+#[test]
+fn kernels_agree_on_the_first_bad_sample() {
+    let (fir, sensitivity_ss) = dmc_like_loop(60);
+    let rational = NominalOutputFilter::new(
+        &NominalSensitivity::from_ss(sensitivity_ss).unwrap(),
+        &NominalModel::from_ss(fir).unwrap(),
+    )
+    .unwrap();
+    let model = NominalModel::from_tf(&paper_model()).unwrap();
+    let controller = DiscreteTf::new(vec![0.08], vec![1.0, -1.0], TS).unwrap();
+    let cascade = NominalOutputFilter::new(
+        &NominalSensitivity::from_loop_tf(&model, &controller).unwrap(),
+        &model,
+    )
+    .unwrap();
+    assert!(rational.is_rational() && cascade.is_cascade());
+    let (mut u, mut y) = random_record(62, 5000);
+    u[700] = f64::NAN;
+    y[100] = f64::INFINITY;
+    for filter in [&rational, &cascade] {
+        let err = filter.nominal_output(&u, &y).unwrap_err();
+        assert!(
+            matches!(
+                err,
+                nomsens_assess::Error::NonFinite {
+                    signal: "output",
+                    sample: 100,
+                    ..
+                }
+            ),
+            "{err:?}"
+        );
+    }
+}
+
 /// The split kernel (lifted state-space stages) runs where the rational one cannot: a
 /// high-order model that never forgets its state (an FIR model of 30 coefficients behind an
 /// integrator has no finite impulse-response check), against the 61-state S0.

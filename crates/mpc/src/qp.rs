@@ -96,8 +96,9 @@ pub(crate) struct QpProblem {
     rhs: Vec<f64>,
     error: Vec<f64>,
     offset: Vec<f64>,
-    /// The optimal active set of the last step, tried first at the next one.
-    active: ActiveSet,
+    /// The optimal active set of the last step, tried first at the next one (`None` when
+    /// H could not be inverted at set-up).
+    active: Option<ActiveSet>,
 }
 
 /// The last step's active set and the dense data to certify it at the next step.
@@ -111,7 +112,8 @@ pub(crate) struct QpProblem {
 /// either proves the step's optimum without an interior-point solve, or fails and the step
 /// goes to clarabel, whose solution then gives the next W.
 struct ActiveSet {
-    /// H⁻¹, n × n row-major.
+    /// H and H⁻¹, n × n row-major.
+    hessian: Vec<f64>,
     hessian_inverse: Vec<f64>,
     /// G, one row of n entries per constraint row (row-major).
     rows: Vec<f64>,
@@ -140,7 +142,7 @@ const ACTIVE_SET_TRIES: usize = 12;
 
 /// Primal feasibility of the certified point: G z ≤ b + this × (1 + |b|).
 const CERTIFY_PRIMAL_TOLERANCE: f64 = 1e-10;
-/// Dual feasibility: λ ≥ −this × (1 + max |λ|).
+/// Dual feasibility: λ ≥ −this × max(1, max |λ|).
 const CERTIFY_DUAL_TOLERANCE: f64 = 1e-10;
 
 impl ActiveSet {
@@ -181,6 +183,7 @@ impl ActiveSet {
             is_last_of_block[slack] = true;
         }
         Some(Self {
+            hessian: (0..n * n).map(|i| hessian[(i / n, i % n)]).collect(),
             hessian_inverse: (0..n * n).map(|i| inverse[(i / n, i % n)]).collect(),
             rows,
             n_vars: n,
@@ -315,7 +318,7 @@ impl ActiveSet {
                 }
             }
             match worst {
-                None => {
+                None if self.residuals_small(c, b) => {
                     self.active.clear();
                     self.active.extend_from_slice(&self.work);
                     return true;
@@ -325,10 +328,35 @@ impl ActiveSet {
                     let at = self.work.partition_point(|&r| r < i);
                     self.work.insert(at, i);
                 }
-                Some(_) => return false,
+                Some(_) | None => return false,
             }
         }
         false
+    }
+
+    /// The rest of the KKT conditions, checked directly rather than trusted to the solve
+    /// through H⁻¹ and an S that may be ill conditioned: G_W z = b_W and H z + c + G_Wᵀλ = 0,
+    /// each to the primal tolerance relative to its terms' size.
+    fn residuals_small(&self, c: &[f64], b: &[f64]) -> bool {
+        let n = self.n_vars;
+        let equal = self.work.iter().all(|&i| {
+            let gz = dot(self.row(i), &self.z);
+            (gz - b[i]).abs() <= CERTIFY_PRIMAL_TOLERANCE * (1.0 + b[i].abs() + gz.abs())
+        });
+        equal
+            && (0..n).all(|i| {
+                let (mut v, mut size) = (c[i], c[i].abs());
+                for (j, &hij) in self.hessian[i * n..(i + 1) * n].iter().enumerate() {
+                    v += hij * self.z[j];
+                    size += (hij * self.z[j]).abs();
+                }
+                for (a, &row) in self.work.iter().enumerate() {
+                    let term = self.rows[row * n + i] * self.lambda[a];
+                    v += term;
+                    size += term.abs();
+                }
+                v.abs() <= CERTIFY_PRIMAL_TOLERANCE * (1.0 + size)
+            })
     }
 
     /// The active set of an interior-point solution: the rows whose dual exceeds the slack
@@ -455,11 +483,9 @@ impl QpProblem {
         if has_slack {
             hessian[(m, m)] = constraints.output_slack_weight;
         }
-        let active =
-            ActiveSet::new(&hessian, &a_matrix, &layout, m, p).ok_or(Error::WeightsOutOfRange {
-                cv_weight_effective: q,
-                move_suppression_effective: lambda,
-            })?;
+        // The certificate is an optimisation: where H in input coordinates does not factor
+        // (weights far apart), every step that needs it goes to clarabel.
+        let active = ActiveSet::new(&hessian, &a_matrix, &layout, m, p);
 
         let weighted_input_dynamic_transpose = (0..m)
             .flat_map(|j| (0..p).map(move |i| (i, j)))
@@ -604,7 +630,9 @@ impl QpProblem {
         }
         self.iterations = 0;
         // No row is active at this step's optimum.
-        self.active.active.clear();
+        if let Some(active) = self.active.as_mut() {
+            active.active.clear();
+        }
         Some(self.plan[0])
     }
 
@@ -650,9 +678,12 @@ impl QpProblem {
                 self.rhs[start + i] = self.offset[i] - bounds.output.min;
             }
         }
-        if try_active_set && self.active.certify(&self.linear_term, &self.rhs) {
+        if try_active_set
+            && let Some(active) = self.active.as_mut()
+            && active.certify(&self.linear_term, &self.rhs)
+        {
             self.iterations = 0;
-            return Ok(self.active.z[0] - previous_input);
+            return Ok(active.z[0] - previous_input);
         }
         let update_failed = |e: clarabel::solver::DataUpdateError| Error::QpSetup {
             message: e.to_string(),
@@ -668,7 +699,9 @@ impl QpProblem {
         }
         self.iterations = self.solver.solution.iterations;
         let solution = &self.solver.solution;
-        self.active.set_from_solution(&solution.s, &solution.z);
+        if let Some(active) = self.active.as_mut() {
+            active.set_from_solution(&solution.s, &solution.z);
+        }
         Ok(solution.x[0] - previous_input)
     }
 
