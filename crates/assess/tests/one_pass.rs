@@ -73,6 +73,21 @@ proptest! {
     }
 }
 
+/// max |one-pass − three-pass| over the record, relative to the signal scale.
+fn one_pass_error(
+    filter: &NominalOutputFilter,
+    model: &NominalModel,
+    sensitivity: &NominalSensitivity,
+    u: &[f64],
+    y: &[f64],
+) -> f64 {
+    let one_pass = filter.nominal_output(u, y).unwrap();
+    let r = vec![0.0; u.len()];
+    let data = RecordedLoop::with_model(&r, u, y, model).unwrap();
+    let three_pass = data.nominal_output(sensitivity);
+    max_abs_diff(&one_pass, &three_pass) / signal_scale(&[&three_pass, y])
+}
+
 fn random_record(seed: u64, n: usize) -> (Vec<f64>, Vec<f64>) {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let u = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
@@ -97,15 +112,10 @@ fn dmc_like_loop_uses_the_rational_kernel() {
     assert!((60..1000).contains(&warmup), "{warmup}");
     for n in [20_011, 300_001] {
         let (u, y) = random_record(60, n);
-        let one_pass = filter.nominal_output(&u, &y).unwrap();
-        let r = vec![0.0; n];
-        let data = RecordedLoop::with_model(&r, &u, &y, &model).unwrap();
-        let three_pass = data.nominal_output(&sensitivity);
-        let scale = signal_scale(&[&three_pass, &y]);
         // Both realisations are well conditioned (‖A^i‖∞ ≤ 1 + ‖Q‖) and the converted
         // transfer functions match them to 1e-12 in ℓ1: rounding stays near ε.
-        let err = max_abs_diff(&one_pass, &three_pass);
-        assert!(err <= 1e-12 * scale, "n {n}: {err:e}");
+        let err = one_pass_error(&filter, &model, &sensitivity, &u, &y);
+        assert!(err <= 1e-12, "n {n}: {err:e}");
     }
 }
 
@@ -196,16 +206,9 @@ fn split_kernel_for_an_integrating_high_order_model() {
     let model = NominalModel::from_ss(integrator.series(&short_fir).unwrap()).unwrap();
     let filter = NominalOutputFilter::new(&sensitivity, &model).unwrap();
     assert!(filter.is_split() && !filter.is_rational());
-    let mut rng = ChaCha8Rng::seed_from_u64(30);
     for n in [5, 64, 3001, 40_000] {
-        let u: Vec<f64> = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
-        let y: Vec<f64> = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
-        let one_pass = filter.nominal_output(&u, &y).unwrap();
-        let r = vec![0.0; n];
-        let data = RecordedLoop::with_model(&r, &u, &y, &model).unwrap();
-        let three_pass = data.nominal_output(&sensitivity);
-        let scale = signal_scale(&[&three_pass, &y]);
-        let err = max_abs_diff(&one_pass, &three_pass);
-        assert!(err <= 1e-12 * scale, "n {n}: {err:e}");
+        let (u, y) = random_record(30, n);
+        let err = one_pass_error(&filter, &model, &sensitivity, &u, &y);
+        assert!(err <= 1e-12, "n {n}: {err:e}");
     }
 }

@@ -92,28 +92,33 @@ fn active_constraints() -> Constraints {
     }
 }
 
-/// The constrained controller as it runs: the unconstrained plan where it satisfies every
-/// bound; elsewhere (about a quarter of the steps of this wave, box and rate bounds
-/// binding) the last step's active set, shifted and corrected, when it is certified optimal,
-/// and a clarabel solve when it is not (on this wave: none after the first transient).
-fn constrained_step(c: &mut Criterion) {
-    let mut group = c.benchmark_group("constrained_step");
-    let n_steps = 200;
-    group.throughput(Throughput::Elements(n_steps as u64));
-    let setpoint = square_wave(n_steps);
+/// `n_steps` steps of the constrained controller (box and rate bounds of
+/// [`active_constraints`]) on `setpoint`, for N = 60 and 100; `always_solve` forces a
+/// clarabel solve at every step.
+fn bench_constrained(c: &mut Criterion, name: &str, setpoint: &[f64], always_solve: bool) {
+    let mut group = c.benchmark_group(name);
+    group.throughput(Throughput::Elements(setpoint.len() as u64));
     for model_horizon in [60, 100] {
         let config = config(model_horizon, Some(active_constraints()));
         let dmc = Dmc::new(config, &model(3.04, 63.1)).unwrap();
         let mut state = dmc.new_state().unwrap();
         group.bench_with_input(
             BenchmarkId::from_parameter(model_horizon),
-            &setpoint,
+            setpoint,
             |bench, setpoint| {
-                bench.iter(|| black_box(run_steps(&dmc, &mut state, setpoint, false)))
+                bench.iter(|| black_box(run_steps(&dmc, &mut state, setpoint, always_solve)))
             },
         );
     }
     group.finish();
+}
+
+/// The constrained controller as it runs: the unconstrained plan where it satisfies every
+/// bound; elsewhere (about a quarter of the steps of this wave, box and rate bounds
+/// binding) the last step's active set, shifted and corrected, when it is certified optimal,
+/// and a clarabel solve when it is not (on this wave: none after the first transient).
+fn constrained_step(c: &mut Criterion) {
+    bench_constrained(c, "constrained_step", &square_wave(200), false);
 }
 
 /// Steps with bounds binding at every sample: a set-point switching between ±5 every 10
@@ -121,46 +126,17 @@ fn constrained_step(c: &mut Criterion) {
 /// from one end of the box to the other and holds there (the unconstrained plan is never
 /// feasible). Each step is a constrained step: certified active set, or clarabel.
 fn constrained_step_bounds_active(c: &mut Criterion) {
-    let mut group = c.benchmark_group("constrained_step_bounds_active");
-    let n_steps = 200;
-    group.throughput(Throughput::Elements(n_steps as u64));
-    let setpoint: Vec<f64> = (0..n_steps)
+    let setpoint: Vec<f64> = (0..200)
         .map(|k| if (k / 10) % 2 == 0 { 5.0 } else { -5.0 })
         .collect();
-    for model_horizon in [60, 100] {
-        let config = config(model_horizon, Some(active_constraints()));
-        let dmc = Dmc::new(config, &model(3.04, 63.1)).unwrap();
-        let mut state = dmc.new_state().unwrap();
-        group.bench_with_input(
-            BenchmarkId::from_parameter(model_horizon),
-            &setpoint,
-            |bench, setpoint| {
-                bench.iter(|| black_box(run_steps(&dmc, &mut state, setpoint, false)))
-            },
-        );
-    }
-    group.finish();
+    bench_constrained(c, "constrained_step_bounds_active", &setpoint, false);
 }
 
 /// One clarabel solve per step (8 moves, box and rate bounds, updated in place), whether
 /// or not a bound binds, and no active-set certificate: the cost of the interior-point
 /// solve itself.
 fn constrained_qp_solve(c: &mut Criterion) {
-    let mut group = c.benchmark_group("constrained_qp_solve");
-    let n_steps = 200;
-    group.throughput(Throughput::Elements(n_steps as u64));
-    let setpoint = square_wave(n_steps);
-    for model_horizon in [60, 100] {
-        let config = config(model_horizon, Some(active_constraints()));
-        let dmc = Dmc::new(config, &model(3.04, 63.1)).unwrap();
-        let mut state = dmc.new_state().unwrap();
-        group.bench_with_input(
-            BenchmarkId::from_parameter(model_horizon),
-            &setpoint,
-            |bench, setpoint| bench.iter(|| black_box(run_steps(&dmc, &mut state, setpoint, true))),
-        );
-    }
-    group.finish();
+    bench_constrained(c, "constrained_qp_solve", &square_wave(200), true);
 }
 
 fn closed_loop_simulation(c: &mut Criterion) {

@@ -203,14 +203,12 @@ impl ActiveSet {
         &self.rows[i * self.n_vars..(i + 1) * self.n_vars]
     }
 
-    /// Solves the equality-constrained QP on the working set (rows `self.work`), dropping
+    /// Solves the equality-constrained QP on the working set (rows `self.work`) from the
+    /// unconstrained minimiser `self.z0` = −H⁻¹c, dropping
     /// rows that depend on earlier ones (a degenerate vertex); z in `self.z`, λ in
     /// `self.lambda` (in working-set order). `false` when the system cannot be solved.
-    fn solve_working_set(&mut self, c: &[f64], b: &[f64]) -> bool {
+    fn solve_working_set(&mut self, b: &[f64]) -> bool {
         let n = self.n_vars;
-        for i in 0..n {
-            self.z0[i] = -dot(&self.hessian_inverse[i * n..(i + 1) * n], c);
-        }
         // Column j of H⁻¹G_Wᵀ is H⁻¹ g_j (H⁻¹ is symmetric). A row whose Cholesky pivot of
         // S = G_W H⁻¹ G_Wᵀ vanishes is a combination of the rows before it and is dropped.
         let mut j = 0;
@@ -294,8 +292,12 @@ impl ActiveSet {
         }
         self.work.sort_unstable();
         self.work.dedup();
+        let n = self.n_vars;
+        for i in 0..n {
+            self.z0[i] = -dot(&self.hessian_inverse[i * n..(i + 1) * n], c);
+        }
         for _ in 0..ACTIVE_SET_TRIES {
-            if !self.solve_working_set(c, b) {
+            if !self.solve_working_set(b) {
                 return false;
             }
             let k = self.work.len();
