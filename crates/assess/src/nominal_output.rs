@@ -213,10 +213,11 @@ fn combined_realisation(sensitivity: &DiscreteSs, model: &DiscreteSs) -> Result<
     Ok(StateSpace::new(a, b, c, d, model.domain())?)
 }
 
-/// Finds the first non-finite sample of `signal` (offset by `start`) without a branch per
-/// sample: 0·v is 0 for finite v and NaN otherwise, and eight accumulators let the sum
-/// vectorise; only a failed chunk is searched sample by sample.
-fn check_finite_chunk(name: &'static str, signal: &[f64], start: usize) -> Result<()> {
+/// True when every sample is finite, without a branch per sample: 0·v is 0 for finite v
+/// and NaN otherwise, and eight accumulators let the sum vectorise (inlined into the
+/// SIMD-dispatched kernels, it is compiled for their instruction set).
+#[inline(always)]
+pub(crate) fn all_finite(signal: &[f64]) -> bool {
     let mut acc = [0.0f64; 8];
     let mut blocks = signal.chunks_exact(8);
     for block in &mut blocks {
@@ -225,7 +226,14 @@ fn check_finite_chunk(name: &'static str, signal: &[f64], start: usize) -> Resul
         }
     }
     let tail: f64 = blocks.remainder().iter().map(|v| v * 0.0).sum();
-    if acc.iter().sum::<f64>() + tail == 0.0 {
+    acc.iter().sum::<f64>() + tail == 0.0
+}
+
+/// Finds the first non-finite sample of `signal` (offset by `start`) without a branch per
+/// sample: 0·v is 0 for finite v and NaN otherwise, and eight accumulators let the sum
+/// vectorise; only a failed chunk is searched sample by sample.
+fn check_finite_chunk(name: &'static str, signal: &[f64], start: usize) -> Result<()> {
+    if all_finite(signal) {
         return Ok(());
     }
     let sample = signal

@@ -18,6 +18,8 @@
 
 use pulp::{Arch, Simd, WithSimd};
 
+use crate::nominal_output::all_finite;
+
 /// Outputs per block of the denominator recursion.
 pub(crate) const BLOCK: usize = 16;
 
@@ -345,21 +347,6 @@ struct SegmentOp<'a, F> {
     locate: &'a F,
 }
 
-/// True when every sample is finite, without a branch per sample: 0·v is 0 for finite v
-/// and NaN otherwise, and eight accumulators let the sum vectorise.
-#[inline(always)]
-fn all_finite(signal: &[f64]) -> bool {
-    let mut acc = [0.0f64; 8];
-    let mut blocks = signal.chunks_exact(8);
-    for block in &mut blocks {
-        for i in 0..8 {
-            acc[i] += block[i] * 0.0;
-        }
-    }
-    let tail: f64 = blocks.remainder().iter().map(|v| v * 0.0).sum();
-    acc.iter().sum::<f64>() + tail == 0.0
-}
-
 impl<E, F: Fn(&[f64], &[f64], &[f64], usize) -> Result<(), E>> WithSimd for SegmentOp<'_, F> {
     type Output = Result<(), E>;
 
@@ -514,34 +501,6 @@ fn trim_trailing(coefficients: &[f64]) -> &[f64] {
     &coefficients[..keep]
 }
 
-/// The impulse response of num/den over `len` samples, by the plain recursion.
-fn polynomial_impulse(num: &[f64], den: &[f64], len: usize) -> Vec<f64> {
-    let mut h = vec![0.0; len];
-    for k in 0..len {
-        let mut v = num.get(k).copied().unwrap_or(0.0);
-        for (i, a) in den.iter().enumerate().skip(1) {
-            if i > k {
-                break;
-            }
-            v -= a * h[k - i];
-        }
-        h[k] = v;
-    }
-    h
-}
-
-/// The impulse response D, CB, CAB, … of a SISO realisation over `len` samples.
-fn realisation_impulse(system: &nomsens_lti::DiscreteSs, len: usize) -> Vec<f64> {
-    let mut h = Vec::with_capacity(len);
-    h.push(system.d()[(0, 0)]);
-    let mut v = system.b().column(0).into_owned();
-    while h.len() < len {
-        h.push(system.c().row(0).dot(&v.transpose()));
-        v = system.a() * v;
-    }
-    h
-}
-
 /// The rational form of a stable SISO realisation with spectral radius `spectral_radius`:
 /// its transfer function (`nomsens-lti`'s Hessenberg–Hyman characteristic polynomial),
 /// with the rounding of cancelled z^k factors trimmed, accepted only when the denominator
@@ -585,8 +544,10 @@ pub(crate) fn from_state_space(
     if !is_schur_stable(&scaled) {
         return None;
     }
-    let reference = realisation_impulse(system, len);
-    let converted = polynomial_impulse(num, den, len);
+    let reference = system.impulse(len).ok()?;
+    let converted = nomsens_lti::DiscreteTf::new(num.to_vec(), den.to_vec(), system.sample_time())
+        .ok()?
+        .impulse(len);
     let scale: f64 = reference.iter().map(|h| h.abs()).sum();
     let distance: f64 = reference
         .iter()

@@ -88,6 +88,22 @@ fn one_pass_error(
     max_abs_diff(&one_pass, &three_pass) / signal_scale(&[&three_pass, y])
 }
 
+/// The filter fails on (u, y) with `NonFinite` naming `signal` and `sample`.
+#[track_caller]
+fn assert_names_sample(
+    filter: &NominalOutputFilter,
+    u: &[f64],
+    y: &[f64],
+    signal: &str,
+    sample: usize,
+) {
+    let err = filter.nominal_output(u, y).unwrap_err();
+    assert!(
+        matches!(&err, nomsens_assess::Error::NonFinite { signal: s, sample: k, .. } if *s == signal && *k == sample),
+        "{err:?}"
+    );
+}
+
 fn random_record(seed: u64, n: usize) -> (Vec<f64>, Vec<f64>) {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let u = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
@@ -128,31 +144,9 @@ fn rational_kernel_names_the_first_bad_sample_of_a_long_record() {
     let filter = NominalOutputFilter::new(&sensitivity, &model).unwrap();
     let (mut u, mut y) = random_record(61, 600_000);
     u[555_555] = f64::INFINITY;
-    let err = filter.nominal_output(&u, &y).unwrap_err();
-    assert!(
-        matches!(
-            err,
-            nomsens_assess::Error::NonFinite {
-                signal: "input",
-                sample: 555_555,
-                ..
-            }
-        ),
-        "{err:?}"
-    );
+    assert_names_sample(&filter, &u, &y, "input", 555_555);
     y[262_200] = f64::NAN;
-    let err = filter.nominal_output(&u, &y).unwrap_err();
-    assert!(
-        matches!(
-            err,
-            nomsens_assess::Error::NonFinite {
-                signal: "output",
-                sample: 262_200,
-                ..
-            }
-        ),
-        "{err:?}"
-    );
+    assert_names_sample(&filter, &u, &y, "output", 262_200);
 }
 
 /// Every kernel names the first bad sample in time, u or y, whatever its chunk length.
@@ -176,18 +170,7 @@ fn kernels_agree_on_the_first_bad_sample() {
     u[700] = f64::NAN;
     y[100] = f64::INFINITY;
     for filter in [&rational, &cascade] {
-        let err = filter.nominal_output(&u, &y).unwrap_err();
-        assert!(
-            matches!(
-                err,
-                nomsens_assess::Error::NonFinite {
-                    signal: "output",
-                    sample: 100,
-                    ..
-                }
-            ),
-            "{err:?}"
-        );
+        assert_names_sample(filter, &u, &y, "output", 100);
     }
 }
 
