@@ -6,6 +6,8 @@
 //!   (Python with numpy, scipy, python-control and mpmath). Without `--check` it rewrites
 //!   the committed vectors; with `--check` it runs each generator in a scratch copy of its
 //!   folder and fails when any output differs from the committed file.
+//! - `mimo-study [--quick] [--out DIR]`: the multivariable case study (see `mimo_study.rs`);
+//!   fails when localisation misses a mismatched channel.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -14,6 +16,7 @@ use anyhow::{Context, Result, bail};
 
 mod figures;
 mod golden;
+mod mimo_study;
 mod reproduce;
 
 fn main() -> Result<()> {
@@ -21,6 +24,10 @@ fn main() -> Result<()> {
     let root = workspace_root()?;
     match args.first().map(String::as_str) {
         Some("golden") => golden::run(&root, args.iter().any(|a| a == "--check")),
+        Some("mimo-study") => {
+            let options = mimo_study::Options::parse(&root, &args[1..])?;
+            mimo_study::run(&options)
+        }
         Some("reproduce-paper") => {
             let options = reproduce::Options::parse(&root, &args[1..])?;
             reproduce::run(&root, &options)
@@ -45,7 +52,10 @@ fn print_help() {
              the paper's tables and figures from scratch (default DIR: target/paper);\n      \
              --check fails when the numbers drift from crates/scenarios/golden/summary.json,\n      \
              --bless rewrites that record\n  \
-         golden [--check]   regenerate (or check) the committed reference vectors"
+         golden [--check]   regenerate (or check) the committed reference vectors\n  \
+         mimo-study [--quick] [--out DIR]\n      \
+             single-channel mismatches of Wood–Berry and the Shell 3 × 3 under MIMO DMC and\n      \
+             offset-free LQ: per-CV Ivar and localisation (default DIR: target/mimo-study)"
     );
 }
 

@@ -125,7 +125,7 @@ fn record_path(c: &mut Criterion, name: &str, systems: (NominalModel, NominalSen
     for n in SIZES {
         let (u, y) = signals(n);
         let r = vec![0.0; n];
-        let y_hat = model.simulate(&u);
+        let y_hat = model.simulate(&u).unwrap();
         let data = RecordedLoop::new(&r, &u, &y, &y_hat).unwrap();
         group.throughput(Throughput::Elements(n as u64));
         group.bench_with_input(BenchmarkId::from_parameter(n), &n, |b, _| {

@@ -71,6 +71,7 @@ pub fn badwe_nominal_output(
     sample_time: f64,
     settings: &BadweSettings,
 ) -> Result<BadweEstimate> {
+    data.require_siso("Badwe et al.'s estimate")?;
     for (orders, purpose) in [
         (settings.sensitivity_orders, "the OE fit of S_d"),
         (settings.mismatch_orders, "the OE fit of ΔG·C"),

@@ -29,6 +29,44 @@ pub enum Error {
         /// The value found.
         value: f64,
     },
+    /// A sample of one channel of a multivariable signal is NaN or infinite.
+    #[error("{signal} {channel}[{sample}] is not finite ({value})")]
+    NonFiniteChannel {
+        /// The signal, for example `"output"`.
+        signal: &'static str,
+        /// The channel (CV or MV index, from 0).
+        channel: usize,
+        /// The index of the first offending sample.
+        sample: usize,
+        /// The value found.
+        value: f64,
+    },
+    /// One channel of a multivariable signal is not as long as the record.
+    #[error(
+        "{signal} {channel} has {found} samples, expected {expected} (the length of set_point 0)"
+    )]
+    ChannelLength {
+        /// The signal, for example `"input"`.
+        signal: &'static str,
+        /// The channel (from 0).
+        channel: usize,
+        /// The length required.
+        expected: usize,
+        /// The length found.
+        found: usize,
+    },
+    /// A multivariable signal or system has the wrong number of channels.
+    #[error("{what} has {found} channels, expected {expected} ({reason})")]
+    ChannelCount {
+        /// What has the wrong count, for example `"set_points"`.
+        what: &'static str,
+        /// The count required.
+        expected: usize,
+        /// The count found.
+        found: usize,
+        /// Where the expected count comes from, for example `"the model's outputs"`.
+        reason: &'static str,
+    },
     /// The record is too short for what was asked of it.
     #[error("{purpose} needs at least {required} samples, the record has {found}")]
     TooFewSamples {
@@ -42,6 +80,16 @@ pub enum Error {
     /// A system that must be single-input single-output is not.
     #[error("{system} must be SISO, got {n_inputs} inputs and {n_outputs} outputs")]
     NotSiso {
+        /// The system, for example `"nominal sensitivity"`.
+        system: &'static str,
+        /// Its number of inputs.
+        n_inputs: usize,
+        /// Its number of outputs.
+        n_outputs: usize,
+    },
+    /// A system that must be square (as many inputs as outputs) is not.
+    #[error("{system} must be square, got {n_inputs} inputs and {n_outputs} outputs")]
+    NotSquare {
         /// The system, for example `"nominal sensitivity"`.
         system: &'static str,
         /// Its number of inputs.

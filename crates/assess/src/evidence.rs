@@ -57,7 +57,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
-use crate::error::{Error, Result, check_finite, check_len};
+use crate::error::{Error, Result, check_len};
 use crate::indices::{population_variance, require_changing_set_point};
 use crate::record::RecordedLoop;
 use crate::systems::NominalSensitivity;
@@ -188,12 +188,13 @@ impl Evidence {
     }
 }
 
-/// The instruments of sample range `rows` into `z` (rows × (l_z + 1)): the nominal output
-/// y0(k + lead − j) for j < l_z (zero outside the sample's segment), and 1. y0 = T0_r·r is a function
-/// of the set-point alone, so it is uncorrelated with the disturbances, and it leads the
-/// input's set-point-driven part by the model's delay, hence the lead.
+/// The instruments of sample range `rows` into `z` (rows × (p·l_z + 1)): for each CV's
+/// nominal output y0_c, y0_c(k + lead − j) for j < l_z (zero outside the sample's
+/// segment), and 1. y0 = T_r·r is a function of the set-points alone, so it is
+/// uncorrelated with the disturbances, and it leads the input's set-point-driven part by
+/// the model's delay, hence the lead.
 fn instruments(
-    y0: &[f64],
+    y0: &[Vec<f64>],
     rows: std::ops::Range<usize>,
     segment: std::ops::Range<usize>,
     l_z: usize,
@@ -203,58 +204,69 @@ fn instruments(
     let height = z.nrows();
     let count = rows.len();
     let storage = z.as_mut_slice();
-    for j in 0..l_z {
-        // Column j holds y0(k + lead − j) for k in rows: one contiguous run of y0, zero
-        // where it leaves the segment.
-        let column = &mut storage[j * height..j * height + count];
-        for (slot, k) in column.iter_mut().zip(rows.clone()) {
-            let t = (k + lead).wrapping_sub(j);
-            *slot = if k + lead >= j && segment.contains(&t) {
-                y0[t]
-            } else {
-                0.0
-            };
+    for (c, y0) in y0.iter().enumerate() {
+        for j in 0..l_z {
+            // Column c·l_z + j holds y0_c(k + lead − j) for k in rows: one contiguous run
+            // of y0_c, zero where it leaves the segment.
+            let col = c * l_z + j;
+            let column = &mut storage[col * height..col * height + count];
+            for (slot, k) in column.iter_mut().zip(rows.clone()) {
+                let t = (k + lead).wrapping_sub(j);
+                *slot = if k + lead >= j && segment.contains(&t) {
+                    y0[t]
+                } else {
+                    0.0
+                };
+            }
         }
     }
-    storage[l_z * height..l_z * height + count].fill(1.0);
+    let last = y0.len() * l_z;
+    storage[last * height..last * height + count].fill(1.0);
 }
 
 /// The chunks summed by one task of the parallel pass (64 Ki rows).
 const CHUNKS_PER_GROUP: usize = 64;
 
-/// The cross products of the first pass (see [`mismatch_evidence`]), accumulated by
-/// faer's matrix products (the chunks are tall and thin: 1024 rows, a few dozen columns).
+/// The cross products of the first pass (see [`mismatch_evidence_channels`]),
+/// accumulated by faer's matrix products (the chunks are tall and thin: 1024 rows, a few
+/// dozen columns). The instruments and regressors are shared by the CVs; each CV has its
+/// own residual, control error and filtered regressors.
 struct CrossProducts {
     zz: faer::Mat<f64>,
     zu: faer::Mat<f64>,
+    /// Zᵀe, one column per CV.
     ze: faer::Mat<f64>,
-    ss: faer::Mat<f64>,
-    sa: faer::Mat<f64>,
-    s_sum: faer::Mat<f64>,
+    /// Per CV: ΦᵀΦ, Φᵀa and Φᵀ1 of its filtered regressors Φ.
+    ss: Vec<faer::Mat<f64>>,
+    sa: Vec<faer::Mat<f64>>,
+    s_sum: Vec<faer::Mat<f64>>,
 }
 
 impl CrossProducts {
-    fn zeros(pz: usize, pg: usize) -> Self {
+    fn zeros(pz: usize, pg: usize, p: usize) -> Self {
+        let pf = p * pg;
         Self {
             zz: faer::Mat::zeros(pz, pz),
             zu: faer::Mat::zeros(pz, pg),
-            ze: faer::Mat::zeros(pz, 1),
-            ss: faer::Mat::zeros(pg, pg),
-            sa: faer::Mat::zeros(pg, 1),
-            s_sum: faer::Mat::zeros(pg, 1),
+            ze: faer::Mat::zeros(pz, p),
+            ss: (0..p).map(|_| faer::Mat::zeros(pf, pf)).collect(),
+            sa: (0..p).map(|_| faer::Mat::zeros(pf, 1)).collect(),
+            s_sum: (0..p).map(|_| faer::Mat::zeros(pf, 1)).collect(),
         }
     }
 
-    /// Adds the products of the chunk's instruments `z`, regressors `x` and filtered
-    /// regressors `s` (each the first `rows` rows of a CHUNK_ROWS-high column-major
-    /// buffer) with the residual `e` and the control error `a`.
+    /// Adds the products of the chunk's instruments `z`, regressors `x` and, per CV,
+    /// filtered regressors `s[i]` (each the first `rows` rows of a CHUNK_ROWS-high
+    /// column-major buffer) with the residuals `e` and the control errors `a` (one per CV,
+    /// the chunk's rows).
     fn accumulate(
         &mut self,
         rows: usize,
         (z, pz): (&[f64], usize),
-        (x, s, pg): (&[f64], &[f64], usize),
-        e: &[f64],
-        a: &[f64],
+        (x, pg): (&[f64], usize),
+        s: &[&[f64]],
+        e: &[&[f64]],
+        a: &[&[f64]],
     ) {
         use faer::linalg::matmul::matmul;
         use faer::{Accum, MatRef, Par};
@@ -269,65 +281,36 @@ impl CrossProducts {
         fn column(data: &[f64], rows: usize) -> MatRef<'_, f64> {
             MatRef::from_column_major_slice(&data[..rows], rows, 1)
         }
-        let (zc, xc, sc) = (view(z, rows, pz), view(x, rows, pg), view(s, rows, pg));
-        matmul(
-            self.zz.as_mut(),
-            Accum::Add,
-            zc.transpose(),
-            zc,
-            1.0,
-            Par::Seq,
-        );
-        matmul(
-            self.zu.as_mut(),
-            Accum::Add,
-            zc.transpose(),
-            xc,
-            1.0,
-            Par::Seq,
-        );
-        matmul(
-            self.ze.as_mut(),
-            Accum::Add,
-            zc.transpose(),
-            column(e, rows),
-            1.0,
-            Par::Seq,
-        );
-        matmul(
-            self.ss.as_mut(),
-            Accum::Add,
-            sc.transpose(),
-            sc,
-            1.0,
-            Par::Seq,
-        );
-        matmul(
-            self.sa.as_mut(),
-            Accum::Add,
-            sc.transpose(),
-            column(a, rows),
-            1.0,
-            Par::Seq,
-        );
+        let (zc, xc) = (view(z, rows, pz), view(x, rows, pg));
+        let add = |target: &mut faer::Mat<f64>, left: MatRef<'_, f64>, right: MatRef<'_, f64>| {
+            matmul(target.as_mut(), Accum::Add, left, right, 1.0, Par::Seq);
+        };
+        add(&mut self.zz, zc.transpose(), zc);
+        add(&mut self.zu, zc.transpose(), xc);
         let ones = faer::Mat::<f64>::full(rows, 1, 1.0);
-        matmul(
-            self.s_sum.as_mut(),
-            Accum::Add,
-            sc.transpose(),
-            ones.as_ref(),
-            1.0,
-            Par::Seq,
-        );
+        for (i, (e, a)) in e.iter().zip(a).enumerate() {
+            let mut ze = faer::Mat::zeros(pz, 1);
+            add(&mut ze, zc.transpose(), column(e, rows));
+            for r in 0..pz {
+                self.ze[(r, i)] += ze[(r, 0)];
+            }
+            let pf = self.ss[i].nrows();
+            let sc = view(s[i], rows, pf);
+            add(&mut self.ss[i], sc.transpose(), sc);
+            add(&mut self.sa[i], sc.transpose(), column(a, rows));
+            add(&mut self.s_sum[i], sc.transpose(), ones.as_ref());
+        }
     }
 
     fn add(&mut self, other: &Self) {
         self.zz += &other.zz;
         self.zu += &other.zu;
         self.ze += &other.ze;
-        self.ss += &other.ss;
-        self.sa += &other.sa;
-        self.s_sum += &other.s_sum;
+        for i in 0..self.ss.len() {
+            self.ss[i] += &other.ss[i];
+            self.sa[i] += &other.sa[i];
+            self.s_sum[i] += &other.s_sum[i];
+        }
     }
 }
 
@@ -360,32 +343,38 @@ fn chunks(
         })
 }
 
-/// Lags 1..=l of `signal` (zero before the sample's segment) and the column `last` into `x`
-/// (rows × (l + 1)).
+/// Lags 1..=l of each of `signals` (zero before the sample's segment; signal j in columns
+/// j·l .. (j + 1)·l) and then the column `last`, into `x` from column `first_column`
+/// (rows × (signals·l + 1) columns).
 fn lags(
-    signal: &[f64],
+    signals: &[&[f64]],
     last: &[f64],
     rows: std::ops::Range<usize>,
     segment_start: usize,
     l: usize,
     x: &mut DMatrix<f64>,
+    first_column: usize,
 ) {
     let height = x.nrows();
     let count = rows.len();
     let storage = x.as_mut_slice();
-    for i in 0..l {
-        // Lag i + 1: a sampled plant and its model both hold the input for a sample, so
-        // ΔG has no direct term, and u(k), which reacts to the noise in y(k), would only
-        // bias the estimate. Column i is a contiguous run of the signal, zero before the
-        // segment.
-        let column = &mut storage[i * height..i * height + count];
-        let first = segment_start + i + 1;
-        let zeros = first.saturating_sub(rows.start).min(count);
-        column[..zeros].fill(0.0);
-        let from = rows.start + zeros;
-        column[zeros..].copy_from_slice(&signal[from - i - 1..rows.end - i - 1]);
+    for (s, signal) in signals.iter().enumerate() {
+        for i in 0..l {
+            // Lag i + 1: a sampled plant and its model both hold the input for a sample,
+            // so ΔG has no direct term, and u(k), which reacts to the noise in y(k), would
+            // only bias the estimate. The column is a contiguous run of the signal, zero
+            // before the segment.
+            let col = first_column + s * l + i;
+            let column = &mut storage[col * height..col * height + count];
+            let first = segment_start + i + 1;
+            let zeros = first.saturating_sub(rows.start).min(count);
+            column[..zeros].fill(0.0);
+            let from = rows.start + zeros;
+            column[zeros..].copy_from_slice(&signal[from - i - 1..rows.end - i - 1]);
+        }
     }
-    storage[l * height..l * height + count].copy_from_slice(&last[rows]);
+    let col = first_column + signals.len() * l;
+    storage[col * height..col * height + count].copy_from_slice(&last[rows]);
 }
 
 /// The linear solve (G + λI)⁻¹ with λ = 1e-12 of G's mean diagonal (it keeps the factor
@@ -401,8 +390,74 @@ fn factor(gram: &DMatrix<f64>) -> Option<nalgebra::Cholesky<f64, nalgebra::Dyn>>
     regularised.cholesky()
 }
 
-/// The matched Ivar of a record (r, u, y, ŷ, y0) under the nominal sensitivity S0, and its
-/// bootstrap interval (see the module documentation for the method and its assumptions).
+/// The model error ΔG = G − G0 estimated by [`mismatch_evidence_channels`]: an FIR of
+/// `length` coefficients per channel (CV i, MV j), lags 1..=length, in the record's
+/// units, plus a constant per CV (an operating-point error).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ModelErrorEstimate {
+    n_outputs: usize,
+    n_inputs: usize,
+    length: usize,
+    /// Channel (i, j) at `(i·m + j)·length ..`.
+    fir: Vec<f64>,
+    constant: Vec<f64>,
+    input_condition: f64,
+}
+
+impl ModelErrorEstimate {
+    /// The number of CVs p.
+    pub fn n_outputs(&self) -> usize {
+        self.n_outputs
+    }
+    /// The number of MVs m.
+    pub fn n_inputs(&self) -> usize {
+        self.n_inputs
+    }
+    /// L_g, the FIR length.
+    pub fn length(&self) -> usize {
+        self.length
+    }
+    /// The impulse response of ΔG from MV `input` to CV `output`, lags 1..=L_g.
+    pub fn impulse(&self, output: usize, input: usize) -> &[f64] {
+        let start = (output * self.n_inputs + input) * self.length;
+        &self.fir[start..start + self.length]
+    }
+    /// The constant of CV `output` (its residual's offset).
+    pub fn constant(&self, output: usize) -> f64 {
+        self.constant[output]
+    }
+    /// The variance inflation 1/(1 − ρ²) of the worst-separated MV, ρ the largest
+    /// canonical correlation between its set-point-driven part (its lags as the
+    /// instruments predict them) and the other MVs' (the constant partialled out): 1 for
+    /// one MV or uncorrelated MVs, large when the set-points moved the MVs together so
+    /// that the data cannot tell their channels apart (infinite when they moved as one).
+    pub fn input_condition(&self) -> f64 {
+        self.input_condition
+    }
+}
+
+/// The matched Ivar of every CV of a record, and the model-error estimate it rests on.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ChannelEvidence {
+    evidence: Vec<Option<Evidence>>,
+    model_error: ModelErrorEstimate,
+}
+
+impl ChannelEvidence {
+    /// Per CV, the matched Ivar with its interval; `None` for a CV whose set-point does
+    /// not change (Ivar is not defined there) or whose control error is constant.
+    pub fn evidence(&self) -> &[Option<Evidence>] {
+        &self.evidence
+    }
+    /// The estimated model error ΔG, for localisation.
+    pub fn model_error(&self) -> &ModelErrorEstimate {
+        &self.model_error
+    }
+}
+
+/// The matched Ivar of a SISO record (r, u, y, ŷ, y0) under the nominal sensitivity S0,
+/// and its bootstrap interval (see the module documentation for the method and its
+/// assumptions): [`mismatch_evidence_channels`] of the 1 × 1 loop.
 /// The record may be made of segments concatenated with the lengths `segment_lengths`
 /// (`&[n]` for one), each filtered from its own start as y0 was: no lag or lead reaches
 /// across a segment's edge.
@@ -419,177 +474,306 @@ pub fn mismatch_evidence(
     sensitivity: &NominalSensitivity,
     settings: &EvidenceSettings,
 ) -> Result<Evidence> {
+    record.require_siso("the matched Ivar's record")?;
+    check_len(
+        "nominal_output",
+        nominal_output.len(),
+        "set_point",
+        record.n_samples(),
+    )?;
+    require_changing_set_point(record.set_point())?;
+    let channels = mismatch_evidence_channels(
+        record,
+        &[nominal_output],
+        segment_lengths,
+        sensitivity,
+        settings,
+    )?;
+    channels.evidence[0].ok_or(Error::ZeroVariance {
+        signal: "y - r",
+        quantity: "the matched Ivar",
+        variance: 0.0,
+    })
+}
+
+/// The matched Ivar of each CV of a record of any shape (p CVs, m MVs; SISO is the 1 × 1
+/// case) under the p × p nominal sensitivity S0, with bootstrap intervals, and the
+/// model-error estimate ΔĜ (p × m FIRs) they rest on (module documentation).
+///
+/// For CV i, ΔG's row i is estimated by two-stage least squares on e_i = y_i − ŷ_i with
+/// the regressors u_j(k − 1 − l) of every MV j (l < L_g) and 1, and the instruments
+/// y0_c(k + lead − l) of every CV c (l < L_z, with p·L_z ≥ m·L_g + 4) and 1; the nominal
+/// loop under the same disturbances is y_nom = y − S0·(ΔĜ·u), and the matched Ivar of CV
+/// i is var(y_i − r_i)/var(y_nom,i − r_i). One bootstrap draw of blocks serves every CV,
+/// so that the replicates keep the CVs' joint errors. L_g is shortened by the record's
+/// length (10 samples per instrument) and a work budget, as in the SISO case.
+///
+/// `nominal_outputs` holds y0 per CV, as [`RecordedLoop::nominal_outputs`] gives it.
+/// Fails as [`mismatch_evidence`] does, and when no set-point changes at all.
+pub fn mismatch_evidence_channels(
+    record: &RecordedLoop<'_>,
+    nominal_outputs: &[&[f64]],
+    segment_lengths: &[usize],
+    sensitivity: &NominalSensitivity,
+    settings: &EvidenceSettings,
+) -> Result<ChannelEvidence> {
     settings.validate()?;
-    let (set_point, input, output, model_output) = (
-        record.set_point(),
-        record.input(),
-        record.output(),
-        record.model_output(),
-    );
-    let n = set_point.len();
-    check_len("nominal_output", nominal_output.len(), "set_point", n)?;
-    check_finite("nominal_output", nominal_output)?;
-    require_changing_set_point(set_point)?;
+    let (p, m) = (record.n_outputs(), record.n_inputs());
+    let n = record.n_samples();
+    crate::channels::check_channels(
+        "nominal_output",
+        nominal_outputs,
+        p,
+        "the record's outputs",
+        n,
+    )?;
+    crate::channels::check_finite_channels("nominal_output", nominal_outputs)?;
+    if sensitivity.n_channels() != p {
+        return Err(Error::ChannelCount {
+            what: "nominal sensitivity",
+            expected: p,
+            found: sensitivity.n_channels(),
+            reason: "the record's outputs",
+        });
+    }
+    let set_points = record.set_points();
+    let moving: Vec<bool> = set_points
+        .iter()
+        .map(|r| require_changing_set_point(r).is_ok())
+        .collect();
+    if !moving.iter().any(|&b| b) {
+        require_changing_set_point(set_points[0])?;
+    }
     let total: usize = segment_lengths.iter().sum();
     check_len("segment lengths (their sum)", total, "set_point", n)?;
-    // L_g within the record (10 samples per instrument) and the work budget.
-    let by_length = (n / 10).saturating_sub(2) / 2;
-    let by_budget = ((WORK_BUDGET / n as f64).sqrt() as usize / 3).saturating_sub(1);
+    // L_g within the record (10 samples per instrument) and the work budget; SISO keeps
+    // the 1 × 1 forms of both rules.
+    let by_length = (n / 10).saturating_sub(2) / (2 * m);
+    let cost_factor = m as f64 * ((2.0 + (p * p * p) as f64) / 3.0).sqrt();
+    let by_budget =
+        (((WORK_BUDGET / n as f64).sqrt() / cost_factor) as usize / 3).saturating_sub(1);
     let l_g = settings
         .model_error_length
         .min(by_length)
         .min(by_budget.max(MIN_MODEL_ERROR_LENGTH));
-    if l_g < MIN_MODEL_ERROR_LENGTH.min(settings.model_error_length) || l_g == 0 {
-        let required = 10 * (2 * MIN_MODEL_ERROR_LENGTH.min(settings.model_error_length) + 2);
+    let shortest = MIN_MODEL_ERROR_LENGTH.min(settings.model_error_length);
+    if l_g < shortest || l_g == 0 {
         return Err(Error::TooFewSamples {
             purpose: "the matched Ivar (10 samples per instrument)",
-            required,
+            required: 10 * (2 * m * shortest + 2),
             found: n,
         });
     }
-    let l_z = l_g + OVER_IDENTIFICATION;
-    let (pz, pg) = (l_z + 1, l_g + 1);
+    let l_z = (m * l_g).div_ceil(p) + OVER_IDENTIFICATION;
+    let (pz, pg) = (p * l_z + 1, m * l_g + 1);
+    let pf = p * pg;
 
-    // Scale-free arithmetic: y-like signals divided by their largest |value|, u by its own.
+    // Scale-free arithmetic: each CV's y-like signals divided by their largest |value|,
+    // each MV by its own.
     let largest = |v: &[f64]| v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
     let inverse = |m: f64| if m > 0.0 { 1.0 / m } else { 1.0 };
-    let sy = inverse(
-        largest(set_point)
-            .max(largest(output))
-            .max(largest(model_output))
-            .max(largest(nominal_output)),
-    );
-    let su = inverse(largest(input));
-    let y0: Vec<f64> = nominal_output.iter().map(|v| v * sy).collect();
-    let u: Vec<f64> = input.iter().map(|v| v * su).collect();
-    let residual: Vec<f64> = output
-        .iter()
-        .zip(model_output)
-        .map(|(y, yh)| (y - yh) * sy)
+    let model_outputs = record.model_outputs();
+    let sy: Vec<f64> = (0..p)
+        .map(|i| {
+            inverse(
+                largest(set_points[i])
+                    .max(largest(record.outputs()[i]))
+                    .max(largest(model_outputs[i]))
+                    .max(largest(nominal_outputs[i])),
+            )
+        })
         .collect();
-    let error: Vec<f64> = output
+    let su: Vec<f64> = record
+        .inputs()
         .iter()
-        .zip(set_point)
-        .map(|(y, r)| (y - r) * sy)
+        .map(|u| inverse(largest(u)))
         .collect();
-    let error_variance = population_variance(&error);
-    if error_variance.is_nan() || error_variance <= 0.0 {
+    let y0: Vec<Vec<f64>> = (0..p)
+        .map(|i| nominal_outputs[i].iter().map(|v| v * sy[i]).collect())
+        .collect();
+    let u: Vec<Vec<f64>> = record
+        .inputs()
+        .iter()
+        .zip(&su)
+        .map(|(u, s)| u.iter().map(|v| v * s).collect())
+        .collect();
+    let residual: Vec<Vec<f64>> = (0..p)
+        .map(|i| {
+            record.outputs()[i]
+                .iter()
+                .zip(model_outputs[i])
+                .map(|(y, yh)| (y - yh) * sy[i])
+                .collect()
+        })
+        .collect();
+    let error: Vec<Vec<f64>> = (0..p)
+        .map(|i| {
+            record.outputs()[i]
+                .iter()
+                .zip(set_points[i])
+                .map(|(y, r)| (y - r) * sy[i])
+                .collect()
+        })
+        .collect();
+    let error_variance: Vec<f64> = error.iter().map(|e| population_variance(e)).collect();
+    if p == 1 && (error_variance[0].is_nan() || error_variance[0] <= 0.0) {
         return Err(Error::ZeroVariance {
             signal: "y - r",
             quantity: "the matched Ivar",
-            variance: error_variance,
+            variance: error_variance[0],
         });
     }
-    // S0·u and S0·1: S0 applied to the regressors' columns is their lags.
-    // Each segment from zero state, as y0 was.
+    // S0 applied to the regressors' signals (each MV, and 1), channel by channel:
+    // filtered[i][k][j] is S0_ik applied to signal j, scaled by sy_i/sy_k so that it acts
+    // on CV k's scaled parameters. Each segment from zero state, as y0 was; lags of the
+    // filtered signals are the filtered lags.
     let ones = vec![1.0; n];
-    let mut filtered = vec![0.0; n];
-    let mut filtered_one = vec![0.0; n];
+    let mut filtered = vec![vec![vec![0.0; n]; m + 1]; p * p];
     let mut offset = 0;
+    let zeros = vec![0.0; n];
     for &length in segment_lengths {
         let range = offset..offset + length;
         offset += length;
-        sensitivity.filter_into(&u[range.clone()], &mut filtered[range.clone()])?;
-        sensitivity.filter_into(&ones[range.clone()], &mut filtered_one[range])?;
+        for k in 0..p {
+            for j in 0..=m {
+                let signal: &[f64] = if j < m { &u[j] } else { &ones };
+                let inputs: Vec<&[f64]> = (0..p)
+                    .map(|c| {
+                        if c == k {
+                            &signal[range.clone()]
+                        } else {
+                            &zeros[range.clone()]
+                        }
+                    })
+                    .collect();
+                let outputs = sensitivity.filter_channels(&inputs)?;
+                for (i, out) in outputs.iter().enumerate() {
+                    let scale = sy[i] / sy[k];
+                    let target = &mut filtered[i * p + k][j][range.clone()];
+                    for (t, v) in target.iter_mut().zip(out) {
+                        *t = v * scale;
+                    }
+                }
+            }
+        }
     }
+    let u_refs: Vec<&[f64]> = u.iter().map(Vec::as_slice).collect();
 
-    // One pass: ZᵀZ, ZᵀU, Zᵀe; and for the index SᵀS, Sᵀa, 1ᵀS. Groups of chunks run in
-    // parallel and their partial sums are added in a fixed order, so the result does not
-    // depend on the number of threads.
+    // One pass: ZᵀZ, ZᵀU, Zᵀe; and for the index ΦᵀΦ, Φᵀa, 1ᵀΦ per CV. Groups of chunks
+    // run in parallel and their partial sums are added in a fixed order, so the result
+    // does not depend on the number of threads.
     let all_chunks: Vec<_> = chunks(segment_lengths).collect();
     let partials: Vec<CrossProducts> = all_chunks
         .par_chunks(CHUNKS_PER_GROUP)
         .map(|group| {
-            let mut sums = CrossProducts::zeros(pz, pg);
+            let mut sums = CrossProducts::zeros(pz, pg, p);
             let mut z = DMatrix::zeros(CHUNK_ROWS, pz);
             let mut x = DMatrix::zeros(CHUNK_ROWS, pg);
-            let mut filtered_lags = DMatrix::zeros(CHUNK_ROWS, pg);
+            let mut phi: Vec<DMatrix<f64>> =
+                (0..p).map(|_| DMatrix::zeros(CHUNK_ROWS, pf)).collect();
             for (range, segment) in group {
                 let rows = range.len();
                 let lead = settings.instrument_lead;
                 instruments(&y0, range.clone(), segment.clone(), l_z, lead, &mut z);
-                lags(&u, &ones, range.clone(), segment.start, l_g, &mut x);
+                lags(&u_refs, &ones, range.clone(), segment.start, l_g, &mut x, 0);
+                for (i, phi) in phi.iter_mut().enumerate() {
+                    for k in 0..p {
+                        let signals: Vec<&[f64]> =
+                            filtered[i * p + k][..m].iter().map(Vec::as_slice).collect();
+                        lags(
+                            &signals,
+                            &filtered[i * p + k][m],
+                            range.clone(),
+                            segment.start,
+                            l_g,
+                            phi,
+                            k * pg,
+                        );
+                    }
+                }
                 let (start, end) = (range.start, range.end);
-                lags(
-                    &filtered,
-                    &filtered_one,
-                    range.clone(),
-                    segment.start,
-                    l_g,
-                    &mut filtered_lags,
-                );
-                sums.accumulate(
-                    rows,
-                    (z.as_slice(), pz),
-                    (x.as_slice(), filtered_lags.as_slice(), pg),
-                    &residual[start..end],
-                    &error[start..end],
-                );
+                let phis: Vec<&[f64]> = phi.iter().map(|m| m.as_slice()).collect();
+                let e: Vec<&[f64]> = residual.iter().map(|r| &r[start..end]).collect();
+                let a: Vec<&[f64]> = error.iter().map(|r| &r[start..end]).collect();
+                sums.accumulate(rows, (z.as_slice(), pz), (x.as_slice(), pg), &phis, &e, &a);
             }
             sums
         })
         .collect();
-    let mut total = CrossProducts::zeros(pz, pg);
+    drop(filtered);
+    let mut total = CrossProducts::zeros(pz, pg, p);
     for partial in &partials {
         total.add(partial);
     }
     let (zz, zu, ze) = (
         to_nalgebra(&total.zz),
         to_nalgebra(&total.zu),
-        DVector::from_column_slice(to_nalgebra(&total.ze).as_slice()),
+        to_nalgebra(&total.ze),
     );
-    let (ss, sa, s_sum) = (
-        to_nalgebra(&total.ss),
-        DVector::from_column_slice(to_nalgebra(&total.sa).as_slice()),
-        DVector::from_column_slice(to_nalgebra(&total.s_sum).as_slice()),
-    );
-    let mut z = DMatrix::zeros(CHUNK_ROWS, pz);
-    let mut x = DMatrix::zeros(CHUNK_ROWS, pg);
     let no_factor = || Error::NonFiniteIndex {
         quantity: "the model-error estimate (its normal equations)",
         value: f64::NAN,
     };
-    // Two-stage least squares: ĝ = (Mᵀ(ZᵀZ)⁻¹M)⁻¹ Mᵀ(ZᵀZ)⁻¹ Zᵀe, M = ZᵀU.
+    // Two-stage least squares: ĝ = (Mᵀ(ZᵀZ)⁻¹M)⁻¹ Mᵀ(ZᵀZ)⁻¹ Zᵀe, M = ZᵀU, one column
+    // per CV.
     let zz_factor = factor(&zz).ok_or_else(no_factor)?;
     let w = zz_factor.solve(&zu);
     let a = zu.transpose() * &w;
     let a_factor = factor(&a).ok_or_else(no_factor)?;
-    let g = a_factor.solve(&(w.transpose() * &ze));
     // The map from Zᵀv* to the replicate's change of ĝ: A⁻¹ Wᵀ.
     let gain = a_factor.solve(&w.transpose());
+    let g = &gain * &ze;
+    let stack = |g: &DMatrix<f64>| DVector::from_column_slice(g.as_slice());
+    let theta = stack(&g);
 
     let nf = n as f64;
-    let a_sum: f64 = error.iter().sum();
-    let a_sq: f64 = error.iter().map(|v| v * v).sum();
-    // var(a − S·g)·n = Σ(a − Sg)² − (Σa − 1ᵀSg)²/n.
-    let nominal_variance = |g: &DVector<f64>| -> f64 {
-        let sum = a_sum - s_sum.dot(g);
-        let sq = a_sq - 2.0 * sa.dot(g) + g.dot(&(&ss * g));
-        (sq - sum * sum / nf) / nf
+    let sums: Vec<(f64, f64)> = error
+        .iter()
+        .map(|e| (e.iter().sum(), e.iter().map(|v| v * v).sum()))
+        .collect();
+    let ss: Vec<DMatrix<f64>> = total.ss.iter().map(to_nalgebra).collect();
+    let sa: Vec<DVector<f64>> = total
+        .sa
+        .iter()
+        .map(|m| DVector::from_column_slice(to_nalgebra(m).as_slice()))
+        .collect();
+    let s_sum: Vec<DVector<f64>> = total
+        .s_sum
+        .iter()
+        .map(|m| DVector::from_column_slice(to_nalgebra(m).as_slice()))
+        .collect();
+    // var(a_i − Φ_i·θ)·n = Σ(a_i − Φ_iθ)² − (Σa_i − 1ᵀΦ_iθ)²/n.
+    let index_of = |i: usize, theta: &DVector<f64>| -> f64 {
+        let (a_sum, a_sq) = sums[i];
+        let sum = a_sum - s_sum[i].dot(theta);
+        let sq = a_sq - 2.0 * sa[i].dot(theta) + theta.dot(&(&ss[i] * theta));
+        error_variance[i] / ((sq - sum * sum / nf) / nf)
     };
-    let index_of = |g: &DVector<f64>| error_variance / nominal_variance(g);
-    let raw_index = index_of(&g);
 
-    // v̂ = e − U·ĝ, and the block sums Ψ_b = Σ_{t in block b} z(t)·v̂(t) of the estimator's
-    // score over non-overlapping blocks.
+    // v̂_i = e_i − U·ĝ_i, and the block sums Ψ_b = Σ_{t in block b} z(t)·v̂_i(t) of the
+    // estimator's score over non-overlapping blocks, CV i in rows i·pz ...
     let block = l_g.max((1.5 * nf.cbrt()).ceil() as usize).min(n / 4).max(1);
     let n_blocks = n.div_ceil(block);
-    let mut scores = DMatrix::zeros(pz, n_blocks);
-    let mut fitted = DVector::zeros(CHUNK_ROWS);
+    let mut scores = DMatrix::zeros(p * pz, n_blocks);
+    let mut z = DMatrix::zeros(CHUNK_ROWS, pz);
+    let mut x = DMatrix::zeros(CHUNK_ROWS, pg);
+    let mut fitted = DMatrix::zeros(CHUNK_ROWS, p);
     for (range, segment) in chunks(segment_lengths) {
         let (start, rows) = (range.start, range.len());
-        lags(&u, &ones, range.clone(), segment.start, l_g, &mut x);
+        lags(&u_refs, &ones, range.clone(), segment.start, l_g, &mut x, 0);
         instruments(&y0, range, segment, l_z, settings.instrument_lead, &mut z);
         let mut fitted_rows = fitted.rows_mut(0, rows);
-        fitted_rows.gemv(1.0, &x.rows(0, rows), &g, 0.0);
+        fitted_rows.gemm(1.0, &x.rows(0, rows), &g, 0.0);
         let height = z.nrows();
         let instrument_rows = z.as_slice();
-        for row in 0..rows {
-            let t = start + row;
-            let v = residual[t] - fitted_rows[row];
-            let mut score = scores.column_mut(t / block);
-            for j in 0..pz {
-                score[j] += instrument_rows[j * height + row] * v;
+        for i in 0..p {
+            for row in 0..rows {
+                let t = start + row;
+                let v = residual[i][t] - fitted_rows[(row, i)];
+                let mut score = scores.column_mut(t / block);
+                for j in 0..pz {
+                    score[i * pz + j] += instrument_rows[j * height + row] * v;
+                }
             }
         }
     }
@@ -603,43 +787,131 @@ pub fn mismatch_evidence(
     }
     // The replicates: each draws n_blocks blocks with replacement and sums their scores,
     // Zᵀv* (the block bootstrap of the estimating equation), and its estimate is
-    // ĝ + K·Zᵀv*.
+    // ĝ + K·Zᵀv*, every CV from the same draw.
     let replicates = settings.replicates;
     let mut rng = ChaCha8Rng::seed_from_u64(settings.seed);
-    let mut zv = DMatrix::zeros(pz, replicates);
+    let mut zv = DMatrix::zeros(p * pz, replicates);
     for j in 0..replicates {
         let mut sum = zv.column_mut(j);
         for _ in 0..n_blocks {
             sum += scores.column(rng.random_range(0..n_blocks));
         }
     }
-    let changes = &gain * &zv;
-    let mut thetas: Vec<f64> = (0..replicates)
-        .map(|j| index_of(&(&g + changes.column(j))))
-        .collect();
-    if !raw_index.is_finite() || thetas.iter().any(|t| !t.is_finite()) {
-        return Err(Error::NonFiniteIndex {
-            quantity: "the matched Ivar",
-            value: raw_index,
-        });
+    let mut thetas: Vec<Vec<f64>> = vec![Vec::with_capacity(replicates); p];
+    for j in 0..replicates {
+        let zv_j = DMatrix::from_column_slice(pz, p, zv.column(j).as_slice());
+        let theta_j = &theta + stack(&(&gain * zv_j));
+        for (i, list) in thetas.iter_mut().enumerate() {
+            list.push(index_of(i, &theta_j));
+        }
     }
-    thetas.sort_by(f64::total_cmp);
-    let mean = thetas.iter().sum::<f64>() / replicates as f64;
     let alpha = 1.0 - settings.confidence;
-    let quantile = |q: f64| {
-        let position = q * (replicates - 1) as f64;
-        let (lo, frac) = (position.floor() as usize, position.fract());
-        let hi = (lo + 1).min(replicates - 1);
-        thetas[lo] * (1.0 - frac) + thetas[hi] * frac
+    let mut evidence = Vec::with_capacity(p);
+    for (i, mut thetas) in thetas.into_iter().enumerate() {
+        if !moving[i] || error_variance[i].is_nan() || error_variance[i] <= 0.0 {
+            evidence.push(None);
+            continue;
+        }
+        let raw_index = index_of(i, &theta);
+        if !raw_index.is_finite() || thetas.iter().any(|t| !t.is_finite()) {
+            return Err(Error::NonFiniteIndex {
+                quantity: "the matched Ivar",
+                value: raw_index,
+            });
+        }
+        thetas.sort_by(f64::total_cmp);
+        let mean = thetas.iter().sum::<f64>() / replicates as f64;
+        let quantile = |q: f64| {
+            let position = q * (replicates - 1) as f64;
+            let (lo, frac) = (position.floor() as usize, position.fract());
+            let hi = (lo + 1).min(replicates - 1);
+            thetas[lo] * (1.0 - frac) + thetas[hi] * frac
+        };
+        evidence.push(Some(Evidence {
+            index: (2.0 * raw_index - mean).max(0.0),
+            lower: (2.0 * raw_index - quantile(1.0 - alpha / 2.0)).max(0.0),
+            upper: (2.0 * raw_index - quantile(alpha / 2.0)).max(0.0),
+            raw_index,
+            model_error_length: l_g,
+            block_length: block,
+            replicates,
+            confidence: settings.confidence,
+        }));
+    }
+
+    // ΔĜ in the record's units: g_ij = ĝ_ij·su_j/sy_i.
+    let mut fir = vec![0.0; p * m * l_g];
+    let mut constant = vec![0.0; p];
+    for i in 0..p {
+        for j in 0..m {
+            for l in 0..l_g {
+                fir[(i * m + j) * l_g + l] = g[(j * l_g + l, i)] * su[j] / sy[i];
+            }
+        }
+        constant[i] = g[(m * l_g, i)] / sy[i];
+    }
+    let model_error = ModelErrorEstimate {
+        n_outputs: p,
+        n_inputs: m,
+        length: l_g,
+        fir,
+        constant,
+        input_condition: input_condition(&a, m, l_g),
     };
-    Ok(Evidence {
-        index: (2.0 * raw_index - mean).max(0.0),
-        lower: (2.0 * raw_index - quantile(1.0 - alpha / 2.0)).max(0.0),
-        upper: (2.0 * raw_index - quantile(alpha / 2.0)).max(0.0),
-        raw_index,
-        model_error_length: l_g,
-        block_length: block,
-        replicates,
-        confidence: settings.confidence,
+    Ok(ChannelEvidence {
+        evidence,
+        model_error,
     })
+}
+
+/// The variance inflation of the worst-separated MV: 1/(1 − ρ²) for ρ the largest
+/// canonical correlation between one MV's block of instrumented regressors (its L_g
+/// lags as the instruments predict them) and all the other MVs' blocks, in the
+/// instrumented Gram `a` (pg × pg, the constant last, partialled out). See
+/// [`ModelErrorEstimate::input_condition`].
+fn input_condition(a: &DMatrix<f64>, m: usize, l_g: usize) -> f64 {
+    if m == 1 {
+        return 1.0;
+    }
+    let c = m * l_g;
+    let acc = a[(c, c)];
+    let mut g = a.view((0, 0), (c, c)).clone_owned();
+    if acc > 0.0 {
+        let col = a.view((0, c), (c, 1)).clone_owned();
+        g -= &col * col.transpose() / acc;
+    }
+    // A relative ridge keeps the blocks' factors defined: an FIR's lags of a slow signal
+    // are nearly collinear within a block, which says nothing of separability.
+    let ridge = 1e-9 * g.trace() / c as f64;
+    for i in 0..c {
+        g[(i, i)] += ridge.max(f64::MIN_POSITIVE);
+    }
+    let mut worst = 0.0f64;
+    for j in 0..m {
+        let own: Vec<usize> = (j * l_g..(j + 1) * l_g).collect();
+        let other: Vec<usize> = (0..c).filter(|k| !own.contains(k)).collect();
+        let pick = |rows: &[usize], cols: &[usize]| {
+            DMatrix::from_fn(rows.len(), cols.len(), |r, k| g[(rows[r], cols[k])])
+        };
+        let (g_jj, g_jo, g_oo) = (pick(&own, &own), pick(&own, &other), pick(&other, &other));
+        let (Some(l_jj), Some(c_oo)) = (g_jj.cholesky(), g_oo.cholesky()) else {
+            return f64::INFINITY;
+        };
+        // S = L⁻¹ G_jo G_oo⁻¹ G_oj L⁻ᵀ, whose largest eigenvalue is ρ².
+        let Some(left) = l_jj.l().solve_lower_triangular(&g_jo) else {
+            return f64::INFINITY;
+        };
+        let s = &left * c_oo.solve(&left.transpose());
+        let s = (&s + s.transpose()) * 0.5;
+        let rho2 = s
+            .symmetric_eigenvalues()
+            .iter()
+            .fold(0.0f64, |m, &v| m.max(v));
+        worst = worst.max(rho2);
+    }
+    if worst >= 1.0 {
+        f64::INFINITY
+    } else {
+        1.0 / (1.0 - worst)
+    }
 }

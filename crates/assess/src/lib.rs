@@ -68,17 +68,21 @@
 #![deny(missing_docs)]
 
 mod badwe;
+mod channels;
 mod diagnosis;
 mod error;
 mod evidence;
 mod identify;
 mod indices;
+mod localise;
 mod nominal_output;
 mod quality;
 mod rational;
 mod record;
+mod saturation;
 mod split;
 mod systems;
+mod whiteness;
 
 pub use badwe::{BadweEstimate, BadweSettings, badwe_nominal_output};
 pub use diagnosis::{
@@ -86,8 +90,8 @@ pub use diagnosis::{
 };
 pub use error::{Error, Result};
 pub use evidence::{
-    CHUNK_ROWS, DEFAULT_SEED, Evidence, EvidenceSettings, MIN_REPLICATES, WORK_BUDGET,
-    mismatch_evidence,
+    CHUNK_ROWS, ChannelEvidence, DEFAULT_SEED, Evidence, EvidenceSettings, MIN_REPLICATES,
+    ModelErrorEstimate, WORK_BUDGET, mismatch_evidence, mismatch_evidence_channels,
 };
 pub use identify::{
     FIR_CANDIDATE_LENGTHS, IdentifiedSensitivity, MAX_SELECTED_ORDER, SetPointIdentification,
@@ -98,7 +102,12 @@ pub use indices::{
     ACF_BAND_QUANTILE, Autocorrelation, SquaredResidual, control_error_acf, control_error_variance,
     population_variance, squared_residual, variance_index,
 };
+pub use localise::{ChannelScore, Localisation, SEPARABILITY_LIMIT, localise_mismatch};
 pub use nominal_output::{CASCADE_MAX_ORDER, FIXED_MAX_STATES, Kernel, NominalOutputFilter};
 pub use quality::{LEVEL_TOLERANCE, RecordQuality, START_SAMPLES, StartState, record_quality};
 pub use record::{MIN_SAMPLES, RecordedLoop};
+pub use saturation::{LIMIT_TOLERANCE, SATURATION_WARNING, Saturation, saturation};
 pub use systems::{NominalModel, NominalSensitivity};
+pub use whiteness::{
+    LjungBox, bias_innovations, chi_square_survival, innovation_whiteness, ljung_box,
+};

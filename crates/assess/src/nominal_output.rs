@@ -66,6 +66,10 @@ pub enum Kernel {
     /// delay line), for systems without a dense realisation that the rational kernel does
     /// not take.
     Stages,
+    /// A multivariable loop: the combined realisation (inputs u and y, output y0) run by
+    /// `nomsens-lti`'s `MimoSimulator` (direct or lifted by its cost rule) over
+    /// cache-sized chunks of the channels.
+    Multivariable,
 }
 
 /// The one-pass nominal-output filter built from S0 and G0.
@@ -76,6 +80,10 @@ pub enum Kernel {
 /// C = [D_s C_g, −C_s], D = [D_s D_g, 1 − D_s].
 #[derive(Debug, Clone)]
 pub struct NominalOutputFilter {
+    /// The shape (p CVs, m MVs).
+    shape: (usize, usize),
+    /// The multivariable kernel: the combined realisation, simulated by `nomsens-lti`.
+    multivariable: Option<DiscreteSs>,
     system: Option<DiscreteSs>,
     cascade: Option<Cascade>,
     rational: Option<Rational>,
@@ -92,6 +100,34 @@ impl NominalOutputFilter {
             "nominal model",
             model.sample_time(),
         )?;
+        let (p, m) = (model.n_outputs(), model.n_inputs());
+        if sensitivity.n_channels() != p {
+            return Err(Error::ChannelCount {
+                what: "nominal sensitivity",
+                expected: p,
+                found: sensitivity.n_channels(),
+                reason: "the model's outputs",
+            });
+        }
+        if (p, m) != (1, 1) {
+            let (Some(s), Some(g)) = (sensitivity.state_space(), model.state_space()) else {
+                // Multivariable systems are always realisations.
+                return Err(Error::NotSiso {
+                    system: "nominal model",
+                    n_inputs: m,
+                    n_outputs: p,
+                });
+            };
+            return Ok(Self {
+                shape: (p, m),
+                multivariable: Some(combined_realisation(s, g)?),
+                system: None,
+                cascade: None,
+                rational: None,
+                split: None,
+                stages: None,
+            });
+        }
         let cascade = match (model.transfer_function(), sensitivity.transfer_function()) {
             (Some(g), Some(s)) => Cascade::new(g, s),
             _ => None,
@@ -134,6 +170,8 @@ impl NominalOutputFilter {
             None
         };
         Ok(Self {
+            shape: (1, 1),
+            multivariable: None,
             system,
             cascade,
             rational,
@@ -145,7 +183,9 @@ impl NominalOutputFilter {
     /// Which kernel runs: chosen once, here, from the orders and forms of G0 and S0. It
     /// says what the filter costs per sample, for reports and performance diagnostics.
     pub fn kernel(&self) -> Kernel {
-        if self.cascade.is_some() {
+        if self.multivariable.is_some() {
+            Kernel::Multivariable
+        } else if self.cascade.is_some() {
             Kernel::Cascade
         } else if let Some(rational) = &self.rational {
             Kernel::Rational {
@@ -167,6 +207,51 @@ impl NominalOutputFilter {
         Ok(nominal_output)
     }
 
+    /// The number of outputs (CVs) p and inputs (MVs) m the filter takes.
+    pub fn shape(&self) -> (usize, usize) {
+        self.shape
+    }
+
+    /// y0 for a loop of any shape: `inputs` one slice per MV, `outputs` one per CV, all
+    /// equally long; one y0 channel per CV, zero initial state. The SISO kernels run the
+    /// 1 × 1 case.
+    ///
+    /// Fails when the channel counts are not the model's, a channel's length differs from
+    /// the first output's, a sample is not finite (naming the signal, channel and
+    /// sample), or y0 overflows.
+    pub fn nominal_output_channels(
+        &self,
+        inputs: &[&[f64]],
+        outputs: &[&[f64]],
+    ) -> Result<Vec<Vec<f64>>> {
+        let (p, m) = self.shape;
+        let n = outputs.first().map_or(0, |c| c.len());
+        crate::channels::check_channels("output", outputs, p, "the model's outputs", n)?;
+        crate::channels::check_channels("input", inputs, m, "the model's inputs", n)?;
+        let Some(system) = &self.multivariable else {
+            return Ok(vec![self.nominal_output(inputs[0], outputs[0])?]);
+        };
+        let signals: Vec<&[f64]> = inputs.iter().chain(outputs).copied().collect();
+        let mut nominal = vec![vec![0.0; n]; p];
+        let mut simulator = nomsens_lti::MimoSimulator::new(system);
+        match crate::channels::run_channels(
+            &mut simulator,
+            &signals,
+            &mut nominal,
+            "input",
+            "nominal_output",
+        ) {
+            // The simulator's inputs are u then y: name the signal the user passed.
+            Err(Error::NonFiniteChannel {
+                signal: "input",
+                channel,
+                sample,
+                value,
+            }) => Err(crate::channels::name_channel(channel, m, sample, value)),
+            other => other.map(|()| nominal),
+        }
+    }
+
     /// y0 from u and y into the caller's buffer `nominal_output`, zero initial state.
     ///
     /// Fails when the three lengths differ, a sample of u or y is not finite, or y0 itself
@@ -181,6 +266,13 @@ impl NominalOutputFilter {
     ) -> Result<()> {
         check_len("output", output.len(), "input", input.len())?;
         check_len("nominal_output", nominal_output.len(), "input", input.len())?;
+        if self.multivariable.is_some() {
+            return Err(Error::NotSiso {
+                system: "nominal-output filter",
+                n_inputs: self.shape.1,
+                n_outputs: self.shape.0,
+            });
+        }
         if let Some(cascade) = &self.cascade {
             return cascade.run(input, output, nominal_output);
         }
@@ -224,29 +316,34 @@ fn rational_stage(
     }
 }
 
-/// The two-input realisation of y0 = y − S0·(y − G0·u); see [`NominalOutputFilter`].
+/// The realisation of y0 = y − S0·(y − G0·u) with inputs (u, y) (m + p) and output y0
+/// (p); see [`NominalOutputFilter`]. SISO is the 1 × 1 case.
 fn combined_realisation(sensitivity: &DiscreteSs, model: &DiscreteSs) -> Result<DiscreteSs> {
     let (ng, ns) = (model.n_states(), sensitivity.n_states());
+    let (m, p) = (model.n_inputs(), model.n_outputs());
     let n = ng + ns;
-    let (ag, bg, cg, dg) = (model.a(), model.b(), model.c(), model.d()[(0, 0)]);
+    let (ag, bg, cg, dg) = (model.a(), model.b(), model.c(), model.d());
     let (as_, bs, cs, ds) = (
         sensitivity.a(),
         sensitivity.b(),
         sensitivity.c(),
-        sensitivity.d()[(0, 0)],
+        sensitivity.d(),
     );
     let mut a = DMatrix::zeros(n, n);
     a.view_mut((0, 0), (ng, ng)).copy_from(ag);
     a.view_mut((ng, 0), (ns, ng)).copy_from(&(-(bs * cg)));
     a.view_mut((ng, ng), (ns, ns)).copy_from(as_);
-    let mut b = DMatrix::zeros(n, 2);
-    b.view_mut((0, 0), (ng, 1)).copy_from(bg);
-    b.view_mut((ng, 0), (ns, 1)).copy_from(&(bs * (-dg)));
-    b.view_mut((ng, 1), (ns, 1)).copy_from(bs);
-    let mut c = DMatrix::zeros(1, n);
-    c.view_mut((0, 0), (1, ng)).copy_from(&(cg * ds));
-    c.view_mut((0, ng), (1, ns)).copy_from(&(-cs));
-    let d = DMatrix::from_row_slice(1, 2, &[ds * dg, 1.0 - ds]);
+    let mut b = DMatrix::zeros(n, m + p);
+    b.view_mut((0, 0), (ng, m)).copy_from(bg);
+    b.view_mut((ng, 0), (ns, m)).copy_from(&(-(bs * dg)));
+    b.view_mut((ng, m), (ns, p)).copy_from(bs);
+    let mut c = DMatrix::zeros(p, n);
+    c.view_mut((0, 0), (p, ng)).copy_from(&(ds * cg));
+    c.view_mut((0, ng), (p, ns)).copy_from(&(-cs));
+    let mut d = DMatrix::zeros(p, m + p);
+    d.view_mut((0, 0), (p, m)).copy_from(&(ds * dg));
+    d.view_mut((0, m), (p, p))
+        .copy_from(&(DMatrix::identity(p, p) - ds));
     Ok(StateSpace::new(a, b, c, d, model.domain())?)
 }
 
@@ -622,8 +719,16 @@ const STAGE_CHUNK_SAMPLES: usize = 4096;
 impl Stages {
     fn new(model: &NominalModel, sensitivity: &NominalSensitivity) -> Result<Self> {
         let stages = Self {
-            model: Stage::new(model.siso()),
-            sensitivity: Stage::new(sensitivity.siso()),
+            model: Stage::new(model.siso().ok_or(Error::NotSiso {
+                system: "nominal model",
+                n_inputs: model.n_inputs(),
+                n_outputs: model.n_outputs(),
+            })?),
+            sensitivity: Stage::new(sensitivity.siso().ok_or(Error::NotSiso {
+                system: "nominal sensitivity",
+                n_inputs: sensitivity.n_channels(),
+                n_outputs: sensitivity.n_channels(),
+            })?),
         };
         // The delay lines are checked once here, not on every run.
         stages.model.start()?;

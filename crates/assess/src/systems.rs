@@ -2,7 +2,7 @@
 //! output sensitivity S0.
 
 use nalgebra::DMatrix;
-use nomsens_lti::{DiscreteSs, DiscreteTf, StateSpace};
+use nomsens_lti::{DiscreteSs, DiscreteTf, DiscreteTfm, MimoSimulator, StateSpace};
 
 use crate::error::{Error, Result, check_len, check_same_sample_time};
 
@@ -127,6 +127,131 @@ impl Siso {
     }
 }
 
+/// A system of any shape as the method holds it: SISO in the forms of [`Siso`], or a
+/// multivariable realisation (simulated by `nomsens-lti`'s [`MimoSimulator`]).
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) enum Form {
+    /// One input, one output.
+    Siso(Siso),
+    /// Several inputs or outputs, in state space.
+    Mimo(DiscreteSs),
+}
+
+impl Form {
+    fn from_ss(ss: DiscreteSs) -> Self {
+        if ss.n_inputs() == 1 && ss.n_outputs() == 1 {
+            Self::Siso(Siso::from_ss(ss))
+        } else {
+            Self::Mimo(ss)
+        }
+    }
+
+    fn siso(&self) -> Option<&Siso> {
+        match self {
+            Self::Siso(siso) => Some(siso),
+            Self::Mimo(_) => None,
+        }
+    }
+
+    fn transfer(&self) -> Option<&DiscreteTf> {
+        self.siso().and_then(Siso::transfer)
+    }
+
+    fn system(&self) -> Option<&DiscreteSs> {
+        match self {
+            Self::Siso(siso) => siso.system(),
+            Self::Mimo(ss) => Some(ss),
+        }
+    }
+
+    fn sample_time(&self) -> f64 {
+        match self {
+            Self::Siso(siso) => siso.sample_time(),
+            Self::Mimo(ss) => ss.sample_time(),
+        }
+    }
+
+    fn shape(&self) -> (usize, usize) {
+        match self {
+            Self::Siso(_) => (1, 1),
+            Self::Mimo(ss) => (ss.n_outputs(), ss.n_inputs()),
+        }
+    }
+
+    fn require_siso(&self, system: &'static str) -> Result<&Siso> {
+        let (n_outputs, n_inputs) = self.shape();
+        self.siso().ok_or(Error::NotSiso {
+            system,
+            n_inputs,
+            n_outputs,
+        })
+    }
+
+    /// The largest memory over the input channels: each input's impulse response, all
+    /// outputs together (see [`Siso::memory`]).
+    fn memory(&self, fraction: f64, horizon: usize) -> Result<usize> {
+        let ss = match self {
+            Self::Siso(siso) => return siso.memory(fraction, horizon),
+            Self::Mimo(ss) => ss,
+        };
+        let (p, m) = (ss.n_outputs(), ss.n_inputs());
+        let horizon = horizon.max(1);
+        let mut longest = 0;
+        for j in 0..m {
+            let mut pulse = vec![vec![0.0; horizon]; m];
+            pulse[j][0] = 1.0;
+            let inputs: Vec<&[f64]> = pulse.iter().map(Vec::as_slice).collect();
+            let mut response = vec![vec![0.0; horizon]; p];
+            crate::channels::run_channels(
+                &mut MimoSimulator::new(ss),
+                &inputs,
+                &mut response,
+                "impulse",
+                "impulse response",
+            )?;
+            let magnitude: Vec<f64> = (0..horizon)
+                .map(|k| response.iter().map(|r| r[k].abs()).sum())
+                .collect();
+            let total: f64 = magnitude[1..].iter().sum();
+            let mut tail = total;
+            let mut memory = if total == 0.0 { 0 } else { horizon };
+            for (k, v) in magnitude.iter().enumerate().skip(1) {
+                if tail <= fraction * total {
+                    memory = k - 1;
+                    break;
+                }
+                tail -= v;
+            }
+            longest = longest.max(memory);
+        }
+        Ok(longest)
+    }
+
+    /// Runs the channels `inputs` into new output channels from zero state.
+    fn simulate_channels(
+        &self,
+        inputs: &[&[f64]],
+        input_name: &'static str,
+        output_name: &'static str,
+    ) -> Result<Vec<Vec<f64>>> {
+        let (p, m) = self.shape();
+        let n = inputs.first().map_or(0, |c| c.len());
+        crate::channels::check_channels(input_name, inputs, m, "the system's inputs", n)?;
+        let mut outputs = vec![vec![0.0; n]; p];
+        match self {
+            Self::Siso(siso) => siso.simulate_into(inputs[0], &mut outputs[0])?,
+            Self::Mimo(ss) => crate::channels::run_channels(
+                &mut MimoSimulator::new(ss),
+                inputs,
+                &mut outputs,
+                input_name,
+                output_name,
+            )?,
+        }
+        Ok(outputs)
+    }
+}
+
 fn require_siso(system: &'static str, ss: &DiscreteSs) -> Result<()> {
     if ss.n_inputs() == 1 && ss.n_outputs() == 1 {
         Ok(())
@@ -139,25 +264,27 @@ fn require_siso(system: &'static str, ss: &DiscreteSs) -> Result<()> {
     }
 }
 
-/// The controller's nominal model G0, SISO and discrete, used to simulate ŷ = G0·u from
-/// the measured input (zero initial state).
+/// The controller's nominal model G0, discrete, with m inputs (MVs) and p outputs (CVs),
+/// used to simulate ŷ = G0·u from the measured input (zero initial state).
 ///
-/// The model need not be stable (an integrating model is a valid MPC model). A model given
-/// in state space is kept so, so that high orders are simulated without polynomial
+/// The model need not be stable (an integrating model is a valid MPC model). A SISO model
+/// given in state space is kept so, so that high orders are simulated without polynomial
 /// arithmetic; one given as a transfer function is simulated as one, its delay as a delay
 /// line (O(d) memory, no time per sample), so that any delay up to
-/// [`nomsens_lti::MAX_DELAY_SAMPLES`] runs.
+/// [`nomsens_lti::MAX_DELAY_SAMPLES`] runs. A multivariable model is a realisation (a
+/// transfer matrix through [`DiscreteTfm::to_ss`], whose delays are shift registers per
+/// input), simulated by `nomsens-lti`'s [`MimoSimulator`]; a SISO model is its 1 × 1 case.
 #[derive(Debug, Clone, PartialEq)]
 pub struct NominalModel {
-    inner: Siso,
+    inner: Form,
 }
 
 impl NominalModel {
-    /// A nominal model from a SISO discrete state-space system.
+    /// A nominal model from a discrete state-space system of any shape (m inputs, p
+    /// outputs).
     pub fn from_ss(system: DiscreteSs) -> Result<Self> {
-        require_siso("nominal model", &system)?;
         Ok(Self {
-            inner: Siso::from_ss(system),
+            inner: Form::from_ss(system),
         })
     }
 
@@ -165,31 +292,59 @@ impl NominalModel {
     /// [`nomsens_lti::MAX_DELAY_SAMPLES`].
     pub fn from_tf(model: &DiscreteTf) -> Result<Self> {
         Ok(Self {
-            inner: Siso::from_tf(model)?,
+            inner: Form::Siso(Siso::from_tf(model)?),
         })
     }
 
-    /// The unit gain at `sample_time`: y0 = y − S0·(y − ŷ) is the one-pass filter with this
-    /// "model" run on (ŷ, y), which is how a record with a given ŷ reaches the kernels.
-    pub(crate) fn unit(sample_time: f64) -> Result<Self> {
-        Self::from_tf(&DiscreteTf::gain(1.0, sample_time)?)
+    /// A nominal model from a discrete transfer matrix (p × m, a delay per element): its
+    /// element as a transfer function when 1 × 1, else its compact realisation.
+    pub fn from_tfm(model: &DiscreteTfm) -> Result<Self> {
+        if model.shape() == (1, 1) {
+            return Self::from_tf(model.element(0, 0));
+        }
+        Self::from_ss(model.to_ss()?)
     }
 
-    /// The system in the form it was given.
-    pub(crate) fn siso(&self) -> &Siso {
-        &self.inner
+    /// The identity of `channels` channels at `sample_time`: y0 = y − S0·(y − ŷ) is the
+    /// one-pass filter with this "model" run on (ŷ, y), which is how a record with a given
+    /// ŷ reaches the kernels.
+    pub(crate) fn unit(channels: usize, sample_time: f64) -> Result<Self> {
+        if channels == 1 {
+            return Self::from_tf(&DiscreteTf::gain(1.0, sample_time)?);
+        }
+        let domain = nomsens_lti::Discrete::new(sample_time)?;
+        Self::from_ss(StateSpace::gain(
+            DMatrix::identity(channels, channels),
+            domain,
+        )?)
     }
 
-    /// The transfer function, when the model was given as one or is of low order.
+    /// The system in the form it was given, when SISO.
+    pub(crate) fn siso(&self) -> Option<&Siso> {
+        self.inner.siso()
+    }
+
+    /// The transfer function, when the model is SISO and was given as one or is of low
+    /// order.
     pub(crate) fn transfer_function(&self) -> Option<&DiscreteTf> {
         self.inner.transfer()
     }
 
     /// The model's state-space realisation: the one given, or the observer canonical form
-    /// of a transfer function of order (delay included) at most 64; `None` for a higher
-    /// one, which is never realised densely.
+    /// of a SISO transfer function of order (delay included) at most 64; `None` for a
+    /// higher one, which is never realised densely.
     pub fn state_space(&self) -> Option<&DiscreteSs> {
         self.inner.system()
+    }
+
+    /// The number of inputs m (MVs).
+    pub fn n_inputs(&self) -> usize {
+        self.inner.shape().1
+    }
+
+    /// The number of outputs p (CVs).
+    pub fn n_outputs(&self) -> usize {
+        self.inner.shape().0
     }
 
     /// The sample time in seconds.
@@ -197,49 +352,95 @@ impl NominalModel {
         self.inner.sample_time()
     }
 
-    /// ŷ = G0·u from zero initial state.
-    pub fn simulate(&self, input: &[f64]) -> Vec<f64> {
+    /// ŷ = G0·u from zero initial state, for a SISO model; [`Error::NotSiso`] otherwise
+    /// (use [`NominalModel::simulate_channels`]).
+    pub fn simulate(&self, input: &[f64]) -> Result<Vec<f64>> {
         let mut model_output = vec![0.0; input.len()];
-        // The lengths agree and the delay was bounded when the model was built.
-        let _ = self.inner.simulate_into(input, &mut model_output);
-        model_output
+        self.simulate_into(input, &mut model_output)?;
+        Ok(model_output)
+    }
+
+    /// ŷ = G0·u from zero initial state for a model of any shape: one input slice per MV
+    /// (all equally long), one output per CV. Fails when the number of inputs is not the
+    /// model's, their lengths differ, or a sample is not finite (naming the channel).
+    pub fn simulate_channels(&self, inputs: &[&[f64]]) -> Result<Vec<Vec<f64>>> {
+        self.inner
+            .simulate_channels(inputs, "input", "model_output")
     }
 
     /// The samples after which G0's impulse response has spent all but `fraction` of its
     /// ℓ1 norm over the first `horizon` samples (its direct term excluded): the model's
-    /// memory, delay included. `horizon` when it has not settled by then (an integrator).
+    /// memory, delay included; the longest over the inputs of a multivariable model.
+    /// `horizon` when it has not settled by then (an integrator).
     pub fn memory(&self, fraction: f64, horizon: usize) -> Result<usize> {
         self.inner.memory(fraction, horizon)
     }
 
-    /// ŷ = G0·u from zero initial state, written into `model_output`.
+    /// The largest input delay over the channels, in samples: for each channel (CV i,
+    /// MV j) the first sample of its impulse response above 1e-12 of its largest value,
+    /// looked for within `horizon` samples (`horizon` when none is found). A SISO model's
+    /// is its delay nk; a multivariable model's sets how far the matched Ivar's
+    /// instruments must lead ([`crate::EvidenceSettings::instrument_lead`]), so that every
+    /// channel's response to the set-point-driven input is among them.
+    pub fn largest_delay(&self, horizon: usize) -> Result<usize> {
+        let (p, m) = self.inner.shape();
+        let horizon = horizon.max(1);
+        let mut largest = 0;
+        for j in 0..m {
+            let mut pulse = vec![vec![0.0; horizon]; m];
+            pulse[j][0] = 1.0;
+            let inputs: Vec<&[f64]> = pulse.iter().map(Vec::as_slice).collect();
+            let response = self.simulate_channels(&inputs)?;
+            for channel in response.iter().take(p) {
+                let peak = channel.iter().fold(0.0f64, |acc, v| acc.max(v.abs()));
+                let first = channel
+                    .iter()
+                    .position(|v| v.abs() > 1e-12 * peak)
+                    .unwrap_or(horizon);
+                largest = largest.max(first);
+            }
+        }
+        Ok(largest)
+    }
+
+    /// ŷ = G0·u from zero initial state, written into `model_output`, for a SISO model.
     ///
-    /// Fails with [`Error::LengthMismatch`] when `model_output` is not as long as `input`.
+    /// Fails with [`Error::LengthMismatch`] when `model_output` is not as long as `input`,
+    /// and with [`Error::NotSiso`] for a multivariable model.
     pub fn simulate_into(&self, input: &[f64], model_output: &mut [f64]) -> Result<()> {
-        self.inner.simulate_into(input, model_output)
+        self.inner
+            .require_siso("nominal model")?
+            .simulate_into(input, model_output)
     }
 }
 
 /// The nominal output sensitivity S0: the response of y to an additive output disturbance
-/// in the nominal loop (controller with its own model as the plant).
+/// in the nominal loop (controller with its own model as the plant), p × p.
 ///
 /// For a two-degree-of-freedom linear controller u = C_r·r − C_y·y it is
-/// S0 = 1/(1 + G0·C_y) (see `docs/method.md`); for a one-degree-of-freedom controller
+/// S0 = (I + G0·C_y)⁻¹ (see `docs/method.md`); for a one-degree-of-freedom SISO controller
 /// (C_r = C_y) it equals the paper's 1 − T0 (eq. 4). It must be stable, since the nominal
 /// output is S0 applied to y − ŷ. Given in state space it is kept so; given as a transfer
 /// function it is kept as one (its stability by the Schur–Cohn test, its delay as a
 /// delay line).
 #[derive(Debug, Clone, PartialEq)]
 pub struct NominalSensitivity {
-    inner: Siso,
+    inner: Form,
     spectral_radius: f64,
 }
 
 impl NominalSensitivity {
-    /// S0 from a SISO discrete state-space system; fails unless it is stable (and above
-    /// [`nomsens_lti::MAX_ROOT_ORDER`] states, whose poles are not computed).
+    /// S0 from a square discrete state-space system (p × p, SISO the 1 × 1 case); fails
+    /// unless it is stable (and above [`nomsens_lti::MAX_ROOT_ORDER`] states, whose poles
+    /// are not computed).
     pub fn from_ss(system: DiscreteSs) -> Result<Self> {
-        require_siso("nominal sensitivity", &system)?;
+        if system.n_inputs() != system.n_outputs() {
+            return Err(Error::NotSquare {
+                system: "nominal sensitivity",
+                n_inputs: system.n_inputs(),
+                n_outputs: system.n_outputs(),
+            });
+        }
         let spectral_radius = system.spectral_radius()?;
         if spectral_radius.is_nan() || spectral_radius >= 1.0 {
             return Err(Error::Unstable {
@@ -248,7 +449,7 @@ impl NominalSensitivity {
             });
         }
         Ok(Self {
-            inner: Siso::from_ss(system),
+            inner: Form::from_ss(system),
             spectral_radius,
         })
     }
@@ -267,18 +468,18 @@ impl NominalSensitivity {
             });
         }
         Ok(Self {
-            inner: Siso::from_tf(sensitivity)?,
+            inner: Form::Siso(Siso::from_tf(sensitivity)?),
             // Roots within rounding of the circle may pass the test and round to 1 here.
             spectral_radius: spectral_radius.min(1.0 - f64::EPSILON / 2.0),
         })
     }
 
-    /// The system in the form it was given.
-    pub(crate) fn siso(&self) -> &Siso {
-        &self.inner
+    /// The system in the form it was given, when SISO.
+    pub(crate) fn siso(&self) -> Option<&Siso> {
+        self.inner.siso()
     }
 
-    /// The transfer function, when S0 was given as one or is of low order.
+    /// The transfer function, when S0 is SISO and was given as one or is of low order.
     pub(crate) fn transfer_function(&self) -> Option<&DiscreteTf> {
         self.inner.transfer()
     }
@@ -297,19 +498,27 @@ impl NominalSensitivity {
         Self::from_tf(&complementary.one_minus()?)
     }
 
-    /// S0 = 1 − T0 from a state-space T0 (see [`NominalSensitivity::from_complementary_tf`]).
+    /// S0 = I − T0 from a state-space T0 (see [`NominalSensitivity::from_complementary_tf`]).
     pub fn from_complementary_ss(complementary: &DiscreteSs) -> Result<Self> {
-        require_siso("nominal complementary sensitivity", complementary)?;
+        if complementary.n_inputs() != complementary.n_outputs() {
+            return Err(Error::NotSquare {
+                system: "nominal complementary sensitivity",
+                n_inputs: complementary.n_inputs(),
+                n_outputs: complementary.n_outputs(),
+            });
+        }
         Self::from_ss(complementary.one_minus()?)
     }
 
-    /// The exact S0 = 1/(1 + G0·C_y) from the model and the feedback part C_y of a
-    /// linear controller u = C_r·r − C_y·y (see `docs/method.md`).
+    /// The exact S0 = 1/(1 + G0·C_y) from a SISO model and the feedback part C_y of a
+    /// linear controller u = C_r·r − C_y·y (see `docs/method.md`). For a multivariable
+    /// controller, `nomsens-mpc`'s `LinearController::nominal_loop` gives S0.
     ///
     /// Fails when the model has no dense realisation (order above 64, delay included):
     /// give the loop's S0 as a transfer function or a realisation instead.
     pub fn from_loop(model: &NominalModel, feedback_controller: &DiscreteSs) -> Result<Self> {
         require_siso("feedback controller", feedback_controller)?;
+        model.inner.require_siso("nominal model")?;
         check_same_sample_time(
             "nominal model",
             model.sample_time(),
@@ -334,22 +543,29 @@ impl NominalSensitivity {
         Self::from_loop(model, &feedback_controller.to_observer_ss()?)
     }
 
-    /// The state-space realisation of S0: the one given, or that of a transfer function of
-    /// order at most 64 (delay included); `None` for a higher one.
+    /// The state-space realisation of S0: the one given, or that of a SISO transfer
+    /// function of order at most 64 (delay included); `None` for a higher one.
     pub fn state_space(&self) -> Option<&DiscreteSs> {
         self.inner.system()
     }
 
+    /// The number of channels p (S0 is p × p).
+    pub fn n_channels(&self) -> usize {
+        self.inner.shape().0
+    }
+
     /// The samples after which S0's impulse response has spent all but `fraction` of its
     /// ℓ1 norm over the first `horizon` samples (its direct term excluded): the nominal
-    /// loop's memory. `horizon` when it has not settled by then; 0 for a static S0.
+    /// loop's memory (the longest over the channels). `horizon` when it has not settled by
+    /// then; 0 for a static S0.
     pub fn memory(&self, fraction: f64, horizon: usize) -> Result<usize> {
         self.inner.memory(fraction, horizon)
     }
 
-    /// S0 applied to `input` from zero state, into `output`.
-    pub(crate) fn filter_into(&self, input: &[f64], output: &mut [f64]) -> Result<()> {
-        self.inner.simulate_into(input, output)
+    /// S0 applied to p channels from zero state (any p, SISO included).
+    pub fn filter_channels(&self, inputs: &[&[f64]]) -> Result<Vec<Vec<f64>>> {
+        self.inner
+            .simulate_channels(inputs, "sensitivity input", "sensitivity output")
     }
 
     /// The largest pole modulus of S0 (below 1).

@@ -133,7 +133,7 @@ fn unstable_sensitivity_is_rejected() {
 }
 
 #[test]
-fn non_siso_systems_are_rejected() {
+fn shapes_that_do_not_fit_are_rejected() {
     let domain = Discrete::new(TS).unwrap();
     let two_inputs = StateSpace::new(
         DMatrix::from_element(1, 1, 0.5),
@@ -143,20 +143,50 @@ fn non_siso_systems_are_rejected() {
         domain,
     )
     .unwrap();
+    // S0 maps output disturbances to outputs: it must be square.
     let err = NominalSensitivity::from_ss(two_inputs.clone()).unwrap_err();
     assert!(matches!(
         err,
-        Error::NotSiso {
+        Error::NotSquare {
             system: "nominal sensitivity",
             n_inputs: 2,
+            n_outputs: 1,
+        }
+    ));
+    // A two-input model is a valid model, but not of a SISO record.
+    let model = NominalModel::from_ss(two_inputs).unwrap();
+    assert_eq!((model.n_outputs(), model.n_inputs()), (1, 2));
+    let x = [0.0, 1.0, 1.0];
+    let err = RecordedLoop::with_model(&x, &x, &x, &model).unwrap_err();
+    assert!(matches!(
+        err,
+        Error::ChannelCount {
+            what: "inputs",
+            expected: 2,
+            found: 1,
             ..
         }
     ));
-    let err = NominalModel::from_ss(two_inputs).unwrap_err();
+    // Its SISO simulation is refused with the shape, not run on one input.
+    assert!(matches!(
+        model.simulate(&x),
+        Err(Error::NotSiso {
+            system: "nominal model",
+            n_inputs: 2,
+            n_outputs: 1,
+        })
+    ));
+    // S0 of one channel with a model of one output and two inputs: the filter checks
+    // the counts of the channels it is given.
+    let s0 = NominalSensitivity::from_coefficients(vec![1.0, -1.0], vec![1.0, -0.5], TS).unwrap();
+    let filter = NominalOutputFilter::new(&s0, &model).unwrap();
+    let err = filter.nominal_output_channels(&[&x], &[&x]).unwrap_err();
     assert!(matches!(
         err,
-        Error::NotSiso {
-            system: "nominal model",
+        Error::ChannelCount {
+            what: "input",
+            expected: 2,
+            found: 1,
             ..
         }
     ));

@@ -107,7 +107,14 @@ pub struct Conclusions {
 /// Loads the data, builds G0 and S0 and computes ŷ and y0.
 pub fn measure(config: &AssessConfig) -> Result<Measured> {
     let ts = config.sample_time;
-    let g0 = controller_model(&config.path, &config.model, ts)?;
+    let Some((model_spec, nominal_spec)) = config.siso() else {
+        return Err(Error::InvalidSetting {
+            path: config.path.clone(),
+            field: "model".to_string(),
+            requirement: "is multivariable; it is assessed by crate::multivariable".to_string(),
+        });
+    };
+    let g0 = controller_model(&config.path, model_spec, ts)?;
     let assess_error = |path: &Path, what: &str| {
         let path = path.to_path_buf();
         let what = what.to_string();
@@ -119,7 +126,7 @@ pub fn measure(config: &AssessConfig) -> Result<Measured> {
     ))?;
 
     // S0 first: a bad tuning or nominal experiment is reported before a large file is read.
-    let sensitivity = nominal_sensitivity(config, &g0, &model)?;
+    let sensitivity = nominal_sensitivity(config, nominal_spec, &g0, &model)?;
 
     let loaded = load(config)?;
     let Loaded {
@@ -153,7 +160,7 @@ pub fn measure(config: &AssessConfig) -> Result<Measured> {
         .filter
         .memory(0.01, n_samples.min(MEMORY_HORIZON))
         .map_err(assess_error(&config.path, "the memory of S0"))?;
-    let given = (config.model.u_offset, config.model.y_offset);
+    let given = (model_spec.u_offset, model_spec.y_offset);
     let given_any = given.0.is_some() || given.1.is_some();
     let mut offsets = (given.0.unwrap_or(0.0), given.1.unwrap_or(0.0));
     let mut operating_point = if given_any { "given" } else { "none" };
@@ -272,7 +279,9 @@ pub fn measure(config: &AssessConfig) -> Result<Measured> {
     for (&length, &(_, y_offset)) in segment_lengths.iter().zip(&segment_offsets) {
         let range = offset..offset + length;
         offset += length;
-        let mut segment_model_output = model.simulate(&input_deviation[range.clone()]);
+        let mut segment_model_output = model
+            .simulate(&input_deviation[range.clone()])
+            .map_err(assess_error(data_path, "the model output"))?;
         if y_offset != 0.0 {
             for v in &mut segment_model_output {
                 *v += y_offset;
@@ -312,7 +321,7 @@ pub fn measure(config: &AssessConfig) -> Result<Measured> {
     let y_offset = segment_offsets.get(longest_index).map_or(0.0, |o| o.1);
     let shifted = |values: &[f64]| -> Vec<f64> { values.iter().map(|v| v - y_offset).collect() };
     let (controller_replay, replay_warning) = crate::replay::for_nominal(
-        &config.nominal,
+        nominal_spec,
         sensitivity.controller.as_ref(),
         &shifted(&set_point.values[longest.clone()]),
         &input_deviation[longest.clone()],
@@ -443,25 +452,33 @@ fn minimum_samples(config: &AssessConfig) -> usize {
 }
 
 /// The loop's table and the segments selected from it.
-struct Loaded {
-    table: crate::data::Columns,
-    segments: Segments,
-    time_range: TimeRangeJson,
+pub(crate) struct Loaded {
+    pub(crate) table: crate::data::Columns,
+    pub(crate) segments: Segments,
+    pub(crate) time_range: TimeRangeJson,
     /// Warnings about how the rows were selected.
-    warnings: Vec<String>,
+    pub(crate) warnings: Vec<String>,
 }
 
 /// Reads the loop's CSV (columns r, u, y, the time and the mode) and selects the
 /// segments to assess: the rows in the window, in automatic mode and with finite values.
-fn load(config: &AssessConfig) -> Result<Loaded> {
+pub(crate) fn load(config: &AssessConfig) -> Result<Loaded> {
     let columns = &config.data.columns;
     let selection = &config.data.selection;
     let unit = config.time_unit;
-    let mut requests = vec![
-        ColumnRequest::required(&columns.set_point, "the set-point r", "[data] r"),
-        ColumnRequest::required(&columns.input, "the controller output u", "[data] u"),
-        ColumnRequest::required(&columns.output, "the measured output y", "[data] y"),
-    ];
+    // The set-points, the inputs and the outputs, in that order (one each for SISO),
+    // then the time and the mode.
+    let mut requests = Vec::new();
+    for (names, role, key) in [
+        (&columns.set_points, "the set-point r", "[data] r"),
+        (&columns.inputs, "the controller output u", "[data] u"),
+        (&columns.outputs, "the measured output y", "[data] y"),
+    ] {
+        for name in names {
+            requests.push(ColumnRequest::required(name, role, key));
+        }
+    }
+    let n_signals = requests.len();
     let (name, explicit) = &columns.time;
     requests.push(ColumnRequest {
         header: name.clone(),
@@ -484,14 +501,14 @@ fn load(config: &AssessConfig) -> Result<Loaded> {
         });
     }
     let time_check = Some(TimeCheck {
-        column: 3,
+        column: n_signals,
         sample_time: config.sample_time,
         unit: unit.symbol(),
     });
     let data_path = &config.data.path;
     let table = read_columns_with(data_path, &requests, time_check, true, &config.data.csv)?;
     let n_rows = table.n_rows;
-    let time = table.values(3);
+    let time = table.values(n_signals);
     let zone_warnings = std::cell::RefCell::new(Vec::new());
     let window = |key: &str, point: Option<TimePoint>| -> Result<Option<f64>> {
         let Some(point) = point else {
@@ -529,12 +546,13 @@ fn load(config: &AssessConfig) -> Result<Loaded> {
     };
     let start = window("start", selection.start)?;
     let end = window("end", selection.end)?;
-    let (r, u, y) = (
-        table.values(0).expect("required column"),
-        table.values(1).expect("required column"),
-        table.values(2).expect("required column"),
-    );
-    let mode = selection.mode.as_ref().and_then(|_| table.values(4));
+    let signals: Vec<&[f64]> = (0..n_signals)
+        .map(|index| table.values(index).expect("required column"))
+        .collect();
+    let mode = selection
+        .mode
+        .as_ref()
+        .and_then(|_| table.values(n_signals + 1));
     let in_window = |row: usize| {
         time.is_none_or(|time| {
             start.is_none_or(|start| time[row] >= start) && end.is_none_or(|end| time[row] <= end)
@@ -543,15 +561,13 @@ fn load(config: &AssessConfig) -> Result<Loaded> {
     let keep = |row: usize| {
         in_window(row)
             && mode.is_none_or(|mode| mode[row] == 1.0)
-            && r[row].is_finite()
-            && u[row].is_finite()
-            && y[row].is_finite()
+            && signals.iter().all(|signal| signal[row].is_finite())
     };
     let required = minimum_samples(config);
     let segments = Segments::find(n_rows, keep, required);
     if segments.kept.is_empty() {
         return Err(nothing_selected(
-            config, &table, &segments, required, &in_window,
+            config, &table, &segments, required, &in_window, n_signals,
         ));
     }
     let time_of = |row: usize| match (time, table.iso_time) {
@@ -584,6 +600,7 @@ fn nothing_selected(
     segments: &Segments,
     required: usize,
     in_window: &dyn Fn(usize) -> bool,
+    n_signals: usize,
 ) -> Error {
     let path = config.data.path.clone();
     let selection = &config.data.selection;
@@ -612,7 +629,7 @@ fn nothing_selected(
                 .to_string(),
         };
     }
-    if let (Some(mode), Some(flags)) = (&selection.mode, table.values(4)) {
+    if let (Some(mode), Some(flags)) = (&selection.mode, table.values(n_signals + 1)) {
         if !flags.contains(&1.0) {
             let listed: Vec<String> = mode
                 .auto
@@ -694,13 +711,7 @@ pub fn conclude(config: &AssessConfig, measured: &Measured) -> Result<Conclusion
         _ => None,
     };
 
-    let oscillation = |o: Option<Oscillation>| {
-        o.map(|o| OscillationJson {
-            first_sign_change: o.first_sign_change,
-            most_negative_lag: o.most_negative_lag,
-            most_negative_value: o.most_negative_value,
-        })
-    };
+    let oscillation = oscillation_json;
     // No verdict from a record that starts in a transient, nor from one the configured
     // controller did not make (its replay explains less than half of the moves).
     let start_withheld = !measured.data_quality.starts_at_rest;
@@ -771,6 +782,15 @@ pub fn conclude(config: &AssessConfig, measured: &Measured) -> Result<Conclusion
         },
         sqr,
         warnings: Vec::new(),
+    })
+}
+
+/// An oscillation signature as reported.
+pub(crate) fn oscillation_json(o: Option<Oscillation>) -> Option<OscillationJson> {
+    o.map(|o| OscillationJson {
+        first_sign_change: o.first_sign_change,
+        most_negative_lag: o.most_negative_lag,
+        most_negative_value: o.most_negative_value,
     })
 }
 
@@ -888,6 +908,7 @@ const REALISED_S0_MAX_ORDER: usize = 64;
 /// S0 from the configured source.
 fn nominal_sensitivity(
     config: &AssessConfig,
+    nominal: &NominalSpec,
     g0: &DiscreteTf,
     model: &NominalModel,
 ) -> Result<Sensitivity> {
@@ -897,7 +918,7 @@ fn nominal_sensitivity(
         let what = what.to_string();
         move |source| Error::Assess { path, what, source }
     };
-    match &config.nominal {
+    match nominal {
         NominalSpec::Dmc(spec) => {
             const WHAT: &str = "[nominal.dmc]";
             let mpc_error = |source| Error::Mpc {
@@ -1063,11 +1084,69 @@ fn identified_sensitivity(spec: &IdentifySpec, g0: &DiscreteTf) -> Result<Sensit
     })
 }
 
+/// What an assessment found: a SISO loop's report, or a multivariable one's.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Report {
+    /// A loop in the SISO forms.
+    Siso(Box<Assessment>),
+    /// A loop in the multivariable forms.
+    Multivariable(Box<crate::multivariable::MimoAssessment>),
+}
+
+impl Report {
+    /// The lines `nomsens assess` prints: the verdict, the warnings, the sentences.
+    pub fn console_text(&self) -> String {
+        match self {
+            Self::Siso(a) => {
+                let mut text = format!(
+                    "{}: {} (Ivar of eq. 14 = {}), {} samples\n",
+                    a.verdict_text(3),
+                    a.diagnosis.effect,
+                    a.ivar_text(4),
+                    a.n_samples
+                );
+                for warning in &a.warnings {
+                    text.push_str(&format!("  warning: {warning}\n"));
+                }
+                for sentence in &a.diagnosis.sentences {
+                    text.push_str(&format!("  {sentence}\n"));
+                }
+                text
+            }
+            Self::Multivariable(a) => a.console_text(),
+        }
+    }
+
+    /// The numbers `assess-batch` puts in its summary: for a multivariable loop, the
+    /// largest defined Ivar of its CVs and the loop's effect.
+    pub fn loop_summary(&self) -> crate::batch::LoopSummary {
+        match self {
+            Self::Siso(a) => crate::batch::LoopSummary {
+                n_samples: a.n_samples,
+                ivar: a.ivar,
+                effect: a.diagnosis.effect.clone(),
+                verdict: a.diagnosis.sentences.first().cloned().unwrap_or_default(),
+            },
+            Self::Multivariable(a) => crate::batch::LoopSummary {
+                n_samples: a.n_samples,
+                ivar: a.ivar.iter().flatten().copied().reduce(f64::max),
+                effect: a.loop_diagnosis.effect.clone(),
+                verdict: a
+                    .loop_diagnosis
+                    .sentences
+                    .first()
+                    .cloned()
+                    .unwrap_or_default(),
+            },
+        }
+    }
+}
+
 /// Where the outputs of an assessment go and which files were written.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Written {
     /// The assessment.
-    pub assessment: Assessment,
+    pub report: Report,
     /// The files written.
     pub files: Vec<PathBuf>,
 }
@@ -1080,6 +1159,13 @@ pub struct Written {
 pub fn assess_and_write(config_path: &Path, out: &Path) -> Result<Written> {
     let config = AssessConfig::from_file(config_path)?;
     crate::report::refuse_overwriting_inputs(out, &crate::report::OUTPUT_FILES, &config.inputs())?;
+    if config.siso().is_none() {
+        let (assessment, files) = crate::multivariable::assess_and_write(&config, out)?;
+        return Ok(Written {
+            report: Report::Multivariable(Box::new(assessment)),
+            files,
+        });
+    }
     let measured = measure(&config)?;
     std::fs::create_dir_all(out).map_err(|source| Error::Write {
         path: out.to_path_buf(),
@@ -1099,5 +1185,8 @@ pub fn assess_and_write(config_path: &Path, out: &Path) -> Result<Written> {
     };
     let assessment = assemble(&config, measured, conclusions);
     let files = crate::report::write_reports(&assessment, out, vec![staged_csv])?;
-    Ok(Written { assessment, files })
+    Ok(Written {
+        report: Report::Siso(Box::new(assessment)),
+        files,
+    })
 }

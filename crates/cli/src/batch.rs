@@ -47,15 +47,8 @@ pub fn run_batch(
         .par_iter()
         .map(|entry| {
             let loop_out = out.join(&entry.name);
-            let result = crate::assess::assess_and_write(&entry.config, &loop_out).map(|written| {
-                let a = written.assessment;
-                LoopSummary {
-                    n_samples: a.n_samples,
-                    ivar: a.ivar,
-                    effect: a.diagnosis.effect,
-                    verdict: a.diagnosis.sentences.first().cloned().unwrap_or_default(),
-                }
-            });
+            let result = crate::assess::assess_and_write(&entry.config, &loop_out)
+                .map(|written| written.report.loop_summary());
             if let Err(error) = &result {
                 crate::report::mark_failed(&loop_out, &error.to_string());
             }

@@ -19,6 +19,12 @@ use crate::error::{Error, Result, bounded, quoted};
 use crate::suggest::closest;
 use crate::time::{TimeUnit, parse_iso};
 
+mod multivariable;
+
+pub use multivariable::{
+    ControllerSpec, MimoModelSpec, MimoNominalSpec, MimoSystem, OffsetFreeLqSpec,
+};
+
 /// The largest number of ACF lags: the ACF costs n·lags, and oscillation shows within a
 /// few settling times, far below this.
 pub const MAX_ACF_LAGS: usize = 5000;
@@ -50,12 +56,12 @@ struct RawConfig {
 #[serde(deny_unknown_fields)]
 struct RawData {
     path: Option<String>,
-    #[serde(default = "default_r")]
-    r: String,
-    #[serde(default = "default_u")]
-    u: String,
-    #[serde(default = "default_y")]
-    y: String,
+    #[serde(default = "default_r_names")]
+    r: Names,
+    #[serde(default = "default_u_names")]
+    u: Names,
+    #[serde(default = "default_y_names")]
+    y: Names,
     time: Option<String>,
     delimiter: Option<DelimiterName>,
     decimal: Option<DecimalName>,
@@ -99,6 +105,36 @@ enum BadValuesName {
     DropSegment,
 }
 
+/// One column header (a SISO loop), or a list of them (one per CV or MV).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(untagged)]
+pub(crate) enum Names {
+    One(String),
+    Many(Vec<String>),
+}
+
+impl Names {
+    fn is_list(&self) -> bool {
+        matches!(self, Self::Many(_))
+    }
+    fn into_vec(self) -> Vec<String> {
+        match self {
+            Self::One(name) => vec![name],
+            Self::Many(names) => names,
+        }
+    }
+}
+
+fn default_r_names() -> Names {
+    Names::One(default_r())
+}
+fn default_u_names() -> Names {
+    Names::One(default_u())
+}
+fn default_y_names() -> Names {
+    Names::One(default_y())
+}
+
 fn default_r() -> String {
     "r".to_string()
 }
@@ -112,22 +148,27 @@ fn default_y() -> String {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawModel {
-    num: Option<Vec<f64>>,
-    den: Option<Vec<f64>>,
-    #[serde(default)]
-    dead_time: f64,
+    num: Option<multivariable::Polynomials>,
+    den: Option<multivariable::Polynomials>,
+    dead_time: Option<multivariable::DeadTimes>,
     #[serde(default)]
     domain: Domain,
-    u_offset: Option<f64>,
-    y_offset: Option<f64>,
+    a: Option<Vec<Vec<f64>>>,
+    b: Option<Vec<Vec<f64>>>,
+    c: Option<Vec<Vec<f64>>>,
+    d: Option<Vec<Vec<f64>>>,
+    u_offset: Option<multivariable::Values>,
+    y_offset: Option<multivariable::Values>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
-#[serde(rename_all = "lowercase")]
+#[serde(rename_all = "snake_case")]
 enum Source {
     Dmc,
     Identify,
     Given,
+    OffsetFreeLq,
+    Controller,
 }
 
 #[derive(Debug, Deserialize)]
@@ -137,6 +178,8 @@ struct RawNominal {
     dmc: Option<RawDmc>,
     identify: Option<RawIdentify>,
     given: Option<RawGiven>,
+    offset_free_lq: Option<multivariable::RawOffsetFreeLq>,
+    controller: Option<multivariable::RawController>,
 }
 
 /// `nomsens_mpc::WeightConvention` as it is spelled in a config.
@@ -171,8 +214,10 @@ struct RawDmc {
     model_horizon: Option<usize>,
     #[serde(default = "default_settling_tolerance")]
     settling_tolerance: f64,
-    cv_weight: Option<f64>,
-    move_suppression: Option<f64>,
+    cv_weight: Option<multivariable::Values>,
+    move_suppression: Option<multivariable::Values>,
+    u_min: Option<Vec<f64>>,
+    u_max: Option<Vec<f64>>,
     #[serde(default, deserialize_with = "weight_convention")]
     weight_convention: Option<WeightConvention>,
     #[serde(default)]
@@ -296,12 +341,14 @@ fn default_ivar_upper() -> f64 {
 /// Where the columns of a loop's CSV are.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ColumnNames {
-    /// Header of the set-point column (default `r`).
-    pub set_point: String,
-    /// Header of the controller output (manipulated variable) column (default `u`).
-    pub input: String,
-    /// Header of the measured output (controlled variable) column (default `y`).
-    pub output: String,
+    /// Headers of the set-point columns, one per CV in CV order (default `r`).
+    pub set_points: Vec<String>,
+    /// Headers of the controller output (manipulated variable) columns, one per MV
+    /// (default `u`).
+    pub inputs: Vec<String>,
+    /// Headers of the measured output (controlled variable) columns, one per CV (default
+    /// `y`).
+    pub outputs: Vec<String>,
     /// Header of the time column, and whether the user named it: a default `t` is used
     /// only when present, a named one must exist.
     pub time: (String, bool),
@@ -494,12 +541,31 @@ pub struct AssessConfig {
     pub time_unit: TimeUnit,
     /// The loop's data.
     pub data: DataSpec,
-    /// The controller's model G0.
-    pub model: ModelSpec,
-    /// Where S0 comes from.
-    pub nominal: NominalSpec,
+    /// The controller's model G0 and where S0 comes from.
+    pub system: SystemSpec,
     /// Indices and diagnosis.
     pub assess: AssessSpec,
+}
+
+/// The loop's model and nominal loop: the SISO forms (a transfer function; DMC, identified
+/// or given S0), or the multivariable ones (a transfer matrix or state space; MIMO DMC,
+/// offset-free LQ or a given linear controller), which also take a 1 × 1 loop.
+#[derive(Debug, Clone, PartialEq)]
+pub enum SystemSpec {
+    /// One CV, one MV, in the SISO forms.
+    Siso {
+        /// The controller's model G0.
+        model: Box<ModelSpec>,
+        /// Where S0 comes from.
+        nominal: Box<NominalSpec>,
+    },
+    /// Any shape, in the multivariable forms.
+    Multivariable {
+        /// The controller's model G0 (p × m).
+        model: Box<MimoModelSpec>,
+        /// The controller, whose linear realisation gives S0 and T_r.
+        nominal: Box<MimoNominalSpec>,
+    },
 }
 
 impl AssessConfig {
@@ -513,15 +579,32 @@ impl AssessConfig {
         let model = c.required(raw.model, "", "model", "a [model] table: num, den")?;
         let nominal = c.required(raw.nominal, "", "nominal", "a [nominal] table")?;
         let unit = raw.time_unit;
+        let multivariable = multivariable::is_multivariable(&data, &model, &nominal);
+        let data = check_data(&c, data, multivariable)?;
+        let system = if multivariable {
+            multivariable::check(&c, &data.columns, model, nominal, sample_time, unit)?
+        } else {
+            SystemSpec::Siso {
+                model: Box::new(check_model(&c, model, sample_time, unit)?),
+                nominal: Box::new(check_nominal(&c, nominal)?),
+            }
+        };
         Ok(Self {
             path: path.to_path_buf(),
             sample_time,
             time_unit: unit,
-            data: check_data(&c, data)?,
-            model: check_model(&c, model, sample_time, unit)?,
-            nominal: check_nominal(&c, nominal)?,
+            data,
+            system,
             assess: check_assess(&c, raw.assess)?,
         })
+    }
+
+    /// The SISO model and nominal loop, when the config is in the SISO forms.
+    pub fn siso(&self) -> Option<(&ModelSpec, &NominalSpec)> {
+        match &self.system {
+            SystemSpec::Siso { model, nominal } => Some((model.as_ref(), nominal.as_ref())),
+            SystemSpec::Multivariable { .. } => None,
+        }
     }
 }
 
@@ -530,7 +613,7 @@ impl AssessConfig {
     /// the base case.
     pub fn inputs(&self) -> Vec<&Path> {
         let mut inputs = vec![self.path.as_path(), self.data.path.as_path()];
-        if let NominalSpec::Identify(identify) = &self.nominal {
+        if let Some((_, NominalSpec::Identify(identify))) = self.siso() {
             inputs.push(&identify.path);
         }
         if let Some(base) = &self.assess.base {
@@ -540,7 +623,7 @@ impl AssessConfig {
     }
 }
 
-fn check_data(c: &Checker<'_>, data: RawData) -> Result<DataSpec> {
+fn check_data(c: &Checker<'_>, data: RawData, multivariable: bool) -> Result<DataSpec> {
     let time_point = |value: Option<toml::Value>, key: &str| -> Result<Option<TimePoint>> {
         let field = format!("data.{key}");
         match value {
@@ -641,12 +724,15 @@ fn check_data(c: &Checker<'_>, data: RawData) -> Result<DataSpec> {
             "= \",\" cannot go with delimiter = \",\"; set delimiter to the file's (usually \";\")",
         ));
     }
+    if multivariable {
+        multivariable::check_names(c, &data.r, &data.u, &data.y)?;
+    }
     Ok(DataSpec {
         path: c.resolve(&c.required(data.path, "data", "path", "the loop's CSV")?),
         columns: ColumnNames {
-            set_point: data.r,
-            input: data.u,
-            output: data.y,
+            set_points: data.r.into_vec(),
+            inputs: data.u.into_vec(),
+            outputs: data.y.into_vec(),
             time: match data.time {
                 Some(name) => (name, true),
                 None => ("t".to_string(), false),
@@ -671,7 +757,17 @@ fn check_model(
     sample_time: f64,
     unit: TimeUnit,
 ) -> Result<ModelSpec> {
-    let dead_time = model.dead_time;
+    multivariable::refuse_state_space_keys(c, &model)?;
+    let dead_time = match model.dead_time {
+        None => 0.0,
+        Some(multivariable::DeadTimes::Scalar(value)) => value,
+        Some(multivariable::DeadTimes::Matrix(_)) => {
+            return Err(c.invalid(
+                "model.dead_time",
+                "is a matrix, but num and den are one transfer function; give one dead time",
+            ));
+        }
+    };
     let unit = unit.symbol();
     if !(dead_time.is_finite() && dead_time >= 0.0) {
         return Err(c.invalid(
@@ -702,28 +798,50 @@ fn check_model(
             ),
         ));
     }
-    for (key, value) in [
+    let mut offsets = [None, None];
+    for (slot, (key, value)) in offsets.iter_mut().zip([
         ("model.u_offset", model.u_offset),
         ("model.y_offset", model.y_offset),
-    ] {
-        if value.is_some_and(|v| !v.is_finite()) {
-            return Err(c.invalid(key, "must be a finite number (in the data's units)"));
-        }
+    ]) {
+        *slot = match value {
+            None => None,
+            Some(multivariable::Values::Scalar(v)) if v.is_finite() => Some(v),
+            Some(multivariable::Values::Scalar(_)) => {
+                return Err(c.invalid(key, "must be a finite number (in the data's units)"));
+            }
+            Some(multivariable::Values::List(_)) => {
+                return Err(c.invalid(
+                    key,
+                    "is a list, but the loop has one MV and one CV; give one number",
+                ));
+            }
+        };
     }
+    let siso = |value: Option<multivariable::Polynomials>, key: &str, hint: &str| {
+        match c.required(value, "model", key, hint)? {
+            multivariable::Polynomials::Siso(coefficients) => Ok(coefficients),
+            multivariable::Polynomials::Mimo(_) => Err(c.invalid(
+                &format!("model.{key}"),
+                "is a transfer matrix, but [data] names one r, u and y column; list the columns, one per CV and MV",
+            )),
+        }
+    };
     Ok(ModelSpec {
-        num: c.required(model.num, "model", "num", "the numerator coefficients")?,
-        den: c.required(model.den, "model", "den", "the denominator coefficients")?,
+        num: siso(model.num, "num", "the numerator coefficients")?,
+        den: siso(model.den, "den", "the denominator coefficients")?,
         dead_time,
         domain: model.domain,
-        u_offset: model.u_offset,
-        y_offset: model.y_offset,
+        u_offset: offsets[0],
+        y_offset: offsets[1],
     })
 }
 
 fn check_nominal(c: &Checker<'_>, nominal: RawNominal) -> Result<NominalSpec> {
-    let hint = "\"dmc\", \"identify\" or \"given\"";
+    let hint = "\"dmc\", \"identify\", \"given\", \"offset_free_lq\" or \"controller\"";
     Ok(
         match c.required(nominal.source, "nominal", "source", hint)? {
+            // Routed to the multivariable forms before this.
+            Source::OffsetFreeLq | Source::Controller => unreachable_source(c)?,
             Source::Dmc => NominalSpec::Dmc(check_dmc(
                 c,
                 c.required(nominal.dmc, "nominal", "dmc", "a [nominal.dmc] table")?,
@@ -743,6 +861,13 @@ fn check_nominal(c: &Checker<'_>, nominal: RawNominal) -> Result<NominalSpec> {
             )?),
         },
     )
+}
+
+fn unreachable_source(c: &Checker<'_>) -> Result<NominalSpec> {
+    Err(c.invalid(
+        "nominal.source",
+        "needs the multivariable forms of [data] and [model]",
+    ))
 }
 
 fn check_dmc(c: &Checker<'_>, dmc: RawDmc) -> Result<DmcConfig> {
@@ -787,8 +912,27 @@ fn check_dmc(c: &Checker<'_>, dmc: RawDmc) -> Result<DmcConfig> {
             Estimator::FilteredBias { gain }
         }
     };
-    let cv_weight = c.required(dmc.cv_weight, T, "cv_weight", "the CV (output) weight")?;
-    let move_suppression = c.required(dmc.move_suppression, T, "move_suppression", "λ")?;
+    if dmc.u_min.is_some() || dmc.u_max.is_some() {
+        return Err(c.invalid(
+            "nominal.dmc.u_min",
+            "(and u_max) are for a multivariable loop; a SISO DMC's saturation is read from the record",
+        ));
+    }
+    let scalar = |value: multivariable::Values, key: &str| match value {
+        multivariable::Values::Scalar(v) => Ok(v),
+        multivariable::Values::List(_) => Err(c.invalid(
+            &format!("nominal.dmc.{key}"),
+            "is a list, but the loop has one MV and one CV; give one number",
+        )),
+    };
+    let cv_weight = scalar(
+        c.required(dmc.cv_weight, T, "cv_weight", "the CV (output) weight")?,
+        "cv_weight",
+    )?;
+    let move_suppression = scalar(
+        c.required(dmc.move_suppression, T, "move_suppression", "λ")?,
+        "move_suppression",
+    )?;
     if !(move_suppression.is_finite() && move_suppression >= 0.0) {
         return Err(c.invalid(
             "nominal.dmc.move_suppression",

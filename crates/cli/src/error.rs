@@ -324,6 +324,19 @@ pub enum Error {
         /// The reason from `nomsens-assess`.
         source: nomsens_assess::Error,
     },
+    /// The nominal loop (the controller around its own model) is unstable: it has no S0.
+    #[error(
+        "{}: the nominal loop of [nominal] source = \"{source_name}\" (the controller around its own model) is unstable: spectral radius {spectral_radius:.3} ≥ 1 ({spectral_radius}); the controller does not stabilise its model, so S0 and y0 do not exist — check the model and the controller's tables",
+        path.display()
+    )]
+    UnstableNominalLoop {
+        /// The configuration file.
+        path: PathBuf,
+        /// The `[nominal] source`.
+        source_name: String,
+        /// The closed loop's largest pole modulus.
+        spectral_radius: f64,
+    },
     /// An output file would overwrite one of the inputs.
     #[error(
         "refusing to write {}: it is the input {}; choose another --out directory",

@@ -11,6 +11,10 @@ use plotters::prelude::*;
 
 use crate::report::Assessment;
 
+mod multivariable;
+
+pub use multivariable::{render_mimo_html, render_mimo_markdown};
+
 /// Plot width and height in pixels.
 const PLOT_SIZE: (u32, u32) = (1100, 340);
 /// The number of buckets a long signal is decimated to (two points each).

@@ -170,6 +170,7 @@ mod error;
 mod html;
 pub mod init;
 pub mod model;
+pub mod multivariable;
 pub mod replay;
 pub mod report;
 pub mod select;

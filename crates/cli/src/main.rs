@@ -154,20 +154,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
         }
         Command::Assess { config, out } => {
             let written = nomsens_cli::assess::assess_and_write(&config, &out)?;
-            let a = &written.assessment;
-            let mut text = format!(
-                "{}: {} (Ivar of eq. 14 = {}), {} samples\n",
-                a.verdict_text(3),
-                a.diagnosis.effect,
-                a.ivar_text(4),
-                a.n_samples
-            );
-            for warning in &a.warnings {
-                text.push_str(&format!("  warning: {warning}\n"));
-            }
-            for sentence in &a.diagnosis.sentences {
-                text.push_str(&format!("  {sentence}\n"));
-            }
+            let mut text = written.report.console_text();
             text.push_str(&format!("wrote {}\n", out.join("report.html").display()));
             say(&text)?;
             Ok(ExitCode::SUCCESS)

@@ -295,6 +295,16 @@ pub enum Contents<'a> {
     Bytes(&'a [u8]),
     /// `y0.csv` of these signals, rendered while writing (see [`write_csv`]).
     Csv(&'a Signals),
+    /// A CSV of the input's records (when kept) followed by these named columns, all
+    /// `n_rows` long (see [`write_table`]).
+    Table {
+        /// The input's records, repeated verbatim.
+        raw: Option<&'a RawRecords>,
+        /// The columns written after them.
+        columns: &'a [(&'a str, &'a [f64])],
+        /// The number of rows.
+        n_rows: usize,
+    },
 }
 
 /// Writes the four outputs into `directory` (created if needed).
@@ -357,6 +367,11 @@ pub fn stage(directory: &Path, name: &str, contents: Contents<'_>) -> Result<Sta
         match contents {
             Contents::Bytes(bytes) => file.write_all(bytes)?,
             Contents::Csv(signals) => write_csv(&mut file, signals)?,
+            Contents::Table {
+                raw,
+                columns,
+                n_rows,
+            } => write_table(&mut file, raw, columns, n_rows)?,
         }
         file.flush()
     });
@@ -555,15 +570,32 @@ pub fn write_csv(writer: &mut (impl Write + Send), signals: &Signals) -> std::io
     }
     columns.push((&signals.model_output_name, &signals.model_output));
     columns.push((&signals.nominal_output_name, &signals.nominal_output));
-    let n_rows = signals.set_point.values.len();
+    write_table(
+        writer,
+        signals.raw.as_ref(),
+        &columns,
+        signals.set_point.values.len(),
+    )
+}
+
+/// Writes a CSV: each of `raw`'s records (when given) verbatim, followed by `columns`,
+/// every row rendered in the shortest form that reads back to the same f64, in the
+/// input's dialect. Rows are rendered in parallel into reused buffers and written in
+/// order.
+pub fn write_table(
+    writer: &mut (impl Write + Send),
+    raw: Option<&RawRecords>,
+    columns: &[(&str, &[f64])],
+    n_rows: usize,
+) -> std::io::Result<()> {
     // Appended columns follow the input's dialect, so that a `;` file with decimal
     // commas stays one.
-    let (delimiter, decimal_comma) = signals.raw.as_ref().map_or((b',', false), |raw| {
+    let (delimiter, decimal_comma) = raw.map_or((b',', false), |raw| {
         let dialect = raw.dialect();
         (dialect.delimiter, dialect.decimal == b',')
     });
     let header: Vec<String> = columns.iter().map(|(name, _)| csv_field(name)).collect();
-    if let Some(raw) = &signals.raw {
+    if let Some(raw) = raw {
         assert_eq!(
             raw.n_rows(),
             n_rows,
@@ -596,7 +628,7 @@ pub fn write_csv(writer: &mut (impl Write + Send), signals: &Signals) -> std::io
                 out.clear();
                 let mut buffer = zmij::Buffer::new();
                 for row in rows {
-                    if let Some(raw) = &signals.raw {
+                    if let Some(raw) = raw {
                         out.extend_from_slice(raw.row(row));
                         out.push(delimiter);
                     }

@@ -272,6 +272,31 @@ impl LqMpc {
         self.controller.nominal_loop(&self.model)
     }
 
+    /// The estimator's one-step prediction errors as a filter: inputs [u; y] (m + p, in
+    /// deviation variables, u as applied), output the innovations
+    /// ν(k) = y(k) − Ca·x̂a(k) (p), from x̂a(0) = 0. Its realisation is the predictor's,
+    /// x̂a(k+1) = (Aa − K·Ca)·x̂a(k) + Ba·u(k) + K·y(k), ν(k) = −Ca·x̂a(k) + y(k). With a
+    /// right model and disturbance model the innovations are white.
+    ///
+    /// # Errors
+    /// [`Error::Lti`] from building the system (it cannot fail on a validated controller).
+    pub fn innovation_filter(&self) -> Result<DiscreteSs> {
+        let (n, m, p) = (self.aa.nrows(), self.ba.ncols(), self.ca.nrows());
+        let a = &self.aa - &self.kalman_gain * &self.ca;
+        let mut b = DMatrix::zeros(n, m + p);
+        b.view_mut((0, 0), (n, m)).copy_from(&self.ba);
+        b.view_mut((0, m), (n, p)).copy_from(&self.kalman_gain);
+        let mut d = DMatrix::zeros(p, m + p);
+        d.view_mut((0, m), (p, p)).fill_with_identity();
+        Ok(nomsens_lti::StateSpace::new(
+            a,
+            b,
+            -&self.ca,
+            d,
+            self.model.domain(),
+        )?)
+    }
+
     /// A state with x̂a = 0: the model at its offsets.
     pub fn new_state(&self) -> LqMpcState {
         LqMpcState {

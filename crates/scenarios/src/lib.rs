@@ -32,6 +32,7 @@
 
 mod calibrate;
 mod error;
+pub mod mimo_study;
 pub mod paper;
 mod run;
 mod setpoint;

@@ -1,0 +1,170 @@
+//! Which channel (CV i, MV j) of a multivariable model carries the mismatch.
+//!
+//! The model error ΔG is the one [`crate::mismatch_evidence_channels`] estimates for the
+//! matched Ivar: for each CV, an FIR of every MV's lags fitted to the residual
+//! e_i = y_i − ŷ_i by two-stage least squares with the nominal outputs y0 (driven by the
+//! set-points only) as instruments. Each channel is scored by the size of its estimated
+//! error relative to the model's own channel,
+//!
+//! score_ij = ‖Δŝ_ij‖₂ / max(‖s0_ij‖₂, 0.1·max_j′ ‖s0_ij′‖₂),
+//!
+//! the ℓ2 norms over the FIR's window (L_g samples) of the step responses, Δŝ of the
+//! estimated error and s0 of the model: the set-points identify the low-frequency part of
+//! ΔG (gain, time constant, delay) well, while single FIR coefficients of collinear lags
+//! are noisy, so the impulse responses' norms would rank the noise. The floor keeps a
+//! channel that the model says is absent (s0_ij = 0) comparable with the CV's other
+//! channels. Channels are ranked by score, largest first.
+//!
+//! # Closed loop, and when channels cannot be told apart
+//! Least squares of e on u is biased in closed loop (u reacts to the disturbances in e);
+//! the instruments remove that bias, not the FIR's truncation of a slow ΔG (a time
+//! constant error leaves a tail beyond L_g, which shrinks that channel's score but does
+//! not move it to another channel). The set-points are the only excitation the
+//! instruments see: with fewer set-points moving than MVs, or with set-points that moved
+//! the MVs together, the channels of one CV are not identifiable separately. That is
+//! reported as [`Localisation::input_condition`] (the condition number of the MVs'
+//! set-point-driven parts' correlation) and [`Localisation::separable`] (below
+//! [`SEPARABILITY_LIMIT`]).
+
+use crate::error::{Error, Result};
+use crate::evidence::ModelErrorEstimate;
+use crate::systems::NominalModel;
+
+/// The variance inflation above which the data are said not to separate channels: a
+/// canonical correlation of one MV's set-point-driven part with the others' above
+/// 0.99995. The canonical correlation of two blocks of L_g lags is high even for
+/// separable data (the largest over all pairs of filters): on the Wood–Berry column
+/// under DMC with independent set-point steps on both CVs it gives 1e2–1e3, with one
+/// set-point moving 5e6.
+pub const SEPARABILITY_LIMIT: f64 = 1e4;
+
+/// One channel's score.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ChannelScore {
+    /// The CV (output) index, from 0.
+    pub output: usize,
+    /// The MV (input) index, from 0.
+    pub input: usize,
+    /// ‖Δŝ_ij‖₂ over the floored ‖s0_ij‖₂ (module documentation).
+    pub score: f64,
+    /// ‖Δŝ_ij‖₂, the estimated error's step response over the FIR window, in the record's
+    /// units.
+    pub mismatch_norm: f64,
+    /// ‖s0_ij‖₂, the model's step response over the same window.
+    pub model_norm: f64,
+}
+
+/// The channels ranked by score, and whether the data separate them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Localisation {
+    channels: Vec<ChannelScore>,
+    input_condition: f64,
+    moving_set_points: usize,
+    n_inputs: usize,
+}
+
+impl Localisation {
+    /// Every channel, largest score first.
+    pub fn channels(&self) -> &[ChannelScore] {
+        &self.channels
+    }
+    /// The channel with the largest score.
+    pub fn first(&self) -> ChannelScore {
+        self.channels[0]
+    }
+    /// The variance inflation of the worst-separated MV (1 for one MV; infinite when the
+    /// MVs moved as one); see [`crate::ModelErrorEstimate::input_condition`].
+    pub fn input_condition(&self) -> f64 {
+        self.input_condition
+    }
+    /// How many set-points change over the record: the independent excitations.
+    pub fn moving_set_points(&self) -> usize {
+        self.moving_set_points
+    }
+    /// Whether the data can tell one CV's channels apart: at least as many moving
+    /// set-points as MVs, and [`Localisation::input_condition`] below
+    /// [`SEPARABILITY_LIMIT`].
+    pub fn separable(&self) -> bool {
+        self.moving_set_points >= self.n_inputs && self.input_condition < SEPARABILITY_LIMIT
+    }
+}
+
+/// Scores and ranks the channels of `model` by the estimated model error (module
+/// documentation).
+///
+/// Fails when the estimate's shape is not the model's.
+/// `moving_set_points` is how many set-points change over the record.
+pub fn localise_mismatch(
+    estimate: &ModelErrorEstimate,
+    model: &NominalModel,
+    moving_set_points: usize,
+) -> Result<Localisation> {
+    let (p, m) = (model.n_outputs(), model.n_inputs());
+    if (estimate.n_outputs(), estimate.n_inputs()) != (p, m) {
+        return Err(Error::ChannelCount {
+            what: "model-error estimate",
+            expected: p * m,
+            found: estimate.n_outputs() * estimate.n_inputs(),
+            reason: "one FIR per channel of the model",
+        });
+    }
+    // Step responses over the FIR's window: the set-points identify the low-frequency
+    // part of ΔG (its gain, its time constant, its delay) far better than individual FIR
+    // coefficients, which collinear lags make noisy; their sum over a step is what an
+    // engineer calls the channel's error.
+    let length = estimate.length();
+    let model_norms = step_norms(model, length)?;
+    let mut channels = Vec::with_capacity(p * m);
+    for i in 0..p {
+        let row_largest = (0..m).fold(0.0f64, |a, j| a.max(model_norms[i * m + j]));
+        for j in 0..m {
+            let mut step = 0.0;
+            let mismatch_norm = estimate
+                .impulse(i, j)
+                .iter()
+                .map(|v| {
+                    step += v;
+                    step * step
+                })
+                .sum::<f64>()
+                .sqrt();
+            let model_norm = model_norms[i * m + j];
+            let floor = model_norm.max(0.1 * row_largest);
+            let score = if floor > 0.0 {
+                mismatch_norm / floor
+            } else {
+                mismatch_norm
+            };
+            channels.push(ChannelScore {
+                output: i,
+                input: j,
+                score,
+                mismatch_norm,
+                model_norm,
+            });
+        }
+    }
+    channels.sort_by(|a, b| b.score.total_cmp(&a.score));
+    Ok(Localisation {
+        channels,
+        input_condition: estimate.input_condition(),
+        moving_set_points,
+        n_inputs: m,
+    })
+}
+
+/// ‖s0_ij‖₂ of G0's step response over samples 1..=`length`, channel (i, j) at i·m + j.
+fn step_norms(model: &NominalModel, length: usize) -> Result<Vec<f64>> {
+    let (p, m) = (model.n_outputs(), model.n_inputs());
+    let mut norms = vec![0.0; p * m];
+    for j in 0..m {
+        let mut step = vec![vec![0.0; length + 1]; m];
+        step[j].fill(1.0);
+        let inputs: Vec<&[f64]> = step.iter().map(Vec::as_slice).collect();
+        let response = model.simulate_channels(&inputs)?;
+        for (i, r) in response.iter().enumerate() {
+            norms[i * m + j] = r[1..].iter().map(|v| v * v).sum::<f64>().sqrt();
+        }
+    }
+    Ok(norms)
+}
