@@ -12,7 +12,6 @@ use clarabel::algebra::CscMatrix;
 use nalgebra::DMatrix;
 
 use crate::dmc::dot;
-use crate::qp::RowLayout;
 
 /// The last step's active set and the dense data to certify it at the next step.
 ///
@@ -21,9 +20,9 @@ use crate::qp::RowLayout;
 /// sufficient: a z satisfying them is the minimiser (H is positive definite, so it is the
 /// only one). Consecutive control steps mostly share their active set (an input held at a
 /// bound over a transient), so solving that equality-constrained system for the last W
-/// (k ≤ M + 1 unknowns, by the Schur complement G_W H⁻¹ G_Wᵀ) and checking the conditions
-/// either proves the step's optimum without an interior-point solve, or fails and the step
-/// goes to clarabel, whose solution then gives the next W.
+/// (k ≤ n unknowns, n = M·nu plus the slack, by the Schur complement G_W H⁻¹ G_Wᵀ) and
+/// checking the conditions either proves the step's optimum without an interior-point
+/// solve, or fails and the step goes to clarabel, whose solution then gives the next W.
 pub(crate) struct ActiveSet {
     /// H and its lower Cholesky factor L (H = L Lᵀ), n × n row-major.
     hessian: Vec<f64>,
@@ -65,9 +64,8 @@ impl ActiveSet {
     pub(crate) fn new(
         hessian: &DMatrix<f64>,
         a_matrix: &CscMatrix<f64>,
-        layout: &RowLayout,
-        m: usize,
-        p: usize,
+        shift: Vec<Option<usize>>,
+        is_last_of_block: Vec<bool>,
     ) -> Option<Self> {
         let n = hessian.nrows();
         let factor = hessian.clone().cholesky()?.l();
@@ -76,27 +74,6 @@ impl ActiveSet {
             for idx in a_matrix.colptr[col]..a_matrix.colptr[col + 1] {
                 rows[a_matrix.rowval[idx] * n + col] = a_matrix.nzval[idx];
             }
-        }
-        let mut shift = vec![None; a_matrix.m];
-        let mut is_last_of_block = vec![false; a_matrix.m];
-        let blocks = [
-            (layout.input_max, m),
-            (layout.input_min, m),
-            (layout.rate_max, m),
-            (layout.rate_min, m),
-            (layout.output_max, p),
-            (layout.output_min, p),
-        ];
-        for (start, len) in blocks {
-            if let Some(start) = start {
-                for j in 1..len {
-                    shift[start + j] = Some(start + j - 1);
-                }
-                is_last_of_block[start + len - 1] = true;
-            }
-        }
-        if let Some(slack) = layout.slack {
-            is_last_of_block[slack] = true;
         }
         Some(Self {
             hessian: (0..n * n).map(|i| hessian[(i / n, i % n)]).collect(),

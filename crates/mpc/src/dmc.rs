@@ -4,7 +4,7 @@ use nalgebra::DMatrix;
 use nomsens_lti::DiscreteTf;
 
 use crate::config::{DmcConfig, Estimator, ModelHorizon, WeightConvention};
-use crate::qp::QpProblem;
+use crate::qp::{QpProblem, QpSpec, add_free_response};
 use crate::{Error, Result};
 
 /// The largest model horizon N, given ([`ModelHorizon::Fixed`]) or derived
@@ -188,7 +188,15 @@ impl Dmc {
     pub fn new_state(&self) -> Result<DmcState> {
         let mut state = self.new_unconstrained_state();
         if let Some(constraints) = &self.config.constraints {
-            state.qp = Some(QpProblem::new(self, constraints)?);
+            state.qp = Some(QpProblem::new(&QpSpec {
+                dynamic_matrix: &self.dynamic_matrix,
+                cv_weights: &[self.cv_weight_effective],
+                move_weights: &[self.move_weight_effective],
+                input: &[constraints.input],
+                rate: &[constraints.rate],
+                output: &[constraints.output],
+                output_slack_weight: constraints.output_slack_weight,
+            })?);
         }
         Ok(state)
     }
@@ -249,27 +257,25 @@ impl Dmc {
                 }
                 let n_moves = self.model_horizon() - 1;
                 let window = &state.past_moves[state.head..state.head + n_moves];
-                qp.predict_free_response(window, offset_level, &mut state.free_response);
-                let shortcut = if always_solve {
-                    None
-                } else {
-                    qp.feasible_unconstrained_move(
+                state.free_response.fill(offset_level);
+                add_free_response(&self.step_response, window, &mut state.free_response, 1);
+                let previous_input = std::slice::from_ref(&state.previous_input);
+                let shortcut = !always_solve
+                    && qp.feasible_unconstrained_move(
                         &state.target,
                         &state.free_response,
-                        state.previous_input,
-                    )
-                };
-                match shortcut {
-                    Some(input_move) => input_move,
-                    None => qp.solve(
-                        self,
+                        previous_input,
+                    );
+                if !shortcut {
+                    qp.solve(
                         &state.target,
                         &state.free_response,
-                        state.previous_input,
+                        previous_input,
                         state.step_idx,
                         !always_solve,
-                    )?,
+                    )?;
                 }
+                qp.first_moves()[0]
             }
         };
         Ok(state.apply_move(input_move, disturbance))

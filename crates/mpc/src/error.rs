@@ -154,6 +154,18 @@ pub enum Error {
         /// The upper bound.
         max: f64,
     },
+    /// One channel's bound pair of a multivariable controller is NaN or has min > max.
+    #[error("{field}[{index}]: min = {min} and max = {max} are not a valid interval")]
+    InvalidChannelBounds {
+        /// `"constraints.input"` or `"constraints.rate"`.
+        field: &'static str,
+        /// The channel (MV) index.
+        index: usize,
+        /// The lower bound.
+        min: f64,
+        /// The upper bound.
+        max: f64,
+    },
     /// A noise standard deviation is negative or not finite.
     #[error("standard_deviation must be non-negative and finite, got {value}")]
     InvalidStandardDeviation {

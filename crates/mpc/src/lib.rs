@@ -34,10 +34,13 @@
 //!   [`LinearController::nominal_loop`] with a model G0 gives the spectral radius, S0 and
 //!   T_r ([`NominalLoop`]).
 //! - [`MimoDmc`] (from the plain [`MimoDmcConfig`], on a `DiscreteTfm`) is the
-//!   unconstrained multivariable DMC: per-CV weights, per-MV move suppression, output bias
-//!   per CV; [`MimoDmc::step`] runs it without allocating, [`MimoDmc::linear_controller`] is
-//!   its realisation (S0 and T_r from [`LinearController::nominal_loop`]) and
-//!   [`simulate_mimo_closed_loop`] runs it on a MIMO plant.
+//!   multivariable DMC: per-CV weights, per-MV move suppression, output bias per CV;
+//!   [`MimoDmc::step`] runs the unconstrained law in closed form without allocating, and
+//!   with [`MimoConstraints`] (input and rate bounds per MV) goes through the same QP and
+//!   active-set certificate as the SISO [`Dmc`] (its 1 × 1 case). [`MimoDmc::linear_controller`]
+//!   is the unconstrained law's realisation (S0 and T_r from
+//!   [`LinearController::nominal_loop`]) and [`simulate_mimo_closed_loop`] runs it on a
+//!   MIMO plant.
 //! - [`solve_discrete_are`] solves the discrete Riccati equation (structured doubling,
 //!   the result checked to be stabilising); [`lqr_gain`] and [`kalman_predictor_gain`]
 //!   are the LQR and the (dual) predictor-form Kalman gains.
@@ -125,7 +128,7 @@ pub use linear::{LinearLoop, MAX_DENSE_ORDER};
 pub use linear_controller::{LinearController, NOMINAL_LOOP_TOLERANCE, NominalLoop};
 pub use lq::{KalmanGain, LqMpc, LqMpcConfig, LqMpcState};
 pub use mimo_dmc::{
-    MAX_MIMO_CHANNELS, MimoClosedLoopRecord, MimoDmc, MimoDmcConfig, MimoDmcState,
+    MAX_MIMO_CHANNELS, MimoClosedLoopRecord, MimoConstraints, MimoDmc, MimoDmcConfig, MimoDmcState,
     simulate_mimo_closed_loop,
 };
 pub use noise::gaussian_noise;

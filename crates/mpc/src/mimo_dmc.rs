@@ -1,6 +1,9 @@
-//! The unconstrained multivariable DMC: [`MimoDmcConfig`] validated against a
-//! [`DiscreteTfm`] into [`MimoDmc`], its run-time [`MimoDmcState`], its linear realisation
-//! as a [`LinearController`] and a closed-loop simulation on a MIMO plant.
+//! The multivariable DMC: [`MimoDmcConfig`] validated against a [`DiscreteTfm`] into
+//! [`MimoDmc`], its run-time [`MimoDmcState`], its linear realisation as a
+//! [`LinearController`] and a closed-loop simulation on a MIMO plant. With
+//! [`MimoConstraints`] (bounds per MV on the inputs and on their moves) a step solves the
+//! QP of module `qp`, the same one the SISO `Dmc` solves (it is its 1 × 1 case), with the
+//! same active-set certificate before clarabel.
 //!
 //! With ny outputs (CVs), nu inputs (MVs) and the step coefficients s_ij(n) of the channel
 //! from input j to output i (s_ij(0) = 0, s_ij(n) = s_ij(N) for n ≥ N), the prediction of
@@ -26,17 +29,28 @@
 use nalgebra::{DMatrix, DVector};
 use nomsens_lti::{DiscreteSs, DiscreteTf, DiscreteTfm};
 
-use crate::config::{ModelHorizon, WeightConvention};
+use crate::config::{Bounds, ModelHorizon, WeightConvention};
 use crate::dmc::{check_dead_time, check_horizons, dot, poles_at_one, settling_horizon};
+use crate::qp::{QpProblem, QpSpec, add_free_response};
 use crate::{Error, LinearController, NominalLoop, Result};
 
 /// The largest number of outputs or of inputs of a [`MimoDmc`]'s model: the stacked
 /// dynamic matrix is P·ny × M·nu and the Hessian M·nu square.
 pub const MAX_MIMO_CHANNELS: usize = 32;
 
+/// Hard bounds of a constrained multivariable DMC, one pair per MV, applied to every move
+/// of the control horizon; an infinite end means no bound on that side.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MimoConstraints {
+    /// Bounds on each input u_j(k+l), l = 0..M−1 (one per MV).
+    pub input: Vec<Bounds>,
+    /// Bounds on each move Δu_j(k+l) = u_j(k+l) − u_j(k+l−1), l = 0..M−1 (one per MV).
+    pub rate: Vec<Bounds>,
+}
+
 /// The unchecked configuration of a multivariable DMC: plain data, validated by
-/// [`MimoDmc::new`]. The estimator is the plain output bias per CV, the set-point is held
-/// over the horizon (no preview), and there are no constraints.
+/// [`MimoDmc::new`]. The estimator is the plain output bias per CV and the set-point is held
+/// over the horizon (no preview).
 #[derive(Debug, Clone, PartialEq)]
 pub struct MimoDmcConfig {
     /// Prediction horizon P (samples).
@@ -53,9 +67,12 @@ pub struct MimoDmcConfig {
     pub move_suppressions: Vec<f64>,
     /// How the weights enter the cost (no default).
     pub weight_convention: WeightConvention,
+    /// Bounds on the inputs and their moves; `None` runs the unconstrained closed-form law.
+    pub constraints: Option<MimoConstraints>,
 }
 
-/// A validated unconstrained multivariable DMC (module documentation: the law).
+/// A validated multivariable DMC (module documentation: the unconstrained law; with
+/// constraints, [`MimoDmc::step`]).
 ///
 /// # Example
 /// The Wood–Berry column (minutes, sampled every minute) with P = 30, M = 5:
@@ -82,6 +99,7 @@ pub struct MimoDmcConfig {
 ///     cv_weights: vec![1.0, 1.0],
 ///     move_suppressions: vec![0.5, 0.5],
 ///     weight_convention: WeightConvention::Linear,
+///     constraints: None,
 /// };
 /// let dmc = MimoDmc::new(config, &model)?;
 /// // A step on the first set-point: both outputs end at their set-points.
@@ -108,6 +126,9 @@ pub struct MimoDmc {
     error_gain: Vec<f64>,
     /// g_j(n)[a] at `(a·nu + j)·(N − 1) + (n − 1)`.
     past_move_gain: Vec<f64>,
+    /// The weights after the convention: q per CV, λ per MV.
+    cv_weights_effective: Vec<f64>,
+    move_weights_effective: Vec<f64>,
 }
 
 impl MimoDmc {
@@ -119,7 +140,9 @@ impl MimoDmc {
     /// [`Error::ZeroHorizon`], [`Error::HorizonTooLarge`],
     /// [`Error::ControlHorizonExceedsPrediction`], [`Error::InvalidSettlingTolerance`],
     /// [`Error::ShapeMismatch`] when the weights do not match the model,
-    /// [`Error::InvalidChannelWeight`], [`Error::MimoChannel`] for an element that is not
+    /// [`Error::InvalidChannelWeight`], [`Error::InvalidChannelBounds`] (or
+    /// [`Error::ShapeMismatch`] when there is not one pair per MV) for the constraints,
+    /// [`Error::MimoChannel`] for an element that is not
     /// strictly proper, integrates, is unstable or does not settle within a fixed N,
     /// [`Error::InputWithoutEffect`], [`Error::ModelTooSlow`], [`Error::WeightsOutOfRange`].
     pub fn new(config: MimoDmcConfig, model: &DiscreteTfm) -> Result<Self> {
@@ -181,6 +204,8 @@ impl MimoDmc {
             gain,
             error_gain,
             past_move_gain,
+            cv_weights_effective: q,
+            move_weights_effective: lambda,
         })
     }
 
@@ -225,34 +250,99 @@ impl MimoDmc {
         &self.gain
     }
 
+    /// True when constraints are configured (a step then goes through the QP).
+    pub fn is_constrained(&self) -> bool {
+        self.config.constraints.is_some()
+    }
+
     /// A fresh run-time state: zero past moves, zero held inputs.
-    pub fn new_state(&self) -> MimoDmcState {
+    ///
+    /// For a constrained controller this sets up the QP solver once.
+    ///
+    /// # Errors
+    /// [`Error::QpSetup`] when clarabel refuses the QP's data (not expected for a validated
+    /// controller).
+    pub fn new_state(&self) -> Result<MimoDmcState> {
+        let (ny, nu) = (self.n_outputs, self.n_inputs);
         let n_past = self.model_horizon - 1;
-        MimoDmcState {
-            past_moves: vec![0.0; self.n_inputs * 2 * n_past],
+        let p = self.config.prediction_horizon;
+        let qp = match &self.config.constraints {
+            None => None,
+            Some(constraints) => Some(QpProblem::new(&QpSpec {
+                dynamic_matrix: &self.dynamic_matrix,
+                cv_weights: &self.cv_weights_effective,
+                move_weights: &self.move_weights_effective,
+                input: &constraints.input,
+                rate: &constraints.rate,
+                output: &vec![Bounds::UNBOUNDED; ny],
+                output_slack_weight: 1.0,
+            })?),
+        };
+        let stacked = if qp.is_some() { p * ny } else { 0 };
+        Ok(MimoDmcState {
+            past_moves: vec![0.0; nu * 2 * n_past],
             n_past,
             head: 0,
-            input: vec![0.0; self.n_inputs],
-            input_move: vec![0.0; self.n_inputs],
+            input: vec![0.0; nu],
+            input_move: vec![0.0; nu],
             step_idx: 0,
-        }
+            qp,
+            free_response: vec![0.0; stacked],
+            target: vec![0.0; stacked],
+        })
     }
 
     /// One control step: y(k) (`measured_output`, ny) has been measured, r(k) (`setpoint`,
     /// ny) is held over the horizon; u(k) = u(k−1) + Δu(k) is computed, kept in the state
-    /// and returned (nu). Allocates nothing.
+    /// and returned (nu). The unconstrained step is the closed form and allocates nothing.
+    ///
+    /// A constrained controller first forms the unconstrained plan over all M moves of
+    /// every input; when it satisfies every bound it is the QP's solution and is applied
+    /// without a solve (the law equals the unconstrained one where no bound is active).
+    /// Otherwise the previous step's active set is tried (accepted only with a KKT proof of
+    /// optimality), and clarabel solves the QP when that fails, its status checked.
     ///
     /// # Errors
-    /// [`Error::ForeignState`], [`Error::LengthMismatch`], [`Error::NonFiniteSample`].
+    /// [`Error::ForeignState`], [`Error::LengthMismatch`], [`Error::NonFiniteSample`], and
+    /// for a constrained controller [`Error::QpFailed`] (for example an infeasible QP: the
+    /// held inputs outside their bounds by more than one move can reach) or
+    /// [`Error::QpSetup`].
     pub fn step<'s>(
         &self,
         state: &'s mut MimoDmcState,
         measured_output: &[f64],
         setpoint: &[f64],
     ) -> Result<&'s [f64]> {
+        self.step_with(state, measured_output, setpoint, false)
+    }
+
+    /// As [`MimoDmc::step`], but a constrained controller always solves the QP with
+    /// clarabel, even when the unconstrained plan or the last active set would do: for
+    /// checking the QP against the closed form and the certificate, and for timing solves.
+    /// For an unconstrained controller it is [`MimoDmc::step`].
+    ///
+    /// # Errors
+    /// As [`MimoDmc::step`].
+    pub fn step_solving_qp<'s>(
+        &self,
+        state: &'s mut MimoDmcState,
+        measured_output: &[f64],
+        setpoint: &[f64],
+    ) -> Result<&'s [f64]> {
+        self.step_with(state, measured_output, setpoint, true)
+    }
+
+    fn step_with<'s>(
+        &self,
+        state: &'s mut MimoDmcState,
+        measured_output: &[f64],
+        setpoint: &[f64],
+        always_solve: bool,
+    ) -> Result<&'s [f64]> {
         let (ny, nu) = (self.n_outputs, self.n_inputs);
         let n_past = self.model_horizon - 1;
-        if state.n_past != n_past || state.input.len() != nu {
+        let constrained = self.config.constraints.is_some();
+        if state.n_past != n_past || state.input.len() != nu || state.qp.is_some() != constrained {
             return Err(Error::ForeignState {
                 expected: n_past,
                 found: state.n_past,
@@ -260,23 +350,75 @@ impl MimoDmc {
         }
         check_sample("measured_output", measured_output, ny, state.step_idx)?;
         check_sample("setpoint", setpoint, ny, state.step_idx)?;
-        for a in 0..nu {
-            let mut input_move = 0.0;
-            for i in 0..ny {
-                input_move += self.error_gain[a * ny + i] * (setpoint[i] - measured_output[i]);
+        if constrained {
+            self.constrained_moves(state, measured_output, setpoint, always_solve)?;
+        } else {
+            for a in 0..nu {
+                let mut input_move = 0.0;
+                for i in 0..ny {
+                    input_move += self.error_gain[a * ny + i] * (setpoint[i] - measured_output[i]);
+                }
+                for j in 0..nu {
+                    let g = &self.past_move_gain[(a * nu + j) * n_past..(a * nu + j + 1) * n_past];
+                    input_move -= dot(g, state.window(j));
+                }
+                state.input_move[a] = input_move;
             }
-            for j in 0..nu {
-                let g = &self.past_move_gain[(a * nu + j) * n_past..(a * nu + j + 1) * n_past];
-                input_move -= dot(g, state.window(j));
-            }
-            state.input_move[a] = input_move;
         }
         state.push_moves();
         state.step_idx += 1;
         Ok(&state.input)
     }
 
-    /// The unconstrained law as a [`LinearController`] from (r, y) to u. Its states are the
+    /// The constrained step's moves into `state.input_move`: the free response over the
+    /// horizon (output bias, r held), then the QP (module `qp`).
+    fn constrained_moves(
+        &self,
+        state: &mut MimoDmcState,
+        measured_output: &[f64],
+        setpoint: &[f64],
+        always_solve: bool,
+    ) -> Result<()> {
+        let (ny, nu) = (self.n_outputs, self.n_inputs);
+        let len = self.model_horizon + 1;
+        for (row, (free, target)) in state
+            .free_response
+            .iter_mut()
+            .zip(state.target.iter_mut())
+            .enumerate()
+        {
+            *free = measured_output[row % ny];
+            *target = setpoint[row % ny];
+        }
+        for i in 0..ny {
+            for j in 0..nu {
+                let start = (i * nu + j) * len;
+                let step_response = &self.step_response[start..start + len];
+                let window_start = j * 2 * state.n_past + state.head;
+                let window = &state.past_moves[window_start..window_start + state.n_past];
+                add_free_response(step_response, window, &mut state.free_response[i..], ny);
+            }
+        }
+        let Some(qp) = state.qp.as_mut() else {
+            return Ok(());
+        };
+        let shortcut = !always_solve
+            && qp.feasible_unconstrained_move(&state.target, &state.free_response, &state.input);
+        if !shortcut {
+            qp.solve(
+                &state.target,
+                &state.free_response,
+                &state.input,
+                state.step_idx,
+                !always_solve,
+            )?;
+        }
+        state.input_move.copy_from_slice(qp.first_moves());
+        Ok(())
+    }
+
+    /// The unconstrained law as a [`LinearController`] from (r, y) to u (for a constrained
+    /// controller the law it follows while no bound is active). Its states are the
     /// past moves of each input over N − 1 samples (input by input, the newest first) and
     /// the held inputs u(k−1); with them u(k) = u(k−1) + Δu(k) as [`MimoDmc::step`] computes.
     ///
@@ -342,8 +484,9 @@ impl MimoDmc {
     }
 }
 
-/// The mutable part of a running [`MimoDmc`]: past moves per input and the held inputs.
-#[derive(Debug, Clone)]
+/// The mutable part of a running [`MimoDmc`]: past moves per input, the held inputs and,
+/// for a constrained controller, the QP solver. Made by [`MimoDmc::new_state`].
+#[derive(Debug)]
 pub struct MimoDmcState {
     /// Per input j a doubled ring buffer of its N − 1 past moves at
     /// `j·2(N−1) + head ..`, Δu_j(k−1) first.
@@ -353,6 +496,11 @@ pub struct MimoDmcState {
     input: Vec<f64>,
     input_move: Vec<f64>,
     step_idx: usize,
+    qp: Option<QpProblem>,
+    /// The free response and the target over the horizon (P·ny, output index fastest);
+    /// empty for an unconstrained controller.
+    free_response: Vec<f64>,
+    target: Vec<f64>,
 }
 
 impl MimoDmcState {
@@ -367,6 +515,15 @@ impl MimoDmcState {
     /// Steps taken.
     pub fn n_steps(&self) -> usize {
         self.step_idx
+    }
+    /// The interior-point iterations of the last step's QP solve: zero when no solve was
+    /// needed (the unconstrained plan was feasible, or the last active set was certified
+    /// optimal), `None` for an unconstrained controller or before the first step.
+    pub fn qp_iterations(&self) -> Option<u32> {
+        self.qp
+            .as_ref()
+            .filter(|_| self.step_idx > 0)
+            .map(QpProblem::iterations)
     }
 
     #[inline]
@@ -461,7 +618,7 @@ pub fn simulate_mimo_closed_loop(
     if spectral_radius.is_nan() || spectral_radius >= 1.0 {
         return Err(Error::UnstableLoop { spectral_radius });
     }
-    let mut state = dmc.new_state();
+    let mut state = dmc.new_state()?;
     let mut x = DVector::zeros(plant.n_states());
     let mut x_next = DVector::zeros(plant.n_states());
     let mut u = DVector::zeros(nu);
@@ -561,6 +718,30 @@ fn validate(config: &MimoDmcConfig, ny: usize, nu: usize) -> Result<()> {
     let tolerance = config.settling_tolerance;
     if !(tolerance.is_finite() && tolerance > 0.0 && tolerance < 1.0) {
         return Err(Error::InvalidSettlingTolerance { value: tolerance });
+    }
+    if let Some(constraints) = &config.constraints {
+        for (field, bounds) in [
+            ("constraints.input", &constraints.input),
+            ("constraints.rate", &constraints.rate),
+        ] {
+            if bounds.len() != nu {
+                return Err(Error::ShapeMismatch {
+                    field,
+                    expected: (nu, 1),
+                    found: (bounds.len(), 1),
+                });
+            }
+            for (index, b) in bounds.iter().enumerate() {
+                if b.validate(field).is_err() {
+                    return Err(Error::InvalidChannelBounds {
+                        field,
+                        index,
+                        min: b.min,
+                        max: b.max,
+                    });
+                }
+            }
+        }
     }
     Ok(())
 }

@@ -280,3 +280,33 @@ fn forced_qp_matches_the_closed_form_when_inactive() {
     eprintln!("forced QP vs closed form: {worst:.2e}");
     assert!(worst < 1e-8, "QP and closed form differ by {worst:e}");
 }
+
+/// A prediction horizon beyond the model horizon (P > N + 1, a fast model): the free
+/// response past N holds the settled value (the slice of the step response it would read
+/// starts past its end).
+#[test]
+fn prediction_horizon_beyond_the_model_horizon() {
+    let model = nomsens_lti::DiscreteTf::new(vec![0.0, 0.5], vec![1.0, -0.5], 1.0).unwrap();
+    let constraints = Constraints {
+        input: Bounds::new(-0.5, 0.5),
+        rate: Bounds::symmetric(0.2),
+        output: Bounds::UNBOUNDED,
+        output_slack_weight: 1.0,
+    };
+    let config = DmcConfig {
+        settling_tolerance: 1e-3,
+        constraints: Some(constraints),
+        ..paper_config(1.0, WeightConvention::Linear)
+    };
+    let dmc = Dmc::new(config, &model).unwrap();
+    assert!(dmc.model_horizon() + 1 < dmc.prediction_horizon());
+    let mut state = dmc.new_state().unwrap();
+    let mut y = 0.0;
+    for _ in 0..40 {
+        let u = dmc.step(&mut state, y, &[1.0]).unwrap();
+        assert!((-0.5 - 1e-9..=0.5 + 1e-9).contains(&u), "{u}");
+        y = 0.5 * y + 0.5 * u;
+    }
+    // The box caps the input at 0.5, so the output settles at 0.5, not at the set-point.
+    assert!((y - 0.5).abs() < 1e-6, "{y}");
+}

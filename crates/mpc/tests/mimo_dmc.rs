@@ -77,6 +77,7 @@ fn config(
         cv_weights: vec![1.0, 1.0],
         move_suppressions,
         weight_convention: WeightConvention::Linear,
+        constraints: None,
     }
 }
 
@@ -117,6 +118,7 @@ fn wood_berry_matches_the_numpy_reference() {
             cv_weights: reference.cv_weights.clone(),
             move_suppressions: reference.move_suppressions.clone(),
             weight_convention: WeightConvention::Linear,
+            constraints: None,
         },
         &model,
     )
@@ -228,6 +230,7 @@ fn siso_case_equals_the_siso_dmc() {
             cv_weights: vec![550.0],
             move_suppressions: vec![move_suppression],
             weight_convention: WeightConvention::Linear,
+            constraints: None,
         },
         &DiscreteTfm::from(siso_model.clone()),
     )
@@ -392,7 +395,7 @@ fn bad_input_is_a_typed_error() {
 
     // Run-time shapes.
     let dmc = MimoDmc::new(good(), &model).unwrap();
-    let mut state = dmc.new_state();
+    let mut state = dmc.new_state().unwrap();
     assert!(matches!(
         dmc.step(&mut state, &[0.0], &[0.0, 0.0]),
         Err(Error::LengthMismatch {

@@ -109,8 +109,14 @@ fn replay_reproduces_the_controllers_own_inputs() {
         let dmc = Dmc::new(config.clone(), &model1()).unwrap();
         let run = record(&dmc);
         if config.constraints.is_some() {
-            let bound = run.input.iter().filter(|u| **u == 0.55 || **u == -0.2);
-            assert!(bound.count() > 10, "{name}: the input bounds bind");
+            // At a bound to the certificate's and clarabel's tolerance (the bound's value
+            // itself only where the solve happens to round to it).
+            let at_bound = |u: &f64| (u - 0.55).abs() <= 1e-9 || (u + 0.2).abs() <= 1e-9;
+            let n_bound = run.input.iter().filter(|u| at_bound(u)).count();
+            assert!(
+                n_bound > 10,
+                "{name}: the input bounds bind ({n_bound} samples)"
+            );
         }
         let replayed = dmc.replay(&run.setpoint, &run.output, &run.input).unwrap();
         let error = relative_error(&replayed, &run.input);
