@@ -7,7 +7,9 @@
 //! elements with dead times of 0–3 samples each, realised by `to_ss`; the model either
 //! perturbs the plant element by element or is drawn on its own; the controller is either
 //! the offset-free LQ MPC (`LqMpc`, run through `step`/`update` in absolute units, input
-//! limits off; square plants only, since its steady-state target needs m = p) or an
+//! limits off; square plants only, since its steady-state target needs m = p), the
+//! multivariable DMC (`MimoDmc`, run through `step`, random horizons P and M and weights,
+//! N from a settling tolerance, on 2 × 2 and 3 × 2 models), or an
 //! observer-based state feedback (`LinearController::new`, current-estimator LQG on G0 with
 //! random weights, so random stable closed-loop poles, and a random set-point feedforward).
 //! Draws whose nominal or real loop is unstable are discarded. ŷ comes from the transfer
@@ -24,8 +26,8 @@
 //! 1e-10·‖h‖₁·max|input|: a worst-case bound of a few 1e-9 of the scale for the most
 //! resonant loops, reached only if every cut used its whole budget and the signal lined up
 //! with the discarded part. In practice the cuts discard far less (the worst error seen
-//! over the 256 cases is about 5e-11 of the scale). So 1e-9 of the scale (the largest |r|,
-//! |v|, |y|, |ŷ| or |T_r·r|) sits twenty times above what is seen and eight orders of
+//! over the 256 cases is about 3e-11 of the scale). So 1e-9 of the scale (the largest |r|,
+//! |v|, |y|, |ŷ| or |T_r·r|) sits thirty times above what is seen and eight orders of
 //! magnitude below any structural error (a wrong sign, a sample of misalignment, an offset
 //! applied twice are all O(1) of the scale; a one-sample shift of S0·(y − ŷ) fails at
 //! 5e-2).
@@ -35,7 +37,10 @@ use std::collections::BTreeMap;
 
 use nalgebra::{DMatrix, DVector};
 use nomsens_lti::{DiscreteSs, DiscreteTf, DiscreteTfm};
-use nomsens_mpc::{KalmanGain, LinearController, LqMpc, LqMpcConfig, lqr_gain, solve_discrete_are};
+use nomsens_mpc::{
+    KalmanGain, LinearController, LqMpc, LqMpcConfig, MimoDmc, MimoDmcConfig, ModelHorizon,
+    WeightConvention, lqr_gain, solve_discrete_are,
+};
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngSeed, TestCaseError, TestRunner};
 
@@ -146,6 +151,10 @@ enum Kind {
     Observer2x2,
     /// Observer-based state feedback on a 3 × 2 plant.
     Observer3x2,
+    /// `MimoDmc` on a 2 × 2 plant.
+    Dmc2x2,
+    /// `MimoDmc` on a 3 × 2 plant.
+    Dmc3x2,
 }
 
 /// Positive scalars drawn on a log scale: 10^x.
@@ -164,6 +173,8 @@ struct Tuning {
     feedforward: Vec<f64>,
     u_offset: Vec<f64>,
     y_offset: Vec<f64>,
+    /// The DMC's (P, M), M ≤ P.
+    dmc_horizons: (usize, usize),
 }
 
 prop_compose! {
@@ -176,10 +187,11 @@ prop_compose! {
         feedforward in prop::collection::vec(-1.0f64..1.0, 6),
         u_offset in prop::collection::vec(-50.0f64..50.0, 2),
         y_offset in prop::collection::vec(-50.0f64..50.0, 3),
+        dmc_horizons in (6usize..=30).prop_flat_map(|p| (Just(p), 1usize..=p.min(5))),
     ) -> Tuning {
         Tuning {
             output_weight, input_weight, process_state, process_disturbance, measurement,
-            feedforward, u_offset, y_offset,
+            feedforward, u_offset, y_offset, dmc_horizons,
         }
     }
 }
@@ -237,6 +249,8 @@ fn case() -> impl Strategy<Value = Case> {
             2 => Just(Kind::LqMpc),
             1 => Just(Kind::Observer2x2),
             1 => Just(Kind::Observer3x2),
+            1 => Just(Kind::Dmc2x2),
+            1 => Just(Kind::Dmc3x2),
         ],
         prop::collection::vec(element(), 6),
         prop::collection::vec(mismatch(), 6),
@@ -255,8 +269,8 @@ fn case() -> impl Strategy<Value = Case> {
 impl Case {
     fn shape(&self) -> (usize, usize) {
         match self.kind {
-            Kind::LqMpc | Kind::Observer2x2 => (2, 2),
-            Kind::Observer3x2 => (3, 2),
+            Kind::LqMpc | Kind::Observer2x2 | Kind::Dmc2x2 => (2, 2),
+            Kind::Observer3x2 | Kind::Dmc3x2 => (3, 2),
         }
     }
 
@@ -278,6 +292,8 @@ impl Case {
 enum Controller {
     /// Through `LqMpc::step` and `LqMpc::update`, in absolute units.
     Lq(Box<LqMpc>),
+    /// Through `MimoDmc::step`, with its realisation.
+    Dmc(Box<MimoDmc>, Box<LinearController>),
     /// The realisation's equations, in deviation variables.
     Linear(Box<LinearController>),
 }
@@ -286,9 +302,34 @@ impl Controller {
     fn linear(&self) -> &LinearController {
         match self {
             Controller::Lq(mpc) => mpc.linear_controller(),
-            Controller::Linear(ctl) => ctl,
+            Controller::Dmc(_, ctl) | Controller::Linear(ctl) => ctl,
         }
     }
+}
+
+/// The multivariable DMC on the transfer matrix G0 itself: per-CV weights and per-MV move
+/// suppressions from the tuning, its horizons, N where every element has settled to 5 %.
+/// The coarse truncation keeps the realisation's order (nu·N) and so the nominal loop's
+/// reduction small (at 1e-3 a 3 × 2 case takes about a second); the theorem holds for any
+/// linear law, one built on a truncated step-response model included, since ŷ and S0 use
+/// G0 itself.
+fn mimo_dmc(model: &DiscreteTfm, t: &Tuning) -> MimoDmc {
+    let (p, m) = model.shape();
+    let (prediction_horizon, control_horizon) = t.dmc_horizons;
+    MimoDmc::new(
+        MimoDmcConfig {
+            prediction_horizon,
+            control_horizon,
+            model_horizon: ModelHorizon::Settled,
+            settling_tolerance: 5e-2,
+            cv_weights: t.output_weight[..p].to_vec(),
+            move_suppressions: t.input_weight[..m].to_vec(),
+            weight_convention: WeightConvention::Linear,
+            constraints: None,
+        },
+        model,
+    )
+    .unwrap()
 }
 
 fn diagonal(values: &[f64]) -> DMatrix<f64> {
@@ -377,6 +418,19 @@ fn real_loop(plant: &DiscreteSs, ctl: &Controller, r: &[f64], v: &[f64]) -> (Vec
                 ys.extend(y.iter());
             }
         }
+        Controller::Dmc(dmc, _) => {
+            let mut state = dmc.new_state().unwrap();
+            for k in 0..N_SAMPLES {
+                let y = plant.c() * &x + DVector::from_column_slice(&v[k * p..(k + 1) * p]);
+                let u = dmc
+                    .step(&mut state, y.as_slice(), &r[k * p..(k + 1) * p])
+                    .unwrap();
+                let u = DVector::from_column_slice(u);
+                x = plant.a() * &x + plant.b() * &u;
+                us.extend(u.iter());
+                ys.extend(y.iter());
+            }
+        }
         Controller::Linear(lin) => {
             let mut xc = DVector::zeros(lin.n_states());
             for k in 0..N_SAMPLES {
@@ -422,10 +476,16 @@ fn check(case: &Case) -> std::result::Result<f64, TestCaseError> {
         Kind::Observer2x2 | Kind::Observer3x2 => {
             Controller::Linear(Box::new(observer(&model, &case.tuning)))
         }
+        Kind::Dmc2x2 | Kind::Dmc3x2 => {
+            let dmc = mimo_dmc(&model_tfm, &case.tuning);
+            let linear = dmc.linear_controller().unwrap();
+            Controller::Dmc(Box::new(dmc), Box::new(linear))
+        }
     };
     // The LQ MPC's own entry point closes its law around the same realisation of G0.
     let nominal = match &ctl {
         Controller::Lq(mpc) => mpc.nominal_loop(),
+        Controller::Dmc(dmc, _) => dmc.nominal_loop(),
         Controller::Linear(lin) => lin.nominal_loop(&model),
     };
     let nominal = match nominal {
@@ -481,7 +541,7 @@ fn nominal_output_equals_setpoint_response_in_mimo() {
     };
     let mut runner = TestRunner::new(config);
     let (worst, n_run) = (Cell::new(0.0_f64), Cell::new(0u32));
-    let kinds = Cell::new([0u32; 3]);
+    let kinds = Cell::new([0u32; 5]);
     let rejects = RefCell::new(BTreeMap::<String, u32>::new());
     let result = runner.run(&case(), |case| {
         let relative = match check(&case) {
@@ -503,7 +563,8 @@ fn nominal_output_equals_setpoint_response_in_mimo() {
         Ok(())
     });
     eprintln!(
-        "theorem_mimo: {} cases passed (LqMpc, observer 2 × 2, observer 3 × 2: {:?}), \
+        "theorem_mimo: {} cases passed (LqMpc, observer 2 × 2, observer 3 × 2, DMC 2 × 2, \
+         DMC 3 × 2: {:?}), \
          worst |y0 − T_r·r| / scale = {:e}; discarded: {:?}",
         n_run.get(),
         kinds.get(),
