@@ -25,7 +25,7 @@ use std::hint::black_box;
 use criterion::{BatchSize, BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use nomsens_lti::{ContinuousTf, ContinuousTfm};
 use nomsens_mpc::{
-    Bounds, MimoConstraints, MimoDmc, MimoDmcConfig, ModelHorizon, WeightConvention,
+    Bounds, MimoConstraints, MimoDmc, MimoDmcConfig, MimoEstimator, ModelHorizon, WeightConvention,
 };
 
 const REFERENCE: &str = include_str!("../tests/data/shell_dmc_reference.json");
@@ -78,6 +78,7 @@ fn controller(data: &Data, constraints: Option<MimoConstraints>) -> MimoDmc {
             cv_weights: vec![1.0; 3],
             move_suppressions: vec![1.0; 3],
             weight_convention: WeightConvention::Linear,
+            estimator: MimoEstimator::Bias,
             constraints,
         },
         &model,

@@ -350,6 +350,14 @@ pub enum Error {
         /// The value given.
         value: f64,
     },
+    /// A filtered-bias gain of a multivariable DMC is outside (0, 1].
+    #[error("estimator.gains[{index}] must lie in (0, 1], got {value}")]
+    InvalidChannelEstimatorGain {
+        /// The CV, 0-based.
+        index: usize,
+        /// The value given.
+        value: f64,
+    },
     /// A MIMO plant does not fit the controller or has direct feedthrough.
     #[error("invalid MIMO plant: {reason}")]
     InvalidMimoPlant {

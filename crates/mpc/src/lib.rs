@@ -34,7 +34,8 @@
 //!   [`LinearController::nominal_loop`] with a model G0 gives the spectral radius, S0 and
 //!   T_r ([`NominalLoop`]).
 //! - [`MimoDmc`] (from the plain [`MimoDmcConfig`], on a `DiscreteTfm`) is the
-//!   multivariable DMC: per-CV weights, per-MV move suppression, output bias per CV;
+//!   multivariable DMC: per-CV weights, per-MV move suppression, output bias or filtered
+//!   bias per CV ([`MimoEstimator`]);
 //!   [`MimoDmc::step`] runs the unconstrained law in closed form without allocating, and
 //!   with [`MimoConstraints`] (input and rate bounds per MV) goes through the same QP and
 //!   active-set certificate as the SISO [`Dmc`] (its 1 × 1 case). [`MimoDmc::linear_controller`]
@@ -129,7 +130,7 @@ pub use linear_controller::{LinearController, NOMINAL_LOOP_TOLERANCE, NominalLoo
 pub use lq::{KalmanGain, LqMpc, LqMpcConfig, LqMpcState};
 pub use mimo_dmc::{
     MAX_MIMO_CHANNELS, MimoClosedLoopRecord, MimoConstraints, MimoDmc, MimoDmcConfig, MimoDmcState,
-    simulate_mimo_closed_loop,
+    MimoEstimator, simulate_mimo_closed_loop,
 };
 pub use noise::gaussian_noise;
 pub use plant::Plant;

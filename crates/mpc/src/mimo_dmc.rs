@@ -25,6 +25,12 @@
 //!
 //! with r(k) held over the horizon: O(nu·ny + nu²·N) work per step, no allocation. The law
 //! depends on r − y only (one degree of freedom), so S0 = 1 − T0 on the nominal loop.
+//!
+//! With the filtered bias ([`MimoEstimator::FilteredBias`], the SISO estimator per CV),
+//! y(k) above is replaced by the level ŷ(k) + d(k), ŷ the truncated step-response model's
+//! output and d_i(k) = d_i(k−1) + L_i·(y_i(k) − ŷ_i(k) − d_i(k−1)): O(ny·nu·N) more work
+//! per step, a two-degree-of-freedom law (S0 ≠ 1 − T0), still exactly realised by
+//! [`MimoDmc::linear_controller`].
 
 use nalgebra::{DMatrix, DVector};
 use nomsens_lti::{DiscreteSs, DiscreteTf, DiscreteTfm};
@@ -48,9 +54,24 @@ pub struct MimoConstraints {
     pub rate: Vec<Bounds>,
 }
 
+/// The disturbance estimator of a multivariable DMC, per CV: the SISO [`crate::Estimator`]
+/// applied to each output.
+#[derive(Debug, Clone, PartialEq)]
+pub enum MimoEstimator {
+    /// The output bias d_i(k) = y_i(k) − ŷ_i(k) per CV, held over the horizon: the law
+    /// depends on r − y only (one degree of freedom).
+    Bias,
+    /// A filtered bias per CV, d_i(k) = d_i(k−1) + L_i·(y_i(k) − ŷ_i(k) − d_i(k−1)), gains
+    /// L_i in (0, 1] (one per CV; L_i = 1 is the plain bias); ŷ_i is the truncated
+    /// step-response model's output. The law becomes two-degree-of-freedom.
+    FilteredBias {
+        /// The filter gains L_i, one per CV.
+        gains: Vec<f64>,
+    },
+}
+
 /// The unchecked configuration of a multivariable DMC: plain data, validated by
-/// [`MimoDmc::new`]. The estimator is the plain output bias per CV and the set-point is held
-/// over the horizon (no preview).
+/// [`MimoDmc::new`]. The set-point is held over the horizon (no preview).
 #[derive(Debug, Clone, PartialEq)]
 pub struct MimoDmcConfig {
     /// Prediction horizon P (samples).
@@ -67,6 +88,8 @@ pub struct MimoDmcConfig {
     pub move_suppressions: Vec<f64>,
     /// How the weights enter the cost (no default).
     pub weight_convention: WeightConvention,
+    /// The disturbance estimator (output bias or filtered bias per CV).
+    pub estimator: MimoEstimator,
     /// Bounds on the inputs and their moves; `None` runs the unconstrained closed-form law.
     pub constraints: Option<MimoConstraints>,
 }
@@ -80,7 +103,8 @@ pub struct MimoDmcConfig {
 /// use nalgebra::DMatrix;
 /// use nomsens_lti::{ContinuousTf, ContinuousTfm};
 /// use nomsens_mpc::{
-///     MimoDmc, MimoDmcConfig, ModelHorizon, WeightConvention, simulate_mimo_closed_loop,
+///     MimoDmc, MimoDmcConfig, MimoEstimator, ModelHorizon, WeightConvention,
+///     simulate_mimo_closed_loop,
 /// };
 ///
 /// let fopdt = |k: f64, tau: f64, dead: f64| {
@@ -99,6 +123,7 @@ pub struct MimoDmcConfig {
 ///     cv_weights: vec![1.0, 1.0],
 ///     move_suppressions: vec![0.5, 0.5],
 ///     weight_convention: WeightConvention::Linear,
+///     estimator: MimoEstimator::Bias,
 ///     constraints: None,
 /// };
 /// let dmc = MimoDmc::new(config, &model)?;
@@ -129,6 +154,8 @@ pub struct MimoDmc {
     /// The weights after the convention: q per CV, λ per MV.
     cv_weights_effective: Vec<f64>,
     move_weights_effective: Vec<f64>,
+    /// The filtered bias's gains L_i (`None` for the plain bias).
+    filter_gains: Option<Vec<f64>>,
 }
 
 impl MimoDmc {
@@ -194,7 +221,6 @@ impl MimoDmc {
             }
         }
         Ok(Self {
-            config,
             model: model.clone(),
             n_outputs: ny,
             n_inputs: nu,
@@ -206,6 +232,11 @@ impl MimoDmc {
             past_move_gain,
             cv_weights_effective: q,
             move_weights_effective: lambda,
+            filter_gains: match &config.estimator {
+                MimoEstimator::Bias => None,
+                MimoEstimator::FilteredBias { gains } => Some(gains.clone()),
+            },
+            config,
         })
     }
 
@@ -286,6 +317,8 @@ impl MimoDmc {
             input: vec![0.0; nu],
             input_move: vec![0.0; nu],
             step_idx: 0,
+            disturbance: vec![0.0; ny],
+            level: vec![0.0; ny],
             qp,
             free_response: vec![0.0; stacked],
             target: vec![0.0; stacked],
@@ -350,13 +383,14 @@ impl MimoDmc {
         }
         check_sample("measured_output", measured_output, ny, state.step_idx)?;
         check_sample("setpoint", setpoint, ny, state.step_idx)?;
+        self.estimate(state, measured_output);
         if constrained {
-            self.constrained_moves(state, measured_output, setpoint, always_solve)?;
+            self.constrained_moves(state, setpoint, always_solve)?;
         } else {
             for a in 0..nu {
                 let mut input_move = 0.0;
                 for i in 0..ny {
-                    input_move += self.error_gain[a * ny + i] * (setpoint[i] - measured_output[i]);
+                    input_move += self.error_gain[a * ny + i] * (setpoint[i] - state.level[i]);
                 }
                 for j in 0..nu {
                     let g = &self.past_move_gain[(a * nu + j) * n_past..(a * nu + j + 1) * n_past];
@@ -365,17 +399,59 @@ impl MimoDmc {
                 state.input_move[a] = input_move;
             }
         }
+        if self.filter_gains.is_some() {
+            // d(k) = level − ŷ(k), kept only once the step has succeeded.
+            for i in 0..ny {
+                state.disturbance[i] = state.level[i] - self.model_output(state, i);
+            }
+        }
         state.push_moves();
         state.step_idx += 1;
         Ok(&state.input)
     }
 
+    /// ŷ_i(k) = Σ_j s_ij(N)·u_j(k−1) + Σ_j Σ_{n=1}^{N−1} (s_ij(n) − s_ij(N))·Δu_j(k−n): the
+    /// truncated step-response model's output (as the SISO DMC's filtered bias uses it).
+    fn model_output(&self, state: &MimoDmcState, output: usize) -> f64 {
+        let nu = self.n_inputs;
+        let len = self.model_horizon + 1;
+        let mut acc = 0.0;
+        for j in 0..nu {
+            let start = (output * nu + j) * len;
+            let s = &self.step_response[start..start + len];
+            let settled = s[self.model_horizon];
+            let window = state.window(j);
+            acc += settled * state.input[j];
+            for (lag, du) in window.iter().enumerate() {
+                acc += (s[lag + 1] - settled) * du;
+            }
+        }
+        acc
+    }
+
+    /// The level each prediction starts from, into `state.level`: y_i(k) for the plain
+    /// bias, ŷ_i(k) + d_i(k) with d_i(k) = d_i(k−1) + L_i·(y_i − ŷ_i − d_i(k−1)) for the
+    /// filtered one.
+    fn estimate(&self, state: &mut MimoDmcState, measured_output: &[f64]) {
+        match &self.filter_gains {
+            None => state.level.copy_from_slice(measured_output),
+            Some(gains) => {
+                for (i, &gain) in gains.iter().enumerate() {
+                    let model_output = self.model_output(state, i);
+                    let previous = state.disturbance[i];
+                    let disturbance =
+                        previous + gain * (measured_output[i] - model_output - previous);
+                    state.level[i] = model_output + disturbance;
+                }
+            }
+        }
+    }
+
     /// The constrained step's moves into `state.input_move`: the free response over the
-    /// horizon (output bias, r held), then the QP (module `qp`).
+    /// horizon (from the estimator's level, r held), then the QP (module `qp`).
     fn constrained_moves(
         &self,
         state: &mut MimoDmcState,
-        measured_output: &[f64],
         setpoint: &[f64],
         always_solve: bool,
     ) -> Result<()> {
@@ -387,7 +463,7 @@ impl MimoDmc {
             .zip(state.target.iter_mut())
             .enumerate()
         {
-            *free = measured_output[row % ny];
+            *free = state.level[row % ny];
             *target = setpoint[row % ny];
         }
         for i in 0..ny {
@@ -419,8 +495,9 @@ impl MimoDmc {
 
     /// The unconstrained law as a [`LinearController`] from (r, y) to u (for a constrained
     /// controller the law it follows while no bound is active). Its states are the
-    /// past moves of each input over N − 1 samples (input by input, the newest first) and
-    /// the held inputs u(k−1); with them u(k) = u(k−1) + Δu(k) as [`MimoDmc::step`] computes.
+    /// past moves of each input over N − 1 samples (input by input, the newest first), the
+    /// held inputs u(k−1) and, with the filtered bias, the estimates d(k−1) per CV; with
+    /// them u(k) = u(k−1) + Δu(k) as [`MimoDmc::step`] computes.
     ///
     /// # Errors
     /// [`Error::ShapeMismatch`] or [`Error::NonFiniteEntry`] from
@@ -428,49 +505,85 @@ impl MimoDmc {
     pub fn linear_controller(&self) -> Result<LinearController> {
         let (ny, nu) = (self.n_outputs, self.n_inputs);
         let n_past = self.model_horizon - 1;
-        let nc = nu * n_past + nu;
         let held = nu * n_past;
-        let mut a = DMatrix::zeros(nc, nc);
-        let mut b_r = DMatrix::zeros(nc, ny);
-        let mut c = DMatrix::zeros(nu, nc);
-        let mut d_r = DMatrix::zeros(nu, ny);
-        for row in 0..nu {
-            // Output row: u(k) = u(k−1) − Σ g·past + K_r·(r − y).
-            c[(row, held + row)] = 1.0;
+        // The filtered bias adds d(k−1) per CV after the held inputs.
+        let n_filtered = if self.filter_gains.is_some() { ny } else { 0 };
+        let filtered = held + nu;
+        let nc = filtered + n_filtered;
+        let len = self.model_horizon + 1;
+        // ŷ_i(k) = W_i·xc: s_ij(N) on the held input j, s_ij(n) − s_ij(N) on Δu_j(k−n).
+        let mut model_output = DMatrix::zeros(ny, nc);
+        for i in 0..ny {
             for j in 0..nu {
+                let s = &self.step_response[(i * nu + j) * len..(i * nu + j + 1) * len];
+                let settled = s[self.model_horizon];
+                model_output[(i, held + j)] = settled;
                 for lag in 0..n_past {
-                    c[(row, j * n_past + lag)] =
-                        -self.past_move_gain[(row * nu + j) * n_past + lag];
+                    model_output[(i, j * n_past + lag)] = s[lag + 1] - settled;
                 }
             }
-            for i in 0..ny {
-                d_r[(row, i)] = self.error_gain[row * ny + i];
+        }
+        // The level the prediction starts from: level = Λ_y·y + level_x·xc, with
+        // level = y (plain bias), or (1 − L)∘(ŷ + d(k−1)) + L∘y (filtered).
+        let mut level_x = DMatrix::zeros(ny, nc);
+        let mut level_y = DMatrix::identity(ny, ny);
+        if let Some(gains) = &self.filter_gains {
+            for (i, &gain) in gains.iter().enumerate() {
+                for col in 0..nc {
+                    level_x[(i, col)] = (1.0 - gain) * model_output[(i, col)];
+                }
+                level_x[(i, filtered + i)] += 1.0 - gain;
+                level_y[(i, i)] = gain;
             }
         }
+        let error_gain = DMatrix::from_row_slice(nu, ny, &self.error_gain);
+        // Δu(k) = K_r·(r − level) − Σ g·past = moves_x·xc + K_r·r + moves_y·y.
+        let mut moves_x = -(&error_gain * &level_x);
+        for a in 0..nu {
+            for j in 0..nu {
+                for lag in 0..n_past {
+                    moves_x[(a, j * n_past + lag)] -=
+                        self.past_move_gain[(a * nu + j) * n_past + lag];
+                }
+            }
+        }
+        let moves_y = -(&error_gain * &level_y);
+        // u(k) = u(k−1) + Δu(k).
+        let mut c = moves_x.clone();
+        for a in 0..nu {
+            c[(a, held + a)] += 1.0;
+        }
+        let d_r = error_gain.clone();
+        let d_y = moves_y.clone();
+        let mut a = DMatrix::zeros(nc, nc);
+        let mut b_r = DMatrix::zeros(nc, ny);
+        let mut b_y = DMatrix::zeros(nc, ny);
         for j in 0..nu {
             let block = j * n_past;
             if n_past > 0 {
-                // The newest past move of input j becomes Δu_j(k) = (u(k) − u(k−1)).
-                for col in 0..held {
-                    a[(block, col)] = c[(j, col)];
-                }
-                for i in 0..ny {
-                    b_r[(block, i)] = d_r[(j, i)];
-                }
+                // The newest past move of input j becomes Δu_j(k); the older ones shift.
+                a.row_mut(block).copy_from(&moves_x.row(j));
+                b_r.row_mut(block).copy_from(&d_r.row(j));
+                b_y.row_mut(block).copy_from(&moves_y.row(j));
                 for lag in 1..n_past {
                     a[(block + lag, block + lag - 1)] = 1.0;
                 }
             }
             // The held input becomes u(k).
-            for col in 0..nc {
-                a[(held + j, col)] = c[(j, col)];
-            }
-            for i in 0..ny {
-                b_r[(held + j, i)] = d_r[(j, i)];
+            a.row_mut(held + j).copy_from(&c.row(j));
+            b_r.row_mut(held + j).copy_from(&d_r.row(j));
+            b_y.row_mut(held + j).copy_from(&moves_y.row(j));
+        }
+        if let Some(gains) = &self.filter_gains {
+            // d(k) = level − ŷ(k) = −L∘ŷ(k) + (1 − L)∘d(k−1) + L∘y.
+            for (i, &gain) in gains.iter().enumerate() {
+                for col in 0..nc {
+                    a[(filtered + i, col)] = -gain * model_output[(i, col)];
+                }
+                a[(filtered + i, filtered + i)] += 1.0 - gain;
+                b_y[(filtered + i, i)] = gain;
             }
         }
-        let b_y = -&b_r;
-        let d_y = -&d_r;
         LinearController::new(a, b_r, b_y, c, d_r, d_y)
     }
 
@@ -496,6 +609,10 @@ pub struct MimoDmcState {
     input: Vec<f64>,
     input_move: Vec<f64>,
     step_idx: usize,
+    /// The filtered bias's d(k−1) per CV (zero for the plain bias).
+    disturbance: Vec<f64>,
+    /// Workspace: the level each prediction starts from (ny).
+    level: Vec<f64>,
     qp: Option<QpProblem>,
     /// The free response and the target over the horizon (P·ny, output index fastest);
     /// empty for an unconstrained controller.
@@ -511,6 +628,10 @@ impl MimoDmcState {
     /// The moves Δu(k) of the last step.
     pub fn last_move(&self) -> &[f64] {
         &self.input_move
+    }
+    /// The filtered bias's estimate d(k−1) per CV (zeros for the plain bias).
+    pub fn disturbance_estimate(&self) -> &[f64] {
+        &self.disturbance
     }
     /// Steps taken.
     pub fn n_steps(&self) -> usize {
@@ -718,6 +839,24 @@ fn validate(config: &MimoDmcConfig, ny: usize, nu: usize) -> Result<()> {
     let tolerance = config.settling_tolerance;
     if !(tolerance.is_finite() && tolerance > 0.0 && tolerance < 1.0) {
         return Err(Error::InvalidSettlingTolerance { value: tolerance });
+    }
+    if let MimoEstimator::FilteredBias { gains } = &config.estimator {
+        if gains.len() != ny {
+            return Err(Error::ShapeMismatch {
+                field: "estimator.gains",
+                expected: (ny, 1),
+                found: (gains.len(), 1),
+            });
+        }
+        if let Some(index) = gains
+            .iter()
+            .position(|&g| !(g.is_finite() && g > 0.0 && g <= 1.0))
+        {
+            return Err(Error::InvalidChannelEstimatorGain {
+                index,
+                value: gains[index],
+            });
+        }
     }
     if let Some(constraints) = &config.constraints {
         for (field, bounds) in [

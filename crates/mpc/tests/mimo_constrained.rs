@@ -9,8 +9,8 @@
 use nalgebra::DMatrix;
 use nomsens_lti::{DiscreteTf, DiscreteTfm};
 use nomsens_mpc::{
-    Bounds, Error, MimoConstraints, MimoDmc, MimoDmcConfig, ModelHorizon, SolverStatus,
-    WeightConvention, simulate_mimo_closed_loop,
+    Bounds, Error, MimoConstraints, MimoDmc, MimoDmcConfig, MimoEstimator, ModelHorizon,
+    SolverStatus, WeightConvention, simulate_mimo_closed_loop,
 };
 use proptest::prelude::*;
 use proptest::test_runner::RngSeed;
@@ -71,6 +71,7 @@ fn config(
         cv_weights: vec![1.0; n_outputs],
         move_suppressions,
         weight_convention: WeightConvention::Linear,
+        estimator: MimoEstimator::Bias,
         constraints,
     }
 }
@@ -225,6 +226,7 @@ fn wood_berry_config(constraints: Option<MimoConstraints>) -> MimoDmcConfig {
         cv_weights: vec![1.0, 1.0],
         move_suppressions: vec![0.5, 0.5],
         weight_convention: WeightConvention::Linear,
+        estimator: MimoEstimator::Bias,
         constraints,
     }
 }
@@ -255,17 +257,35 @@ fn certificate_replaces_most_solves() {
 }
 
 /// Bounds that never bind (and bounds that are all infinite) leave the law the
-/// unconstrained closed form: the same inputs to rounding.
+/// unconstrained closed form: the same inputs to rounding, with the plain and the filtered
+/// bias (under an output disturbance, which the two follow differently).
 #[test]
 fn inactive_bounds_give_the_unconstrained_law() {
+    for estimator in [
+        MimoEstimator::Bias,
+        MimoEstimator::FilteredBias {
+            gains: vec![0.4, 0.7],
+        },
+    ] {
+        check_inactive_bounds(estimator);
+    }
+}
+
+fn check_inactive_bounds(estimator: MimoEstimator) {
+    let config = |constraints| MimoDmcConfig {
+        estimator: estimator.clone(),
+        ..wood_berry_config(constraints)
+    };
+    let disturbance = DMatrix::from_fn(300, 2, |k, c| if c == 1 && k >= 200 { 0.2 } else { 0.0 });
     let model = wood_berry();
     let setpoint = DMatrix::from_fn(300, 2, |k, c| match c {
         0 => f64::from(k >= 5),
         _ => -0.5 * f64::from(k >= 120),
     });
     let plant = model.to_ss().unwrap();
-    let unconstrained = MimoDmc::new(wood_berry_config(None), &model).unwrap();
-    let reference = simulate_mimo_closed_loop(&unconstrained, &plant, &setpoint, None).unwrap();
+    let unconstrained = MimoDmc::new(config(None), &model).unwrap();
+    let reference =
+        simulate_mimo_closed_loop(&unconstrained, &plant, &setpoint, Some(&disturbance)).unwrap();
     let loose = MimoConstraints {
         input: vec![Bounds::symmetric(100.0); 2],
         rate: vec![Bounds::symmetric(10.0); 2],
@@ -276,9 +296,9 @@ fn inactive_bounds_give_the_unconstrained_law() {
     };
     let scale = reference.input.amax();
     for constraints in [loose, unbounded] {
-        let dmc = MimoDmc::new(wood_berry_config(Some(constraints)), &model).unwrap();
+        let dmc = MimoDmc::new(config(Some(constraints)), &model).unwrap();
         assert!(dmc.is_constrained());
-        let run = simulate_mimo_closed_loop(&dmc, &plant, &setpoint, None).unwrap();
+        let run = simulate_mimo_closed_loop(&dmc, &plant, &setpoint, Some(&disturbance)).unwrap();
         let error = (&run.input - &reference.input).amax();
         assert!(error <= 1e-12 * scale, "{error:e}");
     }

@@ -6,8 +6,8 @@
 use nalgebra::DMatrix;
 use nomsens_lti::{ContinuousTf, ContinuousTfm, DiscreteSs, DiscreteTf, DiscreteTfm};
 use nomsens_mpc::{
-    Dmc, DmcConfig, Error, Estimator, ExternalSignals, MimoDmc, MimoDmcConfig, ModelHorizon,
-    WeightConvention, simulate_closed_loop, simulate_mimo_closed_loop,
+    Dmc, DmcConfig, Error, Estimator, ExternalSignals, MimoDmc, MimoDmcConfig, MimoEstimator,
+    ModelHorizon, WeightConvention, simulate_closed_loop, simulate_mimo_closed_loop,
 };
 use serde::Deserialize;
 
@@ -77,6 +77,7 @@ fn config(
         cv_weights: vec![1.0, 1.0],
         move_suppressions,
         weight_convention: WeightConvention::Linear,
+        estimator: MimoEstimator::Bias,
         constraints: None,
     }
 }
@@ -118,6 +119,7 @@ fn wood_berry_matches_the_numpy_reference() {
             cv_weights: reference.cv_weights.clone(),
             move_suppressions: reference.move_suppressions.clone(),
             weight_convention: WeightConvention::Linear,
+            estimator: MimoEstimator::Bias,
             constraints: None,
         },
         &model,
@@ -200,6 +202,19 @@ fn no_offset_under_gain_mismatch() {
 
 #[test]
 fn siso_case_equals_the_siso_dmc() {
+    // The plain bias, and the filtered bias (the SISO estimator applied per CV).
+    for (estimator, mimo_estimator) in [
+        (Estimator::Bias, MimoEstimator::Bias),
+        (
+            Estimator::FilteredBias { gain: 0.3 },
+            MimoEstimator::FilteredBias { gains: vec![0.3] },
+        ),
+    ] {
+        check_siso_case(estimator, mimo_estimator);
+    }
+}
+
+fn check_siso_case(estimator: Estimator, mimo_estimator: MimoEstimator) {
     let siso_model = ContinuousTf::new(vec![3.04], vec![63.1, 1.0])
         .unwrap()
         .zoh(15.0)
@@ -214,7 +229,7 @@ fn siso_case_equals_the_siso_dmc() {
             cv_weight: 550.0,
             move_suppression,
             weight_convention: WeightConvention::Linear,
-            estimator: Estimator::Bias,
+            estimator,
             preview: false,
             constraints: None,
         },
@@ -230,6 +245,7 @@ fn siso_case_equals_the_siso_dmc() {
             cv_weights: vec![550.0],
             move_suppressions: vec![move_suppression],
             weight_convention: WeightConvention::Linear,
+            estimator: mimo_estimator,
             constraints: None,
         },
         &DiscreteTfm::from(siso_model.clone()),
@@ -240,17 +256,23 @@ fn siso_case_equals_the_siso_dmc() {
     let setpoint: Vec<f64> = (0..n_samples)
         .map(|k| f64::from(k >= 2) - 0.4 * f64::from(k >= 150))
         .collect();
+    // An output disturbance step, which the two estimators follow differently.
+    let disturbance: Vec<f64> = (0..n_samples).map(|k| 0.3 * f64::from(k >= 220)).collect();
     let siso_run = simulate_closed_loop(
         &siso,
         &siso_model,
-        &ExternalSignals::setpoint_only(&setpoint),
+        &ExternalSignals {
+            setpoint: &setpoint,
+            output_disturbance: Some(&disturbance),
+            measurement_noise: None,
+        },
     )
     .unwrap();
     let mimo_run = simulate_mimo_closed_loop(
         &mimo,
         &siso_model.to_ss().unwrap(),
         &DMatrix::from_column_slice(n_samples, 1, &setpoint),
-        None,
+        Some(&DMatrix::from_column_slice(n_samples, 1, &disturbance)),
     )
     .unwrap();
     let scale = siso_run.input.iter().fold(0.0f64, |a, v| a.max(v.abs()));
@@ -392,6 +414,35 @@ fn bad_input_is_a_typed_error() {
             }
         )
     });
+
+    expect_error(
+        MimoDmcConfig {
+            estimator: MimoEstimator::FilteredBias { gains: vec![0.5] },
+            ..good()
+        },
+        &model,
+        |e| {
+            matches!(
+                e,
+                Error::ShapeMismatch {
+                    field: "estimator.gains",
+                    ..
+                }
+            )
+        },
+    );
+    for bad in [0.0, -0.1, 1.5, f64::NAN] {
+        expect_error(
+            MimoDmcConfig {
+                estimator: MimoEstimator::FilteredBias {
+                    gains: vec![0.5, bad],
+                },
+                ..good()
+            },
+            &model,
+            |e| matches!(e, Error::InvalidChannelEstimatorGain { index: 1, .. }),
+        );
+    }
 
     // Run-time shapes.
     let dmc = MimoDmc::new(good(), &model).unwrap();

@@ -8,7 +8,7 @@
 use nalgebra::DMatrix;
 use nomsens_lti::{ContinuousTf, ContinuousTfm, DiscreteTfm};
 use nomsens_mpc::{
-    Bounds, MimoConstraints, MimoDmc, MimoDmcConfig, ModelHorizon, WeightConvention,
+    Bounds, MimoConstraints, MimoDmc, MimoDmcConfig, MimoEstimator, ModelHorizon, WeightConvention,
     simulate_mimo_closed_loop,
 };
 use serde::Deserialize;
@@ -74,6 +74,7 @@ fn controller(reference: &Reference, constrained: bool) -> MimoDmc {
             cv_weights: reference.cv_weights.clone(),
             move_suppressions: reference.move_suppressions.clone(),
             weight_convention: WeightConvention::Linear,
+            estimator: MimoEstimator::Bias,
             constraints,
         },
         &model(reference),

@@ -9,7 +9,8 @@
 //! the offset-free LQ MPC (`LqMpc`, run through `step`/`update` in absolute units, input
 //! limits off; square plants only, since its steady-state target needs m = p), the
 //! multivariable DMC (`MimoDmc`, run through `step`, random horizons P and M and weights,
-//! N from a settling tolerance, on 2 × 2 and 3 × 2 models), or an
+//! the plain or the filtered bias per CV, N from a settling tolerance, on 2 × 2 and 3 × 2
+//! models), or an
 //! observer-based state feedback (`LinearController::new`, current-estimator LQG on G0 with
 //! random weights, so random stable closed-loop poles, and a random set-point feedforward).
 //! Draws whose nominal or real loop is unstable are discarded. ŷ comes from the transfer
@@ -38,8 +39,8 @@ use std::collections::BTreeMap;
 use nalgebra::{DMatrix, DVector};
 use nomsens_lti::{DiscreteSs, DiscreteTf, DiscreteTfm};
 use nomsens_mpc::{
-    KalmanGain, LinearController, LqMpc, LqMpcConfig, MimoDmc, MimoDmcConfig, ModelHorizon,
-    WeightConvention, lqr_gain, solve_discrete_are,
+    KalmanGain, LinearController, LqMpc, LqMpcConfig, MimoDmc, MimoDmcConfig, MimoEstimator,
+    ModelHorizon, WeightConvention, lqr_gain, solve_discrete_are,
 };
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngSeed, TestCaseError, TestRunner};
@@ -175,6 +176,8 @@ struct Tuning {
     y_offset: Vec<f64>,
     /// The DMC's (P, M), M ≤ P.
     dmc_horizons: (usize, usize),
+    /// The DMC's filtered-bias gains per CV, `None` for the plain bias.
+    dmc_filter: Option<Vec<f64>>,
 }
 
 prop_compose! {
@@ -188,10 +191,11 @@ prop_compose! {
         u_offset in prop::collection::vec(-50.0f64..50.0, 2),
         y_offset in prop::collection::vec(-50.0f64..50.0, 3),
         dmc_horizons in (6usize..=30).prop_flat_map(|p| (Just(p), 1usize..=p.min(5))),
+        dmc_filter in prop::option::of(prop::collection::vec(0.05f64..=1.0, 3)),
     ) -> Tuning {
         Tuning {
             output_weight, input_weight, process_state, process_disturbance, measurement,
-            feedforward, u_offset, y_offset, dmc_horizons,
+            feedforward, u_offset, y_offset, dmc_horizons, dmc_filter,
         }
     }
 }
@@ -308,7 +312,8 @@ impl Controller {
 }
 
 /// The multivariable DMC on the transfer matrix G0 itself: per-CV weights and per-MV move
-/// suppressions from the tuning, its horizons, N where every element has settled to 5 %.
+/// suppressions from the tuning, its horizons, the plain or the filtered bias (random gains
+/// per CV: a two-degree-of-freedom law), N where every element has settled to 5 %.
 /// The coarse truncation keeps the realisation's order (nu·N) and so the nominal loop's
 /// reduction small (at 1e-3 a 3 × 2 case takes about a second); the theorem holds for any
 /// linear law, one built on a truncated step-response model included, since ŷ and S0 use
@@ -325,6 +330,12 @@ fn mimo_dmc(model: &DiscreteTfm, t: &Tuning) -> MimoDmc {
             cv_weights: t.output_weight[..p].to_vec(),
             move_suppressions: t.input_weight[..m].to_vec(),
             weight_convention: WeightConvention::Linear,
+            estimator: match &t.dmc_filter {
+                None => MimoEstimator::Bias,
+                Some(gains) => MimoEstimator::FilteredBias {
+                    gains: gains[..p].to_vec(),
+                },
+            },
             constraints: None,
         },
         model,
