@@ -303,20 +303,21 @@ pub enum Error {
         /// What was found.
         reason: String,
     },
-    /// The steady-state target system [I − A, −B; C, 0] is singular (or not square), so no
-    /// unique target exists: the model's gain G0(1) is singular or not square.
+    /// The steady-state target has no unique solution: for a square model the target system
+    /// [I − A, −B; C, 0] is singular (G0(1) singular); for a non-square one I − A is
+    /// singular (an integrator) or the steady-state gain G0(1) is not of full rank.
     #[error(
-        "the steady-state target system [I - A, -B; C, 0] is singular or not square \
-         ({n_outputs} outputs, {n_inputs} inputs, reciprocal condition {rcond:e}): G0(1) must be \
-         square and invertible"
+        "the steady-state target is not unique ({n_outputs} outputs, {n_inputs} inputs, \
+         reciprocal condition {rcond:e}): G0(1) must be invertible (square model) or of full \
+         rank with no integrator (non-square model)"
     )]
     SingularTargetSystem {
         /// Outputs p of the model.
         n_outputs: usize,
         /// Inputs m of the model.
         n_inputs: usize,
-        /// The reciprocal condition estimate (smallest over largest singular value); zero
-        /// when the system is not square.
+        /// The reciprocal condition estimate (smallest over largest singular value) of the
+        /// matrix that could not be inverted.
         rcond: f64,
     },
     /// A channel (element) of a MIMO model is unusable; the inner error says why.

@@ -4,12 +4,21 @@
 //! - Disturbance model: [x; d] with x(k+1) = A·x + B·u + Bd·d, d(k+1) = d,
 //!   y = C·x + Cd·d; augmented (Aa, Ba, Ca).
 //! - Estimator, predictor form: x̂a(k+1) = Aa·x̂a(k) + Ba·u(k) + K·(y(k) − Ca·x̂a(k)).
-//! - Target: [I − A, −B; C, 0]·[xs; us] = [Bd·d̂; r − Cd·d̂].
+//! - Target: [I − A, −B; C, 0]·[xs; us] = [Bd·d̂; r − Cd·d̂] when the model is square
+//!   (m = p). With more outputs than inputs (p > m) no input reaches every set-point, and
+//!   the target is the steady state whose outputs are nearest to them in the output
+//!   weight, min ‖C·xs + Cd·d̂ − r‖²_Qs; with more inputs than outputs (m > p) many reach
+//!   them, and the target is the one with the smallest inputs in the input weight,
+//!   min ‖us‖²_Rs subject to C·xs + Cd·d̂ = r. Both need I − A invertible (no integrator)
+//!   and the steady-state gain G = C(I − A)⁻¹B of full rank; the loop is then offset-free
+//!   in that sense (exactly for m ≥ p).
 //! - LQR gain K_lqr from the DARE with state weight Cᵀ·Qs·C and input weight Rs;
 //!   u(k) = us − K_lqr·(x̂(k) − xs), clipped to [u_min, u_max].
 //!
 //! u(k) depends on x̂a(k), which has seen y up to k − 1. Writing the target as
-//! [xs; us] = M⁻¹·[Bd·d̂; r − Cd·d̂] with M⁻¹ = [M11, M12; M21, M22] (block columns n and p),
+//! [xs; us] = M⁻¹·[Bd·d̂; r − Cd·d̂] with M⁻¹ = [M11, M12; M21, M22] (block columns n and p;
+//! for a non-square model the least-squares or minimum-norm solution above, still linear
+//! in the right-hand side),
 //! the unclipped law is u = −K_lqr·x̂ + N_d·d̂ + N_r·r with N_r = M22 + K_lqr·M12 and
 //! N_d = (M21 + K_lqr·M11)·Bd − N_r·Cd, a [`LinearController`] with states x̂a:
 //! c = [−K_lqr, N_d], d_r = N_r, d_y = 0, a = Aa − K·Ca + Ba·c, b_r = Ba·N_r, b_y = K.
@@ -137,7 +146,8 @@ impl LqMpcState {
 
 impl LqMpc {
     /// Validates the data and computes the gains: the LQR gain by [`lqr_gain`], the Kalman
-    /// gain when given covariances, the target's M⁻¹.
+    /// gain when given covariances, the target's M⁻¹ (its least-squares or minimum-norm
+    /// form for a non-square model, module documentation).
     ///
     /// # Errors
     /// [`Error::ShapeMismatch`] naming the field, [`Error::NonFiniteEntry`],
@@ -209,7 +219,7 @@ impl LqMpc {
             }
         };
 
-        let target_inverse = target_inverse(&a, &b, &c)?;
+        let target_inverse = target_matrix(&a, &b, &c, &output_weight, &input_weight)?;
         let state_weight = c.transpose() * &output_weight * &c;
         let k_lqr = lqr_gain(&a, &b, &state_weight, &input_weight)?;
         let m11 = target_inverse.view((0, 0), (n, n));
@@ -370,31 +380,68 @@ fn check_bounds(u_min: &[f64], u_max: &[f64], m: usize) -> Result<()> {
     Ok(())
 }
 
-/// The inverse of the target system [I − A, −B; C, 0], refused when it is not square or its
-/// reciprocal condition number is below 1e-13.
-fn target_inverse(a: &DMatrix<f64>, b: &DMatrix<f64>, c: &DMatrix<f64>) -> Result<DMatrix<f64>> {
+/// The reciprocal condition number (smallest over largest singular value) of `t`.
+fn rcond(t: &DMatrix<f64>) -> f64 {
+    let sv = t.singular_values();
+    let (max, min) = (sv.max(), sv.min());
+    if max > 0.0 { min / max } else { 0.0 }
+}
+
+/// The target's matrix M, [xs; us] = M·[Bd·d̂; r − Cd·d̂] ((n + m) × (n + p); module
+/// documentation). Square (m = p): the inverse of [I − A, −B; C, 0], refused when its
+/// reciprocal condition number is below 1e-13. Otherwise, with I − A invertible (refused
+/// likewise) and the steady-state gain G = C(I − A)⁻¹B: us = L·(r − Cd·d̂ − C(I − A)⁻¹Bd·d̂)
+/// and xs = (I − A)⁻¹(B·us + Bd·d̂), L the weighted least-squares inverse (GᵀQsG)⁻¹GᵀQs for
+/// more outputs than inputs and the weighted minimum-norm inverse Rs⁻¹Gᵀ(GRs⁻¹Gᵀ)⁻¹ for
+/// more inputs than outputs, each refused when the matrix it inverts is singular to 1e-13.
+fn target_matrix(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    c: &DMatrix<f64>,
+    output_weight: &DMatrix<f64>,
+    input_weight: &DMatrix<f64>,
+) -> Result<DMatrix<f64>> {
     let (n, m, p) = (a.nrows(), b.ncols(), c.nrows());
     let singular = |rcond| Error::SingularTargetSystem {
         n_outputs: p,
         n_inputs: m,
         rcond,
     };
-    if m != p {
-        return Err(singular(0.0));
+    let invert = |t: DMatrix<f64>| -> Result<DMatrix<f64>> {
+        let r = rcond(&t);
+        if r.is_nan() || r <= 1e-13 {
+            return Err(singular(r));
+        }
+        t.try_inverse().ok_or_else(|| singular(r))
+    };
+    let i_minus_a = DMatrix::identity(n, n) - a;
+    if m == p {
+        let mut t = DMatrix::zeros(n + m, n + m);
+        t.view_mut((0, 0), (n, n)).copy_from(&i_minus_a);
+        t.view_mut((0, n), (n, m)).copy_from(&(-b));
+        t.view_mut((n, 0), (p, n)).copy_from(c);
+        return invert(t);
     }
-    let size = n + m;
-    let mut t = DMatrix::zeros(size, size);
-    t.view_mut((0, 0), (n, n))
-        .copy_from(&(DMatrix::identity(n, n) - a));
-    t.view_mut((0, n), (n, m)).copy_from(&(-b));
-    t.view_mut((n, 0), (p, n)).copy_from(c);
-    let sv = t.singular_values();
-    let (max, min) = (sv.max(), sv.min());
-    let rcond = if max > 0.0 { min / max } else { 0.0 };
-    if rcond.is_nan() || rcond <= 1e-13 {
-        return Err(singular(rcond));
-    }
-    t.try_inverse().ok_or_else(|| singular(rcond))
+    let ia_inv = invert(i_minus_a)?;
+    let gain = c * &ia_inv * b;
+    let l = if p > m {
+        let weighted = gain.transpose() * output_weight;
+        invert(&weighted * &gain)? * weighted
+    } else {
+        let r_inv = invert(input_weight.clone())?;
+        let spread = &r_inv * gain.transpose();
+        &spread * invert(&gain * &spread)?
+    };
+    let m21 = -(&l * c * &ia_inv);
+    let ia_b = &ia_inv * b;
+    let mut target = DMatrix::zeros(n + m, n + p);
+    target
+        .view_mut((0, 0), (n, n))
+        .copy_from(&(&ia_inv + &ia_b * &m21));
+    target.view_mut((0, n), (n, p)).copy_from(&(&ia_b * &l));
+    target.view_mut((n, 0), (m, n)).copy_from(&m21);
+    target.view_mut((n, n), (m, p)).copy_from(&l);
+    Ok(target)
 }
 
 /// `Err(LengthMismatch)` unless `found` is `expected`.

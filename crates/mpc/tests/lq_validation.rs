@@ -91,8 +91,10 @@ fn bad_input_is_a_typed_error() {
     let mut c = base();
     c.c = DMatrix::from_row_slice(2, 2, &[1.0, 1.0, 1.0, 1.0]);
     check(c, "target");
-    // More outputs than inputs: the target system is not square.
+    // More outputs than inputs with a zero output weight: every input is as near the
+    // set-points as any other, so the least-squares target is not unique (GᵀQsG = 0).
     let mut c = base();
+    c.output_weight = DMatrix::zeros(2, 2);
     c.b = DMatrix::from_row_slice(2, 1, &[0.05, 0.01]);
     c.input_weight = DMatrix::identity(1, 1);
     c.u_offset = vec![0.0];

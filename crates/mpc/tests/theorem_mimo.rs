@@ -7,7 +7,8 @@
 //! elements with dead times of 0–3 samples each, realised by `to_ss`; the model either
 //! perturbs the plant element by element or is drawn on its own; the controller is either
 //! the offset-free LQ MPC (`LqMpc`, run through `step`/`update` in absolute units, input
-//! limits off; square plants only, since its steady-state target needs m = p), the
+//! limits off; on 2 × 2 plants, and on 3 × 2 ones with its least-squares steady-state
+//! target), the
 //! multivariable DMC (`MimoDmc`, run through `step`, random horizons P and M and weights,
 //! the plain or the filtered bias per CV, N from a settling tolerance, on 2 × 2 and 3 × 2
 //! models), or an
@@ -156,6 +157,8 @@ enum Kind {
     Dmc2x2,
     /// `MimoDmc` on a 3 × 2 plant.
     Dmc3x2,
+    /// `LqMpc` on a 3 × 2 plant (its least-squares steady-state target).
+    LqMpc3x2,
 }
 
 /// Positive scalars drawn on a log scale: 10^x.
@@ -255,6 +258,7 @@ fn case() -> impl Strategy<Value = Case> {
             1 => Just(Kind::Observer3x2),
             1 => Just(Kind::Dmc2x2),
             1 => Just(Kind::Dmc3x2),
+            1 => Just(Kind::LqMpc3x2),
         ],
         prop::collection::vec(element(), 6),
         prop::collection::vec(mismatch(), 6),
@@ -274,7 +278,7 @@ impl Case {
     fn shape(&self) -> (usize, usize) {
         match self.kind {
             Kind::LqMpc | Kind::Observer2x2 | Kind::Dmc2x2 => (2, 2),
-            Kind::Observer3x2 | Kind::Dmc3x2 => (3, 2),
+            Kind::Observer3x2 | Kind::Dmc3x2 | Kind::LqMpc3x2 => (3, 2),
         }
     }
 
@@ -477,7 +481,7 @@ fn check(case: &Case) -> std::result::Result<f64, TestCaseError> {
     let (plant_tfm, model_tfm) = case.systems();
     let (plant, model) = (plant_tfm.to_ss().unwrap(), model_tfm.to_ss().unwrap());
     let ctl = match case.kind {
-        Kind::LqMpc => match lq_mpc(&model, &case.tuning) {
+        Kind::LqMpc | Kind::LqMpc3x2 => match lq_mpc(&model, &case.tuning) {
             Ok(mpc) => Controller::Lq(Box::new(mpc)),
             Err(nomsens_mpc::Error::SingularTargetSystem { .. }) => {
                 return Err(TestCaseError::reject("G0(1) singular"));
@@ -552,7 +556,7 @@ fn nominal_output_equals_setpoint_response_in_mimo() {
     };
     let mut runner = TestRunner::new(config);
     let (worst, n_run) = (Cell::new(0.0_f64), Cell::new(0u32));
-    let kinds = Cell::new([0u32; 5]);
+    let kinds = Cell::new([0u32; 6]);
     let rejects = RefCell::new(BTreeMap::<String, u32>::new());
     let result = runner.run(&case(), |case| {
         let relative = match check(&case) {
@@ -575,7 +579,7 @@ fn nominal_output_equals_setpoint_response_in_mimo() {
     });
     eprintln!(
         "theorem_mimo: {} cases passed (LqMpc, observer 2 × 2, observer 3 × 2, DMC 2 × 2, \
-         DMC 3 × 2: {:?}), \
+         DMC 3 × 2, LqMpc 3 × 2: {:?}), \
          worst |y0 − T_r·r| / scale = {:e}; discarded: {:?}",
         n_run.get(),
         kinds.get(),
