@@ -294,8 +294,13 @@ fn check_inactive_bounds(estimator: MimoEstimator) {
         input: vec![Bounds::UNBOUNDED; 2],
         rate: vec![Bounds::new(f64::NEG_INFINITY, 10.0), Bounds::UNBOUNDED],
     };
+    // No finite bound at all: a QP without rows.
+    let none = MimoConstraints {
+        input: vec![Bounds::UNBOUNDED; 2],
+        rate: vec![Bounds::UNBOUNDED; 2],
+    };
     let scale = reference.input.amax();
-    for constraints in [loose, unbounded] {
+    for constraints in [loose, unbounded, none] {
         let dmc = MimoDmc::new(config(Some(constraints)), &model).unwrap();
         assert!(dmc.is_constrained());
         let run = simulate_mimo_closed_loop(&dmc, &plant, &setpoint, Some(&disturbance)).unwrap();
