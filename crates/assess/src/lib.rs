@@ -22,6 +22,14 @@
 //! - [`badwe_nominal_output`]: the Badwe et al. (2010) estimate (eqs. 15–17) for comparison.
 //! - [`diagnose`]: Section 3's diagnosis with user-set [`DiagnosisSettings`] and sentences
 //!   an engineer can act on.
+//! - Multivariable loops are the general case: [`RecordedLoop::multivariable`] holds one
+//!   channel per CV and MV, [`NominalSensitivity`] is p × p, and
+//!   [`NominalOutputFilter::nominal_output_channels`] gives y0 per CV (SISO is the 1 × 1
+//!   case, on the SISO kernels). [`mismatch_evidence_channels`] estimates the model error
+//!   ΔG of every channel and the matched Ivar of every CV; [`localise_mismatch`] ranks the
+//!   channels and says whether the data can separate them; [`saturation`] counts samples
+//!   at MV limits; [`ljung_box`] and [`innovation_whiteness`] are the regulation check on
+//!   records whose set-points do not move.
 //!
 //! # Why y0 is exact
 //! For a linear controller u = C_r·r − C_y·y, y − y0 = S0·(y − ŷ) holds as an identity,

@@ -44,6 +44,8 @@ fn dmc(model: &DiscreteTfm) -> MimoDmc {
         cv_weights: vec![1.0, 1.0],
         move_suppressions: vec![2.0, 2.0],
         weight_convention: WeightConvention::Linear,
+        estimator: nomsens_mpc::MimoEstimator::Bias,
+        constraints: None,
     };
     MimoDmc::new(config, model).unwrap()
 }

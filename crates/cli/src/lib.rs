@@ -26,6 +26,10 @@
 //! - [`report`]: `report.json` and `y0.csv`, staged under temporary names and renamed into
 //!   place only when every output succeeded; `report.md` and the self-contained
 //!   `report.html` (inline SVG plots from plotters) come from a private `html` module.
+//! - [`multivariable`]: a config in the multivariable forms (lists of columns, a transfer
+//!   matrix or a discrete state space, `offset_free_lq`, `controller` or `dmc`): y0, Ivar,
+//!   matched Ivar and diagnosis per CV, the channels ranked, saturation and innovations
+//!   (docs/config.md).
 //! - [`batch`]: `assess-batch`, loops in parallel with rayon, one loop's error kept in its
 //!   row of the summary.
 //! - [`discretize`]: `nomsens discretize`, a model's ZOH discretisation as JSON.

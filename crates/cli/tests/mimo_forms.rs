@@ -184,6 +184,8 @@ fn mimo_dmc_with_lists() {
         cv_weights: vec![1.0, 2.0],
         move_suppressions: vec![2.0, 3.0],
         weight_convention: nomsens_mpc::WeightConvention::Linear,
+        estimator: nomsens_mpc::MimoEstimator::Bias,
+        constraints: None,
     };
     let dmc = nomsens_mpc::MimoDmc::new(config, &model).unwrap();
     let plant = wood_berry((0, 1), 0.6).zoh(1.0).unwrap().to_ss().unwrap();

@@ -212,7 +212,7 @@ impl StudySettings {
     pub fn full() -> Self {
         Self {
             quick: false,
-            n_samples: 3000,
+            n_samples: 6000,
             seed: 20_261_215,
         }
     }
@@ -273,6 +273,8 @@ fn build(
                     cv_weights: vec![1.0; p],
                     move_suppressions: vec![lambda; m],
                     weight_convention: WeightConvention::Linear,
+                    estimator: nomsens_mpc::MimoEstimator::Bias,
+                    constraints: None,
                 },
                 &model,
             )?;
@@ -496,7 +498,8 @@ fn run_case(
     }
     let memory = nominal_model.memory(0.01, n)?;
     let evidence_settings = EvidenceSettings {
-        model_error_length: (memory + 5).clamp(10, 60),
+        // Long enough for a doubled time constant's tail (the record's length caps it).
+        model_error_length: (memory + 5).clamp(10, 120),
         // Every channel's delay within the instruments' lead (docs/method.md §7).
         instrument_lead: nominal_model.largest_delay(n)?.max(1),
         seed: settings.seed,

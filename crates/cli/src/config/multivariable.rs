@@ -4,7 +4,7 @@
 
 use nalgebra::DMatrix;
 use nomsens_lti::MAX_DELAY_SAMPLES;
-use nomsens_mpc::{MimoDmcConfig, ModelHorizon, WeightConvention};
+use nomsens_mpc::{MimoDmcConfig, MimoEstimator, ModelHorizon, WeightConvention};
 use serde::Deserialize;
 
 use super::{
@@ -730,12 +730,38 @@ fn check_controller(
 
 fn check_dmc(c: &Checker<'_>, dmc: RawDmc, (p, m): (usize, usize)) -> Result<MimoNominalSpec> {
     const T: &str = "nominal.dmc";
-    if dmc.estimator != EstimatorName::Bias || dmc.preview {
+    if dmc.preview {
         return Err(c.invalid(
-            T,
-            "of a multivariable loop runs the plain output bias without preview; remove estimator and preview",
+            "nominal.dmc.preview",
+            "is for a SISO DMC; the multivariable DMC holds the set-points over the horizon",
         ));
     }
+    let estimator = match dmc.estimator {
+        EstimatorName::Bias => MimoEstimator::Bias,
+        EstimatorName::FilteredBias => {
+            let gain = match (dmc.bias_gain, dmc.disturbance_to_noise_ratio) {
+                (Some(gain), None) => gain,
+                (None, Some(ratio)) => nomsens_mpc::kalman_bias_gain(
+                    c.positive(ratio, "nominal.dmc.disturbance_to_noise_ratio")?,
+                ),
+                _ => {
+                    return Err(c.invalid(
+                        "nominal.dmc.estimator",
+                        "= \"filtered_bias\" needs exactly one of bias_gain (L in (0, 1], every CV) or disturbance_to_noise_ratio",
+                    ));
+                }
+            };
+            if !(gain > 0.0 && gain <= 1.0) {
+                return Err(c.invalid(
+                    "nominal.dmc.bias_gain",
+                    format!("must be in (0, 1], got {gain}"),
+                ));
+            }
+            MimoEstimator::FilteredBias {
+                gains: vec![gain; p],
+            }
+        }
+    };
     let prediction_horizon = c.required(dmc.prediction_horizon, T, "prediction_horizon", "P")?;
     let control_horizon = c.required(dmc.control_horizon, T, "control_horizon", "M")?;
     let weight_convention: WeightConvention = c.required(
@@ -770,6 +796,8 @@ fn check_dmc(c: &Checker<'_>, dmc: RawDmc, (p, m): (usize, usize)) -> Result<Mim
             cv_weights,
             move_suppressions,
             weight_convention,
+            estimator,
+            constraints: None,
         },
         limits: limits(c, T, dmc.u_min, dmc.u_max, m)?,
     })
