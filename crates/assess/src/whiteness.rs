@@ -24,8 +24,9 @@ pub struct LjungBox {
 /// The Ljung–Box test of `series` over lags 1..=`lags` (Ljung and Box, 1978), against
 /// the χ² distribution with `lags` degrees of freedom.
 ///
-/// Fails when the series is shorter than `lags` + 2 samples, is constant, or has a
-/// non-finite sample.
+/// A constant series (zero innovations: a perfect model without noise) has Q = 0 and
+/// p = 1. Fails when the series is shorter than `lags` + 2 samples or has a non-finite
+/// sample.
 pub fn ljung_box(series: &[f64], lags: usize) -> Result<LjungBox> {
     if lags == 0 {
         return Err(Error::InvalidSetting {
@@ -33,6 +34,17 @@ pub fn ljung_box(series: &[f64], lags: usize) -> Result<LjungBox> {
             value: 0.0,
             requirement: "must be at least 1",
         });
+    }
+    if series.len() > lags + 1 && series.iter().all(|v| *v == series[0]) {
+        // A constant series is perfectly predictable: no autocorrelation to test, and
+        // nothing to reject (a perfect model without noise leaves zero innovations).
+        if series[0].is_finite() {
+            return Ok(LjungBox {
+                statistic: 0.0,
+                lags,
+                p_value: 1.0,
+            });
+        }
     }
     let acf = Autocorrelation::new(series, lags)?;
     let n = series.len() as f64;

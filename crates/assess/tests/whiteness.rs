@@ -57,10 +57,9 @@ fn ljung_box_matches_the_textbook_formula() {
         assert!((test.p_value - series.p_value).abs() <= 1e-10 * series.p_value.max(1e-300));
         assert_eq!(test.lags, series.lags);
     }
-    assert!(matches!(
-        ljung_box(&[1.0; 50], 5),
-        Err(Error::ZeroVariance { .. })
-    ));
+    let constant = ljung_box(&[1.0; 50], 5).unwrap();
+    assert_eq!((constant.statistic, constant.p_value), (0.0, 1.0));
+    assert!(ljung_box(&[1.0; 5], 5).is_err());
     assert!(matches!(
         ljung_box(&[1.0, 2.0, 3.0], 0),
         Err(Error::InvalidSetting { .. })

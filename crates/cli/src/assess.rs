@@ -100,6 +100,7 @@ pub struct Conclusions {
     acf_y0: Option<Vec<f64>>,
     diagnosis: DiagnosisJson,
     sqr: Option<SqrJson>,
+    innovation_whiteness: Vec<crate::multivariable::InnovationJson>,
     /// Warnings about the verdict itself.
     warnings: Vec<String>,
 }
@@ -781,7 +782,48 @@ pub fn conclude(config: &AssessConfig, measured: &Measured) -> Result<Conclusion
             sentences,
         },
         sqr,
+        innovation_whiteness: vec![
+            innovation_whiteness(
+                &output.name,
+                &output.values,
+                &signals.model_output,
+                &measured.segment_lengths,
+                config.assess.acf_lags,
+            )
+            .map_err(assess_error(data_path, "the innovations"))?,
+        ],
         warnings: Vec::new(),
+    })
+}
+
+/// The regulation check of a SISO loop: Ljung–Box on the output-bias predictor's one-step
+/// errors, (y − ŷ)(k) − (y − ŷ)(k − 1), each segment on its own.
+fn innovation_whiteness(
+    name: &str,
+    output: &[f64],
+    model_output: &[f64],
+    segment_lengths: &[usize],
+    lags: usize,
+) -> std::result::Result<crate::multivariable::InnovationJson, nomsens_assess::Error> {
+    let mut innovations = Vec::with_capacity(output.len());
+    let mut offset = 0;
+    for &length in segment_lengths {
+        let residual: Vec<f64> = output[offset..offset + length]
+            .iter()
+            .zip(&model_output[offset..offset + length])
+            .map(|(y, yh)| y - yh)
+            .collect();
+        innovations.extend(nomsens_assess::bias_innovations(&residual));
+        offset += length;
+    }
+    let test = nomsens_assess::ljung_box(&innovations, lags)?;
+    Ok(crate::multivariable::InnovationJson {
+        cv: name.to_string(),
+        statistic: test.statistic,
+        lags: test.lags,
+        p_value: test.p_value,
+        white: test.p_value >= crate::multivariable::WHITENESS_LEVEL,
+        estimator: "output bias".to_string(),
     })
 }
 
@@ -882,6 +924,7 @@ pub fn assemble(config: &AssessConfig, measured: Measured, conclusions: Conclusi
         sqr: conclusions.sqr,
         data_quality: measured.data_quality,
         controller_replay: measured.controller_replay,
+        innovation_whiteness: conclusions.innovation_whiteness,
         warnings: measured
             .warnings
             .into_iter()

@@ -309,6 +309,32 @@ fn headline(effect: &str) -> (&'static str, &'static str) {
 
 /// Rows of the indices table: (name, value, meaning).
 fn index_rows(a: &Assessment) -> Vec<(String, String, String)> {
+    let mut rows = innovation_rows(a);
+    rows.splice(0..0, index_rows_without_innovations(a));
+    rows
+}
+
+/// The regulation check's row: the innovations' Ljung–Box p-value.
+fn innovation_rows(a: &Assessment) -> Vec<(String, String, String)> {
+    a.innovation_whiteness
+        .iter()
+        .map(|w| {
+            (
+                "innovations (Ljung–Box)".to_string(),
+                format!("p = {:.3}", w.p_value),
+                format!(
+                    "Q = {:.1} over {} lags of the {} predictor's one-step errors: {} (mixes model and disturbance-model errors)",
+                    w.statistic,
+                    w.lags,
+                    w.estimator,
+                    if w.white { "white" } else { "coloured" }
+                ),
+            )
+        })
+        .collect()
+}
+
+fn index_rows_without_innovations(a: &Assessment) -> Vec<(String, String, String)> {
     let mut rows = vec![
         (
             "matched Ivar".to_string(),

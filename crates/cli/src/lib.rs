@@ -138,6 +138,16 @@
 //! memory; measured once with load average 0.5). Before the data-quality checks, the
 //! controller replay and the matched Ivar it took 4.3–4.8 s; the replay adds about 0.4 s,
 //! and perf puts the matched Ivar's estimate and bootstrap at about a sixth of the run.
+//! A 2 × 2 loop of the same length (the TCLab controller on a plant with a 20 % stronger
+//! input matrix, 947 MB of CSV):
+//! ```sh
+//! cargo build --release -p nomsens-cli --bin nomsens --example tclab_data
+//! target/release/examples/tclab_data --samples 10000000 /tmp/nomsens-tclab-1e7
+//! target/release/nomsens assess /tmp/nomsens-tclab-1e7/loop.toml --out /tmp/nomsens-tclab-1e7/out
+//! ```
+//! Measured in one run after the SISO one above, on a loaded machine (load average 9 on 2
+//! cores): SISO 10.8 s (1.7 GB peak), 2 × 2 17.5 s (4.1 GB peak: the matched Ivar keeps
+//! S0's channels applied to every regressor signal, p²·(m + 1) records), 1.6 times.
 //! The rendering of `report.html` in headless Chromium (Debian package `chromium`):
 //! ```sh
 //! target/release/nomsens assess examples/m2f/m2f.toml --out /tmp/m2f-report

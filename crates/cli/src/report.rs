@@ -244,6 +244,10 @@ pub struct Assessment {
     /// reproduces the recorded u; `None` (null) for the other sources, which configure no
     /// controller.
     pub controller_replay: Option<crate::replay::ControllerReplayJson>,
+    /// The regulation check, defined where Ivar is not: the whiteness (Ljung–Box over
+    /// `acf_lags`) of the output-bias predictor's one-step errors, one entry (the CV). It
+    /// mixes model and disturbance-model errors.
+    pub innovation_whiteness: Vec<crate::multivariable::InnovationJson>,
     /// What may make this verdict untrustworthy (empty when nothing was found): each a
     /// sentence naming the cause and what to do.
     pub warnings: Vec<String>,

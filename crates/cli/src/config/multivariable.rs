@@ -4,7 +4,9 @@
 
 use nalgebra::DMatrix;
 use nomsens_lti::MAX_DELAY_SAMPLES;
-use nomsens_mpc::{MimoDmcConfig, MimoEstimator, ModelHorizon, WeightConvention};
+use nomsens_mpc::{
+    MAX_MIMO_CHANNELS, MimoDmcConfig, MimoEstimator, ModelHorizon, WeightConvention,
+};
 use serde::Deserialize;
 
 use super::{
@@ -224,6 +226,15 @@ pub(super) fn check_names(c: &Checker<'_>, r: &Names, u: &Names, y: &Names) -> R
                 "is an empty list; name one column per CV (r, y) or MV (u)",
             ));
         }
+        if count(names) > MAX_MIMO_CHANNELS {
+            return Err(c.invalid(
+                key,
+                format!(
+                    "lists {} columns; at most {MAX_MIMO_CHANNELS} CVs and {MAX_MIMO_CHANNELS} MVs are supported",
+                    count(names)
+                ),
+            ));
+        }
     }
     if count(r) != count(y) {
         return Err(c.invalid(
@@ -236,6 +247,21 @@ pub(super) fn check_names(c: &Checker<'_>, r: &Names, u: &Names, y: &Names) -> R
         ));
     }
     Ok(())
+}
+
+/// The most states a model, a disturbance model or a controller may have: their nominal
+/// loop is reduced by dense algebra (`minreal`), O(n³).
+const MAX_STATES: usize = nomsens_lti::MAX_DENSE_ORDER;
+
+/// Refuses a dimension above [`MAX_STATES`] before anything is sized by it.
+fn bounded_states(c: &Checker<'_>, key: &str, n: usize) -> Result<usize> {
+    if n > MAX_STATES {
+        return Err(c.invalid(
+            key,
+            format!("has {n} rows (states); at most {MAX_STATES} are supported"),
+        ));
+    }
+    Ok(n)
 }
 
 /// A matrix written as rows, checked to be `expected` (rows, columns) and finite;
@@ -473,6 +499,7 @@ fn check_model(
             ));
         }
         let n = rows_of(c, "model", "a", &model.a, "the n × n state matrix, as rows")?;
+        let n = bounded_states(c, "model.a", n)?;
         let what = format!("n × m: n = {n} states from model.a, m = {m} MVs from data.u");
         let a = matrix(
             c,
@@ -605,6 +632,7 @@ fn check_lq(
     let n = a.nrows();
     let bd_rows = c.required(lq.bd, T, "bd", "the n × nd disturbance input matrix")?;
     let nd = bd_rows.first().map_or(0, Vec::len);
+    let nd = bounded_states(c, "nominal.offset_free_lq.bd", nd)?;
     let bd = matrix(
         c,
         "nominal.offset_free_lq.bd",
@@ -671,6 +699,7 @@ fn check_controller(
         &raw.a,
         "the controller's nc × nc state matrix ([] for none)",
     )?;
+    let nc = bounded_states(c, "nominal.controller.a", nc)?;
     let key = |k: &str| format!("{T}.{k}");
     let states = format!("nc = {nc} controller states from a");
     let a = matrix(
