@@ -177,3 +177,12 @@ pub mod suggest;
 pub mod time;
 
 pub use error::{Error, Result};
+
+/// The self-contained `report.html` page of `assessment`, as `nomsens assess` writes it
+/// (for callers that compute the assessment themselves, such as the Python bindings).
+///
+/// # Errors
+/// [`Error::Render`] when a plot cannot be drawn.
+pub fn render_html(assessment: &report::Assessment) -> Result<String> {
+    html::render_html(assessment).map_err(|message| Error::Render { message })
+}
