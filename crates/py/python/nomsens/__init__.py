@@ -1,0 +1,351 @@
+"""nomsens: is the model inside your MPC still good enough for control?
+
+Model-plant mismatch assessment from closed-loop data by the nominal sensitivity: the
+controller's model G0 gives yhat = G0 u, the nominal output sensitivity S0 filters the
+residual into the output the loop would have had with a perfect model,
+y0 = y - S0 (y - yhat), and Ivar = var(y - r) / var(y0 - r), the autocorrelations of the
+control errors and a diagnosis compare y with y0.
+
+The numerics are those of the Rust crates (``nomsens-lti``, ``-mpc``, ``-assess``,
+``-cli``); this package converts signals at the boundary (numpy arrays, pandas Series and
+DataFrames; any real dtype; non-contiguous arrays are copied once, contiguous float64
+arrays are read in place) and raises ``ValueError`` with the message the ``nomsens``
+command prints for the same bad input (``OSError`` for files it cannot read or write).
+
+Signals are 1-D (one loop, SISO). Arrays of shape (n, 1) are read as 1-D; arrays of shape
+(n, p) with p > 1 are reserved for MIMO loops (one column per CV) and raise ``ValueError``
+until the Rust side assesses them.
+
+Example::
+
+    import nomsens
+    g0 = nomsens.discretize([3.04], [63.1, 1.0], ts=15.0)
+    dmc = nomsens.Dmc(g0, prediction_horizon=32, control_horizon=8, cv_weight=550.0,
+                      move_suppression=15778.79, weight_convention="linear")
+    result = nomsens.assess(df, model=g0, sensitivity=dmc.sensitivity(), acf_lags=40)
+    result.ivar, result.effect
+    result.to_html("report.html")
+"""
+
+from __future__ import annotations
+
+from typing import Any, Mapping, Optional, Tuple
+
+import numpy as np
+
+from . import _nomsens
+from ._nomsens import (
+    Assessment,
+    DiscreteModel,
+    Dmc,
+    NominalLoop,
+    Sensitivity,
+    StateSpace,
+    __version__,
+    discretize,
+    read_manifest,
+)
+
+__all__ = [
+    "Assessment",
+    "DiscreteModel",
+    "Dmc",
+    "LinearController",
+    "NominalLoop",
+    "OffsetFreeLq",
+    "Sensitivity",
+    "StateSpace",
+    "__version__",
+    "assess",
+    "assess_config",
+    "discretize",
+    "nominal_output",
+    "read_manifest",
+]
+
+_DEFAULT_COLUMNS = {"r": "r", "u": "u", "y": "y"}
+
+
+def _signal(values: Any, name: str) -> np.ndarray:
+    """One signal as a contiguous 1-D float64 array, copied only when it must be."""
+    if hasattr(values, "to_numpy"):  # a pandas Series (or a one-column DataFrame)
+        values = values.to_numpy()
+    array = np.asarray(values)
+    if array.dtype.kind not in "fiu":
+        raise ValueError(f"{name} must hold real numbers, not dtype {array.dtype}")
+    if array.ndim == 2 and array.shape[1] == 1:
+        array = array[:, 0]
+    if array.ndim == 2:
+        raise ValueError(
+            f"{name} has shape {array.shape}: one column per CV (a MIMO loop) is not "
+            "assessed yet; pass one loop's 1-D signal"
+        )
+    if array.ndim != 1:
+        raise ValueError(f"{name} must be a 1-D array of samples, got shape {array.shape}")
+    return np.ascontiguousarray(array, dtype=np.float64)
+
+
+def _is_frame(value: Any) -> bool:
+    return hasattr(value, "columns") and hasattr(value, "__getitem__")
+
+
+def _columns(frame: Any, names: Optional[Mapping[str, str]], wanted: Tuple[str, ...]):
+    """The columns `wanted` (roles r, u, y) of a DataFrame, by name."""
+    chosen = dict(_DEFAULT_COLUMNS)
+    if names:
+        unknown = set(names) - set(chosen)
+        if unknown:
+            raise ValueError(f"columns: unknown roles {sorted(unknown)}; use r, u and y")
+        chosen.update(names)
+    out = []
+    for role in wanted:
+        header = chosen[role]
+        if header not in frame.columns:
+            available = ", ".join(f'"{c}"' for c in frame.columns)
+            raise ValueError(
+                f'no column "{header}" ({role}) in the DataFrame; its columns are '
+                f"{available}; pass columns={{'{role}': ...}}"
+            )
+        out.append(_signal(frame[header], role))
+    return out
+
+
+def _check_lengths(**signals: np.ndarray) -> None:
+    lengths = {name: len(s) for name, s in signals.items()}
+    if len(set(lengths.values())) > 1:
+        listed = ", ".join(f"{name} has {n}" for name, n in lengths.items())
+        raise ValueError(f"the signals differ in length: {listed} samples")
+
+
+def nominal_output(
+    u: Any,
+    y: Any = None,
+    model: Optional[DiscreteModel] = None,
+    sensitivity: Optional[Sensitivity] = None,
+    *,
+    r: Any = None,
+    columns: Optional[Mapping[str, str]] = None,
+    return_model_output: bool = False,
+):
+    """The nominal output y0 = y - S0 (y - yhat), yhat = G0 u, from zero initial state.
+
+    ``u`` and ``y`` are 1-D signals, or ``u`` is a DataFrame with columns u and y (renamed
+    by ``columns``). By default y0 comes in one pass from u and y through the nomsens
+    filter of S0 and G0 together, into a new array, without the GIL. With
+    ``return_model_output=True`` it returns ``(y0, yhat)`` computed as ``nomsens assess``
+    does (yhat first, then S0 on y - yhat; ``r`` is then checked too, as the CLI checks it).
+    """
+    if model is None or sensitivity is None:
+        raise ValueError("nominal_output needs model (G0) and sensitivity (S0)")
+    if _is_frame(u):
+        if y is not None:
+            raise ValueError("pass either a DataFrame or the signals u and y, not both")
+        frame = u
+        wanted = ("r", "u", "y") if return_model_output else ("u", "y")
+        signals = _columns(frame, columns, wanted)
+        if return_model_output:
+            r_, u_, y_ = signals
+        else:
+            u_, y_ = signals
+            r_ = None if r is None else _signal(r, "r")
+    else:
+        if y is None:
+            raise ValueError("nominal_output needs the signals u and y")
+        u_, y_ = _signal(u, "u"), _signal(y, "y")
+        r_ = None if r is None else _signal(r, "r")
+    if return_model_output:
+        if r_ is None:
+            r_ = np.zeros_like(u_)
+        _check_lengths(r=r_, u=u_, y=y_)
+        return _nomsens.nominal_output_with_model_output(r_, u_, y_, model, sensitivity)
+    if r_ is not None:
+        _check_lengths(r=r_, u=u_, y=y_)
+    else:
+        _check_lengths(u=u_, y=y_)
+    return _nomsens.nominal_output(u_, y_, model, sensitivity)
+
+
+def assess(
+    r: Any,
+    u: Any = None,
+    y: Any = None,
+    model: Optional[DiscreteModel] = None,
+    sensitivity: Optional[Sensitivity] = None,
+    *,
+    columns: Optional[Mapping[str, str]] = None,
+    acf_lags: int = 30,
+    ivar_lower: float = 0.95,
+    ivar_upper: float = 1.05,
+    u_offset: Optional[float] = None,
+    y_offset: Optional[float] = None,
+    model_error_length: Optional[int] = None,
+    bootstrap_replicates: Optional[int] = None,
+    confidence: Optional[float] = None,
+    seed: Optional[int] = None,
+) -> Assessment:
+    """Assesses one SISO loop from its signals r, u, y (or a DataFrame as ``r``).
+
+    ``model`` is G0 (:func:`discretize` or :class:`DiscreteModel`), ``sensitivity`` S0
+    (``Dmc.sensitivity()``, ``OffsetFreeLq.sensitivity()``, ``LinearController.sensitivity()``
+    or :class:`Sensitivity` from coefficients). The settings are those of a config's
+    ``[assess]`` table (and ``[model] u_offset``/``y_offset``), with the same defaults; the
+    record is one segment, assessed from its start as ``nomsens assess`` assesses a CSV
+    without a window or mode column. Returns an :class:`Assessment`.
+    """
+    if model is None or sensitivity is None:
+        raise ValueError("assess needs model (G0) and sensitivity (S0)")
+    if _is_frame(r):
+        if u is not None or y is not None:
+            raise ValueError("pass either a DataFrame or the signals r, u and y, not both")
+        r_, u_, y_ = _columns(r, columns, ("r", "u", "y"))
+    else:
+        if u is None or y is None:
+            raise ValueError("assess needs the signals r, u and y")
+        r_, u_, y_ = _signal(r, "r"), _signal(u, "u"), _signal(y, "y")
+    _check_lengths(r=r_, u=u_, y=y_)
+    return _nomsens.assess(
+        r_,
+        u_,
+        y_,
+        model,
+        sensitivity,
+        acf_lags=acf_lags,
+        ivar_lower=ivar_lower,
+        ivar_upper=ivar_upper,
+        u_offset=u_offset,
+        y_offset=y_offset,
+        model_error_length=model_error_length,
+        bootstrap_replicates=bootstrap_replicates,
+        confidence=confidence,
+        seed=seed,
+    )
+
+
+def assess_config(path: Any, out: Any = None) -> Assessment:
+    """Runs the ``nomsens assess`` config at ``path`` through the same code as the
+    command; with ``out``, also writes ``report.json``, ``y0.csv``, ``report.md`` and
+    ``report.html`` into that directory."""
+    return _nomsens.assess_config(str(path), None if out is None else str(out))
+
+
+def _matrix(value: Any, name: str) -> np.ndarray:
+    array = np.asarray(value)
+    if array.dtype.kind not in "fiu":
+        raise ValueError(f"{name} must hold real numbers, not dtype {array.dtype}")
+    if array.ndim == 0:
+        array = array.reshape(1, 1)
+    elif array.ndim == 1:
+        array = array.reshape(-1, 1)
+    if array.ndim != 2:
+        raise ValueError(f"{name} must be a matrix, got shape {array.shape}")
+    return np.ascontiguousarray(array, dtype=np.float64)
+
+
+class LinearController:
+    """A linear controller x(k+1) = a x + b_r r + b_y y, u = c x + d_r r + d_y y, closed
+    around ``model`` (G0: a :class:`DiscreteModel` or :class:`StateSpace`) into its
+    nominal loop: ``sensitivity()`` (S0), ``set_point_response()`` (T_r) and
+    ``spectral_radius``."""
+
+    def __init__(self, a, b_r, b_y, c, d_r, d_y, *, model) -> None:
+        if isinstance(model, DiscreteModel):
+            model = model.to_state_space()
+        if not isinstance(model, StateSpace):
+            raise ValueError("model must be a DiscreteModel or a StateSpace")
+        mats = [_matrix(m, n) for m, n in zip((a, b_r, b_y, c, d_r, d_y), _LC_NAMES)]
+        self._inner = _nomsens.LinearController(*mats, model=model)
+
+    def nominal_loop(self) -> NominalLoop:
+        """The nominal loop (S0, T_r, spectral radius, order)."""
+        return self._inner.nominal_loop()
+
+    def sensitivity(self) -> Sensitivity:
+        """S0 of a SISO loop, for :func:`assess`."""
+        return self._inner.sensitivity()
+
+    def set_point_response(self) -> StateSpace:
+        """T_r: the set-point r to y."""
+        return self._inner.set_point_response()
+
+    @property
+    def spectral_radius(self) -> float:
+        """The nominal closed loop's spectral radius (below one)."""
+        return self._inner.spectral_radius
+
+    def __repr__(self) -> str:
+        return f"LinearController(spectral_radius={self.spectral_radius:.6f})"
+
+
+_LC_NAMES = ("a", "b_r", "b_y", "c", "d_r", "d_y")
+
+_LQ_MATRICES = ("output_weight", "input_weight", "kalman_gain", "process_noise", "measurement_noise")
+
+
+class OffsetFreeLq:
+    """The offset-free LQ MPC of ``nomsens-mpc`` from its recorded matrices: the model
+    (a, b, c), the disturbance model (bd, cd), either ``kalman_gain`` or both
+    ``process_noise`` and ``measurement_noise``, the weights, offsets and input limits.
+    Its nominal loop gives ``sensitivity()`` (S0), ``set_point_response()`` (T_r) and
+    ``spectral_radius``."""
+
+    def __init__(
+        self,
+        a,
+        b,
+        c,
+        bd,
+        cd,
+        *,
+        output_weight,
+        input_weight,
+        sample_time: float,
+        kalman_gain=None,
+        process_noise=None,
+        measurement_noise=None,
+        u_offset=None,
+        y_offset=None,
+        u_min=None,
+        u_max=None,
+    ) -> None:
+        given = {
+            "output_weight": output_weight,
+            "input_weight": input_weight,
+            "kalman_gain": kalman_gain,
+            "process_noise": process_noise,
+            "measurement_noise": measurement_noise,
+        }
+        matrices = {k: None if v is None else _matrix(v, k) for k, v in given.items()}
+        vectors = {
+            k: None if v is None else [float(x) for x in np.atleast_1d(v)]
+            for k, v in (("u_offset", u_offset), ("y_offset", y_offset), ("u_min", u_min), ("u_max", u_max))
+        }
+        self._inner = _nomsens.OffsetFreeLq(
+            _matrix(a, "a"),
+            _matrix(b, "b"),
+            _matrix(c, "c"),
+            _matrix(bd, "bd"),
+            _matrix(cd, "cd"),
+            sample_time=float(sample_time),
+            **matrices,
+            **vectors,
+        )
+
+    def nominal_loop(self) -> NominalLoop:
+        """The nominal loop (S0, T_r, spectral radius, order)."""
+        return self._inner.nominal_loop()
+
+    def sensitivity(self) -> Sensitivity:
+        """S0 of a SISO loop, for :func:`assess`."""
+        return self._inner.sensitivity()
+
+    def set_point_response(self) -> StateSpace:
+        """T_r: the set-point r to y."""
+        return self._inner.set_point_response()
+
+    @property
+    def spectral_radius(self) -> float:
+        """The nominal closed loop's spectral radius (below one)."""
+        return self._inner.spectral_radius
+
+    def __repr__(self) -> str:
+        return f"OffsetFreeLq(spectral_radius={self.spectral_radius:.6f})"

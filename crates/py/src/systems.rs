@@ -1,0 +1,324 @@
+//! The systems a user hands to an assessment: the controller's model G0, state-space
+//! systems, and the nominal output sensitivity S0.
+
+use nalgebra::DMatrix;
+use nomsens_assess::NominalSensitivity;
+use nomsens_lti::{Discrete, DiscreteSs, DiscreteTf};
+use numpy::ndarray::Array2;
+use numpy::{PyArray1, PyArray2, PyReadonlyArray2, PyUntypedArrayMethods};
+use pyo3::prelude::*;
+
+use crate::{cli_error, value_error};
+
+/// A discrete SISO transfer function z^(−delay)·num(z⁻¹)/den(z⁻¹) (ascending powers of
+/// z⁻¹, monic denominator), used as the controller's model G0.
+#[pyclass(module = "nomsens", frozen)]
+#[derive(Debug, Clone)]
+pub struct DiscreteModel {
+    pub(crate) tf: DiscreteTf,
+}
+
+#[pymethods]
+impl DiscreteModel {
+    /// A discrete model from its coefficients, as `[model] domain = "discrete"` takes them.
+    #[new]
+    #[pyo3(signature = (num, den, sample_time, delay = 0))]
+    fn new(num: Vec<f64>, den: Vec<f64>, sample_time: f64, delay: usize) -> PyResult<Self> {
+        let tf = DiscreteTf::new(num, den, sample_time)
+            .map_err(value_error)?
+            .with_delay(delay);
+        Ok(Self { tf })
+    }
+
+    /// Numerator, ascending powers of z⁻¹ (the delay not included).
+    #[getter]
+    fn num<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, self.tf.num())
+    }
+
+    /// Monic denominator, ascending powers of z⁻¹.
+    #[getter]
+    fn den<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, self.tf.den())
+    }
+
+    /// Input delay in samples.
+    #[getter]
+    fn delay(&self) -> usize {
+        self.tf.delay()
+    }
+
+    /// Sample time in seconds.
+    #[getter]
+    fn sample_time(&self) -> f64 {
+        self.tf.sample_time()
+    }
+
+    /// Steady-state gain; `None` for an integrator.
+    #[getter]
+    fn dc_gain(&self) -> Option<f64> {
+        let gain = self.tf.dc_gain();
+        gain.is_finite().then_some(gain)
+    }
+
+    /// Whether every pole lies strictly inside the unit circle.
+    #[getter]
+    fn stable(&self) -> PyResult<bool> {
+        self.tf.is_stable().map_err(value_error)
+    }
+
+    /// The model's response to a unit step at k = 0 over `n_samples` samples.
+    fn step<'py>(&self, py: Python<'py>, n_samples: usize) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_vec(py, self.tf.step(n_samples))
+    }
+
+    /// A state-space realisation (the delay as states).
+    fn to_state_space(&self) -> PyResult<StateSpace> {
+        Ok(StateSpace {
+            ss: self.tf.to_ss().map_err(value_error)?,
+        })
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "DiscreteModel(num={:?}, den={:?}, sample_time={}, delay={})",
+            self.tf.num(),
+            self.tf.den(),
+            self.tf.sample_time(),
+            self.tf.delay()
+        )
+    }
+}
+
+/// The ZOH discretisation of num(s)/den(s)·e^(−dead_time·s) at `ts` seconds, as
+/// `nomsens discretize` computes it (the same checks and messages).
+#[pyfunction]
+#[pyo3(signature = (num, den, dead_time = 0.0, *, ts))]
+pub fn discretize(
+    num: Vec<f64>,
+    den: Vec<f64>,
+    dead_time: f64,
+    ts: f64,
+) -> PyResult<DiscreteModel> {
+    let discretized =
+        nomsens_cli::discretize::discretize(&num, &den, dead_time, ts).map_err(cli_error)?;
+    let json = discretized.tf;
+    let tf = DiscreteTf::new(json.num, json.den, json.sample_time)
+        .map_err(value_error)?
+        .with_delay(json.delay);
+    Ok(DiscreteModel { tf })
+}
+
+/// A discrete state-space system x(k+1) = A x(k) + B u(k), y(k) = C x(k) + D u(k).
+#[pyclass(module = "nomsens", frozen)]
+#[derive(Debug, Clone)]
+pub struct StateSpace {
+    pub(crate) ss: DiscreteSs,
+}
+
+impl StateSpace {
+    pub(crate) fn from_ss(ss: DiscreteSs) -> Self {
+        Self { ss }
+    }
+}
+
+/// A numpy matrix as a nalgebra one (the Python layer passes 2-D float64 arrays).
+pub(crate) fn matrix(array: &PyReadonlyArray2<'_, f64>) -> DMatrix<f64> {
+    let view = array.as_array();
+    let shape = array.shape();
+    DMatrix::from_fn(shape[0], shape[1], |i, j| view[[i, j]])
+}
+
+/// A nalgebra matrix as a new numpy one.
+pub(crate) fn to_numpy<'py>(py: Python<'py>, m: &DMatrix<f64>) -> Bound<'py, PyArray2<f64>> {
+    PyArray2::from_owned_array(py, Array2::from_shape_fn(m.shape(), |(i, j)| m[(i, j)]))
+}
+
+#[pymethods]
+impl StateSpace {
+    /// The system from its matrices and sample time (seconds); shapes and finiteness are
+    /// checked.
+    #[new]
+    fn new(
+        a: PyReadonlyArray2<'_, f64>,
+        b: PyReadonlyArray2<'_, f64>,
+        c: PyReadonlyArray2<'_, f64>,
+        d: PyReadonlyArray2<'_, f64>,
+        sample_time: f64,
+    ) -> PyResult<Self> {
+        let domain = Discrete::new(sample_time).map_err(value_error)?;
+        let ss = DiscreteSs::new(matrix(&a), matrix(&b), matrix(&c), matrix(&d), domain)
+            .map_err(value_error)?;
+        Ok(Self { ss })
+    }
+
+    /// A (n × n).
+    #[getter]
+    fn a<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        to_numpy(py, self.ss.a())
+    }
+
+    /// B (n × m).
+    #[getter]
+    fn b<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        to_numpy(py, self.ss.b())
+    }
+
+    /// C (p × n).
+    #[getter]
+    fn c<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        to_numpy(py, self.ss.c())
+    }
+
+    /// D (p × m).
+    #[getter]
+    fn d<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        to_numpy(py, self.ss.d())
+    }
+
+    /// Sample time in seconds.
+    #[getter]
+    fn sample_time(&self) -> f64 {
+        self.ss.domain().sample_time()
+    }
+
+    /// The number of states n.
+    #[getter]
+    fn n_states(&self) -> usize {
+        self.ss.n_states()
+    }
+
+    /// The number of inputs m.
+    #[getter]
+    fn n_inputs(&self) -> usize {
+        self.ss.n_inputs()
+    }
+
+    /// The number of outputs p.
+    #[getter]
+    fn n_outputs(&self) -> usize {
+        self.ss.n_outputs()
+    }
+
+    /// The largest pole magnitude.
+    #[getter]
+    fn spectral_radius(&self) -> PyResult<f64> {
+        self.ss.spectral_radius().map_err(value_error)
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "StateSpace(n_states={}, n_inputs={}, n_outputs={}, sample_time={})",
+            self.ss.n_states(),
+            self.ss.n_inputs(),
+            self.ss.n_outputs(),
+            self.ss.domain().sample_time()
+        )
+    }
+}
+
+/// S0, the nominal output sensitivity of a SISO loop, ready for filtering.
+#[pyclass(module = "nomsens", frozen)]
+#[derive(Debug, Clone)]
+pub struct Sensitivity {
+    pub(crate) filter: NominalSensitivity,
+    pub(crate) tf: DiscreteTf,
+    pub(crate) source: String,
+}
+
+/// The highest order of a loop's S0 that is filtered as its realisation; above it, S0 runs
+/// in polynomial form. The same rule as `nomsens assess` for `source = "dmc"`.
+const REALISED_S0_MAX_ORDER: usize = 64;
+
+impl Sensitivity {
+    /// S0 of a nominal loop: its state-space form and its transfer function.
+    pub(crate) fn of_loop(ss: &DiscreteSs, tf: DiscreteTf, source: String) -> PyResult<Self> {
+        let filter = if ss.n_states() <= REALISED_S0_MAX_ORDER {
+            NominalSensitivity::from_ss(ss.clone())
+        } else {
+            NominalSensitivity::from_tf(&tf)
+        }
+        .map_err(value_error)?;
+        Ok(Self { filter, tf, source })
+    }
+}
+
+#[pymethods]
+impl Sensitivity {
+    /// S0 from coefficients in z⁻¹ at `sample_time`, as `[nominal.given]` takes them:
+    /// `kind = "s0"` for S0 itself, `"t0"` for T0 (then S0 = 1 − T0).
+    #[new]
+    #[pyo3(signature = (num, den, sample_time, delay = 0, kind = "s0"))]
+    fn new(
+        num: Vec<f64>,
+        den: Vec<f64>,
+        sample_time: f64,
+        delay: usize,
+        kind: &str,
+    ) -> PyResult<Self> {
+        let given = DiscreteTf::new(num, den, sample_time)
+            .map_err(value_error)?
+            .with_delay(delay);
+        let (tf, name) = match kind {
+            "s0" => (given, "S0"),
+            "t0" => (given.one_minus().map_err(value_error)?, "T0"),
+            other => {
+                return Err(value_error(format!(
+                    "kind must be \"s0\" or \"t0\", not {other:?}"
+                )));
+            }
+        };
+        let filter = NominalSensitivity::from_tf(&tf).map_err(value_error)?;
+        Ok(Self {
+            filter,
+            tf,
+            source: format!("given: {name} coefficients"),
+        })
+    }
+
+    /// Numerator of S0, ascending powers of z⁻¹.
+    #[getter]
+    fn num<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, self.tf.num())
+    }
+
+    /// Monic denominator of S0, ascending powers of z⁻¹.
+    #[getter]
+    fn den<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, self.tf.den())
+    }
+
+    /// Delay of S0's numerator in samples.
+    #[getter]
+    fn delay(&self) -> usize {
+        self.tf.delay()
+    }
+
+    /// Sample time in seconds.
+    #[getter]
+    fn sample_time(&self) -> f64 {
+        self.filter.sample_time()
+    }
+
+    /// The largest pole magnitude of S0 (below one).
+    #[getter]
+    fn spectral_radius(&self) -> f64 {
+        self.filter.spectral_radius()
+    }
+
+    /// Where S0 comes from, as the report's `s0.source` says it.
+    #[getter]
+    fn source(&self) -> &str {
+        &self.source
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Sensitivity(order={}, delay={}, spectral_radius={:.6}, source={:?})",
+            self.tf.order(),
+            self.tf.delay(),
+            self.filter.spectral_radius(),
+            self.source
+        )
+    }
+}
