@@ -59,7 +59,9 @@ fn one_line(error: &impl std::fmt::Display) -> String {
 fn _nomsens(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add_function(wrap_pyfunction!(systems::discretize, m)?)?;
+    m.add_function(wrap_pyfunction!(systems::discretize_matrix, m)?)?;
     m.add_class::<systems::DiscreteModel>()?;
+    m.add_class::<systems::DiscreteModelMatrix>()?;
     m.add_class::<systems::StateSpace>()?;
     m.add_class::<systems::Sensitivity>()?;
     m.add_class::<controllers::Dmc>()?;

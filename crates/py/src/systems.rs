@@ -3,9 +3,12 @@
 
 use nalgebra::DMatrix;
 use nomsens_assess::NominalSensitivity;
-use nomsens_lti::{Discrete, DiscreteSs, DiscreteTf};
+use nomsens_lti::{
+    ContinuousElement, ContinuousTfm, Discrete, DiscreteSs, DiscreteTf, DiscreteTfm,
+};
 use numpy::ndarray::Array2;
 use numpy::{PyArray1, PyArray2, PyReadonlyArray2, PyUntypedArrayMethods};
+use pyo3::exceptions::PyIndexError;
 use pyo3::prelude::*;
 
 use crate::{cli_error, value_error};
@@ -321,4 +324,104 @@ impl Sensitivity {
             self.source
         )
     }
+}
+
+/// A discrete transfer matrix G0 (p outputs × m inputs, a delay per element), for MIMO
+/// loops.
+#[pyclass(module = "nomsens", frozen)]
+#[derive(Debug, Clone)]
+pub struct DiscreteModelMatrix {
+    tfm: DiscreteTfm,
+}
+
+#[pymethods]
+impl DiscreteModelMatrix {
+    /// (p, m): outputs × inputs.
+    #[getter]
+    fn shape(&self) -> (usize, usize) {
+        self.tfm.shape()
+    }
+
+    /// Sample time in seconds.
+    #[getter]
+    fn sample_time(&self) -> f64 {
+        self.tfm.sample_time()
+    }
+
+    /// The element from input `column` to output `row` as a SISO model.
+    fn element(&self, row: usize, column: usize) -> PyResult<DiscreteModel> {
+        let (p, m) = self.tfm.shape();
+        if row >= p || column >= m {
+            return Err(PyIndexError::new_err(format!(
+                "element ({row}, {column}) is outside the {p} × {m} transfer matrix"
+            )));
+        }
+        Ok(DiscreteModel {
+            tf: self.tfm.element(row, column).clone(),
+        })
+    }
+
+    /// The steady-state gain matrix (p × m).
+    #[getter]
+    fn dc_gain<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        to_numpy(py, &self.tfm.dc_gain())
+    }
+
+    /// A state-space realisation (p outputs, m inputs).
+    fn to_state_space(&self) -> PyResult<StateSpace> {
+        Ok(StateSpace {
+            ss: self.tfm.to_ss().map_err(value_error)?,
+        })
+    }
+
+    fn __repr__(&self) -> String {
+        let (p, m) = self.tfm.shape();
+        format!(
+            "DiscreteModelMatrix(shape=({p}, {m}), sample_time={})",
+            self.tfm.sample_time()
+        )
+    }
+}
+
+/// The ZOH discretisation of a continuous transfer matrix at `ts` seconds: `num[i][j]`,
+/// `den[i][j]` (descending powers of s) and `dead_time[i][j]` (seconds, zero when left
+/// out) of the element from input j to output i.
+#[pyfunction]
+#[pyo3(signature = (num, den, dead_time = None, *, ts))]
+pub fn discretize_matrix(
+    num: Vec<Vec<Vec<f64>>>,
+    den: Vec<Vec<Vec<f64>>>,
+    dead_time: Option<Vec<Vec<f64>>>,
+    ts: f64,
+) -> PyResult<DiscreteModelMatrix> {
+    let shape = |rows: &[Vec<Vec<f64>>]| rows.iter().map(Vec::len).collect::<Vec<_>>();
+    if shape(&num) != shape(&den) {
+        return Err(value_error(
+            "num and den must have the same shape: one polynomial per element",
+        ));
+    }
+    let dead_time =
+        dead_time.unwrap_or_else(|| num.iter().map(|row| vec![0.0; row.len()]).collect());
+    if dead_time.iter().map(Vec::len).collect::<Vec<_>>() != shape(&num) {
+        return Err(value_error(
+            "dead_time must have the shape of num: one dead time per element",
+        ));
+    }
+    let rows: Vec<Vec<ContinuousElement>> = num
+        .into_iter()
+        .zip(den)
+        .zip(dead_time)
+        .map(|((num_row, den_row), dead_row)| {
+            num_row
+                .into_iter()
+                .zip(den_row)
+                .zip(dead_row)
+                .map(|((n, d), t)| (n, d, t))
+                .collect()
+        })
+        .collect();
+    let tfm = ContinuousTfm::from_parts(rows)
+        .and_then(|g| g.zoh(ts))
+        .map_err(value_error)?;
+    Ok(DiscreteModelMatrix { tfm })
 }

@@ -121,3 +121,38 @@ def test_dmc_s0_reports_its_source_and_preview_does_not_change_it():
     # The nominal loop's poles are S0's (0.926 is the loop on the M2F plant, not on G0).
     assert plain.spectral_radius == pytest.approx(plain.sensitivity().spectral_radius, abs=1e-9)
     assert 0.5 < plain.spectral_radius < 1
+
+
+WOOD_BERRY = dict(
+    num=[[[12.8], [-18.9]], [[6.6], [-19.4]]],
+    den=[[[16.7, 1.0], [21.0, 1.0]], [[10.9, 1.0], [14.4, 1.0]]],
+    dead_time=[[1.0, 3.0], [7.0, 3.0]],
+)
+
+
+def test_a_transfer_matrix_is_its_elements_discretized():
+    g = nomsens.discretize(**WOOD_BERRY, ts=1.0)
+    assert isinstance(g, nomsens.DiscreteModelMatrix)
+    assert g.shape == (2, 2) and g.sample_time == 1.0
+    np.testing.assert_allclose(g.dc_gain, [[12.8, -18.9], [6.6, -19.4]], rtol=1e-12)
+    for i in range(2):
+        for j in range(2):
+            element = nomsens.discretize(WOOD_BERRY["num"][i][j], WOOD_BERRY["den"][i][j],
+                                         WOOD_BERRY["dead_time"][i][j], ts=1.0)
+            np.testing.assert_array_equal(g.element(i, j).num, element.num)
+            np.testing.assert_array_equal(g.element(i, j).den, element.den)
+            assert g.element(i, j).delay == element.delay
+    ss = g.to_state_space()
+    assert (ss.n_outputs, ss.n_inputs) == (2, 2)
+    with pytest.raises(IndexError):
+        g.element(2, 0)
+    scalar = nomsens.discretize(WOOD_BERRY["num"], WOOD_BERRY["den"], 0.0, ts=1.0)
+    assert scalar.element(1, 1).delay == 1
+
+
+def test_a_bad_transfer_matrix_names_its_element():
+    bad = dict(WOOD_BERRY, num=[[[12.8], [-18.9]], [[6.6, 1.0, 2.0], [-19.4]]])
+    with pytest.raises(ValueError, match=r"element \(1, 0\) of the transfer matrix"):
+        nomsens.discretize(**bad, ts=1.0)
+    with pytest.raises(ValueError, match="same shape"):
+        nomsens.discretize([[[1.0], [2.0]]], [[[1.0, 1.0]]], ts=1.0)

@@ -37,18 +37,19 @@ from . import _nomsens
 from ._nomsens import (
     Assessment,
     DiscreteModel,
+    DiscreteModelMatrix,
     Dmc,
     NominalLoop,
     Sensitivity,
     StateSpace,
     __version__,
-    discretize,
     read_manifest,
 )
 
 __all__ = [
     "Assessment",
     "DiscreteModel",
+    "DiscreteModelMatrix",
     "Dmc",
     "LinearController",
     "NominalLoop",
@@ -115,6 +116,37 @@ def _check_lengths(**signals: np.ndarray) -> None:
     if len(set(lengths.values())) > 1:
         listed = ", ".join(f"{name} has {n}" for name, n in lengths.items())
         raise ValueError(f"the signals differ in length: {listed} samples")
+
+
+def _is_nested(values: Any) -> bool:
+    """Whether `values` is a matrix of polynomials (rows of coefficient lists)."""
+    try:
+        first = values[0][0]
+    except (IndexError, KeyError, TypeError):
+        return False
+    return not np.isscalar(first)
+
+
+def discretize(num: Any, den: Any, dead_time: Any = 0.0, *, ts: float):
+    """The ZOH discretisation of num(s)/den(s) e^(-dead_time s) at ``ts`` seconds
+    (descending powers of s), with the checks and messages of ``nomsens discretize``: a
+    :class:`DiscreteModel`.
+
+    With ``num`` and ``den`` as matrices of polynomials (``num[i][j]`` from input j to
+    output i) and ``dead_time`` a matrix or one number for all, a transfer matrix: a
+    :class:`DiscreteModelMatrix`."""
+    if _is_nested(num):
+        rows = [[[float(c) for c in poly] for poly in row] for row in num]
+        dens = [[[float(c) for c in poly] for poly in row] for row in den]
+        if np.isscalar(dead_time):
+            dead = [[float(dead_time)] * len(row) for row in rows]
+        else:
+            dead = [[float(t) for t in row] for row in dead_time]
+        return _nomsens.discretize_matrix(rows, dens, dead, ts=ts)
+    return _nomsens.discretize(
+        [float(c) for c in np.atleast_1d(num)], [float(c) for c in np.atleast_1d(den)],
+        float(dead_time), ts=ts,
+    )
 
 
 def nominal_output(

@@ -32,10 +32,33 @@ class DiscreteModel:
     def step(self, n_samples: int) -> _F64: ...
     def to_state_space(self) -> StateSpace: ...
 
+class DiscreteModelMatrix:
+    """A discrete transfer matrix (p outputs x m inputs), a delay per element."""
+
+    @property
+    def shape(self) -> Tuple[int, int]: ...
+    @property
+    def sample_time(self) -> float: ...
+    def element(self, row: int, column: int) -> DiscreteModel: ...
+    @property
+    def dc_gain(self) -> npt.NDArray[np.float64]: ...
+    def to_state_space(self) -> StateSpace: ...
+
+@overload
 def discretize(
     num: Sequence[float], den: Sequence[float], dead_time: float = 0.0, *, ts: float
 ) -> DiscreteModel:
     """The ZOH discretisation of num(s)/den(s) e^(-dead_time s) at ts seconds."""
+
+@overload
+def discretize(
+    num: Sequence[Sequence[Sequence[float]]],
+    den: Sequence[Sequence[Sequence[float]]],
+    dead_time: Union[float, Sequence[Sequence[float]]] = 0.0,
+    *,
+    ts: float,
+) -> DiscreteModelMatrix:
+    """The ZOH discretisation of a continuous transfer matrix at ts seconds."""
 
 class StateSpace:
     def __init__(
