@@ -93,6 +93,7 @@ pub fn run(options: &Options) -> Result<()> {
     );
     let (mut assessed, mut named, mut unstable, mut refused_ok, mut refused_cases) =
         (0, 0, 0, 0, 0);
+    let mut not_estimable = 0;
     for result in &results {
         let c = &result.case;
         let tuning = if c.tuning == 0 { "fast" } else { "slow" };
@@ -102,6 +103,19 @@ pub fn run(options: &Options) -> Result<()> {
             "first only"
         };
         match &result.assessed {
+            None if result.failure.is_some() => {
+                not_estimable += 1;
+                let _ = writeln!(
+                    md,
+                    "| {} | {} | {tuning} | {} | {} | {moving} | {:.4} | not estimable: {} | — | — | **no** | — |",
+                    c.plant.name(),
+                    c.controller.name(),
+                    channel_name(c.channel),
+                    c.mismatch.name(),
+                    result.spectral_radius,
+                    result.failure.as_deref().unwrap_or("")
+                );
+            }
             None => {
                 unstable += 1;
                 let _ = writeln!(
@@ -153,7 +167,7 @@ pub fn run(options: &Options) -> Result<()> {
     }
     let _ = writeln!(
         md,
-        "\n**Summary.** With every set-point moving, the mismatched channel is named first in {named} of {assessed} assessed cases; {unstable} cases have an unstable real loop. With only the first set-point moving, the data are reported as unable to separate the channels in {refused_ok} of {refused_cases} cases. Run time {elapsed:.1} s.\n"
+        "\n**Summary.** With every set-point moving, the mismatched channel is named first in {named} of {assessed} assessed cases; {unstable} cases have an unstable real loop; in {not_estimable} the model error could not be estimated. With only the first set-point moving, the data are reported as unable to separate the channels in {refused_ok} of {refused_cases} cases. Run time {elapsed:.1} s.\n"
     );
 
     // The figure: per plant and controller, the margin of every assessed case.
@@ -206,7 +220,7 @@ pub fn run(options: &Options) -> Result<()> {
         "mimo-study: named first in {named} of {assessed} cases ({unstable} unstable); one set-point: not separable in {refused_ok} of {refused_cases}; wrote {}",
         options.out.join("report.md").display()
     );
-    if named < assessed || refused_ok < refused_cases {
+    if named < assessed || refused_ok < refused_cases || not_estimable > 0 {
         bail!("localisation missed the mismatched channel in a case (see the report)");
     }
     Ok(())

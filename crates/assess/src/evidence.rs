@@ -382,12 +382,19 @@ fn lags(
 /// estimate far less than the noise does); `None` when G has no factor.
 fn factor(gram: &DMatrix<f64>) -> Option<nalgebra::Cholesky<f64, nalgebra::Dyn>> {
     let p = gram.nrows();
-    let ridge = (1e-12 * gram.trace() / p as f64).max(f64::MIN_POSITIVE);
-    let mut regularised = gram.clone();
-    for i in 0..p {
-        regularised[(i, i)] += ridge;
+    // A Gram matrix of many nearly collinear lags can lose definiteness to rounding at the
+    // first ridge; the larger ones (1e-10, 1e-8 of the mean diagonal) are tried only then.
+    for relative in [1e-12, 1e-10, 1e-8] {
+        let ridge = (relative * gram.trace() / p as f64).max(f64::MIN_POSITIVE);
+        let mut regularised = gram.clone();
+        for i in 0..p {
+            regularised[(i, i)] += ridge;
+        }
+        if let Some(factor) = regularised.cholesky() {
+            return Some(factor);
+        }
     }
-    regularised.cholesky()
+    None
 }
 
 /// The model error ΔG = G − G0 estimated by [`mismatch_evidence_channels`]: an FIR of

@@ -798,7 +798,7 @@ pub fn conclude(config: &AssessConfig, measured: &Measured) -> Result<Conclusion
 
 /// The regulation check of a SISO loop: Ljung–Box on the output-bias predictor's one-step
 /// errors, (y − ŷ)(k) − (y − ŷ)(k − 1), each segment on its own.
-fn innovation_whiteness(
+pub fn innovation_whiteness(
     name: &str,
     output: &[f64],
     model_output: &[f64],
@@ -1183,6 +1183,17 @@ impl Report {
             },
         }
     }
+}
+
+/// Assesses the config at `config_path`, SISO or multivariable, without writing anything.
+pub fn assess_config_report(config_path: &Path) -> Result<Report> {
+    let config = AssessConfig::from_file(config_path)?;
+    if config.siso().is_none() {
+        return Ok(Report::Multivariable(Box::new(
+            crate::multivariable::assess(&config)?,
+        )));
+    }
+    Ok(Report::Siso(Box::new(assess(&config)?)))
 }
 
 /// Where the outputs of an assessment go and which files were written.

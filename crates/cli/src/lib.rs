@@ -201,3 +201,11 @@ pub use error::{Error, Result};
 pub fn render_html(assessment: &report::Assessment) -> Result<String> {
     html::render_html(assessment).map_err(|message| Error::Render { message })
 }
+
+/// The report page of a multivariable assessment, as `nomsens assess` writes it.
+///
+/// # Errors
+/// [`Error::Render`] when a plot cannot be drawn.
+pub fn render_multivariable_html(assessment: &multivariable::MimoAssessment) -> Result<String> {
+    html::render_mimo_html(assessment).map_err(|message| Error::Render { message })
+}

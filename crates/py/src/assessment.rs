@@ -249,7 +249,9 @@ fn assess_arrays(
 
     // ŷ = G0·(u − u0) + y0 and y0 through S0 from zero state, as the CLI computes them.
     let input_deviation: Vec<f64> = u.iter().map(|v| v - offsets.0).collect();
-    let mut model_output = nominal_model.simulate(&input_deviation);
+    let mut model_output = nominal_model
+        .simulate(&input_deviation)
+        .map_err(err("the model output"))?;
     if offsets.1 != 0.0 {
         for v in &mut model_output {
             *v += offsets.1;
@@ -337,6 +339,10 @@ fn assess_arrays(
             most_negative_value: o.most_negative_value,
         })
     };
+    let innovation_whiteness = vec![
+        nomsens_cli::assess::innovation_whiteness("y", y, &model_output, &[n], settings.acf_lags)
+            .map_err(err("the innovations"))?,
+    ];
     let sample_time = g0.sample_time();
     let signal = |name: &str, values: &[f64]| Signal {
         name: name.to_string(),
@@ -397,6 +403,7 @@ fn assess_arrays(
             operating_point: operating_point.to_string(),
         },
         controller_replay: None,
+        innovation_whiteness,
         warnings,
         notes: nomsens_cli::report::standard_notes(),
         signals: Signals {
@@ -417,17 +424,115 @@ fn assess_arrays(
 /// `nomsens assess`; with `out`, writes its four reports there as the command does.
 #[pyfunction]
 #[pyo3(signature = (path, out = None))]
-pub fn assess_config(py: Python<'_>, path: PathBuf, out: Option<PathBuf>) -> PyResult<Assessment> {
+pub fn assess_config(py: Python<'_>, path: PathBuf, out: Option<PathBuf>) -> PyResult<Py<PyAny>> {
     let inner = py
         .allow_threads(|| match &out {
-            None => nomsens_cli::assess::assess_config_file(&path),
-            Some(out) => nomsens_cli::assess::assess_and_write(&path, out).map(|w| w.assessment),
+            None => nomsens_cli::assess::assess_config_report(&path),
+            Some(out) => nomsens_cli::assess::assess_and_write(&path, out).map(|w| w.report),
         })
         .map_err(cli_error)?;
-    Ok(Assessment {
-        inner,
-        compute_seconds: f64::NAN,
-    })
+    match inner {
+        nomsens_cli::assess::Report::Siso(inner) => Ok(Assessment {
+            inner: *inner,
+            compute_seconds: f64::NAN,
+        }
+        .into_pyobject(py)?
+        .into_any()
+        .unbind()),
+        nomsens_cli::assess::Report::Multivariable(inner) => {
+            Ok(MultivariableAssessment { inner: *inner }
+                .into_pyobject(py)?
+                .into_any()
+                .unbind())
+        }
+    }
+}
+
+/// The result of a multivariable config (lists of columns, a transfer matrix or state
+/// space, `offset_free_lq` / `controller` / `dmc`): per-CV indices, the loop's verdict
+/// and the channels ranked, with `report.json` as a dict and the HTML page.
+#[pyclass(module = "nomsens", frozen)]
+#[derive(Debug)]
+pub struct MultivariableAssessment {
+    inner: nomsens_cli::multivariable::MimoAssessment,
+}
+
+#[pymethods]
+impl MultivariableAssessment {
+    /// Ivar (eq. 14) per CV, in CV order; `None` where the CV's set-point never moves.
+    #[getter]
+    fn ivar(&self) -> Vec<Option<f64>> {
+        self.inner.ivar.clone()
+    }
+
+    /// The CVs (y columns) and MVs (u columns).
+    #[getter]
+    fn cvs(&self) -> Vec<String> {
+        self.inner.cvs.clone()
+    }
+
+    /// The MVs (u columns).
+    #[getter]
+    fn mvs(&self) -> Vec<String> {
+        self.inner.mvs.clone()
+    }
+
+    /// The channels ranked by score, largest first, as dicts (cv, mv, score, ...).
+    #[getter]
+    fn channels<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let json = serde_json::to_string(&self.inner.channels)
+            .map_err(|e| value_error(format!("cannot serialise the channels: {e}")))?;
+        json_to_python(py, &json)
+    }
+
+    /// The loop's verdict: "degrades", "inconclusive", "helps", "negligible" or "not
+    /// defined".
+    #[getter]
+    fn effect(&self) -> String {
+        self.inner.loop_diagnosis.effect.clone()
+    }
+
+    /// y0 per CV, as a list of arrays.
+    #[getter]
+    fn y0<'py>(&self, py: Python<'py>) -> Vec<Bound<'py, PyArray1<f64>>> {
+        self.inner
+            .signals
+            .nominal_outputs
+            .iter()
+            .map(|c| PyArray1::from_slice(py, c))
+            .collect()
+    }
+
+    /// The report as `report.json` of `nomsens assess` holds it.
+    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let json = serde_json::to_string(&self.inner)
+            .map_err(|e| value_error(format!("cannot serialise the report: {e}")))?;
+        Ok(json_to_python(py, &json)?.downcast_into::<PyDict>()?)
+    }
+
+    /// Writes the HTML page of `nomsens assess` (`report.html`) to `path`.
+    fn to_html(&self, py: Python<'_>, path: PathBuf) -> PyResult<()> {
+        let inner = &self.inner;
+        py.allow_threads(|| {
+            let html = nomsens_cli::render_multivariable_html(inner)?;
+            std::fs::write(&path, html).map_err(|source| nomsens_cli::Error::Write {
+                path: path.clone(),
+                source,
+            })
+        })
+        .map_err(cli_error)
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "MultivariableAssessment({} x {}, n_samples={}, ivar={:?}, effect={:?})",
+            self.inner.cvs.len(),
+            self.inner.mvs.len(),
+            self.inner.n_samples,
+            self.inner.ivar,
+            self.inner.loop_diagnosis.effect
+        )
+    }
 }
 
 /// The loops of a batch manifest (`[[loop]]` tables with `name` and `config`), checked as

@@ -77,5 +77,6 @@ fn _nomsens(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(assessment::assess_config, m)?)?;
     m.add_function(wrap_pyfunction!(assessment::read_manifest, m)?)?;
     m.add_class::<assessment::Assessment>()?;
+    m.add_class::<assessment::MultivariableAssessment>()?;
     Ok(())
 }

@@ -165,3 +165,32 @@ def test_assess_of_arrays_equals_the_cli_at_an_operating_point(given, tmp_path, 
                 "matched_ivar", "diagnosis", "data_quality", "s0"):
         assert_close(report[key], expected[key], key)
     assert len(report["warnings"]) == len(expected["warnings"])
+
+
+TCLAB = sorted((EXAMPLES / "tclab").glob("*.toml"))
+
+
+@pytest.mark.parametrize(
+    "config", [c for c in TCLAB if c.stem != "sp_unreg_ml"], ids=lambda p: p.stem
+)
+def test_tclab_runs_equal_the_cli_report(config, cli_report):
+    """The real 2 × 2 runs: every number of report.json as the CLI writes it."""
+    expected, _ = cli_report(config)
+    result = nomsens.assess_config(config)
+    assert isinstance(result, nomsens.MultivariableAssessment)
+    assert_close(result.to_dict(), expected)
+    assert result.cvs == ["T1", "T2"] and result.mvs == ["Q1", "Q2"]
+    for ours, theirs in zip(result.ivar, expected["ivar"]):
+        assert (ours is None and theirs is None) or ours == pytest.approx(theirs, rel=RTOL)
+    assert result.effect == expected["loop_diagnosis"]["effect"]
+    assert [c["cv"] for c in result.channels] == [c["cv"] for c in expected["channels"]]
+
+
+def test_the_unstable_tclab_loop_raises_the_cli_message(cli, tmp_path):
+    config = EXAMPLES / "tclab" / "sp_unreg_ml.toml"
+    code, _, stderr = cli("assess", config, "-o", tmp_path)
+    assert code == 2
+    with pytest.raises(ValueError) as error:
+        nomsens.assess_config(config)
+    assert "unstable" in str(error.value) and "1.002" in str(error.value)
+    assert str(error.value) in stderr

@@ -183,8 +183,11 @@ pub struct CaseResult {
     pub case: StudyCase,
     /// The real loop's spectral radius.
     pub spectral_radius: f64,
-    /// The assessment; `None` when the real loop is unstable.
+    /// The assessment; `None` when the real loop is unstable or the model error could
+    /// not be estimated.
     pub assessed: Option<Assessed>,
+    /// Why the model error could not be estimated, when it could not.
+    pub failure: Option<String>,
 }
 
 impl CaseResult {
@@ -477,6 +480,7 @@ fn run_case(
             case: *case,
             spectral_radius,
             assessed: None,
+            failure: None,
         });
     }
     let (u, y) = match controller {
@@ -505,12 +509,25 @@ fn run_case(
         seed: settings.seed,
         ..EvidenceSettings::default()
     };
-    let evidence = mismatch_evidence_channels(&record, &refs(&y0), &[n], &s0, &evidence_settings)?;
+    let evidence =
+        match mismatch_evidence_channels(&record, &refs(&y0), &[n], &s0, &evidence_settings) {
+            Ok(evidence) => evidence,
+            // Recorded, not fatal: the study reports the case as not estimable.
+            Err(error) => {
+                return Ok(CaseResult {
+                    case: *case,
+                    spectral_radius,
+                    assessed: None,
+                    failure: Some(error.to_string()),
+                });
+            }
+        };
     let moving = if case.all_set_points { p } else { 1 };
     let localisation = localise_mismatch(evidence.model_error(), &nominal_model, moving)?;
     Ok(CaseResult {
         case: *case,
         spectral_radius,
+        failure: None,
         assessed: Some(Assessed {
             ivar,
             matched_ivar: evidence

@@ -13,8 +13,8 @@ arrays are read in place) and raises ``ValueError`` with the message the ``nomse
 command prints for the same bad input (``OSError`` for files it cannot read or write).
 
 Signals are 1-D (one loop, SISO). Arrays of shape (n, 1) are read as 1-D; arrays of shape
-(n, p) with p > 1 are reserved for MIMO loops (one column per CV) and raise ``ValueError``
-until the Rust side assesses them.
+(n, p) with p > 1 raise ``ValueError``: a multivariable loop is assessed from its config
+(:func:`assess_config`, a :class:`MultivariableAssessment`).
 
 Example::
 
@@ -37,6 +37,7 @@ from . import _nomsens
 from ._nomsens import (
     Assessment,
     DiscreteModel,
+    MultivariableAssessment,
     DiscreteModelMatrix,
     Dmc,
     NominalLoop,
@@ -49,6 +50,7 @@ from ._nomsens import (
 __all__ = [
     "Assessment",
     "DiscreteModel",
+    "MultivariableAssessment",
     "DiscreteModelMatrix",
     "Dmc",
     "LinearController",
@@ -253,10 +255,12 @@ def assess(
     )
 
 
-def assess_config(path: Any, out: Any = None) -> Assessment:
+def assess_config(path: Any, out: Any = None) -> Any:
     """Runs the ``nomsens assess`` config at ``path`` through the same code as the
     command; with ``out``, also writes ``report.json``, ``y0.csv``, ``report.md`` and
-    ``report.html`` into that directory."""
+    ``report.html`` into that directory. A config in the SISO forms gives an
+    :class:`Assessment`, one in the multivariable forms (lists of columns, a transfer
+    matrix or state space) a :class:`MultivariableAssessment`."""
     return _nomsens.assess_config(str(path), None if out is None else str(out))
 
 
