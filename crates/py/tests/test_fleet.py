@@ -1,4 +1,5 @@
-"""The fleet: 200 generated loops (a few bad) on a LocalCluster of 2 workers."""
+"""The fleet: 200 generated loops (SISO and, every fourth, 2 × 2; a few bad) on a
+LocalCluster of 2 workers."""
 
 import multiprocessing
 
@@ -42,6 +43,58 @@ BAD = {
 }
 
 
+# A 2 × 2 loop: x(k+1) = A2 x + B2 u, y = x, under integral control per CV,
+# u(k) = u(k−1) + KI·(r(k) − y(k)), given as a linear controller.
+A2 = (0.9, 0.8)
+B2 = ((0.1, 0.02), (0.03, 0.15))
+
+CONFIG_2X2 = """sample_time = 1.0
+[data]
+path = "{data}"
+r = ["r1", "r2"]
+u = ["u1", "u2"]
+y = ["y1", "y2"]
+[model]
+domain = "discrete"
+a = [[{a1}, 0.0], [0.0, {a2}]]
+b = [[{b11}, {b12}], [{b21}, {b22}]]
+c = [[1.0, 0.0], [0.0, 1.0]]
+[nominal]
+source = "controller"
+[nominal.controller]
+a = [[1.0, 0.0], [0.0, 1.0]]
+b_r = [[{ki}, 0.0], [0.0, {ki}]]
+b_y = [[-{ki}, 0.0], [0.0, -{ki}]]
+c = [[1.0, 0.0], [0.0, 1.0]]
+d_r = [[{ki}, 0.0], [0.0, {ki}]]
+d_y = [[-{ki}, 0.0], [0.0, -{ki}]]
+[assess]
+bootstrap_replicates = 50
+"""
+KI2 = 0.3
+
+
+def simulate_2x2(gain, rng):
+    """The 2 × 2 loop with the plant's B2 scaled by `gain` (the model's is not)."""
+    r = np.zeros((N_SAMPLES, 2))
+    for c in range(2):
+        steps = np.repeat(rng.choice([-1.0, 1.0], size=N_SAMPLES // (40 + 20 * c) + 1), 40 + 20 * c)
+        r[:, c] = steps[:N_SAMPLES]
+        r[: 30 + 10 * c, c] = 0.0
+    x, u_prev = np.zeros(2), np.zeros(2)
+    b = gain * np.array(B2)
+    y, u = np.zeros((N_SAMPLES, 2)), np.zeros((N_SAMPLES, 2))
+    noise = 0.01 * rng.standard_normal((N_SAMPLES, 2))
+    for k in range(N_SAMPLES):
+        y[k] = x + noise[k]
+        u[k] = u_prev + KI2 * (r[k] - y[k])
+        x = np.array(A2) * x + b @ u[k]
+        u_prev = u[k]
+    return pd.DataFrame(
+        {"r1": r[:, 0], "r2": r[:, 1], "u1": u[:, 0], "u2": u[:, 1], "y1": y[:, 0], "y2": y[:, 1]}
+    )
+
+
 def simulate(gain, rng):
     r = np.repeat(rng.choice([-1.0, 1.0], size=N_SAMPLES // 50), 50)
     r[:50] = 0.0
@@ -63,6 +116,23 @@ def fleet(tmp_path_factory):
     lines = []
     for index in range(N_LOOPS):
         name = f"loop{index:03d}"
+        if index % 4 == 2 and index not in BAD:
+            frame = simulate_2x2(rng.uniform(0.7, 1.4), rng)
+            frame.to_csv(root / f"{name}.csv", index=False, float_format="%.17g")
+            (root / f"{name}.toml").write_text(
+                CONFIG_2X2.format(
+                    data=f"{name}.csv",
+                    a1=A2[0],
+                    a2=A2[1],
+                    b11=B2[0][0],
+                    b12=B2[0][1],
+                    b21=B2[1][0],
+                    b22=B2[1][1],
+                    ki=KI2,
+                )
+            )
+            lines.append(f'[[loop]]\nname = "{name}"\nconfig = "{name}.toml"\n')
+            continue
         frame = simulate(rng.uniform(0.6, 1.8), rng)
         den = s0_den
         data = f"{name}.csv"
@@ -110,6 +180,14 @@ def test_the_fleet_equals_the_serial_results(fleet, capsys):
                     nomsens.assess_config(config)
                 assert row["error"] == str(raised.value)
                 assert BAD[index][1] in row["error"]
+            elif index % 4 == 2:
+                serial = nomsens.assess_config(config).to_dict()
+                assert row["status"] == "ok", row["error"]
+                worst = int(np.argmax(serial["ivar"]))
+                assert row["ivar"] == serial["ivar"][worst]
+                assert row["matched_ivar"] == serial["matched_ivar"][worst]["index"]
+                assert row["effect"] == serial["loop_diagnosis"]["effect"]
+                assert row["n_samples"] == N_SAMPLES
             else:
                 serial = nomsens.assess_config(config)
                 assert row["status"] == "ok", row["error"]
