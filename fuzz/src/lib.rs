@@ -1,0 +1,495 @@
+//! The fuzz harness of nomsens: one `check_*` function per entry point of the `nomsens-cli`
+//! library, each feeding it one input and asserting the contract every input must keep:
+//! an `Err` whose message is one non-empty line of at most [`MAX_MESSAGE_CHARS`]
+//! characters, or an `Ok` whose numbers are finite. A broken contract is a panic, which
+//! libFuzzer records as a crash and `cargo test` as a failure.
+//!
+//! The fuzz targets in `fuzz_targets/` call these functions, and so do the tests in
+//! `crates/cli/tests/fuzz_regressions.rs` and `input_properties.rs`, which include this
+//! file with `#[path]` (the fuzz crate is outside the workspace), so that the contract is
+//! written once. It therefore uses nothing but `std` and `nomsens-cli`.
+//!
+//! The entry points take paths, so each input is written to a file in a scratch
+//! directory first (a tmpfs one under the fuzzers: `/dev/shm`).
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use nomsens_cli::Error;
+use nomsens_cli::config::{AssessConfig, NominalSpec, TimePoint, read_manifest};
+use nomsens_cli::data::{
+    BadValues, ColumnKind, ColumnRequest, CsvOptions, TimeCheck, read_columns_with,
+};
+
+/// The longest error message accepted, in characters.
+///
+/// The longest messages by design are near 400 characters with a short path: a bad time
+/// stamp names the column and the cell (each cut to 40 characters), three example
+/// date-times and a `skip_rows` hint. What must not happen is a message that grows with
+/// the input (a whole cell, a whole header row, a number written out in 300 digits).
+pub const MAX_MESSAGE_CHARS: usize = 600;
+
+/// Asserts that `error`'s message is one non-empty line of at most [`MAX_MESSAGE_CHARS`].
+#[track_caller]
+pub fn assert_bounded(error: &Error) {
+    let message = error.to_string();
+    let chars = message.chars().count();
+    assert!(
+        chars > 0 && chars <= MAX_MESSAGE_CHARS,
+        "message of {chars} characters (at most {MAX_MESSAGE_CHARS}): {message:?}"
+    );
+    assert!(
+        !message.contains(['\n', '\r']),
+        "message on more than one line: {message:?}"
+    );
+}
+
+/// Asserts that every value is finite.
+#[track_caller]
+fn assert_finite(what: &str, values: &[f64]) {
+    if let Some(value) = values.iter().find(|v| !v.is_finite()) {
+        panic!("{what} holds {value} in an Ok result");
+    }
+}
+
+/// Writes `contents` to `scratch/name`, creating `scratch`; returns the file's path.
+pub fn write_scratch(scratch: &Path, name: &str, contents: &[u8]) -> std::path::PathBuf {
+    std::fs::create_dir_all(scratch).expect("create the scratch directory");
+    let path = scratch.join(name);
+    std::fs::write(&path, contents).expect("write a scratch file");
+    path
+}
+
+/// Reads fuzz bytes as the choices of a structured input; past the end every read is 0.
+#[derive(Debug)]
+pub struct Bytes<'a> {
+    data: &'a [u8],
+}
+
+impl<'a> Bytes<'a> {
+    /// A reader over `data`.
+    pub fn new(data: &'a [u8]) -> Self {
+        Self { data }
+    }
+
+    /// Whether every byte has been read.
+    pub fn is_empty(&self) -> bool {
+        self.data.is_empty()
+    }
+
+    /// The next byte.
+    pub fn byte(&mut self) -> u8 {
+        match self.data.split_first() {
+            Some((&first, rest)) => {
+                self.data = rest;
+                first
+            }
+            None => 0,
+        }
+    }
+
+    /// A number: mostly small multiples of 1/8, sometimes raw bits (any NaN, infinity or
+    /// subnormal) or one of the values that break numerics.
+    pub fn float(&mut self) -> f64 {
+        const SPECIAL: [f64; 16] = [
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::MAX,
+            f64::MIN,
+            f64::MIN_POSITIVE,
+            5e-324,
+            1e308,
+            -1e308,
+            1e-300,
+            1e154,
+            1e15,
+            0.0,
+            -0.0,
+            1.0 - f64::EPSILON,
+            1.0 + f64::EPSILON,
+        ];
+        match self.byte() {
+            tag @ 0..=175 => (f64::from(tag) - 88.0) / 8.0,
+            176..=239 => {
+                let mut bits = [0u8; 8];
+                for byte in &mut bits {
+                    *byte = self.byte();
+                }
+                f64::from_le_bytes(bits)
+            }
+            tag => SPECIAL[usize::from(tag - 240)],
+        }
+    }
+
+    /// The rest of the bytes.
+    pub fn rest(&mut self) -> &'a [u8] {
+        std::mem::take(&mut self.data)
+    }
+}
+
+/// A float as TOML writes it (`nan`, `inf`, `-inf` or a number with a point or exponent).
+pub fn toml_float(value: f64) -> String {
+    if value.is_nan() {
+        "nan".to_string()
+    } else if value.is_infinite() {
+        if value > 0.0 { "inf" } else { "-inf" }.to_string()
+    } else {
+        format!("{value:?}")
+    }
+}
+
+/// A float as a CSV cell: Rust's shortest round-trip form (`NaN`, `inf` when not finite).
+fn csv_float(value: f64) -> String {
+    format!("{value:?}")
+}
+
+/// Target `csv_columns`: the first byte chooses the reader's options, the rest is the file.
+pub fn check_csv(scratch: &Path, data: &[u8]) {
+    let mut bytes = Bytes::new(data);
+    let flags = bytes.byte();
+    let options = CsvOptions {
+        delimiter: [None, Some(b','), Some(b';'), Some(b'\t')][usize::from(flags & 3)],
+        decimal: [None, Some(b'.'), Some(b','), None][usize::from((flags >> 2) & 3)],
+        skip_rows: usize::from((flags >> 4) & 1),
+        bad_values: if flags & 0x20 != 0 {
+            BadValues::DropSegment
+        } else {
+            BadValues::Error
+        },
+    };
+    let time_check = (flags & 0x40 != 0).then_some(TimeCheck {
+        column: 0,
+        sample_time: 1.0,
+        unit: "s",
+    });
+    let keep_raw = flags & 0x80 != 0;
+    let mut requests = vec![ColumnRequest {
+        required: false,
+        kind: ColumnKind::Time { unit_seconds: 1.0 },
+        ..ColumnRequest::required("t", "the time", "[data] time")
+    }];
+    for (header, role) in [
+        ("r", "the set-point r"),
+        ("u", "the input u"),
+        ("y", "the output y"),
+    ] {
+        requests.push(ColumnRequest::required(
+            header,
+            role,
+            &format!("[data] {header}"),
+        ));
+    }
+    requests.push(ColumnRequest {
+        required: false,
+        kind: ColumnKind::Flag {
+            accepted: vec!["AUTO".to_string(), "CAS".to_string()],
+        },
+        ..ColumnRequest::required("mode", "the mode", "[data] mode")
+    });
+
+    let path = write_scratch(scratch, "data.csv", bytes.rest());
+    let columns = match read_columns_with(&path, &requests, time_check, keep_raw, &options) {
+        Ok(columns) => columns,
+        Err(error) => return assert_bounded(&error),
+    };
+    assert_eq!(
+        columns.columns.len(),
+        requests.len(),
+        "one entry per request"
+    );
+    for (request, column) in requests.iter().zip(&columns.columns) {
+        let Some((_, values)) = column else {
+            assert!(
+                !request.required,
+                "required column {} absent in Ok",
+                request.header
+            );
+            continue;
+        };
+        assert_eq!(
+            values.len(),
+            columns.n_rows,
+            "column {} length",
+            request.header
+        );
+        match &request.kind {
+            ColumnKind::Number if options.bad_values == BadValues::DropSegment => {
+                let bad = values.iter().find(|v| v.is_infinite());
+                assert!(bad.is_none(), "column {} holds {bad:?}", request.header);
+            }
+            ColumnKind::Number | ColumnKind::Time { .. } => {
+                assert_finite(&request.header, values);
+            }
+            ColumnKind::Flag { .. } => {
+                let bad = values.iter().find(|&&v| v != 0.0 && v != 1.0);
+                assert!(bad.is_none(), "mode flag {bad:?}");
+            }
+        }
+    }
+    if let Some(raw) = &columns.raw {
+        assert_eq!(raw.n_rows(), columns.n_rows, "raw records per data row");
+        let _ = raw.header();
+        for row in 0..raw.n_rows() {
+            let _ = raw.row(row);
+        }
+    }
+}
+
+/// Asserts that a checked config holds only finite numbers where numbers are computed.
+fn assert_config_finite(config: &AssessConfig) {
+    assert!(
+        config.sample_time.is_finite() && config.sample_time > 0.0,
+        "sample_time {}",
+        config.sample_time
+    );
+    let model = &config.model;
+    assert_finite("model.num", &model.num);
+    assert_finite("model.den", &model.den);
+    assert_finite("model.dead_time", &[model.dead_time]);
+    assert_finite(
+        "model offsets",
+        &[model.u_offset, model.y_offset].map(|o| o.unwrap_or(0.0)),
+    );
+    let assess = &config.assess;
+    assert_finite(
+        "assess thresholds",
+        &[assess.ivar_lower, assess.ivar_upper, assess.confidence],
+    );
+    for point in [config.data.selection.start, config.data.selection.end]
+        .into_iter()
+        .flatten()
+    {
+        let value = match point {
+            TimePoint::Number(value) => value,
+            TimePoint::DateTime { seconds, .. } => seconds,
+        };
+        assert_finite("data.start/end", &[value]);
+    }
+    if let NominalSpec::Given(given) = &config.nominal {
+        assert_finite("nominal.given.num", &given.num);
+        assert_finite("nominal.given.den", &given.den);
+    }
+}
+
+/// Target `config`: the bytes are a config file, read as an assessment config and as a
+/// batch manifest.
+pub fn check_config(scratch: &Path, data: &[u8]) {
+    let path = write_scratch(scratch, "config.toml", data);
+    match AssessConfig::from_file(&path) {
+        Ok(config) => assert_config_finite(&config),
+        Err(error) => assert_bounded(&error),
+    }
+    match read_manifest(&path) {
+        Ok(entries) => {
+            assert!(!entries.is_empty(), "an Ok manifest without loops");
+            for entry in &entries {
+                let usable = !entry.name.is_empty()
+                    && !entry.name.contains(['/', '\\'])
+                    && entry.name != "."
+                    && entry.name != "..";
+                assert!(usable, "loop name {:?} in an Ok manifest", entry.name);
+            }
+        }
+        Err(error) => assert_bounded(&error),
+    }
+}
+
+/// Target `discretize`: coefficient vectors (0–5 numerator and 0–5 denominator
+/// coefficients), a dead time and a sample time.
+pub fn check_discretize(data: &[u8]) {
+    let mut bytes = Bytes::new(data);
+    let lengths = bytes.byte();
+    let num: Vec<f64> = (0..lengths % 6).map(|_| bytes.float()).collect();
+    let den: Vec<f64> = (0..(lengths / 6) % 6).map(|_| bytes.float()).collect();
+    let dead_time = bytes.float();
+    let sample_time = bytes.float();
+    match nomsens_cli::discretize::discretize(&num, &den, dead_time, sample_time) {
+        Ok(model) => {
+            assert_finite("num", &model.tf.num);
+            assert_finite("den", &model.tf.den);
+            assert!(
+                !model.tf.num.is_empty() && !model.tf.den.is_empty(),
+                "empty polynomial"
+            );
+            assert_finite("sample_time", &[model.tf.sample_time]);
+            assert_finite("dc_gain", &[model.dc_gain.unwrap_or(0.0)]);
+        }
+        Err(error) => assert_bounded(&error),
+    }
+}
+
+/// Target `assess`: a short record (up to 400 samples of r, u, y; values from the bytes,
+/// then a deterministic step test once they run out) and a small config around it
+/// (nominal source, model, bad-value handling, time and mode columns, ACF lags chosen by
+/// the first bytes), assessed end to end.
+pub fn check_assess(scratch: &Path, data: &[u8]) {
+    let mut bytes = Bytes::new(data);
+    let flags = bytes.byte();
+    let n_samples = usize::from(bytes.byte()) + usize::from(bytes.byte() & 0x90);
+    let acf_lags = [1, 2, 5, 10][usize::from((flags >> 4) & 3)];
+    let given = flags & 1 != 0;
+    let drop_segment = flags & 2 != 0;
+    let with_time = flags & 4 != 0;
+    let discrete = flags & 8 != 0;
+    let with_mode = flags & 0x40 != 0;
+    let with_offsets = flags & 0x80 != 0;
+
+    let mut config = String::from("sample_time = 1.0\n[data]\npath = \"data.csv\"\n");
+    if drop_segment {
+        config.push_str("bad_values = \"drop_segment\"\n");
+    }
+    if with_mode {
+        config.push_str("mode = \"mode\"\n");
+    }
+    let fuzzed_model = bytes.byte() >= 128;
+    let (num, den, dead_time) = match (fuzzed_model, discrete) {
+        (false, false) => (vec![3.04], vec![63.1, 1.0], 0.0),
+        (false, true) => (vec![0.0, 0.5], vec![1.0, -0.8], 1.0),
+        (true, false) => (
+            vec![bytes.float()],
+            vec![bytes.float(), 1.0],
+            f64::from(bytes.byte() % 4),
+        ),
+        (true, true) => (
+            vec![0.0, bytes.float()],
+            vec![1.0, bytes.float()],
+            f64::from(bytes.byte() % 4),
+        ),
+    };
+    let list = |values: &[f64]| {
+        values
+            .iter()
+            .map(|&v| toml_float(v))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let _ = writeln!(
+        config,
+        "[model]\nnum = [{}]\nden = [{}]\ndead_time = {}",
+        list(&num),
+        list(&den),
+        toml_float(dead_time)
+    );
+    if discrete {
+        config.push_str("domain = \"discrete\"\n");
+    }
+    if with_offsets {
+        let _ = writeln!(
+            config,
+            "u_offset = {}\ny_offset = {}",
+            toml_float(bytes.float()),
+            toml_float(bytes.float())
+        );
+    }
+    if given {
+        let _ = writeln!(
+            config,
+            "[nominal]\nsource = \"given\"\n[nominal.given]\nkind = \"t0\"\nnum = [{}]\nden = [1.0, {}]\ndelay = {}",
+            toml_float(bytes.float()),
+            toml_float(bytes.float()),
+            bytes.byte() % 4
+        );
+    } else {
+        let prediction = 1 + usize::from(bytes.byte() % 16);
+        let control = 1 + usize::from(bytes.byte()) % prediction;
+        let _ = writeln!(
+            config,
+            "[nominal]\nsource = \"dmc\"\n[nominal.dmc]\nprediction_horizon = {prediction}\ncontrol_horizon = {control}\nmodel_horizon = {}\ncv_weight = 1.0\nmove_suppression = {}\nweight_convention = \"linear\"",
+            prediction + usize::from(bytes.byte() % 32),
+            toml_float(bytes.float())
+        );
+    }
+    let _ = writeln!(
+        config,
+        "[assess]\nacf_lags = {acf_lags}\nbootstrap_replicates = {}",
+        nomsens_assess_min_replicates()
+    );
+
+    let mut csv = String::new();
+    csv.push_str(if with_time { "t,r,u,y" } else { "r,u,y" });
+    csv.push_str(if with_mode { ",mode\n" } else { "\n" });
+    let (mut u_state, mut y_state) = (0.0f64, 0.0f64);
+    for k in 0..n_samples {
+        let r = if (k / 50) % 2 == 1 { 1.0 } else { 0.0 };
+        let (r, u, y) = if bytes.is_empty() {
+            u_state = 0.9 * u_state + 0.5 * (r - y_state);
+            y_state = 0.8 * y_state + 0.2 * u_state;
+            (r, u_state, y_state)
+        } else {
+            (bytes.float(), bytes.float(), bytes.float())
+        };
+        if with_time {
+            let _ = write!(csv, "{k},");
+        }
+        let _ = write!(csv, "{},{},{}", csv_float(r), csv_float(u), csv_float(y));
+        if with_mode {
+            csv.push_str(if k % 97 == 96 { ",MAN" } else { ",AUTO" });
+        }
+        csv.push('\n');
+    }
+    write_scratch(scratch, "data.csv", csv.as_bytes());
+    let config_path = write_scratch(scratch, "config.toml", config.as_bytes());
+    match nomsens_cli::assess::assess_config_file(&config_path) {
+        Ok(assessment) => assert_assessment_finite(&assessment),
+        Err(error) => assert_bounded(&error),
+    }
+}
+
+/// The fewest bootstrap replicates a config accepts (`nomsens_assess::MIN_REPLICATES`,
+/// restated since the harness depends on `nomsens-cli` alone), to keep each run short.
+fn nomsens_assess_min_replicates() -> usize {
+    40
+}
+
+/// Asserts that every number of an assessment is finite.
+#[track_caller]
+fn assert_assessment_finite(a: &nomsens_cli::report::Assessment) {
+    assert_finite("ivar", &[a.ivar.unwrap_or(0.0)]);
+    if let Some(m) = &a.matched_ivar {
+        assert_finite("matched_ivar", &[m.index, m.lower, m.upper, m.confidence]);
+    }
+    assert_finite(
+        "variances and band",
+        &[a.var_control_error, a.var_nominal_control_error, a.acf_band],
+    );
+    assert_finite("acf_y", &a.acf_y);
+    assert_finite("acf_y0", a.acf_y0.as_deref().unwrap_or(&[]));
+    for oscillation in [&a.diagnosis.oscillation_y, &a.diagnosis.oscillation_y0]
+        .into_iter()
+        .flatten()
+    {
+        assert_finite("oscillation", &[oscillation.most_negative_value]);
+    }
+    assert_finite("g0.num", &a.g0.num);
+    assert_finite("g0.den", &a.g0.den);
+    assert_finite("s0.num", &a.s0.tf.num);
+    assert_finite("s0.den", &a.s0.tf.den);
+    assert_finite("s0.spectral_radius", &[a.s0.spectral_radius]);
+    let q = &a.data_quality;
+    assert_finite(
+        "data_quality",
+        &[q.saturation_fraction, q.u_offset, q.y_offset],
+    );
+    if let Some(sqr) = &a.sqr {
+        assert_finite("sqr", &[sqr.sum, sqr.mean]);
+    }
+    if let Some(replay) = &a.controller_replay {
+        assert_finite("controller_replay", &[replay.fit_percent.unwrap_or(0.0)]);
+    }
+    assert_finite("yhat", &a.signals.model_output);
+    assert_finite("y0", &a.signals.nominal_output);
+}
+
+/// The scratch directory of this process under a fuzzer: `/dev/shm/nomsens-fuzz-<pid>`
+/// (tmpfs, so the files each input is written to never reach a disk), else in the
+/// system's temporary directory.
+pub fn scratch_dir() -> std::path::PathBuf {
+    let base = Path::new("/dev/shm");
+    let base = if base.is_dir() {
+        base.to_path_buf()
+    } else {
+        std::env::temp_dir()
+    };
+    base.join(format!("nomsens-fuzz-{}", std::process::id()))
+}
