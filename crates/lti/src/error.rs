@@ -45,13 +45,13 @@ pub enum Error {
         den_degree: usize,
     },
     /// The sample time is not a positive finite number.
-    #[error("sample time must be positive and finite, got {value}")]
+    #[error("sample time must be positive and finite, got {}", Short(*value))]
     InvalidSampleTime {
         /// The value given.
         value: f64,
     },
     /// The dead time is negative or not finite.
-    #[error("dead time must be non-negative and finite, got {value}")]
+    #[error("dead time must be non-negative and finite, got {}", Short(*value))]
     InvalidDeadTime {
         /// The value given.
         value: f64,
@@ -77,7 +77,7 @@ pub enum Error {
         found: usize,
     },
     /// An operation on two discrete systems with different sample times.
-    #[error("sample times differ: {left} s and {right} s")]
+    #[error("sample times differ: {} s and {} s", Short(*left), Short(*right))]
     SampleTimeMismatch {
         /// Sample time of the left operand.
         left: f64,
@@ -89,8 +89,10 @@ pub enum Error {
     IllPosedFeedback,
     /// A method that cannot represent a dead time that is not a multiple of the sample time.
     #[error(
-        "{method} cannot represent a dead time of {dead_time} s at sample time {sample_time} s \
-         (not a whole number of samples); use the ZOH method"
+        "{method} cannot represent a dead time of {} s at sample time {} s \
+         (not a whole number of samples); use the ZOH method",
+        Short(*dead_time),
+        Short(*sample_time)
     )]
     FractionalDelay {
         /// The discretisation method.
@@ -112,7 +114,9 @@ pub enum Error {
     },
     /// A dead time longer than [`crate::MAX_DELAY_SAMPLES`] samples.
     #[error(
-        "dead time of {dead_time} s is {samples} samples at sample time {sample_time} s, more than the {max} supported"
+        "dead time of {} s is {samples} samples at sample time {} s, more than the {max} supported",
+        Short(*dead_time),
+        Short(*sample_time)
     )]
     DelayTooLong {
         /// The dead time in seconds.
@@ -147,9 +151,12 @@ pub enum Error {
     /// discrete poles e^(p·ts) round to 1 in double precision: a stable model would come
     /// out marginally stable or unstable.
     #[error(
-        "sample time {sample_time} s is too short for the model's time constants in double \
-         precision (slowest {slowest_time_constant} s, fastest {fastest_time_constant} s): \
-         the discrete poles e^(p·ts) round to 1 and the stable model would be called unstable"
+        "sample time {} s is too short for the model's time constants in double \
+         precision (slowest {} s, fastest {} s): \
+         the discrete poles e^(p·ts) round to 1 and the stable model would be called unstable",
+        Short(*sample_time),
+        Short(*slowest_time_constant),
+        Short(*fastest_time_constant)
     )]
     SampleTimeTooShort {
         /// The sample time in seconds.
@@ -279,6 +286,22 @@ pub enum Error {
         /// The spectral radius found (NaN when the Gramian iteration failed to converge).
         spectral_radius: f64,
     },
+}
+
+/// A number as a message shows it: as written for everyday magnitudes, in scientific
+/// notation when that would take hundreds of digits (`5e-324`, not `0.000…005`), so that a
+/// message stays one short line whatever the value.
+struct Short(f64);
+
+impl std::fmt::Display for Short {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let magnitude = self.0.abs();
+        if magnitude != 0.0 && magnitude.is_finite() && !(1e-6..1e16).contains(&magnitude) {
+            write!(f, "{:e}", self.0)
+        } else {
+            write!(f, "{}", self.0)
+        }
+    }
 }
 
 /// Result with this crate's [`Error`].
