@@ -55,11 +55,39 @@ pub fn zoh_matrices(a: &DMatrix<f64>, b: &DMatrix<f64>, h: f64) -> (DMatrix<f64>
     let mut aug = DMatrix::zeros(n + m, n + m);
     aug.view_mut((0, 0), (n, n)).copy_from(&(a * h));
     aug.view_mut((0, n), (n, m)).copy_from(&(b * h));
-    let e = aug.exp();
+    let e = exp_of_any_norm(aug);
     (
         e.view((0, 0), (n, n)).into_owned(),
         e.view((0, n), (n, m)).into_owned(),
     )
+}
+
+/// The 1-norm bound above which [`exp_of_any_norm`] scales the matrix itself.
+const EXP_SELF_SCALING_NORM: f64 = 1e20;
+
+/// e^M, also for a matrix whose norm is beyond what nalgebra's `exp` survives.
+///
+/// nalgebra sizes its scaling and squaring from norm estimates of powers of M up to M¹³,
+/// which overflow to infinity once ‖M‖ passes about 1e23, and it then squares u64::MAX
+/// times: `nomsens discretize` hung on den = [-9.125, 0.625, -1e308] (found by fuzzing).
+/// Beyond [`EXP_SELF_SCALING_NORM`] M is scaled by a power of two (exactly) to norm at most
+/// 1 first and the result squared back; below it, nalgebra alone, as before. An infinite or
+/// NaN entry gives a NaN matrix, which the state-space constructor then rejects.
+fn exp_of_any_norm(m: DMatrix<f64>) -> DMatrix<f64> {
+    let norm = m.column_iter().map(|c| c.abs().sum()).fold(0.0, f64::max);
+    if m.iter().any(|x| !x.is_finite()) || !norm.is_finite() {
+        return DMatrix::from_element(m.nrows(), m.ncols(), f64::NAN);
+    }
+    if norm <= EXP_SELF_SCALING_NORM {
+        return m.exp();
+    }
+    // norm ≤ f64::MAX < 2^1024, so at most 1024 squarings.
+    let squarings = norm.log2().ceil() as i32;
+    let mut e = (m * 2f64.powi(-squarings)).exp();
+    for _ in 0..squarings {
+        e = &e * &e;
+    }
+    e
 }
 
 impl StateSpace<Continuous> {
