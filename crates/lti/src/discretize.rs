@@ -3,7 +3,7 @@
 use nalgebra::DMatrix;
 
 use crate::bounds::{MAX_DELAY_SAMPLES, MAX_DENSE_ORDER, check_order};
-use crate::error::check_sample_time;
+use crate::error::{check_finite, check_sample_time};
 use crate::poly;
 use crate::ss::{Continuous, ContinuousSs, Discrete, DiscreteSs, StateSpace};
 use crate::tf::{ContinuousTf, DiscreteTf};
@@ -152,6 +152,10 @@ impl ContinuousTf {
         let ts = check_sample_time(sample_time)?;
         check_order("ZOH discretisation", self.order(), MAX_DENSE_ORDER)?;
         let discrete = self.zoh_unchecked(ts)?;
+        // Coefficients near the largest f64 can overflow on the way (num = [1e308] over a
+        // fourth-order den gave NaN: found by fuzzing `nomsens discretize`).
+        check_finite("the ZOH numerator", discrete.num())?;
+        check_finite("the ZOH denominator", discrete.den())?;
         // A non-zero model whose ZOH is zero has had Γ underflow: ts is far too short.
         if discrete.num().iter().all(|&c| c == 0.0) && self.num().iter().any(|&c| c != 0.0) {
             return Err(self.sample_time_too_short(ts));
