@@ -674,7 +674,15 @@ pub fn conclude(config: &AssessConfig, measured: &Measured) -> Result<Conclusion
     )
     .map_err(assess_error(data_path, "the diagnosis"))?;
     let variance = |signal: &[f64]| {
+        // Beyond the range of f64 the variance is infinite, which a report cannot show.
         nomsens_assess::control_error_variance(signal, r)
+            .and_then(|value| match value.is_finite() {
+                true => Ok(value),
+                false => Err(nomsens_assess::Error::NonFiniteIndex {
+                    quantity: "the control-error variance",
+                    value,
+                }),
+            })
             .map_err(assess_error(data_path, "the control-error variance"))
     };
     let var_control_error = variance(&output.values)?;

@@ -51,3 +51,8 @@ fn check(target: &str, check: impl Fn(&Path, &[u8])) {
 fn discretize() {
     check("discretize", |_, data| harness::check_discretize(data));
 }
+
+#[test]
+fn assess() {
+    check("assess", harness::check_assess);
+}
