@@ -612,7 +612,9 @@ fn nothing_selected(
                 .to_string(),
         };
     }
-    if let (Some(mode), Some(flags)) = (&selection.mode, table.values(4)) {
+    // Column 4 is requested only with a mode column.
+    let flags = selection.mode.as_ref().and_then(|_| table.values(4));
+    if let (Some(mode), Some(flags)) = (&selection.mode, flags) {
         if !flags.contains(&1.0) {
             let listed: Vec<String> = mode
                 .auto
