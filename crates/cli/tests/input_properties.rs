@@ -1,0 +1,221 @@
+//! The input contract of the fuzz targets as a short property test in `cargo test`: for
+//! CSV files, config files, `discretize` arguments and small records assessed end to end,
+//! every input gives an `Err` with one bounded line or an `Ok` with finite numbers, and
+//! never a panic. The checks are those of the fuzzers (`fuzz/src/lib.rs`); the inputs are
+//! built from pieces that reach past the first parse error more often than raw bytes do.
+
+use std::path::PathBuf;
+
+use proptest::collection::vec;
+use proptest::prelude::*;
+use proptest::test_runner::RngSeed;
+
+#[allow(dead_code)]
+#[path = "../../../fuzz/src/lib.rs"]
+mod harness;
+
+fn config(cases: u32) -> ProptestConfig {
+    ProptestConfig {
+        cases,
+        rng_seed: RngSeed::Fixed(17),
+        failure_persistence: None,
+        ..ProptestConfig::default()
+    }
+}
+
+/// A scratch directory of this test and process.
+fn scratch(test: &str) -> PathBuf {
+    std::env::temp_dir().join(format!("nomsens-props-{test}-{}", std::process::id()))
+}
+
+/// Removes a test's scratch directory when the test ends, passed or failed.
+struct Cleanup(PathBuf);
+
+impl Drop for Cleanup {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+/// CSV cells, headers and separators, valid and not.
+fn csv_piece() -> impl Strategy<Value = &'static str> {
+    prop::sample::select(vec![
+        "t",
+        "r",
+        "u",
+        "y",
+        "mode",
+        "AUTO",
+        "MAN",
+        "0",
+        "1",
+        "-2.5",
+        "1,5",
+        "1e308",
+        "1e309",
+        "NaN",
+        "inf",
+        "",
+        " ",
+        "\"",
+        "\"r\"",
+        "x",
+        "2026-11-01T00:00:00",
+        "2026-11-01 00:00:01Z",
+        "2026-02-30T00:00:00",
+        ",",
+        ";",
+        "\t",
+        "|",
+        "\n",
+        "\r\n",
+        "\r",
+        "\u{feff}",
+        "é",
+        "\0",
+    ])
+}
+
+/// A CSV file: the reader's option byte, a usual header row and rows of pieces.
+fn csv_file() -> impl Strategy<Value = Vec<u8>> {
+    (
+        any::<u8>(),
+        prop::sample::select(vec![
+            "t,r,u,y\n",
+            "r;u;y;mode\n",
+            "r,u,y\n",
+            "",
+            "y\tu\tr\n",
+        ]),
+        vec(csv_piece(), 0..80),
+    )
+        .prop_map(|(flags, header, pieces)| {
+            let mut bytes = vec![flags];
+            bytes.extend_from_slice(header.as_bytes());
+            bytes.extend(pieces.concat().into_bytes());
+            bytes
+        })
+}
+
+/// The lines of a valid config, which [`config_file`] breaks.
+const TEMPLATE: &[&str] = &[
+    "sample_time = 15.0",
+    "time_unit = \"s\"",
+    "[data]",
+    "path = \"data.csv\"",
+    "start = 0.0",
+    "end = \"2026-11-01T06:00:00\"",
+    "mode = \"MODE\"",
+    "auto = [\"AUTO\"]",
+    "[model]",
+    "num = [3.04]",
+    "den = [63.1, 1.0]",
+    "dead_time = 30.0",
+    "u_offset = 1.0",
+    "[nominal]",
+    "source = \"dmc\"",
+    "[nominal.dmc]",
+    "prediction_horizon = 32",
+    "control_horizon = 8",
+    "cv_weight = 550.0",
+    "move_suppression = 100.0",
+    "weight_convention = \"linear\"",
+    "[nominal.given]",
+    "kind = \"t0\"",
+    "num = [0.5]",
+    "den = [1.0, -0.5]",
+    "[assess]",
+    "acf_lags = 40",
+    "ivar_lower = 0.95",
+    "bootstrap_replicates = 200",
+    "[[loop]]",
+    "name = \"a\"",
+    "config = \"a.toml\"",
+];
+
+/// Values a broken config line gets.
+fn toml_value() -> impl Strategy<Value = &'static str> {
+    prop::sample::select(vec![
+        "0",
+        "-1",
+        "1e308",
+        "1e400",
+        "nan",
+        "inf",
+        "-inf",
+        "99999999999999999999",
+        "1.5",
+        "\"x\"",
+        "\"\"",
+        "[]",
+        "[nan]",
+        "[0.0]",
+        "[1e308, 1e-308]",
+        "true",
+        "{}",
+        "\"..\"",
+        "\"2026-13-01T00:00:00\"",
+        "1979-05-27",
+        "\"discrete\"",
+        "\"identify\"",
+        "\"given\"",
+        "\"squared\"",
+        "\"min\"",
+        "\"drop_segment\"",
+        "4294967296",
+        "\"é\"",
+    ])
+}
+
+/// A config file: the template's lines, each kept, dropped, given another value or
+/// doubled.
+fn config_file() -> impl Strategy<Value = Vec<u8>> {
+    vec((0u8..8, toml_value()), TEMPLATE.len()).prop_map(|edits| {
+        let mut text = String::new();
+        for (line, (edit, value)) in TEMPLATE.iter().zip(edits) {
+            let key = line.split(" = ").next().unwrap_or(line);
+            match edit {
+                0 => {}
+                1 if line.contains(" = ") => text.push_str(&format!("{key} = {value}\n")),
+                2 => text.push_str(&format!("{line}\n{line}\n")),
+                3 => text.push_str(&format!("{key}x = {value}\n")),
+                _ => text.push_str(&format!("{line}\n")),
+            }
+        }
+        text.into_bytes()
+    })
+}
+
+proptest! {
+    #![proptest_config(config(1000))]
+
+    #[test]
+    fn csv_files_give_columns_or_a_bounded_error(file in csv_file()) {
+        let dir = scratch("csv");
+        let _cleanup = Cleanup(dir.clone());
+        harness::check_csv(&dir, &file);
+    }
+
+    #[test]
+    fn config_files_give_a_checked_config_or_a_bounded_error(file in config_file()) {
+        let dir = scratch("config");
+        let _cleanup = Cleanup(dir.clone());
+        harness::check_config(&dir, &file);
+    }
+
+    #[test]
+    fn discretize_gives_a_finite_model_or_a_bounded_error(args in vec(any::<u8>(), 0..64)) {
+        harness::check_discretize(&args);
+    }
+}
+
+proptest! {
+    #![proptest_config(config(150))]
+
+    #[test]
+    fn short_records_give_finite_indices_or_a_bounded_error(record in vec(any::<u8>(), 0..400)) {
+        let dir = scratch("assess");
+        let _cleanup = Cleanup(dir.clone());
+        harness::check_assess(&dir, &record);
+    }
+}
