@@ -6,6 +6,8 @@
 //!   (Python with numpy, scipy, python-control and mpmath). Without `--check` it rewrites
 //!   the committed vectors; with `--check` it runs each generator in a scratch copy of its
 //!   folder and fails when any output differs from the committed file.
+//! - `soak [--loops N] [--files F] [--singles K]`: `nomsens assess-batch` over N generated
+//!   loops in one process, its memory sampled (see `soak.rs` and docs/fuzzing.md).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -15,6 +17,7 @@ use anyhow::{Context, Result, bail};
 mod figures;
 mod golden;
 mod reproduce;
+mod soak;
 
 fn main() -> Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -25,6 +28,7 @@ fn main() -> Result<()> {
             let options = reproduce::Options::parse(&root, &args[1..])?;
             reproduce::run(&root, &options)
         }
+        Some("soak") => soak::run(&root, &soak::Options::parse(&args[1..])?),
         Some("--help") | Some("-h") | None => {
             print_help();
             Ok(())
@@ -45,7 +49,10 @@ fn print_help() {
              the paper's tables and figures from scratch (default DIR: target/paper);\n      \
              --check fails when the numbers drift from crates/scenarios/golden/summary.json,\n      \
              --bless rewrites that record\n  \
-         golden [--check]   regenerate (or check) the committed reference vectors"
+         golden [--check]   regenerate (or check) the committed reference vectors\n  \
+         soak [--loops N] [--files F] [--singles K]\n      \
+             assess-batch over N generated loops (default 10000) in one process,\n      \
+             failing on RSS growth or on results that differ from single runs"
     );
 }
 
