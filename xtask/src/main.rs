@@ -8,6 +8,8 @@
 //!   folder and fails when any output differs from the committed file.
 //! - `mimo-study [--quick] [--out DIR]`: the multivariable case study (see `mimo_study.rs`);
 //!   fails when localisation misses a mismatched channel.
+//! - `soak [--loops N] [--files F] [--singles K]`: `nomsens assess-batch` over N generated
+//!   loops in one process, its memory sampled (see `soak.rs` and docs/fuzzing.md).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -18,6 +20,7 @@ mod figures;
 mod golden;
 mod mimo_study;
 mod reproduce;
+mod soak;
 
 fn main() -> Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -32,6 +35,7 @@ fn main() -> Result<()> {
             let options = reproduce::Options::parse(&root, &args[1..])?;
             reproduce::run(&root, &options)
         }
+        Some("soak") => soak::run(&root, &soak::Options::parse(&args[1..])?),
         Some("--help") | Some("-h") | None => {
             print_help();
             Ok(())
@@ -55,7 +59,10 @@ fn print_help() {
          golden [--check]   regenerate (or check) the committed reference vectors\n  \
          mimo-study [--quick] [--out DIR]\n      \
              single-channel mismatches of Wood–Berry and the Shell 3 × 3 under MIMO DMC and\n      \
-             offset-free LQ: per-CV Ivar and localisation (default DIR: target/mimo-study)"
+             offset-free LQ: per-CV Ivar and localisation (default DIR: target/mimo-study)\n  \
+         soak [--loops N] [--files F] [--singles K]\n      \
+             assess-batch over N generated loops (default 10000) in one process,\n      \
+             failing on RSS growth or on results that differ from single runs"
     );
 }
 

@@ -630,7 +630,12 @@ fn nothing_selected(
                 .to_string(),
         };
     }
-    if let (Some(mode), Some(flags)) = (&selection.mode, table.values(n_signals + 1)) {
+    // The mode column is requested only with a mode selection.
+    let flags = selection
+        .mode
+        .as_ref()
+        .and_then(|_| table.values(n_signals + 1));
+    if let (Some(mode), Some(flags)) = (&selection.mode, flags) {
         if !flags.contains(&1.0) {
             let listed: Vec<String> = mode
                 .auto
@@ -692,7 +697,15 @@ pub fn conclude(config: &AssessConfig, measured: &Measured) -> Result<Conclusion
     )
     .map_err(assess_error(data_path, "the diagnosis"))?;
     let variance = |signal: &[f64]| {
+        // Beyond the range of f64 the variance is infinite, which a report cannot show.
         nomsens_assess::control_error_variance(signal, r)
+            .and_then(|value| match value.is_finite() {
+                true => Ok(value),
+                false => Err(nomsens_assess::Error::NonFiniteIndex {
+                    quantity: "the control-error variance",
+                    value,
+                }),
+            })
             .map_err(assess_error(data_path, "the control-error variance"))
     };
     let var_control_error = variance(&output.values)?;

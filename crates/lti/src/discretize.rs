@@ -3,7 +3,7 @@
 use nalgebra::DMatrix;
 
 use crate::bounds::{MAX_DELAY_SAMPLES, MAX_DENSE_ORDER, check_order};
-use crate::error::check_sample_time;
+use crate::error::{check_finite, check_sample_time};
 use crate::poly;
 use crate::ss::{Continuous, ContinuousSs, Discrete, DiscreteSs, StateSpace};
 use crate::tf::{ContinuousTf, DiscreteTf};
@@ -55,11 +55,39 @@ pub fn zoh_matrices(a: &DMatrix<f64>, b: &DMatrix<f64>, h: f64) -> (DMatrix<f64>
     let mut aug = DMatrix::zeros(n + m, n + m);
     aug.view_mut((0, 0), (n, n)).copy_from(&(a * h));
     aug.view_mut((0, n), (n, m)).copy_from(&(b * h));
-    let e = aug.exp();
+    let e = exp_of_any_norm(aug);
     (
         e.view((0, 0), (n, n)).into_owned(),
         e.view((0, n), (n, m)).into_owned(),
     )
+}
+
+/// The 1-norm bound above which [`exp_of_any_norm`] scales the matrix itself.
+const EXP_SELF_SCALING_NORM: f64 = 1e20;
+
+/// e^M, also for a matrix whose norm is beyond what nalgebra's `exp` survives.
+///
+/// nalgebra sizes its scaling and squaring from norm estimates of powers of M up to M¹³,
+/// which overflow to infinity once ‖M‖ passes about 1e23, and it then squares u64::MAX
+/// times: `nomsens discretize` hung on den = [-9.125, 0.625, -1e308] (found by fuzzing).
+/// Beyond [`EXP_SELF_SCALING_NORM`] M is scaled by a power of two (exactly) to norm at most
+/// 1 first and the result squared back; below it, nalgebra alone, as before. An infinite or
+/// NaN entry gives a NaN matrix, which the state-space constructor then rejects.
+fn exp_of_any_norm(m: DMatrix<f64>) -> DMatrix<f64> {
+    let norm = m.column_iter().map(|c| c.abs().sum()).fold(0.0, f64::max);
+    if m.iter().any(|x| !x.is_finite()) || !norm.is_finite() {
+        return DMatrix::from_element(m.nrows(), m.ncols(), f64::NAN);
+    }
+    if norm <= EXP_SELF_SCALING_NORM {
+        return m.exp();
+    }
+    // norm ≤ f64::MAX < 2^1024, so at most 1024 squarings.
+    let squarings = norm.log2().ceil() as i32;
+    let mut e = (m * 2f64.powi(-squarings)).exp();
+    for _ in 0..squarings {
+        e = &e * &e;
+    }
+    e
 }
 
 impl StateSpace<Continuous> {
@@ -124,6 +152,10 @@ impl ContinuousTf {
         let ts = check_sample_time(sample_time)?;
         check_order("ZOH discretisation", self.order(), MAX_DENSE_ORDER)?;
         let discrete = self.zoh_unchecked(ts)?;
+        // Coefficients near the largest f64 can overflow on the way (num = [1e308] over a
+        // fourth-order den gave NaN: found by fuzzing `nomsens discretize`).
+        check_finite("the ZOH numerator", discrete.num())?;
+        check_finite("the ZOH denominator", discrete.den())?;
         // A non-zero model whose ZOH is zero has had Γ underflow: ts is far too short.
         if discrete.num().iter().all(|&c| c == 0.0) && self.num().iter().any(|&c| c != 0.0) {
             return Err(self.sample_time_too_short(ts));
