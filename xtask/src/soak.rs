@@ -296,7 +296,7 @@ fn csv_fields(line: &str) -> Row {
     fields
 }
 
-/// The decile [`rss_deciles`] looks at: the largest RSS among the samples of tenth `tenth`.
+/// The largest RSS among the samples of tenth `tenth` (the deciles the report compares).
 fn decile_peak(samples: &[u64], tenth: usize) -> u64 {
     let n = samples.len();
     samples[tenth * n / 10..(tenth + 1) * n / 10]

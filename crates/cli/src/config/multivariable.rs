@@ -106,7 +106,7 @@ pub enum MimoSystem {
 }
 
 /// `[nominal.offset_free_lq]`: the offset-free LQ MPC of `nomsens-mpc` (its model is
-/// [model]'s state space).
+/// `[model]`'s state space).
 #[derive(Debug, Clone, PartialEq)]
 pub struct OffsetFreeLqSpec {
     /// Bd (n × nd).
