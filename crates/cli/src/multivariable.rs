@@ -19,7 +19,9 @@ use nomsens_lti::{ContinuousTfm, Discrete, DiscreteSs, DiscreteTfm, StateSpace};
 use nomsens_mpc::{KalmanGain, LinearController, LqMpc, LqMpcConfig, MimoDmc, NominalLoop};
 use serde::Serialize;
 
-use crate::config::{AssessConfig, Domain, MimoModelSpec, MimoNominalSpec, MimoSystem, SystemSpec};
+use crate::config::{
+    AssessConfig, AssessSpec, Domain, MimoModelSpec, MimoNominalSpec, MimoSystem, SystemSpec,
+};
 use crate::data::RawRecords;
 use crate::error::{Error, Result};
 use crate::report::{MatchedIvarJson, OscillationJson, SqrJson, TimeRangeJson};
@@ -114,10 +116,11 @@ pub struct NominalJson {
     pub spectral_radius: f64,
     /// States of S0 after `minreal`.
     pub s0_order: usize,
-    /// States of T_r after `minreal`.
-    pub t_r_order: usize,
-    /// Model states plus controller states.
-    pub full_order: usize,
+    /// States of T_r after `minreal` (null when S0 is given without its controller).
+    pub t_r_order: Option<usize>,
+    /// Model states plus controller states (null when S0 is given without its
+    /// controller).
+    pub full_order: Option<usize>,
 }
 
 /// The signals of a multivariable record, as `y0.csv` and the plots use them.
@@ -199,6 +202,71 @@ pub struct MimoAssessment {
     /// The signals (not in the JSON; in `y0.csv`).
     #[serde(skip)]
     pub signals: MimoSignals,
+}
+
+/// A multivariable record in absolute units, as [`assess_record`] takes it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MimoRecord {
+    /// The time axis of the samples (the time column, or k·sample_time).
+    pub time: Vec<f64>,
+    /// r per CV.
+    pub set_points: Vec<Vec<f64>>,
+    /// u per MV.
+    pub inputs: Vec<Vec<f64>>,
+    /// y per CV.
+    pub outputs: Vec<Vec<f64>>,
+    /// The continuous segments' lengths, in order (each is filtered from zero state);
+    /// they add up to the record's length.
+    pub segment_lengths: Vec<usize>,
+    /// The input's records, repeated in `y0.csv` (none for arrays).
+    pub raw: Option<RawRecords>,
+    /// The first and last samples assessed.
+    pub time_range: TimeRangeJson,
+    /// What reading the record found that may make the verdict untrustworthy.
+    pub warnings: Vec<String>,
+}
+
+/// Where a multivariable record comes from and what its signals are called, for the
+/// report and the messages.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MimoSource {
+    /// The configuration (for arrays, a placeholder name).
+    pub config: PathBuf,
+    /// The data file (for arrays, a placeholder name).
+    pub data: PathBuf,
+    /// The sample time, in `time_unit`.
+    pub sample_time: f64,
+    /// The time unit's symbol.
+    pub time_unit: String,
+    /// The CV names, in order.
+    pub cvs: Vec<String>,
+    /// The MV names, in order.
+    pub mvs: Vec<String>,
+    /// The set-point names, in CV order.
+    pub set_points: Vec<String>,
+}
+
+/// The loop's model and nominal loop, as [`assess_record`] uses them: G0 and S0 in
+/// deviation variables, the offsets that make them, the estimator's innovations filter
+/// and the MV limits where the controller has them.
+#[derive(Debug, Clone, Copy)]
+pub struct MimoLoop<'a> {
+    /// G0 (p × m).
+    pub model: &'a NominalModel,
+    /// S0 (p × p).
+    pub sensitivity: &'a NominalSensitivity,
+    /// The model sees u − u_offset.
+    pub u_offset: &'a [f64],
+    /// The model sees y − y_offset.
+    pub y_offset: &'a [f64],
+    /// The innovations filter ([u; y] in deviation variables to the one-step prediction
+    /// errors) of a controller with a Kalman predictor; otherwise the output bias's
+    /// innovations are tested.
+    pub innovation_filter: Option<&'a DiscreteSs>,
+    /// (u_min, u_max) per MV, absolute.
+    pub limits: Option<(&'a [f64], &'a [f64])>,
+    /// The nominal loop as the report states it.
+    pub nominal: &'a NominalJson,
 }
 
 /// The model G0 of a multivariable config, discrete, with its transfer matrix when given
@@ -416,19 +484,133 @@ pub fn assess(config: &AssessConfig) -> Result<MimoAssessment> {
     } else {
         (0..n).map(|k| k as f64 * config.sample_time).collect()
     };
+    let record = MimoRecord {
+        time,
+        set_points,
+        inputs,
+        outputs,
+        segment_lengths,
+        raw,
+        time_range,
+        warnings: std::mem::take(&mut warnings),
+    };
+    let nominal = NominalJson {
+        source: nominal_spec.source().to_string(),
+        spectral_radius: controller.nominal.spectral_radius(),
+        s0_order: controller.nominal.output_sensitivity().n_states(),
+        t_r_order: Some(controller.nominal.setpoint_response().n_states()),
+        full_order: Some(controller.nominal.full_order()),
+    };
+    let system = MimoLoop {
+        model: &nominal_model,
+        sensitivity: &sensitivity,
+        u_offset: &model_spec.u_offset,
+        y_offset: &model_spec.y_offset,
+        innovation_filter: controller.innovation_filter.as_ref(),
+        limits: nominal_spec.limits(),
+        nominal: &nominal,
+    };
+    let source = MimoSource {
+        config: config_path.clone(),
+        data: data_path.clone(),
+        sample_time: config.sample_time,
+        time_unit: config.time_unit.symbol().to_string(),
+        cvs: columns.outputs.clone(),
+        mvs: columns.inputs.clone(),
+        set_points: config.data.columns.set_points.clone(),
+    };
+    assess_record(record, &system, &config.assess, &source)
+}
+
+/// Assesses a multivariable record (absolute units) with the loop's model and nominal
+/// loop: what `nomsens assess` does once the config and the data are read, and what the
+/// Python package runs for arrays.
+///
+/// # Errors
+/// A record that does not match the model's shape, non-finite values (named by signal and
+/// sample), too few samples, a base case that cannot be read or does not match.
+pub fn assess_record(
+    record: MimoRecord,
+    system: &MimoLoop<'_>,
+    settings: &AssessSpec,
+    source: &MimoSource,
+) -> Result<MimoAssessment> {
+    let MimoRecord {
+        time,
+        set_points,
+        inputs,
+        outputs,
+        segment_lengths,
+        raw,
+        time_range,
+        mut warnings,
+    } = record;
+    let (config_path, data_path) = (&source.config, &source.data);
+    let (p, m) = (source.cvs.len(), source.mvs.len());
+    let shapes = [
+        ("r", set_points.len(), p),
+        ("u", inputs.len(), m),
+        ("y", outputs.len(), p),
+    ];
+    for (signal, found, expected) in shapes {
+        if found != expected {
+            return Err(Error::InvalidSetting {
+                path: data_path.clone(),
+                field: signal.to_string(),
+                requirement: format!(
+                    "has {found} channels; the model is {} × {} (CVs × MVs), so it needs {expected}",
+                    system.model.n_outputs(),
+                    system.model.n_inputs()
+                ),
+            });
+        }
+    }
+    if system.model.n_outputs() != p || system.model.n_inputs() != m {
+        return Err(Error::InvalidSetting {
+            path: config_path.clone(),
+            field: "model".to_string(),
+            requirement: format!(
+                "is {} × {}; the record names {p} CVs and {m} MVs",
+                system.model.n_outputs(),
+                system.model.n_inputs()
+            ),
+        });
+    }
+    let n = set_points.first().map_or(0, Vec::len);
+    if segment_lengths.iter().sum::<usize>() != n {
+        return Err(Error::InvalidSetting {
+            path: data_path.clone(),
+            field: "segments".to_string(),
+            requirement: format!(
+                "cover {} samples; the record has {n}",
+                segment_lengths.iter().sum::<usize>()
+            ),
+        });
+    }
+    let required = settings
+        .acf_lags
+        .saturating_mul(4)
+        .max(nomsens_assess::MIN_SAMPLES);
+    if let Some(&short) = segment_lengths.iter().find(|&&length| length < required) {
+        return Err(Error::TooFewSamples {
+            path: data_path.clone(),
+            purpose: format!(
+                "acf_lags = {} (at most a quarter of the record)",
+                settings.acf_lags
+            ),
+            required,
+            found: short,
+        });
+    }
+    let (nominal_model, sensitivity) = (system.model, system.sensitivity);
+    let (u_offset, y_offset) = (system.u_offset, system.y_offset);
 
     // Deviation variables, as the model and the controller see them.
     let shift =
         |values: &[f64], offset: f64| -> Vec<f64> { values.iter().map(|v| v - offset).collect() };
-    let r_dev: Vec<Vec<f64>> = (0..p)
-        .map(|i| shift(&set_points[i], model_spec.y_offset[i]))
-        .collect();
-    let y_dev: Vec<Vec<f64>> = (0..p)
-        .map(|i| shift(&outputs[i], model_spec.y_offset[i]))
-        .collect();
-    let u_dev: Vec<Vec<f64>> = (0..m)
-        .map(|j| shift(&inputs[j], model_spec.u_offset[j]))
-        .collect();
+    let r_dev: Vec<Vec<f64>> = (0..p).map(|i| shift(&set_points[i], y_offset[i])).collect();
+    let y_dev: Vec<Vec<f64>> = (0..p).map(|i| shift(&outputs[i], y_offset[i])).collect();
+    let u_dev: Vec<Vec<f64>> = (0..m).map(|j| shift(&inputs[j], u_offset[j])).collect();
 
     // ŷ and y0, each segment from zero state.
     let mut model_dev = vec![Vec::with_capacity(n); p];
@@ -441,11 +623,11 @@ pub fn assess(config: &AssessConfig) -> Result<MimoAssessment> {
             &slices(&r_dev, range.clone()),
             &slices(&u_dev, range.clone()),
             &slices(&y_dev, range.clone()),
-            &nominal_model,
+            nominal_model,
         )
         .map_err(assess_error(data_path, "the record"))?;
         let y0 = record
-            .nominal_outputs(&sensitivity)
+            .nominal_outputs(sensitivity)
             .map_err(assess_error(data_path, "the nominal output y0"))?;
         for i in 0..p {
             model_dev[i].extend_from_slice(record.model_outputs()[i]);
@@ -458,8 +640,7 @@ pub fn assess(config: &AssessConfig) -> Result<MimoAssessment> {
         .memory(0.01, n.min(100_000))
         .map_err(assess_error(config_path, "the model's memory"))?;
     let evidence_settings = EvidenceSettings {
-        model_error_length: config
-            .assess
+        model_error_length: settings
             .model_error_length
             .unwrap_or((model_memory + 5).clamp(MODEL_ERROR_LENGTH.0, MODEL_ERROR_LENGTH.1)),
         // Every channel's delay within the instruments' lead (docs/method.md §7).
@@ -467,9 +648,9 @@ pub fn assess(config: &AssessConfig) -> Result<MimoAssessment> {
             .largest_delay(n.min(100_000))
             .map_err(assess_error(config_path, "the model's delays"))?
             .max(1),
-        replicates: config.assess.bootstrap_replicates,
-        confidence: config.assess.confidence,
-        seed: config.assess.seed,
+        replicates: settings.bootstrap_replicates,
+        confidence: settings.confidence,
+        seed: settings.seed,
     };
     let moving: Vec<bool> = set_points
         .iter()
@@ -490,7 +671,7 @@ pub fn assess(config: &AssessConfig) -> Result<MimoAssessment> {
             &record,
             &refs(&nominal_dev),
             &segment_lengths,
-            &sensitivity,
+            sensitivity,
             &evidence_settings,
         ) {
             Ok(evidence) => Some(evidence),
@@ -506,7 +687,7 @@ pub fn assess(config: &AssessConfig) -> Result<MimoAssessment> {
         Some(evidence) => Some(
             nomsens_assess::localise_mismatch(
                 evidence.model_error(),
-                &nominal_model,
+                nominal_model,
                 moving_set_points,
             )
             .map_err(assess_error(config_path, "the localisation"))?,
@@ -515,10 +696,10 @@ pub fn assess(config: &AssessConfig) -> Result<MimoAssessment> {
     };
 
     // Per CV: Ivar, ACFs and the diagnosis.
-    let settings = DiagnosisSettings {
-        ivar_lower: config.assess.ivar_lower,
-        ivar_upper: config.assess.ivar_upper,
-        max_lag: config.assess.acf_lags,
+    let diagnosis_settings = DiagnosisSettings {
+        ivar_lower: settings.ivar_lower,
+        ivar_upper: settings.ivar_upper,
+        max_lag: settings.acf_lags,
         ..DiagnosisSettings::default()
     };
     let mut diagnoses = Vec::with_capacity(p);
@@ -530,14 +711,14 @@ pub fn assess(config: &AssessConfig) -> Result<MimoAssessment> {
             &nominal_dev[i],
             &segment_lengths,
             e,
-            &settings,
+            &diagnosis_settings,
         )
         .map_err(assess_error(data_path, "the diagnosis"))?;
         diagnoses.push(diagnosis);
     }
 
     // Saturation and the regulation check.
-    let limits = nominal_spec.limits();
+    let limits = system.limits;
     let saturation = match limits {
         Some((lo, hi)) => Some(
             nomsens_assess::saturation(&refs(&inputs), lo, hi)
@@ -553,12 +734,12 @@ pub fn assess(config: &AssessConfig) -> Result<MimoAssessment> {
             100.0 * s.any
         ));
     }
-    let lags = config.assess.acf_lags;
+    let lags = settings.acf_lags;
     let skip = sensitivity
         .memory(0.01, n.min(10_000))
         .map_err(assess_error(config_path, "the memory of S0"))?
         .min(n / 4);
-    let innovation_whiteness = match &controller.innovation_filter {
+    let innovation_whiteness = match system.innovation_filter {
         Some(filter) => {
             let tests = nomsens_assess::innovation_whiteness(
                 filter,
@@ -568,7 +749,7 @@ pub fn assess(config: &AssessConfig) -> Result<MimoAssessment> {
                 skip,
             )
             .map_err(assess_error(data_path, "the innovations"))?;
-            innovation_json(&columns.outputs, tests, "kalman predictor")
+            innovation_json(&source.cvs, tests, "kalman predictor")
         }
         None => {
             let mut tests = Vec::with_capacity(p);
@@ -584,24 +765,24 @@ pub fn assess(config: &AssessConfig) -> Result<MimoAssessment> {
                         .map_err(assess_error(data_path, "the innovations"))?,
                 );
             }
-            innovation_json(&columns.outputs, tests, "output bias")
+            innovation_json(&source.cvs, tests, "output bias")
         }
     };
 
     // SQR against a base case holding the CVs under their own headers.
-    let sqr = match &config.assess.base {
+    let sqr = match &settings.base {
         None => None,
-        Some(base) => Some(base_sqr(base, &columns.outputs, &nominal_dev, model_spec)?),
+        Some(base) => Some(base_sqr(base, &source.cvs, &nominal_dev, y_offset)?),
     };
 
     let mut cv_diagnoses = Vec::with_capacity(p);
     for (i, diagnosis) in diagnoses.iter().enumerate() {
         let mut sentences = diagnosis.sentences().to_vec();
         if let Some(first) = sentences.first_mut() {
-            *first = format!("{}: {first}", columns.outputs[i]);
+            *first = format!("{}: {first}", source.cvs[i]);
         }
         cv_diagnoses.push(CvDiagnosisJson {
-            cv: columns.outputs[i].clone(),
+            cv: source.cvs[i].clone(),
             effect: effect_name(diagnosis.effect()).to_string(),
             oscillation_y: crate::assess::oscillation_json(diagnosis.measured_oscillation()),
             oscillation_y0: crate::assess::oscillation_json(diagnosis.nominal_oscillation()),
@@ -612,15 +793,15 @@ pub fn assess(config: &AssessConfig) -> Result<MimoAssessment> {
         if !is_moving {
             warnings.push(format!(
                 "The set-point {} of {} does not change over the record: Ivar is not defined for that CV (null); judge it by the innovations' whiteness.",
-                config.data.columns.set_points[i], columns.outputs[i]
+                source.set_points[i], source.cvs[i]
             ));
         }
     }
     let loop_diagnosis = loop_diagnosis(
         &cv_diagnoses,
         localisation.as_ref(),
-        &columns.outputs,
-        &columns.inputs,
+        &source.cvs,
+        &source.mvs,
         saturation.as_ref(),
     );
     if let Some(l) = &localisation
@@ -634,8 +815,8 @@ pub fn assess(config: &AssessConfig) -> Result<MimoAssessment> {
             l.channels()
                 .iter()
                 .map(|c| ChannelJson {
-                    cv: columns.outputs[c.output].clone(),
-                    mv: columns.inputs[c.input].clone(),
+                    cv: source.cvs[c.output].clone(),
+                    mv: source.mvs[c.input].clone(),
                     score: c.score,
                     mismatch_norm: c.mismatch_norm,
                     model_norm: c.model_norm,
@@ -643,17 +824,11 @@ pub fn assess(config: &AssessConfig) -> Result<MimoAssessment> {
                 .collect()
         })
         .unwrap_or_default();
-    let nominal = NominalJson {
-        source: nominal_spec.source().to_string(),
-        spectral_radius: controller.nominal.spectral_radius(),
-        s0_order: controller.nominal.output_sensitivity().n_states(),
-        t_r_order: controller.nominal.setpoint_response().n_states(),
-        full_order: controller.nominal.full_order(),
-    };
+    let nominal = system.nominal.clone();
     let absolute = |channels: Vec<Vec<f64>>| -> Vec<Vec<f64>> {
         channels
             .into_iter()
-            .zip(&model_spec.y_offset)
+            .zip(y_offset)
             .map(|(c, o)| c.into_iter().map(|v| v + o).collect())
             .collect()
     };
@@ -676,11 +851,11 @@ pub fn assess(config: &AssessConfig) -> Result<MimoAssessment> {
         config: config_path.clone(),
         data: data_path.clone(),
         n_samples: n,
-        sample_time: config.sample_time,
-        time_unit: config.time_unit.symbol().to_string(),
-        cvs: columns.outputs.clone(),
-        mvs: columns.inputs.clone(),
-        set_points: columns.set_points.clone(),
+        sample_time: source.sample_time,
+        time_unit: source.time_unit.clone(),
+        cvs: source.cvs.clone(),
+        mvs: source.mvs.clone(),
+        set_points: source.set_points.clone(),
         ivar: diagnoses.iter().map(|d| d.variance_index()).collect(),
         matched_ivar,
         acf_y: diagnoses
@@ -856,7 +1031,7 @@ fn base_sqr(
     base: &crate::config::BaseSpec,
     cvs: &[String],
     nominal_dev: &[Vec<f64>],
-    model_spec: &MimoModelSpec,
+    y_offset: &[f64],
 ) -> Result<Vec<SqrJson>> {
     let requests: Vec<crate::data::ColumnRequest> = cvs
         .iter()
@@ -866,10 +1041,7 @@ fn base_sqr(
     let mut sqr = Vec::with_capacity(cvs.len());
     for (i, _) in cvs.iter().enumerate() {
         let base_values = table.values(i).expect("required column");
-        let y0: Vec<f64> = nominal_dev[i]
-            .iter()
-            .map(|v| v + model_spec.y_offset[i])
-            .collect();
+        let y0: Vec<f64> = nominal_dev[i].iter().map(|v| v + y_offset[i]).collect();
         if base_values.len() != y0.len() {
             return Err(Error::LengthMismatch {
                 path: base.path.clone(),

@@ -47,6 +47,7 @@ pub fn nominal_output<'py>(
     model: &DiscreteModel,
     sensitivity: &Sensitivity,
 ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    sensitivity.siso_tf()?;
     let (u_slice, y_slice) = (slice(&u, "u")?, slice(&y, "y")?);
     let out = PyArray1::<f64>::zeros(py, u_slice.len(), false);
     {
@@ -75,6 +76,7 @@ pub fn nominal_output_with_model_output<'py>(
     model: &DiscreteModel,
     sensitivity: &Sensitivity,
 ) -> PyResult<(Array<'py>, Array<'py>)> {
+    sensitivity.siso_tf()?;
     let (r, u, y) = (slice(&r, "r")?, slice(&u, "u")?, slice(&y, "y")?);
     let (tf, filter) = (&model.tf, &sensitivity.filter);
     let (y0, yhat) = py
@@ -177,6 +179,10 @@ fn assess_arrays(
             settings.acf_lags
         ));
     }
+    let s0_tf = sensitivity.tf.as_ref().ok_or_else(|| {
+        let p = sensitivity.n_outputs();
+        format!("S0 is {p} × {p} but the model is SISO: pass 2-D signals and G0 of {p} CVs")
+    })?;
     let g0 = &model.tf;
     let nominal_model = NominalModel::from_tf(g0).map_err(err("the controller's model G0"))?;
     let filter = &sensitivity.filter;
@@ -386,7 +392,7 @@ fn assess_arrays(
         },
         g0: TfJson::from_tf(g0),
         s0: SensitivityJson {
-            tf: TfJson::from_tf_trimmed(&sensitivity.tf),
+            tf: TfJson::from_tf_trimmed(s0_tf),
             source: sensitivity.source.clone(),
             spectral_radius: filter.spectral_radius(),
         },
@@ -454,7 +460,7 @@ pub fn assess_config(py: Python<'_>, path: PathBuf, out: Option<PathBuf>) -> PyR
 #[pyclass(module = "nomsens", frozen)]
 #[derive(Debug)]
 pub struct MultivariableAssessment {
-    inner: nomsens_cli::multivariable::MimoAssessment,
+    pub(crate) inner: nomsens_cli::multivariable::MimoAssessment,
 }
 
 #[pymethods]
@@ -524,12 +530,18 @@ impl MultivariableAssessment {
     }
 
     fn __repr__(&self) -> String {
+        let ivar: Vec<String> = self
+            .inner
+            .ivar
+            .iter()
+            .map(|v| v.map_or_else(|| "None".to_string(), |v| format!("{v:.6}")))
+            .collect();
         format!(
-            "MultivariableAssessment({} x {}, n_samples={}, ivar={:?}, effect={:?})",
+            "MultivariableAssessment({} x {}, n_samples={}, ivar=[{}], effect={:?})",
             self.inner.cvs.len(),
             self.inner.mvs.len(),
             self.inner.n_samples,
-            self.inner.ivar,
+            ivar.join(", "),
             self.inner.loop_diagnosis.effect
         )
     }

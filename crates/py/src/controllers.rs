@@ -8,21 +8,31 @@ use nomsens_mpc::{
 use numpy::PyReadonlyArray2;
 use pyo3::prelude::*;
 
-use crate::systems::{DiscreteModel, Sensitivity, StateSpace, matrix};
+use crate::systems::{DiscreteModel, LoopFacts, Sensitivity, StateSpace, matrix};
 use crate::value_error;
 
-/// S0 of a SISO state-space nominal loop, with its transfer function for the report.
-fn siso_sensitivity(s0: &DiscreteSs, source: String) -> PyResult<Sensitivity> {
-    if s0.n_inputs() != 1 || s0.n_outputs() != 1 {
-        return Err(value_error(format!(
-            "S0 is {} × {}: nomsens.assess takes SISO loops for now; use output_sensitivity \
-             for the MIMO system",
-            s0.n_outputs(),
-            s0.n_inputs()
-        )));
-    }
-    let tf = s0.to_tf().map_err(value_error)?;
-    Sensitivity::of_loop(s0, tf, source)
+/// S0 of a nominal loop for `nomsens.assess`: a SISO loop's with its transfer function for
+/// the report, a multivariable loop's as its p × p state-space form; either with the
+/// loop's spectral radius and orders.
+fn loop_sensitivity(loop_: &NominalLoop) -> PyResult<Sensitivity> {
+    let nominal = &loop_.nominal;
+    let s0 = nominal.output_sensitivity();
+    let source = loop_.source.to_string();
+    let mut sensitivity = if s0.n_inputs() == 1 && s0.n_outputs() == 1 {
+        let tf = s0.to_tf().map_err(value_error)?;
+        Sensitivity::of_loop(s0, tf, source)?
+    } else {
+        Sensitivity::of_state_space(s0, source)?
+    };
+    sensitivity.nominal = Some(LoopFacts {
+        spectral_radius: nominal.spectral_radius(),
+        t_r_order: nominal.setpoint_response().n_states(),
+        full_order: nominal.full_order(),
+    });
+    sensitivity.innovation_filter = loop_.innovation_filter.clone();
+    sensitivity.limits = loop_.limits.clone();
+    sensitivity.offsets = loop_.offsets.clone();
+    Ok(sensitivity)
 }
 
 /// The bias-corrected SISO DMC of the paper (unconstrained: S0 and T_r are those of its
@@ -182,14 +192,20 @@ impl Dmc {
 pub struct NominalLoop {
     nominal: nomsens_mpc::NominalLoop,
     source: &'static str,
+    /// The controller's innovations filter, when it has a Kalman predictor.
+    innovation_filter: Option<DiscreteSs>,
+    /// The controller's finite MV limits (absolute).
+    limits: Option<(Vec<f64>, Vec<f64>)>,
+    /// The controller's operating point (u_offset, y_offset), when it states one.
+    offsets: Option<(Vec<f64>, Vec<f64>)>,
 }
 
 #[pymethods]
 impl NominalLoop {
-    /// S0 as a SISO [`Sensitivity`] for `nomsens.assess` (a MIMO loop raises ValueError;
-    /// its S0 is `output_sensitivity`).
+    /// S0 as a [`Sensitivity`] for `nomsens.assess` and `nomsens.nominal_output` (p × p;
+    /// for a MIMO loop, pass 2-D signals).
     fn sensitivity(&self) -> PyResult<Sensitivity> {
-        siso_sensitivity(self.nominal.output_sensitivity(), self.source.to_string())
+        loop_sensitivity(self)
     }
 
     /// S0: the additive output disturbance v → y (p × p, D = I).
@@ -282,12 +298,18 @@ impl OffsetFreeLq {
             u_max: u_max.unwrap_or_else(|| vec![f64::INFINITY; m]),
             sample_time,
         };
+        let limits = (config.u_min.clone(), config.u_max.clone());
+        let offsets = (config.u_offset.clone(), config.y_offset.clone());
+        let finite = limits.0.iter().chain(&limits.1).all(|v| v.is_finite());
         let mpc = nomsens_mpc::LqMpc::new(config).map_err(value_error)?;
         let nominal = mpc.nominal_loop().map_err(value_error)?;
         Ok(Self {
             nominal: NominalLoop {
                 nominal,
                 source: "offset-free LQ MPC: exact, from its linear controller's nominal loop",
+                innovation_filter: Some(mpc.innovation_filter().map_err(value_error)?),
+                limits: finite.then_some(limits),
+                offsets: Some(offsets),
             },
         })
     }
@@ -297,7 +319,7 @@ impl OffsetFreeLq {
         self.nominal.clone()
     }
 
-    /// S0 (SISO; see `nominal_loop().output_sensitivity` for MIMO).
+    /// S0 (p × p), for `nomsens.assess` and `nomsens.nominal_output`.
     fn sensitivity(&self) -> PyResult<Sensitivity> {
         self.nominal.sensitivity()
     }
@@ -345,6 +367,9 @@ impl LinearController {
             nominal: NominalLoop {
                 nominal,
                 source: "linear controller: exact, from its nominal loop",
+                innovation_filter: None,
+                limits: None,
+                offsets: None,
             },
         })
     }
@@ -354,7 +379,7 @@ impl LinearController {
         self.nominal.clone()
     }
 
-    /// S0 (SISO; see `nominal_loop().output_sensitivity` for MIMO).
+    /// S0 (p × p), for `nomsens.assess` and `nomsens.nominal_output`.
     fn sensitivity(&self) -> PyResult<Sensitivity> {
         self.nominal.sensitivity()
     }

@@ -11,6 +11,9 @@
 //! - [`assessment`]: the nominal output through `nomsens_assess::NominalOutputFilter`, an
 //!   assessment of arrays, and [`assessment::assess_config`], which runs a CLI config
 //!   through `nomsens_cli::assess` (the code path of `nomsens assess`).
+//! - [`multivariable`]: the same for p × m loops (2-D signals, one row per channel),
+//!   through `nomsens_cli::multivariable::assess_record`, the code of `nomsens assess`
+//!   for a multivariable config.
 //!
 //! Signals come in as read-only numpy views (`PyReadonlyArray1<f64>`, no copy; the Python
 //! layer converts other dtypes, non-contiguous arrays and pandas columns first) and the
@@ -30,6 +33,7 @@ use pyo3::prelude::*;
 
 pub mod assessment;
 pub mod controllers;
+pub mod multivariable;
 pub mod systems;
 
 /// A library error as the Python exception with the CLI's message: one line, as
@@ -74,6 +78,12 @@ fn _nomsens(m: &Bound<'_, PyModule>) -> PyResult<()> {
         m
     )?)?;
     m.add_function(wrap_pyfunction!(assessment::assess, m)?)?;
+    m.add_function(wrap_pyfunction!(multivariable::nominal_output_channels, m)?)?;
+    m.add_function(wrap_pyfunction!(
+        multivariable::nominal_output_channels_with_model_output,
+        m
+    )?)?;
+    m.add_function(wrap_pyfunction!(multivariable::assess_channels, m)?)?;
     m.add_function(wrap_pyfunction!(assessment::assess_config, m)?)?;
     m.add_function(wrap_pyfunction!(assessment::read_manifest, m)?)?;
     m.add_class::<assessment::Assessment>()?;

@@ -220,13 +220,35 @@ impl StateSpace {
     }
 }
 
-/// S0, the nominal output sensitivity of a SISO loop, ready for filtering.
+/// S0, the nominal output sensitivity of a loop (p × p; 1 × 1 for a SISO loop), ready
+/// for filtering, with what the assessment needs to know of the loop it comes from.
 #[pyclass(module = "nomsens", frozen)]
 #[derive(Debug, Clone)]
 pub struct Sensitivity {
     pub(crate) filter: NominalSensitivity,
-    pub(crate) tf: DiscreteTf,
+    /// The transfer function of a SISO S0 (the report's coefficients); none for MIMO.
+    pub(crate) tf: Option<DiscreteTf>,
     pub(crate) source: String,
+    /// The states of S0 as filtered.
+    pub(crate) order: usize,
+    /// The nominal loop it comes from: spectral radius, T_r's order and the full order;
+    /// none for an S0 given as such.
+    pub(crate) nominal: Option<LoopFacts>,
+    /// The innovations filter of a controller with a Kalman predictor ([u; y] in
+    /// deviation variables to the one-step prediction errors).
+    pub(crate) innovation_filter: Option<DiscreteSs>,
+    /// The controller's MV limits (absolute), when it has finite ones.
+    pub(crate) limits: Option<(Vec<f64>, Vec<f64>)>,
+    /// The controller's operating point (u_offset, y_offset), when it states one.
+    pub(crate) offsets: Option<(Vec<f64>, Vec<f64>)>,
+}
+
+/// What a nominal loop tells the report beside S0.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct LoopFacts {
+    pub(crate) spectral_radius: f64,
+    pub(crate) t_r_order: usize,
+    pub(crate) full_order: usize,
 }
 
 /// The highest order of a loop's S0 that is filtered as its realisation; above it, S0 runs
@@ -234,7 +256,7 @@ pub struct Sensitivity {
 const REALISED_S0_MAX_ORDER: usize = 64;
 
 impl Sensitivity {
-    /// S0 of a nominal loop: its state-space form and its transfer function.
+    /// S0 of a SISO nominal loop: its state-space form and its transfer function.
     pub(crate) fn of_loop(ss: &DiscreteSs, tf: DiscreteTf, source: String) -> PyResult<Self> {
         let filter = if ss.n_states() <= REALISED_S0_MAX_ORDER {
             NominalSensitivity::from_ss(ss.clone())
@@ -242,7 +264,47 @@ impl Sensitivity {
             NominalSensitivity::from_tf(&tf)
         }
         .map_err(value_error)?;
-        Ok(Self { filter, tf, source })
+        Ok(Self {
+            filter,
+            order: ss.n_states(),
+            tf: Some(tf),
+            source,
+            nominal: None,
+            innovation_filter: None,
+            limits: None,
+            offsets: None,
+        })
+    }
+
+    /// S0 of any shape from its state-space form (p × p, D = I for a loop's S0).
+    pub(crate) fn of_state_space(ss: &DiscreteSs, source: String) -> PyResult<Self> {
+        let filter = NominalSensitivity::from_ss(ss.clone()).map_err(value_error)?;
+        Ok(Self {
+            filter,
+            order: ss.n_states(),
+            tf: None,
+            source,
+            nominal: None,
+            innovation_filter: None,
+            limits: None,
+            offsets: None,
+        })
+    }
+
+    /// The transfer function of a SISO S0; a MIMO S0 has none.
+    pub(crate) fn siso_tf(&self) -> PyResult<&DiscreteTf> {
+        self.tf.as_ref().ok_or_else(|| {
+            let p = self.filter.n_channels();
+            value_error(format!(
+                "S0 is {p} × {p}: a multivariable S0 has no single transfer function; pass \
+                 2-D signals (one column per CV) to assess and nominal_output"
+            ))
+        })
+    }
+
+    /// The number of CVs p (S0 is p × p).
+    pub(crate) fn n_outputs(&self) -> usize {
+        self.filter.n_channels()
     }
 }
 
@@ -274,27 +336,61 @@ impl Sensitivity {
         let filter = NominalSensitivity::from_tf(&tf).map_err(value_error)?;
         Ok(Self {
             filter,
-            tf,
+            order: tf.order(),
+            tf: Some(tf),
             source: format!("given: {name} coefficients"),
+            nominal: None,
+            innovation_filter: None,
+            limits: None,
+            offsets: None,
         })
     }
 
-    /// Numerator of S0, ascending powers of z⁻¹.
-    #[getter]
-    fn num<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        PyArray1::from_slice(py, self.tf.num())
+    /// S0 given as a discrete state-space system (p × p: the output sensitivity of a
+    /// multivariable loop, or 1 × 1), for `nominal_output` and `assess` of 2-D signals.
+    #[staticmethod]
+    fn from_state_space(system: &StateSpace) -> PyResult<Self> {
+        let ss = &system.ss;
+        if ss.n_inputs() != ss.n_outputs() {
+            return Err(value_error(format!(
+                "S0 must be square (p × p, from the output disturbance to the output), not \
+                 {} × {}",
+                ss.n_outputs(),
+                ss.n_inputs()
+            )));
+        }
+        Self::of_state_space(ss, "given: S0 state space".to_string())
     }
 
-    /// Monic denominator of S0, ascending powers of z⁻¹.
+    /// (p, p): S0 maps an output disturbance of the p CVs to the p CVs.
     #[getter]
-    fn den<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        PyArray1::from_slice(py, self.tf.den())
+    fn shape(&self) -> (usize, usize) {
+        let p = self.n_outputs();
+        (p, p)
     }
 
-    /// Delay of S0's numerator in samples.
+    /// Numerator of a SISO S0, ascending powers of z⁻¹ (ValueError for MIMO).
     #[getter]
-    fn delay(&self) -> usize {
-        self.tf.delay()
+    fn num<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        Ok(PyArray1::from_slice(py, self.siso_tf()?.num()))
+    }
+
+    /// Monic denominator of a SISO S0, ascending powers of z⁻¹ (ValueError for MIMO).
+    #[getter]
+    fn den<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        Ok(PyArray1::from_slice(py, self.siso_tf()?.den()))
+    }
+
+    /// Delay of a SISO S0's numerator in samples (ValueError for MIMO).
+    #[getter]
+    fn delay(&self) -> PyResult<usize> {
+        Ok(self.siso_tf()?.delay())
+    }
+
+    /// The number of states of S0 as filtered.
+    #[getter]
+    fn order(&self) -> usize {
+        self.order
     }
 
     /// Sample time in seconds.
@@ -316,13 +412,22 @@ impl Sensitivity {
     }
 
     fn __repr__(&self) -> String {
-        format!(
-            "Sensitivity(order={}, delay={}, spectral_radius={:.6}, source={:?})",
-            self.tf.order(),
-            self.tf.delay(),
-            self.filter.spectral_radius(),
-            self.source
-        )
+        let p = self.n_outputs();
+        match &self.tf {
+            Some(tf) => format!(
+                "Sensitivity(order={}, delay={}, spectral_radius={:.6}, source={:?})",
+                tf.order(),
+                tf.delay(),
+                self.filter.spectral_radius(),
+                self.source
+            ),
+            None => format!(
+                "Sensitivity(shape=({p}, {p}), order={}, spectral_radius={:.6}, source={:?})",
+                self.order,
+                self.filter.spectral_radius(),
+                self.source
+            ),
+        }
     }
 }
 
@@ -331,7 +436,7 @@ impl Sensitivity {
 #[pyclass(module = "nomsens", frozen)]
 #[derive(Debug, Clone)]
 pub struct DiscreteModelMatrix {
-    tfm: DiscreteTfm,
+    pub(crate) tfm: DiscreteTfm,
 }
 
 #[pymethods]

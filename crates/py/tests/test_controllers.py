@@ -96,7 +96,7 @@ def test_offset_free_lq_is_offset_free():
     assert loop.full_order >= 1
 
 
-def test_mimo_lq_gives_its_mimo_s0_and_refuses_a_siso_one():
+def test_mimo_lq_gives_its_mimo_s0():
     mpc = nomsens.OffsetFreeLq(
         [[0.95, 0.01], [0.02, 0.9]], [[0.05, 0.0], [0.01, 0.08]], np.eye(2), np.zeros((2, 2)), np.eye(2),
         output_weight=np.eye(2), input_weight=0.1 * np.eye(2), sample_time=1.0,
@@ -105,8 +105,12 @@ def test_mimo_lq_gives_its_mimo_s0_and_refuses_a_siso_one():
     s0 = mpc.nominal_loop().output_sensitivity
     assert (s0.n_inputs, s0.n_outputs) == (2, 2)
     np.testing.assert_allclose(s0.d, np.eye(2), atol=1e-12)
+    sensitivity = mpc.sensitivity()
+    assert sensitivity.shape == (2, 2)
+    assert sensitivity.order == s0.n_states
+    assert sensitivity.spectral_radius == pytest.approx(s0.spectral_radius, rel=1e-12)
     with pytest.raises(ValueError, match="S0 is 2 × 2"):
-        mpc.sensitivity()
+        sensitivity.num
 
 
 def test_dmc_s0_reports_its_source_and_preview_does_not_change_it():

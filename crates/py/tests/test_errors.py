@@ -129,7 +129,7 @@ def test_other_dtypes_and_strides_give_the_same_result(loop):
 @pytest.mark.parametrize(
     "bad, message",
     [
-        (np.zeros((600, 2)), "shape \\(600, 2\\): one column per CV"),
+        (np.zeros((600, 2)), "shape \\(600, 2\\): one column per channel"),
         (np.zeros((2, 3, 100)), "must be a 1-D array"),
         (np.array(1.0), "must be a 1-D array"),
         (np.array(["a"] * 600), "must hold real numbers"),

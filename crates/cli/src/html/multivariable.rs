@@ -275,14 +275,16 @@ figure svg {{ width: 100%; height: auto; }}
         page.push_str("</ul>\n");
         page.push_str(&cv_panel(a, i, &time, &x_label)?);
     }
+    let orders = match (a.nominal.t_r_order, a.nominal.full_order) {
+        (Some(t_r), Some(full)) => format!(" (T_r {t_r}), from {full} states"),
+        _ => String::new(),
+    };
     let _ = writeln!(
         page,
-        "<h2>Nominal loop</h2>\n<p>source: {}; spectral radius {:.4}; S0 of order {} (T_r {}), from {} states.</p>\n<h2>Notes</h2>\n<ul class=\"notes\">",
+        "<h2>Nominal loop</h2>\n<p>source: {}; spectral radius {:.4}; S0 of order {}{orders}.</p>\n<h2>Notes</h2>\n<ul class=\"notes\">",
         escape(&a.nominal.source),
         a.nominal.spectral_radius,
         a.nominal.s0_order,
-        a.nominal.t_r_order,
-        a.nominal.full_order
     );
     for note in &a.notes {
         let _ = writeln!(page, "<li>{}</li>", escape(note));

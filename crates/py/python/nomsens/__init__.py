@@ -12,9 +12,13 @@ DataFrames; any real dtype; non-contiguous arrays are copied once, contiguous fl
 arrays are read in place) and raises ``ValueError`` with the message the ``nomsens``
 command prints for the same bad input (``OSError`` for files it cannot read or write).
 
-Signals are 1-D (one loop, SISO). Arrays of shape (n, 1) are read as 1-D; arrays of shape
-(n, p) with p > 1 raise ``ValueError``: a multivariable loop is assessed from its config
-(:func:`assess_config`, a :class:`MultivariableAssessment`).
+A SISO loop's signals are 1-D (arrays of shape (n, 1) are read as 1-D). A multivariable
+loop's are 2-D, one column per channel: r and y of shape (n, p), u of shape (n, m), or
+DataFrames whose column names become the report's CV and MV names; its model G0 is a
+:class:`DiscreteModelMatrix` or a :class:`StateSpace`, its S0 the p x p
+``sensitivity()`` of its controller (or :meth:`Sensitivity.from_state_space`).
+:func:`nominal_output` then returns y0 of shape (n, p) and :func:`assess` a
+:class:`MultivariableAssessment`, as :func:`assess_config` does for a multivariable config.
 
 Example::
 
@@ -69,23 +73,79 @@ __all__ = [
 _DEFAULT_COLUMNS = {"r": "r", "u": "u", "y": "y"}
 
 
-def _signal(values: Any, name: str) -> np.ndarray:
-    """One signal as a contiguous 1-D float64 array, copied only when it must be."""
-    if hasattr(values, "to_numpy"):  # a pandas Series (or a one-column DataFrame)
+def _real(values: Any, name: str) -> np.ndarray:
+    if hasattr(values, "to_numpy"):  # a pandas Series or DataFrame
         values = values.to_numpy()
     array = np.asarray(values)
     if array.dtype.kind not in "fiu":
         raise ValueError(f"{name} must hold real numbers, not dtype {array.dtype}")
+    return array
+
+
+def _signal(values: Any, name: str) -> np.ndarray:
+    """One signal as a contiguous 1-D float64 array, copied only when it must be."""
+    array = _real(values, name)
     if array.ndim == 2 and array.shape[1] == 1:
         array = array[:, 0]
     if array.ndim == 2:
         raise ValueError(
-            f"{name} has shape {array.shape}: one column per CV (a MIMO loop) is not "
-            "assessed yet; pass one loop's 1-D signal"
+            f"{name} has shape {array.shape}: one column per channel is a multivariable "
+            "loop, which needs a DiscreteModelMatrix or StateSpace model and a p x p S0"
         )
     if array.ndim != 1:
         raise ValueError(f"{name} must be a 1-D array of samples, got shape {array.shape}")
     return np.ascontiguousarray(array, dtype=np.float64)
+
+
+def _channels(values: Any, name: str) -> np.ndarray:
+    """Signals of shape (n, channels) (1-D: one channel) as the (channels, n) contiguous
+    float64 array the native module reads, one channel per row."""
+    array = _real(values, name)
+    if array.ndim == 1:
+        array = array[:, None]
+    if array.ndim != 2:
+        raise ValueError(
+            f"{name} must be a 2-D array of samples x channels, got shape {array.shape}"
+        )
+    return np.ascontiguousarray(array.T, dtype=np.float64)
+
+
+def _names(values: Any, role: str, count: int) -> list:
+    """A DataFrame's column names, or role1, role2, ... for arrays."""
+    columns = getattr(values, "columns", None)
+    if columns is not None and len(columns) == count:
+        return [str(c) for c in columns]
+    if getattr(values, "name", None) is not None and count == 1:  # a Series
+        return [str(values.name)]
+    return [f"{role}{i + 1}" for i in range(count)]
+
+
+def _is_multivariable(model: Any, sensitivity: Any) -> bool:
+    """Whether the loop takes the multivariable path: any model but a SISO
+    DiscreteModel, or an S0 of more than one CV."""
+    return not isinstance(model, DiscreteModel) or sensitivity.shape != (1, 1)
+
+
+def _frame_channels(frame: Any, names: Optional[Mapping[str, Any]], wanted: Tuple[str, ...]):
+    """The columns of each role (lists of headers) of a DataFrame, as sub-frames."""
+    if not names:
+        raise ValueError(
+            "a multivariable loop's DataFrame needs columns={'r': [...], 'u': [...], "
+            "'y': [...]}: the headers of each role, in CV and MV order"
+        )
+    out = []
+    for role in wanted:
+        if role not in names:
+            raise ValueError(f"columns: no {role!r} headers; give a list for each of {wanted}")
+        headers = [names[role]] if isinstance(names[role], str) else list(names[role])
+        missing = [h for h in headers if h not in frame.columns]
+        if missing:
+            available = ", ".join(f'"{c}"' for c in frame.columns)
+            raise ValueError(
+                f'no column "{missing[0]}" ({role}) in the DataFrame; its columns are {available}'
+            )
+        out.append(frame[headers])
+    return out
 
 
 def _is_frame(value: Any) -> bool:
@@ -168,9 +228,15 @@ def nominal_output(
     filter of S0 and G0 together, into a new array, without the GIL. With
     ``return_model_output=True`` it returns ``(y0, yhat)`` computed as ``nomsens assess``
     does (yhat first, then S0 on y - yhat; ``r`` is then checked too, as the CLI checks it).
+
+    For a multivariable loop (G0 a :class:`DiscreteModelMatrix` or :class:`StateSpace`, S0
+    p x p) ``u`` is (n, m) and ``y`` (n, p), or ``u`` a DataFrame with
+    ``columns={'u': [...], 'y': [...]}`` (and ``'r'``); y0 (and yhat) are (n, p).
     """
     if model is None or sensitivity is None:
         raise ValueError("nominal_output needs model (G0) and sensitivity (S0)")
+    if _is_multivariable(model, sensitivity):
+        return _nominal_output_channels(u, y, model, sensitivity, r, columns, return_model_output)
     if _is_frame(u):
         if y is not None:
             raise ValueError("pass either a DataFrame or the signals u and y, not both")
@@ -199,6 +265,49 @@ def nominal_output(
     return _nomsens.nominal_output(u_, y_, model, sensitivity)
 
 
+def _nominal_output_channels(u, y, model, sensitivity, r, columns, return_model_output):
+    if _is_frame(u) and y is None:
+        wanted = ("r", "u", "y") if return_model_output else ("u", "y")
+        frames = _frame_channels(u, columns, wanted)
+        if return_model_output:
+            r, u, y = frames
+        else:
+            u, y = frames
+    if y is None:
+        raise ValueError("nominal_output needs the signals u and y")
+    # One-dimensional signals of a 1 x 1 loop come back one-dimensional.
+    shape = (lambda a: a[0]) if np.ndim(y) == 1 else (lambda a: a.T)
+    u_, y_ = _channels(u, "u"), _channels(y, "y")
+    if return_model_output:
+        r_ = np.zeros_like(y_) if r is None else _channels(r, "r")
+        _check_lengths(r=r_[0], u=u_[0], y=y_[0])
+        y0, yhat = _nomsens.nominal_output_channels_with_model_output(
+            r_, u_, y_, model, sensitivity
+        )
+        return shape(y0), shape(yhat)
+    _check_lengths(u=u_[0], y=y_[0])
+    return shape(_nomsens.nominal_output_channels(u_, y_, model, sensitivity))
+
+
+def _assess_channels(r, u, y, model, sensitivity, columns, settings):
+    if _is_frame(r) and u is None and y is None:
+        r, u, y = _frame_channels(r, columns, ("r", "u", "y"))
+    if u is None or y is None:
+        raise ValueError("assess needs the signals r, u and y")
+    r_, u_, y_ = _channels(r, "r"), _channels(u, "u"), _channels(y, "y")
+    _check_lengths(r=r_[0], u=u_[0], y=y_[0])
+    names = {
+        "cvs": _names(y, "y", y_.shape[0]),
+        "mvs": _names(u, "u", u_.shape[0]),
+        "set_points": _names(r, "r", r_.shape[0]),
+    }
+    vectors = {}
+    for key in ("u_offset", "y_offset", "u_min", "u_max"):
+        value = settings.pop(key)
+        vectors[key] = None if value is None else [float(v) for v in np.atleast_1d(value)]
+    return _nomsens.assess_channels(r_, u_, y_, model, sensitivity, names, **settings, **vectors)
+
+
 def assess(
     r: Any,
     u: Any = None,
@@ -212,11 +321,13 @@ def assess(
     ivar_upper: float = 1.05,
     u_offset: Optional[float] = None,
     y_offset: Optional[float] = None,
+    u_min: Any = None,
+    u_max: Any = None,
     model_error_length: Optional[int] = None,
     bootstrap_replicates: Optional[int] = None,
     confidence: Optional[float] = None,
     seed: Optional[int] = None,
-) -> Assessment:
+) -> Any:
     """Assesses one SISO loop from its signals r, u, y (or a DataFrame as ``r``).
 
     ``model`` is G0 (:func:`discretize` or :class:`DiscreteModel`), ``sensitivity`` S0
@@ -225,9 +336,31 @@ def assess(
     ``[assess]`` table (and ``[model] u_offset``/``y_offset``), with the same defaults; the
     record is one segment, assessed from its start as ``nomsens assess`` assesses a CSV
     without a window or mode column. Returns an :class:`Assessment`.
+
+    A multivariable loop (G0 a :class:`DiscreteModelMatrix` or :class:`StateSpace`, S0 the
+    p x p ``sensitivity()`` of its controller) takes r and y of shape (n, p) and u of shape
+    (n, m) (DataFrames give the CV and MV names; or one DataFrame as ``r`` with
+    ``columns={'r': [...], 'u': [...], 'y': [...]}``); ``u_offset`` and ``y_offset`` are
+    then lists (default: the controller's operating point, or zero), ``u_min`` and
+    ``u_max`` the MV limits for the saturation check (default: the controller's). Returns a
+    :class:`MultivariableAssessment`: Ivar per CV, the channels ranked, saturation and the
+    innovations' whiteness, as ``nomsens assess`` reports a multivariable config.
     """
     if model is None or sensitivity is None:
         raise ValueError("assess needs model (G0) and sensitivity (S0)")
+    if _is_multivariable(model, sensitivity):
+        settings = dict(
+            acf_lags=acf_lags, ivar_lower=ivar_lower, ivar_upper=ivar_upper,
+            u_offset=u_offset, y_offset=y_offset, u_min=u_min, u_max=u_max,
+            model_error_length=model_error_length,
+            bootstrap_replicates=bootstrap_replicates, confidence=confidence, seed=seed,
+        )
+        return _assess_channels(r, u, y, model, sensitivity, columns, settings)
+    if u_min is not None or u_max is not None:
+        raise ValueError(
+            "u_min and u_max are taken for multivariable loops; a SISO loop's saturation is "
+            "judged from the recorded input's extremes"
+        )
     if _is_frame(r):
         if u is not None or y is not None:
             raise ValueError("pass either a DataFrame or the signals r, u and y, not both")
@@ -296,7 +429,7 @@ class LinearController:
         return self._inner.nominal_loop()
 
     def sensitivity(self) -> Sensitivity:
-        """S0 of a SISO loop, for :func:`assess`."""
+        """S0 (p x p), for :func:`assess` and :func:`nominal_output`."""
         return self._inner.sensitivity()
 
     def set_point_response(self) -> StateSpace:
@@ -371,7 +504,7 @@ class OffsetFreeLq:
         return self._inner.nominal_loop()
 
     def sensitivity(self) -> Sensitivity:
-        """S0 of a SISO loop, for :func:`assess`."""
+        """S0 (p x p), for :func:`assess` and :func:`nominal_output`."""
         return self._inner.sensitivity()
 
     def set_point_response(self) -> StateSpace:

@@ -84,7 +84,7 @@ class StateSpace:
     def spectral_radius(self) -> float: ...
 
 class Sensitivity:
-    """S0, the nominal output sensitivity of a SISO loop."""
+    """S0, the nominal output sensitivity of a loop (p x p; 1 x 1 for SISO)."""
 
     def __init__(
         self,
@@ -94,6 +94,12 @@ class Sensitivity:
         delay: int = 0,
         kind: Literal["s0", "t0"] = "s0",
     ) -> None: ...
+    @staticmethod
+    def from_state_space(system: StateSpace) -> Sensitivity: ...
+    @property
+    def shape(self) -> Tuple[int, int]: ...
+    @property
+    def order(self) -> int: ...
     @property
     def num(self) -> _F64: ...
     @property
@@ -218,46 +224,50 @@ class Assessment:
     def to_json(self) -> str: ...
     def to_html(self, path: _Path) -> None: ...
 
+_Model = Union[DiscreteModel, DiscreteModelMatrix, StateSpace]
+
 @overload
 def nominal_output(
     u: _Signal,
     y: _Signal,
-    model: DiscreteModel,
+    model: _Model,
     sensitivity: Sensitivity,
     *,
     r: Optional[_Signal] = None,
-    columns: Optional[Mapping[str, str]] = None,
+    columns: Optional[Mapping[str, Any]] = None,
     return_model_output: Literal[False] = False,
 ) -> _F64: ...
 @overload
 def nominal_output(
     u: _Signal,
     y: Optional[_Signal] = None,
-    model: Optional[DiscreteModel] = None,
+    model: Optional[_Model] = None,
     sensitivity: Optional[Sensitivity] = None,
     *,
     r: Optional[_Signal] = None,
-    columns: Optional[Mapping[str, str]] = None,
+    columns: Optional[Mapping[str, Any]] = None,
     return_model_output: Literal[True],
 ) -> Tuple[_F64, _F64]: ...
 def assess(
     r: _Signal,
     u: Optional[_Signal] = None,
     y: Optional[_Signal] = None,
-    model: Optional[DiscreteModel] = None,
+    model: Optional[_Model] = None,
     sensitivity: Optional[Sensitivity] = None,
     *,
-    columns: Optional[Mapping[str, str]] = None,
+    columns: Optional[Mapping[str, Any]] = None,
     acf_lags: int = 30,
     ivar_lower: float = 0.95,
     ivar_upper: float = 1.05,
-    u_offset: Optional[float] = None,
-    y_offset: Optional[float] = None,
+    u_offset: Union[None, float, Sequence[float]] = None,
+    y_offset: Union[None, float, Sequence[float]] = None,
+    u_min: Optional[Sequence[float]] = None,
+    u_max: Optional[Sequence[float]] = None,
     model_error_length: Optional[int] = None,
     bootstrap_replicates: Optional[int] = None,
     confidence: Optional[float] = None,
     seed: Optional[int] = None,
-) -> Assessment: ...
+) -> Union[Assessment, MultivariableAssessment]: ...
 class MultivariableAssessment:
     @property
     def ivar(self) -> List[Optional[float]]: ...

@@ -1,0 +1,165 @@
+"""Multivariable loops from arrays: nomsens.nominal_output and nomsens.assess of 2-D signals
+equal what `nomsens assess` reports for the same loop's config (the real TCLab runs), to
+1e-12 relative, and bad shapes raise ValueError."""
+
+import math
+import tomllib
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import nomsens
+from conftest import EXAMPLES
+from test_examples import assert_close
+
+RTOL = 1e-12
+TCLAB = EXAMPLES / "tclab"
+STABLE_RUNS = ["sp_aug_pca", "sp_cons_ml1", "dist_aug_arx", "dist_cons_ml2"]
+COLUMNS = {"r": ["T1_sp", "T2_sp"], "u": ["Q1", "Q2"], "y": ["T1", "T2"]}
+
+
+def tclab_loop(run):
+    """The run's model (a StateSpace) and controller, built from its config's matrices as a
+    Python user would build them, with the recorded data as a DataFrame."""
+    config = tomllib.loads((TCLAB / f"{run}.toml").read_text())
+    model, lq = config["model"], config["nominal"]["offset_free_lq"]
+    a, b, c = (np.array(model[k]) for k in ("a", "b", "c"))
+    g0 = nomsens.StateSpace(a, b, c, np.zeros((c.shape[0], b.shape[1])), config["sample_time"])
+    controller = nomsens.OffsetFreeLq(
+        a, b, c, lq["bd"], lq["cd"],
+        kalman_gain=lq["kalman_gain"],
+        output_weight=lq["output_weight"],
+        input_weight=lq["input_weight"],
+        sample_time=config["sample_time"],
+        u_offset=model["u_offset"],
+        y_offset=model["y_offset"],
+        u_min=lq["u_min"],
+        u_max=lq["u_max"],
+    )
+    frame = pd.read_csv(TCLAB / config["data"]["path"])
+    return g0, controller, frame, config
+
+
+@pytest.mark.parametrize("run", STABLE_RUNS)
+def test_assess_of_arrays_equals_the_cli_report(run, cli_report):
+    g0, controller, frame, config = tclab_loop(run)
+    expected, _ = cli_report(TCLAB / f"{run}.toml")
+    result = nomsens.assess(
+        frame, model=g0, sensitivity=controller.sensitivity(), columns=COLUMNS,
+        acf_lags=config["assess"]["acf_lags"],
+    )
+    assert isinstance(result, nomsens.MultivariableAssessment)
+    report = result.to_dict()
+    for key in ("ivar", "matched_ivar", "acf_y", "acf_y0", "acf_band", "diagnosis",
+                "loop_diagnosis", "saturated_fraction", "saturated_fraction_per_mv",
+                "innovation_whiteness", "channels", "localisation", "cvs", "mvs",
+                "set_points", "n_samples", "notes"):
+        assert_close(report[key], expected[key], key)
+    # The source names the controller class here, the config's key in the CLI.
+    nominal, expected_nominal = dict(report["nominal"]), dict(expected["nominal"])
+    assert "offset-free LQ" in nominal.pop("source")
+    expected_nominal.pop("source")
+    assert_close(nominal, expected_nominal, "nominal")
+    assert result.cvs == ["T1", "T2"] and result.mvs == ["Q1", "Q2"]
+    if run.startswith("dist"):
+        assert result.ivar == [None, None]
+
+
+def test_separate_frames_name_the_channels_and_match_the_config(cli_report):
+    """r, u and y as separate DataFrames (their headers name the CVs and MVs), the
+    offsets and limits given explicitly rather than taken from the controller."""
+    g0, controller, frame, config = tclab_loop("sp_aug_pca")
+    expected, _ = cli_report(TCLAB / "sp_aug_pca.toml")
+    lq = config["nominal"]["offset_free_lq"]
+    result = nomsens.assess(
+        frame[COLUMNS["r"]], frame[COLUMNS["u"]], frame[COLUMNS["y"]],
+        model=g0, sensitivity=controller.sensitivity(), acf_lags=60,
+        u_offset=config["model"]["u_offset"], y_offset=config["model"]["y_offset"],
+        u_min=lq["u_min"], u_max=lq["u_max"],
+    )
+    assert_close(result.to_dict()["ivar"], expected["ivar"], "ivar")
+    assert [ch["mv"] for ch in result.channels] == [ch["mv"] for ch in expected["channels"]]
+
+
+def test_nominal_output_of_arrays_equals_the_cli_y0(cli_report):
+    g0, controller, frame, config = tclab_loop("sp_cons_ml1")
+    _, out = cli_report(TCLAB / "sp_cons_ml1.toml")
+    cli_y0 = pd.read_csv(out / "y0.csv")
+    u0 = np.array(config["model"]["u_offset"])
+    y_off = np.array(config["model"]["y_offset"])
+    u = frame[COLUMNS["u"]].to_numpy() - u0
+    y = frame[COLUMNS["y"]].to_numpy() - y_off
+    s0 = controller.sensitivity()
+    assert s0.shape == (2, 2)
+    one_pass = nomsens.nominal_output(u, y, g0, s0)
+    assert one_pass.shape == (len(frame), 2)
+    r = frame[COLUMNS["r"]].to_numpy() - y_off
+    y0, yhat = nomsens.nominal_output(u, y, g0, s0, r=r, return_model_output=True)
+    for i, cv in enumerate(COLUMNS["y"]):
+        expected_y0 = cli_y0[f"y0_{cv}"].to_numpy() - y_off[i]
+        expected_yhat = cli_y0[f"yhat_{cv}"].to_numpy() - y_off[i]
+        scale = np.abs(y[:, i]).max()
+        # y0.csv holds 17 significant digits of the absolute values (about 50 °C).
+        tol = RTOL * (scale + abs(y_off[i])) + 1e-13
+        np.testing.assert_allclose(y0[:, i], expected_y0, rtol=0, atol=tol)
+        np.testing.assert_allclose(yhat[:, i], expected_yhat, rtol=0, atol=tol)
+        np.testing.assert_allclose(one_pass[:, i], y0[:, i], rtol=0, atol=1e-12 * scale)
+
+
+def test_a_one_by_one_state_space_loop_is_the_siso_loop():
+    """A SISO loop given in state space (the multivariable path, 1 x 1) gives the y0 of the
+    SISO path with its DiscreteModel, one-dimensional."""
+    g0 = nomsens.discretize([3.04], [63.1, 1.0], 0.0, ts=15.0)
+    controller = nomsens.LinearController(
+        [[0.0]], [[0.0]], [[0.0]], [[0.0]], [[0.05]], [[-0.05]], model=g0
+    )
+    rng = np.random.default_rng(7)
+    u = rng.standard_normal(500)
+    y = rng.standard_normal(500)
+    siso = nomsens.nominal_output(u, y, g0, controller.sensitivity())
+    mimo = nomsens.nominal_output(u, y, g0.to_state_space(), controller.sensitivity())
+    assert mimo.shape == (500,)
+    np.testing.assert_allclose(mimo, siso, rtol=0, atol=1e-12 * np.abs(siso).max())
+
+
+def test_given_s0_state_space_reports_no_controller_orders():
+    g0, controller, frame, _ = tclab_loop("sp_aug_pca")
+    s0 = nomsens.Sensitivity.from_state_space(controller.nominal_loop().output_sensitivity)
+    assert s0.shape == (2, 2) and "given" in s0.source
+    result = nomsens.assess(frame, model=g0, sensitivity=s0, columns=COLUMNS, acf_lags=60,
+                            u_offset=[50.0, 50.0], y_offset=[54.736, 47.904])
+    nominal = result.to_dict()["nominal"]
+    assert nominal["t_r_order"] is None and nominal["full_order"] is None
+    assert all(v is None or math.isfinite(v) for v in result.ivar)
+    with pytest.raises(ValueError, match="2 × 2"):
+        s0.num
+
+
+def test_bad_multivariable_inputs_raise_value_errors():
+    g0, controller, frame, _ = tclab_loop("sp_aug_pca")
+    s0 = controller.sensitivity()
+    u = frame[COLUMNS["u"]].to_numpy()
+    y = frame[COLUMNS["y"]].to_numpy()
+    r = frame[COLUMNS["r"]].to_numpy()
+    with pytest.raises(ValueError, match="u"):
+        nomsens.nominal_output(u[:, :1], y, g0, s0)  # one MV short
+    with pytest.raises(ValueError, match="differ in length"):
+        nomsens.nominal_output(u[:-1], y, g0, s0)
+    with pytest.raises(ValueError, match="u_offset"):
+        nomsens.assess(r, u, y, g0, s0, u_offset=[50.0])
+    with pytest.raises(ValueError, match="u_min"):
+        nomsens.assess(r, u, y, g0, s0, u_min=[0.0, 0.0])
+    with pytest.raises(ValueError, match="columns"):
+        nomsens.assess(frame, model=g0, sensitivity=s0)
+    with pytest.raises(ValueError, match="acf_lags = 30"):
+        nomsens.assess(r[:50], u[:50], y[:50], g0, s0)
+    bad = y.copy()
+    bad[100, 1] = np.nan
+    with pytest.raises(ValueError, match="100"):
+        nomsens.assess(r, u, bad, g0, s0)
+    siso_model = nomsens.discretize([1.0], [10.0, 1.0], ts=1.0)
+    with pytest.raises(ValueError, match="2 × 2"):
+        nomsens.assess(r[:, 0], u[:, 0], y[:, 0], siso_model, s0)
+    with pytest.raises(ValueError, match="3-D|2-D"):
+        nomsens.nominal_output(u[:, :, None], y, g0, s0)
