@@ -115,6 +115,7 @@ mod qp;
 mod reduce;
 mod replay;
 mod stability;
+mod window_products;
 
 pub use closed_loop::{
     ClosedLoopRecord, DIVERGENCE_FACTOR, ExternalSignals, QP_BREAKDOWN_FACTOR, simulate_closed_loop,

@@ -34,10 +34,12 @@
 
 use nalgebra::{DMatrix, DVector};
 use nomsens_lti::{DiscreteSs, DiscreteTf, DiscreteTfm};
+use pulp::Arch;
 
 use crate::config::{Bounds, ModelHorizon, WeightConvention};
-use crate::dmc::{check_dead_time, check_horizons, dot, poles_at_one, settling_horizon};
+use crate::dmc::{check_dead_time, check_horizons, poles_at_one, settling_horizon};
 use crate::qp::{QpProblem, QpSpec, add_free_response};
+use crate::window_products::{CoefficientRows, Windows, window_products};
 use crate::{Error, LinearController, NominalLoop, Result};
 
 /// The largest number of outputs or of inputs of a [`MimoDmc`]'s model: the stacked
@@ -149,13 +151,19 @@ pub struct MimoDmc {
     gain: DMatrix<f64>,
     /// K_r (nu × ny), row-major: `a·ny + i`.
     error_gain: Vec<f64>,
-    /// g_j(n)[a] at `(a·nu + j)·(N − 1) + (n − 1)`.
-    past_move_gain: Vec<f64>,
+    /// g_j(n)[a] as row a of input j, lag n − 1: the rows of one input together, so that
+    /// one pass over its past moves serves every output move.
+    past_move_gain: CoefficientRows,
+    /// With the filtered bias, s_ij(n) − s_ij(N) as row i of input j, lag n − 1: the
+    /// truncated model's output in the same layout (`None` for the plain bias).
+    model_output_gain: Option<CoefficientRows>,
     /// The weights after the convention: q per CV, λ per MV.
     cv_weights_effective: Vec<f64>,
     move_weights_effective: Vec<f64>,
     /// The filtered bias's gains L_i (`None` for the plain bias).
     filter_gains: Option<Vec<f64>>,
+    /// The instruction set the per-step products run on, detected once.
+    arch: Arch,
 }
 
 impl MimoDmc {
@@ -205,21 +213,24 @@ impl MimoDmc {
                 }
             }
         }
-        let n_past = n - 1;
-        let mut past_move_gain = vec![0.0; nu * nu * n_past];
-        for a in 0..nu {
-            for j in 0..nu {
-                for lag in 1..n {
-                    let mut acc = 0.0;
-                    for t in 1..=p {
-                        for i in 0..ny {
-                            acc += gain[(a, (t - 1) * ny + i)] * (s(i, j, lag + t) - s(i, j, lag));
-                        }
-                    }
-                    past_move_gain[(a * nu + j) * n_past + lag - 1] = acc;
+        let past_move_gain = CoefficientRows::new(nu, nu, n - 1, |j, a, lag| {
+            let lag = lag + 1;
+            let mut acc = 0.0;
+            for t in 1..=p {
+                for i in 0..ny {
+                    acc += gain[(a, (t - 1) * ny + i)] * (s(i, j, lag + t) - s(i, j, lag));
                 }
             }
-        }
+            acc
+        });
+        let model_output_gain = match config.estimator {
+            MimoEstimator::Bias => None,
+            MimoEstimator::FilteredBias { .. } => {
+                Some(CoefficientRows::new(nu, ny, n - 1, |j, i, lag| {
+                    s(i, j, lag + 1) - s(i, j, n)
+                }))
+            }
+        };
         Ok(Self {
             model: model.clone(),
             n_outputs: ny,
@@ -230,12 +241,14 @@ impl MimoDmc {
             gain,
             error_gain,
             past_move_gain,
+            model_output_gain,
             cv_weights_effective: q,
             move_weights_effective: lambda,
             filter_gains: match &config.estimator {
                 MimoEstimator::Bias => None,
                 MimoEstimator::FilteredBias { gains } => Some(gains.clone()),
             },
+            arch: Arch::new(),
             config,
         })
     }
@@ -319,6 +332,8 @@ impl MimoDmc {
             step_idx: 0,
             disturbance: vec![0.0; ny],
             level: vec![0.0; ny],
+            model_output: vec![0.0; ny],
+            past_term: vec![0.0; nu],
             qp,
             free_response: vec![0.0; stacked],
             target: vec![0.0; stacked],
@@ -375,7 +390,11 @@ impl MimoDmc {
         let (ny, nu) = (self.n_outputs, self.n_inputs);
         let n_past = self.model_horizon - 1;
         let constrained = self.config.constraints.is_some();
-        if state.n_past != n_past || state.input.len() != nu || state.qp.is_some() != constrained {
+        if state.n_past != n_past
+            || state.input.len() != nu
+            || state.level.len() != ny
+            || state.qp.is_some() != constrained
+        {
             return Err(Error::ForeignState {
                 expected: n_past,
                 found: state.n_past,
@@ -387,22 +406,32 @@ impl MimoDmc {
         if constrained {
             self.constrained_moves(state, setpoint, always_solve)?;
         } else {
-            for a in 0..nu {
-                let mut input_move = 0.0;
-                for i in 0..ny {
-                    input_move += self.error_gain[a * ny + i] * (setpoint[i] - state.level[i]);
+            // K_r·(r − level) first (it does not wait for the past moves), then
+            // Σ_j Σ_n g_j(n)·Δu_j(k−n) for every output move in one pass over the windows,
+            // and Δu(k) the difference.
+            for (a, input_move) in state.input_move.iter_mut().enumerate() {
+                let error_gain = &self.error_gain[a * ny..(a + 1) * ny];
+                let mut feedback = 0.0;
+                for ((&k, &r), &level) in error_gain.iter().zip(setpoint).zip(&state.level) {
+                    feedback += k * (r - level);
                 }
-                for j in 0..nu {
-                    let g = &self.past_move_gain[(a * nu + j) * n_past..(a * nu + j + 1) * n_past];
-                    input_move -= dot(g, state.window(j));
-                }
-                state.input_move[a] = input_move;
+                *input_move = feedback;
+            }
+            window_products(
+                self.arch,
+                &self.past_move_gain,
+                Windows::doubled_ring(&state.past_moves, nu, n_past, state.head),
+                &mut state.past_term,
+            );
+            for (input_move, &past) in state.input_move.iter_mut().zip(&state.past_term) {
+                *input_move -= past;
             }
         }
         if self.filter_gains.is_some() {
-            // d(k) = level − ŷ(k), kept only once the step has succeeded.
+            // d(k) = level − ŷ(k), kept only once the step has succeeded; ŷ(k) is the one
+            // the estimate used (the past moves and held inputs have not changed since).
             for i in 0..ny {
-                state.disturbance[i] = state.level[i] - self.model_output(state, i);
+                state.disturbance[i] = state.level[i] - state.model_output[i];
             }
         }
         state.push_moves();
@@ -410,23 +439,27 @@ impl MimoDmc {
         Ok(&state.input)
     }
 
-    /// ŷ_i(k) = Σ_j s_ij(N)·u_j(k−1) + Σ_j Σ_{n=1}^{N−1} (s_ij(n) − s_ij(N))·Δu_j(k−n): the
-    /// truncated step-response model's output (as the SISO DMC's filtered bias uses it).
-    fn model_output(&self, state: &MimoDmcState, output: usize) -> f64 {
+    /// ŷ_i(k) = Σ_j s_ij(N)·u_j(k−1) + Σ_j Σ_{n=1}^{N−1} (s_ij(n) − s_ij(N))·Δu_j(k−n) for
+    /// every output into `state.model_output`: the truncated step-response model's output
+    /// (as the SISO DMC's filtered bias uses it). Only for the filtered bias.
+    fn model_outputs(&self, state: &mut MimoDmcState) {
+        let Some(model_output_gain) = &self.model_output_gain else {
+            return;
+        };
         let nu = self.n_inputs;
         let len = self.model_horizon + 1;
-        let mut acc = 0.0;
-        for j in 0..nu {
-            let start = (output * nu + j) * len;
-            let s = &self.step_response[start..start + len];
-            let settled = s[self.model_horizon];
-            let window = state.window(j);
-            acc += settled * state.input[j];
-            for (lag, du) in window.iter().enumerate() {
-                acc += (s[lag + 1] - settled) * du;
+        window_products(
+            self.arch,
+            model_output_gain,
+            Windows::doubled_ring(&state.past_moves, nu, state.n_past, state.head),
+            &mut state.model_output,
+        );
+        for (i, model_output) in state.model_output.iter_mut().enumerate() {
+            for (j, &input) in state.input.iter().enumerate() {
+                let settled = self.step_response[(i * nu + j) * len + self.model_horizon];
+                *model_output += settled * input;
             }
         }
-        acc
     }
 
     /// The level each prediction starts from, into `state.level`: y_i(k) for the plain
@@ -434,10 +467,16 @@ impl MimoDmc {
     /// filtered one.
     fn estimate(&self, state: &mut MimoDmcState, measured_output: &[f64]) {
         match &self.filter_gains {
-            None => state.level.copy_from_slice(measured_output),
+            None => {
+                // Element by element: for a few values cheaper than a call to copy memory.
+                for (level, &y) in state.level.iter_mut().zip(measured_output) {
+                    *level = y;
+                }
+            }
             Some(gains) => {
+                self.model_outputs(state);
                 for (i, &gain) in gains.iter().enumerate() {
-                    let model_output = self.model_output(state, i);
+                    let model_output = state.model_output[i];
                     let previous = state.disturbance[i];
                     let disturbance =
                         previous + gain * (measured_output[i] - model_output - previous);
@@ -542,8 +581,7 @@ impl MimoDmc {
         for a in 0..nu {
             for j in 0..nu {
                 for lag in 0..n_past {
-                    moves_x[(a, j * n_past + lag)] -=
-                        self.past_move_gain[(a * nu + j) * n_past + lag];
+                    moves_x[(a, j * n_past + lag)] -= self.past_move_gain.get(j, a, lag);
                 }
             }
         }
@@ -613,6 +651,10 @@ pub struct MimoDmcState {
     disturbance: Vec<f64>,
     /// Workspace: the level each prediction starts from (ny).
     level: Vec<f64>,
+    /// Workspace: the truncated model's output ŷ(k) of the filtered bias (ny).
+    model_output: Vec<f64>,
+    /// Workspace: the past-move term Σ_j Σ_n g_j(n)·Δu_j(k−n) of the law (nu).
+    past_term: Vec<f64>,
     qp: Option<QpProblem>,
     /// The free response and the target over the horizon (P·ny, output index fastest);
     /// empty for an unconstrained controller.
@@ -645,12 +687,6 @@ impl MimoDmcState {
             .as_ref()
             .filter(|_| self.step_idx > 0)
             .map(QpProblem::iterations)
-    }
-
-    #[inline]
-    fn window(&self, input: usize) -> &[f64] {
-        let start = input * 2 * self.n_past + self.head;
-        &self.past_moves[start..start + self.n_past]
     }
 
     fn push_moves(&mut self) {
