@@ -1,14 +1,19 @@
 //! The controllers of `nomsens-mpc` and their nominal loops: where S0 and T_r come from.
 
+use std::cmp::Ordering::{Equal, Less};
+
 use nalgebra::DMatrix;
 use nomsens_lti::DiscreteSs;
 use nomsens_mpc::{
-    DmcConfig, Estimator, KalmanGain, LinearLoop, LqMpcConfig, ModelHorizon, WeightConvention,
+    DmcConfig, Estimator, KalmanGain, LinearLoop, LqMpcConfig, MimoDmcConfig, MimoEstimator,
+    ModelHorizon, WeightConvention,
 };
 use numpy::PyReadonlyArray2;
 use pyo3::prelude::*;
 
-use crate::systems::{DiscreteModel, LoopFacts, Sensitivity, StateSpace, matrix};
+use crate::systems::{
+    DiscreteModel, DiscreteModelMatrix, LoopFacts, Sensitivity, StateSpace, matrix,
+};
 use crate::value_error;
 
 /// S0 of a nominal loop for `nomsens.assess`: a SISO loop's with its transfer function for
@@ -33,6 +38,18 @@ fn loop_sensitivity(loop_: &NominalLoop) -> PyResult<Sensitivity> {
     sensitivity.limits = loop_.limits.clone();
     sensitivity.offsets = loop_.offsets.clone();
     Ok(sensitivity)
+}
+
+/// `weight_convention` by name; there is no default, as in a config.
+fn convention(name: &str) -> PyResult<WeightConvention> {
+    match name {
+        "linear" => Ok(WeightConvention::Linear),
+        "squared" => Ok(WeightConvention::Squared),
+        other => Err(value_error(format!(
+            "weight_convention must be \"linear\" (textbook DMC) or \"squared\" (MATLAB MPC \
+             Toolbox), not {other:?}"
+        ))),
+    }
 }
 
 /// The bias-corrected SISO DMC of the paper (unconstrained: S0 and T_r are those of its
@@ -70,16 +87,7 @@ impl Dmc {
         disturbance_to_noise_ratio: Option<f64>,
         preview: bool,
     ) -> PyResult<Self> {
-        let weight_convention = match weight_convention {
-            "linear" => WeightConvention::Linear,
-            "squared" => WeightConvention::Squared,
-            other => {
-                return Err(value_error(format!(
-                    "weight_convention must be \"linear\" (textbook DMC) or \"squared\" \
-                     (MATLAB MPC Toolbox), not {other:?}"
-                )));
-            }
-        };
+        let weight_convention = convention(weight_convention)?;
         let estimator = match (estimator, bias_gain, disturbance_to_noise_ratio) {
             ("bias", None, None) => Estimator::Bias,
             ("filtered_bias", Some(gain), None) => Estimator::FilteredBias { gain },
@@ -182,6 +190,129 @@ impl Dmc {
             self.dmc.prediction_horizon(),
             self.dmc.control_horizon(),
             self.dmc.model_horizon()
+        )
+    }
+}
+
+/// The multivariable DMC of `nomsens-mpc` (unconstrained law: S0 and T_r are those of
+/// its linear realisation) on a transfer-matrix model G0: a weight per CV, a move
+/// suppression per MV, an output bias (or a filtered bias) per CV.
+#[pyclass(module = "nomsens", frozen)]
+#[derive(Debug)]
+pub struct MultivariableDmc {
+    dmc: nomsens_mpc::MimoDmc,
+    nominal: NominalLoop,
+}
+
+#[pymethods]
+impl MultivariableDmc {
+    /// Validates the tuning against `model` (a `DiscreteModelMatrix`), as `[nominal.dmc]`
+    /// of a multivariable config does. `u_min` and `u_max` (absolute, one per MV) are the
+    /// limits the assessment checks for saturation; the nominal loop is the unconstrained
+    /// law either way.
+    #[new]
+    #[pyo3(signature = (
+        model, *, prediction_horizon, control_horizon, cv_weight, move_suppression,
+        weight_convention, model_horizon = None, settling_tolerance = 1e-6,
+        bias_gain = None, u_min = None, u_max = None
+    ))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        model: &DiscreteModelMatrix,
+        prediction_horizon: usize,
+        control_horizon: usize,
+        cv_weight: Vec<f64>,
+        move_suppression: Vec<f64>,
+        weight_convention: &str,
+        model_horizon: Option<usize>,
+        settling_tolerance: f64,
+        bias_gain: Option<Vec<f64>>,
+        u_min: Option<Vec<f64>>,
+        u_max: Option<Vec<f64>>,
+    ) -> PyResult<Self> {
+        let (_, m) = model.tfm.shape();
+        let limits = match (u_min, u_max) {
+            (None, None) => None,
+            (Some(lo), Some(hi)) if lo.len() == m && hi.len() == m => {
+                if let Some(j) =
+                    (0..m).find(|&j| !matches!(lo[j].partial_cmp(&hi[j]), Some(Less | Equal)))
+                {
+                    return Err(value_error(format!(
+                        "u_min[{j}] = {} is above u_max[{j}] = {}",
+                        lo[j], hi[j]
+                    )));
+                }
+                Some((lo, hi))
+            }
+            (Some(_), Some(_)) => {
+                return Err(value_error(format!(
+                    "u_min and u_max need one value per MV ({m})"
+                )));
+            }
+            _ => return Err(value_error("give both u_min and u_max, or neither")),
+        };
+        let config = MimoDmcConfig {
+            prediction_horizon,
+            control_horizon,
+            model_horizon: model_horizon.map_or(ModelHorizon::Settled, ModelHorizon::Fixed),
+            settling_tolerance,
+            cv_weights: cv_weight,
+            move_suppressions: move_suppression,
+            weight_convention: convention(weight_convention)?,
+            estimator: bias_gain.map_or(MimoEstimator::Bias, |gains| MimoEstimator::FilteredBias {
+                gains,
+            }),
+            constraints: None,
+        };
+        let dmc = nomsens_mpc::MimoDmc::new(config, &model.tfm).map_err(value_error)?;
+        let nominal = dmc.nominal_loop().map_err(value_error)?;
+        Ok(Self {
+            dmc,
+            nominal: NominalLoop {
+                nominal,
+                source: "dmc: exact, from the controller's linear realisation",
+                innovation_filter: None,
+                limits,
+                offsets: None,
+            },
+        })
+    }
+
+    /// The nominal loop (S0, T_r, spectral radius, order).
+    fn nominal_loop(&self) -> NominalLoop {
+        self.nominal.clone()
+    }
+
+    /// S0 (p × p), for `nomsens.assess` and `nomsens.nominal_output`.
+    fn sensitivity(&self) -> PyResult<Sensitivity> {
+        self.nominal.sensitivity()
+    }
+
+    /// T_r: the set-point r → y.
+    fn set_point_response(&self) -> StateSpace {
+        self.nominal.set_point_response()
+    }
+
+    /// The nominal closed loop's spectral radius.
+    #[getter]
+    fn spectral_radius(&self) -> f64 {
+        self.nominal.spectral_radius()
+    }
+
+    /// The model horizon N (step coefficients per channel).
+    #[getter]
+    fn model_horizon(&self) -> usize {
+        self.dmc.model_horizon()
+    }
+
+    fn __repr__(&self) -> String {
+        let config = self.dmc.config();
+        format!(
+            "MultivariableDmc(P={}, M={}, N={}, spectral_radius={:.6})",
+            config.prediction_horizon,
+            config.control_horizon,
+            self.dmc.model_horizon(),
+            self.nominal.spectral_radius()
         )
     }
 }

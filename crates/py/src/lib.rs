@@ -6,8 +6,8 @@
 //! - [`systems`]: the controller's model G0 ([`systems::DiscreteModel`], from
 //!   [`nomsens_cli::discretize::discretize`], the code of `nomsens discretize`), state-space
 //!   systems and S0 ([`systems::Sensitivity`], a `nomsens_assess::NominalSensitivity`).
-//! - [`controllers`]: the SISO DMC, the offset-free LQ MPC and the general linear
-//!   controller of `nomsens-mpc`, each with its nominal loop (S0, T_r, spectral radius).
+//! - [`controllers`]: the SISO and multivariable DMC, the offset-free LQ MPC and the
+//!   general linear controller of `nomsens-mpc`, each with its nominal loop (S0, T_r, spectral radius).
 //! - [`assessment`]: the nominal output through `nomsens_assess::NominalOutputFilter`, an
 //!   assessment of arrays, and [`assessment::assess_config`], which runs a CLI config
 //!   through `nomsens_cli::assess` (the code path of `nomsens assess`).
@@ -69,6 +69,7 @@ fn _nomsens(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<systems::StateSpace>()?;
     m.add_class::<systems::Sensitivity>()?;
     m.add_class::<controllers::Dmc>()?;
+    m.add_class::<controllers::MultivariableDmc>()?;
     m.add_class::<controllers::OffsetFreeLq>()?;
     m.add_class::<controllers::LinearController>()?;
     m.add_class::<controllers::NominalLoop>()?;

@@ -163,3 +163,67 @@ def test_bad_multivariable_inputs_raise_value_errors():
         nomsens.assess(r[:, 0], u[:, 0], y[:, 0], siso_model, s0)
     with pytest.raises(ValueError, match="3-D|2-D"):
         nomsens.nominal_output(u[:, :, None], y, g0, s0)
+
+
+WOOD_BERRY = {
+    "num": [[[12.8], [-18.9]], [[6.6], [-19.4]]],
+    "den": [[[16.7, 1.0], [21.0, 1.0]], [[10.9, 1.0], [14.4, 1.0]]],
+    "dead_time": [[1.0, 3.0], [7.0, 3.0]],
+}
+DMC_TUNING = dict(prediction_horizon=30, control_horizon=5, settling_tolerance=1e-3,
+                  cv_weight=[1.0, 2.0], move_suppression=[2.0, 3.0],
+                  weight_convention="linear", u_min=[-10.0, -10.0], u_max=[10.0, 10.0])
+
+
+def test_multivariable_dmc_assess_equals_the_cli_on_the_same_record(tmp_path, cli):
+    """A Wood–Berry loop under the multivariable DMC: the CLI's config (transfer matrix,
+    [nominal.dmc] with lists) and the Python classes on the same CSV give one report."""
+    rng = np.random.default_rng(2024)
+    n = 1500
+    r = np.zeros((n, 2))
+    r[100:, 0], r[600:, 1], r[1100:, 0] = 1.0, -0.5, 0.3
+    # Any record is assessed by the same arithmetic; a smooth one keeps it plausible.
+    u = np.cumsum(rng.standard_normal((n, 2)), axis=0) * 0.05
+    y = r + 0.1 * np.cumsum(rng.standard_normal((n, 2)), axis=0) * 0.05
+    frame = pd.DataFrame({"t": np.arange(n, dtype=float), "r1": r[:, 0], "r2": r[:, 1],
+                          "u1": u[:, 0], "u2": u[:, 1], "y1": y[:, 0], "y2": y[:, 1]})
+    frame.to_csv(tmp_path / "run.csv", index=False, float_format="%.17g")
+    lists = lambda key: str(DMC_TUNING[key])
+    (tmp_path / "loop.toml").write_text(
+        'sample_time = 1.0\n[data]\npath = "run.csv"\ntime = "t"\n'
+        'r = ["r1", "r2"]\nu = ["u1", "u2"]\ny = ["y1", "y2"]\n'
+        f'[model]\nnum = {WOOD_BERRY["num"]}\nden = {WOOD_BERRY["den"]}\n'
+        f'dead_time = {WOOD_BERRY["dead_time"]}\n'
+        '[nominal]\nsource = "dmc"\n[nominal.dmc]\nprediction_horizon = 30\n'
+        'control_horizon = 5\nsettling_tolerance = 1e-3\n'
+        f'cv_weight = {lists("cv_weight")}\nmove_suppression = {lists("move_suppression")}\n'
+        f'weight_convention = "linear"\nu_min = {lists("u_min")}\nu_max = {lists("u_max")}\n'
+        '[assess]\nacf_lags = 30\n'
+    )
+    code, _, stderr = cli("assess", tmp_path / "loop.toml", "-o", tmp_path / "out")
+    assert code == 0, stderr
+    expected = __import__("json").loads((tmp_path / "out" / "report.json").read_text())
+
+    g0 = nomsens.discretize(WOOD_BERRY["num"], WOOD_BERRY["den"], WOOD_BERRY["dead_time"], ts=1.0)
+    dmc = nomsens.MultivariableDmc(g0, **DMC_TUNING)
+    assert dmc.sensitivity().shape == (2, 2) and 0 < dmc.spectral_radius < 1
+    result = nomsens.assess(frame[["r1", "r2"]], frame[["u1", "u2"]], frame[["y1", "y2"]],
+                            g0, dmc.sensitivity())
+    report = result.to_dict()
+    for key in ("ivar", "matched_ivar", "acf_y", "acf_y0", "diagnosis", "loop_diagnosis",
+                "saturated_fraction", "innovation_whiteness", "channels", "localisation",
+                "cvs", "mvs", "warnings"):
+        assert_close(report[key], expected[key], key)
+    for key in ("spectral_radius", "s0_order", "t_r_order", "full_order"):
+        assert_close(report["nominal"][key], expected["nominal"][key], key)
+
+
+def test_multivariable_dmc_refuses_bad_tunings():
+    g0 = nomsens.discretize(WOOD_BERRY["num"], WOOD_BERRY["den"], WOOD_BERRY["dead_time"], ts=1.0)
+    bad = dict(DMC_TUNING, cv_weight=[1.0])
+    with pytest.raises(ValueError, match="cv_weight|CV"):
+        nomsens.MultivariableDmc(g0, **bad)
+    with pytest.raises(ValueError, match=r"u_min\[1\]"):
+        nomsens.MultivariableDmc(g0, **dict(DMC_TUNING, u_min=[-10.0, 20.0]))
+    with pytest.raises(ValueError, match="weight_convention"):
+        nomsens.MultivariableDmc(g0, **dict(DMC_TUNING, weight_convention="both"))

@@ -153,6 +153,32 @@ class Dmc:
     @property
     def model_horizon(self) -> int: ...
 
+class MultivariableDmc:
+    """The multivariable DMC (unconstrained law) on a transfer-matrix model G0."""
+
+    def __init__(
+        self,
+        model: DiscreteModelMatrix,
+        *,
+        prediction_horizon: int,
+        control_horizon: int,
+        cv_weight: Sequence[float],
+        move_suppression: Sequence[float],
+        weight_convention: Literal["linear", "squared"],
+        model_horizon: Optional[int] = None,
+        settling_tolerance: float = 1e-6,
+        bias_gain: Optional[Sequence[float]] = None,
+        u_min: Optional[Sequence[float]] = None,
+        u_max: Optional[Sequence[float]] = None,
+    ) -> None: ...
+    def nominal_loop(self) -> NominalLoop: ...
+    def sensitivity(self) -> Sensitivity: ...
+    def set_point_response(self) -> StateSpace: ...
+    @property
+    def spectral_radius(self) -> float: ...
+    @property
+    def model_horizon(self) -> int: ...
+
 class OffsetFreeLq:
     def __init__(
         self,
