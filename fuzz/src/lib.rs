@@ -472,6 +472,187 @@ pub fn check_assess(scratch: &Path, data: &[u8]) {
     }
 }
 
+/// A 2 × 2 loop in the multivariable forms, assessed end to end: a continuous transfer
+/// matrix (fuzzed gains, time constants and dead times, or Wood–Berry) under a
+/// multivariable DMC with lists or a given PI controller per loop, optional MV limits, and
+/// a record that is fuzzed or a simulated-looking one. The contract is that of
+/// [`check_assess`]: every number of the report finite, or a bounded one-line error.
+pub fn check_assess_multivariable(scratch: &Path, data: &[u8]) {
+    let mut bytes = Bytes::new(data);
+    let flags = bytes.byte();
+    let n_samples = usize::from(bytes.byte()) + usize::from(bytes.byte() & 0x90);
+    let acf_lags = [1, 2, 5, 10][usize::from((flags >> 4) & 3)];
+    let dmc = flags & 1 != 0;
+    let fuzzed_model = flags & 2 != 0;
+    let limits = flags & 4 != 0;
+    let with_offsets = flags & 8 != 0;
+    // Otherwise a tuning that stabilises Wood–Berry, so that whole assessments are reached.
+    let fuzzed_tuning = flags & 0x40 != 0;
+    let tuning = |bytes: &mut Bytes<'_>, fixed: f64| {
+        if fuzzed_tuning { bytes.float() } else { fixed }
+    };
+
+    let mut config = String::from(
+        "sample_time = 1.0\n[data]\npath = \"data.csv\"\nr = [\"r1\", \"r2\"]\nu = [\"u1\", \"u2\"]\ny = [\"y1\", \"y2\"]\n",
+    );
+    let wood_berry = [
+        (12.8, 16.7, 1.0),
+        (-18.9, 21.0, 3.0),
+        (6.6, 10.9, 7.0),
+        (-19.4, 14.4, 3.0),
+    ];
+    let elements: Vec<(f64, f64, f64)> = wood_berry
+        .iter()
+        .map(|&element| {
+            if fuzzed_model {
+                (bytes.float(), bytes.float(), f64::from(bytes.byte() % 4))
+            } else {
+                element
+            }
+        })
+        .collect();
+    let matrix = |f: &dyn Fn(&(f64, f64, f64)) -> String| {
+        format!(
+            "[[{}, {}], [{}, {}]]",
+            f(&elements[0]),
+            f(&elements[1]),
+            f(&elements[2]),
+            f(&elements[3])
+        )
+    };
+    let _ = writeln!(
+        config,
+        "[model]\nnum = {}\nden = {}\ndead_time = {}",
+        matrix(&|e| format!("[{}]", toml_float(e.0))),
+        matrix(&|e| format!("[{}, 1.0]", toml_float(e.1))),
+        matrix(&|e| toml_float(e.2)),
+    );
+    if with_offsets {
+        let _ = writeln!(
+            config,
+            "u_offset = [{}, {}]\ny_offset = [{}, {}]",
+            toml_float(bytes.float()),
+            toml_float(bytes.float()),
+            toml_float(bytes.float()),
+            toml_float(bytes.float())
+        );
+    }
+    if dmc {
+        let (prediction, control) = if fuzzed_tuning {
+            let prediction = 1 + usize::from(bytes.byte() % 16);
+            (prediction, 1 + usize::from(bytes.byte()) % prediction)
+        } else {
+            (30, 5)
+        };
+        let _ = writeln!(
+            config,
+            "[nominal]\nsource = \"dmc\"\n[nominal.dmc]\nprediction_horizon = {prediction}\ncontrol_horizon = {control}\nsettling_tolerance = 1e-3\ncv_weight = [1.0, {}]\nmove_suppression = [{}, {}]\nweight_convention = \"linear\"",
+            toml_float(tuning(&mut bytes, 2.0)),
+            toml_float(tuning(&mut bytes, 2.0)),
+            toml_float(tuning(&mut bytes, 3.0))
+        );
+    } else {
+        // Integral action alone with small gains of the diagonal's signs is stable on
+        // Wood–Berry (its relative gains are positive).
+        let (kc, ki) = (
+            [tuning(&mut bytes, 0.0), tuning(&mut bytes, 0.0)],
+            [tuning(&mut bytes, 0.002), tuning(&mut bytes, -0.002)],
+        );
+        let _ = writeln!(
+            config,
+            "[nominal]\nsource = \"controller\"\n[nominal.controller]\na = [[1.0, 0.0], [0.0, 1.0]]\nb_r = [[1.0, 0.0], [0.0, 1.0]]\nb_y = [[-1.0, 0.0], [0.0, -1.0]]\nc = [[{}, 0.0], [0.0, {}]]\nd_r = [[{}, 0.0], [0.0, {}]]\nd_y = [[{}, 0.0], [0.0, {}]]",
+            toml_float(ki[0]),
+            toml_float(ki[1]),
+            toml_float(kc[0]),
+            toml_float(kc[1]),
+            toml_float(-kc[0]),
+            toml_float(-kc[1])
+        );
+    }
+    if limits {
+        let _ = writeln!(
+            config,
+            "u_min = [{}, {}]\nu_max = [{}, {}]",
+            toml_float(bytes.float()),
+            toml_float(bytes.float()),
+            toml_float(bytes.float()),
+            toml_float(bytes.float())
+        );
+    }
+    let _ = writeln!(
+        config,
+        "[assess]\nacf_lags = {acf_lags}\nbootstrap_replicates = {}",
+        nomsens_assess_min_replicates()
+    );
+
+    let mut csv = String::from("r1,r2,u1,u2,y1,y2\n");
+    let (mut u, mut y) = ([0.0f64; 2], [0.0f64; 2]);
+    for k in 0..n_samples {
+        let r = [
+            if (k / 50) % 2 == 1 { 1.0 } else { 0.0 },
+            if (k / 70) % 2 == 1 { -0.5 } else { 0.0 },
+        ];
+        let row = if bytes.is_empty() {
+            for i in 0..2 {
+                u[i] = 0.9 * u[i] + 0.05 * (r[i] - y[i]);
+                y[i] = 0.8 * y[i] + 0.2 * u[i] + 0.05 * u[1 - i];
+            }
+            [r[0], r[1], u[0], u[1], y[0], y[1]]
+        } else {
+            std::array::from_fn(|_| bytes.float())
+        };
+        let cells: Vec<String> = row.iter().map(|&v| csv_float(v)).collect();
+        csv.push_str(&cells.join(","));
+        csv.push('\n');
+    }
+    write_scratch(scratch, "data.csv", csv.as_bytes());
+    let config_path = write_scratch(scratch, "config.toml", config.as_bytes());
+    match nomsens_cli::assess::assess_config_report(&config_path) {
+        Ok(nomsens_cli::assess::Report::Multivariable(a)) => {
+            assert_multivariable_finite(&a);
+        }
+        Ok(nomsens_cli::assess::Report::Siso(a)) => assert_assessment_finite(&a),
+        Err(error) => assert_bounded(&error),
+    }
+}
+
+/// Asserts that every number of a multivariable assessment is finite (null where a value
+/// is not defined).
+#[track_caller]
+fn assert_multivariable_finite(a: &nomsens_cli::multivariable::MimoAssessment) {
+    let defined: Vec<f64> = a.ivar.iter().flatten().copied().collect();
+    assert_finite("ivar", &defined);
+    for m in a.matched_ivar.iter().flatten() {
+        assert_finite("matched_ivar", &[m.index, m.lower, m.upper, m.confidence]);
+    }
+    for acf in &a.acf_y {
+        assert_finite("acf_y", acf);
+    }
+    for acf in a.acf_y0.iter().flatten() {
+        assert_finite("acf_y0", acf);
+    }
+    assert_finite("acf_band", &a.acf_band);
+    assert_finite("saturated_fraction", &[a.saturated_fraction.unwrap_or(0.0)]);
+    for channel in &a.channels {
+        assert_finite(
+            "channels",
+            &[channel.score, channel.mismatch_norm, channel.model_norm],
+        );
+    }
+    for test in &a.innovation_whiteness {
+        assert_finite("innovation_whiteness", &[test.statistic, test.p_value]);
+    }
+    assert_finite("nominal.spectral_radius", &[a.nominal.spectral_radius]);
+    for (signal, channels) in [
+        ("yhat", &a.signals.model_outputs),
+        ("y0", &a.signals.nominal_outputs),
+    ] {
+        for values in channels {
+            assert_finite(signal, values);
+        }
+    }
+}
+
 /// The fewest bootstrap replicates a config accepts (`nomsens_assess::MIN_REPLICATES`,
 /// restated since the harness depends on `nomsens-cli` alone), to keep each run short.
 fn nomsens_assess_min_replicates() -> usize {

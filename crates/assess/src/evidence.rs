@@ -857,6 +857,14 @@ pub fn mismatch_evidence_channels(
         }
         constant[i] = g[(m * l_g, i)] / sy[i];
     }
+    // Scaled back to the record's units, an estimate of signals near the ends of f64's
+    // range can overflow; it is then no estimate.
+    if let Some(&value) = fir.iter().chain(&constant).find(|v| !v.is_finite()) {
+        return Err(Error::NonFiniteIndex {
+            quantity: "the model error estimate",
+            value,
+        });
+    }
     let model_error = ModelErrorEstimate {
         n_outputs: p,
         n_inputs: m,

@@ -92,7 +92,8 @@ impl Localisation {
 /// Scores and ranks the channels of `model` by the estimated model error (module
 /// documentation).
 ///
-/// Fails when the estimate's shape is not the model's.
+/// Fails when the estimate's shape is not the model's, and with [`Error::NonFiniteIndex`]
+/// when a score is beyond the range of `f64` (an estimate of signals near its ends).
 /// `moving_set_points` is how many set-points change over the record.
 pub fn localise_mismatch(
     estimate: &ModelErrorEstimate,
@@ -118,16 +119,10 @@ pub fn localise_mismatch(
     for i in 0..p {
         let row_largest = (0..m).fold(0.0f64, |a, j| a.max(model_norms[i * m + j]));
         for j in 0..m {
-            let mut step = 0.0;
-            let mismatch_norm = estimate
-                .impulse(i, j)
-                .iter()
-                .map(|v| {
-                    step += v;
-                    step * step
-                })
-                .sum::<f64>()
-                .sqrt();
+            let mismatch_norm = l2_norm(estimate.impulse(i, j).iter().scan(0.0, |step, v| {
+                *step += v;
+                Some(*step)
+            }));
             let model_norm = model_norms[i * m + j];
             let floor = model_norm.max(0.1 * row_largest);
             let score = if floor > 0.0 {
@@ -143,6 +138,13 @@ pub fn localise_mismatch(
                 model_norm,
             });
         }
+    }
+    // Scores of an estimate near the ends of f64's range can overflow; they rank nothing.
+    if let Some(c) = channels.iter().find(|c| !c.score.is_finite()) {
+        return Err(Error::NonFiniteIndex {
+            quantity: "a channel's score",
+            value: c.score,
+        });
     }
     channels.sort_by(|a, b| b.score.total_cmp(&a.score));
     Ok(Localisation {
@@ -163,8 +165,17 @@ fn step_norms(model: &NominalModel, length: usize) -> Result<Vec<f64>> {
         let inputs: Vec<&[f64]> = step.iter().map(Vec::as_slice).collect();
         let response = model.simulate_channels(&inputs)?;
         for (i, r) in response.iter().enumerate() {
-            norms[i * m + j] = r[1..].iter().map(|v| v * v).sum::<f64>().sqrt();
+            norms[i * m + j] = l2_norm(r[1..].iter().copied());
         }
     }
     Ok(norms)
+}
+
+/// ‖v‖₂ without overflow or underflow of the squares: scaled by the largest magnitude.
+fn l2_norm(values: impl Iterator<Item = f64> + Clone) -> f64 {
+    let largest = values.clone().fold(0.0f64, |a, v| a.max(v.abs()));
+    if largest == 0.0 || !largest.is_finite() {
+        return largest;
+    }
+    largest * values.map(|v| (v / largest).powi(2)).sum::<f64>().sqrt()
 }

@@ -684,14 +684,20 @@ pub fn assess_record(
         }
     };
     let localisation = match &evidence {
-        Some(evidence) => Some(
-            nomsens_assess::localise_mismatch(
-                evidence.model_error(),
-                nominal_model,
-                moving_set_points,
-            )
-            .map_err(assess_error(config_path, "the localisation"))?,
-        ),
+        Some(evidence) => match nomsens_assess::localise_mismatch(
+            evidence.model_error(),
+            nominal_model,
+            moving_set_points,
+        ) {
+            Ok(localisation) => Some(localisation),
+            Err(error @ nomsens_assess::Error::NonFiniteIndex { .. }) => {
+                warnings.push(format!(
+                    "The channels could not be scored ({error}): no localisation."
+                ));
+                None
+            }
+            Err(error) => return Err(assess_error(config_path, "the localisation")(error)),
+        },
         None => None,
     };
 

@@ -219,3 +219,34 @@ proptest! {
         harness::check_assess(&dir, &record);
     }
 }
+
+proptest! {
+    #![proptest_config(config(60))]
+
+    #[test]
+    fn multivariable_records_give_finite_indices_or_a_bounded_error(
+        record in vec(any::<u8>(), 0..400)
+    ) {
+        let dir = scratch("assess-multivariable");
+        let _cleanup = Cleanup(dir.clone());
+        harness::check_assess_multivariable(&dir, &record);
+    }
+}
+
+/// The harness reaches whole multivariable assessments, not only early errors: a
+/// simulated-looking record under each controller kind gives a report.
+#[test]
+fn the_multivariable_harness_reaches_whole_assessments() {
+    for flags in [0x00u8, 0x01, 0x05, 0x30] {
+        let dir = scratch("assess-multivariable-whole");
+        let _cleanup = Cleanup(dir.clone());
+        std::fs::create_dir_all(&dir).unwrap();
+        harness::check_assess_multivariable(&dir, &[flags, 250, 0x90]);
+        let report = nomsens_cli::assess::assess_config_report(&dir.join("config.toml"));
+        assert!(
+            matches!(report, Ok(nomsens_cli::assess::Report::Multivariable(_))),
+            "flags {flags:#x}: {:?}",
+            report.err().map(|e| e.to_string())
+        );
+    }
+}
