@@ -1,13 +1,14 @@
-//! `cargo xtask mimo-study [--quick] [--out DIR]`: the multivariable case study of
-//! `nomsens_scenarios::mimo_study` (single-channel mismatches of Wood–Berry and the Shell
-//! 3 × 3 under the MIMO DMC and the offset-free LQ MPC, two tunings), written as a table in
-//! `report.md` and a figure, `localisation.svg`.
+//! `cargo xtask mimo-study [--quick] [--plant wood-berry|shell] [--out DIR]`: the
+//! multivariable case study of `nomsens_scenarios::mimo_study` (single-channel mismatches
+//! of Wood–Berry and the Shell 3 × 3 under the MIMO DMC and the offset-free LQ MPC, two
+//! tunings; `--plant` keeps one plant's cases), written as a table in `report.md` and a
+//! figure, `localisation.svg`.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
-use nomsens_scenarios::mimo_study::{CaseResult, StudySettings, run_study};
+use nomsens_scenarios::mimo_study::{CaseResult, StudyPlant, StudySettings, run_study};
 
 use crate::figures::{Legend, PALETTE, Panel, Series, render};
 
@@ -15,19 +16,29 @@ use crate::figures::{Legend, PALETTE, Panel, Series, render};
 pub struct Options {
     out: PathBuf,
     quick: bool,
+    plant: Option<StudyPlant>,
 }
 
 impl Options {
-    /// `--quick` and `--out DIR` (default `target/mimo-study`).
+    /// `--quick`, `--plant wood-berry|shell` (only that plant's cases) and `--out DIR`
+    /// (default `target/mimo-study`).
     pub fn parse(root: &Path, args: &[String]) -> Result<Self> {
         let mut options = Self {
             out: root.join("target").join("mimo-study"),
             quick: false,
+            plant: None,
         };
         let mut args = args.iter();
         while let Some(arg) = args.next() {
             match arg.as_str() {
                 "--quick" => options.quick = true,
+                "--plant" => {
+                    options.plant = Some(match args.next().map(String::as_str) {
+                        Some("wood-berry") => StudyPlant::WoodBerry,
+                        Some("shell") => StudyPlant::Shell,
+                        other => bail!("--plant needs wood-berry or shell, not {other:?}"),
+                    })
+                }
                 "--out" => {
                     options.out = PathBuf::from(args.next().context("--out needs a directory")?)
                 }
@@ -66,10 +77,13 @@ fn margin(result: &CaseResult) -> Option<f64> {
 /// Runs the study and writes its report and figure.
 #[allow(clippy::print_stdout)]
 pub fn run(options: &Options) -> Result<()> {
-    let settings = if options.quick {
-        StudySettings::quick()
-    } else {
-        StudySettings::full()
+    let settings = StudySettings {
+        plant: options.plant,
+        ..if options.quick {
+            StudySettings::quick()
+        } else {
+            StudySettings::full()
+        }
     };
     let started = std::time::Instant::now();
     let results = run_study(&settings).context("the multivariable study")?;
@@ -80,10 +94,14 @@ pub fn run(options: &Options) -> Result<()> {
     let _ = writeln!(
         md,
         "# Multivariable study: per-CV Ivar and localisation of single-channel mismatches\n\n\
-         {} form, {} samples per case, seed {}; set-points step independently on every CV, white \
+         {} form{}, {} samples per case, seed {}; set-points step independently on every CV, white \
          measurement noise σ = 0.01. `first` is the channel localisation ranks first; the case is \
          a success when it is the mismatched one. Unstable real loops are reported, not assessed.\n",
         if options.quick { "Quick" } else { "Full" },
+        options
+            .plant
+            .map(|p| format!(" ({} only)", p.name()))
+            .unwrap_or_default(),
         settings.n_samples,
         settings.seed
     );

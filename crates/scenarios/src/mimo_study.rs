@@ -208,6 +208,10 @@ pub struct StudySettings {
     pub n_samples: usize,
     /// The seed of the set-points and the noise.
     pub seed: u64,
+    /// Only this plant's cases, when given (to rerun a part of the study).
+    pub plant: Option<StudyPlant>,
+    /// Only this controller's cases, when given.
+    pub controller: Option<StudyController>,
 }
 
 impl StudySettings {
@@ -217,6 +221,8 @@ impl StudySettings {
             quick: false,
             n_samples: 6000,
             seed: 20_261_215,
+            plant: None,
+            controller: None,
         }
     }
 
@@ -384,7 +390,8 @@ fn simulate_lq(
     Ok((u, y))
 }
 
-/// Every case of the study in `settings`' form, in a fixed order.
+/// Every case of the study in `settings`' form (only the plant's and the controller's when
+/// they are given), in a fixed order.
 pub fn study_cases(settings: &StudySettings) -> Vec<StudyCase> {
     let plants: &[StudyPlant] = if settings.quick {
         &[StudyPlant::WoodBerry]
@@ -428,6 +435,10 @@ pub fn study_cases(settings: &StudySettings) -> Vec<StudyCase> {
             });
         }
     }
+    cases.retain(|c| {
+        settings.plant.is_none_or(|p| p == c.plant)
+            && settings.controller.is_none_or(|k| k == c.controller)
+    });
     cases
 }
 
