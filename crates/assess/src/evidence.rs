@@ -408,6 +408,8 @@ pub struct ModelErrorEstimate {
     /// Channel (i, j) at `(i·m + j)·length ..`.
     fir: Vec<f64>,
     constant: Vec<f64>,
+    /// tr Cov(Δŝ_ij) of channel (i, j) at `i·m + j`.
+    step_noise: Vec<f64>,
     input_condition: f64,
 }
 
@@ -432,6 +434,17 @@ impl ModelErrorEstimate {
     /// The constant of CV `output` (its residual's offset).
     pub fn constant(&self, output: usize) -> f64 {
         self.constant[output]
+    }
+    /// The estimation noise's expected share of ‖Δŝ_ij‖², tr Cov(Δŝ_ij), for Δŝ_ij the
+    /// step response over lags 1..=L_g of the channel's [`ModelErrorEstimate::impulse`]
+    /// (its running sum), in the record's units squared. The covariance is the block
+    /// bootstrap's (module documentation): a replicate changes ĝ by K·Σ Ψ*, so
+    /// Cov(ĝ_i) = K·(Σ_b Ψ_b,i·Ψ_b,iᵀ)·Kᵀ over the centred block scores Ψ_b,i of CV i, and
+    /// tr Cov(Δŝ_ij) = Σ_b ‖T·(K·Ψ_b,i)_j‖², T the running sum. Since
+    /// E‖Δŝ_ij‖² = ‖Δs_ij‖² + tr Cov(Δŝ_ij), it is what the noise adds to the squared
+    /// norm on average.
+    pub fn step_noise_variance(&self, output: usize, input: usize) -> f64 {
+        self.step_noise[output * self.n_inputs + input]
     }
     /// The variance inflation 1/(1 − ρ²) of the worst-separated MV, ρ the largest
     /// canonical correlation between its set-point-driven part (its lags as the
@@ -792,6 +805,27 @@ pub fn mismatch_evidence_channels(
         let mut score = scores.column_mut(b);
         score.axpy(-length, &mean_score, 1.0);
     }
+    // The estimation noise of each channel's step response over the window: the
+    // bootstrap's covariance of ĝ_i is K·(Σ_b Ψ_b,i·Ψ_b,iᵀ)·Kᵀ exactly (n_blocks draws of
+    // centred block scores), so tr Cov(Δŝ_ij) = Σ_b ‖T·(K·Ψ_b,i)_j‖², T the running sum
+    // over the FIR's lags, in the record's units.
+    let mut step_noise = vec![0.0; p * m];
+    for i in 0..p {
+        let changes = &gain * scores.rows(i * pz, pz);
+        for b in 0..n_blocks {
+            let change = changes.column(b);
+            for j in 0..m {
+                let scale = su[j] / sy[i];
+                let mut step = 0.0;
+                let mut sum = 0.0;
+                for l in 0..l_g {
+                    step += change[j * l_g + l] * scale;
+                    sum += step * step;
+                }
+                step_noise[i * m + j] += sum;
+            }
+        }
+    }
     // The replicates: each draws n_blocks blocks with replacement and sums their scores,
     // Zᵀv* (the block bootstrap of the estimating equation), and its estimate is
     // ĝ + K·Zᵀv*, every CV from the same draw.
@@ -863,6 +897,7 @@ pub fn mismatch_evidence_channels(
         length: l_g,
         fir,
         constant,
+        step_noise,
         input_condition: input_condition(&a, m, l_g),
     };
     Ok(ChannelEvidence {

@@ -4,9 +4,9 @@
 //! matched Ivar: for each CV, an FIR of every MV's lags fitted to the residual
 //! e_i = y_i − ŷ_i by two-stage least squares with the nominal outputs y0 (driven by the
 //! set-points only) as instruments. Each channel is scored by the size of its estimated
-//! error relative to the model's own channel,
+//! error, with the estimation noise's share removed, relative to the model's own channel,
 //!
-//! score_ij = ‖Δŝ_ij‖₂ / max(‖s0_ij‖₂, 0.1·max_j′ ‖s0_ij′‖₂),
+//! score_ij = √max(0, ‖Δŝ_ij‖₂² − tr Cov(Δŝ_ij)) / max(‖s0_ij‖₂, 0.1·max_j′ ‖s0_ij′‖₂),
 //!
 //! the ℓ2 norms over the FIR's window (L_g samples) of the step responses, Δŝ of the
 //! estimated error and s0 of the model: the set-points identify the low-frequency part of
@@ -15,11 +15,28 @@
 //! channel that the model says is absent (s0_ij = 0) comparable with the CV's other
 //! channels. Channels are ranked by score, largest first.
 //!
+//! # The noise's share
+//! Δŝ_ij = T·ĝ_ij, T the running sum over the lags, is linear in the estimate, so its
+//! squared norm is biased upward by the noise: E‖Δŝ_ij‖² = ‖Δs_ij‖² + tr Cov(Δŝ_ij). The
+//! covariance is the one the block bootstrap of [`crate::mismatch_evidence_channels`]
+//! implies for the estimate ĝ_i of CV i: K·(Σ_b Ψ_b,i·Ψ_b,iᵀ)·Kᵀ, Ψ_b,i the centred sums
+//! of the estimator's score over the bootstrap's blocks and K the map from them to ĝ,
+//! which is exactly the covariance of the bootstrap's replicates
+//! ([`crate::ModelErrorEstimate::step_noise_variance`]). Subtracting its trace makes the
+//! squared norm unbiased up to the covariance's own error; a channel whose estimate is no
+//! larger than its noise scores zero. Without it a channel of small gain, whose floored
+//! norm divides the noise of every channel of its CV alike, could outrank the mismatched
+//! one when the loop barely feels the mismatch. [`ChannelScore::noise_norm`] reports
+//! √tr Cov(Δŝ_ij).
+//!
 //! # Closed loop, and when channels cannot be told apart
 //! Least squares of e on u is biased in closed loop (u reacts to the disturbances in e);
 //! the instruments remove that bias, not the FIR's truncation of a slow ΔG (a time
-//! constant error leaves a tail beyond L_g, which shrinks that channel's score but does
-//! not move it to another channel). The set-points are the only excitation the
+//! constant error leaves a tail beyond L_g, which shrinks that channel's score, and where
+//! the MVs' set-point-driven parts are correlated part of it shows in the CV's other
+//! channels beyond their noise: in the multivariable study of `nomsens-scenarios` that
+//! ranks the small-gain y1 ← u2 of the Shell 3 × 3 first for a doubled time constant of
+//! y1 ← u1 or y1 ← u3 under DMC). The set-points are the only excitation the
 //! instruments see: with fewer set-points moving than MVs, or with set-points that moved
 //! the MVs together, the channels of one CV are not identifiable separately. That is
 //! reported as [`Localisation::input_condition`] (the condition number of the MVs'
@@ -45,11 +62,16 @@ pub struct ChannelScore {
     pub output: usize,
     /// The MV (input) index, from 0.
     pub input: usize,
-    /// ‖Δŝ_ij‖₂ over the floored ‖s0_ij‖₂ (module documentation).
+    /// √max(0, ‖Δŝ_ij‖₂² − tr Cov(Δŝ_ij)) over the floored ‖s0_ij‖₂ (module
+    /// documentation).
     pub score: f64,
     /// ‖Δŝ_ij‖₂, the estimated error's step response over the FIR window, in the record's
     /// units.
     pub mismatch_norm: f64,
+    /// √tr Cov(Δŝ_ij), what the estimation noise alone is expected to give ‖Δŝ_ij‖₂
+    /// (its root mean square over the bootstrap), in the same units; see
+    /// [`crate::ModelErrorEstimate::step_noise_variance`].
+    pub noise_norm: f64,
     /// ‖s0_ij‖₂, the model's step response over the same window.
     pub model_norm: f64,
 }
@@ -128,18 +150,28 @@ pub fn localise_mismatch(
                 })
                 .sum::<f64>()
                 .sqrt();
+            let noise_variance = estimate.step_noise_variance(i, j);
+            let noise_norm = if noise_variance.is_finite() {
+                noise_variance.max(0.0).sqrt()
+            } else {
+                0.0
+            };
+            let debiased_norm = (mismatch_norm * mismatch_norm - noise_norm * noise_norm)
+                .max(0.0)
+                .sqrt();
             let model_norm = model_norms[i * m + j];
             let floor = model_norm.max(0.1 * row_largest);
             let score = if floor > 0.0 {
-                mismatch_norm / floor
+                debiased_norm / floor
             } else {
-                mismatch_norm
+                debiased_norm
             };
             channels.push(ChannelScore {
                 output: i,
                 input: j,
                 score,
                 mismatch_norm,
+                noise_norm,
                 model_norm,
             });
         }

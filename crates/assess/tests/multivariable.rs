@@ -177,6 +177,43 @@ fn localisation_names_the_mismatched_channel() {
 }
 
 #[test]
+fn a_perfect_models_estimate_is_its_noise() {
+    // With G = G0 the estimate is noise alone: each channel's ‖Δŝ‖ is of the size the
+    // bootstrap's covariance predicts, and the score subtracts that share.
+    let run = run((0, 0), 1.0, 0.02, true);
+    let record =
+        RecordedLoop::multivariable(&refs(&run.r), &refs(&run.u), &refs(&run.y), &run.model)
+            .unwrap();
+    let y0 = record.nominal_outputs(&run.s0).unwrap();
+    let settings = EvidenceSettings {
+        model_error_length: 40,
+        instrument_lead: run.model.largest_delay(N).unwrap(),
+        ..EvidenceSettings::default()
+    };
+    let evidence =
+        mismatch_evidence_channels(&record, &refs(&y0), &[N], &run.s0, &settings).unwrap();
+    let localisation = localise_mismatch(evidence.model_error(), &run.model, 2).unwrap();
+    let channels = localisation.channels();
+    for c in channels {
+        let ratio = c.mismatch_norm / c.noise_norm;
+        assert!(c.noise_norm.is_finite() && c.noise_norm > 0.0, "{c:?}");
+        assert!((0.2..5.0).contains(&ratio), "{c:?}");
+        let row_largest = channels
+            .iter()
+            .filter(|d| d.output == c.output)
+            .fold(0.0f64, |m, d| m.max(d.model_norm));
+        let floor = c.model_norm.max(0.1 * row_largest);
+        let debiased = (c.mismatch_norm.powi(2) - c.noise_norm.powi(2))
+            .max(0.0)
+            .sqrt();
+        assert!(
+            (c.score - debiased / floor).abs() <= 1e-12 * (1.0 + c.score),
+            "{c:?}"
+        );
+    }
+}
+
+#[test]
 fn one_moving_set_point_cannot_separate_two_inputs() {
     let run = run((0, 1), 0.5, 0.02, false);
     let record =
