@@ -636,7 +636,12 @@ fn assert_multivariable_finite(a: &nomsens_cli::multivariable::MimoAssessment) {
     for channel in &a.channels {
         assert_finite(
             "channels",
-            &[channel.score, channel.mismatch_norm, channel.model_norm],
+            &[
+                channel.score,
+                channel.mismatch_norm,
+                channel.noise_norm,
+                channel.model_norm,
+            ],
         );
     }
     for test in &a.innovation_whiteness {

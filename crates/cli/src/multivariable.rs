@@ -86,11 +86,15 @@ pub struct ChannelJson {
     pub cv: String,
     /// The MV (u column).
     pub mv: String,
-    /// ‖Δĝ‖₂ over the (floored) ‖g0‖₂ of the channel's impulse responses.
+    /// √max(0, ‖Δŝ‖₂² − noise_norm²) over the (floored) ‖s0‖₂: the estimated model
+    /// error's step response, its estimation noise removed, relative to the model's
+    /// (`nomsens_assess::localise_mismatch`).
     pub score: f64,
-    /// ‖Δĝ‖₂ of the estimated model error.
+    /// ‖Δŝ‖₂, the estimated model error's step response over the FIR window.
     pub mismatch_norm: f64,
-    /// ‖g0‖₂ of the model's channel.
+    /// √tr Cov(Δŝ), the estimation noise's size in the same norm.
+    pub noise_norm: f64,
+    /// ‖s0‖₂, the model's step response over the same window.
     pub model_norm: f64,
 }
 
@@ -825,6 +829,7 @@ pub fn assess_record(
                     mv: source.mvs[c.input].clone(),
                     score: c.score,
                     mismatch_norm: c.mismatch_norm,
+                    noise_norm: c.noise_norm,
                     model_norm: c.model_norm,
                 })
                 .collect()
