@@ -9,10 +9,9 @@ use nomsens_mpc::{
 };
 use serde::Deserialize;
 
-use super::{
-    Checker, ColumnNames, Domain, EstimatorName, Names, RawData, RawDmc, RawModel, RawNominal,
-    Source, SystemSpec,
-};
+use super::check::Checker;
+use super::raw::{EstimatorName, Names, RawData, RawDmc, RawModel, RawNominal, Source};
+use super::spec::{ColumnNames, Domain, SystemSpec};
 use crate::error::Result;
 use crate::time::TimeUnit;
 
