@@ -210,14 +210,18 @@ fn instruments(
             // of y0_c, zero where it leaves the segment.
             let col = c * l_z + j;
             let column = &mut storage[col * height..col * height + count];
-            for (slot, k) in column.iter_mut().zip(rows.clone()) {
-                let t = (k + lead).wrapping_sub(j);
-                *slot = if k + lead >= j && segment.contains(&t) {
-                    y0[t]
-                } else {
-                    0.0
-                };
-            }
+            // t = k + lead − j lies in the segment for k in [first, last).
+            let first = (segment.start + j)
+                .saturating_sub(lead)
+                .clamp(rows.start, rows.end);
+            let last = (segment.end + j)
+                .saturating_sub(lead)
+                .clamp(first, rows.end);
+            let (before, rest) = column.split_at_mut(first - rows.start);
+            let (inside, after) = rest.split_at_mut(last - first);
+            before.fill(0.0);
+            inside.copy_from_slice(&y0[first + lead - j..last + lead - j]);
+            after.fill(0.0);
         }
     }
     let last = y0.len() * l_z;
@@ -312,6 +316,23 @@ impl CrossProducts {
             self.s_sum[i] += &other.s_sum[i];
         }
     }
+}
+
+/// Σ a·b in four interleaved sums (which the compiler vectorises), in a fixed order.
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let mut sums = [0.0; 4];
+    let (a_main, a_tail) = a.split_at(a.len() / 4 * 4);
+    let (b_main, b_tail) = b.split_at(a_main.len());
+    for (a, b) in a_main.chunks_exact(4).zip(b_main.chunks_exact(4)) {
+        for k in 0..4 {
+            sums[k] += a[k] * b[k];
+        }
+    }
+    let mut total = (sums[0] + sums[1]) + (sums[2] + sums[3]);
+    for (a, b) in a_tail.iter().zip(b_tail) {
+        total += a * b;
+    }
+    total
 }
 
 /// A faer matrix as a nalgebra one.
@@ -774,29 +795,60 @@ pub fn mismatch_evidence_channels(
     // estimator's score over non-overlapping blocks, CV i in rows i·pz ...
     let block = l_g.max((1.5 * nf.cbrt()).ceil() as usize).min(n / 4).max(1);
     let n_blocks = n.div_ceil(block);
-    let mut scores = DMatrix::zeros(p * pz, n_blocks);
-    let mut z = DMatrix::zeros(CHUNK_ROWS, pz);
-    let mut x = DMatrix::zeros(CHUNK_ROWS, pg);
-    let mut fitted = DMatrix::zeros(CHUNK_ROWS, p);
-    for (range, segment) in chunks(segment_lengths) {
-        let (start, rows) = (range.start, range.len());
-        lags(&u_refs, &ones, range.clone(), segment.start, l_g, &mut x, 0);
-        instruments(&y0, range, segment, l_z, settings.instrument_lead, &mut z);
-        let mut fitted_rows = fitted.rows_mut(0, rows);
-        fitted_rows.gemm(1.0, &x.rows(0, rows), &g, 0.0);
-        let height = z.nrows();
-        let instrument_rows = z.as_slice();
-        for i in 0..p {
-            for row in 0..rows {
-                let t = start + row;
-                let v = residual[i][t] - fitted_rows[(row, i)];
-                let mut score = scores.column_mut(t / block);
-                for j in 0..pz {
-                    score[i * pz + j] += instrument_rows[j * height + row] * v;
+    // Groups of chunks in parallel, each summing into the blocks it touches; a block
+    // that two groups share gets their parts in group order, so the sums do not depend on
+    // the number of threads.
+    let parts: Vec<(usize, DMatrix<f64>)> = all_chunks
+        .par_chunks(CHUNKS_PER_GROUP)
+        .map(|group| {
+            let first_block = group[0].0.start / block;
+            let last_block = (group[group.len() - 1].0.end - 1) / block;
+            let mut part = DMatrix::zeros(p * pz, last_block + 1 - first_block);
+            let mut z = DMatrix::zeros(CHUNK_ROWS, pz);
+            let mut x = DMatrix::zeros(CHUNK_ROWS, pg);
+            let mut fitted = DMatrix::zeros(CHUNK_ROWS, p);
+            for (range, segment) in group {
+                let (start, rows) = (range.start, range.len());
+                lags(&u_refs, &ones, range.clone(), segment.start, l_g, &mut x, 0);
+                let lead = settings.instrument_lead;
+                instruments(&y0, range.clone(), segment.clone(), l_z, lead, &mut z);
+                let mut fitted_rows = fitted.rows_mut(0, rows);
+                fitted_rows.gemm(1.0, &x.rows(0, rows), &g, 0.0);
+                // v̂_i over the chunk, in place of the fit.
+                for i in 0..p {
+                    for (row, v) in fitted_rows.column_mut(i).iter_mut().enumerate() {
+                        *v = residual[i][start + row] - *v;
+                    }
+                }
+                let height = z.nrows();
+                let instrument_rows = z.as_slice();
+                // The chunk's rows block by block: Ψ_b += Z_bᵀ·v̂_b.
+                let mut piece_start = start;
+                while piece_start < range.end {
+                    let b = piece_start / block;
+                    let piece_end = ((b + 1) * block).min(range.end);
+                    let local = piece_start - start..piece_end - start;
+                    let mut score = part.column_mut(b - first_block);
+                    for i in 0..p {
+                        let v = &fitted_rows.column(i);
+                        let v = &v.as_slice()[local.clone()];
+                        for j in 0..pz {
+                            let column = &instrument_rows[j * height..j * height + rows];
+                            score[i * pz + j] += dot(&column[local.clone()], v);
+                        }
+                    }
+                    piece_start = piece_end;
                 }
             }
-        }
+            (first_block, part)
+        })
+        .collect();
+    let mut scores = DMatrix::zeros(p * pz, n_blocks);
+    for (first_block, part) in &parts {
+        let mut target = scores.columns_mut(*first_block, part.ncols());
+        target += part;
     }
+    drop(parts);
     // Centred, since an over-identified estimator's residual is not orthogonal to every
     // instrument: the bootstrap must resample scores of mean zero.
     let mean_score = scores.column_sum() / nf;

@@ -107,6 +107,44 @@ pub struct Conclusions {
 
 /// Loads the data, builds G0 and S0 and computes ŷ and y0.
 pub fn measure(config: &AssessConfig) -> Result<Measured> {
+    let (mut measured, pending) = prepare(config)?;
+    let examined = examine(config, &pending, &measured)?;
+    measured.settle(examined, pending);
+    Ok(measured)
+}
+
+/// What [`examine`] needs from [`prepare`] beyond the [`Measured`] signals.
+struct Pending {
+    model: NominalModel,
+    sensitivity: Sensitivity,
+    /// The operating point subtracted from each segment: (u, y).
+    segment_offsets: Vec<(f64, f64)>,
+    /// u − u0 per segment when some offset is not zero (otherwise u itself).
+    input_deviation: Option<Vec<f64>>,
+    /// The warning about dropped segments, which follows the replay's.
+    dropped_warning: Option<String>,
+}
+
+/// What is found on the measured signals: the controller replay and the matched Ivar.
+struct Examined {
+    evidence: Option<nomsens_assess::Evidence>,
+    controller_replay: Option<ControllerReplayJson>,
+    warnings: Vec<String>,
+}
+
+impl Measured {
+    /// Takes in what [`examine`] found.
+    fn settle(&mut self, examined: Examined, pending: Pending) {
+        self.evidence = examined.evidence;
+        self.controller_replay = examined.controller_replay;
+        self.warnings.extend(examined.warnings);
+        self.warnings.extend(pending.dropped_warning);
+    }
+}
+
+/// The first half of [`measure`]: the data, G0, S0, ŷ, y0 and the base case, with no
+/// evidence or replay yet.
+fn prepare(config: &AssessConfig) -> Result<(Measured, Pending)> {
     let ts = config.sample_time;
     let Some((model_spec, nominal_spec)) = config.siso() else {
         return Err(Error::InvalidSetting {
@@ -260,20 +298,9 @@ pub fn measure(config: &AssessConfig) -> Result<Measured> {
     // from zero state, as if it were a record of its own. ŷ is simulated here and
     // borrowed by the record, so that it exists once in memory.
     let at_origin = segment_offsets.iter().all(|&o| o == (0.0, 0.0));
-    let deviation = |values: &[f64], pick: fn((f64, f64)) -> f64| -> Vec<f64> {
-        let mut out = Vec::with_capacity(values.len());
-        let mut offset = 0;
-        for (&length, &o) in segment_lengths.iter().zip(&segment_offsets) {
-            out.extend(values[offset..offset + length].iter().map(|v| v - pick(o)));
-            offset += length;
-        }
-        out
-    };
-    let input_deviation: std::borrow::Cow<'_, [f64]> = if at_origin {
-        std::borrow::Cow::Borrowed(&input.values)
-    } else {
-        std::borrow::Cow::Owned(deviation(&input.values, |o| o.0))
-    };
+    let owned_input_deviation =
+        (!at_origin).then(|| deviation(&input.values, &segment_lengths, &segment_offsets, |o| o.0));
+    let input_deviation: &[f64] = owned_input_deviation.as_deref().unwrap_or(&input.values);
     let mut model_output = Vec::with_capacity(n_samples);
     let mut nominal_output = Vec::with_capacity(n_samples);
     let mut offset = 0;
@@ -306,58 +333,6 @@ pub fn measure(config: &AssessConfig) -> Result<Measured> {
             nominal_output.extend_from_slice(&segment_nominal_output);
         }
     }
-    // The replay runs the controller on the longest segment, in the same deviation
-    // variables as the model.
-    let (longest_index, longest_start, longest) = segment_lengths
-        .iter()
-        .enumerate()
-        .scan(0, |start, (index, &length)| {
-            let here = *start;
-            *start += length;
-            Some((index, here, length))
-        })
-        .max_by_key(|&(_, _, length)| length)
-        .unwrap_or((0, 0, 0));
-    let longest = longest_start..longest_start + longest;
-    let y_offset = segment_offsets.get(longest_index).map_or(0.0, |o| o.1);
-    let shifted = |values: &[f64]| -> Vec<f64> { values.iter().map(|v| v - y_offset).collect() };
-    let (controller_replay, replay_warning) = crate::replay::for_nominal(
-        nominal_spec,
-        sensitivity.controller.as_ref(),
-        &shifted(&set_point.values[longest.clone()]),
-        &input_deviation[longest.clone()],
-        &shifted(&output.values[longest]),
-    );
-    if starts_at_rest {
-        warnings.extend(replay_warning);
-    } else if replay_warning.is_some() {
-        warnings.push(
-            "The controller replay starts at rest, as ŷ does; on a record that does not, its \
-             low fit says nothing about the controller."
-                .to_string(),
-        );
-    }
-    // The instruments are y0's own samples: in deviation variables, so that the edges of a
-    // segment carry no step of the operating point's size.
-    let nominal_deviation: std::borrow::Cow<'_, [f64]> = if at_origin {
-        std::borrow::Cow::Borrowed(&nominal_output)
-    } else {
-        std::borrow::Cow::Owned(deviation(&nominal_output, |o| o.1))
-    };
-    let evidence = matched_evidence(
-        config,
-        &g0,
-        &model,
-        &sensitivity.filter,
-        &segment_lengths,
-        &set_point.values,
-        &input_deviation,
-        &output.values,
-        &model_output,
-        &nominal_deviation,
-    )?;
-    drop(nominal_deviation);
-    drop(input_deviation);
     // The base case is input too: read it here so that a bad one fails before any output.
     let base_output = match &config.assess.base {
         None => None,
@@ -385,8 +360,8 @@ pub fn measure(config: &AssessConfig) -> Result<Measured> {
                 .map(|(_, values)| segments.gather(values))
         }
     };
-    if segments.dropped > 0 {
-        warnings.push(format!(
+    let dropped_warning = (segments.dropped > 0).then(|| {
+        format!(
             "{} of {} selected segments were shorter than {} samples (what acf_lags = {} needs) and were dropped; {} of {} selected samples were assessed.",
             segments.dropped,
             segments.dropped + segments.kept.len(),
@@ -394,8 +369,8 @@ pub fn measure(config: &AssessConfig) -> Result<Measured> {
             config.assess.acf_lags,
             set_point.values.len(),
             segments.n_selected
-        ));
-    }
+        )
+    });
     let data_quality = DataQualityJson {
         samples_used: set_point.values.len(),
         segments: segment_lengths.len(),
@@ -413,20 +388,21 @@ pub fn measure(config: &AssessConfig) -> Result<Measured> {
             raw.select(segments.kept.iter().flat_map(Clone::clone).collect());
         }
     }
-    Ok(Measured {
+    let s0 = SensitivityJson {
+        tf: TfJson::from_tf_trimmed(&sensitivity.tf),
+        source: sensitivity.source.clone(),
+        spectral_radius: sensitivity.filter.spectral_radius(),
+    };
+    let measured = Measured {
         data_path: data_path.clone(),
         base_output,
         data_quality,
         warnings,
-        evidence,
-        controller_replay,
+        evidence: None,
+        controller_replay: None,
         segment_lengths,
         time_range,
-        s0: SensitivityJson {
-            tf: TfJson::from_tf_trimmed(&sensitivity.tf),
-            source: sensitivity.source,
-            spectral_radius: sensitivity.filter.spectral_radius(),
-        },
+        s0,
         g0,
         signals: Signals {
             time,
@@ -439,7 +415,118 @@ pub fn measure(config: &AssessConfig) -> Result<Measured> {
             nominal_output,
             raw,
         },
+    };
+    let pending = Pending {
+        model,
+        sensitivity,
+        segment_offsets,
+        input_deviation: owned_input_deviation,
+        dropped_warning,
+    };
+    Ok((measured, pending))
+}
+
+/// The second half of [`measure`]: the controller replay and the matched Ivar, on the
+/// signals [`prepare`] measured (they can be written meanwhile).
+fn examine(config: &AssessConfig, pending: &Pending, measured: &Measured) -> Result<Examined> {
+    let Some((_, nominal_spec)) = config.siso() else {
+        unreachable!("prepare assesses SISO configs only")
+    };
+    let Pending {
+        model,
+        sensitivity,
+        segment_offsets,
+        ..
+    } = pending;
+    let signals = &measured.signals;
+    let (set_point, output) = (&signals.set_point, &signals.output);
+    let input_deviation: &[f64] = pending
+        .input_deviation
+        .as_deref()
+        .unwrap_or(&signals.input.values);
+    let nominal_output = &signals.nominal_output;
+    let model_output = &signals.model_output;
+    let segment_lengths = &measured.segment_lengths;
+    let g0 = &measured.g0;
+    let starts_at_rest = measured.data_quality.starts_at_rest;
+    let at_origin = segment_offsets.iter().all(|&o| o == (0.0, 0.0));
+    let mut warnings = Vec::new();
+    // The replay runs the controller on the longest segment, in the same deviation
+    // variables as the model.
+    let (longest_index, longest_start, longest) = segment_lengths
+        .iter()
+        .enumerate()
+        .scan(0, |start, (index, &length)| {
+            let here = *start;
+            *start += length;
+            Some((index, here, length))
+        })
+        .max_by_key(|&(_, _, length)| length)
+        .unwrap_or((0, 0, 0));
+    let longest = longest_start..longest_start + longest;
+    let y_offset = segment_offsets.get(longest_index).map_or(0.0, |o| o.1);
+    let shifted = |values: &[f64]| -> Vec<f64> { values.iter().map(|v| v - y_offset).collect() };
+    let replay = || {
+        crate::replay::for_nominal(
+            nominal_spec,
+            sensitivity.controller.as_ref(),
+            &shifted(&set_point.values[longest.clone()]),
+            &input_deviation[longest.clone()],
+            &shifted(&output.values[longest.clone()]),
+        )
+    };
+    // The instruments are y0's own samples: in deviation variables, so that the edges of a
+    // segment carry no step of the operating point's size.
+    let owned_nominal_deviation =
+        (!at_origin).then(|| deviation(nominal_output, segment_lengths, segment_offsets, |o| o.1));
+    let nominal_deviation: &[f64] = owned_nominal_deviation.as_deref().unwrap_or(nominal_output);
+    let evidence = || {
+        matched_evidence(
+            config,
+            g0,
+            model,
+            &sensitivity.filter,
+            segment_lengths,
+            &set_point.values,
+            input_deviation,
+            &output.values,
+            model_output,
+            nominal_deviation,
+        )
+    };
+    // The two are independent, and each is deterministic on its own.
+    let ((controller_replay, replay_warning), evidence) = rayon::join(replay, evidence);
+    let evidence = evidence?;
+    if starts_at_rest {
+        warnings.extend(replay_warning);
+    } else if replay_warning.is_some() {
+        warnings.push(
+            "The controller replay starts at rest, as ŷ does; on a record that does not, its \
+             low fit says nothing about the controller."
+                .to_string(),
+        );
+    }
+    Ok(Examined {
+        evidence,
+        controller_replay,
+        warnings,
     })
+}
+
+/// `values` less each segment's offset (`pick` chooses u's or y's).
+fn deviation(
+    values: &[f64],
+    segment_lengths: &[usize],
+    segment_offsets: &[(f64, f64)],
+    pick: fn((f64, f64)) -> f64,
+) -> Vec<f64> {
+    let mut out = Vec::with_capacity(values.len());
+    let mut offset = 0;
+    for (&length, &o) in segment_lengths.iter().zip(segment_offsets) {
+        out.extend(values[offset..offset + length].iter().map(|v| v - pick(o)));
+        offset += length;
+    }
+    out
 }
 
 /// The fewest samples a segment needs: the ACF at lag L averages n − L products, and
@@ -671,6 +758,22 @@ fn nothing_selected(
 
 /// Computes the indices and the diagnosis (and SQR against the base case, if any).
 pub fn conclude(config: &AssessConfig, measured: &Measured) -> Result<Conclusions> {
+    conclude_with(
+        config,
+        measured,
+        measured.evidence,
+        measured.controller_replay.as_ref(),
+    )
+}
+
+/// [`conclude`] with the matched Ivar's evidence and the replay given apart, so that
+/// the indices can be computed before they are part of `measured`.
+fn conclude_with(
+    config: &AssessConfig,
+    measured: &Measured,
+    evidence: Option<nomsens_assess::Evidence>,
+    controller_replay: Option<&ControllerReplayJson>,
+) -> Result<Conclusions> {
     let assess_error = |path: &Path, what: &str| {
         let path = path.to_path_buf();
         let what = what.to_string();
@@ -692,7 +795,7 @@ pub fn conclude(config: &AssessConfig, measured: &Measured) -> Result<Conclusion
         &output.values,
         nominal_output,
         &measured.segment_lengths,
-        measured.evidence,
+        evidence,
         &settings,
     )
     .map_err(assess_error(data_path, "the diagnosis"))?;
@@ -729,9 +832,7 @@ pub fn conclude(config: &AssessConfig, measured: &Measured) -> Result<Conclusion
     // No verdict from a record that starts in a transient, nor from one the configured
     // controller did not make (its replay explains less than half of the moves).
     let start_withheld = !measured.data_quality.starts_at_rest;
-    let replay_withheld = measured
-        .controller_replay
-        .as_ref()
+    let replay_withheld = controller_replay
         .and_then(|replay| replay.fit_percent)
         .is_some_and(|fit| fit < REPLAY_VERDICT_FIT);
     let withheld = start_withheld || replay_withheld;
@@ -752,8 +853,7 @@ pub fn conclude(config: &AssessConfig, measured: &Measured) -> Result<Conclusion
             "the configured controller does not reproduce the recorded moves (its replay fit is \
              below 50 %), so S0 is not this loop's"
         };
-        let index = measured
-            .evidence
+        let index = evidence
             .map(|e| {
                 format!(
                     " (matched Ivar {:.3}, interval [{:.3}, {:.3}], for information only)",
@@ -1233,23 +1333,35 @@ pub fn assess_and_write(config_path: &Path, out: &Path) -> Result<Written> {
             files,
         });
     }
-    let measured = measure(&config)?;
-    std::fs::create_dir_all(out).map_err(|source| Error::Write {
-        path: out.to_path_buf(),
-        source,
-    })?;
-    let (conclusions, staged_csv) = rayon::join(
-        || conclude(&config, &measured),
-        || crate::report::stage(out, "y0.csv", Contents::Csv(measured.signals())),
+    let (mut measured, pending) = prepare(&config)?;
+    let (found, staged_csv) = rayon::join(
+        || {
+            let examined = examine(&config, &pending, &measured)?;
+            let conclusions = conclude_with(
+                &config,
+                &measured,
+                examined.evidence,
+                examined.controller_replay.as_ref(),
+            )?;
+            Ok((examined, conclusions))
+        },
+        || {
+            std::fs::create_dir_all(out).map_err(|source| Error::Write {
+                path: out.to_path_buf(),
+                source,
+            })?;
+            crate::report::stage(out, "y0.csv", Contents::Csv(measured.signals()))
+        },
     );
     let staged_csv = staged_csv?;
-    let conclusions = match conclusions {
-        Ok(conclusions) => conclusions,
+    let (examined, conclusions) = match found {
+        Ok(found) => found,
         Err(error) => {
             crate::report::discard(&[staged_csv]);
             return Err(error);
         }
     };
+    measured.settle(examined, pending);
     let assessment = assemble(&config, measured, conclusions);
     let files = crate::report::write_reports(&assessment, out, vec![staged_csv])?;
     Ok(Written {
