@@ -60,7 +60,7 @@ use rayon::prelude::*;
 use crate::error::{Error, Result, check_len};
 use crate::indices::{population_variance, require_changing_set_point};
 use crate::record::RecordedLoop;
-use crate::systems::NominalSensitivity;
+use crate::systems::{NominalModel, NominalSensitivity};
 
 /// The default seed of the bootstrap's generator.
 pub const DEFAULT_SEED: u64 = 0x006e_6f6d_7365_6e73;
@@ -80,6 +80,17 @@ pub const OVER_IDENTIFICATION: usize = 4;
 
 /// The shortest L_g the work budget may impose.
 const MIN_MODEL_ERROR_LENGTH: usize = 4;
+
+/// The bounds of the default L_g, [`EvidenceSettings::model_error_length_for`], in
+/// samples. The upper one was measured on the multivariable study of
+/// `nomsens-scenarios`: 60 named the mismatched channel first in 177 of its 178 cases, where
+/// 120 (on the Shell 3 × 3, shortened to 64 by [`WORK_BUDGET`]) did in 175; a longer FIR of
+/// collinear lags adds more noise than the slow tail it holds is worth.
+pub const DEFAULT_MODEL_ERROR_LENGTH: (usize, usize) = (10, 60);
+
+/// The horizon, in samples, within which [`EvidenceSettings::for_model`] looks for the
+/// model's memory and delays.
+pub const MEMORY_HORIZON: usize = 100_000;
 
 /// How [`mismatch_evidence`] estimates and bootstraps.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -112,6 +123,27 @@ impl Default for EvidenceSettings {
 }
 
 impl EvidenceSettings {
+    /// The default L_g for a model of `memory` samples (its [`NominalModel::memory`] at
+    /// 1 %, delay included): memory + 5, within [`DEFAULT_MODEL_ERROR_LENGTH`].
+    pub fn model_error_length_for(memory: usize) -> usize {
+        (memory + 5).clamp(DEFAULT_MODEL_ERROR_LENGTH.0, DEFAULT_MODEL_ERROR_LENGTH.1)
+    }
+
+    /// The settings the product uses for `model` and a record of `n_samples` samples, the
+    /// others at their defaults: L_g by [`EvidenceSettings::model_error_length_for`] and
+    /// the instruments' lead the model's largest input delay, at least 1
+    /// ([`NominalModel::largest_delay`]; a SISO caller that knows its model's delay nk may
+    /// set the lead to it). The memory and the delays are looked for within `n_samples`
+    /// samples, at most [`MEMORY_HORIZON`].
+    pub fn for_model(model: &NominalModel, n_samples: usize) -> Result<Self> {
+        let horizon = n_samples.clamp(1, MEMORY_HORIZON);
+        Ok(Self {
+            model_error_length: Self::model_error_length_for(model.memory(0.01, horizon)?),
+            instrument_lead: model.largest_delay(horizon)?.max(1),
+            ..Self::default()
+        })
+    }
+
     /// Checks the ranges stated on each field.
     pub fn validate(&self) -> Result<()> {
         if self.replicates < MIN_REPLICATES {

@@ -36,7 +36,7 @@
 //! the MVs' set-point-driven parts are correlated part of it shows in the CV's other
 //! channels beyond their noise: in the multivariable study of `nomsens-scenarios` that
 //! ranks the small-gain y1 ← u2 of the Shell 3 × 3 first for a doubled time constant of
-//! y1 ← u1 or y1 ← u3 under DMC). The set-points are the only excitation the
+//! y1 ← u1 under DMC at the fast tuning). The set-points are the only excitation the
 //! instruments see: with fewer set-points moving than MVs, or with set-points that moved
 //! the MVs together, the channels of one CV are not identifiable separately. That is
 //! reported as [`Localisation::input_condition`] (the condition number of the MVs'

@@ -865,20 +865,19 @@ fn matched_evidence(
     nominal_deviation: &[f64],
 ) -> Result<Option<nomsens_assess::Evidence>> {
     let n = set_point.len();
-    let memory = model
-        .memory(0.01, n.min(MEMORY_HORIZON))
-        .map_err(|source| Error::Assess {
-            path: config.path.clone(),
-            what: "the memory of G0".to_string(),
-            source,
-        })?;
-    let model_error_length = config
-        .assess
-        .model_error_length
-        .unwrap_or((memory + 5).clamp(10, 60));
+    // The product's rule for L_g (`nomsens-assess`); the lead is G0's own delay nk (0 for
+    // a direct term).
+    let defaults = EvidenceSettings::for_model(model, n).map_err(|source| Error::Assess {
+        path: config.path.clone(),
+        what: "the memory of G0".to_string(),
+        source,
+    })?;
     let model_delay = g0.delay() + usize::from(g0.num().first().is_none_or(|&b| b == 0.0));
     let settings = EvidenceSettings {
-        model_error_length,
+        model_error_length: config
+            .assess
+            .model_error_length
+            .unwrap_or(defaults.model_error_length),
         instrument_lead: model_delay,
         replicates: config.assess.bootstrap_replicates,
         confidence: config.assess.confidence,

@@ -29,9 +29,6 @@ use crate::report::{MatchedIvarJson, OscillationJson, SqrJson, TimeRangeJson};
 /// The p-value below which the innovations of a CV are called coloured.
 pub const WHITENESS_LEVEL: f64 = 0.05;
 
-/// The model error's FIR length bounds (as the SISO matched Ivar's).
-const MODEL_ERROR_LENGTH: (usize, usize) = (10, 60);
-
 /// One CV's diagnosis.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct CvDiagnosisJson {
@@ -640,21 +637,18 @@ pub fn assess_record(
     }
 
     // The matched Ivar and the model error, over every segment.
-    let model_memory = nominal_model
-        .memory(0.01, n.min(100_000))
-        .map_err(assess_error(config_path, "the model's memory"))?;
+    // The product's rule (`nomsens-assess`): L_g from the model's memory, every channel's
+    // delay within the instruments' lead (docs/method.md §7).
+    let defaults = EvidenceSettings::for_model(nominal_model, n)
+        .map_err(assess_error(config_path, "the model's memory and delays"))?;
     let evidence_settings = EvidenceSettings {
         model_error_length: settings
             .model_error_length
-            .unwrap_or((model_memory + 5).clamp(MODEL_ERROR_LENGTH.0, MODEL_ERROR_LENGTH.1)),
-        // Every channel's delay within the instruments' lead (docs/method.md §7).
-        instrument_lead: nominal_model
-            .largest_delay(n.min(100_000))
-            .map_err(assess_error(config_path, "the model's delays"))?
-            .max(1),
+            .unwrap_or(defaults.model_error_length),
         replicates: settings.bootstrap_replicates,
         confidence: settings.confidence,
         seed: settings.seed,
+        ..defaults
     };
     let moving: Vec<bool> = set_points
         .iter()

@@ -270,14 +270,13 @@ fn assess_arrays(
     let nominal_deviation: Vec<f64> = nominal_output.iter().map(|v| v - offsets.1).collect();
 
     // The matched Ivar's evidence, with the CLI's defaults for the FIR length and lead.
-    let model_memory = nominal_model
-        .memory(0.01, n.min(MEMORY_HORIZON))
-        .map_err(err("the memory of G0"))?;
+    let defaults =
+        EvidenceSettings::for_model(&nominal_model, n).map_err(err("the memory of G0"))?;
     let model_delay = g0.delay() + usize::from(g0.num().first().is_none_or(|&b| b == 0.0));
     let evidence_settings = EvidenceSettings {
         model_error_length: settings
             .model_error_length
-            .unwrap_or((model_memory + 5).clamp(10, 60)),
+            .unwrap_or(defaults.model_error_length),
         instrument_lead: model_delay,
         replicates: settings.replicates,
         confidence: settings.confidence,

@@ -511,14 +511,11 @@ fn run_case(
     for i in 0..p {
         ivar.push(variance_index(&rc[i], &yc[i], &y0[i]).unwrap_or(f64::NAN));
     }
-    let memory = nominal_model.memory(0.01, n)?;
+    // The product's rule (`nomsens-assess`): L_g from the model's memory, every channel's
+    // delay within the instruments' lead (docs/method.md §7).
     let evidence_settings = EvidenceSettings {
-        // Long enough for a doubled time constant's tail (the record's length caps it).
-        model_error_length: (memory + 5).clamp(10, 120),
-        // Every channel's delay within the instruments' lead (docs/method.md §7).
-        instrument_lead: nominal_model.largest_delay(n)?.max(1),
         seed: settings.seed,
-        ..EvidenceSettings::default()
+        ..EvidenceSettings::for_model(&nominal_model, n)?
     };
     let evidence =
         match mismatch_evidence_channels(&record, &refs(&y0), &[n], &s0, &evidence_settings) {
