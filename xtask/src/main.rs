@@ -6,7 +6,7 @@
 //!   (Python with numpy, scipy, python-control and mpmath). Without `--check` it rewrites
 //!   the committed vectors; with `--check` it runs each generator in a scratch copy of its
 //!   folder and fails when any output differs from the committed file.
-//! - `mimo-study [--quick] [--plant wood-berry|shell] [--out DIR]`: the multivariable case
+//! - `mimo-study [--quick] [--plant wood-berry|shell] [--controller dmc|lq] [--out DIR]`: the multivariable case
 //!   study (see `mimo_study.rs`), or one plant's part of it;
 //!   fails when localisation misses a mismatched channel.
 //! - `soak [--loops N] [--files F] [--singles K]`: `nomsens assess-batch` over N generated
@@ -58,7 +58,7 @@ fn print_help() {
              --check fails when the numbers drift from crates/scenarios/golden/summary.json,\n      \
              --bless rewrites that record\n  \
          golden [--check]   regenerate (or check) the committed reference vectors\n  \
-         mimo-study [--quick] [--plant wood-berry|shell] [--out DIR]\n      \
+         mimo-study [--quick] [--plant wood-berry|shell] [--controller dmc|lq] [--out DIR]\n      \
              single-channel mismatches of Wood–Berry and the Shell 3 × 3 under MIMO DMC and\n      \
              offset-free LQ: per-CV Ivar and localisation (default DIR: target/mimo-study)\n  \
          soak [--loops N] [--files F] [--singles K]\n      \

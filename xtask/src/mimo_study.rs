@@ -1,4 +1,4 @@
-//! `cargo xtask mimo-study [--quick] [--plant wood-berry|shell] [--out DIR]`: the
+//! `cargo xtask mimo-study [--quick] [--plant wood-berry|shell] [--controller dmc|lq] [--out DIR]`: the
 //! multivariable case study of `nomsens_scenarios::mimo_study` (single-channel mismatches
 //! of Wood–Berry and the Shell 3 × 3 under the MIMO DMC and the offset-free LQ MPC, two
 //! tunings; `--plant` keeps one plant's cases), written as a table in `report.md` and a
@@ -8,7 +8,9 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
-use nomsens_scenarios::mimo_study::{CaseResult, StudyPlant, StudySettings, run_study};
+use nomsens_scenarios::mimo_study::{
+    CaseResult, StudyController, StudyPlant, StudySettings, run_study,
+};
 
 use crate::figures::{Legend, PALETTE, Panel, Series, render};
 
@@ -17,16 +19,18 @@ pub struct Options {
     out: PathBuf,
     quick: bool,
     plant: Option<StudyPlant>,
+    controller: Option<StudyController>,
 }
 
 impl Options {
-    /// `--quick`, `--plant wood-berry|shell` (only that plant's cases) and `--out DIR`
-    /// (default `target/mimo-study`).
+    /// `--quick`, `--plant wood-berry|shell` (only that plant's cases), `--controller
+    /// dmc|lq` (only that controller's) and `--out DIR` (default `target/mimo-study`).
     pub fn parse(root: &Path, args: &[String]) -> Result<Self> {
         let mut options = Self {
             out: root.join("target").join("mimo-study"),
             quick: false,
             plant: None,
+            controller: None,
         };
         let mut args = args.iter();
         while let Some(arg) = args.next() {
@@ -37,6 +41,13 @@ impl Options {
                         Some("wood-berry") => StudyPlant::WoodBerry,
                         Some("shell") => StudyPlant::Shell,
                         other => bail!("--plant needs wood-berry or shell, not {other:?}"),
+                    })
+                }
+                "--controller" => {
+                    options.controller = Some(match args.next().map(String::as_str) {
+                        Some("dmc") => StudyController::Dmc,
+                        Some("lq") => StudyController::OffsetFreeLq,
+                        other => bail!("--controller needs dmc or lq, not {other:?}"),
                     })
                 }
                 "--out" => {
@@ -79,6 +90,7 @@ fn margin(result: &CaseResult) -> Option<f64> {
 pub fn run(options: &Options) -> Result<()> {
     let settings = StudySettings {
         plant: options.plant,
+        controller: options.controller,
         ..if options.quick {
             StudySettings::quick()
         } else {
@@ -98,10 +110,18 @@ pub fn run(options: &Options) -> Result<()> {
          measurement noise σ = 0.01. `first` is the channel localisation ranks first; the case is \
          a success when it is the mismatched one. Unstable real loops are reported, not assessed.\n",
         if options.quick { "Quick" } else { "Full" },
-        options
-            .plant
-            .map(|p| format!(" ({} only)", p.name()))
-            .unwrap_or_default(),
+        match (options.plant, options.controller) {
+            (None, None) => String::new(),
+            (plant, controller) => format!(
+                " ({} only)",
+                plant
+                    .map(|p| p.name().to_string())
+                    .into_iter()
+                    .chain(controller.map(|c| c.name().to_string()))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+        },
         settings.n_samples,
         settings.seed
     );

@@ -20,7 +20,9 @@
 //! - [`model`]: the controller's model G0 (ZOH of a continuous model, or discrete).
 //! - [`assess`]: [`assess::measure`] (data, G0, S0, ŷ = G0·u, y0 = y − S0·(y − ŷ)) and
 //!   [`assess::conclude`] (Ivar, ACFs, SQR, diagnosis); [`assess::assess_and_write`]
-//!   writes `y0.csv` while the indices are computed.
+//!   writes `y0.csv` as soon as y0 exists, while the controller replay, the matched Ivar
+//!   and the indices are computed (each deterministic, so the result does not depend on
+//!   the number of cores).
 //! - [`replay`]: for `source = "dmc"`, the configured controller replayed on the record
 //!   (beside y0) and the fit of its moves to the recorded ones, with a warning below 90 %.
 //! - [`report`]: `report.json` and `y0.csv`, staged under temporary names and renamed into
