@@ -136,10 +136,18 @@
 //! sync   # let the writeback of earlier runs finish, or it competes with this one
 //! /usr/bin/time -v target/release/nomsens assess /tmp/nomsens-1e7/m2f.toml --out /tmp/nomsens-1e7/out
 //! ```
-//! On this 2-core machine that takes 7.8 s (517 MB in, 886 MB of `y0.csv` out, 1.6 GB peak
-//! memory; measured once with load average 0.5). Before the data-quality checks, the
-//! controller replay and the matched Ivar it took 4.3–4.8 s; the replay adds about 0.4 s,
-//! and perf puts the matched Ivar's estimate and bootstrap at about a sixth of the run.
+//! Measured on this 2-core machine in one run of four rounds, alternating three builds on
+//! the same data (517 MB in, 886 MB of `y0.csv` out; the machine otherwise idle, but its
+//! times vary by ±30 % from round to round):
+//! - before the data-quality checks, the controller replay, the innovations and the
+//!   matched Ivar were added: 4.6–6.7 s (1.3 GB peak memory);
+//! - with them, y0.csv written after the matched Ivar: 9.7–13.8 s;
+//! - now, y0.csv written while the replay, the matched Ivar and the indices run, the
+//!   matched Ivar's block scores in parallel: 7.0–11.2 s (1.7 GB peak), 0.66–0.85 of the
+//!   previous build's time in each round and 1.4–2.0 times the first's. perf puts the
+//!   matched Ivar's first pass (the cross products of its instruments and regressors,
+//!   faer's matrix products on 1024-row chunks) at about a tenth of the CPU time, the
+//!   replay at about a twentieth.
 //! A 2 × 2 loop of the same length (the TCLab controller on a plant with a 20 % stronger
 //! input matrix, 947 MB of CSV):
 //! ```sh
