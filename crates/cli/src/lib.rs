@@ -148,6 +148,7 @@
 //!   matched Ivar's first pass (the cross products of its instruments and regressors,
 //!   faer's matrix products on 1024-row chunks) at about a tenth of the CPU time, the
 //!   replay at about a twentieth.
+//!
 //! A 2 × 2 loop of the same length (the TCLab controller on a plant with a 20 % stronger
 //! input matrix, 947 MB of CSV):
 //! ```sh
