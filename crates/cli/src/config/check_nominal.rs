@@ -67,27 +67,13 @@ fn check_dmc(c: &Checker<'_>, dmc: RawDmc) -> Result<DmcConfig> {
     )?;
     let estimator = match dmc.estimator {
         EstimatorName::Bias => Estimator::Bias,
-        EstimatorName::FilteredBias => {
-            let gain = match (dmc.bias_gain, dmc.disturbance_to_noise_ratio) {
-                (Some(gain), None) => gain,
-                (None, Some(ratio)) => nomsens_mpc::kalman_bias_gain(
-                    c.positive(ratio, "nominal.dmc.disturbance_to_noise_ratio")?,
-                ),
-                _ => {
-                    return Err(c.invalid(
-                        "nominal.dmc.estimator",
-                        "= \"filtered_bias\" needs exactly one of bias_gain (L in (0, 1]) or disturbance_to_noise_ratio (Kalman gain)",
-                    ));
-                }
-            };
-            if !(gain > 0.0 && gain <= 1.0) {
-                return Err(c.invalid(
-                    "nominal.dmc.bias_gain",
-                    format!("must be in (0, 1], got {gain}"),
-                ));
-            }
-            Estimator::FilteredBias { gain }
-        }
+        EstimatorName::FilteredBias => Estimator::FilteredBias {
+            gain: filtered_bias_gain(
+                c,
+                &dmc,
+                "= \"filtered_bias\" needs exactly one of bias_gain (L in (0, 1]) or disturbance_to_noise_ratio (Kalman gain)",
+            )?,
+        },
     };
     if dmc.u_min.is_some() || dmc.u_max.is_some() {
         return Err(c.invalid(
@@ -130,6 +116,26 @@ fn check_dmc(c: &Checker<'_>, dmc: RawDmc) -> Result<DmcConfig> {
         preview: dmc.preview,
         constraints: None,
     })
+}
+
+/// The gain L of `[nominal.dmc]`'s filtered bias, from `bias_gain` or from
+/// `disturbance_to_noise_ratio` (the Kalman gain), checked to lie in (0, 1]; `neither`
+/// is the requirement named when not exactly one is given.
+pub(super) fn filtered_bias_gain(c: &Checker<'_>, dmc: &RawDmc, neither: &str) -> Result<f64> {
+    let gain = match (dmc.bias_gain, dmc.disturbance_to_noise_ratio) {
+        (Some(gain), None) => gain,
+        (None, Some(ratio)) => nomsens_mpc::kalman_bias_gain(
+            c.positive(ratio, "nominal.dmc.disturbance_to_noise_ratio")?,
+        ),
+        _ => return Err(c.invalid("nominal.dmc.estimator", neither)),
+    };
+    if !(gain > 0.0 && gain <= 1.0) {
+        return Err(c.invalid(
+            "nominal.dmc.bias_gain",
+            format!("must be in (0, 1], got {gain}"),
+        ));
+    }
+    Ok(gain)
 }
 
 fn check_identify(c: &Checker<'_>, identify: RawIdentify) -> Result<IdentifySpec> {

@@ -767,24 +767,11 @@ fn check_dmc(c: &Checker<'_>, dmc: RawDmc, (p, m): (usize, usize)) -> Result<Mim
     let estimator = match dmc.estimator {
         EstimatorName::Bias => MimoEstimator::Bias,
         EstimatorName::FilteredBias => {
-            let gain = match (dmc.bias_gain, dmc.disturbance_to_noise_ratio) {
-                (Some(gain), None) => gain,
-                (None, Some(ratio)) => nomsens_mpc::kalman_bias_gain(
-                    c.positive(ratio, "nominal.dmc.disturbance_to_noise_ratio")?,
-                ),
-                _ => {
-                    return Err(c.invalid(
-                        "nominal.dmc.estimator",
-                        "= \"filtered_bias\" needs exactly one of bias_gain (L in (0, 1], every CV) or disturbance_to_noise_ratio",
-                    ));
-                }
-            };
-            if !(gain > 0.0 && gain <= 1.0) {
-                return Err(c.invalid(
-                    "nominal.dmc.bias_gain",
-                    format!("must be in (0, 1], got {gain}"),
-                ));
-            }
+            let gain = super::check_nominal::filtered_bias_gain(
+                c,
+                &dmc,
+                "= \"filtered_bias\" needs exactly one of bias_gain (L in (0, 1], every CV) or disturbance_to_noise_ratio",
+            )?;
             MimoEstimator::FilteredBias {
                 gains: vec![gain; p],
             }
