@@ -5,8 +5,9 @@
 
 use nalgebra::DMatrix;
 use nomsens_assess::{
-    Error, EvidenceSettings, Kernel, NominalModel, NominalOutputFilter, NominalSensitivity,
-    RecordedLoop, localise_mismatch, mismatch_evidence_channels, variance_index,
+    ChannelEvidence, Error, EvidenceSettings, Kernel, Localisation, NominalModel,
+    NominalOutputFilter, NominalSensitivity, RecordedLoop, localise_mismatch,
+    mismatch_evidence_channels, variance_index,
 };
 use nomsens_lti::{ContinuousTf, ContinuousTfm, DiscreteTfm};
 use nomsens_mpc::{
@@ -150,22 +151,29 @@ fn nominal_output_is_the_nominal_set_point_response() {
     assert!(ivar[1] > 1.2, "{ivar:?}");
 }
 
+/// The channel evidence (L_g = 40, the model's delay as lead) and its localisation, both
+/// set-points counted as moving.
+fn localise(run: &Run) -> (ChannelEvidence, Localisation) {
+    let record =
+        RecordedLoop::multivariable(&refs(&run.r), &refs(&run.u), &refs(&run.y), &run.model)
+            .unwrap();
+    let y0 = record.nominal_outputs(&run.s0).unwrap();
+    let settings = EvidenceSettings {
+        model_error_length: 40,
+        instrument_lead: run.model.largest_delay(N).unwrap(),
+        ..EvidenceSettings::default()
+    };
+    let evidence =
+        mismatch_evidence_channels(&record, &refs(&y0), &[N], &run.s0, &settings).unwrap();
+    let localisation = localise_mismatch(evidence.model_error(), &run.model, 2).unwrap();
+    (evidence, localisation)
+}
+
 #[test]
 fn localisation_names_the_mismatched_channel() {
     for (channel, gain) in [((0, 0), 1.6), ((0, 1), 0.5), ((1, 0), 1.6), ((1, 1), 0.7)] {
         let run = run(channel, gain, 0.02, true);
-        let record =
-            RecordedLoop::multivariable(&refs(&run.r), &refs(&run.u), &refs(&run.y), &run.model)
-                .unwrap();
-        let y0 = record.nominal_outputs(&run.s0).unwrap();
-        let settings = EvidenceSettings {
-            model_error_length: 40,
-            instrument_lead: run.model.largest_delay(N).unwrap(),
-            ..EvidenceSettings::default()
-        };
-        let evidence =
-            mismatch_evidence_channels(&record, &refs(&y0), &[N], &run.s0, &settings).unwrap();
-        let localisation = localise_mismatch(evidence.model_error(), &run.model, 2).unwrap();
+        let (evidence, localisation) = localise(&run);
         let first = localisation.first();
         assert_eq!((first.output, first.input), channel, "{localisation:?}");
         assert!(localisation.separable(), "{localisation:?}");
@@ -181,18 +189,7 @@ fn a_perfect_models_estimate_is_its_noise() {
     // With G = G0 the estimate is noise alone: each channel's ‖Δŝ‖ is of the size the
     // bootstrap's covariance predicts, and the score subtracts that share.
     let run = run((0, 0), 1.0, 0.02, true);
-    let record =
-        RecordedLoop::multivariable(&refs(&run.r), &refs(&run.u), &refs(&run.y), &run.model)
-            .unwrap();
-    let y0 = record.nominal_outputs(&run.s0).unwrap();
-    let settings = EvidenceSettings {
-        model_error_length: 40,
-        instrument_lead: run.model.largest_delay(N).unwrap(),
-        ..EvidenceSettings::default()
-    };
-    let evidence =
-        mismatch_evidence_channels(&record, &refs(&y0), &[N], &run.s0, &settings).unwrap();
-    let localisation = localise_mismatch(evidence.model_error(), &run.model, 2).unwrap();
+    let (_, localisation) = localise(&run);
     let channels = localisation.channels();
     for c in channels {
         let ratio = c.mismatch_norm / c.noise_norm;
