@@ -19,6 +19,9 @@
 //! python3 crates/mpc/benches/mimo_dmc_step_reference.py
 //! ```
 //! Criterion reports time per iteration (300 steps) and steps/s; divide by 300 for µs/step.
+//! On a shared machine whose speed drifts, `mimo_dmc_step_ratio.py` measures the
+//! unconstrained ratio to numpy in one run: rounds alternating this bench and the numpy
+//! loop, and the median of the rounds' ratios.
 
 use std::hint::black_box;
 

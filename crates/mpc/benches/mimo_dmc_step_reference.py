@@ -11,7 +11,7 @@ fractional dead time, the law from numpy.
 
 Timed, per step, over the scenario's 300 samples (best of 5):
   * numpy: the unconstrained closed form du = K_r (r - y) - G past_moves (the same step
-    as MimoDmc::step), with the past moves shifted in place;
+    as MimoDmc::step), with the past moves shifted in place (best, and median, of 200);
   * OSQP and clarabel from Python on the constrained step's QP (the formulation of
     crates/mpc/src/qp.rs: the planned inputs as variables, box and rate bounds as rows),
     set up once and updated per step (q and the bounds; OSQP warm-started, at 1e-6
@@ -51,6 +51,9 @@ U_MAX = 0.5
 DU_MAX = 0.05
 N_SAMPLES = 300
 REPEATS = 5
+# The numpy loop takes about 1.5 ms: many runs, so that the median is a stable figure to set
+# beside criterion's median.
+NUMPY_REPEATS = 200
 
 
 def setpoint():
@@ -259,13 +262,19 @@ def run_constrained(c, solver, measured=None):
     return np.array(ys), np.array(us)
 
 
-def best_of(f):
+def best_of(f, repeats=REPEATS):
+    return timings(f, repeats)[0]
+
+
+def timings(f, repeats):
+    """The fastest and the median of `repeats` runs of f, in microseconds per step."""
     times = []
-    for _ in range(REPEATS):
+    for _ in range(repeats):
         t0 = time.perf_counter()
         f()
         times.append(time.perf_counter() - t0)
-    return min(times) / N_SAMPLES * 1e6
+    times.sort()
+    return times[0] / N_SAMPLES * 1e6, times[len(times) // 2] / N_SAMPLES * 1e6
 
 
 def main():
@@ -294,7 +303,9 @@ def main():
             closed_form_step(c, y_unc[k], r[k], past)
 
     print(f"steps: {N_SAMPLES}; constrained steps with a bound binding: {binding}")
-    print(f"numpy unconstrained closed form: {best_of(numpy_loop):.2f} us/step")
+    fastest, median = timings(numpy_loop, NUMPY_REPEATS)
+    print(f"numpy unconstrained closed form: {fastest:.2f} us/step "
+          f"(median of {NUMPY_REPEATS} runs: {median:.2f})")
     # The solvers' agreement with the tight reference in closed loop (each on its own loop:
     # replaying another loop's outputs would integrate any difference of the moves), as a
     # check that they solve the QP; then the timing on the replayed outputs, without the

@@ -39,7 +39,7 @@ use pulp::Arch;
 use crate::config::{Bounds, ModelHorizon, WeightConvention};
 use crate::dmc::{check_dead_time, check_horizons, poles_at_one, settling_horizon};
 use crate::qp::{QpProblem, QpSpec, add_free_response};
-use crate::window_products::{CoefficientRows, Windows, window_products};
+use crate::window_products::{CoefficientRows, ProductsAhead, Windows};
 use crate::{Error, LinearController, NominalLoop, Result};
 
 /// The largest number of outputs or of inputs of a [`MimoDmc`]'s model: the stacked
@@ -334,6 +334,12 @@ impl MimoDmc {
             level: vec![0.0; ny],
             model_output: vec![0.0; ny],
             past_term: vec![0.0; nu],
+            past_term_ahead: ProductsAhead::new(nu),
+            model_output_ahead: ProductsAhead::new(if self.model_output_gain.is_some() {
+                ny
+            } else {
+                0
+            }),
             qp,
             free_response: vec![0.0; stacked],
             target: vec![0.0; stacked],
@@ -417,10 +423,13 @@ impl MimoDmc {
                 }
                 *input_move = feedback;
             }
-            window_products(
+            // Every other step takes the past-move term from the part the step before
+            // computed ahead, and adds only the newest moves (module `window_products`).
+            state.past_term_ahead.products(
                 self.arch,
                 &self.past_move_gain,
                 Windows::doubled_ring(&state.past_moves, nu, n_past, state.head),
+                state.step_idx,
                 &mut state.past_term,
             );
             for (input_move, &past) in state.input_move.iter_mut().zip(&state.past_term) {
@@ -448,10 +457,11 @@ impl MimoDmc {
         };
         let nu = self.n_inputs;
         let len = self.model_horizon + 1;
-        window_products(
+        state.model_output_ahead.products(
             self.arch,
             model_output_gain,
             Windows::doubled_ring(&state.past_moves, nu, state.n_past, state.head),
+            state.step_idx,
             &mut state.model_output,
         );
         for (i, model_output) in state.model_output.iter_mut().enumerate() {
@@ -655,6 +665,10 @@ pub struct MimoDmcState {
     model_output: Vec<f64>,
     /// Workspace: the past-move term Σ_j Σ_n g_j(n)·Δu_j(k−n) of the law (nu).
     past_term: Vec<f64>,
+    /// The next step's past-move term (nu) and truncated model output (ny, with the
+    /// filtered bias) without their newest moves, computed ahead.
+    past_term_ahead: ProductsAhead,
+    model_output_ahead: ProductsAhead,
     qp: Option<QpProblem>,
     /// The free response and the target over the horizon (P·ny, output index fastest);
     /// empty for an unconstrained controller.
@@ -1027,4 +1041,97 @@ fn first_moves_gain(
     let cholesky = hessian.cholesky().ok_or_else(out_of_range)?;
     let full_gain = cholesky.solve(&weighted_t);
     Ok(full_gain.rows(0, nu).into_owned())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn controller(move_suppression: f64) -> MimoDmc {
+        let element = |gain: f64, pole: f64| {
+            DiscreteTf::new(vec![0.0, gain * (1.0 - pole)], vec![1.0, -pole], 1.0).unwrap()
+        };
+        let model = DiscreteTfm::new(vec![
+            vec![element(1.0, 0.8), element(0.4, 0.7)],
+            vec![element(-0.3, 0.6), element(1.2, 0.85)],
+        ])
+        .unwrap();
+        MimoDmc::new(
+            MimoDmcConfig {
+                prediction_horizon: 12,
+                control_horizon: 3,
+                model_horizon: ModelHorizon::Fixed(60),
+                settling_tolerance: 1e-3,
+                cv_weights: vec![1.0, 1.0],
+                move_suppressions: vec![move_suppression; 2],
+                weight_convention: WeightConvention::Linear,
+                estimator: MimoEstimator::Bias,
+                constraints: None,
+            },
+            &model,
+        )
+        .unwrap()
+    }
+
+    /// The past-move term a step computes ahead serves only the next step of the same
+    /// controller: a state stepped by another controller of the same shape (here after an
+    /// odd number of steps, when the part ahead is kept) gets that controller's law, as a
+    /// state without the part ahead does.
+    #[test]
+    fn the_part_ahead_is_for_its_own_controller() {
+        let (first, second) = (controller(1.0), controller(0.2));
+        let mut kept = first.new_state().unwrap();
+        let mut cleared = first.new_state().unwrap();
+        let output = |k: usize| [0.1 * k as f64, -0.05 * (k * k) as f64];
+        let setpoint = [1.0, -0.5];
+        for k in 0..3 {
+            let a = first
+                .step(&mut kept, &output(k), &setpoint)
+                .unwrap()
+                .to_vec();
+            let b = first
+                .step(&mut cleared, &output(k), &setpoint)
+                .unwrap()
+                .to_vec();
+            assert_eq!(a, b);
+        }
+        assert!(kept.past_term_ahead.is_kept());
+        cleared.past_term_ahead.clear();
+        for k in 3..6 {
+            let a = second
+                .step(&mut kept, &output(k), &setpoint)
+                .unwrap()
+                .to_vec();
+            let b = second
+                .step(&mut cleared, &output(k), &setpoint)
+                .unwrap()
+                .to_vec();
+            for (a, b) in a.iter().zip(&b) {
+                assert!(
+                    (a - b).abs() <= 1e-14 * (1.0 + b.abs()),
+                    "step {k}: {a} against {b}"
+                );
+            }
+        }
+        // And the controller's own next step uses it: the same moves as computing afresh.
+        let mut fresh = first.new_state().unwrap();
+        let mut reference = first.new_state().unwrap();
+        for k in 0..6 {
+            let a = first
+                .step(&mut fresh, &output(k), &setpoint)
+                .unwrap()
+                .to_vec();
+            reference.past_term_ahead.clear();
+            let b = first
+                .step(&mut reference, &output(k), &setpoint)
+                .unwrap()
+                .to_vec();
+            for (a, b) in a.iter().zip(&b) {
+                assert!(
+                    (a - b).abs() <= 1e-14 * (1.0 + b.abs()),
+                    "step {k}: {a} against {b}"
+                );
+            }
+        }
+    }
 }
