@@ -315,17 +315,15 @@ fn block<S: Simd, const R: usize, const C: usize>(
         }
         simd.reduce_sum_f64s(sum)
     };
-    for r in 0..R {
-        out[r] = reduce(&acc[r]);
-        ahead[r] = reduce(&next[r]);
-    }
     // The newest values last (module documentation).
-    for input in 0..windows.n_inputs {
-        let newest = windows.get(input)[0];
-        let start = input * coefficients.n_rows + first;
-        for (out, &c) in out.iter_mut().zip(&coefficients.newest[start..start + R]) {
-            *out += c * newest;
+    for r in 0..R {
+        let mut sum = reduce(&acc[r]);
+        for input in 0..windows.n_inputs {
+            sum += coefficients.newest[input * coefficients.n_rows + first + r]
+                * windows.get(input)[0];
         }
+        out[r] = sum;
+        ahead[r] = reduce(&next[r]);
     }
 }
 
@@ -411,19 +409,17 @@ fn products_from_ahead(
             && coefficients.n_rows == n_rows
             && ahead.len() == n_rows
     );
-    out.copy_from_slice(ahead);
     if windows.len == 0 {
+        out.copy_from_slice(ahead);
         return;
     }
-    for input in 0..windows.n_inputs {
-        let newest = windows.get(input)[0];
-        let start = input * n_rows;
-        for (out, &c) in out
-            .iter_mut()
-            .zip(&coefficients.newest[start..start + n_rows])
-        {
-            *out += c * newest;
+    // Row by row, the sum in a register (not through `out` in memory, input by input).
+    for (r, (out, &ahead)) in out.iter_mut().zip(ahead).enumerate() {
+        let mut sum = ahead;
+        for input in 0..windows.n_inputs {
+            sum += coefficients.newest[input * n_rows + r] * windows.get(input)[0];
         }
+        *out = sum;
     }
 }
 
