@@ -408,23 +408,17 @@ impl MimoDmc {
         }
         check_sample("measured_output", measured_output, ny, state.step_idx)?;
         check_sample("setpoint", setpoint, ny, state.step_idx)?;
-        self.estimate(state, measured_output);
+        // The unconstrained law with the plain bias reads y(k) itself as its level.
+        if constrained || self.filter_gains.is_some() {
+            self.estimate(state, measured_output);
+        }
         if constrained {
             self.constrained_moves(state, setpoint, always_solve)?;
         } else {
-            // K_r·(r − level) first (it does not wait for the past moves), then
-            // Σ_j Σ_n g_j(n)·Δu_j(k−n) for every output move in one pass over the windows,
-            // and Δu(k) the difference.
-            for (a, input_move) in state.input_move.iter_mut().enumerate() {
-                let error_gain = &self.error_gain[a * ny..(a + 1) * ny];
-                let mut feedback = 0.0;
-                for ((&k, &r), &level) in error_gain.iter().zip(setpoint).zip(&state.level) {
-                    feedback += k * (r - level);
-                }
-                *input_move = feedback;
-            }
-            // Every other step takes the past-move term from the part the step before
-            // computed ahead, and adds only the newest moves (module `window_products`).
+            // Σ_j Σ_n g_j(n)·Δu_j(k−n) for every output move in one pass over the windows
+            // (every other step from the part the step before computed ahead, adding only
+            // the newest moves: module `window_products`), then Δu(k) = K_r·(r − level)
+            // minus it, each in a register.
             state.past_term_ahead.products(
                 self.arch,
                 &self.past_move_gain,
@@ -432,8 +426,23 @@ impl MimoDmc {
                 state.step_idx,
                 &mut state.past_term,
             );
-            for (input_move, &past) in state.input_move.iter_mut().zip(&state.past_term) {
-                *input_move -= past;
+            // The plain bias's level is y(k) itself.
+            let level = match self.filter_gains {
+                None => measured_output,
+                Some(_) => &state.level,
+            };
+            for (a, (input_move, &past)) in state
+                .input_move
+                .iter_mut()
+                .zip(&state.past_term)
+                .enumerate()
+            {
+                let error_gain = &self.error_gain[a * ny..(a + 1) * ny];
+                let mut feedback = 0.0;
+                for ((&k, &r), &level) in error_gain.iter().zip(setpoint).zip(level) {
+                    feedback += k * (r - level);
+                }
+                *input_move = feedback - past;
             }
         }
         if self.filter_gains.is_some() {
