@@ -28,6 +28,26 @@
 //! = the model's input delay nk, [`EvidenceSettings::instrument_lead`]). The model error
 //! is an open-loop quantity, short-lived even when the real loop rings for a long time.
 //!
+//! # The tail
+//! A plant slower than its model (a time-constant error) has a ΔG that outlives any FIR
+//! the record can afford: the part beyond L_g is left in the residual, and where the MVs'
+//! set-point-driven parts are correlated the fit moves it into the CV's other channels.
+//! With [`EvidenceSettings::tail_functions`] K > 0 each channel's ΔG is the FIR of lags
+//! 1..=L_g followed by K discrete Laguerre functions of pole a
+//! ([`EvidenceSettings::tail_pole`]) starting at lag L_g + 1,
+//!
+//! ΔG_ij(q) = Σ_(l ≤ L_g) g_l·q⁻ˡ + q^(−L_g)·Σ_(k < K) c_k·L_k(q),
+//! L_k(q) = √(1 − a²)/(q − a)·((1 − a·q)/(q − a))^k,
+//!
+//! an orthonormal basis of decaying responses that holds a slow tail with K parameters:
+//! a tail of pole b is held to within |(b − a)/(1 − a·b)|^K of its energy. The regressors
+//! of the tail are the MVs' Laguerre-filtered forms (one first-order recursion per
+//! function, from each segment's zero state) at lag L_g + 1, estimated with the FIR's in
+//! the same two-stage least squares and bootstrap; the instruments stay y0's lags.
+//! [`EvidenceSettings::for_model`] takes a from the model's memory
+//! (0.01^(1/memory)). [`ModelErrorEstimate::impulse`] is then ΔĜ over the window W =
+//! L_g + the samples that hold all but 1e-4 of every tail function's energy.
+//!
 //! # The interval
 //! The estimate is linear in the residual: ĝ = K·Zᵀe with K·U = I, so a perturbed residual
 //! changes it by K·Zᵀv. The score z(t)·v̂(t) of v̂ = e − U·ĝ is coloured (v̂ is S-filtered
@@ -42,15 +62,18 @@
 //!
 //! # Assumptions
 //! The set-point is external (not computed from y), it moves enough to identify ΔG (the
-//! interval says how well it did), ΔG settles within `L_g` samples, and the loop is linear
+//! interval says how well it did), ΔG settles within `L_g` samples (or, with a tail,
+//! beyond them as the Laguerre functions can follow), and the loop is linear
 //! over the record (no saturation). Without set-point moves nothing identifies ΔG and there
 //! is no verdict.
 //!
 //! # Cost
 //! One pass over the record builds the instruments and regressors in chunks of
 //! [`CHUNK_ROWS`] rows and accumulates their cross products, about n·(p_z + p_g)² multiply-
-//! adds for p_z = L_z + 1 and p_g = L_g + 1; a second pass forms v̂ and the block scores
-//! (n·(p_g + p_z)). Above [`WORK_BUDGET`] multiply-adds in the first pass L_g is shortened.
+//! adds for p_z = L_z + 1 and p_g = m·(L_g + K) + 1; a second pass forms v̂ and the block
+//! scores (n·(p_g + p_z)). Above [`WORK_BUDGET`] multiply-adds in the first pass L_g is
+//! shortened. The tail's Laguerre forms are kept for the whole record, K signals per MV
+//! and p² · m · K of the S0-filtered ones (the S0-filtered MVs are already kept).
 
 use nalgebra::{DMatrix, DVector};
 use rand::{Rng, SeedableRng};
@@ -81,14 +104,32 @@ pub const OVER_IDENTIFICATION: usize = 4;
 /// The shortest L_g the work budget may impose.
 const MIN_MODEL_ERROR_LENGTH: usize = 4;
 
+/// The most Laguerre functions a setting may ask for the model error's tail.
+pub const MAX_TAIL_FUNCTIONS: usize = 12;
+
+/// The share of every tail function's energy that the score window holds (see
+/// [`ModelErrorEstimate::length`]).
+const TAIL_ENERGY: f64 = 1.0 - 1e-4;
+
+/// The longest a tail may make the score window, in samples beyond L_g.
+const MAX_TAIL_WINDOW: usize = 100_000;
+
 /// The bounds of the default L_g, [`EvidenceSettings::model_error_length_for`], in
 /// samples. The upper one was measured on the multivariable study of
-/// `nomsens-scenarios`: 60 named the mismatched channel first in 177 of its 178 cases, where
-/// 120 (on the Shell 3 × 3, shortened to 64 by [`WORK_BUDGET`]) did in 175; a longer FIR of
-/// collinear lags adds more noise than the slow tail it holds is worth.
+/// `nomsens-scenarios`: with an FIR alone, 60 named the mismatched channel first in 177 of
+/// its 178 cases, where 120 (on the Shell 3 × 3, shortened to 64 by [`WORK_BUDGET`]) did
+/// in 175; a longer FIR of collinear lags adds more noise than the slow tail it holds is
+/// worth. The tail ([`DEFAULT_TAIL_FUNCTIONS`]) holds what lies beyond.
 pub const DEFAULT_MODEL_ERROR_LENGTH: (usize, usize) = (10, 60);
 
-/// The horizon, in samples, within which [`EvidenceSettings::for_model`] looks for the
+/// The Laguerre functions of the default tail ([`EvidenceSettings::for_model`]). Measured
+/// on the multivariable study of `nomsens-scenarios`: one function named the mismatched
+/// channel first in all 178 cases, none (an FIR alone) in 177 (it missed a doubled time
+/// constant); three held the doubled time constants too, but lost four dead-time errors of
+/// half a sample on the Shell 3 × 3 under DMC to the tail's own noise.
+pub const DEFAULT_TAIL_FUNCTIONS: usize = 1;
+
+/// The horizon, in samples, over which [`EvidenceSettings::for_model`] looks for the
 /// model's memory and delays.
 pub const MEMORY_HORIZON: usize = 100_000;
 
@@ -108,6 +149,13 @@ pub struct EvidenceSettings {
     pub confidence: f64,
     /// The generator's seed (default [`DEFAULT_SEED`]).
     pub seed: u64,
+    /// K, the discrete Laguerre functions that hold ΔG's tail beyond the FIR's L_g lags
+    /// (module documentation; 0, the default, for an FIR alone; at most
+    /// [`MAX_TAIL_FUNCTIONS`]).
+    pub tail_functions: usize,
+    /// The Laguerre functions' pole a, in [0, 1): the tail's decay per sample (default 0;
+    /// [`EvidenceSettings::for_model`] takes it from the model's memory).
+    pub tail_pole: f64,
 }
 
 impl Default for EvidenceSettings {
@@ -118,28 +166,37 @@ impl Default for EvidenceSettings {
             replicates: 200,
             confidence: 0.95,
             seed: DEFAULT_SEED,
+            tail_functions: 0,
+            tail_pole: 0.0,
         }
     }
 }
 
 impl EvidenceSettings {
     /// The default L_g for a model of `memory` samples (its [`NominalModel::memory`] at
-    /// 1 %, delay included): memory + 5, within [`DEFAULT_MODEL_ERROR_LENGTH`].
+    /// 1 %): memory + 5, within [`DEFAULT_MODEL_ERROR_LENGTH`]. The FIR holds the model's
+    /// settling; what a slower plant adds beyond it is the tail's
+    /// ([`EvidenceSettings::for_model`]), so the FIR need not grow with it, and a long FIR
+    /// of collinear lags is noisy and costly.
     pub fn model_error_length_for(memory: usize) -> usize {
         (memory + 5).clamp(DEFAULT_MODEL_ERROR_LENGTH.0, DEFAULT_MODEL_ERROR_LENGTH.1)
     }
 
     /// The settings the product uses for `model` and a record of `n_samples` samples, the
-    /// others at their defaults: L_g by [`EvidenceSettings::model_error_length_for`] and
-    /// the instruments' lead the model's largest input delay, at least 1
-    /// ([`NominalModel::largest_delay`]; a SISO caller that knows its model's delay nk may
-    /// set the lead to it). The memory and the delays are looked for within `n_samples`
-    /// samples, at most [`MEMORY_HORIZON`].
+    /// others at their defaults: L_g by [`EvidenceSettings::model_error_length_for`], the
+    /// instruments' lead the model's largest input delay (at least 1), and a tail of
+    /// [`DEFAULT_TAIL_FUNCTIONS`] Laguerre functions whose pole a = 0.01^(1/memory)
+    /// decays to 1 % over the model's memory (its slowest settling, the rate of its
+    /// slowest pole for first-order channels). The memory and the delays are looked for
+    /// within `n_samples` (at most [`MEMORY_HORIZON`]).
     pub fn for_model(model: &NominalModel, n_samples: usize) -> Result<Self> {
         let horizon = n_samples.clamp(1, MEMORY_HORIZON);
+        let memory = model.memory(0.01, horizon)?;
         Ok(Self {
-            model_error_length: Self::model_error_length_for(model.memory(0.01, horizon)?),
+            model_error_length: Self::model_error_length_for(memory),
             instrument_lead: model.largest_delay(horizon)?.max(1),
+            tail_functions: DEFAULT_TAIL_FUNCTIONS,
+            tail_pole: 0.01f64.powf(1.0 / memory.max(1) as f64),
             ..Self::default()
         })
     }
@@ -165,6 +222,20 @@ impl EvidenceSettings {
                 setting: "model_error_length",
                 value: 0.0,
                 requirement: "must be at least 1",
+            });
+        }
+        if self.tail_functions > MAX_TAIL_FUNCTIONS {
+            return Err(Error::InvalidSetting {
+                setting: "tail_functions",
+                value: self.tail_functions as f64,
+                requirement: "must be at most 12",
+            });
+        }
+        if !(self.tail_pole >= 0.0 && self.tail_pole < 1.0) {
+            return Err(Error::InvalidSetting {
+                setting: "tail_pole",
+                value: self.tail_pole,
+                requirement: "must lie in [0, 1)",
             });
         }
         Ok(())
@@ -396,38 +467,143 @@ fn chunks(
         })
 }
 
-/// Lags 1..=l of each of `signals` (zero before the sample's segment; signal j in columns
-/// j·l .. (j + 1)·l) and then the column `last`, into `x` from column `first_column`
-/// (rows × (signals·l + 1) columns).
-fn lags(
-    signals: &[&[f64]],
-    last: &[f64],
-    rows: std::ops::Range<usize>,
+/// `signal` delayed by `lag` samples over `rows` into `column` (zero before the
+/// segment's start): a contiguous run of the signal.
+fn lag_column(
+    signal: &[f64],
+    lag: usize,
+    rows: &std::ops::Range<usize>,
     segment_start: usize,
+    column: &mut [f64],
+) {
+    let count = rows.len();
+    let zeros = (segment_start + lag).saturating_sub(rows.start).min(count);
+    column[..zeros].fill(0.0);
+    if zeros < count {
+        let from = rows.start + zeros;
+        column[zeros..count].copy_from_slice(&signal[from - lag..rows.end - lag]);
+    }
+}
+
+/// The regressors of the model error over `rows` into `x` from column `first_column`:
+/// per signal j of `signals`, a block of l + K columns, lags 1..=l of the signal and then
+/// lag l + 1 of each of its K Laguerre-filtered forms `tails[j·K + k]` (the tail; K =
+/// `tails.len() / signals.len()`), zero before the sample's segment; then the column
+/// `last`.
+fn regressors(
+    signals: &[&[f64]],
+    tails: &[&[f64]],
+    last: &[f64],
+    (rows, segment_start): (std::ops::Range<usize>, usize),
     l: usize,
     x: &mut DMatrix<f64>,
     first_column: usize,
 ) {
     let height = x.nrows();
     let count = rows.len();
+    let k_tail = tails.len() / signals.len().max(1);
+    let block = l + k_tail;
     let storage = x.as_mut_slice();
     for (s, signal) in signals.iter().enumerate() {
         for i in 0..l {
             // Lag i + 1: a sampled plant and its model both hold the input for a sample,
             // so ΔG has no direct term, and u(k), which reacts to the noise in y(k), would
-            // only bias the estimate. The column is a contiguous run of the signal, zero
-            // before the segment.
-            let col = first_column + s * l + i;
+            // only bias the estimate.
+            let col = first_column + s * block + i;
             let column = &mut storage[col * height..col * height + count];
-            let first = segment_start + i + 1;
-            let zeros = first.saturating_sub(rows.start).min(count);
-            column[..zeros].fill(0.0);
-            let from = rows.start + zeros;
-            column[zeros..].copy_from_slice(&signal[from - i - 1..rows.end - i - 1]);
+            lag_column(signal, i + 1, &rows, segment_start, column);
+        }
+        for k in 0..k_tail {
+            let col = first_column + s * block + l + k;
+            let column = &mut storage[col * height..col * height + count];
+            lag_column(tails[s * k_tail + k], l + 1, &rows, segment_start, column);
         }
     }
-    let col = first_column + signals.len() * l;
+    let col = first_column + signals.len() * block;
     storage[col * height..col * height + count].copy_from_slice(&last[rows]);
+}
+
+/// The K discrete Laguerre functions of pole a applied to `signal`, each segment from
+/// zero state, in their undelayed form: w_0 = √(1 − a²)/(1 − a·q⁻¹)·x and
+/// w_k = (q⁻¹ − a)/(1 − a·q⁻¹)·w_(k−1). Lag 1 of w_k is the orthonormal Laguerre function
+/// L_k(q) = √(1 − a²)/(q − a)·((1 − a·q)/(q − a))^k applied to x. Appended to `out`.
+fn laguerre_signals(
+    signal: &[f64],
+    segment_lengths: &[usize],
+    pole: f64,
+    k_tail: usize,
+    out: &mut Vec<Vec<f64>>,
+) {
+    if k_tail == 0 {
+        return;
+    }
+    let gain = (1.0 - pole * pole).sqrt();
+    let first = out.len();
+    out.extend((0..k_tail).map(|_| vec![0.0; signal.len()]));
+    let mut offset = 0;
+    for &length in segment_lengths {
+        let range = offset..offset + length;
+        offset += length;
+        let mut previous = 0.0;
+        for t in range.clone() {
+            let value = pole * previous + gain * signal[t];
+            out[first][t] = value;
+            previous = value;
+        }
+        for k in 1..k_tail {
+            let (done, rest) = out.split_at_mut(first + k);
+            let (input, output) = (&done[first + k - 1], &mut rest[0]);
+            let (mut previous_in, mut previous_out) = (0.0, 0.0);
+            for t in range.clone() {
+                let value = pole * previous_out + previous_in - pole * input[t];
+                output[t] = value;
+                previous_out = value;
+                previous_in = input[t];
+            }
+        }
+    }
+}
+
+/// The impulse responses of the K undelayed Laguerre functions over `length` samples
+/// (function k at k·length ..), and the score window's tail: the samples that hold
+/// [`TAIL_ENERGY`] of every function's (unit) energy, at most [`MAX_TAIL_WINDOW`].
+fn laguerre_impulses(pole: f64, k_tail: usize) -> (Vec<f64>, usize) {
+    if k_tail == 0 {
+        return (Vec::new(), 0);
+    }
+    let pulse_len = |length: usize| {
+        let mut pulse = vec![0.0; length];
+        pulse[0] = 1.0;
+        let mut out = Vec::new();
+        laguerre_signals(&pulse, &[length], pole, k_tail, &mut out);
+        out
+    };
+    // Grow the horizon until every function has spent TAIL_ENERGY of its energy.
+    let mut horizon = 64;
+    loop {
+        let responses = pulse_len(horizon);
+        let mut settled = responses.iter().map(|r| {
+            let mut energy = 0.0;
+            r.iter()
+                .position(|v| {
+                    energy += v * v;
+                    energy >= TAIL_ENERGY
+                })
+                .map(|t| t + 1)
+        });
+        let needed: Option<usize> = settled.try_fold(0, |a, t| Some(a.max(t?)));
+        match needed {
+            Some(window) => {
+                let impulses = responses.iter().flat_map(|r| r[..window].iter().copied());
+                return (impulses.collect(), window);
+            }
+            None if horizon >= MAX_TAIL_WINDOW => {
+                let impulses = responses.iter().flat_map(|r| r.iter().copied());
+                return (impulses.collect(), horizon);
+            }
+            None => horizon = (2 * horizon).min(MAX_TAIL_WINDOW),
+        }
+    }
 }
 
 /// The linear solve (G + λI)⁻¹ with λ = 1e-12 of G's mean diagonal (it keeps the factor
@@ -457,8 +633,11 @@ fn factor(gram: &DMatrix<f64>) -> Option<nalgebra::Cholesky<f64, nalgebra::Dyn>>
 pub struct ModelErrorEstimate {
     n_outputs: usize,
     n_inputs: usize,
+    /// The score window W: L_g, and the tail's window when there is a tail.
     length: usize,
-    /// Channel (i, j) at `(i·m + j)·length ..`.
+    fir_length: usize,
+    tail_functions: usize,
+    /// Channel (i, j)'s impulse response over W at `(i·m + j)·length ..`.
     fir: Vec<f64>,
     constant: Vec<f64>,
     /// tr Cov(Δŝ_ij) of channel (i, j) at `i·m + j`.
@@ -475,11 +654,22 @@ impl ModelErrorEstimate {
     pub fn n_inputs(&self) -> usize {
         self.n_inputs
     }
-    /// L_g, the FIR length.
+    /// W, the window of [`ModelErrorEstimate::impulse`] in samples: L_g for an FIR
+    /// alone; with a tail, L_g plus the samples that hold all but 1e-4 of every tail
+    /// function's energy (module documentation).
     pub fn length(&self) -> usize {
         self.length
     }
-    /// The impulse response of ΔG from MV `input` to CV `output`, lags 1..=L_g.
+    /// L_g, the FIR part's length.
+    pub fn fir_length(&self) -> usize {
+        self.fir_length
+    }
+    /// K, the Laguerre functions of the tail (0 for an FIR alone).
+    pub fn tail_functions(&self) -> usize {
+        self.tail_functions
+    }
+    /// The impulse response of ΔG from MV `input` to CV `output`, lags 1..=W: the FIR's
+    /// L_g coefficients, then the tail's (zero without a tail).
     pub fn impulse(&self, output: usize, input: usize) -> &[f64] {
         let start = (output * self.n_inputs + input) * self.length;
         &self.fir[start..start + self.length]
@@ -489,7 +679,7 @@ impl ModelErrorEstimate {
         self.constant[output]
     }
     /// The estimation noise's expected share of ‖Δŝ_ij‖², tr Cov(Δŝ_ij), for Δŝ_ij the
-    /// step response over lags 1..=L_g of the channel's [`ModelErrorEstimate::impulse`]
+    /// step response over lags 1..=W of the channel's [`ModelErrorEstimate::impulse`]
     /// (its running sum), in the record's units squared. The covariance is the block
     /// bootstrap's (module documentation): a replicate changes ĝ by K·Σ Ψ*, so
     /// Cov(ĝ_i) = K·(Σ_b Ψ_b,i·Ψ_b,iᵀ)·Kᵀ over the centred block scores Ψ_b,i of CV i, and
@@ -625,10 +815,12 @@ pub fn mismatch_evidence_channels(
     let cost_factor = m as f64 * ((2.0 + (p * p * p) as f64) / 3.0).sqrt();
     let by_budget =
         (((WORK_BUDGET / n as f64).sqrt() / cost_factor) as usize / 3).saturating_sub(1);
+    // The tail's K regressors per MV take their share of both bounds.
+    let k_tail = settings.tail_functions;
     let l_g = settings
         .model_error_length
-        .min(by_length)
-        .min(by_budget.max(MIN_MODEL_ERROR_LENGTH));
+        .min(by_length.saturating_sub(k_tail))
+        .min(by_budget.saturating_sub(k_tail).max(MIN_MODEL_ERROR_LENGTH));
     let shortest = MIN_MODEL_ERROR_LENGTH.min(settings.model_error_length);
     if l_g < shortest || l_g == 0 {
         return Err(Error::TooFewSamples {
@@ -637,8 +829,10 @@ pub fn mismatch_evidence_channels(
             found: n,
         });
     }
-    let l_z = (m * l_g).div_ceil(p) + OVER_IDENTIFICATION;
-    let (pz, pg) = (p * l_z + 1, m * l_g + 1);
+    // Each MV's block of regressors: L_g lags, then K tail functions.
+    let nb = l_g + k_tail;
+    let l_z = (m * nb).div_ceil(p) + OVER_IDENTIFICATION;
+    let (pz, pg) = (p * l_z + 1, m * nb + 1);
     let pf = p * pg;
 
     // Scale-free arithmetic: each CV's y-like signals divided by their largest |value|,
@@ -731,6 +925,24 @@ pub fn mismatch_evidence_channels(
         }
     }
     let u_refs: Vec<&[f64]> = u.iter().map(Vec::as_slice).collect();
+    // The tail's signals: each MV's K Laguerre forms, and those of its S0-filtered forms
+    // (Laguerre filters commute with S0's channels).
+    let pole = settings.tail_pole;
+    let mut u_tails = Vec::with_capacity(m * k_tail);
+    for u in &u {
+        laguerre_signals(u, segment_lengths, pole, k_tail, &mut u_tails);
+    }
+    let u_tail_refs: Vec<&[f64]> = u_tails.iter().map(Vec::as_slice).collect();
+    let filtered_tails: Vec<Vec<Vec<f64>>> = filtered
+        .iter()
+        .map(|signals| {
+            let mut tails = Vec::with_capacity(m * k_tail);
+            for signal in &signals[..m] {
+                laguerre_signals(signal, segment_lengths, pole, k_tail, &mut tails);
+            }
+            tails
+        })
+        .collect();
 
     // One pass: ZᵀZ, ZᵀU, Zᵀe; and for the index ΦᵀΦ, Φᵀa, 1ᵀΦ per CV. Groups of chunks
     // run in parallel and their partial sums are added in a fixed order, so the result
@@ -748,16 +960,21 @@ pub fn mismatch_evidence_channels(
                 let rows = range.len();
                 let lead = settings.instrument_lead;
                 instruments(&y0, range.clone(), segment.clone(), l_z, lead, &mut z);
-                lags(&u_refs, &ones, range.clone(), segment.start, l_g, &mut x, 0);
+                let at = (range.clone(), segment.start);
+                regressors(&u_refs, &u_tail_refs, &ones, at.clone(), l_g, &mut x, 0);
                 for (i, phi) in phi.iter_mut().enumerate() {
                     for k in 0..p {
                         let signals: Vec<&[f64]> =
                             filtered[i * p + k][..m].iter().map(Vec::as_slice).collect();
-                        lags(
+                        let tails: Vec<&[f64]> = filtered_tails[i * p + k]
+                            .iter()
+                            .map(Vec::as_slice)
+                            .collect();
+                        regressors(
                             &signals,
+                            &tails,
                             &filtered[i * p + k][m],
-                            range.clone(),
-                            segment.start,
+                            at.clone(),
                             l_g,
                             phi,
                             k * pg,
@@ -774,6 +991,7 @@ pub fn mismatch_evidence_channels(
         })
         .collect();
     drop(filtered);
+    drop(filtered_tails);
     let mut total = CrossProducts::zeros(pz, pg, p);
     for partial in &partials {
         total.add(partial);
@@ -841,7 +1059,15 @@ pub fn mismatch_evidence_channels(
             let mut fitted = DMatrix::zeros(CHUNK_ROWS, p);
             for (range, segment) in group {
                 let (start, rows) = (range.start, range.len());
-                lags(&u_refs, &ones, range.clone(), segment.start, l_g, &mut x, 0);
+                regressors(
+                    &u_refs,
+                    &u_tail_refs,
+                    &ones,
+                    (range.clone(), segment.start),
+                    l_g,
+                    &mut x,
+                    0,
+                );
                 let lead = settings.instrument_lead;
                 instruments(&y0, range.clone(), segment.clone(), l_z, lead, &mut z);
                 let mut fitted_rows = fitted.rows_mut(0, rows);
@@ -893,17 +1119,38 @@ pub fn mismatch_evidence_channels(
     // bootstrap's covariance of ĝ_i is K·(Σ_b Ψ_b,i·Ψ_b,iᵀ)·Kᵀ exactly (n_blocks draws of
     // centred block scores), so tr Cov(Δŝ_ij) = Σ_b ‖T·(K·Ψ_b,i)_j‖², T the running sum
     // over the FIR's lags, in the record's units.
+    let (tail_impulses, tail_window) = laguerre_impulses(pole, k_tail);
+    let window = l_g + tail_window;
+    // One block's parameters (L_g lags, K tail weights) as the impulse response over the
+    // score window, into `impulse`.
+    let expand = |parameters: &[f64], scale: f64, impulse: &mut [f64]| {
+        for (h, theta) in impulse[..l_g].iter_mut().zip(parameters) {
+            *h = theta * scale;
+        }
+        impulse[l_g..].fill(0.0);
+        for (k, theta) in parameters[l_g..].iter().enumerate() {
+            let basis = &tail_impulses[k * tail_window..(k + 1) * tail_window][..window - l_g];
+            for (h, f) in impulse[l_g..].iter_mut().zip(basis) {
+                *h += theta * scale * f;
+            }
+        }
+    };
     let mut step_noise = vec![0.0; p * m];
+    let mut impulse = vec![0.0; window];
     for i in 0..p {
         let changes = &gain * scores.rows(i * pz, pz);
         for b in 0..n_blocks {
             let change = changes.column(b);
             for j in 0..m {
-                let scale = su[j] / sy[i];
+                expand(
+                    &change.as_slice()[j * nb..(j + 1) * nb],
+                    su[j] / sy[i],
+                    &mut impulse,
+                );
                 let mut step = 0.0;
                 let mut sum = 0.0;
-                for l in 0..l_g {
-                    step += change[j * l_g + l] * scale;
+                for h in &impulse {
+                    step += h;
                     sum += step * step;
                 }
                 step_noise[i * m + j] += sum;
@@ -965,15 +1212,19 @@ pub fn mismatch_evidence_channels(
     }
 
     // ΔĜ in the record's units: g_ij = ĝ_ij·su_j/sy_i.
-    let mut fir = vec![0.0; p * m * l_g];
+    let mut fir = vec![0.0; p * m * window];
     let mut constant = vec![0.0; p];
     for i in 0..p {
+        let column = g.column(i);
         for j in 0..m {
-            for l in 0..l_g {
-                fir[(i * m + j) * l_g + l] = g[(j * l_g + l, i)] * su[j] / sy[i];
-            }
+            let target = &mut fir[(i * m + j) * window..(i * m + j + 1) * window];
+            expand(
+                &column.as_slice()[j * nb..(j + 1) * nb],
+                su[j] / sy[i],
+                target,
+            );
         }
-        constant[i] = g[(m * l_g, i)] / sy[i];
+        constant[i] = g[(m * nb, i)] / sy[i];
     }
     // Scaled back to the record's units, an estimate of signals near the ends of f64's
     // range can overflow; it is then no estimate.
@@ -986,11 +1237,13 @@ pub fn mismatch_evidence_channels(
     let model_error = ModelErrorEstimate {
         n_outputs: p,
         n_inputs: m,
-        length: l_g,
+        length: window,
+        fir_length: l_g,
+        tail_functions: k_tail,
         fir,
         constant,
         step_noise,
-        input_condition: input_condition(&a, m, l_g),
+        input_condition: input_condition(&a, m, l_g, k_tail),
     };
     Ok(ChannelEvidence {
         evidence,
@@ -1003,15 +1256,20 @@ pub fn mismatch_evidence_channels(
 /// lags as the instruments predict them) and all the other MVs' blocks, in the
 /// instrumented Gram `a` (pg × pg, the constant last, partialled out). See
 /// [`ModelErrorEstimate::input_condition`].
-fn input_condition(a: &DMatrix<f64>, m: usize, l_g: usize) -> f64 {
+fn input_condition(a: &DMatrix<f64>, m: usize, l_g: usize, k_tail: usize) -> f64 {
     if m == 1 {
         return 1.0;
     }
+    // The FIR's lags only: the tail's Laguerre forms of slow MVs are alike across MVs
+    // whatever the set-points did, and SEPARABILITY_LIMIT is a bound on the lags' blocks.
+    let block = l_g + k_tail;
     let c = m * l_g;
-    let acc = a[(c, c)];
-    let mut g = a.view((0, 0), (c, c)).clone_owned();
+    let index = |r: usize| (r / l_g) * block + r % l_g;
+    let last = m * block;
+    let acc = a[(last, last)];
+    let mut g = DMatrix::from_fn(c, c, |r, k| a[(index(r), index(k))]);
     if acc > 0.0 {
-        let col = a.view((0, c), (c, 1)).clone_owned();
+        let col = DMatrix::from_fn(c, 1, |r, _| a[(index(r), last)]);
         g -= &col * col.transpose() / acc;
     }
     // A relative ridge keeps the blocks' factors defined: an FIR's lags of a slow signal

@@ -98,9 +98,9 @@ pub use diagnosis::{
 };
 pub use error::{Error, Result};
 pub use evidence::{
-    CHUNK_ROWS, ChannelEvidence, DEFAULT_MODEL_ERROR_LENGTH, DEFAULT_SEED, Evidence,
-    EvidenceSettings, MEMORY_HORIZON, MIN_REPLICATES, ModelErrorEstimate, WORK_BUDGET,
-    mismatch_evidence, mismatch_evidence_channels,
+    CHUNK_ROWS, ChannelEvidence, DEFAULT_MODEL_ERROR_LENGTH, DEFAULT_SEED, DEFAULT_TAIL_FUNCTIONS,
+    Evidence, EvidenceSettings, MAX_TAIL_FUNCTIONS, MEMORY_HORIZON, MIN_REPLICATES,
+    ModelErrorEstimate, WORK_BUDGET, mismatch_evidence, mismatch_evidence_channels,
 };
 pub use identify::{
     FIR_CANDIDATE_LENGTHS, IdentifiedSensitivity, MAX_SELECTED_ORDER, SetPointIdentification,

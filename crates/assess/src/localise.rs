@@ -1,14 +1,16 @@
 //! Which channel (CV i, MV j) of a multivariable model carries the mismatch.
 //!
 //! The model error ΔG is the one [`crate::mismatch_evidence_channels`] estimates for the
-//! matched Ivar: for each CV, an FIR of every MV's lags fitted to the residual
-//! e_i = y_i − ŷ_i by two-stage least squares with the nominal outputs y0 (driven by the
-//! set-points only) as instruments. Each channel is scored by the size of its estimated
+//! matched Ivar: for each CV, an FIR of every MV's lags (and, with the product's settings,
+//! [`crate::EvidenceSettings::for_model`], a tail of Laguerre functions beyond it) fitted
+//! to the residual e_i = y_i − ŷ_i by two-stage least squares with the nominal outputs y0
+//! (driven by the set-points only) as instruments. Each channel is scored by the size of its estimated
 //! error, with the estimation noise's share removed, relative to the model's own channel,
 //!
 //! score_ij = √max(0, ‖Δŝ_ij‖₂² − tr Cov(Δŝ_ij)) / max(‖s0_ij‖₂, 0.1·max_j′ ‖s0_ij′‖₂),
 //!
-//! the ℓ2 norms over the FIR's window (L_g samples) of the step responses, Δŝ of the
+//! the ℓ2 norms over the estimate's window W ([`crate::ModelErrorEstimate::length`]: L_g
+//! samples for an FIR alone, longer with a tail) of the step responses, Δŝ of the
 //! estimated error and s0 of the model: the set-points identify the low-frequency part of
 //! ΔG (gain, time constant, delay) well, while single FIR coefficients of collinear lags
 //! are noisy, so the impulse responses' norms would rank the noise. The floor keeps a
@@ -31,12 +33,15 @@
 //!
 //! # Closed loop, and when channels cannot be told apart
 //! Least squares of e on u is biased in closed loop (u reacts to the disturbances in e);
-//! the instruments remove that bias, not the FIR's truncation of a slow ΔG (a time
+//! the instruments remove that bias, not the FIR's truncation of a slow ΔG. A time
 //! constant error leaves a tail beyond L_g, which shrinks that channel's score, and where
 //! the MVs' set-point-driven parts are correlated part of it shows in the CV's other
-//! channels beyond their noise: in the multivariable study of `nomsens-scenarios` that
-//! ranks the small-gain y1 ← u2 of the Shell 3 × 3 first for a doubled time constant of
-//! y1 ← u1 under DMC at the fast tuning). The set-points are the only excitation the
+//! channels beyond their noise: with an FIR alone, the multivariable study of
+//! `nomsens-scenarios` ranks the small-gain y1 ← u2 of the Shell 3 × 3 first for a doubled
+//! time constant of y1 ← u1 under DMC at the fast tuning (in a real loop that rings, at
+//! spectral radius 0.993). The product's settings add one Laguerre function beyond the FIR
+//! per channel ([`crate::EvidenceSettings::for_model`]), which holds that tail and names
+//! y1 ← u1. The set-points are the only excitation the
 //! instruments see: with fewer set-points moving than MVs, or with set-points that moved
 //! the MVs together, the channels of one CV are not identifiable separately. That is
 //! reported as [`Localisation::input_condition`] (the condition number of the MVs'
@@ -65,7 +70,7 @@ pub struct ChannelScore {
     /// √max(0, ‖Δŝ_ij‖₂² − tr Cov(Δŝ_ij)) over the floored ‖s0_ij‖₂ (module
     /// documentation).
     pub score: f64,
-    /// ‖Δŝ_ij‖₂, the estimated error's step response over the FIR window, in the record's
+    /// ‖Δŝ_ij‖₂, the estimated error's step response over the estimate's window W, in the record's
     /// units.
     pub mismatch_norm: f64,
     /// √tr Cov(Δŝ_ij), what the estimation noise alone is expected to give ‖Δŝ_ij‖₂
@@ -131,7 +136,7 @@ pub fn localise_mismatch(
             reason: "one FIR per channel of the model",
         });
     }
-    // Step responses over the FIR's window: the set-points identify the low-frequency
+    // Step responses over the estimate's window: the set-points identify the low-frequency
     // part of ΔG (its gain, its time constant, its delay) far better than individual FIR
     // coefficients, which collinear lags make noisy; their sum over a step is what an
     // engineer calls the channel's error.

@@ -965,8 +965,8 @@ fn matched_evidence(
     nominal_deviation: &[f64],
 ) -> Result<Option<nomsens_assess::Evidence>> {
     let n = set_point.len();
-    // The product's rule for L_g (`nomsens-assess`); the lead is G0's own delay nk (0 for
-    // a direct term).
+    // The product's rule for L_g and the tail (`nomsens-assess`); the lead is G0's own
+    // delay nk (0 for a direct term).
     let defaults = EvidenceSettings::for_model(model, n).map_err(|source| Error::Assess {
         path: config.path.clone(),
         what: "the memory of G0".to_string(),
@@ -982,6 +982,7 @@ fn matched_evidence(
         replicates: config.assess.bootstrap_replicates,
         confidence: config.assess.confidence,
         seed: config.assess.seed,
+        ..defaults
     };
     let record =
         RecordedLoop::new(set_point, input_deviation, output, model_output).map_err(|source| {

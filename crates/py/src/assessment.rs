@@ -281,6 +281,7 @@ fn assess_arrays(
         replicates: settings.replicates,
         confidence: settings.confidence,
         seed: settings.seed,
+        ..defaults
     };
     let deviation_record =
         RecordedLoop::new(r, &input_deviation, y, &model_output).map_err(err("the record"))?;
