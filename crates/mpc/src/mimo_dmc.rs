@@ -1082,6 +1082,21 @@ mod tests {
         .unwrap()
     }
 
+    /// The moves of one step of `dmc` on `state`, at sample k of a fixed record.
+    fn step_at(dmc: &MimoDmc, state: &mut MimoDmcState, k: usize) -> Vec<f64> {
+        let output = [0.1 * k as f64, -0.05 * (k * k) as f64];
+        dmc.step(state, &output, &[1.0, -0.5]).unwrap().to_vec()
+    }
+
+    fn assert_close(a: &[f64], b: &[f64], k: usize) {
+        for (a, b) in a.iter().zip(b) {
+            assert!(
+                (a - b).abs() <= 1e-14 * (1.0 + b.abs()),
+                "step {k}: {a} against {b}"
+            );
+        }
+    }
+
     /// The past-move term a step computes ahead serves only the next step of the same
     /// controller: a state stepped by another controller of the same shape (here after an
     /// odd number of steps, when the part ahead is kept) gets that controller's law, as a
@@ -1091,56 +1106,25 @@ mod tests {
         let (first, second) = (controller(1.0), controller(0.2));
         let mut kept = first.new_state().unwrap();
         let mut cleared = first.new_state().unwrap();
-        let output = |k: usize| [0.1 * k as f64, -0.05 * (k * k) as f64];
-        let setpoint = [1.0, -0.5];
         for k in 0..3 {
-            let a = first
-                .step(&mut kept, &output(k), &setpoint)
-                .unwrap()
-                .to_vec();
-            let b = first
-                .step(&mut cleared, &output(k), &setpoint)
-                .unwrap()
-                .to_vec();
-            assert_eq!(a, b);
+            assert_eq!(
+                step_at(&first, &mut kept, k),
+                step_at(&first, &mut cleared, k)
+            );
         }
         assert!(kept.past_term_ahead.is_kept());
         cleared.past_term_ahead.clear();
         for k in 3..6 {
-            let a = second
-                .step(&mut kept, &output(k), &setpoint)
-                .unwrap()
-                .to_vec();
-            let b = second
-                .step(&mut cleared, &output(k), &setpoint)
-                .unwrap()
-                .to_vec();
-            for (a, b) in a.iter().zip(&b) {
-                assert!(
-                    (a - b).abs() <= 1e-14 * (1.0 + b.abs()),
-                    "step {k}: {a} against {b}"
-                );
-            }
+            let a = step_at(&second, &mut kept, k);
+            assert_close(&a, &step_at(&second, &mut cleared, k), k);
         }
         // And the controller's own next step uses it: the same moves as computing afresh.
         let mut fresh = first.new_state().unwrap();
         let mut reference = first.new_state().unwrap();
         for k in 0..6 {
-            let a = first
-                .step(&mut fresh, &output(k), &setpoint)
-                .unwrap()
-                .to_vec();
+            let a = step_at(&first, &mut fresh, k);
             reference.past_term_ahead.clear();
-            let b = first
-                .step(&mut reference, &output(k), &setpoint)
-                .unwrap()
-                .to_vec();
-            for (a, b) in a.iter().zip(&b) {
-                assert!(
-                    (a - b).abs() <= 1e-14 * (1.0 + b.abs()),
-                    "step {k}: {a} against {b}"
-                );
-            }
+            assert_close(&a, &step_at(&first, &mut reference, k), k);
         }
     }
 }
