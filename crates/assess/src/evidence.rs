@@ -72,8 +72,17 @@
 //! [`CHUNK_ROWS`] rows and accumulates their cross products, about n·(p_z + p_g)² multiply-
 //! adds for p_z = L_z + 1 and p_g = m·(L_g + K) + 1; a second pass forms v̂ and the block
 //! scores (n·(p_g + p_z)). Above [`WORK_BUDGET`] multiply-adds in the first pass L_g is
-//! shortened. The tail's Laguerre forms are kept for the whole record, K signals per MV
-//! and p² · m · K of the S0-filtered ones (the S0-filtered MVs are already kept).
+//! shortened.
+//!
+//! Memory: besides the record, the scaled MVs and their K Laguerre forms are kept for the
+//! whole record (m·(1 + K) signals). The index's regressors, S0's p² channels applied to
+//! each MV, its Laguerre forms and 1 (p²·(m·(1 + K) + 1) signals), are not: each group of
+//! chunks filters the samples its chunks read into a window of L_g + 1 + [`CHUNK_ROWS`]
+//! samples, from the filters' states at the group's start, which one serial run of each
+//! of the p·(m + 1) filters (S0's input channel k on MV j or 1, the Laguerre recursions
+//! after it) records beforehand, the filters in parallel. Each S0 channel thus runs twice
+//! over the record, for no record-length buffer; the result does not depend on the
+//! number of threads.
 
 use nalgebra::{DMatrix, DVector};
 use rand::{Rng, SeedableRng};
@@ -81,9 +90,10 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
 use crate::error::{Error, Result, check_len};
-use crate::indices::{population_variance, require_changing_set_point};
+use crate::indices::{population_variance_of, require_changing_set_point};
 use crate::record::RecordedLoop;
-use crate::systems::{NominalModel, NominalSensitivity};
+use crate::systems::{ColumnFilter, NominalModel, NominalSensitivity};
+use std::ops::Range;
 
 /// The default seed of the bootstrap's generator.
 pub const DEFAULT_SEED: u64 = 0x006e_6f6d_7365_6e73;
@@ -292,12 +302,12 @@ impl Evidence {
 }
 
 /// The instruments of sample range `rows` into `z` (rows × (p·l_z + 1)): for each CV's
-/// nominal output y0_c, y0_c(k + lead − j) for j < l_z (zero outside the sample's
+/// nominal output y0_c (scaled by `scales[c]`), y0_c(k + lead − j) for j < l_z (zero outside the sample's
 /// segment), and 1. y0 = T_r·r is a function of the set-points alone, so it is
 /// uncorrelated with the disturbances, and it leads the input's set-point-driven part by
 /// the model's delay, hence the lead.
 fn instruments(
-    y0: &[Vec<f64>],
+    (y0, scales): (&[&[f64]], &[f64]),
     rows: std::ops::Range<usize>,
     segment: std::ops::Range<usize>,
     l_z: usize,
@@ -323,7 +333,10 @@ fn instruments(
             let (before, rest) = column.split_at_mut(first - rows.start);
             let (inside, after) = rest.split_at_mut(last - first);
             before.fill(0.0);
-            inside.copy_from_slice(&y0[first + lead - j..last + lead - j]);
+            let values = &y0[first + lead - j..last + lead - j];
+            for (target, value) in inside.iter_mut().zip(values) {
+                *target = value * scales[c];
+            }
             after.fill(0.0);
         }
     }
@@ -468,9 +481,10 @@ fn chunks(
 }
 
 /// `signal` delayed by `lag` samples over `rows` into `column` (zero before the
-/// segment's start): a contiguous run of the signal.
+/// segment's start): a contiguous run of the signal, whose first value is sample `base`
+/// (at most max(segment start, rows.start − lag)).
 fn lag_column(
-    signal: &[f64],
+    (signal, base): (&[f64], usize),
     lag: usize,
     rows: &std::ops::Range<usize>,
     segment_start: usize,
@@ -481,7 +495,7 @@ fn lag_column(
     column[..zeros].fill(0.0);
     if zeros < count {
         let from = rows.start + zeros;
-        column[zeros..count].copy_from_slice(&signal[from - lag..rows.end - lag]);
+        column[zeros..count].copy_from_slice(&signal[from - lag - base..rows.end - lag - base]);
     }
 }
 
@@ -489,11 +503,14 @@ fn lag_column(
 /// per signal j of `signals`, a block of l + K columns, lags 1..=l of the signal and then
 /// lag l + 1 of each of its K Laguerre-filtered forms `tails[j·K + k]` (the tail; K =
 /// `tails.len() / signals.len()`), zero before the sample's segment; then the column
-/// `last`.
+/// `last`. Every signal's first value is sample `base` (at most
+/// max(segment start, rows.start − l − 1)).
+#[allow(clippy::too_many_arguments)]
 fn regressors(
     signals: &[&[f64]],
     tails: &[&[f64]],
     last: &[f64],
+    base: usize,
     (rows, segment_start): (std::ops::Range<usize>, usize),
     l: usize,
     x: &mut DMatrix<f64>,
@@ -511,16 +528,18 @@ fn regressors(
             // only bias the estimate.
             let col = first_column + s * block + i;
             let column = &mut storage[col * height..col * height + count];
-            lag_column(signal, i + 1, &rows, segment_start, column);
+            lag_column((signal, base), i + 1, &rows, segment_start, column);
         }
         for k in 0..k_tail {
             let col = first_column + s * block + l + k;
             let column = &mut storage[col * height..col * height + count];
-            lag_column(tails[s * k_tail + k], l + 1, &rows, segment_start, column);
+            let tail = (tails[s * k_tail + k], base);
+            lag_column(tail, l + 1, &rows, segment_start, column);
         }
     }
     let col = first_column + signals.len() * block;
-    storage[col * height..col * height + count].copy_from_slice(&last[rows]);
+    storage[col * height..col * height + count]
+        .copy_from_slice(&last[rows.start - base..rows.end - base]);
 }
 
 /// The K discrete Laguerre functions of pole a applied to `signal`, each segment from
@@ -537,32 +556,330 @@ fn laguerre_signals(
     if k_tail == 0 {
         return;
     }
-    let gain = (1.0 - pole * pole).sqrt();
-    let first = out.len();
-    out.extend((0..k_tail).map(|_| vec![0.0; signal.len()]));
+    let mut forms = vec![0.0; k_tail * signal.len()];
+    let mut laguerre = Laguerre::new(pole, k_tail);
     let mut offset = 0;
     for &length in segment_lengths {
+        laguerre.reset();
         let range = offset..offset + length;
         offset += length;
-        let mut previous = 0.0;
-        for t in range.clone() {
-            let value = pole * previous + gain * signal[t];
-            out[first][t] = value;
-            previous = value;
+        laguerre.run(
+            &signal[range.clone()],
+            &mut forms,
+            signal.len(),
+            range.start,
+        );
+    }
+    out.extend(forms.chunks_exact(signal.len()).map(<[f64]>::to_vec));
+}
+
+/// The K Laguerre recursions of [`laguerre_signals`] with their state (each function's
+/// last value), continued from call to call.
+#[derive(Debug, Clone)]
+struct Laguerre {
+    pole: f64,
+    gain: f64,
+    previous: Vec<f64>,
+}
+
+impl Laguerre {
+    fn new(pole: f64, k_tail: usize) -> Self {
+        Self {
+            pole,
+            gain: (1.0 - pole * pole).sqrt(),
+            previous: vec![0.0; k_tail],
         }
-        for k in 1..k_tail {
-            let (done, rest) = out.split_at_mut(first + k);
-            let (input, output) = (&done[first + k - 1], &mut rest[0]);
-            let (mut previous_in, mut previous_out) = (0.0, 0.0);
-            for t in range.clone() {
-                let value = pole * previous_out + previous_in - pole * input[t];
-                output[t] = value;
-                previous_out = value;
-                previous_in = input[t];
+    }
+
+    fn reset(&mut self) {
+        self.previous.fill(0.0);
+    }
+
+    /// Runs `input` into the K functions: function k's value at sample t of the input at
+    /// `out[k·stride + offset + t]`.
+    fn run(&mut self, input: &[f64], out: &mut [f64], stride: usize, offset: usize) {
+        let (pole, gain) = (self.pole, self.gain);
+        for (t, &x) in input.iter().enumerate() {
+            // w_0(t), then each w_k(t) from w_(k−1)(t) and w_(k−1)(t − 1).
+            let mut value = pole * self.previous[0] + gain * x;
+            let mut input_previous = self.previous[0];
+            self.previous[0] = value;
+            out[offset + t] = value;
+            for k in 1..self.previous.len() {
+                let next = pole * self.previous[k] + input_previous - pole * value;
+                input_previous = self.previous[k];
+                self.previous[k] = next;
+                value = next;
+                out[k * stride + offset + t] = value;
             }
         }
     }
 }
+
+/// S0's channels applied to the regressors' source signals, chunk by chunk (see
+/// [`mismatch_evidence_channels`]): chain k·S + s is S0's input channel k applied to
+/// source s of the S = m + 1 sources (each MV, then 1), its output i scaled by sy_i/sy_k
+/// and, for an MV, followed by its K Laguerre forms (which commute with S0's channels).
+struct FilterBank<'a> {
+    /// Each MV, then 1.
+    sources: &'a [&'a [f64]],
+    /// One filter per input channel of S0, at zero state.
+    filters: Vec<ColumnFilter>,
+    /// The Laguerre functions of the tail, at zero state.
+    laguerre: Laguerre,
+    /// sy_i/sy_k at i·p + k.
+    scales: Vec<f64>,
+    /// How far back the regressors reach: L_g + 1 samples.
+    lookback: usize,
+}
+
+/// One chain of a [`FilterBank`] with its state: the S0 channel, and per output the
+/// Laguerre forms (none for the constant).
+#[derive(Debug, Clone)]
+struct Chain {
+    filter: ColumnFilter,
+    tails: Vec<Laguerre>,
+}
+
+impl Chain {
+    fn reset(&mut self) {
+        self.filter.reset();
+        self.tails.iter_mut().for_each(Laguerre::reset);
+    }
+
+    /// Runs `input` (chain `index` of `bank`) through the S0 channel into `scratch`
+    /// (sample-major), then writes output i scaled to `filtered(i)[offset..]` and its
+    /// Laguerre forms to `tails(i)` (K rows of `stride`, from `offset`).
+    fn run<'v>(
+        &mut self,
+        (bank, index): (&FilterBank<'_>, usize),
+        input: &[f64],
+        scratch: &mut [f64],
+        offset: usize,
+        mut outputs: impl FnMut(usize) -> (&'v mut [f64], &'v mut [f64], usize),
+    ) -> Result<()> {
+        let p = bank.filters.len();
+        let k = index / bank.sources.len();
+        let count = input.len();
+        let out = &mut scratch[..count * p];
+        self.filter.run(input, out)?;
+        for i in 0..p {
+            let scale = bank.scales[i * p + k];
+            let (filtered, tails, stride) = outputs(i);
+            let target = &mut filtered[offset..offset + count];
+            for (t, sample) in target.iter_mut().zip(out.chunks_exact(p)) {
+                *t = sample[i] * scale;
+            }
+            if let Some(laguerre) = self.tails.get_mut(i) {
+                laguerre.run(target, tails, stride, offset);
+            }
+        }
+        Ok(())
+    }
+}
+
+impl FilterBank<'_> {
+    /// The chains at zero state, chain k·S + s.
+    fn chains(&self) -> Vec<Chain> {
+        let (p, n_sources) = (self.filters.len(), self.sources.len());
+        let has_tail = !self.laguerre.previous.is_empty();
+        (0..p * n_sources)
+            .map(|c| {
+                let is_mv = c % n_sources + 1 < n_sources;
+                Chain {
+                    filter: self.filters[c / n_sources].clone(),
+                    tails: if is_mv && has_tail {
+                        vec![self.laguerre.clone(); p]
+                    } else {
+                        Vec::new()
+                    },
+                }
+            })
+            .collect()
+    }
+
+    /// The first sample that the regressors of the chunk `rows` of `segment` read.
+    fn first_read(&self, rows: &Range<usize>, segment_start: usize) -> usize {
+        rows.start.saturating_sub(self.lookback).max(segment_start)
+    }
+
+    /// The first sample a group starting with `chunk` reads, and its segment's start.
+    fn window_start(&self, (rows, segment): &(Range<usize>, Range<usize>)) -> (usize, usize) {
+        (self.first_read(rows, segment.start), segment.start)
+    }
+
+    /// Every chain's state at each of `starts` (sample, its segment's start; in
+    /// increasing order): one serial run of each chain over the record, each segment from
+    /// zero state, the chains in parallel.
+    fn snapshots(&self, starts: &[(usize, usize)]) -> Result<Vec<Vec<Chain>>> {
+        let p = self.filters.len();
+        let k_tail = self.laguerre.previous.len();
+        self.chains()
+            .into_par_iter()
+            .enumerate()
+            .map(|(index, mut chain)| {
+                let source = self.sources[index % self.sources.len()];
+                let mut scratch = vec![0.0; CHUNK_ROWS * p];
+                let mut filtered = vec![0.0; CHUNK_ROWS * p];
+                let mut tails = vec![0.0; CHUNK_ROWS * p * k_tail];
+                let (mut at, mut segment_start) = (0, 0);
+                let mut states = Vec::with_capacity(starts.len());
+                for &(sample, start) in starts {
+                    if start != segment_start {
+                        chain.reset();
+                        (at, segment_start) = (start, start);
+                    }
+                    while at < sample {
+                        let end = (at + CHUNK_ROWS).min(sample);
+                        let mut filtered = filtered.chunks_exact_mut(CHUNK_ROWS);
+                        let mut tails = tails.chunks_exact_mut(CHUNK_ROWS * k_tail.max(1));
+                        let outputs = |_| {
+                            let f = filtered.next().expect("one per output");
+                            let t = tails.next().unwrap_or_default();
+                            (f, t, CHUNK_ROWS)
+                        };
+                        chain.run((self, index), &source[at..end], &mut scratch, 0, outputs)?;
+                        at = end;
+                    }
+                    states.push(chain.clone());
+                }
+                Ok(states)
+            })
+            .collect()
+    }
+
+    /// The window of group `g`, its chains at the group's start `(start, segment_start)`.
+    fn window(
+        &self,
+        snapshots: &[Vec<Chain>],
+        g: usize,
+        (start, segment_start): (usize, usize),
+    ) -> Window {
+        let p = self.filters.len();
+        let m = self.sources.len() - 1;
+        let k_tail = self.laguerre.previous.len();
+        let capacity = self.lookback + CHUNK_ROWS;
+        Window {
+            n_channels: p,
+            n_sources: self.sources.len(),
+            k_tail,
+            chains: snapshots.iter().map(|states| states[g].clone()).collect(),
+            values: vec![0.0; p * p * self.sources.len() * capacity],
+            tail_values: vec![0.0; p * p * m * k_tail * capacity],
+            scratch: vec![0.0; capacity * p],
+            capacity,
+            start,
+            end: start,
+            segment_start,
+        }
+    }
+}
+
+/// The signals of [`FilterBank`] over the samples `start..end` that the current chunk's
+/// regressors read: output i of chain k·S + s at ((i·p + k)·S + s)·capacity of `values`,
+/// and the Laguerre form t of MV j's at (((i·p + k)·m + j)·K + t)·capacity of
+/// `tail_values`.
+struct Window {
+    /// p, S0's channels.
+    n_channels: usize,
+    /// S = m + 1.
+    n_sources: usize,
+    /// K.
+    k_tail: usize,
+    /// The chains k·S + s.
+    chains: Vec<Chain>,
+    values: Vec<f64>,
+    tail_values: Vec<f64>,
+    scratch: Vec<f64>,
+    capacity: usize,
+    start: usize,
+    end: usize,
+    segment_start: usize,
+}
+
+impl Window {
+    /// Moves the window to what the chunk `rows` of the segment starting at
+    /// `segment_start` reads: drops the samples before it, filters the new ones.
+    fn advance(
+        &mut self,
+        bank: &FilterBank<'_>,
+        rows: &Range<usize>,
+        segment_start: usize,
+    ) -> Result<()> {
+        if segment_start != self.segment_start {
+            self.chains.iter_mut().for_each(Chain::reset);
+            (self.start, self.end, self.segment_start) =
+                (segment_start, segment_start, segment_start);
+        }
+        let first = bank.first_read(rows, segment_start);
+        let (kept, dropped) = (self.end - first, first - self.start);
+        if dropped > 0 {
+            let signals = self.values.chunks_exact_mut(self.capacity);
+            for signal in signals.chain(self.tail_values.chunks_exact_mut(self.capacity)) {
+                signal.copy_within(dropped..dropped + kept, 0);
+            }
+        }
+        self.start = first;
+        let new = self.end..rows.end;
+        let (p, n_sources, k_tail, capacity) =
+            (self.n_channels, self.n_sources, self.k_tail, self.capacity);
+        let m = n_sources - 1;
+        for (index, chain) in self.chains.iter_mut().enumerate() {
+            let (k, s) = (index / n_sources, index % n_sources);
+            let mut values = self.values.chunks_exact_mut(capacity);
+            let mut tail_values = self.tail_values.chunks_exact_mut(capacity * k_tail.max(1));
+            // The outputs i in increasing order: skip to each one's signals.
+            let mut filtered_at = 0;
+            let mut tails_at = 0;
+            let outputs = |i: usize| {
+                let f_index = (i * p + k) * n_sources + s;
+                let filtered = values
+                    .nth(f_index - filtered_at)
+                    .expect("a signal per output");
+                filtered_at = f_index + 1;
+                let tails = if s < m && k_tail > 0 {
+                    let t_index = (i * p + k) * m + s;
+                    let tails = tail_values.nth(t_index - tails_at).expect("tails per MV");
+                    tails_at = t_index + 1;
+                    tails
+                } else {
+                    Default::default()
+                };
+                (filtered, tails, capacity)
+            };
+            let input = &bank.sources[s][new.clone()];
+            chain.run((bank, index), input, &mut self.scratch, kept, outputs)?;
+        }
+        self.end = rows.end;
+        Ok(())
+    }
+
+    /// Output i of S0's channel k applied to each MV, to each of their K tail forms and
+    /// to 1, as [`regressors`] takes them (their first value is sample `self.start`).
+    fn signals(&self, i: usize, k: usize) -> Signals<'_> {
+        let (p, n_sources, k_tail) = (self.n_channels, self.n_sources, self.k_tail);
+        let m = n_sources - 1;
+        let length = self.end - self.start;
+        let signal = |s: usize| {
+            let at = ((i * p + k) * n_sources + s) * self.capacity;
+            &self.values[at..at + length]
+        };
+        let tail = |j: usize, t: usize| {
+            let at = (((i * p + k) * m + j) * k_tail + t) * self.capacity;
+            &self.tail_values[at..at + length]
+        };
+        (
+            (0..m).map(signal).collect(),
+            (0..m)
+                .flat_map(|j| (0..k_tail).map(move |t| tail(j, t)))
+                .collect(),
+            signal(m),
+        )
+    }
+}
+
+/// The MVs', their tails' and the constant's signals, as [`regressors`] takes them.
+type Signals<'a> = (Vec<&'a [f64]>, Vec<&'a [f64]>, &'a [f64]);
 
 /// The impulse responses of the K undelayed Laguerre functions over `length` samples
 /// (function k at k·length ..), and the score window's tail: the samples that hold
@@ -855,34 +1172,27 @@ pub fn mismatch_evidence_channels(
         .iter()
         .map(|u| inverse(largest(u)))
         .collect();
-    let y0: Vec<Vec<f64>> = (0..p)
-        .map(|i| nominal_outputs[i].iter().map(|v| v * sy[i]).collect())
-        .collect();
     let u: Vec<Vec<f64>> = record
         .inputs()
         .iter()
         .zip(&su)
         .map(|(u, s)| u.iter().map(|v| v * s).collect())
         .collect();
-    let residual: Vec<Vec<f64>> = (0..p)
-        .map(|i| {
-            record.outputs()[i]
-                .iter()
-                .zip(model_outputs[i])
-                .map(|(y, yh)| (y - yh) * sy[i])
-                .collect()
-        })
+    let y0 = (nominal_outputs, sy.as_slice());
+    // The scaled residuals e_i = (y_i − ŷ_i)·sy_i and control errors a_i = (y_i − r_i)·sy_i,
+    // formed where they are used.
+    let outputs = record.outputs();
+    let residual = |i: usize, range: Range<usize>| {
+        let (y, yh, scale) = (&outputs[i][range.clone()], &model_outputs[i][range], sy[i]);
+        y.iter().zip(yh).map(move |(y, yh)| (y - yh) * scale)
+    };
+    let error = |i: usize, range: Range<usize>| {
+        let (y, r, scale) = (&outputs[i][range.clone()], &set_points[i][range], sy[i]);
+        y.iter().zip(r).map(move |(y, r)| (y - r) * scale)
+    };
+    let error_variance: Vec<f64> = (0..p)
+        .map(|i| population_variance_of(|| error(i, 0..n)))
         .collect();
-    let error: Vec<Vec<f64>> = (0..p)
-        .map(|i| {
-            record.outputs()[i]
-                .iter()
-                .zip(set_points[i])
-                .map(|(y, r)| (y - r) * sy[i])
-                .collect()
-        })
-        .collect();
-    let error_variance: Vec<f64> = error.iter().map(|e| population_variance(e)).collect();
     if p == 1 && (error_variance[0].is_nan() || error_variance[0] <= 0.0) {
         return Err(Error::ZeroVariance {
             signal: "y - r",
@@ -890,108 +1200,87 @@ pub fn mismatch_evidence_channels(
             variance: error_variance[0],
         });
     }
-    // S0 applied to the regressors' signals (each MV, and 1), channel by channel:
-    // filtered[i][k][j] is S0_ik applied to signal j, scaled by sy_i/sy_k so that it acts
-    // on CV k's scaled parameters. Each segment from zero state, as y0 was; lags of the
-    // filtered signals are the filtered lags.
-    let ones = vec![1.0; n];
-    let mut filtered = vec![vec![vec![0.0; n]; m + 1]; p * p];
-    let mut offset = 0;
-    let zeros = vec![0.0; n];
-    for &length in segment_lengths {
-        let range = offset..offset + length;
-        offset += length;
-        for k in 0..p {
-            for j in 0..=m {
-                let signal: &[f64] = if j < m { &u[j] } else { &ones };
-                let inputs: Vec<&[f64]> = (0..p)
-                    .map(|c| {
-                        if c == k {
-                            &signal[range.clone()]
-                        } else {
-                            &zeros[range.clone()]
-                        }
-                    })
-                    .collect();
-                let outputs = sensitivity.filter_channels(&inputs)?;
-                for (i, out) in outputs.iter().enumerate() {
-                    let scale = sy[i] / sy[k];
-                    let target = &mut filtered[i * p + k][j][range.clone()];
-                    for (t, v) in target.iter_mut().zip(out) {
-                        *t = v * scale;
-                    }
-                }
-            }
-        }
-    }
     let u_refs: Vec<&[f64]> = u.iter().map(Vec::as_slice).collect();
-    // The tail's signals: each MV's K Laguerre forms, and those of its S0-filtered forms
-    // (Laguerre filters commute with S0's channels).
+    // The tail's signals: each MV's K Laguerre forms.
     let pole = settings.tail_pole;
     let mut u_tails = Vec::with_capacity(m * k_tail);
     for u in &u {
         laguerre_signals(u, segment_lengths, pole, k_tail, &mut u_tails);
     }
     let u_tail_refs: Vec<&[f64]> = u_tails.iter().map(Vec::as_slice).collect();
-    let filtered_tails: Vec<Vec<Vec<f64>>> = filtered
+    let ones = vec![1.0; n];
+    // The index's regressors are S0's channels applied to the regressors' signals: each
+    // MV, its Laguerre forms (which commute with S0's channels), and 1. They are filtered
+    // chunk by chunk inside the pass, from filter states at each group's start that one
+    // serial run per filter records (each segment from zero state, as y0 was).
+    let mut sources: Vec<&[f64]> = u_refs.clone();
+    sources.push(&ones);
+    let bank = FilterBank {
+        sources: &sources,
+        filters: sensitivity.column_filters()?,
+        laguerre: Laguerre::new(pole, k_tail),
+        scales: (0..p)
+            .flat_map(|i| {
+                let sy_i = sy[i];
+                sy.iter().map(move |sk| sy_i / sk)
+            })
+            .collect(),
+        lookback: l_g + 1,
+    };
+    let all_chunks: Vec<_> = chunks(segment_lengths).collect();
+    let groups: Vec<&[_]> = all_chunks.chunks(CHUNKS_PER_GROUP).collect();
+    let starts: Vec<(usize, usize)> = groups
         .iter()
-        .map(|signals| {
-            let mut tails = Vec::with_capacity(m * k_tail);
-            for signal in &signals[..m] {
-                laguerre_signals(signal, segment_lengths, pole, k_tail, &mut tails);
-            }
-            tails
-        })
+        .map(|group| bank.window_start(&group[0]))
         .collect();
+    let snapshots = bank.snapshots(&starts)?;
 
     // One pass: ZᵀZ, ZᵀU, Zᵀe; and for the index ΦᵀΦ, Φᵀa, 1ᵀΦ per CV. Groups of chunks
     // run in parallel and their partial sums are added in a fixed order, so the result
     // does not depend on the number of threads.
-    let all_chunks: Vec<_> = chunks(segment_lengths).collect();
-    let partials: Vec<CrossProducts> = all_chunks
-        .par_chunks(CHUNKS_PER_GROUP)
-        .map(|group| {
+    let partials: Vec<CrossProducts> = groups
+        .par_iter()
+        .enumerate()
+        .map(|(g, group)| -> Result<CrossProducts> {
             let mut sums = CrossProducts::zeros(pz, pg, p);
             let mut z = DMatrix::zeros(CHUNK_ROWS, pz);
             let mut x = DMatrix::zeros(CHUNK_ROWS, pg);
             let mut phi: Vec<DMatrix<f64>> =
                 (0..p).map(|_| DMatrix::zeros(CHUNK_ROWS, pf)).collect();
-            for (range, segment) in group {
+            let mut window = bank.window(&snapshots, g, starts[g]);
+            let (mut e_rows, mut a_rows) = (vec![[0.0; CHUNK_ROWS]; p], vec![[0.0; CHUNK_ROWS]; p]);
+            for (range, segment) in group.iter() {
                 let rows = range.len();
                 let lead = settings.instrument_lead;
-                instruments(&y0, range.clone(), segment.clone(), l_z, lead, &mut z);
+                instruments(y0, range.clone(), segment.clone(), l_z, lead, &mut z);
                 let at = (range.clone(), segment.start);
-                regressors(&u_refs, &u_tail_refs, &ones, at.clone(), l_g, &mut x, 0);
+                regressors(&u_refs, &u_tail_refs, &ones, 0, at.clone(), l_g, &mut x, 0);
+                window.advance(&bank, range, segment.start)?;
                 for (i, phi) in phi.iter_mut().enumerate() {
                     for k in 0..p {
-                        let signals: Vec<&[f64]> =
-                            filtered[i * p + k][..m].iter().map(Vec::as_slice).collect();
-                        let tails: Vec<&[f64]> = filtered_tails[i * p + k]
-                            .iter()
-                            .map(Vec::as_slice)
-                            .collect();
-                        regressors(
-                            &signals,
-                            &tails,
-                            &filtered[i * p + k][m],
-                            at.clone(),
-                            l_g,
-                            phi,
-                            k * pg,
-                        );
+                        let (signals, tails, last) = window.signals(i, k);
+                        let base = window.start;
+                        regressors(&signals, &tails, last, base, at.clone(), l_g, phi, k * pg);
                     }
                 }
                 let (start, end) = (range.start, range.end);
                 let phis: Vec<&[f64]> = phi.iter().map(|m| m.as_slice()).collect();
-                let e: Vec<&[f64]> = residual.iter().map(|r| &r[start..end]).collect();
-                let a: Vec<&[f64]> = error.iter().map(|r| &r[start..end]).collect();
+                for i in 0..p {
+                    for (target, v) in e_rows[i].iter_mut().zip(residual(i, start..end)) {
+                        *target = v;
+                    }
+                    for (target, v) in a_rows[i].iter_mut().zip(error(i, start..end)) {
+                        *target = v;
+                    }
+                }
+                let e: Vec<&[f64]> = e_rows.iter().map(|r| &r[..rows]).collect();
+                let a: Vec<&[f64]> = a_rows.iter().map(|r| &r[..rows]).collect();
                 sums.accumulate(rows, (z.as_slice(), pz), (x.as_slice(), pg), &phis, &e, &a);
             }
-            sums
+            Ok(sums)
         })
-        .collect();
-    drop(filtered);
-    drop(filtered_tails);
+        .collect::<Result<_>>()?;
+    drop(snapshots);
     let mut total = CrossProducts::zeros(pz, pg, p);
     for partial in &partials {
         total.add(partial);
@@ -1018,9 +1307,8 @@ pub fn mismatch_evidence_channels(
     let theta = stack(&g);
 
     let nf = n as f64;
-    let sums: Vec<(f64, f64)> = error
-        .iter()
-        .map(|e| (e.iter().sum(), e.iter().map(|v| v * v).sum()))
+    let sums: Vec<(f64, f64)> = (0..p)
+        .map(|i| (error(i, 0..n).sum(), error(i, 0..n).map(|v| v * v).sum()))
         .collect();
     let ss: Vec<DMatrix<f64>> = total.ss.iter().map(to_nalgebra).collect();
     let sa: Vec<DVector<f64>> = total
@@ -1063,19 +1351,21 @@ pub fn mismatch_evidence_channels(
                     &u_refs,
                     &u_tail_refs,
                     &ones,
+                    0,
                     (range.clone(), segment.start),
                     l_g,
                     &mut x,
                     0,
                 );
                 let lead = settings.instrument_lead;
-                instruments(&y0, range.clone(), segment.clone(), l_z, lead, &mut z);
+                instruments(y0, range.clone(), segment.clone(), l_z, lead, &mut z);
                 let mut fitted_rows = fitted.rows_mut(0, rows);
                 fitted_rows.gemm(1.0, &x.rows(0, rows), &g, 0.0);
                 // v̂_i over the chunk, in place of the fit.
                 for i in 0..p {
-                    for (row, v) in fitted_rows.column_mut(i).iter_mut().enumerate() {
-                        *v = residual[i][start + row] - *v;
+                    let residual = residual(i, start..start + rows);
+                    for (v, e) in fitted_rows.column_mut(i).iter_mut().zip(residual) {
+                        *v = e - *v;
                     }
                 }
                 let height = z.nrows();
@@ -1305,5 +1595,135 @@ fn input_condition(a: &DMatrix<f64>, m: usize, l_g: usize, k_tail: usize) -> f64
         f64::INFINITY
     } else {
         1.0 / (1.0 - worst)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nomsens_lti::{Discrete, StateSpace};
+
+    /// The index's regressors filtered chunk by chunk, from the recorded states at each
+    /// group's start, equal S0's channels and the Laguerre forms run over each whole
+    /// segment, at every chunk of segments that start inside groups and inside a chunk's
+    /// look-back.
+    #[test]
+    fn windows_equal_whole_segment_filtering() -> Result<()> {
+        let a = DMatrix::from_row_slice(3, 3, &[0.9, 0.1, 0.0, -0.2, 0.7, 0.3, 0.0, 0.1, 0.5]);
+        let b = DMatrix::from_row_slice(3, 2, &[1.0, 0.0, 0.5, -1.0, 0.0, 2.0]);
+        let c = DMatrix::from_row_slice(2, 3, &[1.0, 0.0, 1.0, 0.0, 1.0, -0.5]);
+        let d = DMatrix::from_row_slice(2, 2, &[1.0, 0.2, 0.0, 1.0]);
+        let sensitivity = NominalSensitivity::from_ss(StateSpace::new(
+            a,
+            b,
+            c,
+            d,
+            Discrete::new(1.0).expect("a positive sample time"),
+        )?)?;
+        let (p, m, k_tail, l_g, pole) = (2, 2, 2, 6, 0.8);
+        // Segments: one group and a bit, a short one that ends inside the next group, and
+        // one that starts 3 samples after a chunk of the previous group began.
+        let segment_lengths = [65_536 + 1_030, 1_027, 2 * 65_536];
+        let n: usize = segment_lengths.iter().sum();
+        let signal = |seed: f64| -> Vec<f64> {
+            (0..n)
+                .map(|t| ((t as f64 * seed).sin() + (t as f64 * 0.37 * seed).cos()).signum())
+                .collect()
+        };
+        let u = [signal(0.013), signal(0.029)];
+        let ones = vec![1.0; n];
+        let sources: Vec<&[f64]> = vec![&u[0], &u[1], &ones];
+        let sy = [0.5, 2.0];
+        let bank = FilterBank {
+            sources: &sources,
+            filters: sensitivity.column_filters()?,
+            laguerre: Laguerre::new(pole, k_tail),
+            scales: (0..p)
+                .flat_map(|i| sy.iter().map(move |sk| sy[i] / sk))
+                .collect(),
+            lookback: l_g + 1,
+        };
+        // The reference: each source on channel k over each whole segment.
+        let mut filtered = vec![vec![vec![0.0; n]; m + 1]; p * p];
+        let mut tails = vec![vec![vec![0.0; n]; m * k_tail]; p * p];
+        let zeros = vec![0.0; n];
+        let mut offset = 0;
+        for &length in &segment_lengths {
+            let range = offset..offset + length;
+            offset += length;
+            for k in 0..p {
+                for (s, source) in sources.iter().enumerate() {
+                    let inputs: Vec<&[f64]> = (0..p)
+                        .map(|c| {
+                            if c == k {
+                                &source[range.clone()]
+                            } else {
+                                &zeros[range.clone()]
+                            }
+                        })
+                        .collect();
+                    for (i, out) in sensitivity.filter_channels(&inputs)?.iter().enumerate() {
+                        let target = &mut filtered[i * p + k][s][range.clone()];
+                        for (t, v) in target.iter_mut().zip(out) {
+                            *t = v * sy[i] / sy[k];
+                        }
+                        if s < m {
+                            let mut forms = Vec::new();
+                            laguerre_signals(target, &[length], pole, k_tail, &mut forms);
+                            for (t, form) in forms.iter().enumerate() {
+                                tails[i * p + k][s * k_tail + t][range.clone()]
+                                    .copy_from_slice(form);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        let all_chunks: Vec<_> = chunks(&segment_lengths).collect();
+        let groups: Vec<&[_]> = all_chunks.chunks(CHUNKS_PER_GROUP).collect();
+        assert!(groups.len() >= 3, "the record spans several groups");
+        let starts: Vec<(usize, usize)> = groups
+            .iter()
+            .map(|group| bank.window_start(&group[0]))
+            .collect();
+        let snapshots = bank.snapshots(&starts)?;
+        let tolerance = 64.0 * f64::EPSILON * 10.0;
+        let mut checked = 0;
+        for (g, group) in groups.iter().enumerate() {
+            let mut window = bank.window(&snapshots, g, starts[g]);
+            for (rows, segment) in group.iter() {
+                window.advance(&bank, rows, segment.start)?;
+                assert_eq!(
+                    window.start,
+                    rows.start.saturating_sub(l_g + 1).max(segment.start)
+                );
+                assert_eq!(window.end, rows.end);
+                let span = window.start..window.end;
+                for i in 0..p {
+                    for k in 0..p {
+                        let (signals, tail_signals, last) = window.signals(i, k);
+                        let expected = &filtered[i * p + k];
+                        let mut pairs: Vec<(&[f64], &[f64])> = signals
+                            .iter()
+                            .zip(&expected[..m])
+                            .map(|(a, b)| (*a, &b[span.clone()]))
+                            .collect();
+                        pairs.push((last, &expected[m][span.clone()]));
+                        for (a, b) in tail_signals.iter().zip(&tails[i * p + k]) {
+                            pairs.push((a, &b[span.clone()]));
+                        }
+                        assert_eq!(pairs.len(), m + 1 + m * k_tail);
+                        for (found, wanted) in pairs {
+                            for (f, w) in found.iter().zip(wanted) {
+                                assert!((f - w).abs() <= tolerance * w.abs().max(1.0), "{f} {w}");
+                            }
+                            checked += found.len();
+                        }
+                    }
+                }
+            }
+        }
+        assert!(checked > p * p * (m + 1 + m * k_tail) * n);
+        Ok(())
     }
 }

@@ -64,7 +64,13 @@ impl ScaledVariance {
 /// all-zero slice. The result itself is ∞ (or 0) only when the variance is beyond (or
 /// below) the range of `f64`; the ratios [`variance_index`] forms never are.
 pub fn population_variance(values: &[f64]) -> f64 {
-    ScaledVariance::of(|| values.iter().copied()).value()
+    population_variance_of(|| values.iter().copied())
+}
+
+/// [`population_variance`] of the values an iterator yields (each call of `values` must
+/// yield the same ones), for a signal that is not formed.
+pub(crate) fn population_variance_of<I: Iterator<Item = f64>>(values: impl Fn() -> I) -> f64 {
+    ScaledVariance::of(values).value()
 }
 
 /// The population variance of the control error `signal − set_point` (divided by n), as

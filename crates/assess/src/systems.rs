@@ -562,6 +562,29 @@ impl NominalSensitivity {
         self.inner.memory(fraction, horizon)
     }
 
+    /// One stateful filter per input channel k of S0: the response of all p outputs to
+    /// input k alone, continued from call to call (see [`ColumnFilter`]).
+    pub(crate) fn column_filters(&self) -> Result<Vec<ColumnFilter>> {
+        match &self.inner {
+            Form::Siso(Siso::Transfer { tf, .. }) => Ok(vec![ColumnFilter::Transfer(
+                nomsens_lti::TfSimulator::new(tf)?,
+            )]),
+            Form::Siso(Siso::Realised { ss, .. }) => Ok(vec![ColumnFilter::realised(ss)]),
+            Form::Mimo(ss) => (0..ss.n_inputs())
+                .map(|k| {
+                    let column = StateSpace::new(
+                        ss.a().clone(),
+                        ss.b().columns(k, 1).into_owned(),
+                        ss.c().clone(),
+                        ss.d().columns(k, 1).into_owned(),
+                        ss.domain(),
+                    )?;
+                    Ok(ColumnFilter::realised(&column))
+                })
+                .collect(),
+        }
+    }
+
     /// S0 applied to p channels from zero state (any p, SISO included).
     pub fn filter_channels(&self, inputs: &[&[f64]]) -> Result<Vec<Vec<f64>>> {
         self.inner
@@ -576,5 +599,47 @@ impl NominalSensitivity {
     /// The sample time in seconds.
     pub fn sample_time(&self) -> f64 {
         self.inner.sample_time()
+    }
+}
+
+/// One input channel of a system, filtered with its state kept between calls (a Clone
+/// is a snapshot of it): how the matched Ivar filters long records chunk by chunk. A
+/// transfer function runs in direct form with its delay line, a realisation through
+/// [`MimoSimulator`] (lifted where its cost rule says so).
+#[derive(Debug, Clone)]
+pub(crate) enum ColumnFilter {
+    /// A SISO transfer function.
+    Transfer(nomsens_lti::TfSimulator),
+    /// A single-input realisation and its state.
+    Realised {
+        simulator: Box<MimoSimulator>,
+        state: Vec<f64>,
+    },
+}
+
+impl ColumnFilter {
+    fn realised(ss: &DiscreteSs) -> Self {
+        Self::Realised {
+            simulator: Box::new(MimoSimulator::new(ss)),
+            state: vec![0.0; ss.n_states()],
+        }
+    }
+
+    /// Runs `input` into `output` (sample-major, `input.len()` × the outputs),
+    /// continuing from the state the previous call left. Allocates nothing.
+    pub(crate) fn run(&mut self, input: &[f64], output: &mut [f64]) -> Result<()> {
+        match self {
+            Self::Transfer(simulator) => simulator.run(input, output)?,
+            Self::Realised { simulator, state } => simulator.run(input, output, state)?,
+        }
+        Ok(())
+    }
+
+    /// Sets the state to zero.
+    pub(crate) fn reset(&mut self) {
+        match self {
+            Self::Transfer(simulator) => simulator.reset(),
+            Self::Realised { state, .. } => state.fill(0.0),
+        }
     }
 }
