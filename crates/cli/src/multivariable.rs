@@ -17,6 +17,7 @@ use nomsens_assess::{
 };
 use nomsens_lti::{ContinuousTfm, Discrete, DiscreteSs, DiscreteTfm, StateSpace};
 use nomsens_mpc::{KalmanGain, LinearController, LqMpc, LqMpcConfig, MimoDmc, NominalLoop};
+use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::config::{
@@ -24,7 +25,7 @@ use crate::config::{
 };
 use crate::data::RawRecords;
 use crate::error::{Error, Result};
-use crate::report::{MatchedIvarJson, OscillationJson, SqrJson, TimeRangeJson};
+use crate::report::{MatchedIvarJson, OscillationJson, SqrJson, Staged, TimeRangeJson};
 
 /// The p-value below which the innovations of a CV are called coloured.
 pub const WHITENESS_LEVEL: f64 = 0.05;
@@ -430,6 +431,15 @@ fn build_controller(
 
 /// Assesses a multivariable config.
 pub fn assess(config: &AssessConfig) -> Result<MimoAssessment> {
+    assess_staging(config, None).map(|(assessment, _)| assessment)
+}
+
+/// [`assess`], and with `out` `y0.csv` staged there while the indices are computed (see
+/// [`run_record`]).
+fn assess_staging(
+    config: &AssessConfig,
+    out: Option<&Path>,
+) -> Result<(MimoAssessment, Option<Staged>)> {
     let SystemSpec::Multivariable {
         model: model_spec,
         nominal: nominal_spec,
@@ -520,7 +530,7 @@ pub fn assess(config: &AssessConfig) -> Result<MimoAssessment> {
         mvs: columns.inputs.clone(),
         set_points: config.data.columns.set_points.clone(),
     };
-    assess_record(record, &system, &config.assess, &source)
+    run_record(record, &system, &config.assess, &source, out)
 }
 
 /// Assesses a multivariable record (absolute units) with the loop's model and nominal
@@ -536,6 +546,19 @@ pub fn assess_record(
     settings: &AssessSpec,
     source: &MimoSource,
 ) -> Result<MimoAssessment> {
+    run_record(record, system, settings, source, None).map(|(assessment, _)| assessment)
+}
+
+/// [`assess_record`], and with `out` (an existing directory) `y0.csv` staged there under
+/// a temporary name while the indices are computed, since it needs only the signals; it
+/// is discarded again when the assessment fails.
+fn run_record(
+    record: MimoRecord,
+    system: &MimoLoop<'_>,
+    settings: &AssessSpec,
+    source: &MimoSource,
+    out: Option<&Path>,
+) -> Result<(MimoAssessment, Option<Staged>)> {
     let MimoRecord {
         time,
         set_points,
@@ -636,272 +659,318 @@ pub fn assess_record(
         }
     }
 
-    // The matched Ivar and the model error, over every segment.
-    // The product's rule (`nomsens-assess`): L_g from the model's memory, every channel's
-    // delay within the instruments' lead (docs/method.md §7).
-    let defaults = EvidenceSettings::for_model(nominal_model, n)
-        .map_err(assess_error(config_path, "the model's memory and delays"))?;
-    let evidence_settings = EvidenceSettings {
-        model_error_length: settings
-            .model_error_length
-            .unwrap_or(defaults.model_error_length),
-        replicates: settings.bootstrap_replicates,
-        confidence: settings.confidence,
-        seed: settings.seed,
-        ..defaults
+    let absolute = |channels: &[Vec<f64>]| -> Vec<Vec<f64>> {
+        channels
+            .iter()
+            .zip(y_offset)
+            .map(|(c, o)| c.iter().map(|v| v + o).collect())
+            .collect()
     };
-    let moving: Vec<bool> = set_points
-        .iter()
-        .map(|r| r.iter().any(|v| *v != r[0]))
-        .collect();
-    let moving_set_points = moving.iter().filter(|&&b| b).count();
-    let record = RecordedLoop::multivariable_with_outputs(
-        &refs(&r_dev),
-        &refs(&u_dev),
-        &refs(&y_dev),
-        &refs(&model_dev),
-    )
-    .map_err(assess_error(data_path, "the record"))?;
-    let evidence = if moving_set_points == 0 {
-        None
-    } else {
-        match nomsens_assess::mismatch_evidence_channels(
-            &record,
-            &refs(&nominal_dev),
-            &segment_lengths,
-            sensitivity,
-            &evidence_settings,
-        ) {
-            Ok(evidence) => Some(evidence),
-            Err(error) => {
-                warnings.push(format!(
+    let signals = MimoSignals {
+        time,
+        set_points,
+        inputs,
+        outputs,
+        model_outputs: absolute(&model_dev),
+        nominal_outputs: absolute(&nominal_dev),
+        raw,
+    };
+    let stage_csv = || -> Result<Staged> {
+        let out = out.expect("only staged with a directory");
+        std::fs::create_dir_all(out).map_err(|source| Error::Write {
+            path: out.to_path_buf(),
+            source,
+        })?;
+        let named = csv_columns(&signals, source);
+        let columns: Vec<(&str, &[f64])> = named.iter().map(|(n, v)| (n.as_str(), *v)).collect();
+        let contents = crate::report::Contents::Table {
+            raw: signals.raw.as_ref(),
+            columns: &columns,
+            n_rows: n,
+        };
+        crate::report::stage(out, "y0.csv", contents)
+    };
+    let conclude = || -> Result<MimoAssessment> {
+        let (set_points, inputs) = (&signals.set_points, &signals.inputs);
+        // The matched Ivar and the model error, over every segment.
+        // The product's rule (`nomsens-assess`): L_g from the model's memory, every channel's
+        // delay within the instruments' lead (docs/method.md §7).
+        let defaults = EvidenceSettings::for_model(nominal_model, n)
+            .map_err(assess_error(config_path, "the model's memory and delays"))?;
+        let evidence_settings = EvidenceSettings {
+            model_error_length: settings
+                .model_error_length
+                .unwrap_or(defaults.model_error_length),
+            replicates: settings.bootstrap_replicates,
+            confidence: settings.confidence,
+            seed: settings.seed,
+            ..defaults
+        };
+        let moving: Vec<bool> = set_points
+            .iter()
+            .map(|r| r.iter().any(|v| *v != r[0]))
+            .collect();
+        let moving_set_points = moving.iter().filter(|&&b| b).count();
+        let record = RecordedLoop::multivariable_with_outputs(
+            &refs(&r_dev),
+            &refs(&u_dev),
+            &refs(&y_dev),
+            &refs(&model_dev),
+        )
+        .map_err(assess_error(data_path, "the record"))?;
+        let evidence = if moving_set_points == 0 {
+            None
+        } else {
+            match nomsens_assess::mismatch_evidence_channels(
+                &record,
+                &refs(&nominal_dev),
+                &segment_lengths,
+                sensitivity,
+                &evidence_settings,
+            ) {
+                Ok(evidence) => Some(evidence),
+                Err(error) => {
+                    warnings.push(format!(
                     "The model error could not be estimated ({error}): no matched Ivar and no localisation."
                 ));
-                None
+                    None
+                }
             }
-        }
-    };
-    let localisation = match &evidence {
-        Some(evidence) => match nomsens_assess::localise_mismatch(
-            evidence.model_error(),
-            nominal_model,
-            moving_set_points,
-        ) {
-            Ok(localisation) => Some(localisation),
-            Err(error @ nomsens_assess::Error::NonFiniteIndex { .. }) => {
-                warnings.push(format!(
-                    "The channels could not be scored ({error}): no localisation."
-                ));
-                None
-            }
-            Err(error) => return Err(assess_error(config_path, "the localisation")(error)),
-        },
-        None => None,
-    };
+        };
+        let localisation = match &evidence {
+            Some(evidence) => match nomsens_assess::localise_mismatch(
+                evidence.model_error(),
+                nominal_model,
+                moving_set_points,
+            ) {
+                Ok(localisation) => Some(localisation),
+                Err(error @ nomsens_assess::Error::NonFiniteIndex { .. }) => {
+                    warnings.push(format!(
+                        "The channels could not be scored ({error}): no localisation."
+                    ));
+                    None
+                }
+                Err(error) => return Err(assess_error(config_path, "the localisation")(error)),
+            },
+            None => None,
+        };
 
-    // Per CV: Ivar, ACFs and the diagnosis.
-    let diagnosis_settings = DiagnosisSettings {
-        ivar_lower: settings.ivar_lower,
-        ivar_upper: settings.ivar_upper,
-        max_lag: settings.acf_lags,
-        ..DiagnosisSettings::default()
-    };
-    let mut diagnoses = Vec::with_capacity(p);
-    for i in 0..p {
-        let e = evidence.as_ref().and_then(|e| e.evidence()[i]);
-        let diagnosis = diagnose_segmented(
-            &r_dev[i],
-            &y_dev[i],
-            &nominal_dev[i],
-            &segment_lengths,
-            e,
-            &diagnosis_settings,
-        )
-        .map_err(assess_error(data_path, "the diagnosis"))?;
-        diagnoses.push(diagnosis);
-    }
+        // Per CV: Ivar, ACFs and the diagnosis.
+        let diagnosis_settings = DiagnosisSettings {
+            ivar_lower: settings.ivar_lower,
+            ivar_upper: settings.ivar_upper,
+            max_lag: settings.acf_lags,
+            ..DiagnosisSettings::default()
+        };
+        // The CVs' diagnoses in parallel, beside the regulation check (the innovations).
+        let diagnose = || -> Result<Vec<_>> {
+            (0..p)
+                .into_par_iter()
+                .map(|i| {
+                    let e = evidence.as_ref().and_then(|e| e.evidence()[i]);
+                    diagnose_segmented(
+                        &r_dev[i],
+                        &y_dev[i],
+                        &nominal_dev[i],
+                        &segment_lengths,
+                        e,
+                        &diagnosis_settings,
+                    )
+                    .map_err(assess_error(data_path, "the diagnosis"))
+                })
+                .collect()
+        };
+        let lags = settings.acf_lags;
+        let skip = sensitivity
+            .memory(0.01, n.min(10_000))
+            .map_err(assess_error(config_path, "the memory of S0"))?
+            .min(n / 4);
+        let whiteness = || -> Result<_> {
+            Ok(match system.innovation_filter {
+                Some(filter) => {
+                    let tests = nomsens_assess::innovation_whiteness(
+                        filter,
+                        &refs(&u_dev),
+                        &refs(&y_dev),
+                        lags,
+                        skip,
+                    )
+                    .map_err(assess_error(data_path, "the innovations"))?;
+                    innovation_json(&source.cvs, tests, "kalman predictor")
+                }
+                None => {
+                    let mut tests = Vec::with_capacity(p);
+                    for i in 0..p {
+                        let residual: Vec<f64> = y_dev[i]
+                            .iter()
+                            .zip(&model_dev[i])
+                            .map(|(y, yh)| y - yh)
+                            .collect();
+                        let innovations = nomsens_assess::bias_innovations(&residual);
+                        tests.push(
+                            nomsens_assess::ljung_box(
+                                &innovations[skip.min(innovations.len())..],
+                                lags,
+                            )
+                            .map_err(assess_error(data_path, "the innovations"))?,
+                        );
+                    }
+                    innovation_json(&source.cvs, tests, "output bias")
+                }
+            })
+        };
+        let (diagnoses, innovation_whiteness) = rayon::join(diagnose, whiteness);
+        let (diagnoses, innovation_whiteness) = (diagnoses?, innovation_whiteness?);
 
-    // Saturation and the regulation check.
-    let limits = system.limits;
-    let saturation = match limits {
-        Some((lo, hi)) => Some(
-            nomsens_assess::saturation(&refs(&inputs), lo, hi)
-                .map_err(assess_error(data_path, "the saturation check"))?,
-        ),
-        None => None,
-    };
-    if let Some(s) = &saturation
-        && s.warrants_warning()
-    {
-        warnings.push(format!(
+        // Saturation and the regulation check.
+        let limits = system.limits;
+        let saturation = match limits {
+            Some((lo, hi)) => Some(
+                nomsens_assess::saturation(&refs(inputs), lo, hi)
+                    .map_err(assess_error(data_path, "the saturation check"))?,
+            ),
+            None => None,
+        };
+        if let Some(s) = &saturation
+            && s.warrants_warning()
+        {
+            warnings.push(format!(
             "An MV sits at or beyond a limit on {:.1} % of the samples: the loop then runs open in that MV, not the unconstrained linear law that S0 describes, so y0 and the indices mix mismatch with saturation there; assess a window without saturation where you can.",
             100.0 * s.any
         ));
-    }
-    let lags = settings.acf_lags;
-    let skip = sensitivity
-        .memory(0.01, n.min(10_000))
-        .map_err(assess_error(config_path, "the memory of S0"))?
-        .min(n / 4);
-    let innovation_whiteness = match system.innovation_filter {
-        Some(filter) => {
-            let tests = nomsens_assess::innovation_whiteness(
-                filter,
-                &refs(&u_dev),
-                &refs(&y_dev),
-                lags,
-                skip,
-            )
-            .map_err(assess_error(data_path, "the innovations"))?;
-            innovation_json(&source.cvs, tests, "kalman predictor")
         }
-        None => {
-            let mut tests = Vec::with_capacity(p);
-            for i in 0..p {
-                let residual: Vec<f64> = y_dev[i]
-                    .iter()
-                    .zip(&model_dev[i])
-                    .map(|(y, yh)| y - yh)
-                    .collect();
-                let innovations = nomsens_assess::bias_innovations(&residual);
-                tests.push(
-                    nomsens_assess::ljung_box(&innovations[skip.min(innovations.len())..], lags)
-                        .map_err(assess_error(data_path, "the innovations"))?,
-                );
+        // SQR against a base case holding the CVs under their own headers.
+        let sqr = match &settings.base {
+            None => None,
+            Some(base) => Some(base_sqr(base, &source.cvs, &nominal_dev, y_offset)?),
+        };
+
+        let mut cv_diagnoses = Vec::with_capacity(p);
+        for (i, diagnosis) in diagnoses.iter().enumerate() {
+            let mut sentences = diagnosis.sentences().to_vec();
+            if let Some(first) = sentences.first_mut() {
+                *first = format!("{}: {first}", source.cvs[i]);
             }
-            innovation_json(&source.cvs, tests, "output bias")
+            cv_diagnoses.push(CvDiagnosisJson {
+                cv: source.cvs[i].clone(),
+                effect: effect_name(diagnosis.effect()).to_string(),
+                oscillation_y: crate::assess::oscillation_json(diagnosis.measured_oscillation()),
+                oscillation_y0: crate::assess::oscillation_json(diagnosis.nominal_oscillation()),
+                sentences,
+            });
         }
-    };
-
-    // SQR against a base case holding the CVs under their own headers.
-    let sqr = match &settings.base {
-        None => None,
-        Some(base) => Some(base_sqr(base, &source.cvs, &nominal_dev, y_offset)?),
-    };
-
-    let mut cv_diagnoses = Vec::with_capacity(p);
-    for (i, diagnosis) in diagnoses.iter().enumerate() {
-        let mut sentences = diagnosis.sentences().to_vec();
-        if let Some(first) = sentences.first_mut() {
-            *first = format!("{}: {first}", source.cvs[i]);
-        }
-        cv_diagnoses.push(CvDiagnosisJson {
-            cv: source.cvs[i].clone(),
-            effect: effect_name(diagnosis.effect()).to_string(),
-            oscillation_y: crate::assess::oscillation_json(diagnosis.measured_oscillation()),
-            oscillation_y0: crate::assess::oscillation_json(diagnosis.nominal_oscillation()),
-            sentences,
-        });
-    }
-    for (i, is_moving) in moving.iter().enumerate() {
-        if !is_moving {
-            warnings.push(format!(
+        for (i, is_moving) in moving.iter().enumerate() {
+            if !is_moving {
+                warnings.push(format!(
                 "The set-point {} of {} does not change over the record: Ivar is not defined for that CV (null); judge it by the innovations' whiteness.",
                 source.set_points[i], source.cvs[i]
             ));
+            }
+        }
+        let loop_diagnosis = loop_diagnosis(
+            &cv_diagnoses,
+            localisation.as_ref(),
+            &source.cvs,
+            &source.mvs,
+            saturation.as_ref(),
+        );
+        if let Some(l) = &localisation
+            && !l.separable()
+        {
+            warnings.push(localisation_caveat(l, m));
+        }
+        let channels = localisation
+            .as_ref()
+            .map(|l| {
+                l.channels()
+                    .iter()
+                    .map(|c| ChannelJson {
+                        cv: source.cvs[c.output].clone(),
+                        mv: source.mvs[c.input].clone(),
+                        score: c.score,
+                        mismatch_norm: c.mismatch_norm,
+                        noise_norm: c.noise_norm,
+                        model_norm: c.model_norm,
+                    })
+                    .collect()
+            })
+            .unwrap_or_default();
+        let nominal = system.nominal.clone();
+        let matched_ivar = diagnoses
+            .iter()
+            .map(|d| {
+                d.evidence().map(|e| MatchedIvarJson {
+                    index: e.index(),
+                    lower: e.lower(),
+                    upper: e.upper(),
+                    confidence: e.confidence(),
+                    model_error_length: e.model_error_length(),
+                    block_length: e.block_length(),
+                    replicates: e.replicates(),
+                })
+            })
+            .collect();
+        Ok(MimoAssessment {
+            nomsens_version: env!("CARGO_PKG_VERSION").to_string(),
+            config: config_path.clone(),
+            data: data_path.clone(),
+            n_samples: n,
+            sample_time: source.sample_time,
+            time_unit: source.time_unit.clone(),
+            cvs: source.cvs.clone(),
+            mvs: source.mvs.clone(),
+            set_points: source.set_points.clone(),
+            ivar: diagnoses.iter().map(|d| d.variance_index()).collect(),
+            matched_ivar,
+            acf_y: diagnoses
+                .iter()
+                .map(|d| d.measured_acf().values().to_vec())
+                .collect(),
+            acf_y0: diagnoses
+                .iter()
+                .map(|d| d.nominal_acf().map(|a| a.values().to_vec()))
+                .collect(),
+            acf_band: diagnoses.iter().map(|d| d.measured_acf().band()).collect(),
+            diagnosis: cv_diagnoses,
+            loop_diagnosis,
+            saturated_fraction: saturation.as_ref().map(|s| s.any),
+            saturated_fraction_per_mv: saturation.as_ref().map(|s| s.per_input.clone()),
+            innovation_whiteness,
+            channels,
+            localisation: localisation.as_ref().map(|l| LocalisationJson {
+                input_condition: l
+                    .input_condition()
+                    .is_finite()
+                    .then_some(l.input_condition()),
+                moving_set_points: l.moving_set_points(),
+                separable: l.separable(),
+                model_error_length: evidence.as_ref().map_or(0, |e| e.model_error().length()),
+            }),
+            nominal,
+            sqr,
+            time_range,
+            warnings,
+            notes: notes(),
+            signals: MimoSignals::default(),
+        })
+    };
+    let (concluded, staged) = match out {
+        Some(_) => {
+            let (concluded, staged) = rayon::join(conclude, stage_csv);
+            (concluded, Some(staged?))
+        }
+        None => (conclude(), None),
+    };
+    match concluded {
+        Ok(mut assessment) => {
+            assessment.signals = signals;
+            Ok((assessment, staged))
+        }
+        Err(error) => {
+            crate::report::discard(staged.as_slice());
+            Err(error)
         }
     }
-    let loop_diagnosis = loop_diagnosis(
-        &cv_diagnoses,
-        localisation.as_ref(),
-        &source.cvs,
-        &source.mvs,
-        saturation.as_ref(),
-    );
-    if let Some(l) = &localisation
-        && !l.separable()
-    {
-        warnings.push(localisation_caveat(l, m));
-    }
-    let channels = localisation
-        .as_ref()
-        .map(|l| {
-            l.channels()
-                .iter()
-                .map(|c| ChannelJson {
-                    cv: source.cvs[c.output].clone(),
-                    mv: source.mvs[c.input].clone(),
-                    score: c.score,
-                    mismatch_norm: c.mismatch_norm,
-                    noise_norm: c.noise_norm,
-                    model_norm: c.model_norm,
-                })
-                .collect()
-        })
-        .unwrap_or_default();
-    let nominal = system.nominal.clone();
-    let absolute = |channels: Vec<Vec<f64>>| -> Vec<Vec<f64>> {
-        channels
-            .into_iter()
-            .zip(y_offset)
-            .map(|(c, o)| c.into_iter().map(|v| v + o).collect())
-            .collect()
-    };
-    let matched_ivar = diagnoses
-        .iter()
-        .map(|d| {
-            d.evidence().map(|e| MatchedIvarJson {
-                index: e.index(),
-                lower: e.lower(),
-                upper: e.upper(),
-                confidence: e.confidence(),
-                model_error_length: e.model_error_length(),
-                block_length: e.block_length(),
-                replicates: e.replicates(),
-            })
-        })
-        .collect();
-    Ok(MimoAssessment {
-        nomsens_version: env!("CARGO_PKG_VERSION").to_string(),
-        config: config_path.clone(),
-        data: data_path.clone(),
-        n_samples: n,
-        sample_time: source.sample_time,
-        time_unit: source.time_unit.clone(),
-        cvs: source.cvs.clone(),
-        mvs: source.mvs.clone(),
-        set_points: source.set_points.clone(),
-        ivar: diagnoses.iter().map(|d| d.variance_index()).collect(),
-        matched_ivar,
-        acf_y: diagnoses
-            .iter()
-            .map(|d| d.measured_acf().values().to_vec())
-            .collect(),
-        acf_y0: diagnoses
-            .iter()
-            .map(|d| d.nominal_acf().map(|a| a.values().to_vec()))
-            .collect(),
-        acf_band: diagnoses.iter().map(|d| d.measured_acf().band()).collect(),
-        diagnosis: cv_diagnoses,
-        loop_diagnosis,
-        saturated_fraction: saturation.as_ref().map(|s| s.any),
-        saturated_fraction_per_mv: saturation.as_ref().map(|s| s.per_input.clone()),
-        innovation_whiteness,
-        channels,
-        localisation: localisation.as_ref().map(|l| LocalisationJson {
-            input_condition: l
-                .input_condition()
-                .is_finite()
-                .then_some(l.input_condition()),
-            moving_set_points: l.moving_set_points(),
-            separable: l.separable(),
-            model_error_length: evidence.as_ref().map_or(0, |e| e.model_error().length()),
-        }),
-        nominal,
-        sqr,
-        time_range,
-        warnings,
-        notes: notes(),
-        signals: MimoSignals {
-            time,
-            set_points,
-            inputs,
-            outputs,
-            model_outputs: absolute(model_dev),
-            nominal_outputs: absolute(nominal_dev),
-            raw,
-        },
-    })
 }
 
 /// Each channel's samples `range`.
@@ -1099,54 +1168,78 @@ impl MimoAssessment {
     /// The `y0.csv` columns after the input's: `yhat_<cv>` and `y0_<cv>` per CV, and the
     /// input columns themselves when the records are not repeated.
     pub fn csv_columns(&self) -> Vec<(String, &[f64])> {
-        let s = &self.signals;
-        let mut columns: Vec<(String, &[f64])> = Vec::new();
-        if s.raw.is_none() {
-            columns.push(("t".to_string(), &s.time));
-            for (name, values) in self.set_points.iter().zip(&s.set_points) {
-                columns.push((name.clone(), values));
-            }
-            for (name, values) in self.mvs.iter().zip(&s.inputs) {
-                columns.push((name.clone(), values));
-            }
-            for (name, values) in self.cvs.iter().zip(&s.outputs) {
-                columns.push((name.clone(), values));
-            }
-        }
-        for (name, values) in self.cvs.iter().zip(&s.model_outputs) {
-            columns.push((format!("yhat_{name}"), values));
-        }
-        for (name, values) in self.cvs.iter().zip(&s.nominal_outputs) {
-            columns.push((format!("y0_{name}"), values));
-        }
-        columns
+        let names = Names {
+            set_points: &self.set_points,
+            mvs: &self.mvs,
+            cvs: &self.cvs,
+        };
+        columns_of(&self.signals, names)
     }
 }
 
+/// The column names of a multivariable record.
+#[derive(Clone, Copy)]
+struct Names<'a> {
+    set_points: &'a [String],
+    mvs: &'a [String],
+    cvs: &'a [String],
+}
+
+/// [`MimoAssessment::csv_columns`] of `signals` under the names of `source`.
+fn csv_columns<'a>(signals: &'a MimoSignals, source: &'a MimoSource) -> Vec<(String, &'a [f64])> {
+    let names = Names {
+        set_points: &source.set_points,
+        mvs: &source.mvs,
+        cvs: &source.cvs,
+    };
+    columns_of(signals, names)
+}
+
+fn columns_of<'a>(s: &'a MimoSignals, names: Names<'a>) -> Vec<(String, &'a [f64])> {
+    let mut columns: Vec<(String, &[f64])> = Vec::new();
+    if s.raw.is_none() {
+        columns.push(("t".to_string(), &s.time));
+        for (name, values) in names.set_points.iter().zip(&s.set_points) {
+            columns.push((name.clone(), values));
+        }
+        for (name, values) in names.mvs.iter().zip(&s.inputs) {
+            columns.push((name.clone(), values));
+        }
+        for (name, values) in names.cvs.iter().zip(&s.outputs) {
+            columns.push((name.clone(), values));
+        }
+    }
+    for (name, values) in names.cvs.iter().zip(&s.model_outputs) {
+        columns.push((format!("yhat_{name}"), values));
+    }
+    for (name, values) in names.cvs.iter().zip(&s.nominal_outputs) {
+        columns.push((format!("y0_{name}"), values));
+    }
+    columns
+}
+
 /// Assesses and writes `y0.csv`, `report.md`, `report.html` and `report.json` into
-/// `out`, all or nothing.
+/// `out`, all or nothing. `y0.csv`, the largest, is written (under a temporary name)
+/// while the indices are computed, as for a SISO loop.
 pub fn assess_and_write(
     config: &AssessConfig,
     out: &Path,
 ) -> Result<(MimoAssessment, Vec<PathBuf>)> {
-    let assessment = assess(config)?;
+    let (assessment, staged) = assess_staging(config, Some(out))?;
+    let staged = staged.into_iter().collect::<Vec<_>>();
     let json = serde_json::to_string_pretty(&assessment).expect("the report has only plain fields");
     let markdown = crate::html::render_mimo_markdown(&assessment);
-    let html =
-        crate::html::render_mimo_html(&assessment).map_err(|message| Error::Render { message })?;
-    let named = assessment.csv_columns();
-    let columns: Vec<(&str, &[f64])> = named.iter().map(|(n, v)| (n.as_str(), *v)).collect();
-    let files = crate::report::write_files(
+    let html = match crate::html::render_mimo_html(&assessment) {
+        Ok(html) => html,
+        Err(message) => {
+            crate::report::discard(&staged);
+            return Err(Error::Render { message });
+        }
+    };
+    let files = crate::report::write_files_after(
         out,
+        staged,
         &[
-            (
-                "y0.csv",
-                crate::report::Contents::Table {
-                    raw: assessment.signals.raw.as_ref(),
-                    columns: &columns,
-                    n_rows: assessment.n_samples,
-                },
-            ),
             (
                 "report.md",
                 crate::report::Contents::Bytes(markdown.as_bytes()),

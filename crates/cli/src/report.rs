@@ -536,7 +536,16 @@ pub fn write_files(directory: &Path, files: &[(&str, Contents<'_>)]) -> Result<V
         path: directory.to_path_buf(),
         source,
     })?;
-    let mut staged = Vec::with_capacity(files.len());
+    write_files_after(directory, Vec::with_capacity(files.len()), files)
+}
+
+/// [`write_files`] into an existing `directory`, after the files already `staged` there
+/// (renamed into place with them, or discarded with them on failure).
+pub fn write_files_after(
+    directory: &Path,
+    mut staged: Vec<Staged>,
+    files: &[(&str, Contents<'_>)],
+) -> Result<Vec<PathBuf>> {
     for (name, contents) in files {
         match stage(directory, name, *contents) {
             Ok(file) => staged.push(file),
