@@ -156,9 +156,21 @@
 //! target/release/examples/tclab_data --samples 10000000 /tmp/nomsens-tclab-1e7
 //! target/release/nomsens assess /tmp/nomsens-tclab-1e7/loop.toml --out /tmp/nomsens-tclab-1e7/out
 //! ```
-//! Measured in one run after the SISO one above, on a loaded machine (load average 9 on 2
-//! cores): SISO 10.8 s (1.7 GB peak), 2 × 2 17.5 s (4.1 GB peak: the matched Ivar keeps
-//! S0's channels applied to every regressor signal, p²·(m + 1) records), 1.6 times.
+//! Measured in one run of three rounds, each running the build before the matched Ivar
+//! filtered its regressors chunk by chunk and then this one, SISO and 2 × 2, on the same
+//! files (the machine otherwise idle):
+//!
+//! | build | SISO | 2 × 2 | 2 × 2 / SISO |
+//! |---|---|---|---|
+//! | before | 6.0–6.3 s, 1.77 GB peak | 16.1–17.8 s, 4.76 GB peak | 2.6–2.8 |
+//! | now | 6.4–6.5 s, 1.42 GB peak | 11.3–12.1 s, 3.13 GB peak | 1.76–1.86 |
+//!
+//! The build before kept S0's channels applied to every regressor signal for the whole
+//! record (p²·(m·(1 + K) + 1) records); perf put a quarter of its 2 × 2 time in the
+//! kernel zeroing the fresh pages. Now each group of chunks filters what it reads
+//! (`nomsens_assess::mismatch_evidence_channels`), `y0.csv` is written while the indices
+//! are computed and the CVs' diagnoses run in parallel; SISO pays about 0.3 s for running
+//! each S0 channel twice.
 //! The rendering of `report.html` in headless Chromium (Debian package `chromium`):
 //! ```sh
 //! target/release/nomsens assess examples/m2f/m2f.toml --out /tmp/m2f-report
