@@ -76,13 +76,12 @@
 //!
 //! Memory: besides the record, the scaled MVs and their K Laguerre forms are kept for the
 //! whole record (m·(1 + K) signals). The index's regressors, S0's p² channels applied to
-//! each MV, its Laguerre forms and 1 (p²·(m·(1 + K) + 1) signals), are not: each group of
-//! chunks filters the samples its chunks read into a window of L_g + 1 + [`CHUNK_ROWS`]
-//! samples, from the filters' states at the group's start, which one serial run of each
-//! of the p·(m + 1) filters (S0's input channel k on MV j or 1, the Laguerre recursions
-//! after it) records beforehand, the filters in parallel. Each S0 channel thus runs twice
-//! over the record, for no record-length buffer; the result does not depend on the
-//! number of threads.
+//! each MV, its Laguerre forms and 1 (p²·(m·(1 + K) + 1) signals), are not: the p·(m + 1)
+//! filters (S0's input channel k on MV j or 1, the Laguerre recursions after it) run once
+//! forward through the record, a block of 16 chunks at a time, into a
+//! buffer of that block plus its look-back, while the cross products of the block before
+//! are formed beside them (two blocks in memory). The sums are added in a fixed order, so
+//! the result does not depend on the number of threads.
 
 use nalgebra::{DMatrix, DVector};
 use rand::{Rng, SeedableRng};
@@ -703,157 +702,137 @@ impl FilterBank<'_> {
         rows.start.saturating_sub(self.lookback).max(segment_start)
     }
 
-    /// The first sample a group starting with `chunk` reads, and its segment's start.
-    fn window_start(&self, (rows, segment): &(Range<usize>, Range<usize>)) -> (usize, usize) {
-        (self.first_read(rows, segment.start), segment.start)
-    }
-
-    /// Every chain's state at each of `starts` (sample, its segment's start; in
-    /// increasing order): one serial run of each chain over the record, each segment from
-    /// zero state, the chains in parallel.
-    fn snapshots(&self, starts: &[(usize, usize)]) -> Result<Vec<Vec<Chain>>> {
-        let p = self.filters.len();
-        let k_tail = self.laguerre.previous.len();
-        self.chains()
-            .into_par_iter()
-            .enumerate()
-            .map(|(index, mut chain)| {
-                let source = self.sources[index % self.sources.len()];
-                let mut scratch = vec![0.0; CHUNK_ROWS * p];
-                let mut filtered = vec![0.0; CHUNK_ROWS * p];
-                let mut tails = vec![0.0; CHUNK_ROWS * p * k_tail];
-                let (mut at, mut segment_start) = (0, 0);
-                let mut states = Vec::with_capacity(starts.len());
-                for &(sample, start) in starts {
-                    if start != segment_start {
-                        chain.reset();
-                        (at, segment_start) = (start, start);
-                    }
-                    while at < sample {
-                        let end = (at + CHUNK_ROWS).min(sample);
-                        let mut filtered = filtered.chunks_exact_mut(CHUNK_ROWS);
-                        let mut tails = tails.chunks_exact_mut(CHUNK_ROWS * k_tail.max(1));
-                        let outputs = |_| {
-                            let f = filtered.next().expect("one per output");
-                            let t = tails.next().unwrap_or_default();
-                            (f, t, CHUNK_ROWS)
-                        };
-                        chain.run((self, index), &source[at..end], &mut scratch, 0, outputs)?;
-                        at = end;
-                    }
-                    states.push(chain.clone());
-                }
-                Ok(states)
-            })
-            .collect()
-    }
-
-    /// The window of group `g`, its chains at the group's start `(start, segment_start)`.
-    fn window(
-        &self,
-        snapshots: &[Vec<Chain>],
-        g: usize,
-        (start, segment_start): (usize, usize),
-    ) -> Window {
+    /// An empty block for up to [`PIPELINE_CHUNKS`] chunks.
+    fn block(&self) -> Block {
         let p = self.filters.len();
         let m = self.sources.len() - 1;
         let k_tail = self.laguerre.previous.len();
-        let capacity = self.lookback + CHUNK_ROWS;
-        Window {
+        let capacity = self.lookback + PIPELINE_CHUNKS * CHUNK_ROWS;
+        Block {
             n_channels: p,
             n_sources: self.sources.len(),
             k_tail,
-            chains: snapshots.iter().map(|states| states[g].clone()).collect(),
             values: vec![0.0; p * p * self.sources.len() * capacity],
             tail_values: vec![0.0; p * p * m * k_tail * capacity],
-            scratch: vec![0.0; capacity * p],
             capacity,
-            start,
-            end: start,
-            segment_start,
+            start: 0,
+            end: 0,
         }
     }
 }
 
-/// The signals of [`FilterBank`] over the samples `start..end` that the current chunk's
+/// The chunks of one block of the first pass: the filtering of one block runs beside the
+/// cross products of the one before.
+const PIPELINE_CHUNKS: usize = 16;
+
+/// The chains of a [`FilterBank`] run forward through the record, block by block, each
+/// segment from zero state.
+struct Filler {
+    chains: Vec<Chain>,
+    scratch: Vec<f64>,
+}
+
+impl Filler {
+    fn new(bank: &FilterBank<'_>) -> Self {
+        Self {
+            chains: bank.chains(),
+            scratch: vec![0.0; CHUNK_ROWS * bank.filters.len()],
+        }
+    }
+
+    /// Fills `block` with what the regressors of `chunks` read (the chunks that follow
+    /// those of `previous`, or the record's first): the samples before the first chunk
+    /// from `previous`, the chunks' own from the chains.
+    fn fill(
+        &mut self,
+        bank: &FilterBank<'_>,
+        chunks: &[(Range<usize>, Range<usize>)],
+        previous: Option<&Block>,
+        block: &mut Block,
+    ) -> Result<()> {
+        let Some((first_rows, first_segment)) = chunks.first() else {
+            (block.start, block.end) = (0, 0);
+            return Ok(());
+        };
+        block.start = bank.first_read(first_rows, first_segment.start);
+        block.end = block.start;
+        if let Some(previous) = previous
+            && block.start < first_rows.start
+        {
+            // The look-back lies in the previous block (chunks never straddle segments).
+            let (from, count) = (block.start - previous.start, first_rows.start - block.start);
+            let signals = block.values.chunks_exact_mut(block.capacity);
+            let tails = block.tail_values.chunks_exact_mut(block.capacity);
+            let old = previous.values.chunks_exact(previous.capacity);
+            let old_tails = previous.tail_values.chunks_exact(previous.capacity);
+            for (signal, old) in signals.chain(tails).zip(old.chain(old_tails)) {
+                signal[..count].copy_from_slice(&old[from..from + count]);
+            }
+            block.end = first_rows.start;
+        }
+        let (p, n_sources, k_tail, capacity) = (
+            block.n_channels,
+            block.n_sources,
+            block.k_tail,
+            block.capacity,
+        );
+        let m = n_sources - 1;
+        for (rows, segment) in chunks {
+            if rows.start == segment.start {
+                self.chains.iter_mut().for_each(Chain::reset);
+            }
+            debug_assert_eq!(block.end, rows.start);
+            let offset = rows.start - block.start;
+            for (index, chain) in self.chains.iter_mut().enumerate() {
+                let (k, s) = (index / n_sources, index % n_sources);
+                let mut values = block.values.chunks_exact_mut(capacity);
+                let mut tail_values = block.tail_values.chunks_exact_mut(capacity * k_tail.max(1));
+                // The outputs i in increasing order: skip to each one's signals.
+                let (mut filtered_at, mut tails_at) = (0, 0);
+                let outputs = |i: usize| {
+                    let f_index = (i * p + k) * n_sources + s;
+                    let filtered = values
+                        .nth(f_index - filtered_at)
+                        .expect("a signal per output");
+                    filtered_at = f_index + 1;
+                    let tails = if s < m && k_tail > 0 {
+                        let t_index = (i * p + k) * m + s;
+                        let tails = tail_values.nth(t_index - tails_at).expect("tails per MV");
+                        tails_at = t_index + 1;
+                        tails
+                    } else {
+                        Default::default()
+                    };
+                    (filtered, tails, capacity)
+                };
+                let input = &bank.sources[s][rows.clone()];
+                chain.run((bank, index), input, &mut self.scratch, offset, outputs)?;
+            }
+            block.end = rows.end;
+        }
+        Ok(())
+    }
+}
+
+/// The signals of [`FilterBank`] over the samples `start..end` that a block of chunks'
 /// regressors read: output i of chain k·S + s at ((i·p + k)·S + s)·capacity of `values`,
 /// and the Laguerre form t of MV j's at (((i·p + k)·m + j)·K + t)·capacity of
 /// `tail_values`.
-struct Window {
+struct Block {
     /// p, S0's channels.
     n_channels: usize,
     /// S = m + 1.
     n_sources: usize,
     /// K.
     k_tail: usize,
-    /// The chains k·S + s.
-    chains: Vec<Chain>,
     values: Vec<f64>,
     tail_values: Vec<f64>,
-    scratch: Vec<f64>,
     capacity: usize,
     start: usize,
     end: usize,
-    segment_start: usize,
 }
 
-impl Window {
-    /// Moves the window to what the chunk `rows` of the segment starting at
-    /// `segment_start` reads: drops the samples before it, filters the new ones.
-    fn advance(
-        &mut self,
-        bank: &FilterBank<'_>,
-        rows: &Range<usize>,
-        segment_start: usize,
-    ) -> Result<()> {
-        if segment_start != self.segment_start {
-            self.chains.iter_mut().for_each(Chain::reset);
-            (self.start, self.end, self.segment_start) =
-                (segment_start, segment_start, segment_start);
-        }
-        let first = bank.first_read(rows, segment_start);
-        let (kept, dropped) = (self.end - first, first - self.start);
-        if dropped > 0 {
-            let signals = self.values.chunks_exact_mut(self.capacity);
-            for signal in signals.chain(self.tail_values.chunks_exact_mut(self.capacity)) {
-                signal.copy_within(dropped..dropped + kept, 0);
-            }
-        }
-        self.start = first;
-        let new = self.end..rows.end;
-        let (p, n_sources, k_tail, capacity) =
-            (self.n_channels, self.n_sources, self.k_tail, self.capacity);
-        let m = n_sources - 1;
-        for (index, chain) in self.chains.iter_mut().enumerate() {
-            let (k, s) = (index / n_sources, index % n_sources);
-            let mut values = self.values.chunks_exact_mut(capacity);
-            let mut tail_values = self.tail_values.chunks_exact_mut(capacity * k_tail.max(1));
-            // The outputs i in increasing order: skip to each one's signals.
-            let mut filtered_at = 0;
-            let mut tails_at = 0;
-            let outputs = |i: usize| {
-                let f_index = (i * p + k) * n_sources + s;
-                let filtered = values
-                    .nth(f_index - filtered_at)
-                    .expect("a signal per output");
-                filtered_at = f_index + 1;
-                let tails = if s < m && k_tail > 0 {
-                    let t_index = (i * p + k) * m + s;
-                    let tails = tail_values.nth(t_index - tails_at).expect("tails per MV");
-                    tails_at = t_index + 1;
-                    tails
-                } else {
-                    Default::default()
-                };
-                (filtered, tails, capacity)
-            };
-            let input = &bank.sources[s][new.clone()];
-            chain.run((bank, index), input, &mut self.scratch, kept, outputs)?;
-        }
-        self.end = rows.end;
-        Ok(())
-    }
-
+impl Block {
     /// Output i of S0's channel k applied to each MV, to each of their K tail forms and
     /// to 1, as [`regressors`] takes them (their first value is sample `self.start`).
     fn signals(&self, i: usize, k: usize) -> Signals<'_> {
@@ -1228,38 +1207,40 @@ pub fn mismatch_evidence_channels(
         lookback: l_g + 1,
     };
     let all_chunks: Vec<_> = chunks(segment_lengths).collect();
-    let groups: Vec<&[_]> = all_chunks.chunks(CHUNKS_PER_GROUP).collect();
-    let starts: Vec<(usize, usize)> = groups
-        .iter()
-        .map(|group| bank.window_start(&group[0]))
-        .collect();
-    let snapshots = bank.snapshots(&starts)?;
 
-    // One pass: ZᵀZ, ZᵀU, Zᵀe; and for the index ΦᵀΦ, Φᵀa, 1ᵀΦ per CV. Groups of chunks
-    // run in parallel and their partial sums are added in a fixed order, so the result
-    // does not depend on the number of threads.
-    let partials: Vec<CrossProducts> = groups
-        .par_iter()
-        .enumerate()
-        .map(|(g, group)| -> Result<CrossProducts> {
-            let mut sums = CrossProducts::zeros(pz, pg, p);
-            let mut z = DMatrix::zeros(CHUNK_ROWS, pz);
-            let mut x = DMatrix::zeros(CHUNK_ROWS, pg);
-            let mut phi: Vec<DMatrix<f64>> =
-                (0..p).map(|_| DMatrix::zeros(CHUNK_ROWS, pf)).collect();
-            let mut window = bank.window(&snapshots, g, starts[g]);
-            let (mut e_rows, mut a_rows) = (vec![[0.0; CHUNK_ROWS]; p], vec![[0.0; CHUNK_ROWS]; p]);
-            for (range, segment) in group.iter() {
+    // One pass: ZᵀZ, ZᵀU, Zᵀe; and for the index ΦᵀΦ, Φᵀa, 1ᵀΦ per CV, whose filtered
+    // regressors are filtered block by block beside the products of the block before.
+    // The sums are kept per group of CHUNKS_PER_GROUP chunks and added in order, so the
+    // result does not depend on the number of threads.
+    let blocks: Vec<&[_]> = all_chunks.chunks(PIPELINE_CHUNKS).collect();
+    let mut partials: Vec<CrossProducts> = Vec::new();
+    let mut sums = CrossProducts::zeros(pz, pg, p);
+    let mut z = DMatrix::zeros(CHUNK_ROWS, pz);
+    let mut x = DMatrix::zeros(CHUNK_ROWS, pg);
+    let mut phi: Vec<DMatrix<f64>> = (0..p).map(|_| DMatrix::zeros(CHUNK_ROWS, pf)).collect();
+    let (mut e_rows, mut a_rows) = (vec![[0.0; CHUNK_ROWS]; p], vec![[0.0; CHUNK_ROWS]; p]);
+    let mut filler = Filler::new(&bank);
+    let (mut current, mut next) = (bank.block(), bank.block());
+    if let Some(first) = blocks.first() {
+        filler.fill(&bank, first, None, &mut current)?;
+    }
+    let mut chunks_done = 0;
+    for (b, block_chunks) in blocks.iter().enumerate() {
+        let fill_next = || match blocks.get(b + 1) {
+            Some(following) => filler.fill(&bank, following, Some(&current), &mut next),
+            None => Ok(()),
+        };
+        let accumulate = || {
+            for (range, segment) in block_chunks.iter() {
                 let rows = range.len();
                 let lead = settings.instrument_lead;
                 instruments(y0, range.clone(), segment.clone(), l_z, lead, &mut z);
                 let at = (range.clone(), segment.start);
                 regressors(&u_refs, &u_tail_refs, &ones, 0, at.clone(), l_g, &mut x, 0);
-                window.advance(&bank, range, segment.start)?;
                 for (i, phi) in phi.iter_mut().enumerate() {
                     for k in 0..p {
-                        let (signals, tails, last) = window.signals(i, k);
-                        let base = window.start;
+                        let (signals, tails, last) = current.signals(i, k);
+                        let base = current.start;
                         regressors(&signals, &tails, last, base, at.clone(), l_g, phi, k * pg);
                     }
                 }
@@ -1276,11 +1257,23 @@ pub fn mismatch_evidence_channels(
                 let e: Vec<&[f64]> = e_rows.iter().map(|r| &r[..rows]).collect();
                 let a: Vec<&[f64]> = a_rows.iter().map(|r| &r[..rows]).collect();
                 sums.accumulate(rows, (z.as_slice(), pz), (x.as_slice(), pg), &phis, &e, &a);
+                chunks_done += 1;
+                if chunks_done % CHUNKS_PER_GROUP == 0 {
+                    partials.push(std::mem::replace(
+                        &mut sums,
+                        CrossProducts::zeros(pz, pg, p),
+                    ));
+                }
             }
-            Ok(sums)
-        })
-        .collect::<Result<_>>()?;
-    drop(snapshots);
+        };
+        let (filled, ()) = rayon::join(fill_next, accumulate);
+        filled?;
+        std::mem::swap(&mut current, &mut next);
+    }
+    if chunks_done % CHUNKS_PER_GROUP != 0 {
+        partials.push(sums);
+    }
+    drop((current, next, filler));
     let mut total = CrossProducts::zeros(pz, pg, p);
     for partial in &partials {
         total.add(partial);
@@ -1603,10 +1596,10 @@ mod tests {
     use super::*;
     use nomsens_lti::{Discrete, StateSpace};
 
-    /// The index's regressors filtered chunk by chunk, from the recorded states at each
-    /// group's start, equal S0's channels and the Laguerre forms run over each whole
-    /// segment, at every chunk of segments that start inside groups and inside a chunk's
-    /// look-back.
+    /// The index's regressors filtered block by block (each block's look-back from the
+    /// block before) equal S0's channels and the Laguerre forms run over each whole
+    /// segment, in every block, with segments that start inside blocks (so that a look-back
+    /// is cut at a segment's start) and one shorter than a block.
     #[test]
     fn windows_equal_whole_segment_filtering() -> Result<()> {
         let a = DMatrix::from_row_slice(3, 3, &[0.9, 0.1, 0.0, -0.2, 0.7, 0.3, 0.0, 0.1, 0.5]);
@@ -1621,8 +1614,8 @@ mod tests {
             Discrete::new(1.0).expect("a positive sample time"),
         )?)?;
         let (p, m, k_tail, l_g, pole) = (2, 2, 2, 6, 0.8);
-        // Segments: one group and a bit, a short one that ends inside the next group, and
-        // one that starts 3 samples after a chunk of the previous group began.
+        // Segments: four blocks and a bit, a short one that ends inside the next block,
+        // and a long one.
         let segment_lengths = [65_536 + 1_030, 1_027, 2 * 65_536];
         let n: usize = segment_lengths.iter().sum();
         let signal = |seed: f64| -> Vec<f64> {
@@ -1680,47 +1673,47 @@ mod tests {
             }
         }
         let all_chunks: Vec<_> = chunks(&segment_lengths).collect();
-        let groups: Vec<&[_]> = all_chunks.chunks(CHUNKS_PER_GROUP).collect();
-        assert!(groups.len() >= 3, "the record spans several groups");
-        let starts: Vec<(usize, usize)> = groups
-            .iter()
-            .map(|group| bank.window_start(&group[0]))
-            .collect();
-        let snapshots = bank.snapshots(&starts)?;
+        let blocks: Vec<&[_]> = all_chunks.chunks(PIPELINE_CHUNKS).collect();
+        assert!(blocks.len() >= 10, "the record spans many blocks");
+        let mut filler = Filler::new(&bank);
+        let (mut current, mut next) = (bank.block(), bank.block());
+        filler.fill(&bank, blocks[0], None, &mut current)?;
         let tolerance = 64.0 * f64::EPSILON * 10.0;
         let mut checked = 0;
-        for (g, group) in groups.iter().enumerate() {
-            let mut window = bank.window(&snapshots, g, starts[g]);
-            for (rows, segment) in group.iter() {
-                window.advance(&bank, rows, segment.start)?;
-                assert_eq!(
-                    window.start,
-                    rows.start.saturating_sub(l_g + 1).max(segment.start)
-                );
-                assert_eq!(window.end, rows.end);
-                let span = window.start..window.end;
-                for i in 0..p {
-                    for k in 0..p {
-                        let (signals, tail_signals, last) = window.signals(i, k);
-                        let expected = &filtered[i * p + k];
-                        let mut pairs: Vec<(&[f64], &[f64])> = signals
-                            .iter()
-                            .zip(&expected[..m])
-                            .map(|(a, b)| (*a, &b[span.clone()]))
-                            .collect();
-                        pairs.push((last, &expected[m][span.clone()]));
-                        for (a, b) in tail_signals.iter().zip(&tails[i * p + k]) {
-                            pairs.push((a, &b[span.clone()]));
+        for (b, block_chunks) in blocks.iter().enumerate() {
+            let (first_rows, first_segment) = &block_chunks[0];
+            assert_eq!(
+                current.start,
+                bank.first_read(first_rows, first_segment.start)
+            );
+            assert_eq!(current.end, block_chunks[block_chunks.len() - 1].0.end);
+            let span = current.start..current.end;
+            for i in 0..p {
+                for k in 0..p {
+                    let (signals, tail_signals, last) = current.signals(i, k);
+                    let expected = &filtered[i * p + k];
+                    let mut pairs: Vec<(&[f64], &[f64])> = signals
+                        .iter()
+                        .zip(&expected[..m])
+                        .map(|(a, b)| (*a, &b[span.clone()]))
+                        .collect();
+                    pairs.push((last, &expected[m][span.clone()]));
+                    for (a, b) in tail_signals.iter().zip(&tails[i * p + k]) {
+                        pairs.push((a, &b[span.clone()]));
+                    }
+                    assert_eq!(pairs.len(), m + 1 + m * k_tail);
+                    for (found, wanted) in pairs {
+                        assert_eq!(found.len(), wanted.len());
+                        for (f, w) in found.iter().zip(wanted) {
+                            assert!((f - w).abs() <= tolerance * w.abs().max(1.0), "{f} {w}");
                         }
-                        assert_eq!(pairs.len(), m + 1 + m * k_tail);
-                        for (found, wanted) in pairs {
-                            for (f, w) in found.iter().zip(wanted) {
-                                assert!((f - w).abs() <= tolerance * w.abs().max(1.0), "{f} {w}");
-                            }
-                            checked += found.len();
-                        }
+                        checked += found.len();
                     }
                 }
+            }
+            if let Some(following) = blocks.get(b + 1) {
+                filler.fill(&bank, following, Some(&current), &mut next)?;
+                std::mem::swap(&mut current, &mut next);
             }
         }
         assert!(checked > p * p * (m + 1 + m * k_tail) * n);
