@@ -637,25 +637,35 @@ fn run_record(
     let u_dev: Vec<Vec<f64>> = (0..m).map(|j| shift(&inputs[j], u_offset[j])).collect();
 
     // ŷ and y0, each segment from zero state.
-    let mut model_dev = vec![Vec::with_capacity(n); p];
-    let mut nominal_dev = vec![Vec::with_capacity(n); p];
+    let reserve = if segment_lengths.len() == 1 { 0 } else { n };
+    let mut model_dev = vec![Vec::with_capacity(reserve); p];
+    let mut nominal_dev = vec![Vec::with_capacity(reserve); p];
     let mut offset = 0;
     for &length in &segment_lengths {
         let range = offset..offset + length;
         offset += length;
-        let record = RecordedLoop::multivariable(
+        let u_segment = slices(&u_dev, range.clone());
+        let model_output = nominal_model
+            .simulate_channels(&u_segment)
+            .map_err(assess_error(data_path, "the model output"))?;
+        let record = RecordedLoop::multivariable_with_outputs(
             &slices(&r_dev, range.clone()),
-            &slices(&u_dev, range.clone()),
+            &u_segment,
             &slices(&y_dev, range.clone()),
-            nominal_model,
+            &refs(&model_output),
         )
         .map_err(assess_error(data_path, "the record"))?;
         let y0 = record
             .nominal_outputs(sensitivity)
             .map_err(assess_error(data_path, "the nominal output y0"))?;
-        for i in 0..p {
-            model_dev[i].extend_from_slice(record.model_outputs()[i]);
-            nominal_dev[i].extend_from_slice(&y0[i]);
+        if segment_lengths.len() == 1 {
+            // One segment: its signals are the record's, without a copy.
+            (model_dev, nominal_dev) = (model_output, y0);
+        } else {
+            for i in 0..p {
+                model_dev[i].extend_from_slice(&model_output[i]);
+                nominal_dev[i].extend_from_slice(&y0[i]);
+            }
         }
     }
 
