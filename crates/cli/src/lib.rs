@@ -156,21 +156,23 @@
 //! target/release/examples/tclab_data --samples 10000000 /tmp/nomsens-tclab-1e7
 //! target/release/nomsens assess /tmp/nomsens-tclab-1e7/loop.toml --out /tmp/nomsens-tclab-1e7/out
 //! ```
-//! Measured in one run of three rounds, each running the build before the matched Ivar
-//! filtered its regressors chunk by chunk and then this one, SISO and 2 × 2, on the same
-//! files (the machine otherwise idle):
+//! Measured in one run of four rounds, each running the build before the matched Ivar
+//! filtered its regressors block by block and then this one, SISO and 2 × 2, on the same
+//! files (the machine otherwise idle), then four more rounds of this build alone:
 //!
-//! | build | SISO | 2 × 2 | 2 × 2 / SISO |
+//! | build | SISO | 2 × 2 | 2 × 2 / SISO, per round |
 //! |---|---|---|---|
-//! | before | 6.0–6.3 s, 1.77 GB peak | 16.1–17.8 s, 4.76 GB peak | 2.6–2.8 |
-//! | now | 6.4–6.5 s, 1.42 GB peak | 11.3–12.1 s, 3.13 GB peak | 1.76–1.86 |
+//! | before | 6.1–7.2 s, 1.77 GB peak | 15.9–17.4 s, 4.76 GB peak | 2.2–2.8 |
+//! | now | 5.9–6.4 s, 1.42 GB peak | 10.2–11.6 s, 3.14 GB peak | 1.6–2.0 (median 1.67) |
+//! | now, alone | 6.0–6.4 s | 9.9–10.9 s | 1.63–1.71 |
 //!
 //! The build before kept S0's channels applied to every regressor signal for the whole
 //! record (p²·(m·(1 + K) + 1) records); perf put a quarter of its 2 × 2 time in the
-//! kernel zeroing the fresh pages. Now each group of chunks filters what it reads
-//! (`nomsens_assess::mismatch_evidence_channels`), `y0.csv` is written while the indices
-//! are computed and the CVs' diagnoses run in parallel; SISO pays about 0.3 s for running
-//! each S0 channel twice.
+//! kernel zeroing the fresh pages. Now the matched Ivar's filters run once forward, block
+//! by block beside the cross products (`nomsens_assess::mismatch_evidence_channels`),
+//! `y0.csv` is written while the indices are computed and the CVs' diagnoses run in
+//! parallel. Of the 2 × 2 run's 10 s, reading the 947 MB CSV takes 3.3 s (SISO: 1.8 s
+//! for 517 MB) and the ACFs at 60 lags of two CVs (SISO: 40 lags, one CV) 1.3 s.
 //! The rendering of `report.html` in headless Chromium (Debian package `chromium`):
 //! ```sh
 //! target/release/nomsens assess examples/m2f/m2f.toml --out /tmp/m2f-report
