@@ -194,6 +194,40 @@ impl Dmc {
     }
 }
 
+/// `#[pymethods]` of a controller class that holds its `nominal: NominalLoop`: the
+/// methods in the braces, and the four every such class shares (its nominal loop, S0,
+/// T_r and the spectral radius).
+macro_rules! with_nominal_loop {
+    ($class:ident { $($methods:tt)* }) => {
+        #[pymethods]
+        impl $class {
+            $($methods)*
+
+            /// The nominal loop (S0, T_r, spectral radius, order; for an MPC with limits,
+            /// the unclipped law around its model).
+            fn nominal_loop(&self) -> NominalLoop {
+                self.nominal.clone()
+            }
+
+            /// S0 (p × p), for `nomsens.assess` and `nomsens.nominal_output`.
+            fn sensitivity(&self) -> PyResult<Sensitivity> {
+                self.nominal.sensitivity()
+            }
+
+            /// T_r: the set-point r → y.
+            fn set_point_response(&self) -> StateSpace {
+                self.nominal.set_point_response()
+            }
+
+            /// The nominal closed loop's spectral radius.
+            #[getter]
+            fn spectral_radius(&self) -> f64 {
+                self.nominal.spectral_radius()
+            }
+        }
+    };
+}
+
 /// The multivariable DMC of `nomsens-mpc` (unconstrained law: S0 and T_r are those of
 /// its linear realisation) on a transfer-matrix model G0: a weight per CV, a move
 /// suppression per MV, an output bias (or a filtered bias) per CV.
@@ -204,8 +238,8 @@ pub struct MultivariableDmc {
     nominal: NominalLoop,
 }
 
-#[pymethods]
-impl MultivariableDmc {
+with_nominal_loop! {
+MultivariableDmc {
     /// Validates the tuning against `model` (a `DiscreteModelMatrix`), as `[nominal.dmc]`
     /// of a multivariable config does. `u_min` and `u_max` (absolute, one per MV) are the
     /// limits the assessment checks for saturation; the nominal loop is the unconstrained
@@ -278,27 +312,6 @@ impl MultivariableDmc {
         })
     }
 
-    /// The nominal loop (S0, T_r, spectral radius, order).
-    fn nominal_loop(&self) -> NominalLoop {
-        self.nominal.clone()
-    }
-
-    /// S0 (p × p), for `nomsens.assess` and `nomsens.nominal_output`.
-    fn sensitivity(&self) -> PyResult<Sensitivity> {
-        self.nominal.sensitivity()
-    }
-
-    /// T_r: the set-point r → y.
-    fn set_point_response(&self) -> StateSpace {
-        self.nominal.set_point_response()
-    }
-
-    /// The nominal closed loop's spectral radius.
-    #[getter]
-    fn spectral_radius(&self) -> f64 {
-        self.nominal.spectral_radius()
-    }
-
     /// The model horizon N (step coefficients per channel).
     #[getter]
     fn model_horizon(&self) -> usize {
@@ -315,6 +328,7 @@ impl MultivariableDmc {
             self.nominal.spectral_radius()
         )
     }
+}
 }
 
 /// A stable nominal loop of a linear controller and its model: S0 and T_r.
@@ -371,8 +385,8 @@ pub struct OffsetFreeLq {
     nominal: NominalLoop,
 }
 
-#[pymethods]
-impl OffsetFreeLq {
+with_nominal_loop! {
+OffsetFreeLq {
     /// Validates the matrices and computes the gains. Give either `kalman_gain` (the
     /// predictor-form K, (n + nd) × p) or both `process_noise` and `measurement_noise`.
     #[new]
@@ -444,27 +458,7 @@ impl OffsetFreeLq {
             },
         })
     }
-
-    /// The nominal loop (the unclipped law around the controller's model).
-    fn nominal_loop(&self) -> NominalLoop {
-        self.nominal.clone()
-    }
-
-    /// S0 (p × p), for `nomsens.assess` and `nomsens.nominal_output`.
-    fn sensitivity(&self) -> PyResult<Sensitivity> {
-        self.nominal.sensitivity()
-    }
-
-    /// T_r: the set-point r → y.
-    fn set_point_response(&self) -> StateSpace {
-        self.nominal.set_point_response()
-    }
-
-    /// The nominal closed loop's spectral radius.
-    #[getter]
-    fn spectral_radius(&self) -> f64 {
-        self.nominal.spectral_radius()
-    }
+}
 }
 
 /// A general linear controller x(k+1) = a x + b_r r + b_y y, u = c x + d_r r + d_y y,
@@ -475,8 +469,8 @@ pub struct LinearController {
     nominal: NominalLoop,
 }
 
-#[pymethods]
-impl LinearController {
+with_nominal_loop! {
+LinearController {
     /// Checks every shape and closes the loop around `model`.
     #[new]
     #[pyo3(signature = (a, b_r, b_y, c, d_r, d_y, *, model))]
@@ -504,25 +498,5 @@ impl LinearController {
             },
         })
     }
-
-    /// The nominal loop.
-    fn nominal_loop(&self) -> NominalLoop {
-        self.nominal.clone()
-    }
-
-    /// S0 (p × p), for `nomsens.assess` and `nomsens.nominal_output`.
-    fn sensitivity(&self) -> PyResult<Sensitivity> {
-        self.nominal.sensitivity()
-    }
-
-    /// T_r: the set-point r → y.
-    fn set_point_response(&self) -> StateSpace {
-        self.nominal.set_point_response()
-    }
-
-    /// The nominal closed loop's spectral radius.
-    #[getter]
-    fn spectral_radius(&self) -> f64 {
-        self.nominal.spectral_radius()
-    }
+}
 }
