@@ -869,15 +869,7 @@ fn conclude_with(
             None => sentences.push(first),
         }
     }
-    let matched_ivar = diagnosis.evidence().map(|e| MatchedIvarJson {
-        index: e.index(),
-        lower: e.lower(),
-        upper: e.upper(),
-        confidence: e.confidence(),
-        model_error_length: e.model_error_length(),
-        block_length: e.block_length(),
-        replicates: e.replicates(),
-    });
+    let matched_ivar = diagnosis.evidence().map(MatchedIvarJson::from);
     Ok(Conclusions {
         ivar: diagnosis.variance_index(),
         matched_ivar,

@@ -908,17 +908,7 @@ fn run_record(
         let nominal = system.nominal.clone();
         let matched_ivar = diagnoses
             .iter()
-            .map(|d| {
-                d.evidence().map(|e| MatchedIvarJson {
-                    index: e.index(),
-                    lower: e.lower(),
-                    upper: e.upper(),
-                    confidence: e.confidence(),
-                    model_error_length: e.model_error_length(),
-                    block_length: e.block_length(),
-                    replicates: e.replicates(),
-                })
-            })
+            .map(|d| d.evidence().map(MatchedIvarJson::from))
             .collect();
         Ok(MimoAssessment {
             nomsens_version: env!("CARGO_PKG_VERSION").to_string(),

@@ -192,6 +192,20 @@ pub struct MatchedIvarJson {
     pub replicates: usize,
 }
 
+impl From<&nomsens_assess::Evidence> for MatchedIvarJson {
+    fn from(e: &nomsens_assess::Evidence) -> Self {
+        Self {
+            index: e.index(),
+            lower: e.lower(),
+            upper: e.upper(),
+            confidence: e.confidence(),
+            model_error_length: e.model_error_length(),
+            block_length: e.block_length(),
+            replicates: e.replicates(),
+        }
+    }
+}
+
 /// Everything one assessment found, ready to be written.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Assessment {
