@@ -544,32 +544,29 @@ fn regressors(
 /// The K discrete Laguerre functions of pole a applied to `signal`, each segment from
 /// zero state, in their undelayed form: w_0 = √(1 − a²)/(1 − a·q⁻¹)·x and
 /// w_k = (q⁻¹ − a)/(1 − a·q⁻¹)·w_(k−1). Lag 1 of w_k is the orthonormal Laguerre function
-/// L_k(q) = √(1 − a²)/(q − a)·((1 − a·q)/(q − a))^k applied to x. Appended to `out`.
+/// L_k(q) = √(1 − a²)/(q − a)·((1 − a·q)/(q − a))^k applied to x. Appended to `out`,
+/// function after function, each `signal.len()` long.
 fn laguerre_signals(
     signal: &[f64],
     segment_lengths: &[usize],
     pole: f64,
     k_tail: usize,
-    out: &mut Vec<Vec<f64>>,
+    out: &mut Vec<f64>,
 ) {
     if k_tail == 0 {
         return;
     }
-    let mut forms = vec![0.0; k_tail * signal.len()];
+    let first = out.len();
+    out.resize(first + k_tail * signal.len(), 0.0);
+    let forms = &mut out[first..];
     let mut laguerre = Laguerre::new(pole, k_tail);
     let mut offset = 0;
     for &length in segment_lengths {
         laguerre.reset();
         let range = offset..offset + length;
         offset += length;
-        laguerre.run(
-            &signal[range.clone()],
-            &mut forms,
-            signal.len(),
-            range.start,
-        );
+        laguerre.run(&signal[range.clone()], forms, signal.len(), range.start);
     }
-    out.extend(forms.chunks_exact(signal.len()).map(<[f64]>::to_vec));
 }
 
 /// The K Laguerre recursions of [`laguerre_signals`] with their state (each function's
@@ -878,6 +875,7 @@ fn laguerre_impulses(pole: f64, k_tail: usize) -> (Vec<f64>, usize) {
     let mut horizon = 64;
     loop {
         let responses = pulse_len(horizon);
+        let responses: Vec<&[f64]> = responses.chunks_exact(horizon).collect();
         let mut settled = responses.iter().map(|r| {
             let mut energy = 0.0;
             r.iter()
@@ -1182,11 +1180,11 @@ pub fn mismatch_evidence_channels(
     let u_refs: Vec<&[f64]> = u.iter().map(Vec::as_slice).collect();
     // The tail's signals: each MV's K Laguerre forms.
     let pole = settings.tail_pole;
-    let mut u_tails = Vec::with_capacity(m * k_tail);
+    let mut u_tails = Vec::with_capacity(m * k_tail * n);
     for u in &u {
         laguerre_signals(u, segment_lengths, pole, k_tail, &mut u_tails);
     }
-    let u_tail_refs: Vec<&[f64]> = u_tails.iter().map(Vec::as_slice).collect();
+    let u_tail_refs: Vec<&[f64]> = u_tails.chunks_exact(n.max(1)).collect();
     let ones = vec![1.0; n];
     // The index's regressors are S0's channels applied to the regressors' signals: each
     // MV, its Laguerre forms (which commute with S0's channels), and 1. They are filtered
@@ -1663,7 +1661,7 @@ mod tests {
                         if s < m {
                             let mut forms = Vec::new();
                             laguerre_signals(target, &[length], pole, k_tail, &mut forms);
-                            for (t, form) in forms.iter().enumerate() {
+                            for (t, form) in forms.chunks_exact(length).enumerate() {
                                 tails[i * p + k][s * k_tail + t][range.clone()]
                                     .copy_from_slice(form);
                             }
