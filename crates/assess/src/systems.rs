@@ -602,8 +602,8 @@ impl NominalSensitivity {
     }
 }
 
-/// One input channel of a system, filtered with its state kept between calls (a Clone
-/// is a snapshot of it): how the matched Ivar filters long records chunk by chunk. A
+/// One input channel of a system, filtered with its state kept between calls: how the
+/// matched Ivar filters long records chunk by chunk. A
 /// transfer function runs in direct form with its delay line, a realisation through
 /// [`MimoSimulator`] (lifted where its cost rule says so).
 #[derive(Debug, Clone)]
