@@ -6,6 +6,8 @@
 //!   (Python with numpy, scipy, python-control and mpmath). Without `--check` it rewrites
 //!   the committed vectors; with `--check` it runs each generator in a scratch copy of its
 //!   folder and fails when any output differs from the committed file.
+//! - `calibrate [--quick] [--class NAME] [--loop NAME] [--check] [--out DIR]`: the
+//!   calibration study of the verdict (see `calibrate.rs`).
 //! - `mimo-study [--quick] [--plant wood-berry|shell] [--controller dmc|lq] [--out DIR]`: the multivariable case
 //!   study (see `mimo_study.rs`), or one plant's part of it;
 //!   fails when localisation misses a mismatched channel.
@@ -17,6 +19,7 @@ use std::process::Command;
 
 use anyhow::{Context, Result, bail};
 
+mod calibrate;
 mod figures;
 mod golden;
 mod mimo_study;
@@ -27,6 +30,7 @@ fn main() -> Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let root = workspace_root()?;
     match args.first().map(String::as_str) {
+        Some("calibrate") => calibrate::run(&calibrate::Options::parse(&root, &args[1..])?),
         Some("golden") => golden::run(&root, args.iter().any(|a| a == "--check")),
         Some("mimo-study") => {
             let options = mimo_study::Options::parse(&root, &args[1..])?;
@@ -57,6 +61,9 @@ fn print_help() {
              the paper's tables and figures from scratch (default DIR: target/paper);\n      \
              --check fails when the numbers drift from crates/scenarios/golden/summary.json,\n      \
              --bless rewrites that record\n  \
+         calibrate [--quick] [--class NAME] [--loop NAME] [--check] [--out DIR]\n      \
+             the calibration study of the verdict: coverage, false verdicts, power,\n      \
+             localisation per disturbance class and loop (default DIR: target/calibration)\n  \
          golden [--check]   regenerate (or check) the committed reference vectors\n  \
          mimo-study [--quick] [--plant wood-berry|shell] [--controller dmc|lq] [--out DIR]\n      \
              single-channel mismatches of Wood–Berry and the Shell 3 × 3 under MIMO DMC and\n      \

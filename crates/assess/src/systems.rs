@@ -379,9 +379,8 @@ impl NominalModel {
     /// The largest input delay over the channels, in samples: for each channel (CV i,
     /// MV j) the first sample of its impulse response above 1e-12 of its largest value,
     /// looked for within `horizon` samples (`horizon` when none is found). A SISO model's
-    /// is its delay nk; a multivariable model's sets how far the matched Ivar's
-    /// instruments must lead ([`crate::EvidenceSettings::instrument_lead`]), so that every
-    /// channel's response to the set-point-driven input is among them.
+    /// is its delay nk; it sets how far the matched Ivar's FIR must reach
+    /// ([`crate::EvidenceSettings::model_error_length_for`]).
     pub fn largest_delay(&self, horizon: usize) -> Result<usize> {
         let (p, m) = self.inner.shape();
         let horizon = horizon.max(1);

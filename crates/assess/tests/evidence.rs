@@ -170,7 +170,7 @@ fn the_interval_is_reproducible_from_its_seed_and_moves_with_it() {
     let c = evidence_of(&model, &r, &run, &other).1.unwrap();
     assert_ne!(a.lower(), c.lower());
     assert_eq!(a.raw_index(), c.raw_index());
-    assert_eq!(a.replicates(), 200);
+    assert_eq!(a.replicates(), settings.replicates);
     assert_eq!(a.model_error_length(), 30);
 }
 

@@ -71,7 +71,6 @@ fn evidence(
     let ivar = variance_index(&m.set_point, &m.output, &y0).unwrap();
     let settings = EvidenceSettings {
         model_error_length: 60,
-        instrument_lead: model.delay() + usize::from(model.num()[0] == 0.0),
         ..EvidenceSettings::default()
     };
     let e = mismatch_evidence(&data, &y0, &[N_SAMPLES], &s0, &settings).unwrap();

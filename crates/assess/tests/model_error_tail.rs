@@ -76,7 +76,6 @@ fn record() -> (Controller, LoopRecord) {
 fn settings(tail_functions: usize) -> EvidenceSettings {
     EvidenceSettings {
         model_error_length: FIR_LENGTH,
-        instrument_lead: 1,
         tail_functions,
         tail_pole: POLE,
         ..EvidenceSettings::default()

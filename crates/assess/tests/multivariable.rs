@@ -160,7 +160,6 @@ fn localise(run: &Run) -> (ChannelEvidence, Localisation) {
     let y0 = record.nominal_outputs(&run.s0).unwrap();
     let settings = EvidenceSettings {
         model_error_length: 40,
-        instrument_lead: run.model.largest_delay(N).unwrap(),
         ..EvidenceSettings::default()
     };
     let evidence =

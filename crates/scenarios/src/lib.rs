@@ -31,6 +31,7 @@
 #![deny(missing_docs)]
 
 mod calibrate;
+pub mod calibration_study;
 mod error;
 pub mod mimo_study;
 pub mod paper;

@@ -1,0 +1,183 @@
+//! The moving-block bootstrap of the estimator's scores, its block length from the data
+//! (Politis and White 2004, with Patton, Politis and White's 2009 correction), and its
+//! blocks drawn on a grid of sub-blocks whose prefix sums make a draw one subtraction.
+
+use nalgebra::{DMatrix, DVector};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// The most sub-blocks of the grid: a replicate draws about this many divided by the
+/// sub-blocks per block.
+pub(crate) const MAX_SUB_BLOCKS: usize = 1 << 12;
+
+/// The most lags whose autocorrelation the block rule examines.
+const MAX_RULE_LAGS: usize = 2000;
+
+/// The block length that minimises the mean squared error of the circular (or moving)
+/// block bootstrap's variance of the mean of `s`: (2·G²/D)^(1/3)·n^(1/3) with
+/// G = Σ λ(k/M)·|k|·R(k), D = (4/3)·(Σ λ(k/M)·R(k))², λ the flat-top window and M twice
+/// the first lag after which K_n = max(5, √log10 n) autocorrelations lie within
+/// 2·√(log10 n / n). At least 1.
+pub(crate) fn politis_white(s: &[f64]) -> f64 {
+    let n = s.len();
+    if n < 16 {
+        return 1.0;
+    }
+    let nf = n as f64;
+    let mean = s.iter().sum::<f64>() / nf;
+    let centred: Vec<f64> = s.iter().map(|x| x - mean).collect();
+    let autocovariance = |k: usize| super::lags::dot(&centred[..n - k], &centred[k..]) / nf;
+    let r0 = autocovariance(0);
+    if !(r0 > 0.0) {
+        return 1.0;
+    }
+    let kn = 5usize.max(nf.log10().sqrt().ceil() as usize);
+    let bound = 2.0 * (nf.log10() / nf).sqrt();
+    let max_lag = MAX_RULE_LAGS.min(n / 4);
+    let mut r = vec![r0];
+    // The first m with K_n insignificant autocorrelations after it.
+    let mut run = 0;
+    let mut m_hat = None;
+    for k in 1..=max_lag {
+        r.push(autocovariance(k));
+        if (r[k] / r0).abs() < bound {
+            run += 1;
+            if run == kn {
+                m_hat = Some(k - kn);
+                break;
+            }
+        } else {
+            run = 0;
+        }
+    }
+    let m_hat = m_hat.unwrap_or(max_lag / 2);
+    let big_m = (2 * m_hat).clamp(1, max_lag);
+    while r.len() <= big_m {
+        r.push(autocovariance(r.len()));
+    }
+    let lambda = |t: f64| {
+        let t = t.abs();
+        if t <= 0.5 {
+            1.0
+        } else if t <= 1.0 {
+            2.0 * (1.0 - t)
+        } else {
+            0.0
+        }
+    };
+    let (mut g, mut spectrum) = (0.0, r0);
+    for k in 1..=big_m {
+        let w = lambda(k as f64 / big_m as f64);
+        g += 2.0 * w * k as f64 * r[k];
+        spectrum += 2.0 * w * r[k];
+    }
+    let d = 4.0 / 3.0 * spectrum * spectrum;
+    if !(d > 0.0) {
+        return 1.0;
+    }
+    ((2.0 * g * g / d).cbrt() * nf.cbrt()).max(1.0)
+}
+
+/// The sub-block grid of a record of `n` samples for blocks of about `block` samples:
+/// (sub-block length, sub-blocks per block).
+pub(crate) fn grid(n: usize, block: usize) -> (usize, usize) {
+    let sub = (block / 4).max(1).max(n.div_ceil(MAX_SUB_BLOCKS));
+    (sub, block.div_ceil(sub).max(1))
+}
+
+/// Prefix sums over the sub-blocks (columns) of `sums`, with a zero column first.
+fn prefix(sums: &DMatrix<f64>) -> DMatrix<f64> {
+    let mut out = DMatrix::zeros(sums.nrows(), sums.ncols() + 1);
+    for b in 0..sums.ncols() {
+        let next = out.column(b) + sums.column(b);
+        out.column_mut(b + 1).copy_from(&next);
+    }
+    out
+}
+
+/// The moving-block bootstrap on the grid: each replicate draws blocks of `per_block`
+/// consecutive sub-blocks until it has as many sub-blocks as the record, and sums the
+/// columns of every series in `series` over them (each series a matrix with one column
+/// per sub-block); `visit` gets the replicate's sums, series by series.
+pub(crate) struct BlockBootstrap {
+    prefixes: Vec<DMatrix<f64>>,
+    per_block: usize,
+    draws: usize,
+    starts: usize,
+    rng: ChaCha8Rng,
+}
+
+impl BlockBootstrap {
+    pub(crate) fn new(series: &[&DMatrix<f64>], per_block: usize, seed: u64) -> Self {
+        let n_sub = series.first().map_or(0, |s| s.ncols());
+        let per_block = per_block.clamp(1, n_sub.max(1));
+        Self {
+            prefixes: series.iter().map(|s| prefix(s)).collect(),
+            per_block,
+            draws: n_sub.div_ceil(per_block),
+            starts: n_sub.saturating_sub(per_block) + 1,
+            rng: ChaCha8Rng::seed_from_u64(seed),
+        }
+    }
+
+    /// One replicate's sums into `out` (one vector per series).
+    pub(crate) fn draw(&mut self, out: &mut [DVector<f64>]) {
+        for o in out.iter_mut() {
+            o.fill(0.0);
+        }
+        for _ in 0..self.draws {
+            let s = self.rng.random_range(0..self.starts);
+            let e = s + self.per_block;
+            for (o, p) in out.iter_mut().zip(&self.prefixes) {
+                *o += p.column(e) - p.column(s);
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand_distr::{Distribution, Normal};
+
+    fn ar1(n: usize, a: f64, seed: u64) -> Vec<f64> {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let normal = Normal::new(0.0, 1.0).expect("unit normal");
+        let mut x = 0.0;
+        (0..n)
+            .map(|_| {
+                x = a * x + normal.sample(&mut rng);
+                x
+            })
+            .collect()
+    }
+
+    /// White noise gets short blocks. For an AR(1) of pole a, G/Σ λ·R = 2a/(1 − a²), so the
+    /// rule's length grows as (a/(1 − a²))^(2/3): the ratio of the lengths at a = 0.9 and
+    /// 0.5 is checked against that closed form within 35 % (the estimated autocovariances'
+    /// noise at 50 000 samples).
+    #[test]
+    fn block_lengths_follow_the_dependence() {
+        let n = 50_000;
+        assert!(politis_white(&ar1(n, 0.0, 1)) < 5.0);
+        // For an AR(1), G/spectrum = 2a/(1 − a²) (the flat-top window keeps every lag that
+        // matters), so b ∝ (a/(1 − a²))^(2/3).
+        let closed = |a: f64| (a / (1.0 - a * a)).powf(2.0 / 3.0);
+        let ratio = politis_white(&ar1(n, 0.9, 2)) / politis_white(&ar1(n, 0.5, 3));
+        let want = closed(0.9) / closed(0.5);
+        assert!((ratio / want - 1.0).abs() < 0.35, "ratio {ratio}, closed form {want}");
+    }
+
+    /// A replicate's sums are sums of whole blocks of the series: with one sub-block per
+    /// block and every column equal, every replicate sums to the total.
+    #[test]
+    fn replicates_sum_blocks() {
+        let series = DMatrix::from_element(2, 40, 1.0);
+        let mut boot = BlockBootstrap::new(&[&series], 4, 9);
+        let mut out = vec![DVector::zeros(2)];
+        for _ in 0..10 {
+            boot.draw(&mut out);
+            assert_eq!(out[0][0], 40.0);
+        }
+    }
+}

@@ -1,0 +1,1120 @@
+//! Evidence that noise cannot fake: the loop compared with its nominal twin under the
+//! *same* disturbances, the model error estimated by refined instrumental variables, and
+//! a block-bootstrap interval whose coverage the calibration study of
+//! `nomsens-scenarios` measures.
+//!
+//! # Why Ivar alone misleads on noisy data
+//! For a linear controller, y = T0_r·r + S0·e with e = y − ŷ the model residual (eq. 4,
+//! `docs/method.md` §2), and y0 = T0_r·r is what the loop would have done with a perfect
+//! model *and no disturbances*. The residual is e = ΔG·u + v: the model error ΔG = G − G0
+//! acting on the input, plus every disturbance and the noise, v. Eq. 14,
+//! Ivar = var(y − r)/var(y0 − r), therefore exceeds one for a perfect model as soon as
+//! there is noise: its numerator carries var(S0·v), its denominator nothing of the kind.
+//!
+//! # What this module computes instead
+//! The nominal loop facing the same disturbances outputs y_nom = T0_r·r + S0·v, and since
+//! y = T0_r·r + S0·(ΔG·u + v) exactly, **y_nom = y − S0·(ΔG·u)**. The **matched Ivar**
+//! var(y − r)/var(y_nom − r) is one for a perfect model at any noise level and grows with
+//! the harm the mismatch does, in tracking and in disturbance rejection alike. It needs
+//! ΔG, which least squares on (u, e) cannot give in closed loop: u reacts to v.
+//!
+//! # The model error
+//! Each channel's ΔG_ij is an FIR of lags 1..=L_g followed by K discrete Laguerre
+//! functions of pole a starting at lag L_g + 1,
+//! ΔG_ij(q) = Σ_(l ≤ L_g) g_l·q⁻ˡ + q^(−L_g)·Σ_(k < K) c_k·L_k(q),
+//! L_k(q) = √(1 − a²)/(q − a)·((1 − a·q)/(q − a))^k, plus a constant per CV (an
+//! operating-point error). The FIR holds the delays and the sharp start of the error, the
+//! orthonormal Laguerre functions its smooth tail with few parameters (a tail of pole b is
+//! held to within |(b − a)/(1 − a·b)|^K); [`EvidenceSettings::for_model`] sizes both from
+//! the model. Few parameters matter: on the calibration study an FIR of 60 lags per
+//! channel gave the matched Ivar five to twenty times the spread of this form.
+//!
+//! # The estimator, stage by stage
+//! 1. **Instruments.** The set-point is external to the loop, so any function of it alone
+//!    is uncorrelated with v. The best such instrument of u(t − l) is u's set-point-driven
+//!    part ū = T_ur·r: it is estimated by least squares of each MV on the set-points'
+//!    lags 0..[`FIRST_STAGE_LAGS`] and [`FIRST_STAGE_TAIL`] Laguerre forms (pole S0's
+//!    spectral radius, the nominal loop's slowest mode), and its lags and Laguerre forms instrument the regressors one for
+//!    one (exactly identified: no many-instrument bias, whatever the controller).
+//! 2. **Initial estimate.** Instrumental variables on the unfiltered equation.
+//! 3. **Refinement** ([`EvidenceSettings::refinements`] times): an autoregressive model
+//!    A(q) of the residual v̂ = e − U·ĝ (order by BIC up to
+//!    [`EvidenceSettings::noise_order`]) whitens the equation, A·e = ΔG·(A·u) + A·v, and
+//!    the instrumental-variable estimate is formed again on the filtered signals, each
+//!    segment's first samples only as history (refined instrumental variables: Young;
+//!    Gilson and Van den Hof for closed loops). Slow, drifting and stepping disturbances
+//!    leave a nearly white equation error, which keeps the estimate efficient and its
+//!    scores short-lived. A constant in the filtered equation is A(1)·c; where A(1) is
+//!    near zero (a disturbance with a unit root) the level c is not identified and is
+//!    taken as zero.
+//! 4. **The index.** With Φ_i the columns of S0's row i applied to each regressor, the
+//!    nominal control error is a_i − Φ_i·ĝ (a_i = y_i − r_i), and
+//!    θ_i = var(a_i)/var(a_i − Φ_i·ĝ); its numerator is observed exactly.
+//! 5. **The interval.** The truth differs from the estimate only through ĝ − g:
+//!    D = V(ĝ) − V(g) = −2·(ĝ − g)ᵀc + (ĝ − g)ᵀH(ĝ − g), with c = Φᵀ(a − Φg − mean)/n
+//!    and H the centred Gram of Φ. The estimate's error is linear in the scores,
+//!    ĝ − g = K·Σ_t z̃(t)·ε(t), and c is a sum over samples too, so both are resampled
+//!    together in moving blocks (the block bootstrap of the estimating equations and of
+//!    the index's score), which keeps the correlation between the estimate's error and
+//!    the index it enters: each replicate gives D*, and θ* = var(a)/(V(ĝ) − D*). The
+//!    interval is the percentile interval of θ*, the index its median. The block length
+//!    is Politis and White's rule on the index's influence series, the blocks are drawn
+//!    on a grid of sub-blocks from a ChaCha generator seeded by
+//!    [`EvidenceSettings::seed`], so the same data give the same interval.
+//!
+//! # Assumptions
+//! The set-point is external (not computed from y), it moves enough to identify ΔG (the
+//! interval says how well it did), ΔG lies in the FIR-and-tail form, and the loop is
+//! linear over the record (no saturation). Without set-point moves nothing identifies ΔG
+//! and there is no verdict.
+//!
+//! # Cost
+//! The designs are never formed: their cross products are sums of lagged products,
+//! Toeplitz up to the rows' edges, formed in O(n·L) per pair of signals
+//! (`lags.rs`), and their products with coefficients are FIR filters. The sums are added
+//! in a fixed order, so the result does not depend on the number of threads.
+
+mod basis;
+mod bootstrap;
+mod design;
+mod lags;
+mod noise;
+
+use nalgebra::{DMatrix, DVector};
+
+use crate::diagnosis::MismatchEffect;
+use crate::error::{Error, Result, check_len};
+use crate::indices::{population_variance_of, require_changing_set_point};
+use crate::record::RecordedLoop;
+use crate::systems::{NominalModel, NominalSensitivity};
+use basis::{expand, laguerre_forms, laguerre_impulses};
+use bootstrap::{BlockBootstrap, grid, politis_white};
+use design::{Design, Layout, SegmentRows, apply, block_sums, cross, gram, prefilter};
+use noise::noise_model;
+
+/// The default seed of the bootstrap's generator.
+pub const DEFAULT_SEED: u64 = 0x006e_6f6d_7365_6e73;
+
+/// The fewest replicates a setting may ask for.
+pub const MIN_REPLICATES: usize = 40;
+
+/// The record's samples per parameter of the model error's row (each CV's FIR and tail
+/// over every MV, and the constant): L_g is shortened to keep at least this many.
+pub const SAMPLES_PER_PARAMETER: usize = 10;
+
+/// The shortest L_g the record's length may impose.
+const MIN_MODEL_ERROR_LENGTH: usize = 4;
+
+/// The most Laguerre functions a setting may ask for the model error's tail.
+pub const MAX_TAIL_FUNCTIONS: usize = 12;
+
+/// The highest order a setting may ask for the noise model.
+pub const MAX_NOISE_ORDER: usize = 200;
+
+/// The bounds of the default L_g, [`EvidenceSettings::model_error_length_for`], in samples.
+pub const DEFAULT_MODEL_ERROR_LENGTH: (usize, usize) = (10, 60);
+
+/// The samples the default FIR reaches beyond the model's largest delay
+/// ([`EvidenceSettings::model_error_length_for`]): room for a longer dead time and the
+/// sharp start of the error; the tail holds what follows.
+pub const FIR_BEYOND_DELAY: usize = 14;
+
+/// The Laguerre functions of the default tail ([`EvidenceSettings::for_model`]).
+pub const DEFAULT_TAIL_FUNCTIONS: usize = 2;
+
+/// The default highest order of the noise model.
+pub const DEFAULT_NOISE_ORDER: usize = 24;
+
+/// The set-points' lags of the first stage (lags 0..this), before its Laguerre forms.
+pub const FIRST_STAGE_LAGS: usize = 10;
+
+/// The set-points' Laguerre forms of the first stage.
+pub const FIRST_STAGE_TAIL: usize = 6;
+
+/// The horizon, in samples, over which [`EvidenceSettings::for_model`] looks for the
+/// model's memory and delays.
+pub const MEMORY_HORIZON: usize = 100_000;
+
+/// How [`mismatch_evidence`] estimates and bootstraps.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EvidenceSettings {
+    /// L_g, the FIR length of the model error ΔG in samples (default 30): the delays and
+    /// the sharp start of the error; the tail holds the rest.
+    pub model_error_length: usize,
+    /// K, the discrete Laguerre functions that hold ΔG's tail beyond the FIR's L_g lags
+    /// (module documentation; 0, the default, for an FIR alone; at most
+    /// [`MAX_TAIL_FUNCTIONS`]).
+    pub tail_functions: usize,
+    /// The Laguerre functions' pole a, in [0, 1): the tail's decay per sample (default 0;
+    /// [`EvidenceSettings::for_model`] takes it from the model's memory).
+    pub tail_pole: f64,
+    /// The highest order of the autoregressive noise model that prefilters the equation
+    /// (default [`DEFAULT_NOISE_ORDER`]; 0 for none; at most [`MAX_NOISE_ORDER`]).
+    pub noise_order: usize,
+    /// The refinements of the noise model and the estimate (default 2).
+    pub refinements: usize,
+    /// Bootstrap replicates (default 500; at least [`MIN_REPLICATES`]).
+    pub replicates: usize,
+    /// The interval's coverage (default 0.95; in (0.5, 1)).
+    pub confidence: f64,
+    /// The generator's seed (default [`DEFAULT_SEED`]).
+    pub seed: u64,
+}
+
+impl Default for EvidenceSettings {
+    fn default() -> Self {
+        Self {
+            model_error_length: 30,
+            tail_functions: 0,
+            tail_pole: 0.0,
+            noise_order: DEFAULT_NOISE_ORDER,
+            refinements: 2,
+            replicates: 500,
+            confidence: 0.95,
+            seed: DEFAULT_SEED,
+        }
+    }
+}
+
+impl EvidenceSettings {
+    /// The default L_g for a model of `memory` samples (its [`NominalModel::memory`] at
+    /// 1 %) whose largest channel delay is `delay` samples: the smaller of memory + 5 and
+    /// delay + [`FIR_BEYOND_DELAY`], within [`DEFAULT_MODEL_ERROR_LENGTH`].
+    pub fn model_error_length_for(memory: usize, delay: usize) -> usize {
+        (memory + 5)
+            .min(delay + FIR_BEYOND_DELAY)
+            .clamp(DEFAULT_MODEL_ERROR_LENGTH.0, DEFAULT_MODEL_ERROR_LENGTH.1)
+    }
+
+    /// The settings the product uses for `model` and a record of `n_samples` samples, the
+    /// others at their defaults: L_g by [`EvidenceSettings::model_error_length_for`] and a
+    /// tail of [`DEFAULT_TAIL_FUNCTIONS`] Laguerre functions whose pole
+    /// a = 0.01^(1/memory) decays to 1 % over the model's memory. The memory and the delays
+    /// are looked for within `n_samples` (at most [`MEMORY_HORIZON`]).
+    pub fn for_model(model: &NominalModel, n_samples: usize) -> Result<Self> {
+        let horizon = n_samples.clamp(1, MEMORY_HORIZON);
+        let memory = model.memory(0.01, horizon)?;
+        let delay = model.largest_delay(horizon)?;
+        Ok(Self {
+            model_error_length: Self::model_error_length_for(memory, delay),
+            tail_functions: DEFAULT_TAIL_FUNCTIONS,
+            tail_pole: 0.01f64.powf(1.0 / memory.max(1) as f64),
+            ..Self::default()
+        })
+    }
+
+    /// Checks the ranges stated on each field.
+    pub fn validate(&self) -> Result<()> {
+        let invalid = |setting, value: f64, requirement| {
+            Err(Error::InvalidSetting {
+                setting,
+                value,
+                requirement,
+            })
+        };
+        if self.replicates < MIN_REPLICATES {
+            return invalid("replicates", self.replicates as f64, "must be at least 40");
+        }
+        if !(self.confidence > 0.5 && self.confidence < 1.0) {
+            return invalid("confidence", self.confidence, "must lie in (0.5, 1)");
+        }
+        if self.model_error_length == 0 {
+            return invalid("model_error_length", 0.0, "must be at least 1");
+        }
+        if self.tail_functions > MAX_TAIL_FUNCTIONS {
+            return invalid(
+                "tail_functions",
+                self.tail_functions as f64,
+                "must be at most 12",
+            );
+        }
+        if !(self.tail_pole >= 0.0 && self.tail_pole < 1.0) {
+            return invalid("tail_pole", self.tail_pole, "must lie in [0, 1)");
+        }
+        if self.noise_order > MAX_NOISE_ORDER {
+            return invalid("noise_order", self.noise_order as f64, "must be at most 200");
+        }
+        Ok(())
+    }
+}
+/// The matched Ivar with its interval (see the module documentation).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Evidence {
+    index: f64,
+    lower: f64,
+    upper: f64,
+    raw_index: f64,
+    model_error_length: usize,
+    block_length: usize,
+    replicates: usize,
+    confidence: f64,
+}
+
+impl Evidence {
+    /// The matched Ivar: the median of the bootstrap's θ* (module documentation).
+    pub fn index(&self) -> f64 {
+        self.index
+    }
+    /// The interval's lower end (not below zero).
+    pub fn lower(&self) -> f64 {
+        self.lower
+    }
+    /// The interval's upper end.
+    pub fn upper(&self) -> f64 {
+        self.upper
+    }
+    /// θ̂ = var(y − r)/var(y − r − Φ·ĝ) at the estimate itself.
+    pub fn raw_index(&self) -> f64 {
+        self.raw_index
+    }
+    /// L_g, the model error's FIR length used (shortened from the setting only by the work
+    /// budget or the record's length).
+    pub fn model_error_length(&self) -> usize {
+        self.model_error_length
+    }
+    /// The bootstrap's block length.
+    pub fn block_length(&self) -> usize {
+        self.block_length
+    }
+    /// The replicates run.
+    pub fn replicates(&self) -> usize {
+        self.replicates
+    }
+    /// The interval's coverage.
+    pub fn confidence(&self) -> f64 {
+        self.confidence
+    }
+
+    /// The verdict the interval supports against the thresholds `ivar_lower` ≤ 1 ≤
+    /// `ivar_upper`: `Degrades` when the whole interval lies above `ivar_upper`, `Helps`
+    /// below `ivar_lower`, `Negligible` within both, else `Inconclusive`.
+    pub fn effect(&self, ivar_lower: f64, ivar_upper: f64) -> MismatchEffect {
+        if self.lower > ivar_upper {
+            MismatchEffect::Degrades
+        } else if self.upper < ivar_lower {
+            MismatchEffect::Helps
+        } else if self.lower >= ivar_lower && self.upper <= ivar_upper {
+            MismatchEffect::Negligible
+        } else {
+            MismatchEffect::Inconclusive
+        }
+    }
+}
+
+/// The model error ΔG = G − G0 estimated by [`mismatch_evidence_channels`]: an FIR of
+/// `length` coefficients per channel (CV i, MV j), lags 1..=length, in the record's
+/// units, plus a constant per CV (an operating-point error).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ModelErrorEstimate {
+    n_outputs: usize,
+    n_inputs: usize,
+    /// The score window W: L_g, and the tail's window when there is a tail.
+    length: usize,
+    fir_length: usize,
+    tail_functions: usize,
+    /// Channel (i, j)'s impulse response over W at `(i·m + j)·length ..`.
+    fir: Vec<f64>,
+    constant: Vec<f64>,
+    /// tr Cov(Δŝ_ij) of channel (i, j) at `i·m + j`.
+    step_noise: Vec<f64>,
+    input_condition: f64,
+}
+
+impl ModelErrorEstimate {
+    /// The number of CVs p.
+    pub fn n_outputs(&self) -> usize {
+        self.n_outputs
+    }
+    /// The number of MVs m.
+    pub fn n_inputs(&self) -> usize {
+        self.n_inputs
+    }
+    /// W, the window of [`ModelErrorEstimate::impulse`] in samples: L_g for an FIR
+    /// alone; with a tail, L_g plus the samples that hold all but 1e-4 of every tail
+    /// function's energy (module documentation).
+    pub fn length(&self) -> usize {
+        self.length
+    }
+    /// L_g, the FIR part's length.
+    pub fn fir_length(&self) -> usize {
+        self.fir_length
+    }
+    /// K, the Laguerre functions of the tail (0 for an FIR alone).
+    pub fn tail_functions(&self) -> usize {
+        self.tail_functions
+    }
+    /// The impulse response of ΔG from MV `input` to CV `output`, lags 1..=W: the FIR's
+    /// L_g coefficients, then the tail's (zero without a tail).
+    pub fn impulse(&self, output: usize, input: usize) -> &[f64] {
+        let start = (output * self.n_inputs + input) * self.length;
+        &self.fir[start..start + self.length]
+    }
+    /// The constant of CV `output` (its residual's offset).
+    pub fn constant(&self, output: usize) -> f64 {
+        self.constant[output]
+    }
+    /// The estimation noise's expected share of ‖Δŝ_ij‖², tr Cov(Δŝ_ij), for Δŝ_ij the
+    /// step response over lags 1..=W of the channel's [`ModelErrorEstimate::impulse`]
+    /// (its running sum), in the record's units squared. The covariance is the block
+    /// bootstrap's (module documentation): the mean of δ*·δ*ᵀ over the replicates'
+    /// changes δ* of the channel's parameters, carried through the impulse expansion and
+    /// the running sum. Since E‖Δŝ_ij‖² = ‖Δs_ij‖² + tr Cov(Δŝ_ij), it is what the noise
+    /// adds to the squared norm on average.
+    pub fn step_noise_variance(&self, output: usize, input: usize) -> f64 {
+        self.step_noise[output * self.n_inputs + input]
+    }
+    /// The variance inflation 1/(1 − ρ²) of the worst-separated MV, ρ the largest
+    /// canonical correlation between the lags of its set-point-driven part (the
+    /// instruments) and the other MVs' (the constant partialled out): 1 for
+    /// one MV or uncorrelated MVs, large when the set-points moved the MVs together so
+    /// that the data cannot tell their channels apart (infinite when they moved as one).
+    pub fn input_condition(&self) -> f64 {
+        self.input_condition
+    }
+}
+
+/// The matched Ivar of every CV of a record, and the model-error estimate it rests on.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ChannelEvidence {
+    evidence: Vec<Option<Evidence>>,
+    model_error: ModelErrorEstimate,
+}
+
+impl ChannelEvidence {
+    /// Per CV, the matched Ivar with its interval; `None` for a CV whose set-point does
+    /// not change (Ivar is not defined there) or whose control error is constant.
+    pub fn evidence(&self) -> &[Option<Evidence>] {
+        &self.evidence
+    }
+    /// The estimated model error ΔG, for localisation.
+    pub fn model_error(&self) -> &ModelErrorEstimate {
+        &self.model_error
+    }
+}
+
+
+/// The matched Ivar of a SISO record (r, u, y, ŷ, y0) under the nominal sensitivity S0,
+/// and its bootstrap interval (see the module documentation for the method and its
+/// assumptions): [`mismatch_evidence_channels`] of the 1 × 1 loop.
+/// The record may be made of segments concatenated with the lengths `segment_lengths`
+/// (`&[n]` for one), each filtered from its own start as y0 was: no lag reaches across a
+/// segment's edge.
+/// The record's input must be in deviation variables (the operating point subtracted), as
+/// the model saw it.
+///
+/// Fails when the lengths differ, a sample is not finite, the set-point does not change,
+/// the record has fewer than [`SAMPLES_PER_PARAMETER`] samples per parameter (L_g at least
+/// 4), y − r has no variance, or a setting is out of range.
+pub fn mismatch_evidence(
+    record: &RecordedLoop<'_>,
+    nominal_output: &[f64],
+    segment_lengths: &[usize],
+    sensitivity: &NominalSensitivity,
+    settings: &EvidenceSettings,
+) -> Result<Evidence> {
+    record.require_siso("the matched Ivar's record")?;
+    check_len(
+        "nominal_output",
+        nominal_output.len(),
+        "set_point",
+        record.n_samples(),
+    )?;
+    require_changing_set_point(record.set_point())?;
+    let channels = mismatch_evidence_channels(
+        record,
+        &[nominal_output],
+        segment_lengths,
+        sensitivity,
+        settings,
+    )?;
+    channels.evidence[0].ok_or(Error::ZeroVariance {
+        signal: "y - r",
+        quantity: "the matched Ivar",
+        variance: 0.0,
+    })
+}
+
+/// A signal and its K Laguerre forms, as a design's source.
+fn with_forms(signal: Vec<f64>, segment_lengths: &[usize], pole: f64, k: usize) -> Vec<Vec<f64>> {
+    let forms = laguerre_forms(&signal, segment_lengths, pole, k);
+    std::iter::once(signal).chain(forms).collect()
+}
+
+fn refs(signals: &[Vec<f64>]) -> Vec<&[f64]> {
+    signals.iter().map(Vec::as_slice).collect()
+}
+
+/// The pseudo-inverse of a square Gram, singular values below 1e-12 of the largest
+/// dropped; `None` when it is not finite.
+fn inverse(m: &DMatrix<f64>) -> Option<DMatrix<f64>> {
+    if m.iter().any(|v| !v.is_finite()) {
+        return None;
+    }
+    let svd = m.clone().svd(true, true);
+    let largest = svd.singular_values.max();
+    svd.pseudo_inverse(1e-12 * largest).ok()
+}
+
+/// The set-point-driven part of each MV (scaled): least squares of u_j(t) on the
+/// set-points' lags 0..[`FIRST_STAGE_LAGS`], their [`FIRST_STAGE_TAIL`] Laguerre forms of
+/// pole `pole` at lag [`FIRST_STAGE_LAGS`], and 1, over every segment's samples.
+fn first_stage(
+    inputs: &[Vec<f64>],
+    set_points: Vec<Vec<f64>>,
+    segments: &[SegmentRows],
+    segment_lengths: &[usize],
+    pole: f64,
+) -> Result<Vec<Vec<f64>>> {
+    let n = inputs[0].len();
+    let p = set_points.len();
+    let signals: Vec<Vec<f64>> = set_points
+        .into_iter()
+        .flat_map(|r| with_forms(r, segment_lengths, pole, FIRST_STAGE_TAIL))
+        .collect();
+    let signal_refs = refs(&signals);
+    let design = Design {
+        layout: Layout {
+            sources: p,
+            fir: FIRST_STAGE_LAGS,
+            tail: FIRST_STAGE_TAIL,
+            first_lag: 0,
+        },
+        signals: &signal_refs,
+        constant: None,
+    };
+    let factor = ridge_cholesky(&gram(&design, &design, segments)).ok_or(
+        Error::NonFiniteIndex {
+            quantity: "the inputs' set-point-driven parts (their normal equations)",
+            value: f64::NAN,
+        },
+    )?;
+    Ok(inputs
+        .iter()
+        .map(|u| {
+            let theta = factor.solve(&cross(&design, u, segments));
+            let mut fitted = vec![0.0; n];
+            apply(&design, theta.as_slice(), segments, &mut fitted);
+            fitted
+        })
+        .collect())
+}
+
+/// The Cholesky factor of G + λI, λ = 1e-12 of G's mean diagonal (collinear lags of a
+/// slow signal), then 1e-10 and 1e-8 when rounding has cost G its definiteness.
+fn ridge_cholesky(gram: &DMatrix<f64>) -> Option<nalgebra::Cholesky<f64, nalgebra::Dyn>> {
+    let p = gram.nrows();
+    for relative in [1e-12, 1e-10, 1e-8] {
+        let ridge = (relative * gram.trace() / p as f64).max(f64::MIN_POSITIVE);
+        let mut regularised = gram.clone();
+        for i in 0..p {
+            regularised[(i, i)] += ridge;
+        }
+        if let Some(factor) = regularised.cholesky() {
+            return Some(factor);
+        }
+    }
+    None
+}
+
+/// One CV's estimate: the parameters (the constant as a level), the map from the sums of
+/// its scores to their change, and the filtered problem its scores come from.
+struct CvFit {
+    /// ĝ in the record's scaled units, the constant as the level c.
+    theta: Vec<f64>,
+    /// K: ĝ − g ≈ K·Σ z̃(t)·ε(t), the constant's row as the level's.
+    gain: DMatrix<f64>,
+    /// The filtered instruments and regressors (each MV and its forms), the filtered
+    /// residual ε̂ over the rows, and the rows.
+    instruments: Vec<Vec<f64>>,
+    residual: Vec<f64>,
+    rows: Vec<SegmentRows>,
+}
+
+/// The instrumental-variable estimate of CV `i`'s row of ΔG with its refinements (module
+/// documentation, stages 2 and 3).
+#[allow(clippy::too_many_arguments)]
+fn fit_cv(
+    e: &[f64],
+    (layout, u_signals, z_signals): (Layout, &[Vec<f64>], &[Vec<f64>]),
+    initial_gain: &DMatrix<f64>,
+    segments: &[SegmentRows],
+    settings: &EvidenceSettings,
+    quantity: &'static str,
+) -> Result<CvFit> {
+    let n = e.len();
+    let (u_refs, z_refs) = (refs(u_signals), refs(z_signals));
+    let x = Design { layout, signals: &u_refs, constant: None };
+    let z = Design { layout, signals: &z_refs, constant: None };
+    let mut gain = initial_gain.clone();
+    let mut theta: Vec<f64> = (&gain * cross(&z, e, segments)).iter().copied().collect();
+    let mut fitted = vec![0.0; n];
+    let mut filtered: Option<(Vec<Vec<f64>>, Vec<Vec<f64>>, Vec<f64>, Vec<SegmentRows>)> = None;
+    let mut equation_theta = theta.clone();
+    let c = layout.constant();
+    for _ in 0..settings.refinements {
+        apply(&x, &theta, segments, &mut fitted);
+        let residual: Vec<f64> = e.iter().zip(&fitted).map(|(e, f)| e - f).collect();
+        let poly = noise_model(&residual, segments, settings.noise_order);
+        if poly.len() == 1 {
+            // White: the unfiltered equation is the filtered one.
+            filtered = None;
+            break;
+        }
+        let order = poly.len() - 1;
+        let xf: Vec<Vec<f64>> = u_signals.iter().map(|s| prefilter(s, &poly, segments)).collect();
+        let zf: Vec<Vec<f64>> = z_signals.iter().map(|s| prefilter(s, &poly, segments)).collect();
+        let ef = prefilter(e, &poly, segments);
+        let rows: Vec<SegmentRows> = segments
+            .iter()
+            .filter_map(|(start, r)| {
+                let first = (start + order).max(r.start);
+                (first < r.end).then_some((*start, first..r.end))
+            })
+            .collect();
+        let (xf_refs, zf_refs) = (refs(&xf), refs(&zf));
+        let xd = Design { layout, signals: &xf_refs, constant: None };
+        let zd = Design { layout, signals: &zf_refs, constant: None };
+        let no_factor = || Error::NonFiniteIndex { quantity, value: f64::NAN };
+        gain = inverse(&gram(&zd, &xd, &rows)).ok_or_else(no_factor)?;
+        equation_theta = (&gain * cross(&zd, &ef, &rows)).iter().copied().collect();
+        // The filtered equation's constant is A(1)·c.
+        let dc: f64 = poly.iter().sum();
+        let to_level = if dc.abs() >= 0.1 { 1.0 / dc } else { 0.0 };
+        theta = equation_theta.clone();
+        theta[c] *= to_level;
+        gain.row_mut(c).scale_mut(to_level);
+        filtered = Some((xf, zf, ef, rows));
+    }
+    // The scores' residual ε̂ over the rows of the equation the estimate solves.
+    let (instruments, residual, rows) = match filtered {
+        Some((xf, zf, ef, rows)) => {
+            let xf_refs = refs(&xf);
+            let xd = Design { layout, signals: &xf_refs, constant: None };
+            apply(&xd, &equation_theta, &rows, &mut fitted);
+            let mut residual = vec![0.0; n];
+            for (_, r) in &rows {
+                for t in r.clone() {
+                    residual[t] = ef[t] - fitted[t];
+                }
+            }
+            (zf, residual, rows)
+        }
+        None => {
+            apply(&x, &theta, segments, &mut fitted);
+            let residual = e.iter().zip(&fitted).map(|(e, f)| e - f).collect();
+            (z_signals.to_vec(), residual, segments.to_vec())
+        }
+    };
+    Ok(CvFit { theta, gain, instruments, residual, rows })
+}
+
+/// S0's row `i` applied to each source (scaled to CV i's units), per input channel k:
+/// for each k, each MV's filtered signal and its K Laguerre forms, and the filtered 1.
+fn index_signals(
+    filters: &mut [crate::systems::ColumnFilter],
+    i: usize,
+    (inputs, sy): (&[Vec<f64>], &[f64]),
+    segment_lengths: &[usize],
+    (pole, k_tail): (f64, usize),
+) -> Result<(Vec<Vec<Vec<f64>>>, Vec<Vec<f64>>)> {
+    let p = filters.len();
+    let n: usize = segment_lengths.iter().sum();
+    let longest = segment_lengths.iter().copied().max().unwrap_or(0);
+    let mut scratch = vec![0.0; longest * p];
+    let ones = vec![1.0; n];
+    let mut run = |filter: &mut crate::systems::ColumnFilter, source: &[f64], scale: f64| {
+        let mut out = vec![0.0; n];
+        let mut offset = 0;
+        for &length in segment_lengths {
+            filter.reset();
+            let chunk = &mut scratch[..length * p];
+            filter.run(&source[offset..offset + length], chunk)?;
+            for (o, sample) in out[offset..offset + length].iter_mut().zip(chunk.chunks_exact(p)) {
+                *o = sample[i] * scale;
+            }
+            offset += length;
+        }
+        Ok::<_, Error>(out)
+    };
+    let mut blocks = Vec::with_capacity(p);
+    let mut constants = Vec::with_capacity(p);
+    for (k, filter) in filters.iter_mut().enumerate() {
+        let scale = sy[i] / sy[k];
+        let mut block = Vec::with_capacity(inputs.len() * (1 + k_tail));
+        for u in inputs {
+            block.extend(with_forms(run(filter, u, scale)?, segment_lengths, pole, k_tail));
+        }
+        blocks.push(block);
+        constants.push(run(filter, &ones, scale)?);
+    }
+    Ok((blocks, constants))
+}
+
+/// CV i's index as a quadratic form in the stacked parameters G of every CV:
+/// V(G) = (Σa² − 2Gᵀb + GᵀHG)/n − ((Σa − sᵀG)/n)², with H = ΦᵀΦ, b = Φᵀa, s = Φᵀ1.
+struct IndexForm {
+    h: DMatrix<f64>,
+    b: DVector<f64>,
+    s: DVector<f64>,
+    a_sum: f64,
+    a_squares: f64,
+    n: f64,
+}
+
+impl IndexForm {
+    fn variance(&self, g: &DVector<f64>) -> f64 {
+        let sum = self.a_sum - self.s.dot(g);
+        let squares = self.a_squares - 2.0 * self.b.dot(g) + g.dot(&(&self.h * g));
+        (squares - sum * sum / self.n) / self.n
+    }
+    /// The centred Gram H_c = (H − s·sᵀ/n)/n.
+    fn centred(&self) -> DMatrix<f64> {
+        (&self.h - &self.s * self.s.transpose() / self.n) / self.n
+    }
+}
+
+/// The matched Ivar of each CV of a record of any shape (p CVs, m MVs; SISO is the 1 × 1
+/// case) under the p × p nominal sensitivity S0, with bootstrap intervals, and the
+/// model-error estimate ΔĜ (p × m FIRs with their tails) they rest on (module
+/// documentation). One bootstrap draw of blocks serves every CV, so that the replicates
+/// keep the CVs' joint errors.
+///
+/// `nominal_outputs` holds y0 per CV, as [`RecordedLoop::nominal_outputs`] gives it.
+/// Fails as [`mismatch_evidence`] does, and when no set-point changes at all.
+pub fn mismatch_evidence_channels(
+    record: &RecordedLoop<'_>,
+    nominal_outputs: &[&[f64]],
+    segment_lengths: &[usize],
+    sensitivity: &NominalSensitivity,
+    settings: &EvidenceSettings,
+) -> Result<ChannelEvidence> {
+    use rayon::prelude::*;
+
+    settings.validate()?;
+    let (p, m) = (record.n_outputs(), record.n_inputs());
+    let n = record.n_samples();
+    crate::channels::check_channels("nominal_output", nominal_outputs, p, "the record's outputs", n)?;
+    crate::channels::check_finite_channels("nominal_output", nominal_outputs)?;
+    if sensitivity.n_channels() != p {
+        return Err(Error::ChannelCount {
+            what: "nominal sensitivity",
+            expected: p,
+            found: sensitivity.n_channels(),
+            reason: "the record's outputs",
+        });
+    }
+    let set_points = record.set_points();
+    let moving: Vec<bool> = set_points
+        .iter()
+        .map(|r| require_changing_set_point(r).is_ok())
+        .collect();
+    if !moving.iter().any(|&b| b) {
+        require_changing_set_point(set_points[0])?;
+    }
+    let total: usize = segment_lengths.iter().sum();
+    check_len("segment lengths (their sum)", total, "set_point", n)?;
+    // L_g within the record: SAMPLES_PER_PARAMETER samples per parameter of a CV's row and
+    // of the first stage.
+    let k_tail = settings.tail_functions;
+    let parameters = n / SAMPLES_PER_PARAMETER;
+    let first_stage_parameters = p * (FIRST_STAGE_LAGS + FIRST_STAGE_TAIL) + 1;
+    let l_g = settings
+        .model_error_length
+        .min((parameters.saturating_sub(1) / m).saturating_sub(k_tail));
+    let shortest = MIN_MODEL_ERROR_LENGTH.min(settings.model_error_length);
+    if l_g < shortest || first_stage_parameters > parameters {
+        return Err(Error::TooFewSamples {
+            purpose: "the matched Ivar (10 samples per parameter)",
+            required: SAMPLES_PER_PARAMETER
+                * (m * (shortest + k_tail) + 1).max(first_stage_parameters),
+            found: n,
+        });
+    }
+    let layout = Layout {
+        sources: m,
+        fir: l_g,
+        tail: k_tail,
+        first_lag: 1,
+    };
+    let pg = layout.columns();
+    let nb = layout.block();
+
+    // Scale-free arithmetic: each CV's y-like signals divided by their largest |value|,
+    // each MV by its own.
+    let largest = |v: &[f64]| v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let reciprocal = |m: f64| if m > 0.0 { 1.0 / m } else { 1.0 };
+    let model_outputs = record.model_outputs();
+    let outputs = record.outputs();
+    let sy: Vec<f64> = (0..p)
+        .map(|i| {
+            reciprocal(
+                largest(set_points[i])
+                    .max(largest(outputs[i]))
+                    .max(largest(model_outputs[i]))
+                    .max(largest(nominal_outputs[i])),
+            )
+        })
+        .collect();
+    let su: Vec<f64> = record.inputs().iter().map(|u| reciprocal(largest(u))).collect();
+    let scaled = |v: &[f64], s: f64| -> Vec<f64> { v.iter().map(|x| x * s).collect() };
+    let difference = |x: &[f64], y: &[f64], s: f64| -> Vec<f64> {
+        x.iter().zip(y).map(|(x, y)| (x - y) * s).collect()
+    };
+    let e: Vec<Vec<f64>> = (0..p)
+        .map(|i| difference(outputs[i], model_outputs[i], sy[i]))
+        .collect();
+    let a: Vec<Vec<f64>> = (0..p)
+        .map(|i| difference(outputs[i], set_points[i], sy[i]))
+        .collect();
+    let error_variance: Vec<f64> = (0..p)
+        .map(|i| population_variance_of(|| a[i].iter().copied()))
+        .collect();
+    if p == 1 && !(error_variance[0] > 0.0) {
+        return Err(Error::ZeroVariance {
+            signal: "y - r",
+            quantity: "the matched Ivar",
+            variance: error_variance[0],
+        });
+    }
+    let segments: Vec<SegmentRows> = segment_lengths
+        .iter()
+        .scan(0usize, |start, &length| {
+            let segment = (*start, *start..*start + length);
+            *start += length;
+            Some(segment)
+        })
+        .collect();
+    let pole = settings.tail_pole;
+    let u: Vec<Vec<f64>> = (0..m).map(|j| scaled(record.inputs()[j], su[j])).collect();
+    let u_signals: Vec<Vec<f64>> = u
+        .iter()
+        .flat_map(|u| with_forms(u.clone(), segment_lengths, pole, k_tail))
+        .collect();
+
+    // Stage 1: the instruments, the MVs' set-point-driven parts.
+    // The first stage's Laguerre pole follows the nominal loop's slowest mode.
+    let first_pole = sensitivity.spectral_radius().clamp(0.0, 0.999);
+    let r_scaled: Vec<Vec<f64>> = (0..p).map(|c| scaled(set_points[c], sy[c])).collect();
+    let u0 = first_stage(&u, r_scaled, &segments, segment_lengths, first_pole)?;
+    let z_signals: Vec<Vec<f64>> = u0
+        .into_iter()
+        .flat_map(|s| with_forms(s, segment_lengths, pole, k_tail))
+        .collect();
+    let (u_refs, z_refs) = (refs(&u_signals), refs(&z_signals));
+    let x = Design { layout, signals: &u_refs, constant: None };
+    let z = Design { layout, signals: &z_refs, constant: None };
+    let quantity = "the model-error estimate (its normal equations)";
+    let initial_gain = inverse(&gram(&z, &x, &segments)).ok_or(Error::NonFiniteIndex {
+        quantity,
+        value: f64::NAN,
+    })?;
+    let instrument_gram = gram(&z, &z, &segments);
+
+    // Stages 2 and 3, CV by CV.
+    let fits: Vec<CvFit> = (0..p)
+        .into_par_iter()
+        .map(|i| {
+            fit_cv(
+                &e[i],
+                (layout, &u_signals, &z_signals),
+                &initial_gain,
+                &segments,
+                settings,
+                quantity,
+            )
+        })
+        .collect::<Result<_>>()?;
+    let stacked = DVector::from_iterator(p * pg, fits.iter().flat_map(|f| f.theta.iter().copied()));
+    if let Some(&value) = stacked.iter().find(|v| !v.is_finite()) {
+        return Err(Error::NonFiniteIndex { quantity: "the model error estimate", value });
+    }
+
+    // Stage 4: each CV's index as a quadratic form, its nominal control error and the
+    // gradient of its index.
+    let filters = sensitivity.column_filters()?;
+    struct CvIndex {
+        blocks: Vec<Vec<Vec<f64>>>,
+        constants: Vec<Vec<f64>>,
+        form: IndexForm,
+        variance: f64,
+        /// The centred nominal control error â − mean.
+        nominal_error: Vec<f64>,
+        /// ĉ = Φᵀ(â − mean)/n.
+        gradient_part: DVector<f64>,
+    }
+    let ones = vec![1.0; n];
+    let indices: Vec<CvIndex> = (0..p)
+        .into_par_iter()
+        .map(|i| {
+            let mut filters = filters.clone();
+            let (blocks, constants) =
+                index_signals(&mut filters, i, (&u, &sy), segment_lengths, (pole, k_tail))?;
+            let block_refs: Vec<Vec<&[f64]>> = blocks.iter().map(|b| refs(b)).collect();
+            let design = |k: usize| Design {
+                layout,
+                signals: &block_refs[k],
+                constant: Some(&constants[k]),
+            };
+            let mut h = DMatrix::zeros(p * pg, p * pg);
+            let (mut b, mut s) = (DVector::zeros(p * pg), DVector::zeros(p * pg));
+            for k in 0..p {
+                for l in k..p {
+                    let g = gram(&design(k), &design(l), &segments);
+                    h.view_mut((k * pg, l * pg), (pg, pg)).copy_from(&g);
+                    if l != k {
+                        h.view_mut((l * pg, k * pg), (pg, pg)).copy_from(&g.transpose());
+                    }
+                }
+                b.rows_mut(k * pg, pg).copy_from(&cross(&design(k), &a[i], &segments));
+                s.rows_mut(k * pg, pg).copy_from(&cross(&design(k), &ones, &segments));
+            }
+            let form = IndexForm {
+                h,
+                b,
+                s,
+                a_sum: a[i].iter().sum(),
+                a_squares: lags::dot(&a[i], &a[i]),
+                n: n as f64,
+            };
+            let variance = form.variance(&stacked);
+            let mut nominal_error = a[i].clone();
+            let mut effect = vec![0.0; n];
+            for (k, fit) in fits.iter().enumerate() {
+                apply(&design(k), &fit.theta, &segments, &mut effect);
+                nominal_error.iter_mut().zip(&effect).for_each(|(x, f)| *x -= f);
+            }
+            let mean = nominal_error.iter().sum::<f64>() / n as f64;
+            nominal_error.iter_mut().for_each(|x| *x -= mean);
+            let mut gradient_part = DVector::zeros(p * pg);
+            for k in 0..p {
+                let c = cross(&design(k), &nominal_error, &segments) / n as f64;
+                gradient_part.rows_mut(k * pg, pg).copy_from(&c);
+            }
+            drop(block_refs);
+            Ok(CvIndex { blocks, constants, form, variance, nominal_error, gradient_part })
+        })
+        .collect::<Result<_>>()?;
+
+    // Stage 5: the block length from each index's influence series,
+    // s_i(t) = Σ_k ε̂_k(t)·(Z̃_k·K_kᵀ·∇_k θ_i)(t), and the bootstrap.
+    let instrument_refs: Vec<Vec<&[f64]>> = fits.iter().map(|f| refs(&f.instruments)).collect();
+    let instrument_design = |k: usize| Design {
+        layout,
+        signals: &instrument_refs[k],
+        constant: None,
+    };
+    let mut block = 1.0f64;
+    let mut weighted = vec![0.0; n];
+    for (i, index) in indices.iter().enumerate() {
+        if !(index.variance > 0.0) {
+            continue;
+        }
+        let scale = 2.0 * error_variance[i] / (index.variance * index.variance);
+        let mut influence = vec![0.0; n];
+        for (k, fit) in fits.iter().enumerate() {
+            let grad = index.gradient_part.rows(k * pg, pg) * scale;
+            let w = fit.gain.transpose() * grad;
+            apply(&instrument_design(k), w.as_slice(), &fit.rows, &mut weighted);
+            for (_, rows) in &fit.rows {
+                for t in rows.clone() {
+                    influence[t] += fit.residual[t] * weighted[t];
+                }
+            }
+        }
+        block = block.max(politis_white(&influence));
+    }
+    let block = (block.ceil() as usize).clamp(1, (n / 20).max(1));
+    let (sub, per_block) = grid(n, block);
+    let n_sub = n.div_ceil(sub);
+    let mut changes = DMatrix::zeros(p * pg, n_sub);
+    for (k, fit) in fits.iter().enumerate() {
+        let mut scores = DMatrix::zeros(pg, n_sub);
+        block_sums(&instrument_design(k), &fit.residual, &fit.rows, sub, &mut scores);
+        changes.rows_mut(k * pg, pg).copy_from(&(&fit.gain * scores));
+    }
+    // Centred: the bootstrap resamples scores of mean zero.
+    let mean_change = changes.column_mean();
+    for mut column in changes.column_iter_mut() {
+        column -= &mean_change;
+    }
+    let index_scores: Vec<DMatrix<f64>> = indices
+        .par_iter()
+        .map(|index| {
+            let block_refs: Vec<Vec<&[f64]>> = index.blocks.iter().map(|b| refs(b)).collect();
+            let mut sums = DMatrix::zeros(p * pg, n_sub);
+            for k in 0..p {
+                let design = Design {
+                    layout,
+                    signals: &block_refs[k],
+                    constant: Some(&index.constants[k]),
+                };
+                let mut part = DMatrix::zeros(pg, n_sub);
+                block_sums(&design, &index.nominal_error, &segments, sub, &mut part);
+                sums.rows_mut(k * pg, pg).copy_from(&part);
+            }
+            sums
+        })
+        .collect();
+    let centred: Vec<DMatrix<f64>> = indices.iter().map(|x| x.form.centred()).collect();
+    let mut series: Vec<&DMatrix<f64>> = vec![&changes];
+    series.extend(index_scores.iter());
+    let mut bootstrap = BlockBootstrap::new(&series, per_block, settings.seed);
+    let replicates = settings.replicates;
+    let mut draws: Vec<DVector<f64>> = series.iter().map(|s| DVector::zeros(s.nrows())).collect();
+    let mut thetas: Vec<Vec<f64>> = vec![Vec::with_capacity(replicates); p];
+    let mut channel_cov = vec![DMatrix::<f64>::zeros(nb, nb); p * m];
+    let nf = n as f64;
+    for _ in 0..replicates {
+        bootstrap.draw(&mut draws);
+        let (delta, index_draws) = draws.split_first().expect("the changes come first");
+        for (i, q) in index_draws.iter().enumerate() {
+            let d = -2.0 * delta.dot(q) / nf + delta.dot(&(&centred[i] * delta));
+            let denominator = indices[i].variance - d;
+            thetas[i].push(if denominator > 0.0 {
+                error_variance[i] / denominator
+            } else {
+                f64::INFINITY
+            });
+        }
+        for i in 0..p {
+            for j in 0..m {
+                let part = delta.rows(i * pg + j * nb, nb);
+                channel_cov[i * m + j] += &part * part.transpose();
+            }
+        }
+    }
+    let alpha = 1.0 - settings.confidence;
+    let mut evidence = Vec::with_capacity(p);
+    for (i, mut th) in thetas.into_iter().enumerate() {
+        if !moving[i] || !(error_variance[i] > 0.0) {
+            evidence.push(None);
+            continue;
+        }
+        let raw_index = error_variance[i] / indices[i].variance;
+        if !raw_index.is_finite() || raw_index < 0.0 || th.iter().any(|t| t.is_nan()) {
+            return Err(Error::NonFiniteIndex { quantity: "the matched Ivar", value: raw_index });
+        }
+        th.sort_by(f64::total_cmp);
+        let quantile = |q: f64| {
+            let position = q * (replicates - 1) as f64;
+            let (lo, frac) = (position.floor() as usize, position.fract());
+            let hi = (lo + 1).min(replicates - 1);
+            if frac == 0.0 { th[lo] } else { th[lo] * (1.0 - frac) + th[hi] * frac }
+        };
+        evidence.push(Some(Evidence {
+            index: quantile(0.5),
+            lower: quantile(alpha / 2.0),
+            upper: quantile(1.0 - alpha / 2.0),
+            raw_index,
+            model_error_length: l_g,
+            block_length: sub * per_block,
+            replicates,
+            confidence: settings.confidence,
+        }));
+    }
+
+    // ΔĜ in the record's units: g_ij = ĝ_ij·su_j/sy_i, and the noise of its step response.
+    let (tail_impulses, tail_window) = laguerre_impulses(pole, k_tail);
+    let window = l_g + tail_window;
+    let basis = (l_g, tail_impulses.as_slice(), tail_window);
+    let mut fir = vec![0.0; p * m * window];
+    let mut constant = vec![0.0; p];
+    let mut step_noise = vec![0.0; p * m];
+    let mut steps = DMatrix::zeros(window, nb);
+    let mut impulse = vec![0.0; window];
+    for (i, fit) in fits.iter().enumerate() {
+        for j in 0..m {
+            let scale = su[j] / sy[i];
+            let target = &mut fir[(i * m + j) * window..(i * m + j + 1) * window];
+            expand(&fit.theta[j * nb..(j + 1) * nb], basis, scale, target);
+            // Each parameter's step response, then tr(S·C·Sᵀ).
+            for q in 0..nb {
+                let mut unit = vec![0.0; nb];
+                unit[q] = 1.0;
+                expand(&unit, basis, scale, &mut impulse);
+                let mut step = 0.0;
+                for (t, h) in impulse.iter().enumerate() {
+                    step += h;
+                    steps[(t, q)] = step;
+                }
+            }
+            let cov = &channel_cov[i * m + j] / replicates as f64;
+            step_noise[i * m + j] = (&steps * cov * steps.transpose()).trace().max(0.0);
+        }
+        constant[i] = fit.theta[layout.constant()] / sy[i];
+    }
+    // Scaled back to the record's units, an estimate of signals near the ends of f64's
+    // range can overflow; it is then no estimate.
+    if let Some(&value) = fir.iter().chain(&constant).find(|v| !v.is_finite()) {
+        return Err(Error::NonFiniteIndex { quantity: "the model error estimate", value });
+    }
+    let model_error = ModelErrorEstimate {
+        n_outputs: p,
+        n_inputs: m,
+        length: window,
+        fir_length: l_g,
+        tail_functions: k_tail,
+        fir,
+        constant,
+        step_noise,
+        input_condition: input_condition(&instrument_gram, m, l_g, k_tail),
+    };
+    Ok(ChannelEvidence { evidence, model_error })
+}
+/// The variance inflation of the worst-separated MV: 1/(1 − ρ²) for ρ the largest
+/// canonical correlation between one MV's block of instrumented regressors (its L_g
+/// lags as the instruments predict them) and all the other MVs' blocks, in the
+/// instrumented Gram `a` (pg × pg, the constant last, partialled out). See
+/// [`ModelErrorEstimate::input_condition`].
+fn input_condition(a: &DMatrix<f64>, m: usize, l_g: usize, k_tail: usize) -> f64 {
+    if m == 1 {
+        return 1.0;
+    }
+    // The FIR's lags only: the tail's Laguerre forms of slow MVs are alike across MVs
+    // whatever the set-points did, and SEPARABILITY_LIMIT is a bound on the lags' blocks.
+    let block = l_g + k_tail;
+    let c = m * l_g;
+    let index = |r: usize| (r / l_g) * block + r % l_g;
+    let last = m * block;
+    let acc = a[(last, last)];
+    let mut g = DMatrix::from_fn(c, c, |r, k| a[(index(r), index(k))]);
+    if acc > 0.0 {
+        let col = DMatrix::from_fn(c, 1, |r, _| a[(index(r), last)]);
+        g -= &col * col.transpose() / acc;
+    }
+    // A relative ridge keeps the blocks' factors defined: an FIR's lags of a slow signal
+    // are nearly collinear within a block, which says nothing of separability.
+    let ridge = 1e-9 * g.trace() / c as f64;
+    for i in 0..c {
+        g[(i, i)] += ridge.max(f64::MIN_POSITIVE);
+    }
+    let mut worst = 0.0f64;
+    for j in 0..m {
+        let own: Vec<usize> = (j * l_g..(j + 1) * l_g).collect();
+        let other: Vec<usize> = (0..c).filter(|k| !own.contains(k)).collect();
+        let pick = |rows: &[usize], cols: &[usize]| {
+            DMatrix::from_fn(rows.len(), cols.len(), |r, k| g[(rows[r], cols[k])])
+        };
+        let (g_jj, g_jo, g_oo) = (pick(&own, &own), pick(&own, &other), pick(&other, &other));
+        let (Some(l_jj), Some(c_oo)) = (g_jj.cholesky(), g_oo.cholesky()) else {
+            return f64::INFINITY;
+        };
+        // S = L⁻¹ G_jo G_oo⁻¹ G_oj L⁻ᵀ, whose largest eigenvalue is ρ².
+        let Some(left) = l_jj.l().solve_lower_triangular(&g_jo) else {
+            return f64::INFINITY;
+        };
+        let s = &left * c_oo.solve(&left.transpose());
+        let s = (&s + s.transpose()) * 0.5;
+        let rho2 = s
+            .symmetric_eigenvalues()
+            .iter()
+            .fold(0.0f64, |m, &v| m.max(v));
+        worst = worst.max(rho2);
+    }
+    if worst >= 1.0 {
+        f64::INFINITY
+    } else {
+        1.0 / (1.0 - worst)
+    }
+}
+
