@@ -237,12 +237,7 @@ fn prepare(study_loop: StudyLoop) -> Result<Prepared> {
     let controller = Controller::build(study_loop)?;
     let model = model(study_loop)?;
     let nominal = controller.nominal_loop(&model)?;
-    let s0 = match std::env::var("NOMSENS_S0_TOL") {
-        Ok(v) => nominal
-            .output_sensitivity()
-            .minreal(v.parse().expect("NOMSENS_S0_TOL"))?,
-        Err(_) => nominal.output_sensitivity().clone(),
-    };
+    let s0 = nominal.output_sensitivity().clone();
     let settling = settling_time(&nominal, study_loop.week().min(20_000))?;
     Ok(Prepared {
         controller,
@@ -291,17 +286,10 @@ fn run_case(case: &CalibrationCase, prepared: &Prepared) -> Result<CaseOutcome> 
     let s0 = NominalSensitivity::from_ss(prepared.s0.clone())?;
     let record = RecordedLoop::multivariable(&refs(&rc), &refs(&uc), &refs(&yc), &nominal_model)?;
     let y0 = record.nominal_outputs(&s0)?;
-    let mut evidence_settings = EvidenceSettings {
+    let evidence_settings = EvidenceSettings {
         seed: case.seed,
         ..EvidenceSettings::for_model(&nominal_model, n)?
     };
-    // Experiment overrides (temporary).
-    if let Ok(v) = std::env::var("NOMSENS_LG") {
-        evidence_settings.model_error_length = v.parse().expect("NOMSENS_LG");
-    }
-    if let Ok(v) = std::env::var("NOMSENS_K") {
-        evidence_settings.tail_functions = v.parse().expect("NOMSENS_K");
-    }
     let diagnosis = DiagnosisSettings::default();
     let result = mismatch_evidence_channels(&record, &refs(&y0), &[n], &s0, &evidence_settings);
     match result {
@@ -346,11 +334,7 @@ pub fn run_calibration(settings: &CalibrationSettings) -> Result<Vec<CaseOutcome
         .iter()
         .map(|&l| Ok((l, prepare(l)?)))
         .collect::<Result<_>>()?;
-    let mut cases = calibration_cases(settings);
-    if let Ok(seed) = std::env::var("NOMSENS_ONLY_SEED") {
-        let seed: u64 = seed.parse().expect("NOMSENS_ONLY_SEED");
-        cases.retain(|c| c.seed == seed);
-    }
+    let cases = calibration_cases(settings);
     cases
         .par_iter()
         .map(|case| {
