@@ -7,9 +7,12 @@
 //! breaks that assumption at once: ŷ then rises from zero towards the operating point and
 //! the start-up transient dominates every index. [`record_quality`] tells the three cases
 //! apart, so that a caller can subtract a settled start's operating point or refuse to
-//! give a verdict.
+//! give a verdict. A multivariable record is judged as one: it is at rest when every CV
+//! (and, unless a set-point moves at once, every MV) is at its operating point, settled
+//! when every channel is steady; a SISO record is the 1 × 1 case.
 
-use crate::error::{Result, check_finite, check_len};
+use crate::channels::{check_channels, check_finite_channels};
+use crate::error::{Error, Result};
 
 /// The share of a signal's range within which a level counts as zero, or two levels as
 /// equal (5 %): a record in engineering units sits many times its range away from zero,
@@ -20,123 +23,147 @@ pub const LEVEL_TOLERANCE: f64 = 0.05;
 pub const START_SAMPLES: usize = 5;
 
 /// How the record starts.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 #[non_exhaustive]
 pub enum StartState {
-    /// y starts at the operating point (within [`LEVEL_TOLERANCE`] of its range), and u
-    /// too unless the set-point moves at the first samples: deviation variables, as the
-    /// zero initial state assumes.
+    /// Every y starts at its operating point (within [`LEVEL_TOLERANCE`] of its range),
+    /// and every u too unless a set-point moves at the first samples: deviation variables,
+    /// as the zero initial state assumes.
     AtRest,
-    /// The loop is steady over the first `samples` samples (the set-point constant, the
-    /// halves' means of u and y within [`LEVEL_TOLERANCE`] of their ranges) but away from
-    /// the given operating point (zero by default): these means are its operating point.
+    /// The loop is steady over the first `samples` samples (every set-point constant, the
+    /// halves' means of every u and y within [`LEVEL_TOLERANCE`] of their ranges) but away
+    /// from the given operating point (zero by default): these means are its operating
+    /// point.
     Settled {
-        /// The mean of u over the window.
-        input: f64,
-        /// The mean of y over the window.
-        output: f64,
+        /// The mean of each u over the window.
+        inputs: Vec<f64>,
+        /// The mean of each y over the window.
+        outputs: Vec<f64>,
         /// The window's length.
         samples: usize,
     },
-    /// Neither: the record starts in a transient away from zero.
+    /// Neither: the record starts in a transient away from its operating point.
     Moving,
 }
 
 /// The quality figures of a record.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct RecordQuality {
-    /// Samples at which the set-point changes.
-    pub set_point_moves: usize,
-    /// The share of samples (0–1) at which u sits at its recorded minimum or maximum for
-    /// at least three samples in a row, in runs that hit that extreme at least twice, the
-    /// record's first run excluded (a start at rest sits at one extreme without being
-    /// saturated, and a single steady plateau is not a limit).
-    pub saturation_fraction: f64,
+    /// Per CV, the samples at which its set-point changes.
+    pub set_point_moves: Vec<usize>,
+    /// Per MV, the share of samples (0–1) at which it sits at its recorded minimum or
+    /// maximum for at least three samples in a row, in runs that hit that extreme at
+    /// least twice, the record's first run excluded (a start at rest sits at one extreme
+    /// without being saturated, and a single steady plateau is not a limit).
+    pub saturation_fraction: Vec<f64>,
     /// How the record starts.
     pub start: StartState,
 }
 
-/// The quality of the record (r, u, y), the start judged over its first `window` samples
-/// or those before the first set-point move if fewer (at least [`START_SAMPLES`], at most
-/// the record) after subtracting the operating point
-/// `offsets` = (u₀, y₀) from u and from y and r (zeros when the record is in deviation
+/// The quality of a record of p set-points, m inputs and p outputs, the start judged over
+/// its first `window` samples or those before the first set-point move if fewer (at least
+/// [`START_SAMPLES`], at most the record) after subtracting the operating point
+/// (`u_offsets` from u, `y_offsets` from y and r; zeros when the record is in deviation
 /// variables already).
 ///
-/// Fails when the lengths differ or a sample is not finite.
+/// Fails when the channel counts or lengths differ, or a sample is not finite.
 pub fn record_quality(
-    set_point: &[f64],
-    input: &[f64],
-    output: &[f64],
+    set_points: &[&[f64]],
+    inputs: &[&[f64]],
+    outputs: &[&[f64]],
     window: usize,
-    offsets: (f64, f64),
+    (u_offsets, y_offsets): (&[f64], &[f64]),
 ) -> Result<RecordQuality> {
-    let (u0, y0) = offsets;
-    let n = set_point.len();
-    check_len("input", input.len(), "set_point", n)?;
-    check_len("output", output.len(), "set_point", n)?;
-    check_finite("set_point", set_point)?;
-    check_finite("input", input)?;
-    check_finite("output", output)?;
+    let (p, m) = (outputs.len(), inputs.len());
+    let n = outputs.first().map_or(0, |y| y.len());
+    check_channels("set_point", set_points, p, "one per output", n)?;
+    check_channels("input", inputs, m, "the inputs", n)?;
+    check_channels("output", outputs, p, "the outputs", n)?;
+    for (what, offsets, count) in [("u offsets", u_offsets, m), ("y offsets", y_offsets, p)] {
+        if offsets.len() != count {
+            return Err(Error::ChannelCount {
+                what,
+                expected: count,
+                found: offsets.len(),
+                reason: "one operating point per channel",
+            });
+        }
+    }
+    check_finite_channels("set_point", set_points)?;
+    check_finite_channels("input", inputs)?;
+    check_finite_channels("output", outputs)?;
     if n == 0 {
         return Ok(RecordQuality {
-            set_point_moves: 0,
-            saturation_fraction: 0.0,
+            set_point_moves: vec![0; p],
+            saturation_fraction: vec![0.0; m],
             start: StartState::AtRest,
         });
     }
     let range = |values: &[&[f64]]| {
-        let (lo, hi) = values
+        values
             .iter()
             .flat_map(|v| v.iter())
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| {
                 (lo.min(v), hi.max(v))
-            });
-        (lo, hi)
+            })
     };
-    let (r_lo, r_hi) = range(&[set_point]);
-    let r_tolerance = 1e-12 * r_lo.abs().max(r_hi.abs());
-    let set_point_moves = set_point
-        .windows(2)
-        .filter(|w| (w[1] - w[0]).abs() > r_tolerance)
-        .count();
-
-    let (u_lo, u_hi) = range(&[input]);
-    let (y_lo, y_hi) = range(&[output, set_point]);
     // A constant signal has no range: its own size (or one) stands in for it.
-    let spread = |lo: f64, hi: f64| {
+    let spread = |(lo, hi): (f64, f64)| {
         let width = hi - lo;
-        if width > 0.0 {
-            width
-        } else {
-            lo.abs().max(1.0)
-        }
+        if width > 0.0 { width } else { lo.abs().max(1.0) }
     };
-    let (u_range, y_range) = (spread(u_lo, u_hi), spread(y_lo, y_hi));
+    let r_tolerances: Vec<f64> = set_points
+        .iter()
+        .map(|r| {
+            let (lo, hi) = range(&[r]);
+            1e-12 * lo.abs().max(hi.abs())
+        })
+        .collect();
+    let set_point_moves: Vec<usize> = set_points
+        .iter()
+        .zip(&r_tolerances)
+        .map(|(r, &tol)| r.windows(2).filter(|w| (w[1] - w[0]).abs() > tol).count())
+        .collect();
+    let u_ranges: Vec<f64> = inputs.iter().map(|u| spread(range(&[u]))).collect();
+    let y_ranges: Vec<f64> = (0..p)
+        .map(|i| spread(range(&[outputs[i], set_points[i]])))
+        .collect();
 
     let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
     let head = START_SAMPLES.min(n);
-    // At rest: y starts at its operating point, and so does u unless the set-point starts
-    // away from it or moves at once (a step at the first sample moves u at once, while y,
-    // behind the plant's lag, still starts at rest).
-    let set_point_moves_at_start = (set_point[0] - y0).abs() > LEVEL_TOLERANCE * y_range
-        || set_point[..head]
-            .iter()
-            .any(|&r| (r - set_point[0]).abs() > r_tolerance);
-    // y over the first samples, or y(0) alone when the set-point moves at once (y then
+    // At rest: every y starts at its operating point, and so does every u unless a
+    // set-point starts away from it or moves at once (a step at the first sample moves u
+    // at once, while y, behind the plant's lag, still starts at rest).
+    let set_point_moves_at_start = (0..p).any(|i| {
+        let r = set_points[i];
+        (r[0] - y_offsets[i]).abs() > LEVEL_TOLERANCE * y_ranges[i]
+            || r[..head].iter().any(|&v| (v - r[0]).abs() > r_tolerances[i])
+    });
+    // y over the first samples, or y(0) alone when a set-point moves at once (y then
     // leaves the operating point behind the plant's lag).
-    let y_start = if set_point_moves_at_start {
-        output[0]
-    } else {
-        mean(&output[..head])
+    let y_start = |i: usize| {
+        if set_point_moves_at_start {
+            outputs[i][0]
+        } else {
+            mean(&outputs[i][..head])
+        }
     };
-    let near_zero = (y_start - y0).abs() <= LEVEL_TOLERANCE * y_range
+    let near_zero = (0..p)
+        .all(|i| (y_start(i) - y_offsets[i]).abs() <= LEVEL_TOLERANCE * y_ranges[i])
         && (set_point_moves_at_start
-            || (mean(&input[..head]) - u0).abs() <= LEVEL_TOLERANCE * u_range);
+            || (0..m).all(|j| {
+                (mean(&inputs[j][..head]) - u_offsets[j]).abs() <= LEVEL_TOLERANCE * u_ranges[j]
+            }));
     // The start is judged before the first set-point move: what follows a move is the
     // loop's response, not its initial state.
-    let first_move = set_point
-        .iter()
-        .position(|&r| (r - set_point[0]).abs() > r_tolerance)
+    let first_move = (0..p)
+        .map(|i| {
+            let r = set_points[i];
+            r.iter()
+                .position(|&v| (v - r[0]).abs() > r_tolerances[i])
+                .unwrap_or(n)
+        })
+        .min()
         .unwrap_or(n);
     let window = window.min(first_move).clamp(START_SAMPLES.min(n), n);
     let start = if near_zero {
@@ -147,24 +174,46 @@ pub fn record_quality(
             half == 0
                 || (mean(&v[..half]) - mean(&v[half..window])).abs() <= LEVEL_TOLERANCE * width
         };
-        let set_point_constant = set_point[..window]
-            .iter()
-            .all(|&r| (r - set_point[0]).abs() <= r_tolerance);
-        if set_point_constant && steady(input, u_range) && steady(output, y_range) {
+        let set_points_constant = (0..p).all(|i| {
+            set_points[i][..window]
+                .iter()
+                .all(|&v| (v - set_points[i][0]).abs() <= r_tolerances[i])
+        });
+        if set_points_constant
+            && (0..m).all(|j| steady(inputs[j], u_ranges[j]))
+            && (0..p).all(|i| steady(outputs[i], y_ranges[i]))
+        {
             StartState::Settled {
-                input: mean(&input[..window]),
-                output: mean(&output[..window]),
+                inputs: inputs.iter().map(|u| mean(&u[..window])).collect(),
+                outputs: outputs.iter().map(|y| mean(&y[..window])).collect(),
                 samples: window,
             }
         } else {
             StartState::Moving
         }
     };
+    Ok(RecordQuality {
+        set_point_moves,
+        saturation_fraction: inputs.iter().map(|u| saturated_share(u)).collect(),
+        start,
+    })
+}
 
-    // Runs of at least three samples exactly at one of u's extremes, the first run
-    // excluded, counted only when that extreme is hit by two runs or more: a limit that
-    // clips the law is hit again and again, a steady state that happens to be the
-    // record's largest input is one run.
+/// The share of samples in runs of at least three samples exactly at one of u's
+/// extremes, the first run excluded, counted only when that extreme is hit by two runs or
+/// more: a limit that clips the law is hit again and again, a steady state that happens
+/// to be the record's largest input is one run. A record whose input never moves is not
+/// saturated: it has no extremes to hit.
+fn saturated_share(input: &[f64]) -> f64 {
+    let n = input.len();
+    let (u_lo, u_hi) = input
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| {
+            (lo.min(v), hi.max(v))
+        });
+    if !(u_hi > u_lo) {
+        return 0.0;
+    }
     let u_tolerance = 1e-9 * u_lo.abs().max(u_hi.abs()).max(f64::MIN_POSITIVE);
     let mut saturated = 0usize;
     for extreme in [u_lo, u_hi] {
@@ -186,19 +235,9 @@ pub fn record_quality(
                 k += 1;
             }
         }
-        if runs >= 2 && u_hi > u_lo {
+        if runs >= 2 {
             saturated += samples;
         }
     }
-    // A record whose input never moves is not saturated: it has no extremes to hit.
-    let saturation_fraction = if u_hi > u_lo {
-        saturated as f64 / n as f64
-    } else {
-        0.0
-    };
-    Ok(RecordQuality {
-        set_point_moves,
-        saturation_fraction,
-        start,
-    })
+    saturated as f64 / n as f64
 }

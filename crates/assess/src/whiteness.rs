@@ -28,6 +28,14 @@ pub struct LjungBox {
 /// p = 1. Fails when the series is shorter than `lags` + 2 samples or has a non-finite
 /// sample.
 pub fn ljung_box(series: &[f64], lags: usize) -> Result<LjungBox> {
+    ljung_box_segmented(series, &[series.len()], lags)
+}
+
+/// [`ljung_box`] of a series made of separate segments concatenated with the lengths
+/// `segment_lengths`: Q = N(N + 2) Σ_{k=1}^{h} ρ_k² / (N − k) with ρ the pooled ACF
+/// ([`Autocorrelation::segmented`]: lagged products within segments only) and N the pooled
+/// number of samples. One segment is [`ljung_box`].
+pub fn ljung_box_segmented(series: &[f64], segment_lengths: &[usize], lags: usize) -> Result<LjungBox> {
     if lags == 0 {
         return Err(Error::InvalidSetting {
             setting: "lags",
@@ -46,7 +54,7 @@ pub fn ljung_box(series: &[f64], lags: usize) -> Result<LjungBox> {
             });
         }
     }
-    let acf = Autocorrelation::new(series, lags)?;
+    let acf = Autocorrelation::segmented(series, segment_lengths, lags)?;
     let n = series.len() as f64;
     let statistic = n
         * (n + 2.0)
@@ -71,20 +79,36 @@ pub fn bias_innovations(residual: &[f64]) -> Vec<f64> {
     residual.windows(2).map(|w| w[1] - w[0]).collect()
 }
 
-/// The Ljung–Box test of each CV's innovations from an estimator given as a filter
-/// (inputs [u; y] in deviation variables, m + p; outputs the p innovations, as
-/// `nomsens-mpc`'s `LqMpc::innovation_filter` gives it), run on the record from zero
-/// state. The first `skip` samples (the estimator's start-up) are left out of the test.
+/// The one-step prediction errors of a filtered-bias predictor of gain `gain` in (0, 1]
+/// on a model residual e = y − ŷ: the estimate d̂(k) = d̂(k − 1) + gain·(e(k) − d̂(k − 1))
+/// starts at e(0), the prediction of y(k) made at k − 1 is ŷ(k) + d̂(k − 1), so the
+/// innovation is e(k) − d̂(k − 1) (the first sample has none and is dropped). The gain 1 is
+/// the output bias ([`bias_innovations`]).
+pub fn filtered_bias_innovations(residual: &[f64], gain: f64) -> Vec<f64> {
+    let Some((&first, rest)) = residual.split_first() else {
+        return Vec::new();
+    };
+    let mut estimate = first;
+    rest.iter()
+        .map(|&e| {
+            let innovation = e - estimate;
+            estimate += gain * innovation;
+            innovation
+        })
+        .collect()
+}
+
+/// The innovations of an estimator given as a filter (inputs [u; y] in deviation
+/// variables, m + p; outputs the p innovations), run on the record from zero state:
+/// one series per CV.
 ///
-/// Fails when the filter's inputs are not m + p or its outputs not p, or as
-/// [`ljung_box`] does.
-pub fn innovation_whiteness(
+/// Fails when the filter's inputs are not m + p or its outputs not p, or a signal is not
+/// finite.
+pub fn filter_innovations(
     filter: &nomsens_lti::DiscreteSs,
     inputs: &[&[f64]],
     outputs: &[&[f64]],
-    lags: usize,
-    skip: usize,
-) -> Result<Vec<LjungBox>> {
+) -> Result<Vec<Vec<f64>>> {
     let (m, p) = (inputs.len(), outputs.len());
     if filter.n_inputs() != m + p || filter.n_outputs() != p {
         return Err(Error::ChannelCount {
@@ -105,9 +129,27 @@ pub fn innovation_whiteness(
         "innovation input",
         "innovation",
     )?;
+    Ok(innovations)
+}
+
+/// The Ljung–Box test of each CV's innovations from an estimator given as a filter
+/// (inputs [u; y] in deviation variables, m + p; outputs the p innovations, as
+/// `nomsens-mpc`'s `LqMpc::innovation_filter` gives it), run on the record from zero
+/// state. The first `skip` samples (the estimator's start-up) are left out of the test.
+///
+/// Fails when the filter's inputs are not m + p or its outputs not p, or as
+/// [`ljung_box`] does.
+pub fn innovation_whiteness(
+    filter: &nomsens_lti::DiscreteSs,
+    inputs: &[&[f64]],
+    outputs: &[&[f64]],
+    lags: usize,
+    skip: usize,
+) -> Result<Vec<LjungBox>> {
+    let innovations = filter_innovations(filter, inputs, outputs)?;
     innovations
         .iter()
-        .map(|nu| ljung_box(&nu[skip.min(n)..], lags))
+        .map(|nu| ljung_box(&nu[skip.min(nu.len())..], lags))
         .collect()
 }
 

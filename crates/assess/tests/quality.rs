@@ -1,9 +1,20 @@
 //! Record quality: how a record starts (at rest, settled away from the operating point,
 //! moving), set-point moves, and saturation of the input.
 
-use nomsens_assess::{Error, StartState, record_quality};
+use nomsens_assess::{Error, RecordQuality, StartState, record_quality};
 
 const N: usize = 400;
+
+/// The quality of a 1 × 1 record.
+fn quality(
+    r: &[f64],
+    u: &[f64],
+    y: &[f64],
+    window: usize,
+    (u0, y0): (f64, f64),
+) -> Result<RecordQuality, Error> {
+    record_quality(&[r], &[u], &[y], window, (&[u0], &[y0]))
+}
 
 /// An integral controller on a first-order plant, around the operating point `level`
 /// (u, y): the loop moves only when the set-point does.
@@ -41,32 +52,32 @@ fn square_loop() -> (Vec<f64>, Vec<f64>, Vec<f64>) {
 #[test]
 fn deviation_variables_start_at_rest() {
     let (r, u, y) = loop_from(50, (0.0, 0.0));
-    let q = record_quality(&r, &u, &y, 30, (0.0, 0.0)).unwrap();
+    let q = quality(&r, &u, &y, 30, (0.0, 0.0)).unwrap();
     assert_eq!(q.start, StartState::AtRest);
-    assert_eq!(q.set_point_moves, 1);
+    assert_eq!(q.set_point_moves, [1]);
     // A step at the very first sample moves u at once, but y still starts at rest.
     let (r, u, y) = loop_from(0, (0.0, 0.0));
-    let q = record_quality(&r, &u, &y, 30, (0.0, 0.0)).unwrap();
+    let q = quality(&r, &u, &y, 30, (0.0, 0.0)).unwrap();
     assert_eq!(q.start, StartState::AtRest);
 }
 
 #[test]
 fn engineering_units_start_settled_at_their_operating_point() {
     let (r, u, y) = loop_from(50, (30.0, 60.0));
-    let q = record_quality(&r, &u, &y, 30, (0.0, 0.0)).unwrap();
+    let q = quality(&r, &u, &y, 30, (0.0, 0.0)).unwrap();
     match q.start {
         StartState::Settled {
-            input,
-            output,
+            inputs,
+            outputs,
             samples,
         } => {
             assert_eq!(samples, 30);
-            assert!((input - 30.0).abs() < 1e-12 && (output - 60.0).abs() < 1e-12);
+            assert!((inputs[0] - 30.0).abs() < 1e-12 && (outputs[0] - 60.0).abs() < 1e-12);
         }
         other => panic!("{other:?}"),
     }
     // The same record with its operating point given is at rest.
-    let q = record_quality(&r, &u, &y, 30, (30.0, 60.0)).unwrap();
+    let q = quality(&r, &u, &y, 30, (30.0, 60.0)).unwrap();
     assert_eq!(q.start, StartState::AtRest);
 }
 
@@ -74,7 +85,7 @@ fn engineering_units_start_settled_at_their_operating_point() {
 fn a_record_cut_in_a_transient_is_moving() {
     let (r, u, y) = loop_from(0, (30.0, 60.0));
     // Cut five samples after a step: y is still rising.
-    let q = record_quality(&r[5..], &u[5..], &y[5..], 30, (0.0, 0.0)).unwrap();
+    let q = quality(&r[5..], &u[5..], &y[5..], 30, (0.0, 0.0)).unwrap();
     assert_eq!(q.start, StartState::Moving);
 }
 
@@ -86,20 +97,20 @@ fn saturation_counts_runs_at_the_extremes_after_the_start() {
     for v in &mut u {
         *v = v.min(limit);
     }
-    let q = record_quality(&r, &u, &y, 30, (0.0, 0.0)).unwrap();
+    let q = quality(&r, &u, &y, 30, (0.0, 0.0)).unwrap();
     // Every clipped sample is in a run of at least three at the clipped maximum.
     assert!(clipped > 20);
     assert!(
-        (q.saturation_fraction - clipped as f64 / N as f64).abs() < 1e-12,
+        (q.saturation_fraction[0] - clipped as f64 / N as f64).abs() < 1e-12,
         "{q:?}"
     );
     // One steady plateau at the record's largest input is not a limit.
     let (r, u, y) = loop_from(50, (0.0, 0.0));
     assert_eq!(
-        record_quality(&r, &u, &y, 30, (0.0, 0.0))
+        quality(&r, &u, &y, 30, (0.0, 0.0))
             .unwrap()
             .saturation_fraction,
-        0.0
+        [0.0]
     );
 }
 
@@ -107,13 +118,62 @@ fn saturation_counts_runs_at_the_extremes_after_the_start() {
 fn bad_input_is_an_error() {
     let (r, u, y) = loop_from(50, (0.0, 0.0));
     assert!(matches!(
-        record_quality(&r, &u[1..], &y, 30, (0.0, 0.0)),
-        Err(Error::LengthMismatch { .. })
+        quality(&r, &u[1..], &y, 30, (0.0, 0.0)),
+        Err(Error::ChannelLength { .. })
     ));
     let mut nan = y.clone();
     nan[3] = f64::NAN;
     assert!(matches!(
-        record_quality(&r, &u, &nan, 30, (0.0, 0.0)),
+        quality(&r, &u, &nan, 30, (0.0, 0.0)),
         Err(Error::NonFinite { .. })
     ));
+}
+
+/// Two independent integral loops at their own operating points, the second one's
+/// set-point stepping at `start`.
+fn two_loops(start: usize, levels: [(f64, f64); 2]) -> [(Vec<f64>, Vec<f64>, Vec<f64>); 2] {
+    let (r0, u0, y0) = loop_from(N, levels[0]);
+    let second = loop_from(start, levels[1]);
+    [(r0, u0, y0), second]
+}
+
+/// A 2 × 2 record is judged as one: settled only when every channel is, its means per
+/// channel; at rest only at every channel's operating point; moving when one channel is.
+#[test]
+fn a_multivariable_record_is_judged_over_every_channel() {
+    let [(r1, u1, y1), (r2, u2, y2)] = two_loops(50, [(30.0, 60.0), (-5.0, 2.0)]);
+    let (r, u, y) = ([&r1[..], &r2], [&u1[..], &u2], [&y1[..], &y2]);
+    let q = record_quality(&r, &u, &y, 30, (&[0.0, 0.0], &[0.0, 0.0])).unwrap();
+    assert_eq!(q.set_point_moves, [0, 1]);
+    match q.start {
+        StartState::Settled { inputs, outputs, samples } => {
+            assert_eq!(samples, 30);
+            // The loops sit exactly at their levels before the step: 1e-12 of rounding.
+            for (found, expected) in inputs.iter().zip([30.0, -5.0]) {
+                assert!((found - expected).abs() < 1e-12, "{inputs:?}");
+            }
+            for (found, expected) in outputs.iter().zip([60.0, 2.0]) {
+                assert!((found - expected).abs() < 1e-12, "{outputs:?}");
+            }
+        }
+        other => panic!("{other:?}"),
+    }
+    // At rest only when both channels' operating points are given.
+    let given = record_quality(&r, &u, &y, 30, (&[30.0, -5.0], &[60.0, 2.0])).unwrap();
+    assert_eq!(given.start, StartState::AtRest);
+    let half = record_quality(&r, &u, &y, 30, (&[30.0, 0.0], &[60.0, 0.0])).unwrap();
+    assert!(matches!(half.start, StartState::Settled { .. }), "{half:?}");
+    // The second loop cut five samples after its step: the record is moving, though the
+    // first loop is steady.
+    let cut = |v: &[f64]| v[55..].to_vec();
+    let (r1c, r2c, u1c, u2c, y1c, y2c) = (cut(&r1), cut(&r2), cut(&u1), cut(&u2), cut(&y1), cut(&y2));
+    let moving = record_quality(
+        &[&r1c, &r2c],
+        &[&u1c, &u2c],
+        &[&y1c, &y2c],
+        30,
+        (&[30.0, -5.0], &[60.0, 2.0]),
+    )
+    .unwrap();
+    assert_eq!(moving.start, StartState::Moving);
 }

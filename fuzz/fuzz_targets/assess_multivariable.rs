@@ -1,8 +1,0 @@
-//! Fuzz target: see `nomsens_fuzz::check_assess_multivariable`.
-#![no_main]
-
-use libfuzzer_sys::fuzz_target;
-
-fuzz_target!(|data: &[u8]| {
-    nomsens_fuzz::check_assess_multivariable(&nomsens_fuzz::scratch_dir(), data);
-});
