@@ -1,0 +1,753 @@
+//! The assessment in two halves: [`Prepared::new`] (the record checked against the loop,
+//! short segments dropped, each segment's start and operating point, ŷ and y0 per segment)
+//! and [`Prepared::examine`] (the replay, the matched Ivar, the indices, the innovations),
+//! joined by [`Prepared::finish`] into the [`Report`]. A front end may write the signals
+//! ([`Prepared::signals`]) while the second half runs.
+
+use nomsens_assess::{Diagnosis, DiagnosisSettings, MEMORY_HORIZON, RecordedLoop};
+use rayon::prelude::*;
+
+use crate::controller::Estimation;
+use crate::error::{Error, Place, Result, assess_error};
+use crate::innovations::InnovationInputs;
+use crate::mismatch::{EstimatorInput, Mismatch};
+use crate::operating_point::Starts;
+use crate::record::{BaseCase, Dropped, Names, Provenance, Record, ranges};
+use crate::replay::{REPLAY_VERDICT_FIT, ReplayInput, Replayed};
+use crate::report::{
+    Channel, CvReport, DataQuality, Innovations, Localisation, MatchedIvar, MvReport,
+    Oscillation, Report, SaturationSource, Signals, Sqr, Unjudged,
+};
+use crate::settings::Settings;
+use crate::system::System;
+use crate::verdict::{CvEvidence, judge_cv, loop_verdict};
+
+/// The share of saturated samples above which a warning is given.
+const SATURATION_WARNING: f64 = nomsens_assess::SATURATION_WARNING;
+
+/// Assesses `record` with the loop `system` and `settings`: everything from the checked
+/// record to the report.
+///
+/// # Errors
+/// A record that does not fit the loop, no segment long enough for the settings, or a
+/// quantity that cannot be computed (named with its [`Place`]).
+pub fn assess(
+    record: Record,
+    system: &System,
+    settings: &Settings,
+    provenance: Provenance,
+) -> Result<Report> {
+    let prepared = Prepared::new(record, system, settings, provenance)?;
+    let findings = prepared.examine()?;
+    Ok(prepared.finish(findings))
+}
+
+/// The first half of an assessment: the record as assessed, with ŷ and y0.
+#[derive(Debug)]
+pub struct Prepared<'s> {
+    system: &'s System,
+    settings: &'s Settings,
+    provenance: Provenance,
+    names: Names,
+    base: Option<BaseCase>,
+    signals: Signals,
+    /// Per segment assessed, the operating point (u_offset, y_offset).
+    offsets: Vec<(Vec<f64>, Vec<f64>)>,
+    /// u − u_offset per MV, when some offset is not zero (else u itself).
+    input_deviations: Option<Vec<Vec<f64>>>,
+    /// y0 − y_offset per CV, when some offset is not zero (else y0 itself).
+    nominal_deviations: Option<Vec<Vec<f64>>>,
+    quality: DataQuality,
+    saturation: Vec<f64>,
+    set_point_moves: Vec<usize>,
+    step_sizes: Vec<f64>,
+    /// Why the verdict is withheld by the record itself (every segment starts moving).
+    start_withheld: bool,
+    /// S0's memory in samples.
+    memory: usize,
+    warnings: Vec<String>,
+}
+
+/// The second half's findings.
+#[derive(Debug)]
+pub struct Findings {
+    mismatch: Mismatch,
+    replay: Option<Replayed>,
+    diagnoses: Vec<Diagnosis>,
+    innovations: Vec<Innovations>,
+    variances: Vec<(f64, f64)>,
+    sqr: Option<Vec<Sqr>>,
+}
+
+/// Channel views of whole signals.
+fn views(channels: &[Vec<f64>]) -> Vec<&[f64]> {
+    channels.iter().map(Vec::as_slice).collect()
+}
+
+/// Each channel's samples `range`.
+fn slice<'a>(channels: &[&'a [f64]], range: &std::ops::Range<usize>) -> Vec<&'a [f64]> {
+    channels.iter().map(|c| &c[range.clone()]).collect()
+}
+
+/// `values` less each segment's offset, per channel (`pick` chooses u's or y's).
+fn deviations(
+    channels: &[Vec<f64>],
+    lengths: &[usize],
+    offsets: &[(Vec<f64>, Vec<f64>)],
+    pick: fn(&(Vec<f64>, Vec<f64>)) -> &[f64],
+) -> Vec<Vec<f64>> {
+    channels
+        .iter()
+        .enumerate()
+        .map(|(c, values)| {
+            let mut out = Vec::with_capacity(values.len());
+            for (range, o) in ranges(lengths).into_iter().zip(offsets) {
+                let offset = pick(o)[c];
+                out.extend(values[range].iter().map(|v| v - offset));
+            }
+            out
+        })
+        .collect()
+}
+
+impl<'s> Prepared<'s> {
+    /// Checks `record` against the loop, drops segments shorter than the settings allow,
+    /// judges each segment's start (its operating point, or withheld), and computes ŷ and
+    /// y0 in each segment from zero state.
+    ///
+    /// # Errors
+    /// A record whose channels do not match the model, no segment long enough, or ŷ or y0
+    /// not computable (named with its [`Place`]).
+    pub fn new(
+        mut record: Record,
+        system: &'s System,
+        settings: &'s Settings,
+        provenance: Provenance,
+    ) -> Result<Self> {
+        let (p, m) = (system.n_outputs(), system.n_inputs());
+        if (record.names.cvs.len(), record.names.mvs.len()) != (p, m) {
+            return Err(Error::Shape {
+                place: Place::Data,
+                signal: "the record".to_string(),
+                requirement: format!(
+                    "names {} CVs and {} MVs; the model G0 is {p} × {m} (CVs × MVs)",
+                    record.names.cvs.len(),
+                    record.names.mvs.len()
+                ),
+            });
+        }
+        // Segments too short for the ACFs are dropped and counted.
+        let minimum = settings.minimum_segment_length();
+        let long_enough: Vec<bool> = record
+            .segment_lengths
+            .iter()
+            .map(|&length| length >= minimum)
+            .collect();
+        let longest = record.segment_lengths.iter().copied().max().unwrap_or(0);
+        if !long_enough.contains(&true) {
+            return Err(Error::TooFewSamples {
+                purpose: format!(
+                    "acf_lags = {} (at most a quarter of a segment)",
+                    settings.acf_lags()
+                ),
+                required: minimum,
+                found: longest,
+            });
+        }
+        let short: Vec<usize> = record
+            .segment_lengths
+            .iter()
+            .copied()
+            .filter(|&length| length < minimum)
+            .collect();
+        let dropped = Dropped {
+            segments: record.dropped.segments + short.len(),
+            samples: record.dropped.samples + short.iter().sum::<usize>(),
+        };
+        record.retain_segments(&long_enough);
+
+        let sensitivity = system.nominal.sensitivity();
+        let n = record.n_samples();
+        let memory = sensitivity
+            .memory(0.01, n.min(MEMORY_HORIZON))
+            .map_err(assess_error(Place::Config, "the memory of S0"))?;
+        let starts = crate::operating_point::judge(
+            &record,
+            (system.u_offset.as_deref(), system.y_offset.as_deref()),
+            memory,
+        )?;
+        let n_before_withholding = record.n_samples();
+        record.retain_segments(&starts.kept());
+        let start_withheld = !starts.at_rest();
+        let mut warnings = provenance.warnings.clone();
+        warnings.extend(starts.warnings.iter().cloned());
+
+        let mut prepared = Self::measure(record, system, settings, provenance, &starts, memory)?;
+        prepared.start_withheld = start_withheld;
+        prepared.quality.segments_dropped = dropped.segments;
+        prepared.quality.samples_dropped = dropped.samples;
+        // The record's own warnings: saturation, regulation data, dropped segments.
+        let q = &prepared.quality;
+        if q.saturated_fraction > SATURATION_WARNING {
+            warnings.push(match q.saturation_source {
+                SaturationSource::Limits => format!(
+                    "An MV sits at or beyond a limit on {:.1} % of the samples: the loop then runs open in that MV, not the unconstrained linear law that S0 describes, so y0 and the indices mix mismatch with saturation there; assess a window without saturation where you can.",
+                    100.0 * q.saturated_fraction
+                ),
+                SaturationSource::RecordedExtremes => format!(
+                    "An MV sits at its recorded limits on {:.1} % of the samples: a saturated loop is not the linear loop S0 describes, so the indices mix mismatch with saturation; assess a window without saturation.",
+                    100.0 * q.saturated_fraction
+                ),
+            });
+        }
+        let names = &prepared.names;
+        if prepared.set_point_moves.iter().all(|&moves| moves == 0) {
+            warnings.push(
+                "No set-point moves over the record (regulation data): without external excitation the model error is not identifiable from closed-loop data, so no verdict on the model can be drawn; the report gives what is measurable, the level of the controller's prediction errors (its innovations)."
+                    .to_string(),
+            );
+        } else {
+            for (i, &moves) in prepared.set_point_moves.iter().enumerate() {
+                if moves == 0 {
+                    warnings.push(format!(
+                        "The set-point {} of {} does not change over the record: Ivar is not defined for that CV (null), and its model error is not identifiable from this record.",
+                        names.set_points[i], names.cvs[i]
+                    ));
+                }
+            }
+        }
+        if dropped.segments > 0 {
+            warnings.push(format!(
+                "{} of {} selected segments were shorter than {minimum} samples (what acf_lags = {} needs) and were dropped; {} of {} selected samples were assessed.",
+                dropped.segments,
+                dropped.segments + starts.segments.len(),
+                settings.acf_lags(),
+                prepared.signals.time.len(),
+                n_before_withholding + dropped.samples
+            ));
+        }
+        prepared.warnings = warnings;
+        Ok(prepared)
+    }
+
+    /// ŷ and y0 of the segments kept, and the data quality of what is assessed.
+    fn measure(
+        record: Record,
+        system: &'s System,
+        settings: &'s Settings,
+        provenance: Provenance,
+        starts: &Starts,
+        memory: usize,
+    ) -> Result<Self> {
+        let Record {
+            names,
+            time,
+            set_points,
+            inputs,
+            outputs,
+            segment_lengths,
+            dropped: _,
+            base,
+        } = record;
+        let (p, m) = (outputs.len(), inputs.len());
+        let n = time.len();
+        let offsets: Vec<(Vec<f64>, Vec<f64>)> = starts
+            .segments
+            .iter()
+            .filter(|s| !s.withheld)
+            .map(|s| (s.u_offset.clone(), s.y_offset.clone()))
+            .collect();
+        let at_origin = offsets
+            .iter()
+            .all(|(u, y)| u.iter().chain(y).all(|&v| v == 0.0));
+        let input_deviations =
+            (!at_origin).then(|| deviations(&inputs, &segment_lengths, &offsets, |o| &o.0));
+        let u_dev: Vec<&[f64]> = views(input_deviations.as_deref().unwrap_or(&inputs));
+
+        // Each segment from its own start: ŷ = G0·(u − u_offset) + y_offset and S0 from
+        // zero state, as if it were a record of its own.
+        let model = system.model.nominal();
+        let sensitivity = system.nominal.sensitivity();
+        let single = segment_lengths.len() == 1;
+        let reserve = if single { 0 } else { n };
+        let mut model_outputs = vec![Vec::with_capacity(reserve); p];
+        let mut nominal_outputs = vec![Vec::with_capacity(reserve); p];
+        for (range, (_, y_offset)) in ranges(&segment_lengths).into_iter().zip(&offsets) {
+            let u_segment = slice(&u_dev, &range);
+            let mut yhat = model
+                .simulate_channels(&u_segment)
+                .map_err(assess_error(Place::Data, "the model output"))?;
+            for (channel, &offset) in yhat.iter_mut().zip(y_offset) {
+                if offset != 0.0 {
+                    for v in channel.iter_mut() {
+                        *v += offset;
+                    }
+                }
+            }
+            let y0 = RecordedLoop::multivariable_with_outputs(
+                &slice(&views(&set_points), &range),
+                &u_segment,
+                &slice(&views(&outputs), &range),
+                &views(&yhat),
+            )
+            .map_err(assess_error(Place::Data, "the record"))?
+            .nominal_outputs(sensitivity)
+            .map_err(assess_error(Place::Data, "the nominal output y0"))?;
+            if single {
+                (model_outputs, nominal_outputs) = (yhat, y0);
+            } else {
+                for i in 0..p {
+                    model_outputs[i].extend_from_slice(&yhat[i]);
+                    nominal_outputs[i].extend_from_slice(&y0[i]);
+                }
+            }
+        }
+        let nominal_deviations =
+            (!at_origin).then(|| deviations(&nominal_outputs, &segment_lengths, &offsets, |o| &o.1));
+
+        // Saturation: against the limits when the loop has them, else at the recorded
+        // extremes of each MV.
+        let (saturation, saturated_fraction, saturation_source) = match &system.limits {
+            Some(limits) => {
+                let s = nomsens_assess::saturation(&views(&inputs), &limits.u_min, &limits.u_max)
+                    .map_err(assess_error(Place::Data, "the saturation check"))?;
+                (s.per_input, s.any, SaturationSource::Limits)
+            }
+            None => {
+                let per_mv = starts.saturated_at_extremes.clone();
+                let largest = per_mv.iter().copied().fold(0.0, f64::max);
+                (per_mv, largest, SaturationSource::RecordedExtremes)
+            }
+        };
+        // The set-points' moves and their mean size, within segments.
+        let step_sizes: Vec<f64> = set_points
+            .iter()
+            .zip(&starts.set_point_moves)
+            .map(|(r, &moves)| {
+                let total: f64 = ranges(&segment_lengths)
+                    .into_iter()
+                    .map(|range| {
+                        r[range]
+                            .windows(2)
+                            .map(|w| (w[1] - w[0]).abs())
+                            .sum::<f64>()
+                    })
+                    .sum();
+                if moves > 0 { total / moves as f64 } else { 0.0 }
+            })
+            .collect();
+        let first = offsets.first().cloned().unwrap_or((vec![0.0; m], vec![0.0; p]));
+        let quality = DataQuality {
+            samples_used: n,
+            segments: segment_lengths.len(),
+            segments_dropped: 0,
+            samples_dropped: 0,
+            segments_withheld: starts.segments.iter().filter(|s| s.withheld).count(),
+            segment_starts: starts.segments.clone(),
+            starts_at_rest: starts.at_rest(),
+            operating_point: starts.source,
+            u_offset: first.0,
+            y_offset: first.1,
+            saturated_fraction,
+            saturation_source,
+        };
+        Ok(Self {
+            system,
+            settings,
+            provenance,
+            names,
+            base,
+            signals: Signals {
+                time,
+                set_points,
+                inputs,
+                outputs,
+                model_outputs,
+                nominal_outputs,
+                segment_lengths,
+            },
+            offsets,
+            input_deviations,
+            nominal_deviations,
+            quality,
+            saturation,
+            set_point_moves: starts.set_point_moves.clone(),
+            step_sizes,
+            start_withheld: false,
+            memory,
+            warnings: Vec::new(),
+        })
+    }
+
+    /// The signals of the record assessed, with ŷ and y0.
+    pub fn signals(&self) -> &Signals {
+        &self.signals
+    }
+
+    /// The names of the signals.
+    pub fn names(&self) -> &Names {
+        &self.names
+    }
+
+    /// The record's quality: its segments (which were withheld), the operating point,
+    /// saturation.
+    pub fn data_quality(&self) -> &DataQuality {
+        &self.quality
+    }
+
+    /// The second half: the controller replay beside the matched Ivar, then the indices
+    /// and the innovations per CV. Each is deterministic, whatever the number of threads.
+    ///
+    /// # Errors
+    /// A quantity that cannot be computed (a non-finite index, a base case that does not
+    /// match), named with its [`Place`].
+    pub fn examine(&self) -> Result<Findings> {
+        let s = &self.signals;
+        let lengths = &s.segment_lengths;
+        let u_dev = views(self.input_deviations.as_deref().unwrap_or(&s.inputs));
+        let y0_dev = views(self.nominal_deviations.as_deref().unwrap_or(&s.nominal_outputs));
+        let moving = self.set_point_moves.iter().filter(|&&moves| moves > 0).count();
+        let replay = || {
+            self.system.nominal.controller().map(|controller| {
+                let segments = ranges(lengths)
+                    .into_iter()
+                    .zip(&self.offsets)
+                    .map(|(range, (u_off, y_off))| {
+                        let shift = |channels: &[Vec<f64>], offsets: &[f64]| -> Vec<Vec<f64>> {
+                            channels
+                                .iter()
+                                .zip(offsets)
+                                .map(|(c, o)| c[range.clone()].iter().map(|v| v - o).collect())
+                                .collect()
+                        };
+                        [
+                            shift(&s.set_points, y_off),
+                            shift(&s.outputs, y_off),
+                            shift(&s.inputs, u_off),
+                        ]
+                    })
+                    .collect();
+                crate::replay::replay(
+                    controller,
+                    &ReplayInput {
+                        mvs: &self.names.mvs,
+                        segments,
+                    },
+                )
+            })
+        };
+        let estimate = || {
+            crate::mismatch::estimate(
+                &EstimatorInput {
+                    set_points: views(&s.set_points),
+                    input_deviations: u_dev.clone(),
+                    outputs: views(&s.outputs),
+                    model_outputs: views(&s.model_outputs),
+                    nominal_deviations: y0_dev.clone(),
+                    segment_lengths: lengths,
+                },
+                self.system.model.nominal(),
+                self.system.nominal.sensitivity(),
+                self.settings,
+                moving,
+            )
+        };
+        // The two are independent, and each is deterministic on its own.
+        let (replay, mismatch) = rayon::join(replay, estimate);
+        let mismatch = mismatch?;
+
+        let spec = self.settings.spec();
+        let diagnosis_settings = DiagnosisSettings {
+            ivar_lower: spec.ivar_lower,
+            ivar_upper: spec.ivar_upper,
+            max_lag: spec.acf_lags,
+            ..DiagnosisSettings::default()
+        };
+        let p = s.outputs.len();
+        let diagnose = || -> Result<Vec<Diagnosis>> {
+            (0..p)
+                .into_par_iter()
+                .map(|i| {
+                    let evidence = mismatch
+                        .evidence
+                        .as_ref()
+                        .and_then(|e| e.evidence()[i]);
+                    nomsens_assess::diagnose_segmented(
+                        &s.set_points[i],
+                        &s.outputs[i],
+                        &s.nominal_outputs[i],
+                        lengths,
+                        evidence,
+                        &diagnosis_settings,
+                    )
+                    .map_err(assess_error(Place::Data, "the diagnosis"))
+                })
+                .collect()
+        };
+        let y_offsets: Vec<&[f64]> = self.offsets.iter().map(|(_, y)| y.as_slice()).collect();
+        let innovations = || {
+            let estimation = self
+                .system
+                .nominal
+                .controller()
+                .map_or(Estimation::Bias, |c| c.estimator());
+            crate::innovations::check(
+                &estimation,
+                self.system.nominal.innovation_filter(),
+                &InnovationInputs {
+                    outputs: &s.outputs,
+                    model_outputs: &s.model_outputs,
+                    input_deviations: &u_dev,
+                    y_offsets: &y_offsets,
+                    segment_lengths: lengths,
+                },
+                spec.acf_lags,
+                self.memory,
+            )
+        };
+        let (diagnoses, innovations) = rayon::join(diagnose, innovations);
+        let (diagnoses, innovations) = (diagnoses?, innovations?);
+        let variances = (0..p)
+            .map(|i| {
+                let variance = |signal: &[f64]| {
+                    // Beyond the range of f64 the variance is infinite, which a report
+                    // cannot show.
+                    nomsens_assess::control_error_variance(signal, &s.set_points[i])
+                        .and_then(|value| match value.is_finite() {
+                            true => Ok(value),
+                            false => Err(nomsens_assess::Error::NonFiniteIndex {
+                                quantity: "the control-error variance",
+                                value,
+                            }),
+                        })
+                        .map_err(assess_error(Place::Data, "the control-error variance"))
+                };
+                Ok((variance(&s.outputs[i])?, variance(&s.nominal_outputs[i])?))
+            })
+            .collect::<Result<Vec<_>>>()?;
+        let sqr = match &self.base {
+            None => None,
+            Some(base) => Some(
+                (0..p)
+                    .map(|i| {
+                        let sqr =
+                            nomsens_assess::squared_residual(&s.nominal_outputs[i], &base.outputs[i])
+                                .map_err(assess_error(Place::BaseCase, "SQR against the base case"))?;
+                        Ok(Sqr {
+                            sum: sqr.sum,
+                            mean: sqr.mean,
+                            n_samples: sqr.n_samples,
+                            base: base.label.clone(),
+                        })
+                    })
+                    .collect::<Result<Vec<_>>>()?,
+            ),
+        };
+        Ok(Findings {
+            mismatch,
+            replay,
+            diagnoses,
+            innovations,
+            variances,
+            sqr,
+        })
+    }
+
+    /// The report: the withholding rules, each CV's verdict and the loop's.
+    pub fn finish(self, findings: Findings) -> Report {
+        let Findings {
+            mismatch,
+            replay,
+            diagnoses,
+            innovations,
+            variances,
+            sqr,
+        } = findings;
+        let mut warnings = self.warnings;
+        let names = &self.names;
+        let (p, m) = (names.cvs.len(), names.mvs.len());
+        let spec = self.settings.spec();
+        // The replay's warning; on a record that does not start at rest its low fit says
+        // nothing about the controller.
+        let mut replay_withholds = false;
+        let controller_replay = replay.and_then(|replayed| {
+            if let Some(warning) = replayed.warning {
+                if self.start_withheld {
+                    warnings.push(
+                        "The controller replay starts at rest, as ŷ does; on a record that does not, its low fit says nothing about the controller."
+                            .to_string(),
+                    );
+                } else {
+                    warnings.push(warning);
+                }
+            }
+            replay_withholds = replayed.withholds && !self.start_withheld;
+            replayed.report
+        });
+        warnings.extend(mismatch.warnings.iter().cloned());
+        let withheld = if self.start_withheld {
+            Some((
+                Unjudged::StartsInTransient,
+                "the record does not start at rest at the operating point, so the indices carry a start-up transient",
+            ))
+        } else if replay_withholds {
+            Some((
+                Unjudged::ControllerMismatch,
+                "the configured controller does not reproduce the recorded moves (its replay fit is below 50 %), so S0 is not this loop's",
+            ))
+        } else {
+            None
+        };
+        debug_assert!(REPLAY_VERDICT_FIT == 50.0, "the sentence states the threshold");
+        // The model's sample time is in the record's time unit.
+        let days = self.signals.time.len() as f64
+            * self.system.model.sample_time()
+            * self.provenance.time_unit.seconds()
+            / 86_400.0;
+        let cvs: Vec<CvReport> = (0..p)
+            .map(|i| {
+                let d = &diagnoses[i];
+                let verdict = judge_cv(&CvEvidence {
+                    name: &names.cvs[i],
+                    set_point: &names.set_points[i],
+                    named: p > 1,
+                    diagnosis: d,
+                    failure: mismatch.failure.as_deref(),
+                    withheld,
+                    innovations: &innovations[i],
+                    moves: (self.set_point_moves[i], self.step_sizes[i]),
+                    days,
+                    thresholds: (spec.ivar_lower, spec.ivar_upper),
+                });
+                CvReport {
+                    name: names.cvs[i].clone(),
+                    set_point: names.set_points[i].clone(),
+                    set_point_moves: self.set_point_moves[i],
+                    ivar: d.variance_index(),
+                    matched_ivar: d.evidence().map(MatchedIvar::from),
+                    var_control_error: variances[i].0,
+                    var_nominal_control_error: variances[i].1,
+                    acf_band: d.measured_acf().band(),
+                    acf_y: d.measured_acf().values().to_vec(),
+                    acf_y0: d.nominal_acf().map(|a| a.values().to_vec()),
+                    oscillation_y: d.measured_oscillation().map(Oscillation::from),
+                    oscillation_y0: d.nominal_oscillation().map(Oscillation::from),
+                    effect: verdict.effect,
+                    unjudged: verdict.unjudged,
+                    innovations: innovations[i],
+                    advice: verdict.advice,
+                    sqr: sqr.as_ref().map(|s| s[i].clone()),
+                    sentences: verdict.sentences,
+                }
+            })
+            .collect();
+        let mvs: Vec<MvReport> = (0..m)
+            .map(|j| MvReport {
+                name: names.mvs[j].clone(),
+                saturated_fraction: self.saturation[j],
+            })
+            .collect();
+        let localisation = mismatch.localisation.as_ref();
+        let channels: Vec<Channel> = localisation
+            .map(|l| {
+                l.channels()
+                    .iter()
+                    .map(|c| Channel {
+                        cv: names.cvs[c.output].clone(),
+                        mv: names.mvs[c.input].clone(),
+                        score: c.score,
+                        mismatch_norm: c.mismatch_norm,
+                        noise_norm: c.noise_norm,
+                        model_norm: c.model_norm,
+                    })
+                    .collect()
+            })
+            .unwrap_or_default();
+        let mut extra = Vec::new();
+        if let Some(l) = localisation
+            && p * m > 1
+        {
+            let ranked: Vec<String> = channels
+                .iter()
+                .take(3)
+                .map(|c| format!("{} ← {} (score {:.3})", c.cv, c.mv, c.score))
+                .collect();
+            extra.push(if l.separable() {
+                format!(
+                    "The model error sits mostly in channel {}; the channels ranked: {}.",
+                    ranked[0],
+                    ranked.join(", ")
+                )
+            } else {
+                format!(
+                    "The data cannot tell the channels apart (see the warnings); the ranking, for information only: {}.",
+                    ranked.join(", ")
+                )
+            });
+            if !l.separable() {
+                warnings.push(if l.moving_set_points() < m {
+                    format!(
+                        "Only {} set-point(s) move for {m} MVs: the data cannot tell the channels of one CV apart (the set-points are the only excitation the estimate uses); the channel ranking is not reliable. Move more set-points independently.",
+                        l.moving_set_points()
+                    )
+                } else {
+                    format!(
+                        "The MVs moved together (variance inflation {:.3e} ≥ {:.0e}): the data cannot tell the channels of one CV apart; the channel ranking is not reliable. Move the set-points independently.",
+                        l.input_condition(),
+                        nomsens_assess::SEPARABILITY_LIMIT
+                    )
+                });
+            }
+        }
+        if self.quality.saturated_fraction > 0.0 && self.quality.saturation_source == SaturationSource::Limits {
+            extra.push(format!(
+                "MVs at their limits on {:.1} % of the samples: there u is not the unconstrained law that S0 describes, and y0 = T_r·r + S0·G0·δ with δ the clipping (applied minus unclipped input), so y0 carries the nominal loop's response to the clipping. Saturation alone does not fake a mismatch (with a perfect model y0 = y still), but with one it biases the verdict, the more the longer the MVs sit at their limits.",
+                100.0 * self.quality.saturated_fraction
+            ));
+        }
+        let verdict = loop_verdict(&cvs, extra);
+        let localisation = localisation.map(|l| Localisation {
+            input_condition: l.input_condition().is_finite().then_some(l.input_condition()),
+            moving_set_points: l.moving_set_points(),
+            separable: l.separable(),
+            model_error_length: mismatch
+                .evidence
+                .as_ref()
+                .map_or(0, |e| e.model_error().length()),
+        });
+        Report {
+            nomsens_version: env!("CARGO_PKG_VERSION").to_string(),
+            config: self.provenance.config,
+            data: self.provenance.data,
+            n_samples: self.signals.time.len(),
+            sample_time: self.system.model.sample_time(),
+            time_unit: self.provenance.time_unit,
+            time_range: self.provenance.time_range,
+            acf_lags: spec.acf_lags,
+            ivar_lower: spec.ivar_lower,
+            ivar_upper: spec.ivar_upper,
+            verdict,
+            cvs,
+            mvs,
+            channels,
+            localisation,
+            data_quality: self.quality,
+            controller_replay,
+            g0: self.system.model.report().clone(),
+            nominal: self.system.nominal.report().clone(),
+            warnings,
+            notes: notes(),
+            signals: self.signals,
+        }
+    }
+}
+
+/// The notes every report carries, since they change how the indices are read.
+pub fn notes() -> Vec<String> {
+    vec![
+        "Variances are population variances (divided by n).".to_string(),
+        "y0 = y − S0·(y − ŷ) with S0 the output sensitivity of the controller's linear realisation around its model: the nominal set-point response for any linear controller. y0 also removes unmeasured disturbances and noise, so Ivar of eq. 14 exceeds 1 with any noise; the verdict rests on the matched Ivar, which compares the loop with the nominal loop under the same disturbances (the model error estimated with y0 as instrument), with a block-bootstrap interval.".to_string(),
+        "ŷ = G0·(u − u_offset) + y_offset is simulated from zero state in each segment: the loop must be at rest at the operating point where a segment starts (see the data-quality section); ŷ and y0 are in the data's units.".to_string(),
+        "The innovations' whiteness checks the controller's disturbance model: coloured innovations say that the model and the disturbance model together do not explain the data, not which of the two is wrong.".to_string(),
+    ]
+}

@@ -1,0 +1,510 @@
+//! The controller: the one place where the pipeline reaches `nomsens-mpc`. A
+//! [`ControllerSpec`] (plain data) is built against the model G0 into a [`Controller`],
+//! which gives the nominal loop (S0, T_r, its spectral radius and orders), the
+//! innovations filter of its estimator, and its replay on a record.
+
+use nalgebra::DMatrix;
+use nomsens_assess::NominalSensitivity;
+use nomsens_lti::DiscreteSs;
+use nomsens_mpc::{
+    Dmc, DmcConfig, Estimator, KalmanGain, LinearController, LqMpc, LqMpcConfig, MimoDmc,
+    MimoDmcConfig, MimoEstimator, ModelHorizon, WeightConvention,
+};
+
+use crate::error::{Error, Place, Result, invalid};
+use crate::model::{Model, TfReport};
+use crate::nominal::{Nominal, NominalReport};
+
+/// MV limits in absolute units (±∞ for none).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Limits {
+    /// Lower limits, one per MV.
+    pub u_min: Vec<f64>,
+    /// Upper limits, one per MV.
+    pub u_max: Vec<f64>,
+}
+
+/// The DMC's disturbance estimator.
+#[derive(Debug, Clone, PartialEq)]
+pub enum DmcEstimator {
+    /// The output bias of textbook DMC (a random-walk output disturbance).
+    Bias,
+    /// A first-order filtered bias, one gain in (0, 1] per CV.
+    FilteredBias {
+        /// The filter gains L, one per CV.
+        gains: Vec<f64>,
+    },
+}
+
+/// An unconstrained DMC's tuning (per-CV weights, per-MV move suppression).
+#[derive(Debug, Clone, PartialEq)]
+pub struct DmcSpec {
+    /// P.
+    pub prediction_horizon: usize,
+    /// M.
+    pub control_horizon: usize,
+    /// N, or until the step responses settle.
+    pub model_horizon: ModelHorizon,
+    /// The relative settling tolerance that derives N.
+    pub settling_tolerance: f64,
+    /// One weight per CV.
+    pub cv_weights: Vec<f64>,
+    /// One move suppression per MV.
+    pub move_suppressions: Vec<f64>,
+    /// How the weights enter the cost.
+    pub weight_convention: WeightConvention,
+    /// The disturbance estimator.
+    pub estimator: DmcEstimator,
+    /// Whether the controller sees the future set-points.
+    pub preview: bool,
+}
+
+/// The offset-free LQ MPC (Kalman predictor on the disturbance-augmented model,
+/// steady-state target, LQR); its model is G0's state space, its limits clip u.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LqSpec {
+    /// Bd (n × nd).
+    pub bd: DMatrix<f64>,
+    /// Cd (p × nd).
+    pub cd: DMatrix<f64>,
+    /// The predictor-form Kalman gain ((n + nd) × p), given or from noise covariances.
+    pub kalman_gain: KalmanGain,
+    /// Qs (p × p).
+    pub output_weight: DMatrix<f64>,
+    /// Rs (m × m).
+    pub input_weight: DMatrix<f64>,
+}
+
+/// A linear controller xc(k+1) = a·xc + b_r·r + b_y·y, u(k) = c·xc + d_r·r + d_y·y in
+/// deviation variables, signs as written.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LinearSpec {
+    /// nc × nc.
+    pub a: DMatrix<f64>,
+    /// nc × p.
+    pub b_r: DMatrix<f64>,
+    /// nc × p.
+    pub b_y: DMatrix<f64>,
+    /// m × nc.
+    pub c: DMatrix<f64>,
+    /// m × p.
+    pub d_r: DMatrix<f64>,
+    /// m × p.
+    pub d_y: DMatrix<f64>,
+}
+
+/// The controller that made the data, as described.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ControllerSpec {
+    /// An unconstrained DMC on G0's transfer matrix.
+    Dmc(DmcSpec),
+    /// The offset-free LQ MPC on G0's state space.
+    OffsetFreeLq(LqSpec),
+    /// A given linear controller.
+    Linear(LinearSpec),
+}
+
+impl ControllerSpec {
+    /// The name a config gives the source: `dmc`, `offset_free_lq` or `controller`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::Dmc(_) => "dmc",
+            Self::OffsetFreeLq(_) => "offset_free_lq",
+            Self::Linear(_) => "controller",
+        }
+    }
+}
+
+/// The highest order of a DMC loop's S0 that is filtered as its realisation; above it,
+/// S0 runs in polynomial form.
+const REALISED_S0_MAX_ORDER: usize = 64;
+
+/// A controller built against its model.
+#[derive(Debug, Clone)]
+pub struct Controller {
+    law: Law,
+}
+
+#[derive(Debug, Clone)]
+enum Law {
+    /// A 1 × 1 DMC as configured (preview included).
+    SisoDmc(Box<Dmc>),
+    /// A p × m DMC.
+    MimoDmc(Box<MimoDmc>),
+    /// The offset-free LQ MPC.
+    Lq(Box<LqMpc>),
+    /// A given linear controller, and the model it is closed around.
+    Linear(Box<LinearController>, Box<DiscreteSs>),
+}
+
+impl Controller {
+    /// Builds `spec` against `model`, with the loop's operating point (`u_offset`,
+    /// `y_offset`, zero where `None`) and MV limits (for the LQ MPC, which clips to them).
+    ///
+    /// Fails when the tuning does not fit the model (shapes, horizons), the controller
+    /// does not stabilise its model, or the form of G0 does not suit the controller (DMC
+    /// needs a transfer matrix).
+    pub fn new(
+        spec: &ControllerSpec,
+        model: &Model,
+        offsets: (Option<&[f64]>, Option<&[f64]>),
+        limits: Option<&Limits>,
+    ) -> Result<Self> {
+        let (p, m) = (model.n_outputs(), model.n_inputs());
+        let what = format!("[nominal.{}]", spec.name());
+        let mpc = |source| mpc_error(spec.name(), &what, source);
+        let law = match spec {
+            ControllerSpec::Dmc(dmc) => {
+                let Some(tfm) = model.transfer() else {
+                    return Err(invalid(
+                        "nominal.source",
+                        "= \"dmc\" needs the model as a transfer matrix (num, den, dead_time): DMC's step-response model comes from it",
+                    ));
+                };
+                check_dmc_lengths(dmc, p, m)?;
+                if (p, m) == (1, 1) {
+                    let config = siso_dmc_config(dmc);
+                    Law::SisoDmc(Box::new(Dmc::new(config, tfm.element(0, 0)).map_err(mpc)?))
+                } else {
+                    if dmc.preview {
+                        return Err(invalid(
+                            "nominal.dmc.preview",
+                            "is available for a 1 × 1 DMC only; the multivariable DMC holds the set-points over the horizon",
+                        ));
+                    }
+                    let config = MimoDmcConfig {
+                        prediction_horizon: dmc.prediction_horizon,
+                        control_horizon: dmc.control_horizon,
+                        model_horizon: dmc.model_horizon,
+                        settling_tolerance: dmc.settling_tolerance,
+                        cv_weights: dmc.cv_weights.clone(),
+                        move_suppressions: dmc.move_suppressions.clone(),
+                        weight_convention: dmc.weight_convention,
+                        estimator: match &dmc.estimator {
+                            DmcEstimator::Bias => MimoEstimator::Bias,
+                            DmcEstimator::FilteredBias { gains } => MimoEstimator::FilteredBias {
+                                gains: gains.clone(),
+                            },
+                        },
+                        constraints: None,
+                    };
+                    Law::MimoDmc(Box::new(MimoDmc::new(config, tfm).map_err(mpc)?))
+                }
+            }
+            ControllerSpec::OffsetFreeLq(lq) => {
+                let ss = model.state_space()?;
+                if model.transfer().is_some() {
+                    return Err(invalid(
+                        "nominal.source",
+                        "= \"offset_free_lq\" needs the model in state space (model.a, b, c, domain = \"discrete\"): the controller's states are the model's",
+                    ));
+                }
+                let (u_min, u_max) = match limits {
+                    Some(l) => (l.u_min.clone(), l.u_max.clone()),
+                    None => (vec![f64::NEG_INFINITY; m], vec![f64::INFINITY; m]),
+                };
+                let config = LqMpcConfig {
+                    a: ss.a().clone(),
+                    b: ss.b().clone(),
+                    c: ss.c().clone(),
+                    bd: lq.bd.clone(),
+                    cd: lq.cd.clone(),
+                    kalman_gain: lq.kalman_gain.clone(),
+                    output_weight: lq.output_weight.clone(),
+                    input_weight: lq.input_weight.clone(),
+                    u_offset: offsets.0.map_or_else(|| vec![0.0; m], <[f64]>::to_vec),
+                    y_offset: offsets.1.map_or_else(|| vec![0.0; p], <[f64]>::to_vec),
+                    u_min,
+                    u_max,
+                    sample_time: model.sample_time(),
+                };
+                Law::Lq(Box::new(LqMpc::new(config).map_err(mpc)?))
+            }
+            ControllerSpec::Linear(law) => {
+                let controller = LinearController::new(
+                    law.a.clone(),
+                    law.b_r.clone(),
+                    law.b_y.clone(),
+                    law.c.clone(),
+                    law.d_r.clone(),
+                    law.d_y.clone(),
+                )
+                .map_err(mpc)?;
+                Law::Linear(Box::new(controller), Box::new(model.state_space()?))
+            }
+        };
+        Ok(Self { law })
+    }
+
+    /// The source's name: `dmc`, `offset_free_lq` or `controller`.
+    pub fn name(&self) -> &'static str {
+        match self.law {
+            Law::SisoDmc(_) | Law::MimoDmc(_) => "dmc",
+            Law::Lq(_) => "offset_free_lq",
+            Law::Linear(..) => "controller",
+        }
+    }
+
+    /// A DMC's model horizon N (its step coefficients per channel); `None` for the other
+    /// controllers.
+    pub fn model_horizon(&self) -> Option<usize> {
+        match &self.law {
+            Law::SisoDmc(dmc) => Some(dmc.model_horizon()),
+            Law::MimoDmc(dmc) => Some(dmc.model_horizon()),
+            Law::Lq(_) | Law::Linear(..) => None,
+        }
+    }
+
+    /// The nominal loop: the controller around its own model, with S0 ready for
+    /// filtering, the estimator's innovations filter, and this controller for the replay.
+    ///
+    /// Fails with [`Error::UnstableNominalLoop`] when the controller does not stabilise
+    /// its model.
+    pub fn nominal(&self) -> Result<Nominal> {
+        let name = self.name();
+        let what = format!("[nominal.{name}]");
+        let mpc = |source| mpc_error(name, &what, source);
+        let s0_error = |source| Error::Assess {
+            place: Place::Config,
+            what: format!("S0 of [nominal.{name}] (the nominal loop of this tuning)"),
+            source,
+        };
+        let (sensitivity, tf, realisations, report, innovation_filter) = match &self.law {
+            Law::SisoDmc(dmc) => {
+                // S0 = 1/(1 + G0·C_y) depends only on how u responds to y; preview changes
+                // only how future set-points enter (C_r), so the loop without preview has
+                // the same S0, and a smaller realisation (without the P future set-points).
+                let without_preview;
+                let s0_dmc = if dmc.config().preview {
+                    let config = DmcConfig {
+                        preview: false,
+                        ..dmc.config().clone()
+                    };
+                    without_preview = Dmc::new(config, dmc.model()).map_err(mpc)?;
+                    &without_preview
+                } else {
+                    dmc.as_ref()
+                };
+                let nominal = s0_dmc.nominal_loop().map_err(mpc)?;
+                let tf = nominal.output_sensitivity_tf().map_err(mpc)?;
+                // T_r of the loop as configured (with preview, the set-point as the
+                // realisation takes it, advanced by P samples).
+                let t_r = if dmc.config().preview {
+                    dmc.nominal_loop().map_err(mpc)?.complementary_sensitivity().clone()
+                } else {
+                    nominal.complementary_sensitivity().clone()
+                };
+                let s0 = nominal.output_sensitivity();
+                // A low-order S0 is filtered as its realisation; one of the loop's full
+                // order, in polynomial form at O(order) per sample.
+                let sensitivity = if s0.n_states() <= REALISED_S0_MAX_ORDER {
+                    NominalSensitivity::from_ss(s0.clone())
+                } else {
+                    NominalSensitivity::from_tf(&tf)
+                }
+                .map_err(s0_error)?;
+                let report = NominalReport {
+                    source: name.to_string(),
+                    description: format!(
+                        "dmc: exact, from the controller's linear realisation (P = {}, M = {}, N = {}{})",
+                        dmc.prediction_horizon(),
+                        dmc.control_horizon(),
+                        dmc.model_horizon(),
+                        if dmc.config().preview {
+                            "; set-point preview does not change S0"
+                        } else {
+                            ""
+                        }
+                    ),
+                    spectral_radius: nominal.spectral_radius().map_err(mpc)?,
+                    s0_order: s0.n_states(),
+                    t_r_order: Some(t_r.n_states()),
+                    full_order: Some(nominal.full_order()),
+                    s0: Some(TfReport::from_tf_trimmed(&tf)),
+                };
+                let realisations = Some((s0.clone(), t_r));
+                (sensitivity, Some(tf), realisations, report, None)
+            }
+            Law::MimoDmc(dmc) => {
+                let nominal = dmc.nominal_loop().map_err(mpc)?;
+                let description = format!(
+                    "dmc: exact, from the controller's linear realisation (P = {}, M = {}, N = {})",
+                    dmc.config().prediction_horizon,
+                    dmc.config().control_horizon,
+                    dmc.model_horizon()
+                );
+                let (s, tf, r) = loop_sensitivity(name, description, &nominal, s0_error)?;
+                (s, tf, realised(&nominal), r, None)
+            }
+            Law::Lq(lq) => {
+                let nominal = lq.nominal_loop().map_err(mpc)?;
+                let description = "offset_free_lq: exact, from the controller's linear realisation (Kalman predictor, target and LQR gain)".to_string();
+                let (s, tf, r) = loop_sensitivity(name, description, &nominal, s0_error)?;
+                (s, tf, realised(&nominal), r, Some(lq.innovation_filter().map_err(mpc)?))
+            }
+            Law::Linear(law, model) => {
+                let nominal = law.nominal_loop(model).map_err(mpc)?;
+                let description = format!(
+                    "controller: exact, from the given linear controller ({} states)",
+                    law.n_states()
+                );
+                let (s, tf, r) = loop_sensitivity(name, description, &nominal, s0_error)?;
+                (s, tf, realised(&nominal), r, None)
+            }
+        };
+        Ok(Nominal {
+            sensitivity,
+            tf,
+            realisations,
+            report,
+            innovation_filter,
+            controller: Some(self.clone()),
+        })
+    }
+
+    /// The moves this controller would have made on a record in deviation variables (the
+    /// recorded r, y and u, one slice per channel, the controller at rest at the start):
+    /// `None` when this controller cannot be replayed.
+    pub(crate) fn replay(
+        &self,
+        set_points: &[&[f64]],
+        outputs: &[&[f64]],
+        inputs: &[&[f64]],
+    ) -> Option<std::result::Result<Vec<Vec<f64>>, nomsens_mpc::Error>> {
+        match &self.law {
+            Law::SisoDmc(dmc) => Some(
+                dmc.replay(set_points[0], outputs[0], inputs[0])
+                    .map(|replayed| vec![replayed]),
+            ),
+            Law::MimoDmc(_) | Law::Lq(_) | Law::Linear(..) => None,
+        }
+    }
+
+    /// The estimator whose innovations the regulation check tests, as the report names
+    /// it.
+    pub(crate) fn estimator(&self) -> Estimation {
+        match &self.law {
+            Law::SisoDmc(dmc) => match dmc.config().estimator {
+                Estimator::FilteredBias { gain } => Estimation::FilteredBias(vec![gain]),
+                _ => Estimation::Bias,
+            },
+            Law::MimoDmc(dmc) => match &dmc.config().estimator {
+                MimoEstimator::FilteredBias { gains } => Estimation::FilteredBias(gains.clone()),
+                _ => Estimation::Bias,
+            },
+            Law::Lq(_) => Estimation::Kalman,
+            Law::Linear(..) => Estimation::Bias,
+        }
+    }
+}
+
+/// How a controller estimates the disturbance, which decides its innovations.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) enum Estimation {
+    /// The output bias: the prediction of y(k) is ŷ(k) + e(k − 1).
+    Bias,
+    /// A filtered bias with one gain per CV.
+    FilteredBias(Vec<f64>),
+    /// A Kalman predictor (its innovations filter is the nominal loop's).
+    Kalman,
+}
+
+/// A DMC's per-channel lists checked against the model's shape.
+fn check_dmc_lengths(dmc: &DmcSpec, p: usize, m: usize) -> Result<()> {
+    let checks = [
+        ("nominal.dmc.cv_weight", dmc.cv_weights.len(), p, "one per CV"),
+        (
+            "nominal.dmc.move_suppression",
+            dmc.move_suppressions.len(),
+            m,
+            "one per MV",
+        ),
+    ];
+    for (key, found, expected, meaning) in checks {
+        if found != expected {
+            return Err(invalid(
+                key,
+                format!("must list {expected} values ({meaning}), got {found}"),
+            ));
+        }
+    }
+    if let DmcEstimator::FilteredBias { gains } = &dmc.estimator
+        && gains.len() != p
+    {
+        return Err(invalid(
+            "nominal.dmc.bias_gain",
+            format!("must give {p} gains (one per CV), got {}", gains.len()),
+        ));
+    }
+    Ok(())
+}
+
+/// The 1 × 1 DMC's configuration.
+fn siso_dmc_config(dmc: &DmcSpec) -> DmcConfig {
+    DmcConfig {
+        prediction_horizon: dmc.prediction_horizon,
+        control_horizon: dmc.control_horizon,
+        model_horizon: dmc.model_horizon,
+        settling_tolerance: dmc.settling_tolerance,
+        cv_weight: dmc.cv_weights[0],
+        move_suppression: dmc.move_suppressions[0],
+        weight_convention: dmc.weight_convention,
+        estimator: match &dmc.estimator {
+            DmcEstimator::Bias => Estimator::Bias,
+            DmcEstimator::FilteredBias { gains } => Estimator::FilteredBias { gain: gains[0] },
+        },
+        preview: dmc.preview,
+        constraints: None,
+    }
+}
+
+/// S0 and T_r of a nominal loop from `LinearController::nominal_loop`.
+fn realised(nominal: &nomsens_mpc::NominalLoop) -> Option<(DiscreteSs, DiscreteSs)> {
+    Some((
+        nominal.output_sensitivity().clone(),
+        nominal.setpoint_response().clone(),
+    ))
+}
+
+/// S0, its transfer function (1 × 1) and the report of a nominal loop from
+/// `LinearController::nominal_loop`.
+fn loop_sensitivity(
+    name: &str,
+    description: String,
+    nominal: &nomsens_mpc::NominalLoop,
+    s0_error: impl FnOnce(nomsens_assess::Error) -> Error,
+) -> Result<(NominalSensitivity, Option<nomsens_lti::DiscreteTf>, NominalReport)> {
+    let s0 = nominal.output_sensitivity();
+    let sensitivity = NominalSensitivity::from_ss(s0.clone()).map_err(s0_error)?;
+    let tf = (s0.n_inputs() == 1 && s0.n_outputs() == 1)
+        .then(|| s0.to_tf().ok())
+        .flatten();
+    Ok((
+        sensitivity,
+        tf.clone(),
+        NominalReport {
+            source: name.to_string(),
+            description,
+            spectral_radius: nominal.spectral_radius(),
+            s0_order: s0.n_states(),
+            t_r_order: Some(nominal.setpoint_response().n_states()),
+            full_order: Some(nominal.full_order()),
+            s0: tf.as_ref().map(TfReport::from_tf_trimmed),
+        },
+    ))
+}
+
+/// An `nomsens-mpc` error of the controller `name`: an unstable nominal loop as such.
+fn mpc_error(name: &str, what: &str, source: nomsens_mpc::Error) -> Error {
+    match source {
+        nomsens_mpc::Error::UnstableLoop { spectral_radius } => Error::UnstableNominalLoop {
+            source_name: name.to_string(),
+            spectral_radius,
+        },
+        source => Error::Mpc {
+            place: Place::Config,
+            what: what.to_string(),
+            source,
+        },
+    }
+}

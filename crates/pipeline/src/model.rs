@@ -1,0 +1,427 @@
+//! The controller's model G0: built from its description (a transfer matrix, continuous
+//! or discrete, or a discrete state space; a transfer function is the 1 × 1 matrix),
+//! checked to be usable for ŷ = G0·u, and reported.
+
+use nalgebra::DMatrix;
+use nomsens_assess::NominalModel;
+use nomsens_lti::{ContinuousTf, Discrete, DiscreteSs, DiscreteTf, DiscreteTfm, StateSpace};
+use serde::Serialize;
+
+use crate::error::{Place, Result, invalid, lti_error};
+
+/// What the messages call the model.
+pub(crate) const MODEL: &str = "[model] (the controller's model G0)";
+
+/// Which variable a transfer matrix's coefficients are polynomials in.
+#[derive(Debug, Default, Clone, Copy, PartialEq, Eq)]
+pub enum Domain {
+    /// Descending powers of s; discretised by ZOH at the sample time.
+    #[default]
+    Continuous,
+    /// Ascending powers of z⁻¹, at the sample time.
+    Discrete,
+}
+
+/// One element of a transfer matrix as given.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TransferElement {
+    /// Numerator coefficients.
+    pub num: Vec<f64>,
+    /// Denominator coefficients.
+    pub den: Vec<f64>,
+    /// The dead time in the time unit (a whole number of samples' worth for a discrete
+    /// model).
+    pub dead_time: f64,
+}
+
+/// The controller's model G0 as described.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ModelSpec {
+    /// A p × m transfer matrix: element (i, j) from MV j to CV i (a transfer function is
+    /// the 1 × 1 case).
+    Transfer {
+        /// The elements, rows CVs, columns MVs.
+        elements: Vec<Vec<TransferElement>>,
+        /// The variable the coefficients are in.
+        domain: Domain,
+    },
+    /// A discrete state space x(k+1) = a·x + b·u, y = c·x + d·u at the sample time.
+    StateSpace {
+        /// n × n.
+        a: DMatrix<f64>,
+        /// n × m.
+        b: DMatrix<f64>,
+        /// p × n.
+        c: DMatrix<f64>,
+        /// p × m (must be zero: G0 is strictly proper).
+        d: DMatrix<f64>,
+    },
+}
+
+/// A discrete transfer function as reported: z^(−delay)·num(z⁻¹)/den(z⁻¹).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TfReport {
+    /// Numerator, ascending powers of z⁻¹.
+    pub num: Vec<f64>,
+    /// Monic denominator, ascending powers of z⁻¹.
+    pub den: Vec<f64>,
+    /// Input delay in samples.
+    pub delay: usize,
+    /// Sample time in seconds.
+    pub sample_time: f64,
+}
+
+/// Trailing coefficients below this, relative to the largest of num and den, are dropped
+/// from a reported S0: a realisation converted to a transfer function keeps one
+/// coefficient per state, and the surplus ones come out as rounding noise.
+pub const NEGLIGIBLE_COEFFICIENT: f64 = 1e-12;
+
+impl TfReport {
+    /// The reported form of `tf`.
+    pub fn from_tf(tf: &DiscreteTf) -> Self {
+        Self {
+            num: tf.num().to_vec(),
+            den: tf.den().to_vec(),
+            delay: tf.delay(),
+            sample_time: tf.sample_time(),
+        }
+    }
+
+    /// The reported form of `tf` without trailing coefficients below
+    /// [`NEGLIGIBLE_COEFFICIENT`] (relative), keeping at least one in each polynomial.
+    pub fn from_tf_trimmed(tf: &DiscreteTf) -> Self {
+        let scale = tf
+            .num()
+            .iter()
+            .chain(tf.den())
+            .fold(0.0f64, |m, c| m.max(c.abs()));
+        let trim = |p: &[f64]| -> Vec<f64> {
+            let keep = p
+                .iter()
+                .rposition(|c| c.abs() > NEGLIGIBLE_COEFFICIENT * scale)
+                .map_or(1, |last| last + 1);
+            p[..keep].to_vec()
+        };
+        Self {
+            num: trim(tf.num()),
+            den: trim(tf.den()),
+            delay: tf.delay(),
+            sample_time: tf.sample_time(),
+        }
+    }
+}
+
+/// G0 as reported.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ModelReport {
+    /// The states of G0's realisation (its delays included).
+    pub order: usize,
+    /// The discrete elements, rows CVs and columns MVs, when G0 was given as a transfer
+    /// matrix (or function); `None` for a state space.
+    pub elements: Option<Vec<Vec<TfReport>>>,
+}
+
+/// The controller's model G0, discrete, checked: stable, strictly proper, not
+/// integrating.
+#[derive(Debug, Clone)]
+pub struct Model {
+    nominal: NominalModel,
+    transfer: Option<DiscreteTfm>,
+    system: Option<DiscreteSs>,
+    report: ModelReport,
+}
+
+impl Model {
+    /// G0 from its description at `sample_time` (in the time unit of the description's
+    /// dead times).
+    ///
+    /// Fails when an element is improper, has direct feedthrough, integrates or is
+    /// unstable after discretisation, when a discrete dead time is not a whole number of
+    /// samples, or when a state space has a nonzero `d`; the key is named.
+    pub fn new(spec: &ModelSpec, sample_time: f64) -> Result<Self> {
+        match spec {
+            ModelSpec::Transfer { elements, domain } => {
+                let (p, m) = (elements.len(), elements.first().map_or(0, Vec::len));
+                let mut rows = Vec::with_capacity(p);
+                for (i, row) in elements.iter().enumerate() {
+                    let mut discrete = Vec::with_capacity(row.len());
+                    for (j, element) in row.iter().enumerate() {
+                        let key = |k: &str| element_key(k, (i, j), (p, m));
+                        discrete.push(element_tf(element, *domain, sample_time, key)?);
+                    }
+                    rows.push(discrete);
+                }
+                let tfm = DiscreteTfm::new(rows).map_err(lti_error(Place::Config, MODEL))?;
+                Self::from_tfm(tfm)
+            }
+            ModelSpec::StateSpace { a, b, c, d } => {
+                if d.iter().any(|&v| v != 0.0) {
+                    return Err(invalid(
+                        "model.d",
+                        "is not zero: y(k) would depend on u(k) (direct feedthrough); a controller's model must be strictly proper",
+                    ));
+                }
+                let domain = Discrete::new(sample_time).map_err(lti_error(Place::Config, MODEL))?;
+                let ss = StateSpace::new(a.clone(), b.clone(), c.clone(), d.clone(), domain)
+                    .map_err(lti_error(Place::Config, MODEL))?;
+                Self::from_ss(ss)
+            }
+        }
+    }
+
+    /// G0 from a discrete transfer matrix, checked element by element.
+    pub fn from_tfm(tfm: DiscreteTfm) -> Result<Self> {
+        let (p, m) = tfm.shape();
+        for i in 0..p {
+            for j in 0..m {
+                check_element(tfm.element(i, j), &element_key("model", (i, j), (p, m)))?;
+            }
+        }
+        let nominal = NominalModel::from_tfm(&tfm).map_err(|source| {
+            crate::error::Error::Assess {
+                place: Place::Config,
+                what: MODEL.to_string(),
+                source,
+            }
+        })?;
+        let elements = (0..p)
+            .map(|i| (0..m).map(|j| TfReport::from_tf(tfm.element(i, j))).collect())
+            .collect();
+        let order = if (p, m) == (1, 1) {
+            let g = tfm.element(0, 0);
+            g.order() + g.delay()
+        } else {
+            nominal.state_space().map_or(0, DiscreteSs::n_states)
+        };
+        Ok(Self {
+            nominal,
+            system: None,
+            report: ModelReport {
+                order,
+                elements: Some(elements),
+            },
+            transfer: Some(tfm),
+        })
+    }
+
+    /// G0 from a discrete state space (D must be zero), checked to be stable.
+    pub fn from_ss(ss: DiscreteSs) -> Result<Self> {
+        if ss.d().iter().any(|&v| v != 0.0) {
+            return Err(invalid(
+                "model.d",
+                "is not zero: y(k) would depend on u(k) (direct feedthrough); a controller's model must be strictly proper",
+            ));
+        }
+        let radius = ss
+            .spectral_radius()
+            .map_err(lti_error(Place::Config, MODEL))?;
+        if !(radius < 1.0) {
+            return Err(invalid(
+                "model",
+                format!(
+                    "is unstable or integrating (largest pole modulus {radius:.6} ≥ 1); nomsens needs a stable G0 to simulate ŷ = G0·u over the record"
+                ),
+            ));
+        }
+        let nominal = NominalModel::from_ss(ss.clone()).map_err(|source| {
+            crate::error::Error::Assess {
+                place: Place::Config,
+                what: MODEL.to_string(),
+                source,
+            }
+        })?;
+        Ok(Self {
+            nominal,
+            transfer: None,
+            report: ModelReport {
+                order: ss.n_states(),
+                elements: None,
+            },
+            system: Some(ss),
+        })
+    }
+
+    /// The model as `nomsens-assess` simulates it.
+    pub fn nominal(&self) -> &NominalModel {
+        &self.nominal
+    }
+
+    /// The transfer matrix, when G0 was given as one.
+    pub fn transfer(&self) -> Option<&DiscreteTfm> {
+        self.transfer.as_ref()
+    }
+
+    /// The transfer function of a 1 × 1 model given as one.
+    pub fn siso_tf(&self) -> Option<&DiscreteTf> {
+        self.transfer
+            .as_ref()
+            .filter(|t| t.shape() == (1, 1))
+            .map(|t| t.element(0, 0))
+    }
+
+    /// A state-space realisation (the one given, or the transfer matrix's compact one).
+    pub fn state_space(&self) -> Result<DiscreteSs> {
+        match (&self.system, &self.transfer) {
+            (Some(ss), _) => Ok(ss.clone()),
+            (None, Some(tfm)) => tfm.to_ss().map_err(lti_error(Place::Config, MODEL)),
+            (None, None) => unreachable!("a model is built from one of the two"),
+        }
+    }
+
+    /// The number of CVs p.
+    pub fn n_outputs(&self) -> usize {
+        self.nominal.n_outputs()
+    }
+
+    /// The number of MVs m.
+    pub fn n_inputs(&self) -> usize {
+        self.nominal.n_inputs()
+    }
+
+    /// The sample time in seconds.
+    pub fn sample_time(&self) -> f64 {
+        self.nominal.sample_time()
+    }
+
+    /// G0 as reported.
+    pub fn report(&self) -> &ModelReport {
+        &self.report
+    }
+}
+
+/// `model.<key>` for a 1 × 1 model, `model.<key>[i][j]` (1-based) for a larger one.
+fn element_key(key: &str, (i, j): (usize, usize), (p, m): (usize, usize)) -> String {
+    let key = if key == "model" {
+        "model".to_string()
+    } else {
+        format!("model.{key}")
+    };
+    if (p, m) == (1, 1) {
+        key
+    } else {
+        format!("{key}[{}][{}]", i + 1, j + 1)
+    }
+}
+
+/// One element of a transfer matrix, discrete at `sample_time`.
+fn element_tf(
+    element: &TransferElement,
+    domain: Domain,
+    sample_time: f64,
+    key: impl Fn(&str) -> String,
+) -> Result<DiscreteTf> {
+    let lti = |source| crate::error::Error::Lti {
+        place: Place::Config,
+        what: MODEL.to_string(),
+        source,
+    };
+    match domain {
+        Domain::Continuous => {
+            let continuous = ContinuousTf::new(element.num.clone(), element.den.clone())
+                .and_then(|g| g.with_dead_time(element.dead_time))
+                .map_err(lti)?;
+            if !continuous.is_proper() {
+                return Err(invalid(
+                    key("num"),
+                    format!(
+                        "has degree {} above den's {}: an improper model cannot be simulated; check the order of the coefficients (descending powers of s)",
+                        element.num.len().saturating_sub(1),
+                        element.den.len().saturating_sub(1)
+                    ),
+                ));
+            }
+            continuous.zoh(sample_time).map_err(lti)
+        }
+        Domain::Discrete => {
+            let samples = element.dead_time / sample_time;
+            if (samples - samples.round()).abs() > 1e-9 * samples.max(1.0) {
+                return Err(invalid(
+                    key("dead_time"),
+                    format!(
+                        "= {} is not a whole number of samples of {sample_time}, which a discrete model needs",
+                        element.dead_time
+                    ),
+                ));
+            }
+            Ok(
+                DiscreteTf::new(element.num.clone(), element.den.clone(), sample_time)
+                    .map_err(lti)?
+                    .with_delay(samples.round() as usize),
+            )
+        }
+    }
+}
+
+/// The checks of a discrete element: strictly proper, not integrating, stable.
+fn check_element(model: &DiscreteTf, key: &str) -> Result<()> {
+    if !model.is_strictly_proper() {
+        return Err(invalid(
+            key,
+            "has direct feedthrough (y(k) depends on u(k)); a controller's model must be strictly proper (give a discrete num starting with 0, or a continuous model of lower numerator degree)",
+        ));
+    }
+    if !model.dc_gain().is_finite() {
+        return Err(invalid(
+            key,
+            "is integrating (a pole at z = 1, s = 0): its output never settles, so ŷ = G0·u drifts over the record and a DMC's step model never ends; nomsens needs a self-regulating G0",
+        ));
+    }
+    let spectral_radius = model
+        .spectral_radius()
+        .map_err(lti_error(Place::Config, MODEL))?;
+    if spectral_radius >= 1.0 {
+        return Err(invalid(
+            key,
+            format!(
+                "is unstable after discretisation (largest pole modulus {spectral_radius:.6} ≥ 1); nomsens needs a stable G0 to simulate ŷ = G0·u over the record"
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// A continuous model's ZOH discretisation, as `nomsens discretize` prints it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Discretized {
+    /// The discrete model z^(−delay)·num(z⁻¹)/den(z⁻¹).
+    #[serde(flatten)]
+    pub tf: TfReport,
+    /// Steady-state gain; `None` (null) for an integrator.
+    pub dc_gain: Option<f64>,
+    /// Whether every pole lies strictly inside the unit circle.
+    pub stable: bool,
+}
+
+/// The ZOH discretisation of num(s)/den(s)·e^(−dead_time·s) at `sample_time` seconds.
+///
+/// Fails when the coefficients or the times are not usable, or the model is improper.
+pub fn discretize(num: &[f64], den: &[f64], dead_time: f64, sample_time: f64) -> Result<Discretized> {
+    let lti = lti_error(Place::Config, "the model");
+    let continuous = match ContinuousTf::new(num.to_vec(), den.to_vec())
+        .and_then(|g| g.with_dead_time(dead_time))
+    {
+        Ok(g) => g,
+        Err(e) => return Err(lti(e)),
+    };
+    if !continuous.is_proper() {
+        return Err(invalid(
+            "num",
+            format!(
+                "has degree {} above den's {}: an improper model has no ZOH discretisation (coefficients are in descending powers of s)",
+                num.len().saturating_sub(1),
+                den.len().saturating_sub(1)
+            ),
+        ));
+    }
+    let discrete = continuous
+        .zoh(sample_time)
+        .map_err(lti_error(Place::Config, "the model"))?;
+    let dc_gain = discrete.dc_gain();
+    Ok(Discretized {
+        tf: TfReport::from_tf(&discrete),
+        dc_gain: dc_gain.is_finite().then_some(dc_gain),
+        stable: discrete
+            .is_stable()
+            .map_err(lti_error(Place::Config, "the model"))?,
+    })
+}
