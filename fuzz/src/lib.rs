@@ -1,5 +1,6 @@
-//! The fuzz harness of nomsens: one `check_*` function per entry point of the `nomsens-cli`
-//! library, each feeding it one input and asserting the contract every input must keep:
+//! The fuzz harness of nomsens: one `check_*` function per entry point of the front ends'
+//! libraries (`nomsens-files`, `nomsens-config`, `nomsens-pipeline`), each feeding it one
+//! input and asserting the contract every input must keep:
 //! an `Err` whose message is one non-empty line of at most [`MAX_MESSAGE_CHARS`]
 //! characters, or an `Ok` whose numbers are finite. A broken contract is a panic, which
 //! libFuzzer records as a crash and `cargo test` as a failure.
@@ -7,7 +8,7 @@
 //! The fuzz targets in `fuzz_targets/` call these functions, and so do the tests in
 //! `crates/cli/tests/fuzz_regressions.rs` and `input_properties.rs`, which include this
 //! file with `#[path]` (the fuzz crate is outside the workspace), so that the contract is
-//! written once. It therefore uses nothing but `std` and `nomsens-cli`.
+//! written once. It therefore uses nothing but `std` and those three crates.
 //!
 //! The entry points take paths, so each input is written to a file in a scratch
 //! directory first (a tmpfs one under the fuzzers: `/dev/shm`).
@@ -15,13 +16,13 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use nomsens_cli::Error;
-use nomsens_cli::config::{
-    AssessConfig, MimoSystem, NominalSpec, SystemSpec, TimePoint, read_manifest,
-};
-use nomsens_cli::data::{
+use nomsens_config::{Config, NominalConfig, TimePoint};
+use nomsens_files::Error;
+use nomsens_files::data::{
     BadValues, ColumnKind, ColumnRequest, CsvOptions, TimeCheck, read_columns_with,
 };
+use nomsens_files::load::{read_config, read_manifest};
+use nomsens_pipeline::{ModelSpec, Report};
 
 /// The longest error message accepted, in characters.
 ///
@@ -239,62 +240,42 @@ pub fn check_csv(scratch: &Path, data: &[u8]) {
 }
 
 /// Asserts that a checked config holds only finite numbers where numbers are computed.
-fn assert_config_finite(config: &AssessConfig) {
+fn assert_config_finite(config: &Config) {
     assert!(
         config.sample_time.is_finite() && config.sample_time > 0.0,
         "sample_time {}",
         config.sample_time
     );
-    match &config.system {
-        SystemSpec::Siso { model, nominal } => {
-            assert_finite("model.num", &model.num);
-            assert_finite("model.den", &model.den);
-            assert_finite("model.dead_time", &[model.dead_time]);
-            assert_finite(
-                "model offsets",
-                &[model.u_offset, model.y_offset].map(|o| o.unwrap_or(0.0)),
-            );
-            if let NominalSpec::Given(given) = nominal.as_ref() {
-                assert_finite("nominal.given.num", &given.num);
-                assert_finite("nominal.given.den", &given.den);
+    for offsets in [&config.u_offset, &config.y_offset].into_iter().flatten() {
+        assert_finite("model offsets", offsets);
+    }
+    match &config.model {
+        ModelSpec::StateSpace { a, b, c, d } => {
+            for (name, m) in [("model.a", a), ("model.b", b), ("model.c", c), ("model.d", d)] {
+                assert_finite(name, m.as_slice());
             }
         }
-        SystemSpec::Multivariable { model, .. } => {
-            assert_finite("model.u_offset", &model.u_offset);
-            assert_finite("model.y_offset", &model.y_offset);
-            match &model.system {
-                MimoSystem::StateSpace { a, b, c, d } => {
-                    for (name, m) in [
-                        ("model.a", a),
-                        ("model.b", b),
-                        ("model.c", c),
-                        ("model.d", d),
-                    ] {
-                        assert_finite(name, m.as_slice());
-                    }
-                }
-                MimoSystem::Transfer {
-                    num,
-                    den,
-                    dead_time,
-                    ..
-                } => {
-                    for row in num.iter().chain(den) {
-                        for element in row {
-                            assert_finite("model.num/den", element);
-                        }
-                    }
-                    for row in dead_time {
-                        assert_finite("model.dead_time", row);
-                    }
-                }
+        ModelSpec::Transfer { elements, .. } => {
+            for element in elements.iter().flatten() {
+                assert_finite("model.num", &element.num);
+                assert_finite("model.den", &element.den);
+                assert_finite("model.dead_time", &[element.dead_time]);
             }
         }
     }
-    let assess = &config.assess;
+    if let NominalConfig::Given(given) = &config.nominal {
+        assert_finite("nominal.given.num", &given.num);
+        assert_finite("nominal.given.den", &given.den);
+    }
+    if let Some(limits) = &config.limits {
+        for (lo, hi) in limits.u_min.iter().zip(&limits.u_max) {
+            assert!(!lo.is_nan() && !hi.is_nan() && lo <= hi, "limits [{lo}, {hi}]");
+        }
+    }
+    let spec = config.settings.spec();
     assert_finite(
         "assess thresholds",
-        &[assess.ivar_lower, assess.ivar_upper, assess.confidence],
+        &[spec.ivar_lower, spec.ivar_upper, spec.confidence],
     );
     for point in [config.data.selection.start, config.data.selection.end]
         .into_iter()
@@ -312,7 +293,7 @@ fn assert_config_finite(config: &AssessConfig) {
 /// batch manifest.
 pub fn check_config(scratch: &Path, data: &[u8]) {
     let path = write_scratch(scratch, "config.toml", data);
-    match AssessConfig::from_file(&path) {
+    match read_config(&path) {
         Ok(config) => assert_config_finite(&config),
         Err(error) => assert_bounded(&error),
     }
@@ -340,7 +321,7 @@ pub fn check_discretize(data: &[u8]) {
     let den: Vec<f64> = (0..(lengths / 6) % 6).map(|_| bytes.float()).collect();
     let dead_time = bytes.float();
     let sample_time = bytes.float();
-    match nomsens_cli::discretize::discretize(&num, &den, dead_time, sample_time) {
+    match nomsens_pipeline::discretize(&num, &den, dead_time, sample_time) {
         Ok(model) => {
             assert_finite("num", &model.tf.num);
             assert_finite("den", &model.tf.den);
@@ -351,15 +332,29 @@ pub fn check_discretize(data: &[u8]) {
             assert_finite("sample_time", &[model.tf.sample_time]);
             assert_finite("dc_gain", &[model.dc_gain.unwrap_or(0.0)]);
         }
-        Err(error) => assert_bounded(&error),
+        Err(source) => assert_bounded(&Error::Pipeline {
+            path: "nomsens discretize".into(),
+            source,
+        }),
     }
 }
 
-/// Target `assess`: a short record (up to 400 samples of r, u, y; values from the bytes,
+/// Target `assess`: byte 0 chooses the loop's shape: even, a 1 × 1 loop
+/// ([`check_assess_1x1`] of the rest); odd, a 2 × 2 one ([`check_assess_2x2`]). Both go
+/// through the one pipeline and are held to the one contract.
+pub fn check_assess(scratch: &Path, data: &[u8]) {
+    match data.split_first() {
+        Some((shape, rest)) if shape & 1 == 1 => check_assess_2x2(scratch, rest),
+        Some((_, rest)) => check_assess_1x1(scratch, rest),
+        None => check_assess_1x1(scratch, data),
+    }
+}
+
+/// The 1 × 1 form of target `assess`: a short record (up to 400 samples of r, u, y; values from the bytes,
 /// then a deterministic step test once they run out) and a small config around it
 /// (nominal source, model, bad-value handling, time and mode columns, ACF lags chosen by
 /// the first bytes), assessed end to end.
-pub fn check_assess(scratch: &Path, data: &[u8]) {
+pub fn check_assess_1x1(scratch: &Path, data: &[u8]) {
     let mut bytes = Bytes::new(data);
     let flags = bytes.byte();
     let n_samples = usize::from(bytes.byte()) + usize::from(bytes.byte() & 0x90);
@@ -466,18 +461,17 @@ pub fn check_assess(scratch: &Path, data: &[u8]) {
     }
     write_scratch(scratch, "data.csv", csv.as_bytes());
     let config_path = write_scratch(scratch, "config.toml", config.as_bytes());
-    match nomsens_cli::assess::assess_config_file(&config_path) {
-        Ok(assessment) => assert_assessment_finite(&assessment),
+    match nomsens_files::assess::assess_config(&config_path) {
+        Ok(report) => assert_report_finite(&report),
         Err(error) => assert_bounded(&error),
     }
 }
 
-/// A 2 × 2 loop in the multivariable forms, assessed end to end: a continuous transfer
-/// matrix (fuzzed gains, time constants and dead times, or Wood–Berry) under a
-/// multivariable DMC with lists or a given PI controller per loop, optional MV limits, and
-/// a record that is fuzzed or a simulated-looking one. The contract is that of
-/// [`check_assess`]: every number of the report finite, or a bounded one-line error.
-pub fn check_assess_multivariable(scratch: &Path, data: &[u8]) {
+/// The 2 × 2 form of target `assess`: a continuous transfer matrix (fuzzed gains, time
+/// constants and dead times, or Wood–Berry) under a multivariable DMC with lists or a
+/// given PI controller per loop, optional MV limits, and a record that is fuzzed or a
+/// simulated-looking one, assessed end to end.
+pub fn check_assess_2x2(scratch: &Path, data: &[u8]) {
     let mut bytes = Bytes::new(data);
     let flags = bytes.byte();
     let n_samples = usize::from(bytes.byte()) + usize::from(bytes.byte() & 0x90);
@@ -607,100 +601,79 @@ pub fn check_assess_multivariable(scratch: &Path, data: &[u8]) {
     }
     write_scratch(scratch, "data.csv", csv.as_bytes());
     let config_path = write_scratch(scratch, "config.toml", config.as_bytes());
-    match nomsens_cli::assess::assess_config_report(&config_path) {
-        Ok(nomsens_cli::assess::Report::Multivariable(a)) => {
-            assert_multivariable_finite(&a);
-        }
-        Ok(nomsens_cli::assess::Report::Siso(a)) => assert_assessment_finite(&a),
+    match nomsens_files::assess::assess_config(&config_path) {
+        Ok(report) => assert_report_finite(&report),
         Err(error) => assert_bounded(&error),
     }
 }
 
-/// Asserts that every number of a multivariable assessment is finite (null where a value
-/// is not defined).
-#[track_caller]
-fn assert_multivariable_finite(a: &nomsens_cli::multivariable::MimoAssessment) {
-    let defined: Vec<f64> = a.ivar.iter().flatten().copied().collect();
-    assert_finite("ivar", &defined);
-    for m in a.matched_ivar.iter().flatten() {
-        assert_finite("matched_ivar", &[m.index, m.lower, m.upper, m.confidence]);
-    }
-    for acf in &a.acf_y {
-        assert_finite("acf_y", acf);
-    }
-    for acf in a.acf_y0.iter().flatten() {
-        assert_finite("acf_y0", acf);
-    }
-    assert_finite("acf_band", &a.acf_band);
-    assert_finite("saturated_fraction", &[a.saturated_fraction.unwrap_or(0.0)]);
-    for channel in &a.channels {
-        assert_finite(
-            "channels",
-            &[
-                channel.score,
-                channel.mismatch_norm,
-                channel.noise_norm,
-                channel.model_norm,
-            ],
-        );
-    }
-    for test in &a.innovation_whiteness {
-        assert_finite("innovation_whiteness", &[test.statistic, test.p_value]);
-    }
-    assert_finite("nominal.spectral_radius", &[a.nominal.spectral_radius]);
-    for (signal, channels) in [
-        ("yhat", &a.signals.model_outputs),
-        ("y0", &a.signals.nominal_outputs),
-    ] {
-        for values in channels {
-            assert_finite(signal, values);
-        }
-    }
-}
-
 /// The fewest bootstrap replicates a config accepts (`nomsens_assess::MIN_REPLICATES`,
-/// restated since the harness depends on `nomsens-cli` alone), to keep each run short.
+/// restated since the harness depends on the front ends' libraries alone), to keep each
+/// run short.
 fn nomsens_assess_min_replicates() -> usize {
     40
 }
 
-/// Asserts that every number of an assessment is finite.
+/// Asserts that every number of a report is finite (null where a value is not defined).
 #[track_caller]
-fn assert_assessment_finite(a: &nomsens_cli::report::Assessment) {
-    assert_finite("ivar", &[a.ivar.unwrap_or(0.0)]);
-    if let Some(m) = &a.matched_ivar {
-        assert_finite("matched_ivar", &[m.index, m.lower, m.upper, m.confidence]);
+fn assert_report_finite(a: &Report) {
+    for cv in &a.cvs {
+        assert_finite("ivar", &[cv.ivar.unwrap_or(0.0)]);
+        if let Some(m) = &cv.matched_ivar {
+            assert_finite("matched_ivar", &[m.index, m.lower, m.upper, m.confidence]);
+        }
+        assert_finite(
+            "variances and band",
+            &[cv.var_control_error, cv.var_nominal_control_error, cv.acf_band],
+        );
+        assert_finite("acf_y", &cv.acf_y);
+        assert_finite("acf_y0", cv.acf_y0.as_deref().unwrap_or(&[]));
+        for oscillation in [&cv.oscillation_y, &cv.oscillation_y0].into_iter().flatten() {
+            assert_finite("oscillation", &[oscillation.most_negative_value]);
+        }
+        let i = &cv.innovations;
+        assert_finite("innovations", &[i.rms, i.statistic, i.p_value]);
+        if let Some(advice) = &cv.advice {
+            assert!(
+                !advice.moves_needed.is_nan() && !advice.days_needed.is_nan(),
+                "advice {advice:?}"
+            );
+        }
+        if let Some(sqr) = &cv.sqr {
+            assert_finite("sqr", &[sqr.sum, sqr.mean]);
+        }
     }
-    assert_finite(
-        "variances and band",
-        &[a.var_control_error, a.var_nominal_control_error, a.acf_band],
-    );
-    assert_finite("acf_y", &a.acf_y);
-    assert_finite("acf_y0", a.acf_y0.as_deref().unwrap_or(&[]));
-    for oscillation in [&a.diagnosis.oscillation_y, &a.diagnosis.oscillation_y0]
-        .into_iter()
-        .flatten()
-    {
-        assert_finite("oscillation", &[oscillation.most_negative_value]);
+    for mv in &a.mvs {
+        assert_finite("saturated_fraction", &[mv.saturated_fraction]);
     }
-    assert_finite("g0.num", &a.g0.num);
-    assert_finite("g0.den", &a.g0.den);
-    assert_finite("s0.num", &a.s0.tf.num);
-    assert_finite("s0.den", &a.s0.tf.den);
-    assert_finite("s0.spectral_radius", &[a.s0.spectral_radius]);
+    for channel in &a.channels {
+        assert_finite(
+            "channels",
+            &[channel.score, channel.mismatch_norm, channel.noise_norm, channel.model_norm],
+        );
+    }
+    for tf in a.g0.elements.iter().flatten().flatten() {
+        assert_finite("g0.num", &tf.num);
+        assert_finite("g0.den", &tf.den);
+    }
+    if let Some(s0) = &a.nominal.s0 {
+        assert_finite("s0.num", &s0.num);
+        assert_finite("s0.den", &s0.den);
+    }
+    assert_finite("nominal.spectral_radius", &[a.nominal.spectral_radius]);
     let q = &a.data_quality;
-    assert_finite(
-        "data_quality",
-        &[q.saturation_fraction, q.u_offset, q.y_offset],
-    );
-    if let Some(sqr) = &a.sqr {
-        assert_finite("sqr", &[sqr.sum, sqr.mean]);
-    }
+    assert_finite("data_quality", &[q.saturated_fraction]);
+    assert_finite("data_quality offsets", &q.u_offset);
+    assert_finite("data_quality offsets", &q.y_offset);
     if let Some(replay) = &a.controller_replay {
-        assert_finite("controller_replay", &[replay.fit_percent.unwrap_or(0.0)]);
+        let fits: Vec<f64> = replay.fit_percent.iter().flatten().copied().collect();
+        assert_finite("controller_replay", &fits);
     }
-    assert_finite("yhat", &a.signals.model_output);
-    assert_finite("y0", &a.signals.nominal_output);
+    for (signal, channels) in [("yhat", &a.signals.model_outputs), ("y0", &a.signals.nominal_outputs)] {
+        for values in channels {
+            assert_finite(signal, values);
+        }
+    }
 }
 
 /// The scratch directory of this process under a fuzzer: `/dev/shm/nomsens-fuzz-<pid>`

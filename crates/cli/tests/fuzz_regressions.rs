@@ -56,8 +56,3 @@ fn discretize() {
 fn assess() {
     check("assess", harness::check_assess);
 }
-
-#[test]
-fn assess_multivariable() {
-    check("assess_multivariable", harness::check_assess_multivariable);
-}

@@ -210,8 +210,10 @@ proptest! {
 }
 
 proptest! {
-    #![proptest_config(config(150))]
+    #![proptest_config(config(210))]
 
+    /// Byte 0 of a record chooses its shape (even: 1 × 1, odd: 2 × 2), so both shapes are
+    /// drawn.
     #[test]
     fn short_records_give_finite_indices_or_a_bounded_error(record in vec(any::<u8>(), 0..400)) {
         let dir = scratch("assess");
@@ -220,32 +222,19 @@ proptest! {
     }
 }
 
-proptest! {
-    #![proptest_config(config(60))]
-
-    #[test]
-    fn multivariable_records_give_finite_indices_or_a_bounded_error(
-        record in vec(any::<u8>(), 0..400)
-    ) {
-        let dir = scratch("assess-multivariable");
-        let _cleanup = Cleanup(dir.clone());
-        harness::check_assess_multivariable(&dir, &record);
-    }
-}
-
-/// The harness reaches whole multivariable assessments, not only early errors: a
-/// simulated-looking record under each controller kind gives a report.
+/// The harness reaches whole assessments of both shapes, not only early errors: a
+/// simulated-looking record under each controller kind gives a report of its shape.
 #[test]
-fn the_multivariable_harness_reaches_whole_assessments() {
-    for flags in [0x00u8, 0x01, 0x05, 0x30] {
-        let dir = scratch("assess-multivariable-whole");
+fn the_harness_reaches_whole_assessments() {
+    for (shape, flags, p) in [(1u8, 0x00u8, 2), (1, 0x01, 2), (1, 0x05, 2), (1, 0x30, 2), (0, 0x00, 1), (0, 0x01, 1)] {
+        let dir = scratch("assess-whole");
         let _cleanup = Cleanup(dir.clone());
         std::fs::create_dir_all(&dir).unwrap();
-        harness::check_assess_multivariable(&dir, &[flags, 250, 0x90]);
-        let report = nomsens_cli::assess::assess_config_report(&dir.join("config.toml"));
+        harness::check_assess(&dir, &[shape, flags, 250, 0x90]);
+        let report = nomsens_files::assess::assess_config(&dir.join("config.toml"));
         assert!(
-            matches!(report, Ok(nomsens_cli::assess::Report::Multivariable(_))),
-            "flags {flags:#x}: {:?}",
+            report.as_ref().is_ok_and(|r| r.cvs.len() == p),
+            "shape {shape}, flags {flags:#x}: {:?}",
             report.err().map(|e| e.to_string())
         );
     }

@@ -1,44 +1,18 @@
-//! The controllers of `nomsens-mpc` and their nominal loops: where S0 and T_r come from.
+//! The controllers whose nominal loops give S0 and T_r: the DMC (1 × 1 or multivariable),
+//! the offset-free LQ MPC and a general linear controller, each built through
+//! `nomsens_pipeline::Controller`, the one place the pipeline reaches `nomsens-mpc`.
 
-use std::cmp::Ordering::{Equal, Less};
-
-use nalgebra::DMatrix;
-use nomsens_lti::DiscreteSs;
-use nomsens_mpc::{
-    DmcConfig, Estimator, KalmanGain, LinearLoop, LqMpcConfig, MimoDmcConfig, MimoEstimator,
-    ModelHorizon, WeightConvention,
+use nomsens_lti::{Discrete, DiscreteSs, DiscreteTfm};
+use nomsens_mpc::{KalmanGain, ModelHorizon, WeightConvention};
+use nomsens_pipeline::{
+    Controller, ControllerSpec, DmcEstimator, DmcSpec, Limits, LinearSpec, LqSpec, Model,
+    Nominal,
 };
 use numpy::PyReadonlyArray2;
 use pyo3::prelude::*;
 
-use crate::systems::{
-    DiscreteModel, DiscreteModelMatrix, LoopFacts, Sensitivity, StateSpace, matrix,
-};
+use crate::systems::{DiscreteModel, DiscreteModelMatrix, Sensitivity, StateSpace, matrix};
 use crate::value_error;
-
-/// S0 of a nominal loop for `nomsens.assess`: a SISO loop's with its transfer function for
-/// the report, a multivariable loop's as its p × p state-space form; either with the
-/// loop's spectral radius and orders.
-fn loop_sensitivity(loop_: &NominalLoop) -> PyResult<Sensitivity> {
-    let nominal = &loop_.nominal;
-    let s0 = nominal.output_sensitivity();
-    let source = loop_.source.to_string();
-    let mut sensitivity = if s0.n_inputs() == 1 && s0.n_outputs() == 1 {
-        let tf = s0.to_tf().map_err(value_error)?;
-        Sensitivity::of_loop(s0, tf, source)?
-    } else {
-        Sensitivity::of_state_space(s0, source)?
-    };
-    sensitivity.nominal = Some(LoopFacts {
-        spectral_radius: nominal.spectral_radius(),
-        t_r_order: nominal.setpoint_response().n_states(),
-        full_order: nominal.full_order(),
-    });
-    sensitivity.innovation_filter = loop_.innovation_filter.clone();
-    sensitivity.limits = loop_.limits.clone();
-    sensitivity.offsets = loop_.offsets.clone();
-    Ok(sensitivity)
-}
 
 /// `weight_convention` by name; there is no default, as in a config.
 fn convention(name: &str) -> PyResult<WeightConvention> {
@@ -52,146 +26,57 @@ fn convention(name: &str) -> PyResult<WeightConvention> {
     }
 }
 
-/// The bias-corrected SISO DMC of the paper (unconstrained: S0 and T_r are those of its
-/// linear law), on the controller's model G0.
+/// MV limits from optional lists: both or neither, one per MV, u_min ≤ u_max.
+fn limits(u_min: Option<Vec<f64>>, u_max: Option<Vec<f64>>, m: usize) -> PyResult<Option<Limits>> {
+    match (u_min, u_max) {
+        (None, None) => Ok(None),
+        (Some(u_min), Some(u_max)) if u_min.len() == m && u_max.len() == m => {
+            if let Some(j) = (0..m).find(|&j| !(u_min[j] <= u_max[j])) {
+                return Err(value_error(format!(
+                    "u_min[{j}] = {} is above u_max[{j}] = {}",
+                    u_min[j], u_max[j]
+                )));
+            }
+            Ok(Some(Limits { u_min, u_max }))
+        }
+        (Some(_), Some(_)) => Err(value_error(format!("u_min and u_max need one value per MV ({m})"))),
+        _ => Err(value_error("give both u_min and u_max, or neither")),
+    }
+}
+
+/// A controller and its nominal loop, with its limits and operating point for the
+/// assessment.
+fn nominal_of(
+    spec: &ControllerSpec,
+    model: &Model,
+    offsets: Option<(Vec<f64>, Vec<f64>)>,
+    limits: Option<Limits>,
+) -> PyResult<NominalLoop> {
+    let controller = Controller::new(
+        spec,
+        model,
+        (
+            offsets.as_ref().map(|(u, _)| u.as_slice()),
+            offsets.as_ref().map(|(_, y)| y.as_slice()),
+        ),
+        limits.as_ref(),
+    )
+    .map_err(value_error)?;
+    let nominal = controller.nominal().map_err(value_error)?;
+    Ok(NominalLoop {
+        nominal,
+        limits,
+        offsets,
+    })
+}
+
+/// The DMC (unconstrained law: S0 and T_r are those of its linear realisation) on the
+/// controller's model G0: a transfer function for the paper's 1 × 1 DMC.
 #[pyclass(module = "nomsens", frozen)]
 #[derive(Debug)]
 pub struct Dmc {
-    dmc: nomsens_mpc::Dmc,
-    /// The nominal loop of the tuning as configured.
-    nominal: LinearLoop,
-}
-
-#[pymethods]
-impl Dmc {
-    /// Validates the tuning against `model`, as `[nominal.dmc]` of a config does.
-    #[new]
-    #[pyo3(signature = (
-        model, *, prediction_horizon, control_horizon, cv_weight, move_suppression,
-        weight_convention, model_horizon = None, settling_tolerance = 1e-6,
-        estimator = "bias", bias_gain = None, disturbance_to_noise_ratio = None,
-        preview = false
-    ))]
-    #[allow(clippy::too_many_arguments)]
-    fn new(
-        model: &DiscreteModel,
-        prediction_horizon: usize,
-        control_horizon: usize,
-        cv_weight: f64,
-        move_suppression: f64,
-        weight_convention: &str,
-        model_horizon: Option<usize>,
-        settling_tolerance: f64,
-        estimator: &str,
-        bias_gain: Option<f64>,
-        disturbance_to_noise_ratio: Option<f64>,
-        preview: bool,
-    ) -> PyResult<Self> {
-        let weight_convention = convention(weight_convention)?;
-        let estimator = match (estimator, bias_gain, disturbance_to_noise_ratio) {
-            ("bias", None, None) => Estimator::Bias,
-            ("filtered_bias", Some(gain), None) => Estimator::FilteredBias { gain },
-            ("filtered_bias", None, Some(ratio)) if ratio > 0.0 => Estimator::FilteredBias {
-                gain: nomsens_mpc::kalman_bias_gain(ratio),
-            },
-            ("bias" | "filtered_bias", ..) => {
-                return Err(value_error(
-                    "estimator = \"filtered_bias\" needs exactly one of bias_gain (L in (0, 1]) \
-                     or disturbance_to_noise_ratio > 0 (Kalman gain); \"bias\" takes neither",
-                ));
-            }
-            (other, ..) => {
-                return Err(value_error(format!(
-                    "estimator must be \"bias\" or \"filtered_bias\", not {other:?}"
-                )));
-            }
-        };
-        if let Estimator::FilteredBias { gain } = estimator {
-            if !(gain > 0.0 && gain <= 1.0) {
-                return Err(value_error(format!(
-                    "bias_gain must be in (0, 1], got {gain}"
-                )));
-            }
-        }
-        let config = DmcConfig {
-            prediction_horizon,
-            control_horizon,
-            model_horizon: model_horizon.map_or(ModelHorizon::Settled, ModelHorizon::Fixed),
-            settling_tolerance,
-            cv_weight,
-            move_suppression,
-            weight_convention,
-            estimator,
-            preview,
-            constraints: None,
-        };
-        let dmc = nomsens_mpc::Dmc::new(config, &model.tf).map_err(value_error)?;
-        let nominal = dmc.nominal_loop().map_err(value_error)?;
-        Ok(Self { dmc, nominal })
-    }
-
-    /// S0, exact from the controller's linear realisation, as `source = "dmc"` computes it
-    /// (set-point preview does not change S0, so it is computed without).
-    fn sensitivity(&self) -> PyResult<Sensitivity> {
-        let config = DmcConfig {
-            preview: false,
-            ..self.dmc.config().clone()
-        };
-        let dmc = nomsens_mpc::Dmc::new(config, self.dmc.model()).map_err(value_error)?;
-        let nominal = dmc.nominal_loop().map_err(value_error)?;
-        let tf = nominal.output_sensitivity_tf().map_err(value_error)?;
-        let source = format!(
-            "dmc: exact, from the controller's linear realisation (P = {}, M = {}, N = {}{})",
-            dmc.prediction_horizon(),
-            dmc.control_horizon(),
-            dmc.model_horizon(),
-            if self.dmc.config().preview {
-                "; set-point preview does not change S0"
-            } else {
-                ""
-            }
-        );
-        Sensitivity::of_loop(nominal.output_sensitivity(), tf, source)
-    }
-
-    /// T_r: the nominal loop's response from the set-point (as the realisation takes it,
-    /// advanced by P samples with preview) to y.
-    fn set_point_response(&self) -> StateSpace {
-        StateSpace::from_ss(self.nominal.complementary_sensitivity().clone())
-    }
-
-    /// The nominal closed loop's spectral radius (below one for a stable loop).
-    #[getter]
-    fn spectral_radius(&self) -> PyResult<f64> {
-        self.nominal.spectral_radius().map_err(value_error)
-    }
-
-    /// The prediction horizon P.
-    #[getter]
-    fn prediction_horizon(&self) -> usize {
-        self.dmc.prediction_horizon()
-    }
-
-    /// The control horizon M.
-    #[getter]
-    fn control_horizon(&self) -> usize {
-        self.dmc.control_horizon()
-    }
-
-    /// The model horizon N (step coefficients).
-    #[getter]
-    fn model_horizon(&self) -> usize {
-        self.dmc.model_horizon()
-    }
-
-    fn __repr__(&self) -> String {
-        format!(
-            "Dmc(P={}, M={}, N={})",
-            self.dmc.prediction_horizon(),
-            self.dmc.control_horizon(),
-            self.dmc.model_horizon()
-        )
-    }
+    spec: DmcSpec,
+    nominal: NominalLoop,
 }
 
 /// `#[pymethods]` of a controller class that holds its `nominal: NominalLoop`: the
@@ -210,31 +95,133 @@ macro_rules! with_nominal_loop {
             }
 
             /// S0 (p × p), for `nomsens.assess` and `nomsens.nominal_output`.
-            fn sensitivity(&self) -> PyResult<Sensitivity> {
-                self.nominal.sensitivity()
+            fn sensitivity(&self) -> Sensitivity {
+                self.nominal.sensitivity_of()
             }
 
-            /// T_r: the set-point r → y.
-            fn set_point_response(&self) -> StateSpace {
-                self.nominal.set_point_response()
+            /// T_r: the set-point r → y (with preview, the set-point as the realisation
+            /// takes it, advanced by P samples).
+            fn set_point_response(&self) -> PyResult<StateSpace> {
+                self.nominal
+                    .nominal
+                    .set_point_response()
+                    .map(|ss| StateSpace::from_ss(ss.clone()))
+                    .ok_or_else(|| value_error("this nominal loop has no realisation of T_r"))
             }
 
             /// The nominal closed loop's spectral radius.
             #[getter]
             fn spectral_radius(&self) -> f64 {
-                self.nominal.spectral_radius()
+                self.nominal.nominal.report().spectral_radius
             }
         }
     };
 }
 
-/// The multivariable DMC of `nomsens-mpc` (unconstrained law: S0 and T_r are those of
-/// its linear realisation) on a transfer-matrix model G0: a weight per CV, a move
-/// suppression per MV, an output bias (or a filtered bias) per CV.
+with_nominal_loop! {
+Dmc {
+    /// Validates the tuning against `model`, as `[nominal.dmc]` of a config does.
+    #[new]
+    #[pyo3(signature = (
+        model, *, prediction_horizon, control_horizon, cv_weight, move_suppression,
+        weight_convention, model_horizon = None, settling_tolerance = 1e-6,
+        estimator = "bias", bias_gain = None, disturbance_to_noise_ratio = None,
+        preview = false, u_min = None, u_max = None
+    ))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        model: &DiscreteModel,
+        prediction_horizon: usize,
+        control_horizon: usize,
+        cv_weight: f64,
+        move_suppression: f64,
+        weight_convention: &str,
+        model_horizon: Option<usize>,
+        settling_tolerance: f64,
+        estimator: &str,
+        bias_gain: Option<f64>,
+        disturbance_to_noise_ratio: Option<f64>,
+        preview: bool,
+        u_min: Option<f64>,
+        u_max: Option<f64>,
+    ) -> PyResult<Self> {
+        let weight_convention = convention(weight_convention)?;
+        let gain = match (estimator, bias_gain, disturbance_to_noise_ratio) {
+            ("bias", None, None) => None,
+            ("filtered_bias", Some(gain), None) => Some(gain),
+            ("filtered_bias", None, Some(ratio)) if ratio > 0.0 => {
+                Some(nomsens_mpc::kalman_bias_gain(ratio))
+            }
+            ("bias" | "filtered_bias", ..) => {
+                return Err(value_error(
+                    "estimator = \"filtered_bias\" needs exactly one of bias_gain (L in (0, 1]) \
+                     or disturbance_to_noise_ratio > 0 (Kalman gain); \"bias\" takes neither",
+                ));
+            }
+            (other, ..) => {
+                return Err(value_error(format!(
+                    "estimator must be \"bias\" or \"filtered_bias\", not {other:?}"
+                )));
+            }
+        };
+        if let Some(gain) = gain
+            && !(gain > 0.0 && gain <= 1.0)
+        {
+            return Err(value_error(format!("bias_gain must be in (0, 1], got {gain}")));
+        }
+        let spec = DmcSpec {
+            prediction_horizon,
+            control_horizon,
+            model_horizon: model_horizon.map_or(ModelHorizon::Settled, ModelHorizon::Fixed),
+            settling_tolerance,
+            cv_weights: vec![cv_weight],
+            move_suppressions: vec![move_suppression],
+            weight_convention,
+            estimator: gain.map_or(DmcEstimator::Bias, |gain| DmcEstimator::FilteredBias { gains: vec![gain] }),
+            preview,
+        };
+        let g0 = Model::from_tfm(DiscreteTfm::from(model.tf.clone())).map_err(value_error)?;
+        let limits = limits(u_min.map(|v| vec![v]), u_max.map(|v| vec![v]), 1)?;
+        let nominal = nominal_of(&ControllerSpec::Dmc(spec.clone()), &g0, None, limits)?;
+        Ok(Self { spec, nominal })
+    }
+
+    /// The prediction horizon P.
+    #[getter]
+    fn prediction_horizon(&self) -> usize {
+        self.spec.prediction_horizon
+    }
+
+    /// The control horizon M.
+    #[getter]
+    fn control_horizon(&self) -> usize {
+        self.spec.control_horizon
+    }
+
+    /// The model horizon N (step coefficients).
+    #[getter]
+    fn model_horizon(&self) -> usize {
+        self.nominal.model_horizon()
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Dmc(P={}, M={}, N={})",
+            self.spec.prediction_horizon,
+            self.spec.control_horizon,
+            self.nominal.model_horizon()
+        )
+    }
+}
+}
+
+/// The multivariable DMC (unconstrained law: S0 and T_r are those of its linear
+/// realisation) on a transfer-matrix model G0: a weight per CV, a move suppression per
+/// MV, an output bias (or a filtered bias) per CV.
 #[pyclass(module = "nomsens", frozen)]
 #[derive(Debug)]
 pub struct MultivariableDmc {
-    dmc: nomsens_mpc::MimoDmc,
+    spec: DmcSpec,
     nominal: NominalLoop,
 }
 
@@ -265,27 +252,8 @@ MultivariableDmc {
         u_max: Option<Vec<f64>>,
     ) -> PyResult<Self> {
         let (_, m) = model.tfm.shape();
-        let limits = match (u_min, u_max) {
-            (None, None) => None,
-            (Some(lo), Some(hi)) if lo.len() == m && hi.len() == m => {
-                if let Some(j) =
-                    (0..m).find(|&j| !matches!(lo[j].partial_cmp(&hi[j]), Some(Less | Equal)))
-                {
-                    return Err(value_error(format!(
-                        "u_min[{j}] = {} is above u_max[{j}] = {}",
-                        lo[j], hi[j]
-                    )));
-                }
-                Some((lo, hi))
-            }
-            (Some(_), Some(_)) => {
-                return Err(value_error(format!(
-                    "u_min and u_max need one value per MV ({m})"
-                )));
-            }
-            _ => return Err(value_error("give both u_min and u_max, or neither")),
-        };
-        let config = MimoDmcConfig {
+        let limits = limits(u_min, u_max, m)?;
+        let spec = DmcSpec {
             prediction_horizon,
             control_horizon,
             model_horizon: model_horizon.map_or(ModelHorizon::Settled, ModelHorizon::Fixed),
@@ -293,87 +261,88 @@ MultivariableDmc {
             cv_weights: cv_weight,
             move_suppressions: move_suppression,
             weight_convention: convention(weight_convention)?,
-            estimator: bias_gain.map_or(MimoEstimator::Bias, |gains| MimoEstimator::FilteredBias {
-                gains,
-            }),
-            constraints: None,
+            estimator: bias_gain.map_or(DmcEstimator::Bias, |gains| DmcEstimator::FilteredBias { gains }),
+            preview: false,
         };
-        let dmc = nomsens_mpc::MimoDmc::new(config, &model.tfm).map_err(value_error)?;
-        let nominal = dmc.nominal_loop().map_err(value_error)?;
-        Ok(Self {
-            dmc,
-            nominal: NominalLoop {
-                nominal,
-                source: "dmc: exact, from the controller's linear realisation",
-                innovation_filter: None,
-                limits,
-                offsets: None,
-            },
-        })
+        let g0 = Model::from_tfm(model.tfm.clone()).map_err(value_error)?;
+        let nominal = nominal_of(&ControllerSpec::Dmc(spec.clone()), &g0, None, limits)?;
+        Ok(Self { spec, nominal })
     }
 
     /// The model horizon N (step coefficients per channel).
     #[getter]
     fn model_horizon(&self) -> usize {
-        self.dmc.model_horizon()
+        self.nominal.model_horizon()
     }
 
     fn __repr__(&self) -> String {
-        let config = self.dmc.config();
         format!(
             "MultivariableDmc(P={}, M={}, N={}, spectral_radius={:.6})",
-            config.prediction_horizon,
-            config.control_horizon,
-            self.dmc.model_horizon(),
-            self.nominal.spectral_radius()
+            self.spec.prediction_horizon,
+            self.spec.control_horizon,
+            self.nominal.model_horizon(),
+            self.nominal.nominal.report().spectral_radius
         )
     }
 }
 }
 
-/// A stable nominal loop of a linear controller and its model: S0 and T_r.
+/// A stable nominal loop of a controller and its model: S0 and T_r.
 #[pyclass(module = "nomsens", frozen)]
 #[derive(Debug, Clone)]
 pub struct NominalLoop {
-    nominal: nomsens_mpc::NominalLoop,
-    source: &'static str,
-    /// The controller's innovations filter, when it has a Kalman predictor.
-    innovation_filter: Option<DiscreteSs>,
+    nominal: Nominal,
     /// The controller's finite MV limits (absolute).
-    limits: Option<(Vec<f64>, Vec<f64>)>,
+    limits: Option<Limits>,
     /// The controller's operating point (u_offset, y_offset), when it states one.
     offsets: Option<(Vec<f64>, Vec<f64>)>,
+}
+
+impl NominalLoop {
+    /// The DMC's model horizon N.
+    fn model_horizon(&self) -> usize {
+        self.nominal
+            .controller()
+            .and_then(Controller::model_horizon)
+            .unwrap_or(0)
+    }
 }
 
 #[pymethods]
 impl NominalLoop {
     /// S0 as a [`Sensitivity`] for `nomsens.assess` and `nomsens.nominal_output` (p × p;
     /// for a MIMO loop, pass 2-D signals).
-    fn sensitivity(&self) -> PyResult<Sensitivity> {
-        loop_sensitivity(self)
+    fn sensitivity(&self) -> Sensitivity {
+        self.sensitivity_of()
     }
 
     /// S0: the additive output disturbance v → y (p × p, D = I).
     #[getter]
-    fn output_sensitivity(&self) -> StateSpace {
-        StateSpace::from_ss(self.nominal.output_sensitivity().clone())
+    fn output_sensitivity(&self) -> PyResult<StateSpace> {
+        self.nominal
+            .output_sensitivity()
+            .map(|ss| StateSpace::from_ss(ss.clone()))
+            .ok_or_else(|| value_error("this nominal loop has no realisation of S0"))
     }
 
     /// T_r: the set-point r → y (p × nr, D = 0).
-    fn set_point_response(&self) -> StateSpace {
-        StateSpace::from_ss(self.nominal.setpoint_response().clone())
+    fn set_point_response(&self) -> PyResult<StateSpace> {
+        self.nominal
+            .set_point_response()
+            .map(|ss| StateSpace::from_ss(ss.clone()))
+            .ok_or_else(|| value_error("this nominal loop has no realisation of T_r"))
     }
 
     /// The closed loop's spectral radius (below one).
     #[getter]
     fn spectral_radius(&self) -> f64 {
-        self.nominal.spectral_radius()
+        self.nominal.report().spectral_radius
     }
 
     /// The order before reduction: model states plus controller states.
     #[getter]
     fn full_order(&self) -> usize {
-        self.nominal.full_order()
+        self.nominal.report().full_order.unwrap_or(0)
     }
 }
 
@@ -425,36 +394,37 @@ OffsetFreeLq {
                 ));
             }
         };
-        let b = matrix(&b);
-        let c = matrix(&c);
+        let (b, c) = (matrix(&b), matrix(&c));
         let (m, p) = (b.ncols(), c.nrows());
-        let config = LqMpcConfig {
-            a: matrix(&a),
-            b,
-            c,
+        let domain = Discrete::new(sample_time).map_err(value_error)?;
+        let ss = DiscreteSs::new(matrix(&a), b, c, nalgebra::DMatrix::zeros(p, m), domain)
+            .map_err(value_error)?;
+        let g0 = Model::from_ss(ss).map_err(value_error)?;
+        let spec = ControllerSpec::OffsetFreeLq(LqSpec {
             bd: matrix(&bd),
             cd: matrix(&cd),
             kalman_gain,
             output_weight: matrix(&output_weight),
             input_weight: matrix(&input_weight),
-            u_offset: u_offset.unwrap_or_else(|| vec![0.0; m]),
-            y_offset: y_offset.unwrap_or_else(|| vec![0.0; p]),
+        });
+        let offsets = (
+            u_offset.unwrap_or_else(|| vec![0.0; m]),
+            y_offset.unwrap_or_else(|| vec![0.0; p]),
+        );
+        let limits = Limits {
             u_min: u_min.unwrap_or_else(|| vec![f64::NEG_INFINITY; m]),
             u_max: u_max.unwrap_or_else(|| vec![f64::INFINITY; m]),
-            sample_time,
         };
-        let limits = (config.u_min.clone(), config.u_max.clone());
-        let offsets = (config.u_offset.clone(), config.y_offset.clone());
-        let finite = limits.0.iter().chain(&limits.1).all(|v| v.is_finite());
-        let mpc = nomsens_mpc::LqMpc::new(config).map_err(value_error)?;
-        let nominal = mpc.nominal_loop().map_err(value_error)?;
+        let nominal = nominal_of(&spec, &g0, Some(offsets), Some(limits))?;
+        // The saturation check needs finite limits; the clipping uses them as given.
+        let finite = nominal
+            .limits
+            .as_ref()
+            .is_some_and(|l| l.u_min.iter().chain(&l.u_max).all(|v| v.is_finite()));
         Ok(Self {
             nominal: NominalLoop {
-                nominal,
-                source: "offset-free LQ MPC: exact, from its linear controller's nominal loop",
-                innovation_filter: Some(mpc.innovation_filter().map_err(value_error)?),
-                limits: finite.then_some(limits),
-                offsets: Some(offsets),
+                limits: if finite { nominal.limits.clone() } else { None },
+                ..nominal
             },
         })
     }
@@ -483,20 +453,25 @@ LinearController {
         d_y: PyReadonlyArray2<'_, f64>,
         model: &StateSpace,
     ) -> PyResult<Self> {
-        let m = |x: &PyReadonlyArray2<'_, f64>| -> DMatrix<f64> { matrix(x) };
-        let controller =
-            nomsens_mpc::LinearController::new(m(&a), m(&b_r), m(&b_y), m(&c), m(&d_r), m(&d_y))
-                .map_err(value_error)?;
-        let nominal = controller.nominal_loop(&model.ss).map_err(value_error)?;
+        let spec = ControllerSpec::Linear(LinearSpec {
+            a: matrix(&a),
+            b_r: matrix(&b_r),
+            b_y: matrix(&b_y),
+            c: matrix(&c),
+            d_r: matrix(&d_r),
+            d_y: matrix(&d_y),
+        });
+        let g0 = Model::from_ss(model.ss.clone()).map_err(value_error)?;
         Ok(Self {
-            nominal: NominalLoop {
-                nominal,
-                source: "linear controller: exact, from its nominal loop",
-                innovation_filter: None,
-                limits: None,
-                offsets: None,
-            },
+            nominal: nominal_of(&spec, &g0, None, None)?,
         })
     }
 }
+}
+
+impl NominalLoop {
+    /// S0 for the assessment.
+    fn sensitivity_of(&self) -> Sensitivity {
+        Sensitivity::of(self.nominal.clone(), self.limits.clone(), self.offsets.clone())
+    }
 }

@@ -4,16 +4,17 @@
 //! The library crates know nothing of Python; this crate converts at the boundary and
 //! nothing more, so a Python result is the Rust result:
 //! - [`systems`]: the controller's model G0 ([`systems::DiscreteModel`], from
-//!   [`nomsens_cli::discretize::discretize`], the code of `nomsens discretize`), state-space
-//!   systems and S0 ([`systems::Sensitivity`], a `nomsens_assess::NominalSensitivity`).
-//! - [`controllers`]: the SISO and multivariable DMC, the offset-free LQ MPC and the
-//!   general linear controller of `nomsens-mpc`, each with its nominal loop (S0, T_r, spectral radius).
-//! - [`assessment`]: the nominal output through `nomsens_assess::NominalOutputFilter`, an
-//!   assessment of arrays, and [`assessment::assess_config`], which runs a CLI config
-//!   through `nomsens_cli::assess` (the code path of `nomsens assess`).
-//! - [`multivariable`]: the same for p × m loops (2-D signals, one row per channel),
-//!   through `nomsens_cli::multivariable::assess_record`, the code of `nomsens assess`
-//!   for a multivariable config.
+//!   `nomsens_pipeline::discretize`, the code of `nomsens discretize`), state-space
+//!   systems and S0 ([`systems::Sensitivity`], a `nomsens_pipeline::Nominal`: S0 with the
+//!   controller it comes from).
+//! - [`controllers`]: the DMC (1 × 1 and multivariable), the offset-free LQ MPC and the
+//!   general linear controller, each built through `nomsens_pipeline::Controller`, with
+//!   its nominal loop (S0, T_r, spectral radius).
+//! - [`assessment`]: the nominal output through `nomsens_assess::NominalOutputFilter`, the
+//!   assessment of arrays through `nomsens_pipeline::assess` (a SISO loop as the 1 × 1
+//!   case), and [`assessment::assess_config`], which runs a config through
+//!   `nomsens-files`, the code of `nomsens assess`.
+//! - [`multivariable`]: the same for p × m loops (2-D signals, one row per channel).
 //!
 //! Signals come in as read-only numpy views (`PyReadonlyArray1<f64>`, no copy; the Python
 //! layer converts other dtypes, non-contiguous arrays and pandas columns first) and the
@@ -24,7 +25,7 @@
 //! The crate is built by maturin (`crates/py/pyproject.toml`) as one abi3 wheel and tested
 //! from Python (`crates/py/tests`); it has no Rust tests of its own.
 #![deny(missing_docs)]
-// Errors of `nomsens-cli` carry the file, place and candidates a message needs; one is
+// Errors of `nomsens-files` carry the file, place and candidates a message needs; one is
 // built per call at most.
 #![allow(clippy::result_large_err)]
 
@@ -42,11 +43,11 @@ pub(crate) fn value_error(error: impl std::fmt::Display) -> PyErr {
     PyValueError::new_err(one_line(&error))
 }
 
-/// The CLI's error as a Python exception: `OSError` when a file cannot be read or written,
+/// A file error as a Python exception: `OSError` when a file cannot be read or written,
 /// `ValueError` for everything the input got wrong.
-pub(crate) fn cli_error(error: nomsens_cli::Error) -> PyErr {
+pub(crate) fn files_error(error: nomsens_files::Error) -> PyErr {
     match error {
-        nomsens_cli::Error::Read { .. } | nomsens_cli::Error::Write { .. } => {
+        nomsens_files::Error::Read { .. } | nomsens_files::Error::Write { .. } => {
             PyOSError::new_err(one_line(&error))
         }
         other => PyValueError::new_err(one_line(&other)),

@@ -1,23 +1,18 @@
 //! Multivariable signals: y0 per CV and the assessment of a p × m loop from arrays,
-//! through the code that `nomsens assess` runs for a multivariable config
-//! (`nomsens_cli::multivariable::assess_record`).
+//! through the pipeline `nomsens assess` runs (`nomsens_pipeline::assess`).
 //!
 //! Signals cross the boundary as 2-D float64 arrays of shape (channels, samples), each
 //! channel a contiguous row (the Python layer transposes the (samples, channels) arrays a
 //! user holds, copying once), and come back the same way.
 
-use std::path::PathBuf;
-
 use nomsens_assess::{NominalModel, NominalOutputFilter, RecordedLoop};
-use nomsens_cli::config::AssessSpec;
-use nomsens_cli::multivariable::{MimoLoop, MimoRecord, MimoSource, NominalJson};
-use nomsens_cli::report::{TimeRangeJson, TimeStamp};
+use nomsens_pipeline::{Limits, Model, Names};
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 
-use crate::assessment::MultivariableAssessment;
+use crate::assessment::{Arrays, MultivariableAssessment, settings};
 use crate::systems::{DiscreteModel, DiscreteModelMatrix, Sensitivity, StateSpace};
-use crate::{cli_error, value_error};
+use crate::value_error;
 
 /// A new numpy array of channels × samples.
 type Channels<'py> = Bound<'py, PyArray2<f64>>;
@@ -61,6 +56,23 @@ fn to_channels<'py>(py: Python<'py>, channels: &[Vec<f64>]) -> PyResult<Channels
     PyArray1::from_vec(py, flat).reshape([channels.len(), n])
 }
 
+/// G0 from any of the model classes, as the pipeline checks it.
+fn pipeline_model(model: &Bound<'_, PyAny>) -> PyResult<Model> {
+    let built = if let Ok(m) = model.downcast::<DiscreteModel>() {
+        Model::from_tfm(nomsens_lti::DiscreteTfm::from(m.get().tf.clone()))
+    } else if let Ok(m) = model.downcast::<DiscreteModelMatrix>() {
+        Model::from_tfm(m.get().tfm.clone())
+    } else if let Ok(m) = model.downcast::<StateSpace>() {
+        Model::from_ss(m.get().ss.clone())
+    } else {
+        return Err(value_error(format!(
+            "model must be a DiscreteModel, DiscreteModelMatrix or StateSpace, not {}",
+            model.get_type().name()?
+        )));
+    };
+    built.map_err(value_error)
+}
+
 /// y0 per CV in one pass from u and y through `NominalOutputFilter` (zero initial state),
 /// without the GIL: u is (m, n), y is (p, n), y0 is (p, n).
 #[pyfunction]
@@ -73,7 +85,7 @@ pub fn nominal_output_channels<'py>(
 ) -> PyResult<Channels<'py>> {
     let model = nominal_model(model)?;
     let (u, y) = (rows(&u, "u")?, rows(&y, "y")?);
-    let filter = &sensitivity.filter;
+    let filter = sensitivity.filter();
     let y0 = py
         .allow_threads(|| NominalOutputFilter::new(filter, &model)?.nominal_output_channels(&u, &y))
         .map_err(value_error)?;
@@ -93,7 +105,7 @@ pub fn nominal_output_channels_with_model_output<'py>(
 ) -> PyResult<(Channels<'py>, Channels<'py>)> {
     let model = nominal_model(model)?;
     let (r, u, y) = (rows(&r, "r")?, rows(&u, "u")?, rows(&y, "y")?);
-    let filter = &sensitivity.filter;
+    let filter = sensitivity.filter();
     let (y0, yhat) = py
         .allow_threads(|| -> nomsens_assess::Result<_> {
             let record = RecordedLoop::multivariable(&r, &u, &y, &model)?;
@@ -109,14 +121,14 @@ pub fn nominal_output_channels_with_model_output<'py>(
 /// dict with the keys cvs, mvs and set_points).
 #[derive(Debug, Clone, FromPyObject)]
 #[pyo3(from_item_all)]
-pub struct Names {
+pub struct ChannelNames {
     cvs: Vec<String>,
     mvs: Vec<String>,
     set_points: Vec<String>,
 }
 
 /// Assesses a multivariable loop from its arrays (absolute units): per-CV Ivar, ACFs and
-/// diagnosis, the matched Ivar, the channels ranked, saturation against the controller's
+/// verdict, the matched Ivar, the channels ranked, saturation against the controller's
 /// (or the given) MV limits and the innovations' whiteness, as `nomsens assess` does for
 /// one segment of a multivariable config.
 #[pyfunction]
@@ -133,7 +145,7 @@ pub fn assess_channels(
     y: PyReadonlyArray2<'_, f64>,
     model: &Bound<'_, PyAny>,
     sensitivity: &Sensitivity,
-    names: Names,
+    names: ChannelNames,
     acf_lags: usize,
     ivar_lower: f64,
     ivar_upper: f64,
@@ -146,109 +158,38 @@ pub fn assess_channels(
     confidence: Option<f64>,
     seed: Option<u64>,
 ) -> PyResult<MultivariableAssessment> {
-    let g0 = nominal_model(model)?;
-    let (p, m) = (g0.n_outputs(), g0.n_inputs());
-    if sensitivity.n_outputs() != p {
-        let q = sensitivity.n_outputs();
-        return Err(value_error(format!(
-            "S0 is {q} × {q} but the model G0 has {p} CVs: S0 must be {p} × {p}"
-        )));
-    }
-    let vector = |values: Option<Vec<f64>>, name: &str, len: usize| -> PyResult<Vec<f64>> {
-        let values = values.unwrap_or_else(|| vec![0.0; len]);
-        if values.len() != len {
-            return Err(value_error(format!(
-                "{name} has {} values; the model needs one per {} ({len})",
-                values.len(),
-                if name.starts_with('y') { "CV" } else { "MV" }
-            )));
-        }
-        Ok(values)
-    };
-    // The controller's operating point unless one is given.
-    let (u_offset, y_offset) = match (&sensitivity.offsets, u_offset, y_offset) {
-        (Some((u0, y0)), None, None) => (u0.clone(), y0.clone()),
-        (_, u_offset, y_offset) => (
-            vector(u_offset, "u_offset", m)?,
-            vector(y_offset, "y_offset", p)?,
-        ),
-    };
+    let g0 = pipeline_model(model)?;
     let limits = match (u_min, u_max) {
-        (None, None) => sensitivity.limits.clone(),
-        (Some(lo), Some(hi)) => {
-            Some((vector(Some(lo), "u_min", m)?, vector(Some(hi), "u_max", m)?))
-        }
+        (None, None) => None,
+        (Some(u_min), Some(u_max)) => Some(Limits { u_min, u_max }),
         _ => return Err(value_error("give both u_min and u_max, or neither")),
     };
-    let defaults = nomsens_assess::EvidenceSettings::default();
-    let settings = AssessSpec {
-        acf_lags,
-        base: None,
-        ivar_lower,
-        ivar_upper,
-        model_error_length,
-        bootstrap_replicates: bootstrap_replicates.unwrap_or(defaults.replicates),
-        confidence: confidence.unwrap_or(defaults.confidence),
-        seed: seed.unwrap_or(nomsens_assess::DEFAULT_SEED),
-    };
     let own = |array: &PyReadonlyArray2<'_, f64>, name: &str| -> PyResult<Vec<Vec<f64>>> {
-        Ok(rows(array, name)?
-            .into_iter()
-            .map(<[f64]>::to_vec)
-            .collect())
+        Ok(rows(array, name)?.into_iter().map(<[f64]>::to_vec).collect())
     };
-    let (set_points, inputs, outputs) = (own(&r, "r")?, own(&u, "u")?, own(&y, "y")?);
-    let n = set_points[0].len();
-    let sample_time = g0.sample_time();
-    let record = MimoRecord {
-        time: (0..n).map(|k| k as f64 * sample_time).collect(),
-        set_points,
-        inputs,
-        outputs,
-        segment_lengths: vec![n],
-        raw: None,
-        time_range: TimeRangeJson {
-            first: TimeStamp::Number(0.0),
-            last: TimeStamp::Number(n.saturating_sub(1) as f64 * sample_time),
-            from_column: false,
+    let arrays = Arrays {
+        names: Names {
+            cvs: names.cvs,
+            mvs: names.mvs,
+            set_points: names.set_points,
         },
-        warnings: Vec::new(),
+        set_points: own(&r, "r")?,
+        inputs: own(&u, "u")?,
+        outputs: own(&y, "y")?,
+        offsets: (u_offset, y_offset),
+        limits,
+        settings: settings(
+            acf_lags,
+            ivar_lower,
+            ivar_upper,
+            model_error_length,
+            bootstrap_replicates,
+            confidence,
+            seed,
+        ),
     };
-    let nominal = NominalJson {
-        source: sensitivity.source.clone(),
-        spectral_radius: sensitivity
-            .nominal
-            .map_or(sensitivity.filter.spectral_radius(), |f| f.spectral_radius),
-        s0_order: sensitivity.order,
-        t_r_order: sensitivity.nominal.map(|f| f.t_r_order),
-        full_order: sensitivity.nominal.map(|f| f.full_order),
-    };
-    let source = MimoSource {
-        config: PathBuf::from("<nomsens.assess>"),
-        data: PathBuf::from("<arrays>"),
-        sample_time,
-        time_unit: "s".to_string(),
-        cvs: names.cvs,
-        mvs: names.mvs,
-        set_points: names.set_points,
-    };
-    let filter = &sensitivity.filter;
-    let innovation_filter = sensitivity.innovation_filter.as_ref();
     let inner = py
-        .allow_threads(|| {
-            let system = MimoLoop {
-                model: &g0,
-                sensitivity: filter,
-                u_offset: &u_offset,
-                y_offset: &y_offset,
-                innovation_filter,
-                limits: limits
-                    .as_ref()
-                    .map(|(lo, hi)| (lo.as_slice(), hi.as_slice())),
-                nominal: &nominal,
-            };
-            nomsens_cli::multivariable::assess_record(record, &system, &settings, &source)
-        })
-        .map_err(cli_error)?;
+        .allow_threads(|| arrays.assess(g0, sensitivity))
+        .map_err(value_error)?;
     Ok(MultivariableAssessment { inner })
 }

@@ -6,12 +6,13 @@ use nomsens_assess::NominalSensitivity;
 use nomsens_lti::{
     ContinuousElement, ContinuousTfm, Discrete, DiscreteSs, DiscreteTf, DiscreteTfm,
 };
+use nomsens_pipeline::{Limits, Nominal};
 use numpy::ndarray::Array2;
 use numpy::{PyArray1, PyArray2, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::exceptions::PyIndexError;
 use pyo3::prelude::*;
 
-use crate::{cli_error, value_error};
+use crate::{files_error, value_error};
 
 /// A discrete SISO transfer function z^(−delay)·num(z⁻¹)/den(z⁻¹) (ascending powers of
 /// z⁻¹, monic denominator), used as the controller's model G0.
@@ -103,8 +104,12 @@ pub fn discretize(
     dead_time: f64,
     ts: f64,
 ) -> PyResult<DiscreteModel> {
-    let discretized =
-        nomsens_cli::discretize::discretize(&num, &den, dead_time, ts).map_err(cli_error)?;
+    let discretized = nomsens_pipeline::discretize(&num, &den, dead_time, ts).map_err(|source| {
+        files_error(nomsens_files::Error::Pipeline {
+            path: "nomsens discretize".into(),
+            source,
+        })
+    })?;
     let json = discretized.tf;
     let tf = DiscreteTf::new(json.num, json.den, json.sample_time)
         .map_err(value_error)?
@@ -221,80 +226,41 @@ impl StateSpace {
 }
 
 /// S0, the nominal output sensitivity of a loop (p × p; 1 × 1 for a SISO loop), ready
-/// for filtering, with what the assessment needs to know of the loop it comes from.
+/// for filtering, with what the assessment needs to know of the loop it comes from (the
+/// controller to replay, its estimator, its limits and operating point).
 #[pyclass(module = "nomsens", frozen)]
 #[derive(Debug, Clone)]
 pub struct Sensitivity {
-    pub(crate) filter: NominalSensitivity,
-    /// The transfer function of a SISO S0 (the report's coefficients); none for MIMO.
-    pub(crate) tf: Option<DiscreteTf>,
-    pub(crate) source: String,
-    /// The states of S0 as filtered.
-    pub(crate) order: usize,
-    /// The nominal loop it comes from: spectral radius, T_r's order and the full order;
-    /// none for an S0 given as such.
-    pub(crate) nominal: Option<LoopFacts>,
-    /// The innovations filter of a controller with a Kalman predictor ([u; y] in
-    /// deviation variables to the one-step prediction errors).
-    pub(crate) innovation_filter: Option<DiscreteSs>,
+    pub(crate) nominal: Nominal,
     /// The controller's MV limits (absolute), when it has finite ones.
-    pub(crate) limits: Option<(Vec<f64>, Vec<f64>)>,
+    pub(crate) limits: Option<Limits>,
     /// The controller's operating point (u_offset, y_offset), when it states one.
     pub(crate) offsets: Option<(Vec<f64>, Vec<f64>)>,
 }
 
-/// What a nominal loop tells the report beside S0.
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct LoopFacts {
-    pub(crate) spectral_radius: f64,
-    pub(crate) t_r_order: usize,
-    pub(crate) full_order: usize,
-}
-
-/// The highest order of a loop's S0 that is filtered as its realisation; above it, S0 runs
-/// in polynomial form. The same rule as `nomsens assess` for `source = "dmc"`.
-const REALISED_S0_MAX_ORDER: usize = 64;
-
 impl Sensitivity {
-    /// S0 of a SISO nominal loop: its state-space form and its transfer function.
-    pub(crate) fn of_loop(ss: &DiscreteSs, tf: DiscreteTf, source: String) -> PyResult<Self> {
-        let filter = if ss.n_states() <= REALISED_S0_MAX_ORDER {
-            NominalSensitivity::from_ss(ss.clone())
-        } else {
-            NominalSensitivity::from_tf(&tf)
+    /// S0 of a nominal loop, with the controller's limits and operating point.
+    pub(crate) fn of(
+        nominal: Nominal,
+        limits: Option<Limits>,
+        offsets: Option<(Vec<f64>, Vec<f64>)>,
+    ) -> Self {
+        Self {
+            nominal,
+            limits,
+            offsets,
         }
-        .map_err(value_error)?;
-        Ok(Self {
-            filter,
-            order: ss.n_states(),
-            tf: Some(tf),
-            source,
-            nominal: None,
-            innovation_filter: None,
-            limits: None,
-            offsets: None,
-        })
     }
 
-    /// S0 of any shape from its state-space form (p × p, D = I for a loop's S0).
-    pub(crate) fn of_state_space(ss: &DiscreteSs, source: String) -> PyResult<Self> {
-        let filter = NominalSensitivity::from_ss(ss.clone()).map_err(value_error)?;
-        Ok(Self {
-            filter,
-            order: ss.n_states(),
-            tf: None,
-            source,
-            nominal: None,
-            innovation_filter: None,
-            limits: None,
-            offsets: None,
-        })
+    /// S0 as `nomsens-assess` filters it.
+    pub(crate) fn filter(&self) -> &NominalSensitivity {
+        self.nominal.sensitivity()
     }
 
     /// The transfer function of a SISO S0; a MIMO S0 has none.
     pub(crate) fn siso_tf(&self) -> PyResult<&DiscreteTf> {
-        self.tf.as_ref().ok_or_else(|| {
-            let p = self.filter.n_channels();
+        self.nominal.transfer_function().ok_or_else(|| {
+            let p = self.n_outputs();
             value_error(format!(
                 "S0 is {p} × {p}: a multivariable S0 has no single transfer function; pass \
                  2-D signals (one column per CV) to assess and nominal_output"
@@ -304,7 +270,7 @@ impl Sensitivity {
 
     /// The number of CVs p (S0 is p × p).
     pub(crate) fn n_outputs(&self) -> usize {
-        self.filter.n_channels()
+        self.nominal.n_outputs()
     }
 }
 
@@ -334,16 +300,11 @@ impl Sensitivity {
             }
         };
         let filter = NominalSensitivity::from_tf(&tf).map_err(value_error)?;
-        Ok(Self {
-            filter,
-            order: tf.order(),
-            tf: Some(tf),
-            source: format!("given: {name} coefficients"),
-            nominal: None,
-            innovation_filter: None,
-            limits: None,
-            offsets: None,
-        })
+        Ok(Self::of(
+            Nominal::from_sensitivity(filter, Some(&tf), "given", format!("given: {name} coefficients")),
+            None,
+            None,
+        ))
     }
 
     /// S0 given as a discrete state-space system (p × p: the output sensitivity of a
@@ -359,7 +320,13 @@ impl Sensitivity {
                 ss.n_inputs()
             )));
         }
-        Self::of_state_space(ss, "given: S0 state space".to_string())
+        let filter = NominalSensitivity::from_ss(ss.clone()).map_err(value_error)?;
+        let tf = (ss.n_inputs() == 1).then(|| ss.to_tf().ok()).flatten();
+        Ok(Self::of(
+            Nominal::from_sensitivity(filter, tf.as_ref(), "given", "given: S0 state space".to_string()),
+            None,
+            None,
+        ))
     }
 
     /// (p, p): S0 maps an output disturbance of the p CVs to the p CVs.
@@ -390,42 +357,43 @@ impl Sensitivity {
     /// The number of states of S0 as filtered.
     #[getter]
     fn order(&self) -> usize {
-        self.order
+        self.nominal.report().s0_order
     }
 
     /// Sample time in seconds.
     #[getter]
     fn sample_time(&self) -> f64 {
-        self.filter.sample_time()
+        self.filter().sample_time()
     }
 
     /// The largest pole magnitude of S0 (below one).
     #[getter]
     fn spectral_radius(&self) -> f64 {
-        self.filter.spectral_radius()
+        self.filter().spectral_radius()
     }
 
-    /// Where S0 comes from, as the report's `s0.source` says it.
+    /// Where S0 comes from, as the report's `nominal.description` says it.
     #[getter]
     fn source(&self) -> &str {
-        &self.source
+        &self.nominal.report().description
     }
 
     fn __repr__(&self) -> String {
         let p = self.n_outputs();
-        match &self.tf {
+        let source = &self.nominal.report().description;
+        match self.nominal.transfer_function() {
             Some(tf) => format!(
                 "Sensitivity(order={}, delay={}, spectral_radius={:.6}, source={:?})",
                 tf.order(),
                 tf.delay(),
-                self.filter.spectral_radius(),
-                self.source
+                self.filter().spectral_radius(),
+                source
             ),
             None => format!(
                 "Sensitivity(shape=({p}, {p}), order={}, spectral_radius={:.6}, source={:?})",
-                self.order,
-                self.filter.spectral_radius(),
-                self.source
+                self.nominal.report().s0_order,
+                self.filter().spectral_radius(),
+                source
             ),
         }
     }

@@ -1,0 +1,398 @@
+//! The checks that serde cannot express: required keys with a hint, ranges, shapes, and
+//! paths resolved against the config's directory; and the helpers every table's checks
+//! share (matrices, per-channel lists, limits).
+
+use std::path::{Path, PathBuf};
+
+use nalgebra::DMatrix;
+use nomsens_mpc::MAX_MIMO_CHANNELS;
+use nomsens_pipeline::{Limits, Settings, SettingsSpec};
+
+use crate::error::{Error, Result, quoted};
+use crate::raw::{BadValuesName, DecimalName, DelimiterName, Names, RawAssess, RawData, Values};
+use crate::spec::{BadValues, BaseSpec, ColumnNames, CsvOptions, DataSpec, ModeSelection, Selection, TimePoint};
+use crate::time::parse_iso;
+use crate::toml_error::table_name;
+
+/// Checks required keys and value ranges of one config, naming the dotted key.
+pub(crate) struct Checker<'a> {
+    path: &'a Path,
+    directory: PathBuf,
+}
+
+impl<'a> Checker<'a> {
+    pub(crate) fn new(path: &'a Path) -> Self {
+        let directory = match path.parent() {
+            Some(parent) if !parent.as_os_str().is_empty() => parent.to_path_buf(),
+            _ => PathBuf::new(),
+        };
+        Self { path, directory }
+    }
+
+    /// `value`, or an error naming the key and what to set it to.
+    pub(crate) fn required<T>(&self, value: Option<T>, table: &str, key: &str, hint: &str) -> Result<T> {
+        value.ok_or_else(|| Error::MissingKey {
+            path: self.path.to_path_buf(),
+            table: table_name(table),
+            key: key.to_string(),
+            hint: format!("; set it to {hint}"),
+        })
+    }
+
+    pub(crate) fn invalid(&self, field: &str, requirement: impl Into<String>) -> Error {
+        Error::InvalidSetting {
+            path: self.path.to_path_buf(),
+            field: field.to_string(),
+            requirement: requirement.into(),
+        }
+    }
+
+    pub(crate) fn positive(&self, value: f64, field: &str) -> Result<f64> {
+        if value.is_finite() && value > 0.0 {
+            Ok(value)
+        } else {
+            Err(self.invalid(field, format!("must be a positive number, got {value}")))
+        }
+    }
+
+    pub(crate) fn resolve(&self, file: &str) -> PathBuf {
+        self.directory.join(file)
+    }
+}
+
+/// The `[data]` table: the file, the columns (one per channel), the dialect and the
+/// selection.
+pub(crate) fn check_data(c: &Checker<'_>, data: RawData) -> Result<DataSpec> {
+    let time_point = |value: Option<toml::Value>, key: &str| -> Result<Option<TimePoint>> {
+        let field = format!("data.{key}");
+        let date_time = |d: crate::time::DateTime| TimePoint::DateTime {
+            seconds: d.seconds,
+            zoned: d.zoned,
+        };
+        match value {
+            None => Ok(None),
+            Some(toml::Value::Integer(value)) => Ok(Some(TimePoint::Number(value as f64))),
+            Some(toml::Value::Float(value)) if value.is_finite() => Ok(Some(TimePoint::Number(value))),
+            Some(toml::Value::String(text)) => match text.trim().parse::<f64>() {
+                Ok(value) if value.is_finite() => Ok(Some(TimePoint::Number(value))),
+                _ => parse_iso(&text).map(|d| Some(date_time(d))).map_err(|reason| {
+                    c.invalid(
+                        &field,
+                        format!(
+                            "= \"{}\" is not a time-column value ({reason}); give a number in time_unit or an ISO 8601 date-time such as \"2026-11-01T06:00:00\"",
+                            quoted(&text)
+                        ),
+                    )
+                }),
+            },
+            Some(toml::Value::Datetime(value)) => parse_iso(&value.to_string())
+                .map(|d| Some(date_time(d)))
+                .map_err(|reason| {
+                    c.invalid(&field, format!("= {value} needs a date and a time of day ({reason})"))
+                }),
+            Some(other) => Err(c.invalid(
+                &field,
+                format!("must be a number or an ISO 8601 date-time, got {}", other.type_str()),
+            )),
+        }
+    };
+    let start = time_point(data.start, "start")?;
+    let end = time_point(data.end, "end")?;
+    if let (Some(start), Some(end)) = (start, end) {
+        let ordered = match (start, end) {
+            (TimePoint::Number(a), TimePoint::Number(b))
+            | (TimePoint::DateTime { seconds: a, .. }, TimePoint::DateTime { seconds: b, .. }) => a <= b,
+            _ => {
+                return Err(c.invalid("data.end", "and data.start must both be numbers or both date-times"));
+            }
+        };
+        if !ordered {
+            return Err(c.invalid("data.end", "is before data.start"));
+        }
+    }
+    let mode = match (data.mode, data.auto) {
+        (Some(column), auto) => {
+            let auto = auto.unwrap_or_else(|| vec!["AUTO".to_string()]);
+            if auto.is_empty() || auto.iter().any(|value| value.trim().is_empty()) {
+                return Err(c.invalid(
+                    "data.auto",
+                    "must list the mode column's values that mean automatic, such as [\"AUTO\", \"CAS\"]",
+                ));
+            }
+            Some(ModeSelection { column, auto })
+        }
+        (None, Some(_)) => {
+            return Err(c.invalid("data.auto", "needs data.mode, the column holding the controller's mode"));
+        }
+        (None, None) => None,
+    };
+    let delimiter = data.delimiter.map(|name| match name {
+        DelimiterName::Comma => b',',
+        DelimiterName::Semicolon => b';',
+        DelimiterName::Tab => b'\t',
+        DelimiterName::Bar => b'|',
+    });
+    let decimal = data.decimal.map(|name| match name {
+        DecimalName::Point => b'.',
+        DecimalName::Comma => b',',
+    });
+    if delimiter == Some(b',') && decimal == Some(b',') {
+        return Err(c.invalid(
+            "data.decimal",
+            "= \",\" cannot go with delimiter = \",\"; set delimiter to the file's (usually \";\")",
+        ));
+    }
+    let columns = check_names(c, data.r, data.u, data.y)?;
+    Ok(DataSpec {
+        path: c.resolve(&c.required(data.path, "data", "path", "the loop's CSV")?),
+        columns: ColumnNames {
+            time: match data.time {
+                Some(name) => (name, true),
+                None => ("t".to_string(), false),
+            },
+            ..columns
+        },
+        csv: CsvOptions {
+            delimiter,
+            decimal,
+            skip_rows: data.skip_rows,
+            bad_values: match data.bad_values {
+                BadValuesName::Error => BadValues::Error,
+                BadValuesName::DropSegment => BadValues::DropSegment,
+            },
+        },
+        selection: Selection { start, end, mode },
+    })
+}
+
+/// The column lists: non-empty, within the channel limit, as many set-points as outputs,
+/// no header used twice.
+fn check_names(c: &Checker<'_>, r: Names, u: Names, y: Names) -> Result<ColumnNames> {
+    let (r, u, y) = (r.into_vec(), u.into_vec(), y.into_vec());
+    for (key, names) in [("data.r", &r), ("data.u", &u), ("data.y", &y)] {
+        if names.is_empty() {
+            return Err(c.invalid(key, "is an empty list; name one column per CV (r, y) or MV (u)"));
+        }
+        if names.len() > MAX_MIMO_CHANNELS {
+            return Err(c.invalid(
+                key,
+                format!(
+                    "lists {} columns; at most {MAX_MIMO_CHANNELS} CVs and {MAX_MIMO_CHANNELS} MVs are supported",
+                    names.len()
+                ),
+            ));
+        }
+    }
+    if r.len() != y.len() {
+        return Err(c.invalid(
+            "data.r",
+            format!(
+                "lists {} set-point columns but data.y lists {} outputs; give one set-point per CV, in the order of data.y",
+                r.len(),
+                y.len()
+            ),
+        ));
+    }
+    let all: Vec<(&str, &String)> = r
+        .iter()
+        .map(|n| ("data.r", n))
+        .chain(u.iter().map(|n| ("data.u", n)))
+        .chain(y.iter().map(|n| ("data.y", n)))
+        .collect();
+    for (index, (key, name)) in all.iter().enumerate() {
+        if let Some((other, _)) = all[..index].iter().find(|(_, n)| n == name) {
+            return Err(c.invalid(
+                key,
+                format!(
+                    "names the column \"{}\" that {other} names too; each set-point, MV and CV is a column of its own",
+                    quoted(name)
+                ),
+            ));
+        }
+    }
+    Ok(ColumnNames {
+        set_points: r,
+        inputs: u,
+        outputs: y,
+        time: ("t".to_string(), false),
+    })
+}
+
+/// The `[assess]` table: the settings (validated by the pipeline) and the base case.
+pub(crate) fn check_assess(c: &Checker<'_>, assess: RawAssess, cvs: &[String]) -> Result<(Settings, Option<BaseSpec>)> {
+    let settings = Settings::new(SettingsSpec {
+        acf_lags: assess.acf_lags,
+        ivar_lower: assess.ivar_lower,
+        ivar_upper: assess.ivar_upper,
+        model_error_length: assess.model_error_length,
+        bootstrap_replicates: assess.bootstrap_replicates,
+        confidence: assess.confidence,
+        seed: assess.seed,
+    })
+    .map_err(|error| pipeline_setting(c, error))?;
+    let base = match assess.base {
+        None => None,
+        Some(base) => {
+            let columns = match assess.base_column {
+                None => cvs.to_vec(),
+                Some(names) => names.into_vec(),
+            };
+            if columns.len() != cvs.len() {
+                return Err(c.invalid(
+                    "assess.base_column",
+                    format!("lists {} columns; give one per CV ({}), in the order of data.y", columns.len(), cvs.len()),
+                ));
+            }
+            Some(BaseSpec {
+                path: c.resolve(&base),
+                columns,
+            })
+        }
+    };
+    Ok((settings, base))
+}
+
+/// A pipeline's invalid setting as this config's.
+pub(crate) fn pipeline_setting(c: &Checker<'_>, error: nomsens_pipeline::Error) -> Error {
+    match error {
+        nomsens_pipeline::Error::InvalidSetting { field, requirement, .. } => c.invalid(&field, requirement),
+        other => c.invalid("assess", other.to_string()),
+    }
+}
+
+/// The most states a model, a disturbance model or a controller may have: their nominal
+/// loop is reduced by dense algebra (`minreal`), O(n³).
+const MAX_STATES: usize = nomsens_lti::MAX_DENSE_ORDER;
+
+/// Refuses a dimension above [`MAX_STATES`] before anything is sized by it.
+pub(crate) fn bounded_states(c: &Checker<'_>, key: &str, n: usize) -> Result<usize> {
+    if n > MAX_STATES {
+        return Err(c.invalid(key, format!("has {n} rows (states); at most {MAX_STATES} are supported")));
+    }
+    Ok(n)
+}
+
+/// A matrix written as rows, checked to be `expected` (rows, columns) and finite;
+/// `meaning` explains the expected shape.
+pub(crate) fn matrix(
+    c: &Checker<'_>,
+    key: &str,
+    rows: Vec<Vec<f64>>,
+    expected: (usize, usize),
+    meaning: &str,
+) -> Result<DMatrix<f64>> {
+    if let Some(first) = rows.first()
+        && let Some((index, row)) = rows.iter().enumerate().find(|(_, r)| r.len() != first.len())
+    {
+        return Err(c.invalid(
+            key,
+            format!(
+                "has ragged rows: row {} has {} entries, row 1 has {}; every row of a matrix must be equally long",
+                index + 1,
+                row.len(),
+                first.len()
+            ),
+        ));
+    }
+    // An empty list is a matrix with no rows: any column count fits it.
+    let found = if rows.is_empty() {
+        (0, expected.1)
+    } else {
+        (rows.len(), rows[0].len())
+    };
+    if found != expected {
+        return Err(c.invalid(
+            key,
+            format!(
+                "must be {} × {} ({meaning}), got {} × {}",
+                expected.0, expected.1, found.0, found.1
+            ),
+        ));
+    }
+    if let Some((i, j)) = rows
+        .iter()
+        .enumerate()
+        .find_map(|(i, r)| r.iter().position(|v| !v.is_finite()).map(|j| (i, j)))
+    {
+        return Err(c.invalid(key, format!("has a non-finite entry at row {}, column {}", i + 1, j + 1)));
+    }
+    Ok(DMatrix::from_fn(expected.0, expected.1, |i, j| rows[i][j]))
+}
+
+/// The number of rows of a required matrix (its first dimension), or an error.
+pub(crate) fn rows_of(c: &Checker<'_>, table: &str, key: &str, value: &Option<Vec<Vec<f64>>>, hint: &str) -> Result<usize> {
+    match value {
+        Some(rows) => Ok(rows.len()),
+        None => Err(c.required::<()>(None, table, key, hint).unwrap_err()),
+    }
+}
+
+/// A vector of `expected` values, finite (or ±∞ where `infinite_ok`).
+pub(crate) fn vector(
+    c: &Checker<'_>,
+    key: &str,
+    values: Vec<f64>,
+    expected: usize,
+    meaning: &str,
+    infinite_ok: bool,
+) -> Result<Vec<f64>> {
+    if values.len() != expected {
+        return Err(c.invalid(key, format!("must list {expected} values ({meaning}), got {}", values.len())));
+    }
+    if let Some(index) = values.iter().position(|v| v.is_nan() || (!infinite_ok && v.is_infinite())) {
+        return Err(c.invalid(
+            key,
+            if expected == 1 {
+                "must be a finite number".to_string()
+            } else {
+                format!("has a non-finite value at position {}", index + 1)
+            },
+        ));
+    }
+    Ok(values)
+}
+
+/// A per-channel list, or one number for every channel; finite.
+pub(crate) fn per_channel(c: &Checker<'_>, key: &str, value: Values, expected: usize, meaning: &str) -> Result<Vec<f64>> {
+    match value {
+        Values::Scalar(v) => vector(c, key, vec![v; expected], expected, meaning, false),
+        Values::List(list) => vector(c, key, list, expected, meaning, false),
+    }
+}
+
+/// MV limits: `u_min`, `u_max` or both (the other side unbounded), m each, u_min ≤ u_max,
+/// not both infinite on one side's wrong end.
+pub(crate) fn limits(
+    c: &Checker<'_>,
+    table: &str,
+    u_min: Option<Vec<f64>>,
+    u_max: Option<Vec<f64>>,
+    m: usize,
+) -> Result<Option<Limits>> {
+    let (lo, hi) = match (u_min, u_max) {
+        (None, None) => return Ok(None),
+        (Some(lo), None) => (lo, vec![f64::INFINITY; m]),
+        (None, Some(hi)) => (vec![f64::NEG_INFINITY; m], hi),
+        (Some(lo), Some(hi)) => (lo, hi),
+    };
+    let lo = vector(c, &format!("{table}.u_min"), lo, m, "one per MV", true)?;
+    let hi = vector(c, &format!("{table}.u_max"), hi, m, "one per MV", true)?;
+    if let Some(j) = (0..m).find(|&j| lo[j] > hi[j]) {
+        return Err(c.invalid(
+            &format!("{table}.u_min"),
+            format!(
+                "is above u_max for MV {} ({} > {}); each lower limit must be at most its upper limit",
+                j + 1,
+                lo[j],
+                hi[j]
+            ),
+        ));
+    }
+    if let Some(j) = (0..m).find(|&j| lo[j] == f64::INFINITY || hi[j] == f64::NEG_INFINITY) {
+        return Err(c.invalid(
+            &format!("{table}.u_min"),
+            format!("and u_max leave no value for MV {}: a lower limit of +inf or an upper limit of -inf holds every sample at a limit", j + 1),
+        ));
+    }
+    Ok(Some(Limits { u_min: lo, u_max: hi }))
+}

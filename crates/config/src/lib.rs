@@ -1,0 +1,125 @@
+//! The nomsens assessment config: TOML text in, a checked [`Config`] out — the loop in
+//! the pipeline's terms (`nomsens_pipeline::ModelSpec`, `ControllerSpec`, `Settings`),
+//! where its data are and how to read them.
+//!
+//! One schema serves every loop: a SISO config's scalars (`r = "SP"`, `num = [3.04]`,
+//! `u_offset = 30.0`, `cv_weight = 550.0`) are the 1 × 1 spelling of the lists and
+//! matrices of a multivariable one, and give the same [`Config`]. The TOML is deserialised
+//! by serde into private `Raw*` structs, the one list of key names and defaults (an
+//! unknown key or value is named with the closest valid one, [`suggest`]); the checks
+//! serde cannot express (required keys with a hint, ranges, shapes, limits that size
+//! allocations) follow, and every path is resolved against the config's directory.
+//!
+//! The crate reads no file: the caller passes the text and the path it came from (for
+//! messages and relative paths). docs/config.md documents every key.
+//!
+//! # Example
+//! ```
+//! use std::path::Path;
+//! use nomsens_config::Config;
+//!
+//! let siso = r#"
+//! sample_time = 15.0
+//! [data]
+//! path = "data.csv"
+//! [model]
+//! num = [3.04]
+//! den = [63.1, 1.0]
+//! [nominal]
+//! source = "dmc"
+//! [nominal.dmc]
+//! prediction_horizon = 32
+//! control_horizon = 8
+//! cv_weight = 550.0
+//! move_suppression = 100.0
+//! weight_convention = "linear"
+//! "#;
+//! // The same loop in the multivariable spelling: lists of one.
+//! let listed = siso
+//!     .replace("path = \"data.csv\"", "path = \"data.csv\"\nr = [\"r\"]\nu = [\"u\"]\ny = [\"y\"]")
+//!     .replace("num = [3.04]", "num = [[[3.04]]]")
+//!     .replace("den = [63.1, 1.0]", "den = [[[63.1, 1.0]]]")
+//!     .replace("cv_weight = 550.0", "cv_weight = [550.0]");
+//! let a = Config::from_toml(siso, Path::new("loops/loop.toml"))?;
+//! let b = Config::from_toml(&listed, Path::new("loops/loop.toml"))?;
+//! assert_eq!(a, b);
+//! assert_eq!(a.data.path, Path::new("loops/data.csv"));
+//! // A typo is named with the closest key.
+//! let typo = siso.replace("path =", "pth =");
+//! let message = Config::from_toml(&typo, Path::new("loop.toml")).unwrap_err().to_string();
+//! assert!(message.contains("unknown key `pth` in [data]; did you mean `path`?"), "{message}");
+//! # Ok::<(), nomsens_config::Error>(())
+//! ```
+#![deny(missing_docs)]
+// Errors carry the file, place and candidates a message needs; one is built per run at
+// most, never on a hot path, so their size does not matter.
+#![allow(clippy::result_large_err)]
+
+use std::path::Path;
+
+use nomsens_pipeline::TimeUnit;
+
+mod check;
+mod error;
+mod manifest;
+mod model;
+mod nominal;
+mod raw;
+mod spec;
+pub mod suggest;
+pub mod time;
+mod toml_error;
+
+pub use error::{Error, Result, bounded, quoted};
+pub use manifest::{LoopEntry, RESERVED_LOOP_NAMES, parse_manifest};
+pub use nominal::MAX_IDENTIFY_ORDER;
+pub use spec::{
+    BadValues, BaseSpec, ColumnNames, Config, CsvOptions, DataSpec, IdentifyFile, ModeSelection,
+    NominalConfig, Selection, TimePoint,
+};
+
+use check::{Checker, check_assess, check_data};
+use raw::{RawConfig, TimeUnitName};
+use toml_error::parse_toml;
+
+impl Config {
+    /// Parses and checks the TOML `text` of the config file `path` (named in messages;
+    /// relative paths in the config are resolved against its directory).
+    ///
+    /// # Errors
+    /// A syntax error or an unknown key (with its line and the closest valid name), a
+    /// missing key (with what to set it to), or a value out of range or of the wrong
+    /// shape (naming the dotted key).
+    pub fn from_toml(text: &str, path: &Path) -> Result<Self> {
+        let raw: RawConfig = parse_toml(text, path)?;
+        let c = Checker::new(path);
+        let sample_time = c.required(raw.sample_time, "", "sample_time", "the sample time")?;
+        let sample_time = c.positive(sample_time, "sample_time")?;
+        let data = c.required(raw.data, "", "data", "a [data] table, path = \"….csv\"")?;
+        let model = c.required(raw.model, "", "model", "a [model] table: num, den")?;
+        let nominal = c.required(raw.nominal, "", "nominal", "a [nominal] table")?;
+        let time_unit = match raw.time_unit {
+            TimeUnitName::Seconds => TimeUnit::Seconds,
+            TimeUnitName::Minutes => TimeUnit::Minutes,
+            TimeUnitName::Hours => TimeUnit::Hours,
+        };
+        let data = check_data(&c, data)?;
+        let shape = (data.columns.outputs.len(), data.columns.inputs.len());
+        let (model, u_offset, y_offset) = model::check_model(&c, model, shape, sample_time, time_unit)?;
+        let (nominal, limits) = nominal::check_nominal(&c, nominal, &model, shape)?;
+        let (settings, base) = check_assess(&c, raw.assess, &data.columns.outputs)?;
+        Ok(Self {
+            path: path.to_path_buf(),
+            sample_time,
+            time_unit,
+            data,
+            model,
+            u_offset,
+            y_offset,
+            limits,
+            nominal,
+            settings,
+            base,
+        })
+    }
+}

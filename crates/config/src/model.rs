@@ -1,0 +1,181 @@
+//! The `[model]` table: G0 as a transfer matrix (continuous or discrete; one polynomial
+//! each for a 1 × 1 loop) or a discrete state space, and the operating point.
+
+use nalgebra::DMatrix;
+use nomsens_lti::MAX_DELAY_SAMPLES;
+use nomsens_pipeline::{Domain, ModelSpec, TimeUnit, TransferElement};
+
+use crate::check::{Checker, bounded_states, matrix, per_channel, rows_of};
+use crate::error::Result;
+use crate::raw::{DeadTimes, DomainName, Polynomials, RawModel};
+
+/// G0 and its operating point (u_offset, y_offset), checked against the loop's shape
+/// (p CVs, m MVs).
+pub(crate) fn check_model(
+    c: &Checker<'_>,
+    model: RawModel,
+    (p, m): (usize, usize),
+    sample_time: f64,
+    unit: TimeUnit,
+) -> Result<(ModelSpec, Option<Vec<f64>>, Option<Vec<f64>>)> {
+    let u_offset = model
+        .u_offset
+        .map(|v| per_channel(c, "model.u_offset", v, m, "one per MV, in the order of data.u"))
+        .transpose()?;
+    let y_offset = model
+        .y_offset
+        .map(|v| per_channel(c, "model.y_offset", v, p, "one per CV, in the order of data.y"))
+        .transpose()?;
+    let domain = match model.domain {
+        DomainName::Continuous => Domain::Continuous,
+        DomainName::Discrete => Domain::Discrete,
+    };
+    let state_space = model.a.is_some() || model.b.is_some() || model.c.is_some();
+    let spec = if state_space {
+        if model.num.is_some() || model.den.is_some() || model.dead_time.is_some() {
+            return Err(c.invalid(
+                "model",
+                "has both a state space (a, b, c) and a transfer matrix (num, den, dead_time); give one",
+            ));
+        }
+        if domain != Domain::Discrete {
+            return Err(c.invalid(
+                "model.domain",
+                "must be \"discrete\" for a state-space model (a, b, c at the sample time)",
+            ));
+        }
+        let n = rows_of(c, "model", "a", &model.a, "the n × n state matrix, as rows")?;
+        let n = bounded_states(c, "model.a", n)?;
+        let what = format!("n × m: n = {n} states from model.a, m = {m} MVs from data.u");
+        let a = matrix(c, "model.a", model.a.unwrap_or_default(), (n, n), "n × n, square")?;
+        let b = matrix(c, "model.b", c.required(model.b, "model", "b", "the n × m input matrix")?, (n, m), &what)?;
+        let cc = matrix(
+            c,
+            "model.c",
+            c.required(model.c, "model", "c", "the p × n output matrix")?,
+            (p, n),
+            &format!("p × n: p = {p} CVs from data.y, n = {n} states"),
+        )?;
+        let d = match model.d {
+            None => DMatrix::zeros(p, m),
+            Some(rows) => matrix(c, "model.d", rows, (p, m), "p × m: CVs × MVs")?,
+        };
+        ModelSpec::StateSpace { a, b, c: cc, d }
+    } else {
+        if model.d.is_some() {
+            return Err(c.invalid("model.d", "is for a state-space model, which needs a, b and c too"));
+        }
+        let matrix_of = |value: Option<Polynomials>, key: &str, hint: &str| -> Result<Vec<Vec<Vec<f64>>>> {
+            match c.required(value, "model", key, hint)? {
+                Polynomials::Matrix(rows) => Ok(rows),
+                Polynomials::One(coefficients) if (p, m) == (1, 1) => Ok(vec![vec![coefficients]]),
+                Polynomials::One(_) => Err(c.invalid(
+                    &format!("model.{key}"),
+                    format!("is one polynomial, but the loop is {p} × {m}; give a matrix [[[…], …], …], rows CVs, columns MVs"),
+                )),
+            }
+        };
+        let num = matrix_of(model.num, "num", "the numerator coefficients")?;
+        let den = matrix_of(model.den, "den", "the denominator coefficients")?;
+        for (key, rows) in [("model.num", &num), ("model.den", &den)] {
+            if !(rows.len() == p && rows.iter().all(|row| row.len() == m)) {
+                let found: Vec<String> = rows.iter().map(|row| row.len().to_string()).collect();
+                return Err(c.invalid(
+                    key,
+                    format!(
+                        "must be {p} × {m} (rows: CVs from data.y, columns: MVs from data.u), got {} rows of [{}] entries",
+                        rows.len(),
+                        found.join(", ")
+                    ),
+                ));
+            }
+        }
+        let dead_time = match model.dead_time {
+            None => vec![vec![0.0; m]; p],
+            Some(DeadTimes::Scalar(v)) if (p, m) == (1, 1) => vec![vec![v]],
+            Some(DeadTimes::Scalar(_)) => {
+                return Err(c.invalid(
+                    "model.dead_time",
+                    format!("is one number, but num is {p} × {m}; give a {p} × {m} matrix (rows CVs, columns MVs)"),
+                ));
+            }
+            Some(DeadTimes::Matrix(rows)) => {
+                if !(rows.len() == p && rows.iter().all(|row| row.len() == m)) {
+                    let found: Vec<String> = rows.iter().map(|row| row.len().to_string()).collect();
+                    return Err(c.invalid(
+                        "model.dead_time",
+                        format!(
+                            "must be {p} × {m} like model.num, got {} rows of [{}] entries",
+                            rows.len(),
+                            found.join(", ")
+                        ),
+                    ));
+                }
+                rows
+            }
+        };
+        for (i, row) in dead_time.iter().enumerate() {
+            for (j, &value) in row.iter().enumerate() {
+                let key = if (p, m) == (1, 1) {
+                    "model.dead_time".to_string()
+                } else {
+                    format!("model.dead_time[{}][{}]", i + 1, j + 1)
+                };
+                check_dead_time(c, &key, value, domain, sample_time, unit)?;
+            }
+        }
+        let elements = num
+            .into_iter()
+            .zip(den)
+            .zip(dead_time)
+            .map(|((num_row, den_row), dead_row)| {
+                num_row
+                    .into_iter()
+                    .zip(den_row)
+                    .zip(dead_row)
+                    .map(|((num, den), dead_time)| TransferElement { num, den, dead_time })
+                    .collect()
+            })
+            .collect();
+        ModelSpec::Transfer { elements, domain }
+    };
+    Ok((spec, u_offset, y_offset))
+}
+
+/// A dead time: finite, non-negative, within the delay limit, and for a discrete model a
+/// whole number of samples (refused with the nearest whole numbers).
+fn check_dead_time(
+    c: &Checker<'_>,
+    key: &str,
+    dead_time: f64,
+    domain: Domain,
+    sample_time: f64,
+    unit: TimeUnit,
+) -> Result<()> {
+    let unit = unit.symbol();
+    if !(dead_time.is_finite() && dead_time >= 0.0) {
+        return Err(c.invalid(key, format!("must be a non-negative time in time_unit ({unit}), got {dead_time}")));
+    }
+    let samples = dead_time / sample_time;
+    // Checked here, before anything is sized by it: the delay becomes a shift register.
+    if samples > MAX_DELAY_SAMPLES as f64 {
+        return Err(c.invalid(
+            key,
+            format!(
+                "= {dead_time} {unit} is {samples:.3e} samples of {sample_time} {unit}; at most {MAX_DELAY_SAMPLES} samples are supported"
+            ),
+        ));
+    }
+    if domain == Domain::Discrete && (samples - samples.round()).abs() > 1e-9 * samples.max(1.0) {
+        let (below, above) = (samples.floor(), samples.ceil());
+        return Err(c.invalid(
+            key,
+            format!(
+                "= {dead_time} {unit} is {samples:.4} samples of {sample_time} {unit}, but a discrete model's dead time is a whole number of samples, given in {unit}: write dead_time = {} ({below} samples) or {} ({above} samples)",
+                below * sample_time,
+                above * sample_time
+            ),
+        ));
+    }
+    Ok(())
+}

@@ -1,0 +1,936 @@
+//! CSV loading: named numeric columns, every cell checked, an optional time column checked
+//! for uniform sampling while reading.
+//!
+//! The file is read whole. A file without quote characters (the usual historian export)
+//! is split at line ends into chunks that are parsed in parallel, straight into columns
+//! allocated once for the whole file; a file with quotes, whose records may span lines, is
+//! parsed in one piece by the `csv` crate. Either way the first bad cell in file order is
+//! the one reported, with its line and column, so a year of 3-second data (1e7 rows) loads
+//! in about a second without a per-row allocation.
+
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+
+use rayon::prelude::*;
+
+use nomsens_config::suggest::closest;
+pub use nomsens_config::{BadValues, CsvOptions};
+
+use crate::error::{Error, Result};
+
+/// One column to read.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ColumnRequest {
+    /// The header to look for.
+    pub header: String,
+    /// What the column is for, for messages ("the output y").
+    pub role: String,
+    /// The config key that renames it, for messages (`[data] y`).
+    pub rename_key: String,
+    /// Whether a missing column is an error (a default time column is optional).
+    pub required: bool,
+    /// How its cells are read.
+    pub kind: ColumnKind,
+}
+
+/// How the cells of a requested column are read.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ColumnKind {
+    /// A finite number in the file's decimal format.
+    Number,
+    /// A time stamp: a number (in the time unit), or an ISO 8601 date-time converted to
+    /// seconds since 1970 and divided by `unit_seconds`.
+    Time {
+        /// The time unit in seconds.
+        unit_seconds: f64,
+    },
+    /// Text compared with `accepted` (trimmed, ASCII case ignored): 1 when it is one of
+    /// them, else 0. Never an error (a mode column).
+    Flag {
+        /// The accepted values.
+        accepted: Vec<String>,
+    },
+}
+
+/// How a CSV file is written: its field delimiter and its decimal sign.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Dialect {
+    /// The field delimiter (`,`, `;`, tab or `|`).
+    pub delimiter: u8,
+    /// The decimal sign (`.` or `,`).
+    pub decimal: u8,
+}
+
+/// The delimiters a header row is checked for, with their names in messages.
+pub const DELIMITERS: [(u8, &str); 4] = [
+    (b',', "comma"),
+    (b';', "semicolon"),
+    (b'\t', "tab"),
+    (b'|', "vertical bar"),
+];
+
+/// Rows looked at to detect a decimal comma.
+const SNIFF_ROWS: usize = 50;
+
+/// The dialect of a file whose text starts with `bytes`: the given settings, else the
+/// delimiter that occurs most often in the header row (outside quotes; a comma when
+/// none does) and a decimal comma when the delimiter is not a comma and a cell of the
+/// first rows under the header (after `skip_rows`) reads like `12,5`.
+pub fn detect_dialect(bytes: &[u8], options: &CsvOptions) -> Dialect {
+    let mut lines = bytes
+        .split(|&b| b == b'\n')
+        .map(trim_line_end)
+        .filter(|line| !line.is_empty());
+    let header = lines.next().unwrap_or(&[]);
+    let delimiter = options.delimiter.unwrap_or_else(|| {
+        let mut counts = [0usize; DELIMITERS.len()];
+        let mut in_quotes = false;
+        for &byte in header {
+            if byte == b'"' {
+                in_quotes = !in_quotes;
+            } else if !in_quotes {
+                if let Some(index) = DELIMITERS.iter().position(|(d, _)| *d == byte) {
+                    counts[index] += 1;
+                }
+            }
+        }
+        let (index, count) =
+            counts.iter().enumerate().fold(
+                (0, 0),
+                |best, (i, &c)| if c > best.1 { (i, c) } else { best },
+            );
+        if count == 0 {
+            b','
+        } else {
+            DELIMITERS[index].0
+        }
+    });
+    let decimal = options.decimal.unwrap_or_else(|| {
+        let comma = delimiter != b','
+            && lines.skip(options.skip_rows).take(SNIFF_ROWS).any(|line| {
+                line.split(|&b| b == delimiter)
+                    .any(|cell| looks_like_decimal_comma(cell.trim_ascii()))
+            });
+        if comma { b',' } else { b'.' }
+    });
+    Dialect { delimiter, decimal }
+}
+
+/// Whether `cell` reads like a number with a decimal comma (`-12,5`, `0,25e-3`).
+pub fn looks_like_decimal_comma(cell: &[u8]) -> bool {
+    let cell = cell
+        .strip_prefix(b"-")
+        .or(cell.strip_prefix(b"+"))
+        .unwrap_or(cell);
+    let Some(comma) = cell.iter().position(|&b| b == b',') else {
+        return false;
+    };
+    let (whole, rest) = (&cell[..comma], &cell[comma + 1..]);
+    let fraction_end = rest
+        .iter()
+        .position(|&b| b == b'e' || b == b'E')
+        .unwrap_or(rest.len());
+    !whole.is_empty()
+        && whole.iter().all(u8::is_ascii_digit)
+        && fraction_end > 0
+        && rest[..fraction_end].iter().all(u8::is_ascii_digit)
+}
+
+impl ColumnRequest {
+    /// A required column.
+    pub fn required(header: &str, role: &str, rename_key: &str) -> Self {
+        Self {
+            header: header.to_string(),
+            role: role.to_string(),
+            rename_key: rename_key.to_string(),
+            required: true,
+            kind: ColumnKind::Number,
+        }
+    }
+}
+
+/// A uniform-sampling check on one of the requested columns.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TimeCheck {
+    /// Index into the requests of the time column.
+    pub column: usize,
+    /// The sample time the steps must equal, in the time unit.
+    pub sample_time: f64,
+    /// The time unit's symbol, for messages.
+    pub unit: &'static str,
+}
+
+/// The file's text with where each record starts, so that outputs can repeat the input
+/// rows verbatim (in the user's own number format) instead of re-formatting them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RawRecords {
+    bytes: Vec<u8>,
+    header: Range<usize>,
+    row_starts: Vec<usize>,
+    body_end: usize,
+    dialect: Dialect,
+    selected: Option<Vec<usize>>,
+}
+
+impl RawRecords {
+    /// The header row, without its line end or a byte-order mark.
+    pub fn header(&self) -> &[u8] {
+        &self.bytes[self.header.clone()]
+    }
+
+    /// Record `row` (0-based, among the selected ones) as written, without its line end.
+    pub fn row(&self, row: usize) -> &[u8] {
+        let row = self.selected.as_ref().map_or(row, |selected| selected[row]);
+        let end = self
+            .row_starts
+            .get(row + 1)
+            .copied()
+            .unwrap_or(self.body_end);
+        trim_line_end(&self.bytes[self.row_starts[row]..end])
+    }
+
+    /// The number of records (selected ones, after [`RawRecords::select`]).
+    pub fn n_rows(&self) -> usize {
+        self.selected
+            .as_ref()
+            .map_or(self.row_starts.len(), Vec::len)
+    }
+
+    /// Keeps only the records `rows` (0-based indices into all records, increasing).
+    pub fn select(&mut self, rows: Vec<usize>) {
+        self.selected = Some(rows);
+    }
+
+    /// The file's dialect, which appended columns follow.
+    pub fn dialect(&self) -> Dialect {
+        self.dialect
+    }
+}
+
+/// `bytes` without trailing line ends (blank lines after a record included).
+fn trim_line_end(bytes: &[u8]) -> &[u8] {
+    let keep = bytes
+        .iter()
+        .rposition(|&b| b != b'\n' && b != b'\r')
+        .map_or(0, |last| last + 1);
+    &bytes[..keep]
+}
+
+/// The requested columns of a CSV file.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Columns {
+    /// The file read.
+    pub path: PathBuf,
+    /// For each request, its header and values, or `None` for an absent optional column.
+    pub columns: Vec<Option<(String, Vec<f64>)>>,
+    /// Number of data rows.
+    pub n_rows: usize,
+    /// The header row.
+    pub headers: Vec<String>,
+    /// The records as written, when asked for.
+    pub raw: Option<RawRecords>,
+    /// The dialect the file was read with.
+    pub dialect: Dialect,
+    /// How the time column was written: `Some(zoned)` when it held ISO 8601 date-times
+    /// (`zoned` when one carried a zone), `None` for numbers or no time column.
+    pub iso_time: Option<bool>,
+}
+
+impl Columns {
+    /// The values of request `index`, when present.
+    pub fn values(&self, index: usize) -> Option<&[f64]> {
+        self.columns[index].as_ref().map(|(_, v)| v.as_slice())
+    }
+
+    /// Takes the values of request `index` out, leaving it absent.
+    pub fn take(&mut self, index: usize) -> Option<(String, Vec<f64>)> {
+        self.columns[index].take()
+    }
+}
+
+/// The relative tolerance on time steps: historians round time stamps (to the millisecond,
+/// typically), so steps equal to the sample time within 0.1 % count as uniform.
+pub const TIME_STEP_RELATIVE_TOLERANCE: f64 = 1e-3;
+
+/// Bytes of data per parallel chunk: large enough that the per-chunk set-up is noise,
+/// small enough that both cores get work on a file of a few megabytes.
+const CHUNK_BYTES: usize = 4 << 20;
+
+/// Reads the requested columns of a comma-separated (or detected-dialect) CSV file with a
+/// header row; see [`read_columns_with`].
+pub fn read_columns(
+    path: &Path,
+    requests: &[ColumnRequest],
+    time_check: Option<TimeCheck>,
+    keep_raw: bool,
+) -> Result<Columns> {
+    read_columns_with(path, requests, time_check, keep_raw, &CsvOptions::default())
+}
+
+/// Reads the requested columns of a CSV file with a header row.
+///
+/// Fields are trimmed; other columns are not parsed, so they may hold anything. Empty
+/// lines are skipped, and `options.skip_rows` lines under the header. With `keep_raw` the
+/// file's text is kept in [`Columns::raw`].
+pub fn read_columns_with(
+    path: &Path,
+    requests: &[ColumnRequest],
+    time_check: Option<TimeCheck>,
+    keep_raw: bool,
+    options: &CsvOptions,
+) -> Result<Columns> {
+    let mut bytes = std::fs::read(path).map_err(|source| Error::Read {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let bom = if bytes.starts_with(b"\xEF\xBB\xBF") {
+        3
+    } else {
+        0
+    };
+    if bytes[bom..].iter().all(u8::is_ascii_whitespace) {
+        return Err(Error::EmptyFile {
+            path: path.to_path_buf(),
+        });
+    }
+    // Old Mac files end lines with CR alone. A CR becomes a line feed in place, so byte
+    // offsets and the rows `y0.csv` repeats are unchanged but for their line ends.
+    if !bytes.contains(&b'\n') {
+        for byte in bytes.iter_mut().filter(|b| **b == b'\r') {
+            *byte = b'\n';
+        }
+    }
+    let dialect = detect_dialect(&bytes[bom..], options);
+    if dialect.delimiter == dialect.decimal {
+        return Err(Error::DialectConflict {
+            path: path.to_path_buf(),
+        });
+    }
+    let mut header_reader = csv::ReaderBuilder::new()
+        .has_headers(true)
+        .delimiter(dialect.delimiter)
+        .trim(csv::Trim::All)
+        .from_reader(bytes.as_slice());
+    let headers: Vec<String> = header_reader
+        .headers()
+        .map_err(|error| Error::Csv {
+            path: path.to_path_buf(),
+            message: error.to_string(),
+        })?
+        .iter()
+        .map(str::to_string)
+        .collect();
+    let header_end = usize::try_from(header_reader.position().byte())
+        .unwrap_or(bytes.len())
+        .min(bytes.len());
+    // Rows under the header that are not data (a units row) are skipped as lines.
+    let mut body_start = header_end;
+    for _ in 0..options.skip_rows {
+        if body_start == bytes.len() {
+            break;
+        }
+        body_start = match bytes[body_start..].iter().position(|&b| b == b'\n') {
+            Some(offset) => body_start + offset + 1,
+            None => bytes.len(),
+        };
+    }
+    let body_first_line = 1 + count_lines(&bytes[..body_start]);
+    check_header(path, &headers, requests, dialect.delimiter)?;
+
+    // Where each requested column sits in a record, or None when absent and optional.
+    let mut positions = Vec::with_capacity(requests.len());
+    for request in requests {
+        match headers.iter().position(|h| *h == request.header) {
+            Some(position) => positions.push(Some(position)),
+            None if !request.required => positions.push(None),
+            None => {
+                return Err(Error::MissingColumn {
+                    path: path.to_path_buf(),
+                    column: request.header.clone(),
+                    role: request.role.clone(),
+                    // Headers other requests name are not candidates: `y` missing
+                    // should not suggest the `u` that is already the input.
+                    suggestion: closest(
+                        &request.header,
+                        headers
+                            .iter()
+                            .map(String::as_str)
+                            .filter(|h| requests.iter().all(|other| other.header != *h)),
+                    )
+                    .map(str::to_string),
+                    headers: headers.clone(),
+                    rename_key: request.rename_key.clone(),
+                });
+            }
+        }
+    }
+    // For each field position, the requests that read it.
+    let mut wanted: Vec<Vec<usize>> = vec![Vec::new(); headers.len()];
+    for (request_index, position) in positions.iter().enumerate() {
+        if let Some(position) = *position {
+            wanted[position].push(request_index);
+        }
+    }
+    let time_check = time_check.filter(|check| positions[check.column].is_some());
+    let context = ChunkContext {
+        path,
+        headers: &headers,
+        requests,
+        wanted: &wanted,
+        time_check,
+        quoted: bytes[body_start..].contains(&b'"'),
+        dialect,
+        bad_values: options.bad_values,
+        first_data_line: body_first_line,
+    };
+
+    let body = &bytes[body_start..];
+    let chunks: Vec<Range<usize>> = if context.quoted {
+        std::iter::once(0..body.len()).collect()
+    } else {
+        split_at_line_ends(body, CHUNK_BYTES)
+    };
+    // Each chunk holds at most as many records as lines; the columns are allocated once
+    // for the whole file and each chunk parses into its own disjoint slice of them.
+    let line_counts: Vec<u64> = chunks
+        .par_iter()
+        .map(|chunk| count_lines(&body[chunk.clone()]))
+        .collect();
+    let capacities: Vec<usize> = chunks
+        .iter()
+        .zip(&line_counts)
+        .map(|(chunk, &count)| {
+            let unterminated = body[chunk.clone()].last().is_some_and(|&b| b != b'\n');
+            count as usize + usize::from(unterminated)
+        })
+        .collect();
+    let first_lines: Vec<u64> = line_counts
+        .iter()
+        .scan(body_first_line, |line, count| {
+            let first = *line;
+            *line += count;
+            Some(first)
+        })
+        .collect();
+    let total_capacity: usize = capacities.iter().sum();
+    let mut values: Vec<Vec<f64>> = positions
+        .iter()
+        .map(|p| {
+            if p.is_some() {
+                vec![0.0; total_capacity]
+            } else {
+                Vec::new()
+            }
+        })
+        .collect();
+    let mut row_starts: Vec<usize> = if keep_raw {
+        vec![0; total_capacity]
+    } else {
+        Vec::new()
+    };
+    let mut targets: Vec<ChunkTarget<'_>> = chunks
+        .iter()
+        .map(|_| ChunkTarget {
+            values: Vec::with_capacity(values.len()),
+            row_starts: &mut [],
+        })
+        .collect();
+    for column in values.iter_mut() {
+        let mut rest: &mut [f64] = column.as_mut_slice();
+        for (target, &capacity) in targets.iter_mut().zip(&capacities) {
+            let (mine, others) = rest.split_at_mut(if rest.is_empty() { 0 } else { capacity });
+            target.values.push(mine);
+            rest = others;
+        }
+    }
+    {
+        let mut rest: &mut [usize] = row_starts.as_mut_slice();
+        for (target, &capacity) in targets.iter_mut().zip(&capacities) {
+            let (mine, others) = rest.split_at_mut(if rest.is_empty() { 0 } else { capacity });
+            target.row_starts = mine;
+            rest = others;
+        }
+    }
+    let parsed: Vec<Result<Chunk>> = chunks
+        .par_iter()
+        .zip(&first_lines)
+        .zip(targets)
+        .map(|((chunk, &first_line), mut target)| {
+            let offset = body_start + chunk.start;
+            context.parse(&body[chunk.clone()], offset, first_line, &mut target)
+        })
+        .collect();
+
+    let mut previous_time: Option<f64> = None;
+    let mut n_rows = 0usize;
+    let mut offset = 0usize;
+    let mut iso_time: Option<bool> = None;
+    for (chunk, capacity) in parsed.into_iter().zip(&capacities) {
+        let chunk = chunk?;
+        if chunk.iso {
+            iso_time = Some(iso_time.unwrap_or(false) || chunk.zoned);
+        }
+        if let (Some(check), Some(previous), Some((line, time))) =
+            (time_check, previous_time, chunk.first_time)
+        {
+            let format = chunk.iso.then_some(chunk.zoned);
+            context.check_step(check, line, previous, time, format)?;
+        }
+        if chunk.last_time.is_some() {
+            previous_time = chunk.last_time;
+        }
+        // Empty lines hold no record: close the gap they leave (rare, so a copy is fine).
+        if offset != n_rows {
+            for column in values.iter_mut().filter(|c| !c.is_empty()) {
+                column.copy_within(offset..offset + chunk.n_rows, n_rows);
+            }
+            if !row_starts.is_empty() {
+                row_starts.copy_within(offset..offset + chunk.n_rows, n_rows);
+            }
+        }
+        n_rows += chunk.n_rows;
+        offset += capacity;
+    }
+    for column in values.iter_mut() {
+        column.truncate(n_rows);
+    }
+    row_starts.truncate(n_rows);
+    let columns = positions
+        .iter()
+        .zip(values)
+        .map(|(position, values)| position.map(|p| (headers[p].clone(), values)))
+        .collect();
+    let raw = keep_raw.then(|| {
+        let bom = if bytes.starts_with(b"\xEF\xBB\xBF") {
+            3
+        } else {
+            0
+        };
+        let header_end = bom + trim_line_end(&bytes[bom..header_end]).len();
+        RawRecords {
+            header: bom..header_end,
+            row_starts,
+            body_end: bytes.len(),
+            bytes,
+            dialect,
+            selected: None,
+        }
+    });
+    Ok(Columns {
+        path: path.to_path_buf(),
+        columns,
+        n_rows,
+        headers,
+        raw,
+        dialect,
+        iso_time,
+    })
+}
+
+/// Refuses a header row that cannot be what the user meant: one field holding another
+/// delimiter, or a requested header that appears twice (which one would be meant?).
+fn check_header(
+    path: &Path,
+    headers: &[String],
+    requests: &[ColumnRequest],
+    delimiter: u8,
+) -> Result<()> {
+    if let [only] = headers {
+        let found = DELIMITERS
+            .into_iter()
+            .find(|(other, _)| *other != delimiter && only.as_bytes().contains(other));
+        if let Some((character, name)) = found {
+            return Err(Error::Delimiter {
+                path: path.to_path_buf(),
+                delimiter: name.to_string(),
+                setting: if character == b'\t' {
+                    "\\t".to_string()
+                } else {
+                    char::from(character).to_string()
+                },
+            });
+        }
+    }
+    for request in requests {
+        let lines: Vec<usize> = headers
+            .iter()
+            .enumerate()
+            .filter(|(_, h)| **h == request.header)
+            .map(|(index, _)| index + 1)
+            .collect();
+        if lines.len() > 1 {
+            return Err(Error::DuplicateColumn {
+                path: path.to_path_buf(),
+                column: request.header.clone(),
+                positions: lines,
+            });
+        }
+    }
+    Ok(())
+}
+
+/// The number of line ends in `bytes`.
+fn count_lines(bytes: &[u8]) -> u64 {
+    bytes.iter().filter(|&&b| b == b'\n').count() as u64
+}
+
+/// Splits `body` into ranges of about `target` bytes, each ending just after a line end
+/// (the last one at the end of the body).
+fn split_at_line_ends(body: &[u8], target: usize) -> Vec<Range<usize>> {
+    let mut chunks = Vec::with_capacity(body.len() / target + 1);
+    let mut start = 0;
+    while start < body.len() {
+        let tentative = (start + target).min(body.len());
+        let end = match body[tentative..].iter().position(|&b| b == b'\n') {
+            Some(offset) => tentative + offset + 1,
+            None => body.len(),
+        };
+        chunks.push(start..end);
+        start = end;
+    }
+    chunks
+}
+
+/// What every chunk's parser needs to know.
+struct ChunkContext<'a> {
+    path: &'a Path,
+    headers: &'a [String],
+    requests: &'a [ColumnRequest],
+    wanted: &'a [Vec<usize>],
+    time_check: Option<TimeCheck>,
+    quoted: bool,
+    dialect: Dialect,
+    bad_values: BadValues,
+    /// The line of the first record, where a units row would be.
+    first_data_line: u64,
+}
+
+/// Where one chunk's parser writes: one slice per request (empty for absent columns),
+/// and the records' byte offsets (empty unless the raw text is kept), each long enough
+/// for every line of the chunk.
+struct ChunkTarget<'a> {
+    values: Vec<&'a mut [f64]>,
+    row_starts: &'a mut [usize],
+}
+
+/// What parsing one chunk found: its number of records, and its first and last time
+/// stamps so that the step across the chunk boundary can be checked.
+struct Chunk {
+    n_rows: usize,
+    first_time: Option<(u64, f64)>,
+    last_time: Option<f64>,
+    /// Whether a time cell was an ISO date-time, and whether one carried a zone.
+    iso: bool,
+    zoned: bool,
+}
+
+impl ChunkContext<'_> {
+    /// Checks one time step; `iso` is `Some(zoned)` when the stamps were date-times, for
+    /// the message.
+    fn check_step(
+        &self,
+        check: TimeCheck,
+        line: u64,
+        previous: f64,
+        time: f64,
+        iso: Option<bool>,
+    ) -> Result<()> {
+        let step = time - previous;
+        let tolerance = TIME_STEP_RELATIVE_TOLERANCE * check.sample_time;
+        if (step - check.sample_time).abs() > tolerance {
+            let unit_seconds = match self.requests[check.column].kind {
+                ColumnKind::Time { unit_seconds } => unit_seconds,
+                _ => 1.0,
+            };
+            let text = |value: f64| match iso {
+                Some(zoned) => nomsens_config::time::format_iso(value * unit_seconds, zoned),
+                None => value.to_string(),
+            };
+            return Err(Error::NonUniformTime {
+                path: self.path.to_path_buf(),
+                line,
+                column: self.requests[check.column].header.clone(),
+                previous: text(previous),
+                current: text(time),
+                step,
+                sample_time: check.sample_time,
+                unit: check.unit.to_string(),
+            });
+        }
+        Ok(())
+    }
+
+    /// The error for a bad cell.
+    fn cell_error(&self, problem: CellProblem, line: u64, position: usize, cell: &[u8]) -> Error {
+        let path = self.path.to_path_buf();
+        let column = self.headers[position].clone();
+        let text = String::from_utf8_lossy(cell).into_owned();
+        match problem {
+            CellProblem::NotANumber => Error::NonNumeric {
+                path,
+                line,
+                column,
+                hint: if line == self.first_data_line && cell.iter().any(u8::is_ascii_alphabetic) {
+                    "; if this row under the header holds units or descriptions, set [data] skip_rows = 1".to_string()
+                } else if self.dialect.decimal == b'.' && looks_like_decimal_comma(cell) {
+                    "; the file seems to use decimal commas: set [data] decimal = \",\" (and delimiter)".to_string()
+                } else if self.dialect.decimal == b',' && cell.contains(&b'.') {
+                    "; with decimal = \",\" a '.' is not a decimal sign".to_string()
+                } else {
+                    String::new()
+                },
+                value: text,
+            },
+            CellProblem::BadTime(reason) => Error::BadTime {
+                path,
+                line,
+                column,
+                value: text,
+                reason,
+                hint: if line == self.first_data_line {
+                    "; if this row under the header holds units or descriptions, set [data] skip_rows = 1".to_string()
+                } else {
+                    String::new()
+                },
+            },
+            CellProblem::Empty => Error::MissingValue {
+                path,
+                line,
+                column,
+                what: if line == self.first_data_line {
+                    "empty cell (if this row under the header holds units or descriptions, set [data] skip_rows = 1)".to_string()
+                } else {
+                    "empty cell".to_string()
+                },
+            },
+            CellProblem::NotFinite => Error::MissingValue {
+                path,
+                line,
+                column,
+                what: format!("\"{}\" is not finite", nomsens_config::quoted(&text)),
+            },
+        }
+    }
+
+    /// Stores one record's fields (already split) as row `state.n_rows` of `target`.
+    fn store<'f>(
+        &self,
+        fields: impl Iterator<Item = &'f [u8]>,
+        line: u64,
+        state: &mut Chunk,
+        target: &mut ChunkTarget<'_>,
+    ) -> Result<usize> {
+        let mut n_fields = 0;
+        for (position, field) in fields.enumerate() {
+            n_fields = position + 1;
+            let Some(requests) = self.wanted.get(position) else {
+                continue;
+            };
+            for &request in requests {
+                let cell = field.trim_ascii();
+                let value = match &self.requests[request].kind {
+                    ColumnKind::Number => match parse_cell(cell, self.dialect.decimal) {
+                        Ok(value) => value,
+                        Err(_) if self.bad_values == BadValues::DropSegment => f64::NAN,
+                        Err(problem) => {
+                            return Err(self.cell_error(problem, line, position, cell));
+                        }
+                    },
+                    ColumnKind::Time { unit_seconds } => {
+                        match parse_time(cell, self.dialect.decimal, *unit_seconds) {
+                            Ok((value, zone)) => {
+                                if let Some(zoned) = zone {
+                                    state.iso = true;
+                                    state.zoned |= zoned;
+                                }
+                                value
+                            }
+                            Err(problem) => {
+                                return Err(self.cell_error(problem, line, position, cell));
+                            }
+                        }
+                    }
+                    ColumnKind::Flag { accepted } => {
+                        let text = cell
+                            .strip_prefix(b"\"")
+                            .and_then(|c| c.strip_suffix(b"\""))
+                            .unwrap_or(cell)
+                            .trim_ascii();
+                        let automatic = accepted
+                            .iter()
+                            .any(|a| a.trim().as_bytes().eq_ignore_ascii_case(text));
+                        f64::from(u8::from(automatic))
+                    }
+                };
+                target.values[request][state.n_rows] = value;
+            }
+        }
+        Ok(n_fields)
+    }
+
+    /// Parses one chunk, whose first byte is at `offset` in the file and on line
+    /// `first_line`, into `target`.
+    fn parse(
+        &self,
+        chunk: &[u8],
+        offset: usize,
+        first_line: u64,
+        target: &mut ChunkTarget<'_>,
+    ) -> Result<Chunk> {
+        let mut state = Chunk {
+            n_rows: 0,
+            first_time: None,
+            last_time: None,
+            iso: false,
+            zoned: false,
+        };
+        if self.quoted {
+            let mut reader = csv::ReaderBuilder::new()
+                .has_headers(false)
+                .delimiter(self.dialect.delimiter)
+                .flexible(true)
+                .from_reader(chunk);
+            let mut record = csv::ByteRecord::new();
+            loop {
+                let more = reader
+                    .read_byte_record(&mut record)
+                    .map_err(|error| Error::Csv {
+                        path: self.path.to_path_buf(),
+                        message: error.to_string(),
+                    })?;
+                if !more {
+                    break;
+                }
+                let position = record
+                    .position()
+                    .cloned()
+                    .unwrap_or_else(csv::Position::new);
+                let line = first_line + position.line().max(1) - 1;
+                let n_fields = self.store(record.iter(), line, &mut state, target)?;
+                let start = offset + usize::try_from(position.byte()).unwrap_or(0);
+                self.finish_record(&mut state, target, line, start, n_fields)?;
+            }
+        } else {
+            let mut start = 0usize;
+            let mut line = first_line;
+            while start < chunk.len() {
+                let end = chunk[start..]
+                    .iter()
+                    .position(|&b| b == b'\n')
+                    .map_or(chunk.len(), |p| start + p);
+                let content = trim_line_end(&chunk[start..end]);
+                // Empty lines are no records, as for the csv crate.
+                if !content.is_empty() {
+                    let delimiter = self.dialect.delimiter;
+                    let fields = content.split(|&b| b == delimiter);
+                    let n_fields = self.store(fields, line, &mut state, target)?;
+                    self.finish_record(&mut state, target, line, offset + start, n_fields)?;
+                }
+                start = end + 1;
+                line += 1;
+            }
+        }
+        Ok(state)
+    }
+
+    /// Checks a stored record's field count and time step, records where it starts
+    /// (`start`, in the file) and counts it.
+    fn finish_record(
+        &self,
+        state: &mut Chunk,
+        target: &mut ChunkTarget<'_>,
+        line: u64,
+        start: usize,
+        n_fields: usize,
+    ) -> Result<()> {
+        if n_fields != self.headers.len() {
+            return Err(Error::RaggedRow {
+                path: self.path.to_path_buf(),
+                line,
+                expected: self.headers.len() as u64,
+                found: n_fields as u64,
+            });
+        }
+        if !target.row_starts.is_empty() {
+            target.row_starts[state.n_rows] = start;
+        }
+        if let Some(check) = self.time_check {
+            let time = target.values[check.column][state.n_rows];
+            match state.last_time {
+                Some(previous) => {
+                    let format = state.iso.then_some(state.zoned);
+                    self.check_step(check, line, previous, time, format)?;
+                }
+                None => state.first_time = Some((line, time)),
+            }
+            state.last_time = Some(time);
+        }
+        state.n_rows += 1;
+        Ok(())
+    }
+}
+
+enum CellProblem {
+    Empty,
+    NotANumber,
+    NotFinite,
+    /// A time cell that looks like a date-time but is not a valid one, and why.
+    BadTime(String),
+}
+
+/// The longest number cell read with a decimal comma (longer ones are not numbers).
+const MAX_NUMBER_BYTES: usize = 64;
+
+fn parse_cell(cell: &[u8], decimal: u8) -> Result<f64, CellProblem> {
+    if cell.is_empty() {
+        return Err(CellProblem::Empty);
+    }
+    let mut buffer = [0u8; MAX_NUMBER_BYTES];
+    let cell = if decimal == b',' {
+        // A '.' is then a thousands separator or a mistake, never a decimal sign.
+        if cell.len() > MAX_NUMBER_BYTES || cell.contains(&b'.') {
+            return Err(CellProblem::NotANumber);
+        }
+        for (slot, &byte) in buffer.iter_mut().zip(cell) {
+            *slot = if byte == b',' { b'.' } else { byte };
+        }
+        &buffer[..cell.len()]
+    } else {
+        cell
+    };
+    let value = std::str::from_utf8(cell)
+        .ok()
+        .and_then(|text| text.parse::<f64>().ok())
+        .ok_or(CellProblem::NotANumber)?;
+    if value.is_finite() {
+        Ok(value)
+    } else {
+        Err(CellProblem::NotFinite)
+    }
+}
+
+/// A time cell: a number, or an ISO 8601 date-time as seconds since 1970 divided by
+/// `unit_seconds`, with `Some(zoned)` for a date-time.
+fn parse_time(
+    cell: &[u8],
+    decimal: u8,
+    unit_seconds: f64,
+) -> Result<(f64, Option<bool>), CellProblem> {
+    match parse_cell(cell, decimal) {
+        Ok(value) => Ok((value, None)),
+        Err(CellProblem::NotANumber) => {
+            let text = std::str::from_utf8(cell).map_err(|_| CellProblem::NotANumber)?;
+            let text = text.trim_matches('"');
+            match nomsens_config::time::parse_iso(text) {
+                Ok(date_time) => Ok((date_time.seconds / unit_seconds, Some(date_time.zoned))),
+                Err(reason) if nomsens_config::time::looks_like_date(text) => {
+                    Err(CellProblem::BadTime(reason))
+                }
+                Err(_) => Err(CellProblem::BadTime(
+                    "neither a number nor an ISO 8601 date-time".to_string(),
+                )),
+            }
+        }
+        Err(problem) => Err(problem),
+    }
+}

@@ -1,0 +1,355 @@
+//! A config's files read into the pipeline's inputs: the loop (with the nominal
+//! simulation an S0 is identified from), and the record (the data's columns, the rows
+//! selected into segments, the base case on the same rows).
+
+use std::path::{Path, PathBuf};
+
+use nomsens_config::{Config, NominalConfig, TimePoint};
+use nomsens_pipeline::{
+    BaseCase, Dropped, IdentifySpec, LoopSpec, Names, NominalSpec, Place, Provenance, Record,
+    TimeRange, TimeStamp,
+};
+
+use crate::data::{ColumnKind, ColumnRequest, Columns, RawRecords, TimeCheck, read_columns, read_columns_with};
+use crate::error::{Error, Result, quoted};
+use crate::select::Segments;
+
+/// A pipeline error, with the file it belongs to.
+pub(crate) fn pipeline_error(config: &Config) -> impl Fn(nomsens_pipeline::Error) -> Error + '_ {
+    move |source| {
+        let path = match source.place() {
+            Place::Data => config.data.path.clone(),
+            Place::NominalSimulation => match &config.nominal {
+                NominalConfig::Identify(identify) => identify.path.clone(),
+                _ => config.path.clone(),
+            },
+            Place::BaseCase => config
+                .base
+                .as_ref()
+                .map_or_else(|| config.path.clone(), |b| b.path.clone()),
+            _ => config.path.clone(),
+        };
+        Error::Pipeline { path, source }
+    }
+}
+
+/// The loop of `config`, the nominal simulation read for an identified S0.
+pub fn loop_spec(config: &Config) -> Result<LoopSpec> {
+    let nominal = match &config.nominal {
+        NominalConfig::Controller(spec) => NominalSpec::Controller(spec.clone()),
+        NominalConfig::Given(spec) => NominalSpec::Given(spec.clone()),
+        NominalConfig::Identify(file) => {
+            let mut table = read_columns(
+                &file.path,
+                &[
+                    ColumnRequest::required(&file.set_point, "the nominal simulation's set-point r", "[nominal.identify] r"),
+                    ColumnRequest::required(&file.output, "the nominal simulation's output y", "[nominal.identify] y"),
+                ],
+                None,
+                false,
+            )?;
+            let (_, set_point) = table.take(0).expect("required column");
+            let (_, output) = table.take(1).expect("required column");
+            NominalSpec::Identify(IdentifySpec {
+                origin: file.path.display().to_string(),
+                set_point,
+                output,
+                structure: file.structure,
+                max_order: file.max_order,
+            })
+        }
+    };
+    Ok(LoopSpec {
+        model: config.model.clone(),
+        u_offset: config.u_offset.clone(),
+        y_offset: config.y_offset.clone(),
+        limits: config.limits.clone(),
+        nominal,
+    })
+}
+
+/// The record of a config, and what writing `y0.csv` needs of the file.
+#[derive(Debug)]
+pub struct Loaded {
+    /// The record: the selected rows, in segments.
+    pub record: Record,
+    /// Where it comes from.
+    pub provenance: Provenance,
+    /// The input's records of the selected rows, repeated in `y0.csv`.
+    pub raw: Option<RawRecords>,
+    /// The rows of each segment in the file (0-based, under the header).
+    pub segment_rows: Vec<std::ops::Range<usize>>,
+    /// The header row.
+    pub headers: Vec<String>,
+}
+
+/// Reads the loop's CSV (columns r, u, y, the time and the mode), selects the segments
+/// to assess (the rows in the window, in automatic mode and with finite values, in runs
+/// long enough for the settings), and reads the base case on the same rows.
+pub fn load(config: &Config) -> Result<Loaded> {
+    let columns = &config.data.columns;
+    let selection = &config.data.selection;
+    let unit = config.time_unit;
+    let mut requests = Vec::new();
+    for (names, role, key) in [
+        (&columns.set_points, "the set-point r", "[data] r"),
+        (&columns.inputs, "the controller output u", "[data] u"),
+        (&columns.outputs, "the measured output y", "[data] y"),
+    ] {
+        for name in names {
+            requests.push(ColumnRequest::required(name, role, key));
+        }
+    }
+    let n_signals = requests.len();
+    let (time_name, explicit) = &columns.time;
+    requests.push(ColumnRequest {
+        header: time_name.clone(),
+        role: "the time stamps".to_string(),
+        rename_key: "[data] time".to_string(),
+        required: *explicit,
+        kind: ColumnKind::Time {
+            unit_seconds: unit.seconds(),
+        },
+    });
+    if let Some(mode) = &selection.mode {
+        requests.push(ColumnRequest {
+            header: mode.column.clone(),
+            role: "the controller's mode".to_string(),
+            rename_key: "[data] mode".to_string(),
+            required: true,
+            kind: ColumnKind::Flag {
+                accepted: mode.auto.clone(),
+            },
+        });
+    }
+    let time_check = Some(TimeCheck {
+        column: n_signals,
+        sample_time: config.sample_time,
+        unit: unit.symbol(),
+    });
+    let data_path = &config.data.path;
+    let mut table = read_columns_with(data_path, &requests, time_check, true, &config.data.csv)?;
+    let n_rows = table.n_rows;
+    let time = table.values(n_signals);
+    let zone_warnings = std::cell::RefCell::new(Vec::new());
+    let window = |key: &str, point: Option<TimePoint>| -> Result<Option<f64>> {
+        let Some(point) = point else {
+            return Ok(None);
+        };
+        let invalid = |requirement: String| {
+            Error::Config(nomsens_config::Error::InvalidSetting {
+                path: config.path.clone(),
+                field: format!("data.{key}"),
+                requirement,
+            })
+        };
+        if time.is_none() {
+            return Err(invalid(format!(
+                "selects by time, but {} has no time column \"{time_name}\"; set [data] time to its header",
+                data_path.display()
+            )));
+        }
+        match (point, table.iso_time) {
+            (TimePoint::Number(value), None) => Ok(Some(value)),
+            (TimePoint::DateTime { seconds, zoned }, Some(column_zoned)) => {
+                if column_zoned && !zoned {
+                    zone_warnings.borrow_mut().push(format!(
+                        "[data] {key} has no zone but the time column's stamps do: it is read as UTC; add the zone (for example \"+01:00\") if it is local time."
+                    ));
+                }
+                Ok(Some(seconds / unit.seconds()))
+            }
+            (TimePoint::Number(_), Some(_)) => Err(invalid(format!(
+                "is a number, but the time column \"{time_name}\" holds date-times; give an ISO 8601 date-time such as \"2026-11-01T06:00:00\""
+            ))),
+            (TimePoint::DateTime { .. }, None) => Err(invalid(format!(
+                "is a date-time, but the time column \"{time_name}\" holds numbers; give a number in time_unit ({})",
+                unit.symbol()
+            ))),
+        }
+    };
+    let start = window("start", selection.start)?;
+    let end = window("end", selection.end)?;
+    let signals: Vec<&[f64]> = (0..n_signals)
+        .map(|index| table.values(index).expect("required column"))
+        .collect();
+    let mode = selection.mode.as_ref().and_then(|_| table.values(n_signals + 1));
+    let in_window = |row: usize| {
+        time.is_none_or(|time| {
+            start.is_none_or(|start| time[row] >= start) && end.is_none_or(|end| time[row] <= end)
+        })
+    };
+    let keep = |row: usize| {
+        in_window(row)
+            && mode.is_none_or(|mode| mode[row] == 1.0)
+            && signals.iter().all(|signal| signal[row].is_finite())
+    };
+    let required = config.settings.minimum_segment_length();
+    let segments = Segments::find(n_rows, keep, required);
+    if segments.kept.is_empty() {
+        return Err(nothing_selected(config, &table, &segments, required, &in_window, n_signals));
+    }
+    let time_of = |row: usize| match (time, table.iso_time) {
+        (Some(time), Some(zoned)) => TimeStamp::Iso(nomsens_config::time::format_iso(time[row] * unit.seconds(), zoned)),
+        (Some(time), None) => TimeStamp::Number(time[row]),
+        (None, _) => TimeStamp::Number(row as f64 * config.sample_time),
+    };
+    let first = segments.kept.first().map_or(0, |range| range.start);
+    let last = segments.kept.last().map_or(0, |range| range.end - 1);
+    let time_range = TimeRange {
+        first: time_of(first),
+        last: time_of(last),
+        from_column: time.is_some(),
+    };
+    let time_axis: Vec<f64> = match time {
+        Some(time) => segments.gather(time.to_vec()),
+        None => segments.gather((0..n_rows).map(|row| row as f64 * config.sample_time).collect()),
+    };
+    let (p, m) = (columns.outputs.len(), columns.inputs.len());
+    let mut take = |index: usize| -> Vec<f64> {
+        table
+            .take(index)
+            .map(|(_, values)| segments.gather(values))
+            .unwrap_or_default()
+    };
+    let set_points: Vec<Vec<f64>> = (0..p).map(&mut take).collect();
+    let inputs: Vec<Vec<f64>> = (p..p + m).map(&mut take).collect();
+    let outputs: Vec<Vec<f64>> = (p + m..n_signals).map(&mut take).collect();
+    let names = Names {
+        cvs: columns.outputs.clone(),
+        mvs: columns.inputs.clone(),
+        set_points: columns.set_points.clone(),
+    };
+    let record = Record::new(names, time_axis, set_points, inputs, outputs, segments.lengths())
+        .map_err(pipeline_error(config))?
+        .with_dropped(Dropped {
+            segments: segments.dropped,
+            samples: segments.n_selected - segments.kept.iter().map(ExactSizeIterator::len).sum::<usize>(),
+        });
+    // The base case is input too: read here so that a bad one fails before any output.
+    let record = match &config.base {
+        None => record,
+        Some(base) => {
+            let requests: Vec<ColumnRequest> = base
+                .columns
+                .iter()
+                .map(|name| ColumnRequest::required(name, "the base-case output", "[assess] base_column"))
+                .collect();
+            let mut base_table = read_columns(&base.path, &requests, None, false)?;
+            if base_table.n_rows != n_rows {
+                return Err(Error::LengthMismatch {
+                    path: base.path.clone(),
+                    reference: data_path.clone(),
+                    expected: n_rows,
+                    found: base_table.n_rows,
+                });
+            }
+            let outputs = (0..base.columns.len())
+                .map(|i| base_table.take(i).map(|(_, v)| segments.gather(v)).unwrap_or_default())
+                .collect();
+            record
+                .with_base_case(BaseCase {
+                    label: base.path.display().to_string(),
+                    outputs,
+                })
+                .map_err(pipeline_error(config))?
+        }
+    };
+    Ok(Loaded {
+        record,
+        provenance: Provenance {
+            config: config.path.display().to_string(),
+            data: data_path.display().to_string(),
+            time_unit: unit,
+            time_range,
+            warnings: zone_warnings.into_inner(),
+        },
+        raw: table.raw.take(),
+        segment_rows: segments.kept.clone(),
+        headers: table.headers.clone(),
+    })
+}
+
+/// The error when no segment is left: too short a record, a window or a mode that
+/// selects nothing, or bad values everywhere.
+fn nothing_selected(
+    config: &Config,
+    table: &Columns,
+    segments: &Segments,
+    required: usize,
+    in_window: &dyn Fn(usize) -> bool,
+    n_signals: usize,
+) -> Error {
+    let path: PathBuf = config.data.path.clone();
+    let selection = &config.data.selection;
+    let n_rows = table.n_rows;
+    let purpose = format!(
+        "acf_lags = {} (at most a quarter of the record)",
+        config.settings.acf_lags()
+    );
+    let plain = selection.mode.is_none()
+        && selection.start.is_none()
+        && selection.end.is_none()
+        && segments.n_selected == n_rows;
+    if plain {
+        return Error::TooFewSamples {
+            path,
+            purpose,
+            required,
+            found: n_rows,
+        };
+    }
+    let windowed = selection.start.is_some() || selection.end.is_some();
+    if windowed && !(0..n_rows).any(in_window) {
+        return Error::NothingSelected {
+            path,
+            what: "no sample lies between [data] start and end; check them against the time column".to_string(),
+        };
+    }
+    // The mode column is requested only with a mode selection.
+    let flags = selection.mode.as_ref().and_then(|_| table.values(n_signals + 1));
+    if let (Some(mode), Some(flags)) = (&selection.mode, flags)
+        && !flags.contains(&1.0)
+    {
+        let listed: Vec<String> = mode.auto.iter().map(|a| format!("\"{}\"", quoted(a))).collect();
+        return Error::NothingSelected {
+            path,
+            what: format!(
+                "no sample of the mode column \"{}\" is one of {} ([data] auto): the loop is never in automatic; list its automatic values in [data] auto",
+                quoted(&mode.column),
+                listed.join(", ")
+            ),
+        };
+    }
+    if segments.n_selected == 0 {
+        return Error::NothingSelected {
+            path,
+            what: "every selected sample has a bad value in r, u or y (bad_values = \"drop_segment\")".to_string(),
+        };
+    }
+    Error::NothingSelected {
+        path,
+        what: format!(
+            "{} selected segments, the longest {} samples, but {purpose} needs at least {required} in a segment; lower acf_lags or select longer periods",
+            segments.dropped, segments.longest
+        ),
+    }
+}
+
+/// The config at `path`: its text read, then parsed and checked.
+pub fn read_config(path: &Path) -> Result<Config> {
+    let text = std::fs::read_to_string(path).map_err(|source| Error::Read {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    Ok(Config::from_toml(&text, path)?)
+}
+
+/// The batch manifest at `path`: `[[loop]]` tables, each with a name and a config.
+pub fn read_manifest(path: &Path) -> Result<Vec<nomsens_config::LoopEntry>> {
+    let text = std::fs::read_to_string(path).map_err(|source| Error::Read {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    Ok(nomsens_config::parse_manifest(&text, path)?)
+}

@@ -1,0 +1,338 @@
+//! Writing an assessment's files: everything staged under temporary names and renamed
+//! into place only when every output succeeded, so that a failure never leaves a partial
+//! report that looks complete next to older complete files; no output may be an input.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use rayon::prelude::*;
+
+use crate::data::RawRecords;
+use crate::error::{Error, Result};
+
+/// What to write into one file.
+#[derive(Debug, Clone, Copy)]
+pub enum Contents<'a> {
+    /// These bytes.
+    Bytes(&'a [u8]),
+    /// A CSV of the input's records (when kept) followed by these named columns, all
+    /// `n_rows` long (see [`write_table`]).
+    Table {
+        /// The input's records, repeated verbatim.
+        raw: Option<&'a RawRecords>,
+        /// The columns written after them.
+        columns: &'a [(&'a str, &'a [f64])],
+        /// The number of rows.
+        n_rows: usize,
+    },
+}
+
+/// A file written under a temporary name, waiting to be renamed into place.
+#[derive(Debug)]
+pub struct Staged {
+    temporary: PathBuf,
+    target: PathBuf,
+}
+
+/// Writes `contents` to a temporary file beside `directory/name` (the directory must exist).
+pub fn stage(directory: &Path, name: &str, contents: Contents<'_>) -> Result<Staged> {
+    let target = directory.join(name);
+    let temporary = directory.join(format!(".{name}.partial"));
+    let result = std::fs::File::create(&temporary).and_then(|file| {
+        let mut file = std::io::BufWriter::with_capacity(1 << 20, file);
+        match contents {
+            Contents::Bytes(bytes) => file.write_all(bytes)?,
+            Contents::Table {
+                raw,
+                columns,
+                n_rows,
+            } => write_table(&mut file, raw, columns, n_rows)?,
+        }
+        file.flush()
+    });
+    match result {
+        Ok(()) => Ok(Staged { temporary, target }),
+        Err(source) => {
+            // Removal is best effort: the write error is the one worth reporting.
+            let _ = std::fs::remove_file(&temporary);
+            Err(Error::Write {
+                path: temporary,
+                source,
+            })
+        }
+    }
+}
+
+/// Removes staged files (best effort: used on the way out of an error).
+pub fn discard(staged: &[Staged]) {
+    for file in staged {
+        let _ = std::fs::remove_file(&file.temporary);
+    }
+}
+
+/// Renames every staged file into place, all or nothing.
+///
+/// Files being replaced are first moved aside (`.NAME.previous`); only when every new
+/// file is in place are they removed. If a rename fails, the new files already in place
+/// are removed again and the previous ones restored, so the directory holds either the
+/// old report or the new one, never a mix.
+pub fn commit(staged: Vec<Staged>) -> Result<Vec<PathBuf>> {
+    let aside = |file: &Staged| {
+        let name = file
+            .target
+            .file_name()
+            .unwrap_or_default()
+            .to_string_lossy();
+        file.target.with_file_name(format!(".{name}.previous"))
+    };
+    let mut moved: Vec<(PathBuf, PathBuf)> = Vec::new();
+    let mut placed: Vec<&Path> = Vec::new();
+    let mut failure = None;
+    for file in &staged {
+        if file.target.exists() {
+            let previous = aside(file);
+            if let Err(source) = std::fs::rename(&file.target, &previous) {
+                failure = Some((file.target.clone(), source));
+                break;
+            }
+            moved.push((previous, file.target.clone()));
+        }
+        if let Err(source) = std::fs::rename(&file.temporary, &file.target) {
+            failure = Some((file.target.clone(), source));
+            break;
+        }
+        placed.push(&file.target);
+    }
+    if let Some((path, source)) = failure {
+        // Roll back (best effort: the first error is the one worth reporting).
+        for target in placed {
+            let _ = std::fs::remove_file(target);
+        }
+        for (previous, target) in &moved {
+            let _ = std::fs::rename(previous, target);
+        }
+        discard(&staged);
+        return Err(Error::Write { path, source });
+    }
+    for (previous, _) in &moved {
+        let _ = std::fs::remove_file(previous);
+    }
+    Ok(staged.into_iter().map(|file| file.target).collect())
+}
+
+/// The files an assessment writes into its output directory.
+pub const OUTPUT_FILES: [&str; 4] = ["y0.csv", "report.md", "report.html", "report.json"];
+
+/// Refuses to write `names` into `directory` when one of them is (by canonical path, or
+/// as the same file through a link) one of `inputs`: a report must never overwrite the
+/// data, the config or a base case it was made from.
+///
+/// The directory is created first, so that `..` and links in its path resolve.
+pub fn refuse_overwriting_inputs(directory: &Path, names: &[&str], inputs: &[&Path]) -> Result<()> {
+    std::fs::create_dir_all(directory).map_err(|source| Error::Write {
+        path: directory.to_path_buf(),
+        source,
+    })?;
+    let inputs: Vec<(PathBuf, std::fs::Metadata)> = inputs
+        .iter()
+        .filter_map(|input| Some((input.canonicalize().ok()?, std::fs::metadata(input).ok()?)))
+        .collect();
+    for name in names {
+        let target = directory.join(name);
+        let Ok(canonical) = target.canonicalize() else {
+            continue; // It does not exist, so it is no input.
+        };
+        let metadata = std::fs::metadata(&target).ok();
+        for (input, input_metadata) in &inputs {
+            if canonical == *input
+                || metadata
+                    .as_ref()
+                    .is_some_and(|m| same_file(m, input_metadata))
+            {
+                return Err(Error::OutputIsInput {
+                    output: target,
+                    input: input.clone(),
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
+#[cfg(unix)]
+fn same_file(a: &std::fs::Metadata, b: &std::fs::Metadata) -> bool {
+    use std::os::unix::fs::MetadataExt;
+    a.dev() == b.dev() && a.ino() == b.ino()
+}
+
+#[cfg(not(unix))]
+fn same_file(_: &std::fs::Metadata, _: &std::fs::Metadata) -> bool {
+    false
+}
+
+/// After a loop failed, removes the report it wrote on an earlier run, so that nothing in
+/// `directory` looks like a current result, and leaves `error.txt` with the reason.
+///
+/// Only files that nomsens wrote are removed (recognised by their content), since the
+/// same names could be a user's input files; `y0.csv` is left, since without
+/// `report.json` nothing presents it as a result.
+pub fn mark_failed(directory: &Path, message: &str) {
+    let ours = |name: &str, marker: &str| {
+        std::fs::read(directory.join(name)).is_ok_and(|bytes| {
+            let head = &bytes[..bytes.len().min(4096)];
+            String::from_utf8_lossy(head).contains(marker)
+        })
+    };
+    for (name, marker) in [
+        ("report.json", "\"nomsens_version\""),
+        ("report.md", "nomsens"),
+        ("report.html", "nomsens"),
+    ] {
+        if ours(name, marker) {
+            let _ = std::fs::remove_file(directory.join(name));
+        }
+    }
+    if directory.is_dir() {
+        let _ = std::fs::write(
+            directory.join("error.txt"),
+            format!("this loop failed on the last run: {message}\n"),
+        );
+    }
+}
+
+/// Writes each file under a temporary name, then renames them all into place; on any
+/// failure the temporary files are removed and nothing is renamed.
+pub fn write_files(directory: &Path, files: &[(&str, Contents<'_>)]) -> Result<Vec<PathBuf>> {
+    std::fs::create_dir_all(directory).map_err(|source| Error::Write {
+        path: directory.to_path_buf(),
+        source,
+    })?;
+    write_files_after(directory, Vec::with_capacity(files.len()), files)
+}
+
+/// [`write_files`] into an existing `directory`, after the files already `staged` there
+/// (renamed into place with them, or discarded with them on failure).
+pub fn write_files_after(
+    directory: &Path,
+    mut staged: Vec<Staged>,
+    files: &[(&str, Contents<'_>)],
+) -> Result<Vec<PathBuf>> {
+    for (name, contents) in files {
+        match stage(directory, name, *contents) {
+            Ok(file) => staged.push(file),
+            Err(error) => {
+                discard(&staged);
+                return Err(error);
+            }
+        }
+    }
+    commit(staged)
+}
+
+/// Rows per piece of `y0.csv`; pieces are rendered in parallel, a batch at a time.
+const CSV_ROWS_PER_PIECE: usize = 1 << 15;
+/// Pieces per batch: enough to keep every core busy, few enough that the reused buffers
+/// stay small (a few tens of megabytes) whatever the record length.
+const CSV_PIECES_PER_BATCH: usize = 8;
+
+/// Writes a CSV: each of `raw`'s records (when given) verbatim, followed by `columns`,
+/// every row rendered in the shortest form that reads back to the same f64, in the
+/// input's dialect. Rows are rendered in parallel into reused buffers and written in
+/// order.
+pub fn write_table(
+    writer: &mut (impl Write + Send),
+    raw: Option<&RawRecords>,
+    columns: &[(&str, &[f64])],
+    n_rows: usize,
+) -> std::io::Result<()> {
+    // Appended columns follow the input's dialect, so that a `;` file with decimal
+    // commas stays one.
+    let (delimiter, decimal_comma) = raw.map_or((b',', false), |raw| {
+        let dialect = raw.dialect();
+        (dialect.delimiter, dialect.decimal == b',')
+    });
+    let header: Vec<String> = columns.iter().map(|(name, _)| csv_field(name)).collect();
+    if let Some(raw) = raw {
+        assert_eq!(
+            raw.n_rows(),
+            n_rows,
+            "raw records and signals must be equally long"
+        );
+        writer.write_all(raw.header())?;
+        writer.write_all(&[delimiter])?;
+    }
+    writer.write_all(
+        header
+            .join(char::from(delimiter).to_string().as_str())
+            .as_bytes(),
+    )?;
+    writer.write_all(b"\n")?;
+    let n_pieces = n_rows.div_ceil(CSV_ROWS_PER_PIECE);
+    // 25 bytes holds the longest shortest-form f64 plus its separator; raw rows are
+    // appended to the same buffers, which grow once to fit.
+    let mut buffers: Vec<Vec<u8>> = (0..CSV_PIECES_PER_BATCH.min(n_pieces))
+        .map(|_| Vec::with_capacity(CSV_ROWS_PER_PIECE * columns.len() * 25))
+        .collect();
+    let render = |batch_start: usize, buffers: &mut [Vec<u8>]| {
+        let in_batch = CSV_PIECES_PER_BATCH.min(n_pieces.saturating_sub(batch_start));
+        buffers[..in_batch]
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(offset, out)| {
+                let piece = batch_start + offset;
+                let rows =
+                    piece * CSV_ROWS_PER_PIECE..((piece + 1) * CSV_ROWS_PER_PIECE).min(n_rows);
+                out.clear();
+                let mut buffer = zmij::Buffer::new();
+                for row in rows {
+                    if let Some(raw) = raw {
+                        out.extend_from_slice(raw.row(row));
+                        out.push(delimiter);
+                    }
+                    for (index, (_, values)) in columns.iter().enumerate() {
+                        if index > 0 {
+                            out.push(delimiter);
+                        }
+                        let text = buffer.format(values[row]).as_bytes();
+                        if decimal_comma {
+                            out.extend(text.iter().map(|&b| if b == b'.' { b',' } else { b }));
+                        } else {
+                            out.extend_from_slice(text);
+                        }
+                    }
+                    out.push(b'\n');
+                }
+            });
+        in_batch
+    };
+    // Double buffering: the next batch is rendered while this one is written.
+    let mut next: Vec<Vec<u8>> = buffers.clone();
+    let mut in_batch = render(0, &mut buffers);
+    let mut batch_start = 0;
+    while in_batch > 0 {
+        let following = batch_start + CSV_PIECES_PER_BATCH;
+        let (written, in_next) = rayon::join(
+            || -> std::io::Result<()> {
+                for out in &buffers[..in_batch] {
+                    writer.write_all(out)?;
+                }
+                Ok(())
+            },
+            || render(following, &mut next),
+        );
+        written?;
+        std::mem::swap(&mut buffers, &mut next);
+        in_batch = in_next;
+        batch_start = following;
+    }
+    Ok(())
+}
+
+/// A header quoted when it needs to be.
+fn csv_field(name: &str) -> String {
+    if name.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", name.replace('"', "\"\""))
+    } else {
+        name.to_string()
+    }
+}

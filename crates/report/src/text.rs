@@ -1,0 +1,284 @@
+//! The wording and number formats every rendering shares: headlines, effects, the data
+//! quality rows, coefficients, and the lines `nomsens assess` prints.
+
+use nomsens_pipeline::{
+    CvReport, Effect, Estimator, OperatingPointSource, Report, SaturationSource, Start, TfReport,
+};
+
+/// Coefficient vectors longer than this are elided in the pages (all are in report.json).
+const MAX_SHOWN_COEFFICIENTS: usize = 12;
+
+/// Escapes text for HTML.
+pub(crate) fn escape(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    for ch in text.chars() {
+        match ch {
+            '&' => out.push_str("&amp;"),
+            '<' => out.push_str("&lt;"),
+            '>' => out.push_str("&gt;"),
+            '"' => out.push_str("&quot;"),
+            _ => out.push(ch),
+        }
+    }
+    out
+}
+
+/// A coefficient with six significant digits, in exponent form when small.
+fn coefficient(value: f64) -> String {
+    if value == 0.0 || (1e-3..1e6).contains(&value.abs()) {
+        format!("{value:.6}")
+    } else {
+        format!("{value:.5e}")
+    }
+}
+
+/// Coefficients, elided in the middle when long.
+pub(crate) fn coefficients(values: &[f64]) -> String {
+    let shown: Vec<String> = if values.len() <= MAX_SHOWN_COEFFICIENTS {
+        values.iter().map(|&v| coefficient(v)).collect()
+    } else {
+        let mut shown: Vec<String> = values[..MAX_SHOWN_COEFFICIENTS - 2]
+            .iter()
+            .map(|&v| coefficient(v))
+            .collect();
+        shown.push(format!(
+            "… ({} more, all in report.json) …",
+            values.len() - MAX_SHOWN_COEFFICIENTS + 1
+        ));
+        shown.push(coefficient(values[values.len() - 1]));
+        shown
+    };
+    format!("[{}]", shown.join(", "))
+}
+
+/// "1 sample", "3 samples".
+pub(crate) fn samples(n: usize) -> String {
+    if n == 1 {
+        "1 sample".to_string()
+    } else {
+        format!("{n} samples")
+    }
+}
+
+/// A transfer function as `num = […], den = […], delay = n samples`.
+pub(crate) fn tf_text(tf: &TfReport) -> String {
+    format!(
+        "num = {}, den = {}, delay = {}",
+        coefficients(&tf.num),
+        coefficients(&tf.den),
+        samples(tf.delay)
+    )
+}
+
+/// The headline of an effect and its CSS class. Only a judged verdict of every CV opens
+/// blue or green; a loop with a CV not judged is amber.
+pub(crate) fn headline(effect: Effect) -> (&'static str, &'static str) {
+    match effect {
+        Effect::Degrades => ("The mismatch degrades control at this tuning", "bad"),
+        Effect::Helps => ("The mismatch happens to help control at this tuning", "good"),
+        Effect::Negligible => ("The mismatch does not matter for control at this tuning", "ok"),
+        Effect::Inconclusive => (
+            "Inconclusive: the data do not decide whether the mismatch matters",
+            "unsure",
+        ),
+        Effect::NotDefined => (
+            "Not judged: without set-point moves the model error is not identifiable from the record",
+            "unsure",
+        ),
+    }
+}
+
+/// An effect in words.
+pub(crate) fn effect_words(effect: Effect) -> String {
+    effect.as_str().replace('_', " ")
+}
+
+/// "matched Ivar = x, 95 % interval [a, b]" at `digits` decimals, or why there is none.
+pub(crate) fn matched_text(cv: &CvReport, digits: usize) -> String {
+    match &cv.matched_ivar {
+        Some(e) => format!(
+            "matched Ivar = {:.digits$}, {:.0} % interval [{:.digits$}, {:.digits$}]",
+            e.index,
+            100.0 * e.confidence,
+            e.lower,
+            e.upper
+        ),
+        None => "matched Ivar not defined".to_string(),
+    }
+}
+
+/// A number with four decimals, or "not defined".
+pub(crate) fn number(value: Option<f64>) -> String {
+    value.map_or_else(|| "not defined".to_string(), |v| format!("{v:.4}"))
+}
+
+/// The estimator's name.
+pub(crate) fn estimator_name(estimator: Estimator) -> &'static str {
+    match estimator {
+        Estimator::OutputBias => "output bias",
+        Estimator::FilteredBias => "filtered bias",
+        Estimator::KalmanPredictor => "Kalman predictor",
+    }
+}
+
+/// The time range analysed: "time t0 to t1" (with the unit for numbers).
+pub(crate) fn time_range_text(a: &Report) -> String {
+    let range = &a.time_range;
+    let unit = match range.first {
+        nomsens_pipeline::TimeStamp::Number(_) => format!(" {}", a.time_unit.symbol()),
+        nomsens_pipeline::TimeStamp::Iso(_) => String::new(),
+    };
+    let from = if range.from_column { "time" } else { "sample time" };
+    format!("{from} {} to {}{unit}", range.first, range.last)
+}
+
+/// `name v` per channel, joined.
+fn per_channel<T>(names: impl Iterator<Item = String>, values: impl Iterator<Item = T>, f: impl Fn(T) -> String) -> String {
+    names
+        .zip(values)
+        .map(|(name, v)| format!("{name} {}", f(v)))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// The data-quality table's rows (name, value).
+pub(crate) fn quality_rows(a: &Report) -> Vec<(String, String)> {
+    let q = &a.data_quality;
+    let one = a.cvs.len() == 1 && a.mvs.len() == 1;
+    let mut rows = vec![
+        ("samples used".to_string(), q.samples_used.to_string()),
+        ("segments".to_string(), q.segments.to_string()),
+    ];
+    if q.segments_dropped > 0 {
+        rows.push((
+            "segments dropped (too short)".to_string(),
+            format!("{} ({})", q.segments_dropped, samples(q.samples_dropped)),
+        ));
+    }
+    if q.segments_withheld > 0 {
+        let withheld: Vec<String> = q
+            .segment_starts
+            .iter()
+            .enumerate()
+            .filter(|(_, s)| s.withheld)
+            .map(|(i, s)| format!("{} ({})", i + 1, samples(s.samples)))
+            .collect();
+        rows.push((
+            "segments withheld (start in a transient)".to_string(),
+            withheld.join(", "),
+        ));
+    }
+    rows.push((
+        "set-point moves".to_string(),
+        if one {
+            a.cvs[0].set_point_moves.to_string()
+        } else {
+            per_channel(
+                a.cvs.iter().map(|c| c.set_point.clone()),
+                a.cvs.iter().map(|c| c.set_point_moves),
+                |v| v.to_string(),
+            )
+        },
+    ));
+    let source = match q.saturation_source {
+        SaturationSource::Limits => "at the controller's limits",
+        _ => "at the recorded extremes",
+    };
+    rows.push((
+        "input saturated".to_string(),
+        if one {
+            format!("{:.1} % of samples ({source})", 100.0 * a.mvs[0].saturated_fraction)
+        } else {
+            format!(
+                "{} % of samples ({source})",
+                per_channel(
+                    a.mvs.iter().map(|m| m.name.clone()),
+                    a.mvs.iter().map(|m| m.saturated_fraction),
+                    |v| format!("{:.1}", 100.0 * v),
+                )
+            )
+        },
+    ));
+    rows.push((
+        "starts at rest".to_string(),
+        if q.starts_at_rest { "yes" } else { "no" }.to_string(),
+    ));
+    let settled = q
+        .segment_starts
+        .iter()
+        .filter(|s| s.start == Start::Settled)
+        .count();
+    let point = match q.operating_point {
+        OperatingPointSource::Given => "given".to_string(),
+        OperatingPointSource::Estimated => "estimated from the settled start".to_string(),
+        OperatingPointSource::PerSegment => {
+            format!("per segment ({settled} settled elsewhere)")
+        }
+        _ => "none (deviation variables)".to_string(),
+    };
+    rows.push((
+        "operating point".to_string(),
+        format!(
+            "{point}: {}",
+            per_channel(
+                a.mvs.iter().map(|m| m.name.clone()).chain(a.cvs.iter().map(|c| c.name.clone())),
+                q.u_offset.iter().chain(&q.y_offset),
+                |v| format!("{v:.6}"),
+            )
+        ),
+    ));
+    if let Some(replay) = &a.controller_replay {
+        let fits: Vec<String> = replay
+            .fit_percent
+            .iter()
+            .zip(&a.mvs)
+            .map(|(fit, mv)| match fit {
+                Some(fit) if one => format!("{fit:.2} %"),
+                Some(fit) => format!("{} {fit:.2} %", mv.name),
+                None if one => "not defined".to_string(),
+                None => format!("{} not defined", mv.name),
+            })
+            .collect();
+        let value = match &replay.reason {
+            Some(reason) if replay.fit_percent.iter().all(Option::is_none) => {
+                format!("not defined: {reason}")
+            }
+            _ => format!(
+                "fit {} of the recorded moves by the configured {} controller ({} samples)",
+                fits.join(", "),
+                replay.controller,
+                replay.samples
+            ),
+        };
+        rows.push(("controller replay".to_string(), value));
+    }
+    rows
+}
+
+/// The lines `nomsens assess` prints: the loop's verdict, each CV's index, the warnings and
+/// the loop's sentences.
+pub fn console_text(a: &Report) -> String {
+    let mut text = format!(
+        "{} ({} × {} loop, {} samples)\n",
+        effect_words(a.verdict.effect),
+        a.cvs.len(),
+        a.mvs.len(),
+        a.n_samples
+    );
+    for cv in &a.cvs {
+        text.push_str(&format!(
+            "  {}: {}, {} (Ivar of eq. 14 = {})\n",
+            cv.name,
+            effect_words(cv.effect),
+            matched_text(cv, 3),
+            number(cv.ivar)
+        ));
+    }
+    for warning in &a.warnings {
+        text.push_str(&format!("  warning: {warning}\n"));
+    }
+    for sentence in &a.verdict.sentences {
+        text.push_str(&format!("  {sentence}\n"));
+    }
+    text
+}
