@@ -26,7 +26,7 @@ fn hand_cut(name: &str, keep: std::ops::Range<usize>) -> std::path::PathBuf {
 }
 
 fn ivar(report: &Value) -> f64 {
-    report["ivar"].as_f64().unwrap()
+    report["cvs"][0]["ivar"].as_f64().unwrap()
 }
 
 const N_ROWS: usize = 1220;
@@ -37,7 +37,7 @@ fn a_manual_start_is_the_record_after_it() {
     let report = assess_m2f(&mode);
     let cut = assess_m2f(&hand_cut("mode_start_cut", 300..N_ROWS));
     assert_eq!(ivar(&report), ivar(&cut));
-    assert_eq!(report["acf_y"], cut["acf_y"]);
+    assert_eq!(report["cvs"][0]["acf_y"], cut["cvs"][0]["acf_y"]);
     let quality = &report["data_quality"];
     assert_eq!(quality["segments"], 1);
     assert_eq!(quality["segments_dropped"], 0);
@@ -76,7 +76,7 @@ fn a_manual_period_in_the_middle_pools_the_two_pieces() {
         "{pooled} against {expected}"
     );
     // Different from treating the record as one: the second piece restarts.
-    assert_eq!(report["acf_y"][0], 1.0);
+    assert_eq!(report["cvs"][0]["acf_y"][0], 1.0);
 }
 
 #[test]

@@ -49,23 +49,23 @@ fn dmc_example_nominal_output_is_the_nominal_loop_response() {
     let error = |a: &[f64]| -> Vec<f64> { a.iter().zip(r).map(|(a, r)| a - r).collect() };
     let ivar_here = population_variance(&error(y)) / population_variance(&error(y_nominal));
     let json = report(&out);
-    let ivar = json["ivar"].as_f64().unwrap();
+    let ivar = json["cvs"][0]["ivar"].as_f64().unwrap();
     assert!(
         (ivar - ivar_here).abs() < 1e-12 * ivar_here,
         "{ivar} vs {ivar_here}"
     );
-    let ratio = json["var_control_error"].as_f64().unwrap()
-        / json["var_nominal_control_error"].as_f64().unwrap();
+    let ratio = json["cvs"][0]["var_control_error"].as_f64().unwrap()
+        / json["cvs"][0]["var_nominal_control_error"].as_f64().unwrap();
     assert!((ratio - ivar).abs() < 1e-12 * ivar, "{ratio} vs {ivar}");
     // The mismatch on M2F degrades control and makes the loop oscillate.
     assert!(ivar > 1.05);
-    assert_eq!(json["diagnosis"]["effect"], "degrades");
+    assert_eq!(json["verdict"]["effect"], "degrades");
     assert_eq!(json["n_samples"], 1220);
-    assert_eq!(json["acf_y"].as_array().unwrap().len(), 41);
-    assert_eq!(json["acf_y0"].as_array().unwrap().len(), 41);
-    assert!(json["acf_y"][0].as_f64().unwrap() == 1.0);
+    assert_eq!(json["cvs"][0]["acf_y"].as_array().unwrap().len(), 41);
+    assert_eq!(json["cvs"][0]["acf_y0"].as_array().unwrap().len(), 41);
+    assert!(json["cvs"][0]["acf_y"][0].as_f64().unwrap() == 1.0);
     // The base case is the nominal loop itself, so SQR is rounding only.
-    assert!(json["sqr"]["sum"].as_f64().unwrap() < 1e-20);
+    assert!(json["cvs"][0]["sqr"]["sum"].as_f64().unwrap() < 1e-20);
 }
 
 /// The calibrated M2F Ivar that `cargo xtask reproduce-paper` computes and checks, from
@@ -99,7 +99,7 @@ fn example_ivar_is_the_reproductions() {
         out.to_str().unwrap(),
     ]);
     assert!(run.status.success(), "stderr: {}", stderr(&run));
-    let ivar = report(&out)["ivar"].as_f64().unwrap();
+    let ivar = report(&out)["cvs"][0]["ivar"].as_f64().unwrap();
     let expected = reproduction_ivar();
     // Same loop, same S0, same formula; the data round-trip through CSV exactly (shortest
     // round-trip numbers), so only summation order can differ: 1e-12 relative.
@@ -121,7 +121,7 @@ fn reported_s0_coefficients_reproduce_y0() {
     assert!(run.status.success(), "stderr: {}", stderr(&run));
     let json = report(&out);
     let coefficients = |key: &str| -> Vec<f64> {
-        json["s0"][key]
+        json["nominal"]["s0"][key]
             .as_array()
             .unwrap()
             .iter()
@@ -130,7 +130,7 @@ fn reported_s0_coefficients_reproduce_y0() {
     };
     let s0 = nomsens_lti::DiscreteTf::new(coefficients("num"), coefficients("den"), 15.0)
         .unwrap()
-        .with_delay(json["s0"]["delay"].as_u64().unwrap() as usize);
+        .with_delay(json["nominal"]["s0"]["delay"].as_u64().unwrap() as usize);
     let table = read_csv(&out.join("y0.csv"));
     let (y, yhat, y0) = (
         column(&table, "y"),
@@ -166,7 +166,7 @@ fn identified_s0_gives_the_same_ivar_as_the_exact_one() {
     assert!(run.status.success(), "stderr: {}", stderr(&run));
     let json = report(&out);
     assert!(
-        json["s0"]["source"]
+        json["nominal"]["description"]
             .as_str()
             .unwrap()
             .starts_with("identify: ARX")
@@ -179,8 +179,8 @@ fn identified_s0_gives_the_same_ivar_as_the_exact_one() {
         exact_out.to_str().unwrap(),
     ]);
     assert!(exact.status.success());
-    let exact_ivar = report(&exact_out)["ivar"].as_f64().unwrap();
-    let identified_ivar = json["ivar"].as_f64().unwrap();
+    let exact_ivar = report(&exact_out)["cvs"][0]["ivar"].as_f64().unwrap();
+    let identified_ivar = json["cvs"][0]["ivar"].as_f64().unwrap();
     // The nominal simulation is noise-free, so the ARX fit of T0 is near exact; 1e-6
     // relative allows for the least-squares rounding of the identified coefficients.
     assert!(
@@ -217,7 +217,7 @@ fn html_report_is_self_contained() {
     assert_eq!(urls, namespaces, "only SVG namespace URLs");
     assert!(html.contains("Ivar = 1."));
     let markdown = std::fs::read_to_string(out.join("report.md")).unwrap();
-    assert!(markdown.contains("| Ivar |"));
+    assert!(markdown.contains("| Ivar (eq. 14) |"));
 }
 
 #[test]

@@ -58,15 +58,15 @@ fn the_example_config_assesses_and_names_the_mismatch() {
     let json: serde_json::Value = serde_json::from_str(&text).unwrap();
     let quality = &json["data_quality"];
     assert_eq!(quality["segments"], 2);
-    assert_eq!(quality["operating_point"], "per segment");
+    assert_eq!(quality["operating_point"], "per_segment");
     assert_eq!(quality["starts_at_rest"], true);
-    assert_eq!(quality["u_offset"], 30.0);
-    assert_eq!(quality["y_offset"], 60.0);
-    let fit = json["controller_replay"]["fit_percent"].as_f64().unwrap();
+    assert_eq!(quality["u_offset"][0], 30.0);
+    assert_eq!(quality["y_offset"][0], 60.0);
+    let fit = json["controller_replay"]["fit_percent"][0].as_f64().unwrap();
     assert!(fit >= 99.0, "replay fit {fit} %");
-    assert_eq!(json["diagnosis"]["effect"], "degrades");
-    let lower = json["matched_ivar"]["lower"].as_f64().unwrap();
-    assert!(lower > 1.05, "{}", json["matched_ivar"]);
+    assert_eq!(json["verdict"]["effect"], "degrades");
+    let lower = json["cvs"][0]["matched_ivar"]["lower"].as_f64().unwrap();
+    assert!(lower > 1.05, "{}", json["cvs"][0]["matched_ivar"]);
     assert_eq!(json["time_range"]["first"], "2026-11-01T00:00:00");
     // The data-quality section comes before the verdict, in both reports.
     for file in ["report.html", "report.md"] {
@@ -100,5 +100,5 @@ fn a_window_that_starts_just_before_a_move_keeps_its_verdict() {
     let json: serde_json::Value = serde_json::from_str(&text).unwrap();
     let warnings = json["warnings"].to_string();
     assert!(!warnings.contains("does not start at rest"), "{warnings}");
-    assert_eq!(json["diagnosis"]["effect"], "degrades", "{warnings}");
+    assert_eq!(json["verdict"]["effect"], "degrades", "{warnings}");
 }

@@ -9,7 +9,7 @@ use common::*;
 /// Ivar of the plain numeric record, assessed in its own scratch directory `name`.
 fn plain_ivar(name: &str) -> f64 {
     let directory = m2f_rewritten(name, "t,r,u,y", |_, f| Some(f.join(",")));
-    assess_m2f(&directory)["ivar"].as_f64().unwrap()
+    assess_m2f(&directory)["cvs"][0]["ivar"].as_f64().unwrap()
 }
 
 /// Writes a time stamp from seconds after 2026-11-01T00:00:00.
@@ -34,7 +34,7 @@ fn iso_time_stamps_give_the_numeric_result() {
             Some(format!("{},{},{},{}", stamp(seconds(f)), f[1], f[2], f[3]))
         });
         let report = assess_m2f(&directory);
-        assert_eq!(report["ivar"].as_f64().unwrap(), ivar, "{name}");
+        assert_eq!(report["cvs"][0]["ivar"].as_f64().unwrap(), ivar, "{name}");
         assert_eq!(report["time_unit"], "s");
         let first = report["time_range"]["first"].as_str().unwrap();
         let last = report["time_range"]["last"].as_str().unwrap();
@@ -76,7 +76,7 @@ fn semicolons_decimal_commas_and_a_units_row_are_read() {
         &detected,
         "time = \"time\"\nr = \"SP\"\nu = \"OP\"\ny = \"PV\"\nskip_rows = 1",
     );
-    assert_eq!(assess_m2f(&detected)["ivar"].as_f64().unwrap(), ivar);
+    assert_eq!(assess_m2f(&detected)["cvs"][0]["ivar"].as_f64().unwrap(), ivar);
     // y0.csv keeps the file's dialect.
     let y0 = std::fs::read_to_string(detected.join("out/y0.csv")).unwrap();
     let mut lines = y0.lines();
@@ -102,7 +102,7 @@ fn semicolons_decimal_commas_and_a_units_row_are_read() {
         &explicit,
         "delimiter = \";\"\ndecimal = \",\"\nskip_rows = 1",
     );
-    assert_eq!(assess_m2f(&explicit)["ivar"].as_f64().unwrap(), ivar);
+    assert_eq!(assess_m2f(&explicit)["cvs"][0]["ivar"].as_f64().unwrap(), ivar);
 }
 
 #[test]
@@ -139,7 +139,7 @@ fn time_in_minutes_is_the_same_loop() {
         "den = [1.0516666666666667, 1.0]",
     );
     let report = assess_m2f(&directory);
-    let minutes = report["ivar"].as_f64().unwrap();
+    let minutes = report["cvs"][0]["ivar"].as_f64().unwrap();
     assert!(
         (minutes - ivar).abs() < 1e-9 * ivar,
         "{minutes} against {ivar}"

@@ -146,11 +146,11 @@ fn loop_dir(
 fn a_perfect_model_with_its_offsets_gives_ivar_one() {
     let directory = loop_dir("historian_offsets", &plant(15.0), 0, None, true);
     let json = report(&directory);
-    let ivar = json["ivar"].as_f64().unwrap();
+    let ivar = json["cvs"][0]["ivar"].as_f64().unwrap();
     assert!((ivar - 1.0).abs() <= 1e-9, "Ivar = {ivar}");
     assert_eq!(json["data_quality"]["operating_point"], "given");
     assert_eq!(json["data_quality"]["starts_at_rest"], true);
-    assert_eq!(json["diagnosis"]["effect"], "negligible");
+    assert_eq!(json["verdict"]["effect"], "negligible");
     assert_eq!(
         json["warnings"].as_array().unwrap().len(),
         0,
@@ -163,16 +163,16 @@ fn a_perfect_model_with_its_offsets_gives_ivar_one() {
 fn without_offsets_a_settled_start_gives_the_operating_point() {
     let directory = loop_dir("historian_settled", &plant(15.0), 100, None, false);
     let json = report(&directory);
-    let ivar = json["ivar"].as_f64().unwrap();
+    let ivar = json["cvs"][0]["ivar"].as_f64().unwrap();
     assert!((ivar - 1.0).abs() <= 1e-9, "Ivar = {ivar}");
     let quality = &json["data_quality"];
     assert_eq!(quality["operating_point"], "estimated");
-    assert!((quality["u_offset"].as_f64().unwrap() - U0).abs() <= 1e-9);
-    assert!((quality["y_offset"].as_f64().unwrap() - Y0).abs() <= 1e-9);
+    assert!((quality["u_offset"][0].as_f64().unwrap() - U0).abs() <= 1e-9);
+    assert!((quality["y_offset"][0].as_f64().unwrap() - Y0).abs() <= 1e-9);
     let warnings = json["warnings"].to_string();
     assert!(warnings.contains("u_offset"), "{warnings}");
     assert!(!warnings.contains("controller"), "{warnings}");
-    assert_eq!(json["diagnosis"]["effect"], "negligible");
+    assert_eq!(json["verdict"]["effect"], "negligible");
 }
 
 #[test]
@@ -181,7 +181,7 @@ fn without_offsets_a_moving_start_gets_no_verdict() {
     // away from zero.
     let directory = loop_dir("historian_moving", &plant(15.0), 0, None, false);
     let json = report(&directory);
-    assert_eq!(json["diagnosis"]["effect"], "inconclusive");
+    assert_eq!(json["verdict"]["effect"], "inconclusive");
     assert_eq!(json["data_quality"]["starts_at_rest"], false);
     let warnings = json["warnings"].to_string();
     assert!(warnings.contains("does not start at rest"), "{warnings}");
@@ -202,9 +202,9 @@ fn noise_alone_is_never_called_degrading() {
             true,
         );
         let json = report(&directory);
-        let effect = json["diagnosis"]["effect"].as_str().unwrap().to_string();
-        assert_ne!(effect, "degrades", "seed {seed}: {}", json["matched_ivar"]);
-        eq14_degrades += usize::from(json["ivar"].as_f64().unwrap() > 1.05);
+        let effect = json["verdict"]["effect"].as_str().unwrap().to_string();
+        assert_ne!(effect, "degrades", "seed {seed}: {}", json["cvs"][0]["matched_ivar"]);
+        eq14_degrades += usize::from(json["cvs"][0]["ivar"].as_f64().unwrap() > 1.05);
     }
     // The noise is large enough that eq. 14 alone would have called most of them degrading.
     assert!(
@@ -225,7 +225,7 @@ fn two_samples_of_dead_time_error_are_called_degrading() {
             true,
         );
         let json = report(&directory);
-        degrades += usize::from(json["diagnosis"]["effect"] == "degrades");
+        degrades += usize::from(json["verdict"]["effect"] == "degrades");
     }
     assert!(degrades >= 19, "degrades in {degrades} of 20 seeds");
 }

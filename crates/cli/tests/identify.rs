@@ -19,8 +19,8 @@ fn ivar_with(name: &str, identify_table: &str) -> (f64, String) {
         serde_json::from_str(&std::fs::read_to_string(directory.join("out/report.json")).unwrap())
             .unwrap();
     (
-        json["ivar"].as_f64().unwrap(),
-        json["s0"]["source"].as_str().unwrap().to_string(),
+        json["cvs"][0]["ivar"].as_f64().unwrap(),
+        json["nominal"]["description"].as_str().unwrap().to_string(),
     )
 }
 
@@ -31,7 +31,7 @@ fn exact_ivar(name: &str) -> f64 {
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(directory.join("out/report.json")).unwrap())
             .unwrap();
-    json["ivar"].as_f64().unwrap()
+    json["cvs"][0]["ivar"].as_f64().unwrap()
 }
 
 #[test]

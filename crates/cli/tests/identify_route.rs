@@ -20,7 +20,7 @@ fn ivar(directory: &std::path::Path, config: &str) -> f64 {
     assert_eq!(run.status.code(), Some(0), "{config}: {}", stderr(&run));
     let text = std::fs::read_to_string(directory.join(&out).join("report.json")).unwrap();
     let json: serde_json::Value = serde_json::from_str(&text).unwrap();
-    json["ivar"].as_f64().expect("a defined Ivar")
+    json["cvs"][0]["ivar"].as_f64().expect("a defined Ivar")
 }
 
 #[test]

@@ -226,15 +226,26 @@ proptest! {
 /// simulated-looking record under each controller kind gives a report of its shape.
 #[test]
 fn the_harness_reaches_whole_assessments() {
-    for (shape, flags, p) in [(1u8, 0x00u8, 2), (1, 0x01, 2), (1, 0x05, 2), (1, 0x30, 2), (0, 0x00, 1), (0, 0x01, 1)] {
+    // 2 × 2: the flags choose the controller and limits, the record is simulated. 1 × 1:
+    // the fixed model and a given T0 = 0.5/(1 − 0.5 z⁻¹) (bytes 92 and 84 are 0.5 and
+    // −0.5), with and without a time column.
+    let inputs: [(&[u8], usize); 6] = [
+        (&[1, 0x00, 250, 0x90], 2),
+        (&[1, 0x01, 250, 0x90], 2),
+        (&[1, 0x05, 250, 0x90], 2),
+        (&[1, 0x30, 250, 0x90], 2),
+        (&[0, 0x01, 250, 0x90, 0, 92, 84, 0], 1),
+        (&[0, 0x05, 250, 0x90, 0, 92, 84, 0], 1),
+    ];
+    for (bytes, p) in inputs {
         let dir = scratch("assess-whole");
         let _cleanup = Cleanup(dir.clone());
         std::fs::create_dir_all(&dir).unwrap();
-        harness::check_assess(&dir, &[shape, flags, 250, 0x90]);
+        harness::check_assess(&dir, bytes);
         let report = nomsens_files::assess::assess_config(&dir.join("config.toml"));
         assert!(
             report.as_ref().is_ok_and(|r| r.cvs.len() == p),
-            "shape {shape}, flags {flags:#x}: {:?}",
+            "input {bytes:?}: {:?}",
             report.err().map(|e| e.to_string())
         );
     }

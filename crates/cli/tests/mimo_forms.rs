@@ -135,10 +135,11 @@ fn transfer_matrix_and_given_controller() {
     assert!(run.status.success(), "{}", stderr(&run));
     let json = report(&out);
     for i in 0..2 {
-        let ivar = json["ivar"][i].as_f64().unwrap();
+        let ivar = json["cvs"][i]["ivar"].as_f64().unwrap();
         assert!((ivar - 1.0).abs() < 1e-9, "CV {i}: {ivar}");
     }
-    assert_eq!(json["cvs"], serde_json::json!(["y1", "y2"]));
+    assert_eq!(json["cvs"][0]["name"], "y1");
+    assert_eq!(json["cvs"][1]["name"], "y2");
     let table = read_csv(&out.join("y0.csv"));
     for cv in ["y1", "y2"] {
         let (y, y0) = (column(&table, cv), column(&table, &format!("y0_{cv}")));
@@ -213,7 +214,8 @@ fn mimo_dmc_with_lists() {
         (Some("y1"), Some("u2"))
     );
     assert_eq!(json["nominal"]["source"], "dmc");
-    assert_eq!(json["saturated_fraction"], 0.0);
+    assert_eq!(json["data_quality"]["saturated_fraction"], 0.0);
+    assert_eq!(json["data_quality"]["saturation_source"], "limits");
     // A batch of this loop, the TCLab run and the SISO example.
     let tclab = examples_dir().join("tclab");
     std::fs::copy(

@@ -121,7 +121,7 @@ fn assess(
 
 fn fit(replay: &serde_json::Value) -> f64 {
     assert_eq!(replay["samples"], N_SAMPLES);
-    replay["fit_percent"].as_f64().expect("a fit")
+    replay["fit_percent"][0].as_f64().expect("a fit")
 }
 
 fn controller_warnings(warnings: &[String]) -> Vec<&String> {
@@ -150,8 +150,8 @@ fn a_pi_loop_is_not_the_configured_dmc() {
     // Below a fit of 50 % the configured S0 is not this loop's: no verdict.
     let out = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("nomsens-cli/replay-pi/out");
     let report = report_json(&out);
-    assert_eq!(report["diagnosis"]["effect"], "inconclusive");
-    let first = report["diagnosis"]["sentences"][0].as_str().unwrap();
+    assert_eq!(report["verdict"]["effect"], "inconclusive");
+    let first = report["cvs"][0]["sentences"][0].as_str().unwrap();
     assert!(
         first.starts_with("Inconclusive: the configured controller"),
         "{first}"

@@ -61,7 +61,7 @@ fn set_point_runs_match_the_independent_reference() {
         }
         let json = report(&out);
         for i in 0..2 {
-            let ivar = json["ivar"][i].as_f64().expect("Ivar defined");
+            let ivar = json["cvs"][i]["ivar"].as_f64().expect("Ivar defined");
             let rel = (ivar - expected.ivar[i]).abs() / expected.ivar[i];
             assert!(
                 rel < 1e-6,
@@ -70,10 +70,10 @@ fn set_point_runs_match_the_independent_reference() {
             );
         }
         // The heaters' saturation, as the data's README states it.
-        let fraction = json["saturated_fraction"].as_f64().unwrap();
+        let fraction = json["data_quality"]["saturated_fraction"].as_f64().unwrap();
         assert!((fraction - saturated).abs() < 0.006, "{run}: {fraction}");
         assert_eq!(json["channels"].as_array().unwrap().len(), 4);
-        assert_eq!(json["innovation_whiteness"].as_array().unwrap().len(), 2);
+        assert!(json["cvs"].as_array().unwrap().iter().all(|cv| cv["innovations"]["estimator"] == "kalman_predictor"));
         let y0_columns: Vec<&String> = table.0.iter().filter(|h| h.starts_with("y")).collect();
         assert!(y0_columns.len() >= 4, "{:?}", table.0);
         for file in ["report.md", "report.html"] {
@@ -100,20 +100,23 @@ fn disturbance_runs_have_no_ivar_and_say_why() {
         let output = assess(run, &out);
         assert!(output.status.success(), "{run}: {}", stderr(&output));
         let json = report(&out);
-        assert_eq!(json["ivar"], serde_json::json!([null, null]), "{run}");
-        for diagnosis in json["diagnosis"].as_array().unwrap() {
-            let text = diagnosis["sentences"].to_string();
+        assert_eq!(json["verdict"]["effect"], "not_defined", "{run}");
+        for cv in json["cvs"].as_array().unwrap() {
+            assert_eq!(cv["ivar"], serde_json::Value::Null, "{run}");
+            let text = cv["sentences"].to_string();
             assert!(
-                text.contains("set-point") && text.contains("does not change"),
+                text.contains("never moves") && text.contains("not identifiable"),
                 "{text}"
             );
-            assert_eq!(diagnosis["effect"], "not defined");
-        }
-        // The regulation check is defined there.
-        for test in json["innovation_whiteness"].as_array().unwrap() {
-            let p = test["p_value"].as_f64().unwrap();
+            assert_eq!(cv["effect"], "not_defined");
+            assert_eq!(cv["unjudged"], "regulation_data");
+            // What the record measures there: the prediction error's level and the
+            // regulation check of the estimator's disturbance model.
+            let innovations = &cv["innovations"];
+            let p = innovations["p_value"].as_f64().unwrap();
             assert!((0.0..=1.0).contains(&p));
-            assert!(test["statistic"].as_f64().unwrap() > 0.0);
+            assert!(innovations["statistic"].as_f64().unwrap() > 0.0);
+            assert!(innovations["rms"].as_f64().unwrap() > 0.0);
         }
     }
 }

@@ -233,11 +233,10 @@ pub(crate) fn check_assess(c: &Checker<'_>, assess: RawAssess, cvs: &[String]) -
     let base = match assess.base {
         None => None,
         Some(base) => {
-            let columns = match assess.base_column {
-                None => cvs.to_vec(),
-                Some(names) => names.into_vec(),
-            };
-            if columns.len() != cvs.len() {
+            let columns = assess.base_column.map(Names::into_vec);
+            if let Some(columns) = &columns
+                && columns.len() != cvs.len()
+            {
                 return Err(c.invalid(
                     "assess.base_column",
                     format!("lists {} columns; give one per CV ({}), in the order of data.y", columns.len(), cvs.len()),

@@ -99,8 +99,9 @@ pub struct Selection {
 pub struct BaseSpec {
     /// The base case's CSV.
     pub path: PathBuf,
-    /// Its columns, one per CV (default: the CVs' headers).
-    pub columns: Vec<String>,
+    /// Its columns, one per CV; `None` (the default): the CVs' own headers (for one CV,
+    /// `y` when the base case has no column of the CV's header).
+    pub columns: Option<Vec<String>>,
 }
 
 /// `[nominal.identify]`: a nominal closed-loop simulation in a CSV, to identify T0 from.

@@ -230,8 +230,11 @@ pub fn load(config: &Config) -> Result<Loaded> {
     let record = match &config.base {
         None => record,
         Some(base) => {
-            let requests: Vec<ColumnRequest> = base
-                .columns
+            let columns = match &base.columns {
+                Some(columns) => columns.clone(),
+                None => default_base_columns(&base.path, &columns.outputs)?,
+            };
+            let requests: Vec<ColumnRequest> = columns
                 .iter()
                 .map(|name| ColumnRequest::required(name, "the base-case output", "[assess] base_column"))
                 .collect();
@@ -244,7 +247,7 @@ pub fn load(config: &Config) -> Result<Loaded> {
                     found: base_table.n_rows,
                 });
             }
-            let outputs = (0..base.columns.len())
+            let outputs = (0..columns.len())
                 .map(|i| base_table.take(i).map(|(_, v)| segments.gather(v)).unwrap_or_default())
                 .collect();
             record
@@ -268,6 +271,24 @@ pub fn load(config: &Config) -> Result<Loaded> {
         segment_rows: segments.kept.clone(),
         headers: table.headers.clone(),
     })
+}
+
+/// The base case's columns by default: the CVs' own headers, or for one CV `y` when the
+/// file has no column of its header (the historical default of a SISO config).
+fn default_base_columns(path: &Path, cvs: &[String]) -> Result<Vec<String>> {
+    if let [cv] = cvs
+        && cv != "y"
+    {
+        let optional = |name: &str| ColumnRequest {
+            required: false,
+            ..ColumnRequest::required(name, "the base-case output", "[assess] base_column")
+        };
+        let table = read_columns(path, &[optional(cv), optional("y")], None, false)?;
+        if table.values(0).is_none() && table.values(1).is_some() {
+            return Ok(vec!["y".to_string()]);
+        }
+    }
+    Ok(cvs.to_vec())
 }
 
 /// The error when no segment is left: too short a record, a window or a mode that
