@@ -251,7 +251,12 @@ fn assert_config_finite(config: &Config) {
     }
     match &config.model {
         ModelSpec::StateSpace { a, b, c, d } => {
-            for (name, m) in [("model.a", a), ("model.b", b), ("model.c", c), ("model.d", d)] {
+            for (name, m) in [
+                ("model.a", a),
+                ("model.b", b),
+                ("model.c", c),
+                ("model.d", d),
+            ] {
                 assert_finite(name, m.as_slice());
             }
         }
@@ -269,7 +274,10 @@ fn assert_config_finite(config: &Config) {
     }
     if let Some(limits) = &config.limits {
         for (lo, hi) in limits.u_min.iter().zip(&limits.u_max) {
-            assert!(!lo.is_nan() && !hi.is_nan() && lo <= hi, "limits [{lo}, {hi}]");
+            assert!(
+                !lo.is_nan() && !hi.is_nan() && lo <= hi,
+                "limits [{lo}, {hi}]"
+            );
         }
     }
     let spec = config.settings.spec();
@@ -624,11 +632,18 @@ fn assert_report_finite(a: &Report) {
         }
         assert_finite(
             "variances and band",
-            &[cv.var_control_error, cv.var_nominal_control_error, cv.acf_band],
+            &[
+                cv.var_control_error,
+                cv.var_nominal_control_error,
+                cv.acf_band,
+            ],
         );
         assert_finite("acf_y", &cv.acf_y);
         assert_finite("acf_y0", cv.acf_y0.as_deref().unwrap_or(&[]));
-        for oscillation in [&cv.oscillation_y, &cv.oscillation_y0].into_iter().flatten() {
+        for oscillation in [&cv.oscillation_y, &cv.oscillation_y0]
+            .into_iter()
+            .flatten()
+        {
             assert_finite("oscillation", &[oscillation.most_negative_value]);
         }
         let i = &cv.innovations;
@@ -649,7 +664,12 @@ fn assert_report_finite(a: &Report) {
     for channel in &a.channels {
         assert_finite(
             "channels",
-            &[channel.score, channel.mismatch_norm, channel.noise_norm, channel.model_norm],
+            &[
+                channel.score,
+                channel.mismatch_norm,
+                channel.noise_norm,
+                channel.model_norm,
+            ],
         );
     }
     for tf in a.g0.elements.iter().flatten().flatten() {
@@ -669,7 +689,10 @@ fn assert_report_finite(a: &Report) {
         let fits: Vec<f64> = replay.fit_percent.iter().flatten().copied().collect();
         assert_finite("controller_replay", &fits);
     }
-    for (signal, channels) in [("yhat", &a.signals.model_outputs), ("y0", &a.signals.nominal_outputs)] {
+    for (signal, channels) in [
+        ("yhat", &a.signals.model_outputs),
+        ("y0", &a.signals.nominal_outputs),
+    ] {
         for values in channels {
             assert_finite(signal, values);
         }

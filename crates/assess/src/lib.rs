@@ -118,6 +118,6 @@ pub use record::{MIN_SAMPLES, RecordedLoop};
 pub use saturation::{LIMIT_TOLERANCE, SATURATION_WARNING, Saturation, saturation};
 pub use systems::{NominalModel, NominalSensitivity};
 pub use whiteness::{
-    LjungBox, bias_innovations, chi_square_survival, filter_innovations,
-    filtered_bias_innovations, innovation_whiteness, ljung_box, ljung_box_segmented,
+    LjungBox, bias_innovations, chi_square_survival, filter_innovations, filtered_bias_innovations,
+    innovation_whiteness, ljung_box, ljung_box_segmented,
 };

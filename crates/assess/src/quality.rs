@@ -110,7 +110,11 @@ pub fn record_quality(
     // A constant signal has no range: its own size (or one) stands in for it.
     let spread = |(lo, hi): (f64, f64)| {
         let width = hi - lo;
-        if width > 0.0 { width } else { lo.abs().max(1.0) }
+        if width > 0.0 {
+            width
+        } else {
+            lo.abs().max(1.0)
+        }
     };
     let r_tolerances: Vec<f64> = set_points
         .iter()
@@ -137,7 +141,9 @@ pub fn record_quality(
     let set_point_moves_at_start = (0..p).any(|i| {
         let r = set_points[i];
         (r[0] - y_offsets[i]).abs() > LEVEL_TOLERANCE * y_ranges[i]
-            || r[..head].iter().any(|&v| (v - r[0]).abs() > r_tolerances[i])
+            || r[..head]
+                .iter()
+                .any(|&v| (v - r[0]).abs() > r_tolerances[i])
     });
     // y over the first samples, or y(0) alone when a set-point moves at once (y then
     // leaves the operating point behind the plant's lag).

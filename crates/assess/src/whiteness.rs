@@ -35,7 +35,11 @@ pub fn ljung_box(series: &[f64], lags: usize) -> Result<LjungBox> {
 /// `segment_lengths`: Q = N(N + 2) Σ_{k=1}^{h} ρ_k² / (N − k) with ρ the pooled ACF
 /// ([`Autocorrelation::segmented`]: lagged products within segments only) and N the pooled
 /// number of samples. One segment is [`ljung_box`].
-pub fn ljung_box_segmented(series: &[f64], segment_lengths: &[usize], lags: usize) -> Result<LjungBox> {
+pub fn ljung_box_segmented(
+    series: &[f64],
+    segment_lengths: &[usize],
+    lags: usize,
+) -> Result<LjungBox> {
     if lags == 0 {
         return Err(Error::InvalidSetting {
             setting: "lags",

@@ -146,7 +146,11 @@ fn a_multivariable_record_is_judged_over_every_channel() {
     let q = record_quality(&r, &u, &y, 30, (&[0.0, 0.0], &[0.0, 0.0])).unwrap();
     assert_eq!(q.set_point_moves, [0, 1]);
     match q.start {
-        StartState::Settled { inputs, outputs, samples } => {
+        StartState::Settled {
+            inputs,
+            outputs,
+            samples,
+        } => {
             assert_eq!(samples, 30);
             // The loops sit exactly at their levels before the step: 1e-12 of rounding.
             for (found, expected) in inputs.iter().zip([30.0, -5.0]) {
@@ -166,7 +170,8 @@ fn a_multivariable_record_is_judged_over_every_channel() {
     // The second loop cut five samples after its step: the record is moving, though the
     // first loop is steady.
     let cut = |v: &[f64]| v[55..].to_vec();
-    let (r1c, r2c, u1c, u2c, y1c, y2c) = (cut(&r1), cut(&r2), cut(&u1), cut(&u2), cut(&y1), cut(&y2));
+    let (r1c, r2c, u1c, u2c, y1c, y2c) =
+        (cut(&r1), cut(&r2), cut(&u1), cut(&u2), cut(&y1), cut(&y2));
     let moving = record_quality(
         &[&r1c, &r2c],
         &[&u1c, &u2c],

@@ -119,7 +119,10 @@ fn main() -> ExitCode {
 fn say(text: &str) -> Result<()> {
     use std::io::Write;
     let mut stdout = std::io::stdout().lock();
-    match stdout.write_all(text.as_bytes()).and_then(|()| stdout.flush()) {
+    match stdout
+        .write_all(text.as_bytes())
+        .and_then(|()| stdout.flush())
+    {
         Err(error) if error.kind() != std::io::ErrorKind::BrokenPipe => {
             Err(error).context("cannot write to stdout")
         }
@@ -135,13 +138,15 @@ fn run(cli: Cli) -> Result<ExitCode> {
             dead_time,
             ts,
         } => {
-            let discretized = nomsens_pipeline::discretize(&num, &den, dead_time, ts).map_err(|source| {
-                nomsens_files::Error::Pipeline {
-                    path: "nomsens discretize".into(),
-                    source,
-                }
-            })?;
-            let json = serde_json::to_string_pretty(&discretized).context("cannot format the model as JSON")?;
+            let discretized =
+                nomsens_pipeline::discretize(&num, &den, dead_time, ts).map_err(|source| {
+                    nomsens_files::Error::Pipeline {
+                        path: "nomsens discretize".into(),
+                        source,
+                    }
+                })?;
+            let json = serde_json::to_string_pretty(&discretized)
+                .context("cannot format the model as JSON")?;
             say(&format!("{json}\n"))?;
             Ok(ExitCode::SUCCESS)
         }
@@ -176,8 +181,10 @@ fn run(cli: Cli) -> Result<ExitCode> {
             let n_loops = nomsens_files::load::read_manifest(&manifest)?.len();
             let bar = indicatif::ProgressBar::new(n_loops as u64);
             bar.set_style(
-                indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} loops, {elapsed} {msg}")
-                    .context("progress bar template")?,
+                indicatif::ProgressStyle::with_template(
+                    "{bar:40} {pos}/{len} loops, {elapsed} {msg}",
+                )
+                .context("progress bar template")?,
             );
             let outcomes = nomsens_files::batch::run_batch(&manifest, &out, &|name| {
                 bar.set_message(name.to_string());
@@ -187,7 +194,10 @@ fn run(cli: Cli) -> Result<ExitCode> {
             let summary = nomsens_files::batch::summary_csv(&outcomes);
             nomsens_files::write::write_files(
                 &out,
-                &[("summary.csv", nomsens_files::write::Contents::Bytes(&summary))],
+                &[(
+                    "summary.csv",
+                    nomsens_files::write::Contents::Bytes(&summary),
+                )],
             )?;
             let n_failed = outcomes.iter().filter(|o| o.result.is_err()).count();
             say(&format!(

@@ -44,7 +44,10 @@ fn quoted_fields_and_text_columns_are_read_and_repeated() {
         format!("{},{tag}", quoted.join(","))
     });
     let (json, csv) = assess(&directory);
-    assert_eq!(json["cvs"][0]["ivar"].as_f64().unwrap(), plain_ivar("formats-quoted"));
+    assert_eq!(
+        json["cvs"][0]["ivar"].as_f64().unwrap(),
+        plain_ivar("formats-quoted")
+    );
     let mut lines = csv.lines();
     // The input rows are repeated as written, quotes and all, then ŷ and y0.
     assert_eq!(lines.next().unwrap(), "\"t\",\"r\",\"u\",\"y\",tag,yhat,y0");
@@ -68,7 +71,10 @@ fn crlf_line_ends_and_empty_lines_are_accepted() {
         }
     });
     let (json, csv) = assess(&directory);
-    assert_eq!(json["cvs"][0]["ivar"].as_f64().unwrap(), plain_ivar("formats-crlf"));
+    assert_eq!(
+        json["cvs"][0]["ivar"].as_f64().unwrap(),
+        plain_ivar("formats-crlf")
+    );
     assert_eq!(json["n_samples"], 1220);
     assert!(!csv.contains('\r'), "y0.csv uses \\n line ends");
     assert_eq!(csv.lines().count(), 1221);
@@ -110,7 +116,10 @@ fn multi_chunk_file_gives_the_same_assessment() {
     pad(&directory, |_, line| line.to_string());
     assert!(std::fs::metadata(directory.join("data.csv")).unwrap().len() > 4 << 20);
     let (json, csv) = assess(&directory);
-    assert_eq!(json["cvs"][0]["ivar"].as_f64().unwrap(), plain_ivar("formats-chunks"));
+    assert_eq!(
+        json["cvs"][0]["ivar"].as_f64().unwrap(),
+        plain_ivar("formats-chunks")
+    );
     assert_eq!(csv.lines().count(), 1221);
 }
 

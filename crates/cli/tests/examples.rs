@@ -55,7 +55,9 @@ fn dmc_example_nominal_output_is_the_nominal_loop_response() {
         "{ivar} vs {ivar_here}"
     );
     let ratio = json["cvs"][0]["var_control_error"].as_f64().unwrap()
-        / json["cvs"][0]["var_nominal_control_error"].as_f64().unwrap();
+        / json["cvs"][0]["var_nominal_control_error"]
+            .as_f64()
+            .unwrap();
     assert!((ratio - ivar).abs() < 1e-12 * ivar, "{ratio} vs {ivar}");
     // The mismatch on M2F degrades control and makes the loop oscillate.
     assert!(ivar > 1.05);

@@ -62,7 +62,9 @@ fn the_example_config_assesses_and_names_the_mismatch() {
     assert_eq!(quality["starts_at_rest"], true);
     assert_eq!(quality["u_offset"][0], 30.0);
     assert_eq!(quality["y_offset"][0], 60.0);
-    let fit = json["controller_replay"]["fit_percent"][0].as_f64().unwrap();
+    let fit = json["controller_replay"]["fit_percent"][0]
+        .as_f64()
+        .unwrap();
     assert!(fit >= 99.0, "replay fit {fit} %");
     assert_eq!(json["verdict"]["effect"], "degrades");
     let lower = json["cvs"][0]["matched_ivar"]["lower"].as_f64().unwrap();

@@ -76,7 +76,10 @@ fn semicolons_decimal_commas_and_a_units_row_are_read() {
         &detected,
         "time = \"time\"\nr = \"SP\"\nu = \"OP\"\ny = \"PV\"\nskip_rows = 1",
     );
-    assert_eq!(assess_m2f(&detected)["cvs"][0]["ivar"].as_f64().unwrap(), ivar);
+    assert_eq!(
+        assess_m2f(&detected)["cvs"][0]["ivar"].as_f64().unwrap(),
+        ivar
+    );
     // y0.csv keeps the file's dialect.
     let y0 = std::fs::read_to_string(detected.join("out/y0.csv")).unwrap();
     let mut lines = y0.lines();
@@ -102,7 +105,10 @@ fn semicolons_decimal_commas_and_a_units_row_are_read() {
         &explicit,
         "delimiter = \";\"\ndecimal = \",\"\nskip_rows = 1",
     );
-    assert_eq!(assess_m2f(&explicit)["cvs"][0]["ivar"].as_f64().unwrap(), ivar);
+    assert_eq!(
+        assess_m2f(&explicit)["cvs"][0]["ivar"].as_f64().unwrap(),
+        ivar
+    );
 }
 
 #[test]

@@ -203,7 +203,11 @@ fn noise_alone_is_never_called_degrading() {
         );
         let json = report(&directory);
         let effect = json["verdict"]["effect"].as_str().unwrap().to_string();
-        assert_ne!(effect, "degrades", "seed {seed}: {}", json["cvs"][0]["matched_ivar"]);
+        assert_ne!(
+            effect, "degrades",
+            "seed {seed}: {}",
+            json["cvs"][0]["matched_ivar"]
+        );
         eq14_degrades += usize::from(json["cvs"][0]["ivar"].as_f64().unwrap() > 1.05);
     }
     // The noise is large enough that eq. 14 alone would have called most of them degrading.

@@ -79,7 +79,11 @@ fn the_filled_template_assesses() {
     assert_eq!(report["data_quality"]["samples_used"], 1700);
     assert_eq!(report["time_range"]["first"], "2026-11-01T00:00:00");
     assert_eq!(report["time_range"]["last"], "2026-11-01T08:19:45");
-    assert!(report["cvs"][0]["ivar"].as_f64().is_some_and(f64::is_finite));
+    assert!(
+        report["cvs"][0]["ivar"]
+            .as_f64()
+            .is_some_and(f64::is_finite)
+    );
 }
 
 #[test]

@@ -106,8 +106,9 @@ fn cr_only_line_ends_read_as_lines() {
     let cr = nomsens_in(&directory, &["assess", "m2f.toml", "--out", "out_cr"]);
     assert_eq!(cr.status.code(), Some(0), "{}", stderr(&cr));
     let found = std::fs::read_to_string(directory.join("out_cr/report.json")).unwrap();
-    let ivar =
-        |json: &str| serde_json::from_str::<serde_json::Value>(json).unwrap()["cvs"][0]["ivar"].clone();
+    let ivar = |json: &str| {
+        serde_json::from_str::<serde_json::Value>(json).unwrap()["cvs"][0]["ivar"].clone()
+    };
     assert_eq!(ivar(&expected), ivar(&found));
 }
 

@@ -73,7 +73,13 @@ fn set_point_runs_match_the_independent_reference() {
         let fraction = json["data_quality"]["saturated_fraction"].as_f64().unwrap();
         assert!((fraction - saturated).abs() < 0.006, "{run}: {fraction}");
         assert_eq!(json["channels"].as_array().unwrap().len(), 4);
-        assert!(json["cvs"].as_array().unwrap().iter().all(|cv| cv["innovations"]["estimator"] == "kalman_predictor"));
+        assert!(
+            json["cvs"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .all(|cv| cv["innovations"]["estimator"] == "kalman_predictor")
+        );
         let y0_columns: Vec<&String> = table.0.iter().filter(|h| h.starts_with("y")).collect();
         assert!(y0_columns.len() >= 4, "{:?}", table.0);
         for file in ["report.md", "report.html"] {

@@ -10,7 +10,9 @@ use nomsens_pipeline::{Limits, Settings, SettingsSpec};
 
 use crate::error::{Error, Result, quoted};
 use crate::raw::{BadValuesName, DecimalName, DelimiterName, Names, RawAssess, RawData, Values};
-use crate::spec::{BadValues, BaseSpec, ColumnNames, CsvOptions, DataSpec, ModeSelection, Selection, TimePoint};
+use crate::spec::{
+    BadValues, BaseSpec, ColumnNames, CsvOptions, DataSpec, ModeSelection, Selection, TimePoint,
+};
 use crate::time::parse_iso;
 use crate::toml_error::table_name;
 
@@ -30,7 +32,13 @@ impl<'a> Checker<'a> {
     }
 
     /// `value`, or an error naming the key and what to set it to.
-    pub(crate) fn required<T>(&self, value: Option<T>, table: &str, key: &str, hint: &str) -> Result<T> {
+    pub(crate) fn required<T>(
+        &self,
+        value: Option<T>,
+        table: &str,
+        key: &str,
+        hint: &str,
+    ) -> Result<T> {
         value.ok_or_else(|| Error::MissingKey {
             path: self.path.to_path_buf(),
             table: table_name(table),
@@ -101,9 +109,14 @@ pub(crate) fn check_data(c: &Checker<'_>, data: RawData) -> Result<DataSpec> {
     if let (Some(start), Some(end)) = (start, end) {
         let ordered = match (start, end) {
             (TimePoint::Number(a), TimePoint::Number(b))
-            | (TimePoint::DateTime { seconds: a, .. }, TimePoint::DateTime { seconds: b, .. }) => a <= b,
+            | (TimePoint::DateTime { seconds: a, .. }, TimePoint::DateTime { seconds: b, .. }) => {
+                a <= b
+            }
             _ => {
-                return Err(c.invalid("data.end", "and data.start must both be numbers or both date-times"));
+                return Err(c.invalid(
+                    "data.end",
+                    "and data.start must both be numbers or both date-times",
+                ));
             }
         };
         if !ordered {
@@ -122,7 +135,10 @@ pub(crate) fn check_data(c: &Checker<'_>, data: RawData) -> Result<DataSpec> {
             Some(ModeSelection { column, auto })
         }
         (None, Some(_)) => {
-            return Err(c.invalid("data.auto", "needs data.mode, the column holding the controller's mode"));
+            return Err(c.invalid(
+                "data.auto",
+                "needs data.mode, the column holding the controller's mode",
+            ));
         }
         (None, None) => None,
     };
@@ -171,7 +187,10 @@ fn check_names(c: &Checker<'_>, r: Names, u: Names, y: Names) -> Result<ColumnNa
     let (r, u, y) = (r.into_vec(), u.into_vec(), y.into_vec());
     for (key, names) in [("data.r", &r), ("data.u", &u), ("data.y", &y)] {
         if names.is_empty() {
-            return Err(c.invalid(key, "is an empty list; name one column per CV (r, y) or MV (u)"));
+            return Err(c.invalid(
+                key,
+                "is an empty list; name one column per CV (r, y) or MV (u)",
+            ));
         }
         if names.len() > MAX_MIMO_CHANNELS {
             return Err(c.invalid(
@@ -219,7 +238,11 @@ fn check_names(c: &Checker<'_>, r: Names, u: Names, y: Names) -> Result<ColumnNa
 }
 
 /// The `[assess]` table: the settings (validated by the pipeline) and the base case.
-pub(crate) fn check_assess(c: &Checker<'_>, assess: RawAssess, cvs: &[String]) -> Result<(Settings, Option<BaseSpec>)> {
+pub(crate) fn check_assess(
+    c: &Checker<'_>,
+    assess: RawAssess,
+    cvs: &[String],
+) -> Result<(Settings, Option<BaseSpec>)> {
     let settings = Settings::new(SettingsSpec {
         acf_lags: assess.acf_lags,
         ivar_lower: assess.ivar_lower,
@@ -239,7 +262,11 @@ pub(crate) fn check_assess(c: &Checker<'_>, assess: RawAssess, cvs: &[String]) -
             {
                 return Err(c.invalid(
                     "assess.base_column",
-                    format!("lists {} columns; give one per CV ({}), in the order of data.y", columns.len(), cvs.len()),
+                    format!(
+                        "lists {} columns; give one per CV ({}), in the order of data.y",
+                        columns.len(),
+                        cvs.len()
+                    ),
                 ));
             }
             Some(BaseSpec {
@@ -254,7 +281,9 @@ pub(crate) fn check_assess(c: &Checker<'_>, assess: RawAssess, cvs: &[String]) -
 /// A pipeline's invalid setting as this config's.
 pub(crate) fn pipeline_setting(c: &Checker<'_>, error: nomsens_pipeline::Error) -> Error {
     match error {
-        nomsens_pipeline::Error::InvalidSetting { field, requirement, .. } => c.invalid(&field, requirement),
+        nomsens_pipeline::Error::InvalidSetting {
+            field, requirement, ..
+        } => c.invalid(&field, requirement),
         other => c.invalid("assess", other.to_string()),
     }
 }
@@ -266,7 +295,10 @@ const MAX_STATES: usize = nomsens_lti::MAX_DENSE_ORDER;
 /// Refuses a dimension above [`MAX_STATES`] before anything is sized by it.
 pub(crate) fn bounded_states(c: &Checker<'_>, key: &str, n: usize) -> Result<usize> {
     if n > MAX_STATES {
-        return Err(c.invalid(key, format!("has {n} rows (states); at most {MAX_STATES} are supported")));
+        return Err(c.invalid(
+            key,
+            format!("has {n} rows (states); at most {MAX_STATES} are supported"),
+        ));
     }
     Ok(n)
 }
@@ -281,7 +313,10 @@ pub(crate) fn matrix(
     meaning: &str,
 ) -> Result<DMatrix<f64>> {
     if let Some(first) = rows.first()
-        && let Some((index, row)) = rows.iter().enumerate().find(|(_, r)| r.len() != first.len())
+        && let Some((index, row)) = rows
+            .iter()
+            .enumerate()
+            .find(|(_, r)| r.len() != first.len())
     {
         return Err(c.invalid(
             key,
@@ -313,13 +348,22 @@ pub(crate) fn matrix(
         .enumerate()
         .find_map(|(i, r)| r.iter().position(|v| !v.is_finite()).map(|j| (i, j)))
     {
-        return Err(c.invalid(key, format!("has a non-finite entry at row {}, column {}", i + 1, j + 1)));
+        return Err(c.invalid(
+            key,
+            format!("has a non-finite entry at row {}, column {}", i + 1, j + 1),
+        ));
     }
     Ok(DMatrix::from_fn(expected.0, expected.1, |i, j| rows[i][j]))
 }
 
 /// The number of rows of a required matrix (its first dimension), or an error.
-pub(crate) fn rows_of(c: &Checker<'_>, table: &str, key: &str, value: &Option<Vec<Vec<f64>>>, hint: &str) -> Result<usize> {
+pub(crate) fn rows_of(
+    c: &Checker<'_>,
+    table: &str,
+    key: &str,
+    value: &Option<Vec<Vec<f64>>>,
+    hint: &str,
+) -> Result<usize> {
     match value {
         Some(rows) => Ok(rows.len()),
         None => Err(c.required::<()>(None, table, key, hint).unwrap_err()),
@@ -336,9 +380,18 @@ pub(crate) fn vector(
     infinite_ok: bool,
 ) -> Result<Vec<f64>> {
     if values.len() != expected {
-        return Err(c.invalid(key, format!("must list {expected} values ({meaning}), got {}", values.len())));
+        return Err(c.invalid(
+            key,
+            format!(
+                "must list {expected} values ({meaning}), got {}",
+                values.len()
+            ),
+        ));
     }
-    if let Some(index) = values.iter().position(|v| v.is_nan() || (!infinite_ok && v.is_infinite())) {
+    if let Some(index) = values
+        .iter()
+        .position(|v| v.is_nan() || (!infinite_ok && v.is_infinite()))
+    {
         return Err(c.invalid(
             key,
             if expected == 1 {
@@ -352,23 +405,33 @@ pub(crate) fn vector(
 }
 
 /// A per-channel list, or one number for every channel; finite.
-pub(crate) fn per_channel(c: &Checker<'_>, key: &str, value: Values, expected: usize, meaning: &str) -> Result<Vec<f64>> {
+pub(crate) fn per_channel(
+    c: &Checker<'_>,
+    key: &str,
+    value: Values,
+    expected: usize,
+    meaning: &str,
+) -> Result<Vec<f64>> {
     match value {
         Values::Scalar(v) => vector(c, key, vec![v; expected], expected, meaning, false),
         Values::List(list) => vector(c, key, list, expected, meaning, false),
     }
 }
 
-/// MV limits: `u_min`, `u_max` or both (the other side unbounded), m each, u_min ≤ u_max,
-/// not both infinite on one side's wrong end.
+/// MV limits: `u_min`, `u_max` or both (the other side unbounded), one number for every MV
+/// or one per MV, u_min ≤ u_max, neither holding every sample at a limit.
 pub(crate) fn limits(
     c: &Checker<'_>,
     table: &str,
-    u_min: Option<Vec<f64>>,
-    u_max: Option<Vec<f64>>,
+    u_min: Option<Values>,
+    u_max: Option<Values>,
     m: usize,
 ) -> Result<Option<Limits>> {
-    let (lo, hi) = match (u_min, u_max) {
+    let expand = |value: Values| match value {
+        Values::Scalar(v) => vec![v; m],
+        Values::List(list) => list,
+    };
+    let (lo, hi) = match (u_min.map(expand), u_max.map(expand)) {
         (None, None) => return Ok(None),
         (Some(lo), None) => (lo, vec![f64::INFINITY; m]),
         (None, Some(hi)) => (vec![f64::NEG_INFINITY; m], hi),
@@ -393,5 +456,8 @@ pub(crate) fn limits(
             format!("and u_max leave no value for MV {}: a lower limit of +inf or an upper limit of -inf holds every sample at a limit", j + 1),
         ));
     }
-    Ok(Some(Limits { u_min: lo, u_max: hi }))
+    Ok(Some(Limits {
+        u_min: lo,
+        u_max: hi,
+    }))
 }

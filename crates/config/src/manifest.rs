@@ -5,8 +5,8 @@ use std::path::{Path, PathBuf};
 use serde::Deserialize;
 
 use crate::check::Checker;
-use crate::toml_error::parse_toml;
 use crate::error::{Result, quoted};
+use crate::toml_error::parse_toml;
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]

@@ -20,11 +20,27 @@ pub(crate) fn check_model(
 ) -> Result<(ModelSpec, Option<Vec<f64>>, Option<Vec<f64>>)> {
     let u_offset = model
         .u_offset
-        .map(|v| per_channel(c, "model.u_offset", v, m, "one per MV, in the order of data.u"))
+        .map(|v| {
+            per_channel(
+                c,
+                "model.u_offset",
+                v,
+                m,
+                "one per MV, in the order of data.u",
+            )
+        })
         .transpose()?;
     let y_offset = model
         .y_offset
-        .map(|v| per_channel(c, "model.y_offset", v, p, "one per CV, in the order of data.y"))
+        .map(|v| {
+            per_channel(
+                c,
+                "model.y_offset",
+                v,
+                p,
+                "one per CV, in the order of data.y",
+            )
+        })
         .transpose()?;
     let domain = match model.domain {
         DomainName::Continuous => Domain::Continuous,
@@ -47,8 +63,20 @@ pub(crate) fn check_model(
         let n = rows_of(c, "model", "a", &model.a, "the n × n state matrix, as rows")?;
         let n = bounded_states(c, "model.a", n)?;
         let what = format!("n × m: n = {n} states from model.a, m = {m} MVs from data.u");
-        let a = matrix(c, "model.a", model.a.unwrap_or_default(), (n, n), "n × n, square")?;
-        let b = matrix(c, "model.b", c.required(model.b, "model", "b", "the n × m input matrix")?, (n, m), &what)?;
+        let a = matrix(
+            c,
+            "model.a",
+            model.a.unwrap_or_default(),
+            (n, n),
+            "n × n, square",
+        )?;
+        let b = matrix(
+            c,
+            "model.b",
+            c.required(model.b, "model", "b", "the n × m input matrix")?,
+            (n, m),
+            &what,
+        )?;
         let cc = matrix(
             c,
             "model.c",
@@ -63,9 +91,15 @@ pub(crate) fn check_model(
         ModelSpec::StateSpace { a, b, c: cc, d }
     } else {
         if model.d.is_some() {
-            return Err(c.invalid("model.d", "is for a state-space model, which needs a, b and c too"));
+            return Err(c.invalid(
+                "model.d",
+                "is for a state-space model, which needs a, b and c too",
+            ));
         }
-        let matrix_of = |value: Option<Polynomials>, key: &str, hint: &str| -> Result<Vec<Vec<Vec<f64>>>> {
+        let matrix_of = |value: Option<Polynomials>,
+                         key: &str,
+                         hint: &str|
+         -> Result<Vec<Vec<Vec<f64>>>> {
             match c.required(value, "model", key, hint)? {
                 Polynomials::Matrix(rows) => Ok(rows),
                 Polynomials::One(coefficients) if (p, m) == (1, 1) => Ok(vec![vec![coefficients]]),
@@ -133,7 +167,11 @@ pub(crate) fn check_model(
                     .into_iter()
                     .zip(den_row)
                     .zip(dead_row)
-                    .map(|((num, den), dead_time)| TransferElement { num, den, dead_time })
+                    .map(|((num, den), dead_time)| TransferElement {
+                        num,
+                        den,
+                        dead_time,
+                    })
                     .collect()
             })
             .collect();
@@ -154,7 +192,10 @@ fn check_dead_time(
 ) -> Result<()> {
     let unit = unit.symbol();
     if !(dead_time.is_finite() && dead_time >= 0.0) {
-        return Err(c.invalid(key, format!("must be a non-negative time in time_unit ({unit}), got {dead_time}")));
+        return Err(c.invalid(
+            key,
+            format!("must be a non-negative time in time_unit ({unit}), got {dead_time}"),
+        ));
     }
     let samples = dead_time / sample_time;
     // Checked here, before anything is sized by it: the delay becomes a shift register.

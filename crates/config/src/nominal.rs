@@ -51,16 +51,31 @@ pub(crate) fn check_nominal(
             check_dmc(c, raw, (p, m))?
         }
         Source::OffsetFreeLq => {
-            let raw = c.required(nominal.offset_free_lq, "nominal", "offset_free_lq", "a [nominal.offset_free_lq] table")?;
+            let raw = c.required(
+                nominal.offset_free_lq,
+                "nominal",
+                "offset_free_lq",
+                "a [nominal.offset_free_lq] table",
+            )?;
             check_lq(c, raw, model, (p, m))?
         }
         Source::Controller => {
-            let raw = c.required(nominal.controller, "nominal", "controller", "a [nominal.controller] table")?;
+            let raw = c.required(
+                nominal.controller,
+                "nominal",
+                "controller",
+                "a [nominal.controller] table",
+            )?;
             check_controller(c, raw, (p, m))?
         }
         Source::Identify => {
             one_by_one("identify")?;
-            let raw = c.required(nominal.identify, "nominal", "identify", "a [nominal.identify] table")?;
+            let raw = c.required(
+                nominal.identify,
+                "nominal",
+                "identify",
+                "a [nominal.identify] table",
+            )?;
             (NominalConfig::Identify(check_identify(c, raw)?), None)
         }
         Source::Given => {
@@ -71,7 +86,11 @@ pub(crate) fn check_nominal(
     })
 }
 
-fn check_dmc(c: &Checker<'_>, dmc: RawDmc, (p, m): (usize, usize)) -> Result<(NominalConfig, Option<Limits>)> {
+fn check_dmc(
+    c: &Checker<'_>,
+    dmc: RawDmc,
+    (p, m): (usize, usize),
+) -> Result<(NominalConfig, Option<Limits>)> {
     const T: &str = "nominal.dmc";
     let prediction_horizon = c.required(dmc.prediction_horizon, T, "prediction_horizon", "P")?;
     let control_horizon = c.required(dmc.control_horizon, T, "control_horizon", "M")?;
@@ -91,9 +110,14 @@ fn check_dmc(c: &Checker<'_>, dmc: RawDmc, (p, m): (usize, usize)) -> Result<(No
         EstimatorName::Bias => DmcEstimator::Bias,
         EstimatorName::FilteredBias => {
             let gains = match (dmc.bias_gain.clone(), dmc.disturbance_to_noise_ratio) {
-                (Some(gains), None) => per_channel(c, "nominal.dmc.bias_gain", gains, p, "one gain per CV")?,
+                (Some(gains), None) => {
+                    per_channel(c, "nominal.dmc.bias_gain", gains, p, "one gain per CV")?
+                }
                 (None, Some(ratio)) => vec![
-                    nomsens_mpc::kalman_bias_gain(c.positive(ratio, "nominal.dmc.disturbance_to_noise_ratio")?);
+                    nomsens_mpc::kalman_bias_gain(c.positive(
+                        ratio,
+                        "nominal.dmc.disturbance_to_noise_ratio"
+                    )?);
                     p
                 ],
                 _ => {
@@ -104,7 +128,10 @@ fn check_dmc(c: &Checker<'_>, dmc: RawDmc, (p, m): (usize, usize)) -> Result<(No
                 }
             };
             if let Some(&gain) = gains.iter().find(|&&g| !(g > 0.0 && g <= 1.0)) {
-                return Err(c.invalid("nominal.dmc.bias_gain", format!("must be in (0, 1], got {gain}")));
+                return Err(c.invalid(
+                    "nominal.dmc.bias_gain",
+                    format!("must be in (0, 1], got {gain}"),
+                ));
             }
             DmcEstimator::FilteredBias { gains }
         }
@@ -112,12 +139,20 @@ fn check_dmc(c: &Checker<'_>, dmc: RawDmc, (p, m): (usize, usize)) -> Result<(No
     let cv_weights = per_channel(
         c,
         "nominal.dmc.cv_weight",
-        c.required(dmc.cv_weight, T, "cv_weight", "the CV (output) weight, one per CV")?,
+        c.required(
+            dmc.cv_weight,
+            T,
+            "cv_weight",
+            "the CV (output) weight, one per CV",
+        )?,
         p,
         "one per CV, in the order of data.y",
     )?;
     if let Some(&w) = cv_weights.iter().find(|&&w| !(w > 0.0)) {
-        return Err(c.invalid("nominal.dmc.cv_weight", format!("must be a positive number, got {w}")));
+        return Err(c.invalid(
+            "nominal.dmc.cv_weight",
+            format!("must be a positive number, got {w}"),
+        ));
     }
     let move_suppressions = per_channel(
         c,
@@ -135,7 +170,9 @@ fn check_dmc(c: &Checker<'_>, dmc: RawDmc, (p, m): (usize, usize)) -> Result<(No
     let spec = DmcSpec {
         prediction_horizon,
         control_horizon,
-        model_horizon: dmc.model_horizon.map_or(ModelHorizon::Settled, ModelHorizon::Fixed),
+        model_horizon: dmc
+            .model_horizon
+            .map_or(ModelHorizon::Settled, ModelHorizon::Fixed),
         settling_tolerance: c.positive(dmc.settling_tolerance, "nominal.dmc.settling_tolerance")?,
         cv_weights,
         move_suppressions,
@@ -166,7 +203,13 @@ fn check_lq(
     let bd_rows = c.required(lq.bd, T, "bd", "the n × nd disturbance input matrix")?;
     let nd = bd_rows.first().map_or(0, Vec::len);
     let nd = bounded_states(c, "nominal.offset_free_lq.bd", nd)?;
-    let bd = matrix(c, "nominal.offset_free_lq.bd", bd_rows, (n, nd), &format!("n × nd: n = {n} states, nd disturbances"))?;
+    let bd = matrix(
+        c,
+        "nominal.offset_free_lq.bd",
+        bd_rows,
+        (n, nd),
+        &format!("n × nd: n = {n} states, nd disturbances"),
+    )?;
     let cd = matrix(
         c,
         "nominal.offset_free_lq.cd",
@@ -177,7 +220,12 @@ fn check_lq(
     let kalman_gain = matrix(
         c,
         "nominal.offset_free_lq.kalman_gain",
-        c.required(lq.kalman_gain, T, "kalman_gain", "the (n + nd) × p predictor-form Kalman gain")?,
+        c.required(
+            lq.kalman_gain,
+            T,
+            "kalman_gain",
+            "the (n + nd) × p predictor-form Kalman gain",
+        )?,
         (n + nd, p),
         &format!("(n + nd) × p: {n} + {nd} augmented states, p = {p} CVs"),
     )?;
@@ -207,18 +255,64 @@ fn check_lq(
     ))
 }
 
-fn check_controller(c: &Checker<'_>, raw: RawController, (p, m): (usize, usize)) -> Result<(NominalConfig, Option<Limits>)> {
+fn check_controller(
+    c: &Checker<'_>,
+    raw: RawController,
+    (p, m): (usize, usize),
+) -> Result<(NominalConfig, Option<Limits>)> {
     const T: &str = "nominal.controller";
-    let nc = rows_of(c, T, "a", &raw.a, "the controller's nc × nc state matrix ([] for none)")?;
+    let nc = rows_of(
+        c,
+        T,
+        "a",
+        &raw.a,
+        "the controller's nc × nc state matrix ([] for none)",
+    )?;
     let nc = bounded_states(c, "nominal.controller.a", nc)?;
     let key = |k: &str| format!("{T}.{k}");
     let states = format!("nc = {nc} controller states from a");
-    let a = matrix(c, &key("a"), raw.a.unwrap_or_default(), (nc, nc), "nc × nc, square")?;
-    let b_r = matrix(c, &key("b_r"), c.required(raw.b_r, T, "b_r", "nc × p")?, (nc, p), &format!("nc × p: {states}, p = {p} set-points"))?;
-    let b_y = matrix(c, &key("b_y"), c.required(raw.b_y, T, "b_y", "nc × p")?, (nc, p), &format!("nc × p: {states}, p = {p} CVs"))?;
-    let cc = matrix(c, &key("c"), c.required(raw.c, T, "c", "m × nc")?, (m, nc), &format!("m × nc: m = {m} MVs, {states}"))?;
-    let d_r = matrix(c, &key("d_r"), c.required(raw.d_r, T, "d_r", "m × p")?, (m, p), &format!("m × p: m = {m} MVs, p = {p} set-points"))?;
-    let d_y = matrix(c, &key("d_y"), c.required(raw.d_y, T, "d_y", "m × p")?, (m, p), &format!("m × p: m = {m} MVs, p = {p} CVs"))?;
+    let a = matrix(
+        c,
+        &key("a"),
+        raw.a.unwrap_or_default(),
+        (nc, nc),
+        "nc × nc, square",
+    )?;
+    let b_r = matrix(
+        c,
+        &key("b_r"),
+        c.required(raw.b_r, T, "b_r", "nc × p")?,
+        (nc, p),
+        &format!("nc × p: {states}, p = {p} set-points"),
+    )?;
+    let b_y = matrix(
+        c,
+        &key("b_y"),
+        c.required(raw.b_y, T, "b_y", "nc × p")?,
+        (nc, p),
+        &format!("nc × p: {states}, p = {p} CVs"),
+    )?;
+    let cc = matrix(
+        c,
+        &key("c"),
+        c.required(raw.c, T, "c", "m × nc")?,
+        (m, nc),
+        &format!("m × nc: m = {m} MVs, {states}"),
+    )?;
+    let d_r = matrix(
+        c,
+        &key("d_r"),
+        c.required(raw.d_r, T, "d_r", "m × p")?,
+        (m, p),
+        &format!("m × p: m = {m} MVs, p = {p} set-points"),
+    )?;
+    let d_y = matrix(
+        c,
+        &key("d_y"),
+        c.required(raw.d_y, T, "d_y", "m × p")?,
+        (m, p),
+        &format!("m × p: m = {m} MVs, p = {p} CVs"),
+    )?;
     Ok((
         NominalConfig::Controller(ControllerSpec::Linear(LinearSpec {
             a,
@@ -248,7 +342,10 @@ fn check_identify(c: &Checker<'_>, identify: RawIdentify) -> Result<IdentifyFile
                 ));
             }
             match (identify.na, identify.nb) {
-                (None, None) => IdentifyStructure::Arx { orders: None, nk: identify.nk },
+                (None, None) => IdentifyStructure::Arx {
+                    orders: None,
+                    nk: identify.nk,
+                },
                 (Some(na), Some(nb)) => {
                     if nb == 0 {
                         return Err(c.invalid(
@@ -256,7 +353,10 @@ fn check_identify(c: &Checker<'_>, identify: RawIdentify) -> Result<IdentifyFile
                             "must be at least 1 (the number of numerator coefficients)",
                         ));
                     }
-                    IdentifyStructure::Arx { orders: Some((na, nb)), nk: identify.nk }
+                    IdentifyStructure::Arx {
+                        orders: Some((na, nb)),
+                        nk: identify.nk,
+                    }
                 }
                 _ => {
                     return Err(c.invalid(
@@ -279,13 +379,19 @@ fn check_identify(c: &Checker<'_>, identify: RawIdentify) -> Result<IdentifyFile
                     "must be at least 1 (the number of FIR coefficients)",
                 ));
             }
-            IdentifyStructure::Fir { length: identify.length, nk: identify.nk }
+            IdentifyStructure::Fir {
+                length: identify.length,
+                nk: identify.nk,
+            }
         }
     };
     if !(1..=MAX_IDENTIFY_ORDER).contains(&identify.max_order) {
         return Err(c.invalid(
             "nominal.identify.max_order",
-            format!("must be between 1 and {MAX_IDENTIFY_ORDER}, got {}", identify.max_order),
+            format!(
+                "must be between 1 and {MAX_IDENTIFY_ORDER}, got {}",
+                identify.max_order
+            ),
         ));
     }
     Ok(IdentifyFile {
@@ -303,7 +409,10 @@ fn check_given(c: &Checker<'_>, given: RawGiven) -> Result<GivenSpec> {
     if given.delay > MAX_DELAY_SAMPLES {
         return Err(c.invalid(
             "nominal.given.delay",
-            format!("= {} samples; at most {MAX_DELAY_SAMPLES} are supported", given.delay),
+            format!(
+                "= {} samples; at most {MAX_DELAY_SAMPLES} are supported",
+                given.delay
+            ),
         ));
     }
     Ok(GivenSpec {
@@ -316,4 +425,3 @@ fn check_given(c: &Checker<'_>, given: RawGiven) -> Result<GivenSpec> {
         delay: given.delay,
     })
 }
-

@@ -179,8 +179,8 @@ pub(super) struct RawOffsetFreeLq {
     pub(super) kalman_gain: Option<Vec<Vec<f64>>>,
     pub(super) output_weight: Option<Vec<Vec<f64>>>,
     pub(super) input_weight: Option<Vec<Vec<f64>>>,
-    pub(super) u_min: Option<Vec<f64>>,
-    pub(super) u_max: Option<Vec<f64>>,
+    pub(super) u_min: Option<Values>,
+    pub(super) u_max: Option<Values>,
 }
 
 /// `[nominal.controller]` as written.
@@ -193,8 +193,8 @@ pub(super) struct RawController {
     pub(super) c: Option<Vec<Vec<f64>>>,
     pub(super) d_r: Option<Vec<Vec<f64>>>,
     pub(super) d_y: Option<Vec<Vec<f64>>>,
-    pub(super) u_min: Option<Vec<f64>>,
-    pub(super) u_max: Option<Vec<f64>>,
+    pub(super) u_min: Option<Values>,
+    pub(super) u_max: Option<Values>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
@@ -252,8 +252,8 @@ pub(super) struct RawDmc {
     pub(super) settling_tolerance: f64,
     pub(super) cv_weight: Option<Values>,
     pub(super) move_suppression: Option<Values>,
-    pub(super) u_min: Option<Vec<f64>>,
-    pub(super) u_max: Option<Vec<f64>>,
+    pub(super) u_min: Option<Values>,
+    pub(super) u_max: Option<Values>,
     #[serde(default, deserialize_with = "weight_convention")]
     pub(super) weight_convention: Option<WeightConvention>,
     #[serde(default)]

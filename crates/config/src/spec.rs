@@ -5,7 +5,9 @@
 
 use std::path::PathBuf;
 
-use nomsens_pipeline::{ControllerSpec, GivenSpec, IdentifyStructure, Limits, ModelSpec, Settings, TimeUnit};
+use nomsens_pipeline::{
+    ControllerSpec, GivenSpec, IdentifyStructure, Limits, ModelSpec, Settings, TimeUnit,
+};
 
 /// Where the columns of a loop's CSV are.
 #[derive(Debug, Clone, PartialEq)]

@@ -10,7 +10,9 @@ use nomsens_pipeline::{Names, Prepared, Report, Signals, System};
 use crate::data::RawRecords;
 use crate::error::{Error, Result};
 use crate::load::{Loaded, load, loop_spec, pipeline_error, read_config};
-use crate::write::{Contents, OUTPUT_FILES, Staged, commit, discard, refuse_overwriting_inputs, stage};
+use crate::write::{
+    Contents, OUTPUT_FILES, Staged, commit, discard, refuse_overwriting_inputs, stage,
+};
 
 /// An assessment and the files written.
 #[derive(Debug, Clone, PartialEq)]
@@ -35,7 +37,8 @@ pub fn assess_config(path: &Path) -> Result<Report> {
     let Loaded {
         record, provenance, ..
     } = load(&config)?;
-    nomsens_pipeline::assess(record, &system, &config.settings, provenance).map_err(pipeline_error(&config))
+    nomsens_pipeline::assess(record, &system, &config.settings, provenance)
+        .map_err(pipeline_error(&config))
 }
 
 /// Assesses the config at `config_path` and writes `report.json`, `y0.csv`, `report.md`
@@ -51,7 +54,8 @@ pub fn assess_and_write(config_path: &Path, out: &Path) -> Result<Written> {
         segment_rows,
         headers,
     } = load(&config)?;
-    let prepared = Prepared::new(record, &system, &config.settings, provenance).map_err(pipeline_error(&config))?;
+    let prepared = Prepared::new(record, &system, &config.settings, provenance)
+        .map_err(pipeline_error(&config))?;
     // The rows of y0.csv: the input's records of the segments assessed.
     if let Some(raw) = raw.as_mut() {
         let rows: Vec<usize> = segment_rows
@@ -66,7 +70,15 @@ pub fn assess_and_write(config_path: &Path, out: &Path) -> Result<Written> {
     }
     let (findings, staged_csv) = rayon::join(
         || prepared.examine(),
-        || stage_y0(out, prepared.signals(), prepared.names(), raw.as_ref(), &headers),
+        || {
+            stage_y0(
+                out,
+                prepared.signals(),
+                prepared.names(),
+                raw.as_ref(),
+                &headers,
+            )
+        },
     );
     let staged_csv = staged_csv?;
     let findings = match findings {
@@ -83,7 +95,11 @@ pub fn assess_and_write(config_path: &Path, out: &Path) -> Result<Written> {
 
 /// Renders and stages `report.md`, `report.html` and `report.json`, then commits them
 /// together with the already `staged` files.
-pub fn write_reports(report: &Report, directory: &Path, mut staged: Vec<Staged>) -> Result<Vec<PathBuf>> {
+pub fn write_reports(
+    report: &Report,
+    directory: &Path,
+    mut staged: Vec<Staged>,
+) -> Result<Vec<PathBuf>> {
     let json = nomsens_report::json(report);
     let markdown = nomsens_report::markdown(report);
     let html = match nomsens_report::html(report) {
@@ -161,11 +177,19 @@ pub fn y0_columns<'a>(
     }
     let single = names.cvs.len() == 1;
     for (name, values) in names.cvs.iter().zip(&signals.model_outputs) {
-        let header = if single { "yhat".to_string() } else { format!("yhat_{name}") };
+        let header = if single {
+            "yhat".to_string()
+        } else {
+            format!("yhat_{name}")
+        };
         push(header, values, &mut columns);
     }
     for (name, values) in names.cvs.iter().zip(&signals.nominal_outputs) {
-        let header = if single { "y0".to_string() } else { format!("y0_{name}") };
+        let header = if single {
+            "y0".to_string()
+        } else {
+            format!("y0_{name}")
+        };
         push(header, values, &mut columns);
     }
     columns

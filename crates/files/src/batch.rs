@@ -38,7 +38,12 @@ impl LoopSummary {
             n_samples: report.n_samples,
             ivar: report.cvs.iter().filter_map(|c| c.ivar).reduce(f64::max),
             effect: report.verdict.effect,
-            verdict: report.verdict.sentences.first().cloned().unwrap_or_default(),
+            verdict: report
+                .verdict
+                .sentences
+                .first()
+                .cloned()
+                .unwrap_or_default(),
         }
     }
 }

@@ -167,7 +167,20 @@ pub fn guess(path: &Path, data_path: &str) -> Result<InitGuess> {
     let outputs = every(&is_output);
     // Each CV's set-point is the one of its own tag (the tag's words less the role's),
     // else the next one left, in file order.
-    let role_words = ["SP", "SETPOINT", "SPT", "SETP", "SET", "POINT", "PV", "MEAS", "MEASUREMENT", "PROCESS", "VALUE", "CV"];
+    let role_words = [
+        "SP",
+        "SETPOINT",
+        "SPT",
+        "SETP",
+        "SET",
+        "POINT",
+        "PV",
+        "MEAS",
+        "MEASUREMENT",
+        "PROCESS",
+        "VALUE",
+        "CV",
+    ];
     let base = |index: usize| -> Vec<String> {
         tag_words(&headers[index])
             .into_iter()
@@ -303,24 +316,25 @@ impl InitGuess {
         let listed: Vec<String> = self.headers.iter().map(|h| quoted(h)).collect();
         t.push_str(&format!("# columns: {}\n", listed.join(", ")));
         let (p, m) = self.shape();
-        let role = |t: &mut String, key: &str, values: &[String], what: &str, count: usize| match values {
-            [] => line(
-                t,
-                &format!("{key} = \"\""),
-                &format!("FILL IN: the header of {what} (not guessed)"),
-            ),
-            [one] if count == 1 => line(t, &format!("{key} = {}", toml_string(one)), what),
-            many => {
-                let listed: Vec<String> = many.iter().map(|h| toml_string(h)).collect();
-                let missing = count.saturating_sub(many.len());
-                let note = if missing > 0 {
-                    format!("{what}s; FILL IN {missing} more (not guessed)")
-                } else {
-                    format!("{what}s, in order")
-                };
-                line(t, &format!("{key} = [{}]", listed.join(", ")), &note)
-            }
-        };
+        let role =
+            |t: &mut String, key: &str, values: &[String], what: &str, count: usize| match values {
+                [] => line(
+                    t,
+                    &format!("{key} = \"\""),
+                    &format!("FILL IN: the header of {what} (not guessed)"),
+                ),
+                [one] if count == 1 => line(t, &format!("{key} = {}", toml_string(one)), what),
+                many => {
+                    let listed: Vec<String> = many.iter().map(|h| toml_string(h)).collect();
+                    let missing = count.saturating_sub(many.len());
+                    let note = if missing > 0 {
+                        format!("{what}s; FILL IN {missing} more (not guessed)")
+                    } else {
+                        format!("{what}s, in order")
+                    };
+                    line(t, &format!("{key} = [{}]", listed.join(", ")), &note)
+                }
+            };
         role(&mut t, "r", &self.set_points, "the set-point", p);
         role(&mut t, "u", &self.inputs, "the controller output (MV)", m);
         role(&mut t, "y", &self.outputs, "the measured output (CV)", p);

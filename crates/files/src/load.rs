@@ -10,7 +10,9 @@ use nomsens_pipeline::{
     TimeRange, TimeStamp,
 };
 
-use crate::data::{ColumnKind, ColumnRequest, Columns, RawRecords, TimeCheck, read_columns, read_columns_with};
+use crate::data::{
+    ColumnKind, ColumnRequest, Columns, RawRecords, TimeCheck, read_columns, read_columns_with,
+};
 use crate::error::{Error, Result, quoted};
 use crate::select::Segments;
 
@@ -42,8 +44,16 @@ pub fn loop_spec(config: &Config) -> Result<LoopSpec> {
             let mut table = read_columns(
                 &file.path,
                 &[
-                    ColumnRequest::required(&file.set_point, "the nominal simulation's set-point r", "[nominal.identify] r"),
-                    ColumnRequest::required(&file.output, "the nominal simulation's output y", "[nominal.identify] y"),
+                    ColumnRequest::required(
+                        &file.set_point,
+                        "the nominal simulation's set-point r",
+                        "[nominal.identify] r",
+                    ),
+                    ColumnRequest::required(
+                        &file.output,
+                        "the nominal simulation's output y",
+                        "[nominal.identify] y",
+                    ),
                 ],
                 None,
                 false,
@@ -173,7 +183,10 @@ pub fn load(config: &Config) -> Result<Loaded> {
     let signals: Vec<&[f64]> = (0..n_signals)
         .map(|index| table.values(index).expect("required column"))
         .collect();
-    let mode = selection.mode.as_ref().and_then(|_| table.values(n_signals + 1));
+    let mode = selection
+        .mode
+        .as_ref()
+        .and_then(|_| table.values(n_signals + 1));
     let in_window = |row: usize| {
         time.is_none_or(|time| {
             start.is_none_or(|start| time[row] >= start) && end.is_none_or(|end| time[row] <= end)
@@ -187,10 +200,15 @@ pub fn load(config: &Config) -> Result<Loaded> {
     let required = config.settings.minimum_segment_length();
     let segments = Segments::find(n_rows, keep, required);
     if segments.kept.is_empty() {
-        return Err(nothing_selected(config, &table, &segments, required, &in_window, n_signals));
+        return Err(nothing_selected(
+            config, &table, &segments, required, &in_window, n_signals,
+        ));
     }
     let time_of = |row: usize| match (time, table.iso_time) {
-        (Some(time), Some(zoned)) => TimeStamp::Iso(nomsens_config::time::format_iso(time[row] * unit.seconds(), zoned)),
+        (Some(time), Some(zoned)) => TimeStamp::Iso(nomsens_config::time::format_iso(
+            time[row] * unit.seconds(),
+            zoned,
+        )),
         (Some(time), None) => TimeStamp::Number(time[row]),
         (None, _) => TimeStamp::Number(row as f64 * config.sample_time),
     };
@@ -203,7 +221,11 @@ pub fn load(config: &Config) -> Result<Loaded> {
     };
     let time_axis: Vec<f64> = match time {
         Some(time) => segments.gather(time.to_vec()),
-        None => segments.gather((0..n_rows).map(|row| row as f64 * config.sample_time).collect()),
+        None => segments.gather(
+            (0..n_rows)
+                .map(|row| row as f64 * config.sample_time)
+                .collect(),
+        ),
     };
     let (p, m) = (columns.outputs.len(), columns.inputs.len());
     let mut take = |index: usize| -> Vec<f64> {
@@ -220,12 +242,24 @@ pub fn load(config: &Config) -> Result<Loaded> {
         mvs: columns.inputs.clone(),
         set_points: columns.set_points.clone(),
     };
-    let record = Record::new(names, time_axis, set_points, inputs, outputs, segments.lengths())
-        .map_err(pipeline_error(config))?
-        .with_dropped(Dropped {
-            segments: segments.dropped,
-            samples: segments.n_selected - segments.kept.iter().map(ExactSizeIterator::len).sum::<usize>(),
-        });
+    let record = Record::new(
+        names,
+        time_axis,
+        set_points,
+        inputs,
+        outputs,
+        segments.lengths(),
+    )
+    .map_err(pipeline_error(config))?
+    .with_dropped(Dropped {
+        segments: segments.dropped,
+        samples: segments.n_selected
+            - segments
+                .kept
+                .iter()
+                .map(ExactSizeIterator::len)
+                .sum::<usize>(),
+    });
     // The base case is input too: read here so that a bad one fails before any output.
     let record = match &config.base {
         None => record,
@@ -236,7 +270,9 @@ pub fn load(config: &Config) -> Result<Loaded> {
             };
             let requests: Vec<ColumnRequest> = columns
                 .iter()
-                .map(|name| ColumnRequest::required(name, "the base-case output", "[assess] base_column"))
+                .map(|name| {
+                    ColumnRequest::required(name, "the base-case output", "[assess] base_column")
+                })
                 .collect();
             let mut base_table = read_columns(&base.path, &requests, None, false)?;
             if base_table.n_rows != n_rows {
@@ -248,7 +284,12 @@ pub fn load(config: &Config) -> Result<Loaded> {
                 });
             }
             let outputs = (0..columns.len())
-                .map(|i| base_table.take(i).map(|(_, v)| segments.gather(v)).unwrap_or_default())
+                .map(|i| {
+                    base_table
+                        .take(i)
+                        .map(|(_, v)| segments.gather(v))
+                        .unwrap_or_default()
+                })
                 .collect();
             record
                 .with_base_case(BaseCase {
@@ -324,15 +365,23 @@ fn nothing_selected(
     if windowed && !(0..n_rows).any(in_window) {
         return Error::NothingSelected {
             path,
-            what: "no sample lies between [data] start and end; check them against the time column".to_string(),
+            what: "no sample lies between [data] start and end; check them against the time column"
+                .to_string(),
         };
     }
     // The mode column is requested only with a mode selection.
-    let flags = selection.mode.as_ref().and_then(|_| table.values(n_signals + 1));
+    let flags = selection
+        .mode
+        .as_ref()
+        .and_then(|_| table.values(n_signals + 1));
     if let (Some(mode), Some(flags)) = (&selection.mode, flags)
         && !flags.contains(&1.0)
     {
-        let listed: Vec<String> = mode.auto.iter().map(|a| format!("\"{}\"", quoted(a))).collect();
+        let listed: Vec<String> = mode
+            .auto
+            .iter()
+            .map(|a| format!("\"{}\"", quoted(a)))
+            .collect();
         return Error::NothingSelected {
             path,
             what: format!(
@@ -345,7 +394,9 @@ fn nothing_selected(
     if segments.n_selected == 0 {
         return Error::NothingSelected {
             path,
-            what: "every selected sample has a bad value in r, u or y (bad_values = \"drop_segment\")".to_string(),
+            what:
+                "every selected sample has a bad value in r, u or y (bad_values = \"drop_segment\")"
+                    .to_string(),
         };
     }
     Error::NothingSelected {

@@ -15,8 +15,8 @@ use crate::operating_point::Starts;
 use crate::record::{BaseCase, Dropped, Names, Provenance, Record, ranges};
 use crate::replay::{REPLAY_VERDICT_FIT, ReplayInput, Replayed};
 use crate::report::{
-    Channel, CvReport, DataQuality, Innovations, Localisation, MatchedIvar, MvReport,
-    Oscillation, Report, SaturationSource, Signals, Sqr, Unjudged,
+    Channel, CvReport, DataQuality, Innovations, Localisation, MatchedIvar, MvReport, Oscillation,
+    Report, SaturationSource, Signals, Sqr, Unjudged,
 };
 use crate::settings::Settings;
 use crate::system::System;
@@ -302,8 +302,8 @@ impl<'s> Prepared<'s> {
                 }
             }
         }
-        let nominal_deviations =
-            (!at_origin).then(|| deviations(&nominal_outputs, &segment_lengths, &offsets, |o| &o.1));
+        let nominal_deviations = (!at_origin)
+            .then(|| deviations(&nominal_outputs, &segment_lengths, &offsets, |o| &o.1));
 
         // Saturation: against the limits when the loop has them, else at the recorded
         // extremes of each MV.
@@ -336,7 +336,10 @@ impl<'s> Prepared<'s> {
                 if moves > 0 { total / moves as f64 } else { 0.0 }
             })
             .collect();
-        let first = offsets.first().cloned().unwrap_or((vec![0.0; m], vec![0.0; p]));
+        let first = offsets
+            .first()
+            .cloned()
+            .unwrap_or((vec![0.0; m], vec![0.0; p]));
         let quality = DataQuality {
             samples_used: n,
             segments: segment_lengths.len(),
@@ -405,8 +408,16 @@ impl<'s> Prepared<'s> {
         let s = &self.signals;
         let lengths = &s.segment_lengths;
         let u_dev = views(self.input_deviations.as_deref().unwrap_or(&s.inputs));
-        let y0_dev = views(self.nominal_deviations.as_deref().unwrap_or(&s.nominal_outputs));
-        let moving = self.set_point_moves.iter().filter(|&&moves| moves > 0).count();
+        let y0_dev = views(
+            self.nominal_deviations
+                .as_deref()
+                .unwrap_or(&s.nominal_outputs),
+        );
+        let moving = self
+            .set_point_moves
+            .iter()
+            .filter(|&&moves| moves > 0)
+            .count();
         let replay = || {
             self.system.nominal.controller().map(|controller| {
                 let segments = ranges(lengths)
@@ -468,10 +479,7 @@ impl<'s> Prepared<'s> {
             (0..p)
                 .into_par_iter()
                 .map(|i| {
-                    let evidence = mismatch
-                        .evidence
-                        .as_ref()
-                        .and_then(|e| e.evidence()[i]);
+                    let evidence = mismatch.evidence.as_ref().and_then(|e| e.evidence()[i]);
                     nomsens_assess::diagnose_segmented(
                         &s.set_points[i],
                         &s.outputs[i],
@@ -530,9 +538,11 @@ impl<'s> Prepared<'s> {
             Some(base) => Some(
                 (0..p)
                     .map(|i| {
-                        let sqr =
-                            nomsens_assess::squared_residual(&s.nominal_outputs[i], &base.outputs[i])
-                                .map_err(assess_error(Place::BaseCase, "SQR against the base case"))?;
+                        let sqr = nomsens_assess::squared_residual(
+                            &s.nominal_outputs[i],
+                            &base.outputs[i],
+                        )
+                        .map_err(assess_error(Place::BaseCase, "SQR against the base case"))?;
                         Ok(Sqr {
                             sum: sqr.sum,
                             mean: sqr.mean,
@@ -598,7 +608,10 @@ impl<'s> Prepared<'s> {
         } else {
             None
         };
-        debug_assert!(REPLAY_VERDICT_FIT == 50.0, "the sentence states the threshold");
+        debug_assert!(
+            REPLAY_VERDICT_FIT == 50.0,
+            "the sentence states the threshold"
+        );
         // The model's sample time is in the record's time unit.
         let days = self.signals.time.len() as f64
             * self.system.model.sample_time()
@@ -699,7 +712,9 @@ impl<'s> Prepared<'s> {
                 });
             }
         }
-        if self.quality.saturated_fraction > 0.0 && self.quality.saturation_source == SaturationSource::Limits {
+        if self.quality.saturated_fraction > 0.0
+            && self.quality.saturation_source == SaturationSource::Limits
+        {
             extra.push(format!(
                 "MVs at their limits on {:.1} % of the samples: there u is not the unconstrained law that S0 describes, and y0 = T_r·r + S0·G0·δ with δ the clipping (applied minus unclipped input), so y0 carries the nominal loop's response to the clipping. Saturation alone does not fake a mismatch (with a perfect model y0 = y still), but with one it biases the verdict, the more the longer the MVs sit at their limits.",
                 100.0 * self.quality.saturated_fraction
@@ -707,7 +722,10 @@ impl<'s> Prepared<'s> {
         }
         let verdict = loop_verdict(&cvs, extra);
         let localisation = localisation.map(|l| Localisation {
-            input_condition: l.input_condition().is_finite().then_some(l.input_condition()),
+            input_condition: l
+                .input_condition()
+                .is_finite()
+                .then_some(l.input_condition()),
             moving_set_points: l.moving_set_points(),
             separable: l.separable(),
             model_error_length: mismatch

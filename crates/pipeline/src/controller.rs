@@ -290,7 +290,10 @@ impl Controller {
                 // T_r of the loop as configured (with preview, the set-point as the
                 // realisation takes it, advanced by P samples).
                 let t_r = if dmc.config().preview {
-                    dmc.nominal_loop().map_err(mpc)?.complementary_sensitivity().clone()
+                    dmc.nominal_loop()
+                        .map_err(mpc)?
+                        .complementary_sensitivity()
+                        .clone()
                 } else {
                     nominal.complementary_sensitivity().clone()
                 };
@@ -340,7 +343,13 @@ impl Controller {
                 let nominal = lq.nominal_loop().map_err(mpc)?;
                 let description = "offset_free_lq: exact, from the controller's linear realisation (Kalman predictor, target and LQR gain)".to_string();
                 let (s, tf, r) = loop_sensitivity(name, description, &nominal, s0_error)?;
-                (s, tf, realised(&nominal), r, Some(lq.innovation_filter().map_err(mpc)?))
+                (
+                    s,
+                    tf,
+                    realised(&nominal),
+                    r,
+                    Some(lq.innovation_filter().map_err(mpc)?),
+                )
             }
             Law::Linear(law, model) => {
                 let nominal = law.nominal_loop(model).map_err(mpc)?;
@@ -412,7 +421,12 @@ pub(crate) enum Estimation {
 /// A DMC's per-channel lists checked against the model's shape.
 fn check_dmc_lengths(dmc: &DmcSpec, p: usize, m: usize) -> Result<()> {
     let checks = [
-        ("nominal.dmc.cv_weight", dmc.cv_weights.len(), p, "one per CV"),
+        (
+            "nominal.dmc.cv_weight",
+            dmc.cv_weights.len(),
+            p,
+            "one per CV",
+        ),
         (
             "nominal.dmc.move_suppression",
             dmc.move_suppressions.len(),
@@ -473,7 +487,11 @@ fn loop_sensitivity(
     description: String,
     nominal: &nomsens_mpc::NominalLoop,
     s0_error: impl FnOnce(nomsens_assess::Error) -> Error,
-) -> Result<(NominalSensitivity, Option<nomsens_lti::DiscreteTf>, NominalReport)> {
+) -> Result<(
+    NominalSensitivity,
+    Option<nomsens_lti::DiscreteTf>,
+    NominalReport,
+)> {
     let s0 = nominal.output_sensitivity();
     let sensitivity = NominalSensitivity::from_ss(s0.clone()).map_err(s0_error)?;
     let tf = (s0.n_inputs() == 1 && s0.n_outputs() == 1)

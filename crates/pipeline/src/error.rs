@@ -80,7 +80,9 @@ pub enum Error {
         requirement: String,
     },
     /// A sample is NaN or infinite.
-    #[error("{signal} has the non-finite value {value} at sample {sample} (counted from 0 in the record assessed)")]
+    #[error(
+        "{signal} has the non-finite value {value} at sample {sample} (counted from 0 in the record assessed)"
+    )]
     NonFinite {
         /// The signal's name.
         signal: String,
@@ -122,7 +124,10 @@ impl Error {
 pub type Result<T, E = Error> = std::result::Result<T, E>;
 
 /// A closure that wraps an `nomsens-assess` error with its place and what was computed.
-pub(crate) fn assess_error(place: Place, what: &str) -> impl FnOnce(nomsens_assess::Error) -> Error {
+pub(crate) fn assess_error(
+    place: Place,
+    what: &str,
+) -> impl FnOnce(nomsens_assess::Error) -> Error {
     let what = what.to_string();
     move |source| Error::Assess {
         place,

@@ -72,7 +72,9 @@ pub(crate) fn check(
             for range in &segments {
                 for (i, out) in series.iter_mut().enumerate() {
                     let residual = residual(inputs, i, range.clone());
-                    out.extend(nomsens_assess::filtered_bias_innovations(&residual, gains[i]));
+                    out.extend(nomsens_assess::filtered_bias_innovations(
+                        &residual, gains[i],
+                    ));
                 }
                 lengths.push(range.len().saturating_sub(1));
             }

@@ -130,7 +130,7 @@ mod verdict;
 
 pub use assess::{Findings, Prepared, assess, notes};
 pub use controller::{
-    Controller, ControllerSpec, DmcEstimator, DmcSpec, LinearSpec, Limits, LqSpec,
+    Controller, ControllerSpec, DmcEstimator, DmcSpec, Limits, LinearSpec, LqSpec,
 };
 pub use error::{Error, Place, Result};
 pub use innovations::WHITENESS_LEVEL;
@@ -141,16 +141,13 @@ pub use model::{
 pub use nominal::{
     GivenKind, GivenSpec, IdentifySpec, IdentifyStructure, Nominal, NominalReport, NominalSpec,
 };
-pub use record::{
-    BaseCase, Dropped, Names, Provenance, Record, TimeRange, TimeStamp, TimeUnit,
-};
+pub use record::{BaseCase, Dropped, Names, Provenance, Record, TimeRange, TimeStamp, TimeUnit};
 pub use replay::{MIN_REPLAY_FIT_PERCENT, REPLAY_VERDICT_FIT};
 pub use report::{
     Advice, Channel, ControllerReplay, CvReport, DataQuality, Effect, Estimator, Innovations,
-    Localisation, LoopVerdict, MatchedIvar, MvReport, OperatingPointSource, Oscillation,
-    Report, SaturationSource, Segment, Signals, Sqr, Start, Unjudged, UnjudgedCv,
+    Localisation, LoopVerdict, MatchedIvar, MvReport, OperatingPointSource, Oscillation, Report,
+    SaturationSource, Segment, Signals, Sqr, Start, Unjudged, UnjudgedCv,
 };
-pub use settings::{
-    MAX_ACF_LAGS, MAX_MODEL_ERROR_LENGTH, MAX_REPLICATES, Settings, SettingsSpec,
-};
+pub use settings::{MAX_ACF_LAGS, MAX_MODEL_ERROR_LENGTH, MAX_REPLICATES, Settings, SettingsSpec};
 pub use system::{LoopSpec, System};
+pub use verdict::loop_effect;

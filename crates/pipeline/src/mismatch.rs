@@ -2,8 +2,7 @@
 //! `nomsens_assess::mismatch_evidence_channels` and `localise_mismatch`.
 
 use nomsens_assess::{
-    ChannelEvidence, EvidenceSettings, Localisation, NominalModel, NominalSensitivity,
-    RecordedLoop,
+    ChannelEvidence, EvidenceSettings, Localisation, NominalModel, NominalSensitivity, RecordedLoop,
 };
 
 use crate::error::{Place, Result, assess_error};
@@ -99,9 +98,9 @@ pub(crate) fn estimate(
         match nomsens_assess::localise_mismatch(estimate, model, moving_set_points) {
             Ok(localisation) => mismatch.localisation = Some(localisation),
             Err(error @ nomsens_assess::Error::NonFiniteIndex { .. }) => {
-                mismatch
-                    .warnings
-                    .push(format!("The channels could not be scored ({error}): no localisation."));
+                mismatch.warnings.push(format!(
+                    "The channels could not be scored ({error}): no localisation."
+                ));
             }
             Err(error) => return Err(assess_error(Place::Config, "the localisation")(error)),
         }

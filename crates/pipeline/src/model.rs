@@ -177,15 +177,18 @@ impl Model {
                 check_element(tfm.element(i, j), &element_key("model", (i, j), (p, m)))?;
             }
         }
-        let nominal = NominalModel::from_tfm(&tfm).map_err(|source| {
-            crate::error::Error::Assess {
+        let nominal =
+            NominalModel::from_tfm(&tfm).map_err(|source| crate::error::Error::Assess {
                 place: Place::Config,
                 what: MODEL.to_string(),
                 source,
-            }
-        })?;
+            })?;
         let elements = (0..p)
-            .map(|i| (0..m).map(|j| TfReport::from_tf(tfm.element(i, j))).collect())
+            .map(|i| {
+                (0..m)
+                    .map(|j| TfReport::from_tf(tfm.element(i, j)))
+                    .collect()
+            })
             .collect();
         let order = if (p, m) == (1, 1) {
             let g = tfm.element(0, 0);
@@ -223,13 +226,12 @@ impl Model {
                 ),
             ));
         }
-        let nominal = NominalModel::from_ss(ss.clone()).map_err(|source| {
-            crate::error::Error::Assess {
+        let nominal =
+            NominalModel::from_ss(ss.clone()).map_err(|source| crate::error::Error::Assess {
                 place: Place::Config,
                 what: MODEL.to_string(),
                 source,
-            }
-        })?;
+            })?;
         Ok(Self {
             nominal,
             transfer: None,
@@ -395,7 +397,12 @@ pub struct Discretized {
 /// The ZOH discretisation of num(s)/den(s)·e^(−dead_time·s) at `sample_time` seconds.
 ///
 /// Fails when the coefficients or the times are not usable, or the model is improper.
-pub fn discretize(num: &[f64], den: &[f64], dead_time: f64, sample_time: f64) -> Result<Discretized> {
+pub fn discretize(
+    num: &[f64],
+    den: &[f64],
+    dead_time: f64,
+    sample_time: f64,
+) -> Result<Discretized> {
     let lti = lti_error(Place::Config, "the model");
     let continuous = match ContinuousTf::new(num.to_vec(), den.to_vec())
         .and_then(|g| g.with_dead_time(dead_time))

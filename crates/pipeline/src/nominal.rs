@@ -133,7 +133,9 @@ impl Nominal {
         limits: Option<&Limits>,
     ) -> Result<Self> {
         match spec {
-            NominalSpec::Controller(spec) => Controller::new(spec, model, offsets, limits)?.nominal(),
+            NominalSpec::Controller(spec) => {
+                Controller::new(spec, model, offsets, limits)?.nominal()
+            }
             NominalSpec::Identify(spec) => identified(spec, model),
             NominalSpec::Given(spec) => given(spec, model),
         }

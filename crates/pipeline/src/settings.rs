@@ -62,7 +62,10 @@ impl Settings {
         if !(1..=MAX_ACF_LAGS).contains(&spec.acf_lags) {
             return Err(invalid(
                 field("acf_lags"),
-                format!("must be between 1 and {MAX_ACF_LAGS}, got {}", spec.acf_lags),
+                format!(
+                    "must be between 1 and {MAX_ACF_LAGS}, got {}",
+                    spec.acf_lags
+                ),
             ));
         }
         if !(spec.ivar_lower > 0.0 && spec.ivar_lower <= 1.0) {

@@ -70,7 +70,9 @@ impl System {
             let q = nominal.n_outputs();
             return Err(invalid(
                 "nominal",
-                format!("gives S0 of {q} × {q}, but the model G0 has {p} CVs: S0 must be {p} × {p}"),
+                format!(
+                    "gives S0 of {q} × {q}, but the model G0 has {p} CVs: S0 must be {p} × {p}"
+                ),
             ));
         }
         for (key, values, count, what) in [
@@ -81,7 +83,10 @@ impl System {
                 if values.len() != count {
                     return Err(invalid(
                         key,
-                        format!("must list {count} values (one per {what}), got {}", values.len()),
+                        format!(
+                            "must list {count} values (one per {what}), got {}",
+                            values.len()
+                        ),
                     ));
                 }
                 if let Some(index) = values.iter().position(|v| !v.is_finite()) {

@@ -222,7 +222,9 @@ pub(crate) fn judge_cv(e: &CvEvidence<'_>) -> CvVerdict {
                 let more = advice_found
                     .as_ref()
                     .map(advice_sentence)
-                    .unwrap_or_else(|| "A record with more set-point moves would narrow it.".to_string());
+                    .unwrap_or_else(|| {
+                        "A record with more set-point moves would narrow it.".to_string()
+                    });
                 (
                     Effect::Inconclusive,
                     Some(Unjudged::IntervalStraddles),
@@ -234,7 +236,13 @@ pub(crate) fn judge_cv(e: &CvEvidence<'_>) -> CvVerdict {
             }
         },
     };
-    let named = |s: String| if e.named { format!("{}: {s}", e.name) } else { s };
+    let named = |s: String| {
+        if e.named {
+            format!("{}: {s}", e.name)
+        } else {
+            s
+        }
+    };
     let mut sentences = vec![named(first)];
     sentences.extend(d.sentences().iter().skip(1).cloned().map(named));
     sentences.push(named(innovations_sentence(e.name, e.innovations)));
@@ -246,8 +254,11 @@ pub(crate) fn judge_cv(e: &CvEvidence<'_>) -> CvVerdict {
     }
 }
 
-/// The loop's effect over its CVs' (see the module documentation).
-pub(crate) fn loop_effect(effects: &[Effect]) -> Effect {
+/// The loop's effect over its CVs': `degrades` when any CV degrades; otherwise
+/// `not_defined` when no CV could be judged for want of set-point moves, `inconclusive`
+/// when any CV is not judged; otherwise `helps` when any CV helps, else `negligible`.
+/// A loop opens green only when every CV was judged.
+pub fn loop_effect(effects: &[Effect]) -> Effect {
     if effects.contains(&Effect::Degrades) {
         Effect::Degrades
     } else if effects.iter().all(|&e| e == Effect::NotDefined) {
@@ -268,7 +279,9 @@ pub(crate) fn unjudged_words(reason: Unjudged) -> &'static str {
         Unjudged::IntervalStraddles => "its interval straddles a threshold",
         Unjudged::NoEvidence => "its matched Ivar could not be estimated",
         Unjudged::StartsInTransient => "the record starts in a transient",
-        Unjudged::ControllerMismatch => "the configured controller does not make the recorded moves",
+        Unjudged::ControllerMismatch => {
+            "the configured controller does not make the recorded moves"
+        }
     }
 }
 

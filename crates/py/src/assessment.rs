@@ -105,8 +105,14 @@ impl Arrays {
         };
         let limits = self.limits.or_else(|| sensitivity.limits.clone());
         let ts = model.sample_time();
-        let system = System::from_parts(model, sensitivity.nominal.clone(), u_offset, y_offset, limits)
-            .map_err(|e| e.to_string())?;
+        let system = System::from_parts(
+            model,
+            sensitivity.nominal.clone(),
+            u_offset,
+            y_offset,
+            limits,
+        )
+        .map_err(|e| e.to_string())?;
         let n = self.outputs.first().map_or(0, Vec::len);
         let record = Record::new(
             self.names,
@@ -213,7 +219,8 @@ pub fn assess(
             seed,
         ),
     };
-    let g0 = Model::from_tfm(nomsens_lti::DiscreteTfm::from(model.tf.clone())).map_err(value_error)?;
+    let g0 =
+        Model::from_tfm(nomsens_lti::DiscreteTfm::from(model.tf.clone())).map_err(value_error)?;
     let (inner, compute_seconds) = py
         .allow_threads(|| {
             let start = std::time::Instant::now();
@@ -325,7 +332,11 @@ impl Assessment {
     /// record cannot give it.
     #[getter]
     fn matched_ivar<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyAny>>> {
-        self.cv().matched_ivar.as_ref().map(|m| to_python(py, m)).transpose()
+        self.cv()
+            .matched_ivar
+            .as_ref()
+            .map(|m| to_python(py, m))
+            .transpose()
     }
 
     /// The ACF of y − r at lags 0..=acf_lags.
@@ -337,7 +348,10 @@ impl Assessment {
     /// The ACF of y0 − r at lags 0..=acf_lags; `None` when y0 − r is constant.
     #[getter]
     fn acf_y0<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
-        self.cv().acf_y0.as_ref().map(|acf| PyArray1::from_slice(py, acf))
+        self.cv()
+            .acf_y0
+            .as_ref()
+            .map(|acf| PyArray1::from_slice(py, acf))
     }
 
     /// The ACFs' ±band, 1.96/√n.
@@ -409,7 +423,9 @@ impl Assessment {
         format!(
             "Assessment(n_samples={}, ivar={}, effect={:?})",
             self.inner.n_samples,
-            self.cv().ivar.map_or_else(|| "None".to_string(), |v| format!("{v:.6}")),
+            self.cv()
+                .ivar
+                .map_or_else(|| "None".to_string(), |v| format!("{v:.6}")),
             self.inner.verdict.effect.as_str()
         )
     }
@@ -493,7 +509,10 @@ impl MultivariableAssessment {
             .inner
             .cvs
             .iter()
-            .map(|c| c.ivar.map_or_else(|| "None".to_string(), |v| format!("{v:.6}")))
+            .map(|c| {
+                c.ivar
+                    .map_or_else(|| "None".to_string(), |v| format!("{v:.6}"))
+            })
             .collect();
         format!(
             "MultivariableAssessment({} x {}, n_samples={}, ivar=[{}], effect={:?})",

@@ -5,8 +5,7 @@
 use nomsens_lti::{Discrete, DiscreteSs, DiscreteTfm};
 use nomsens_mpc::{KalmanGain, ModelHorizon, WeightConvention};
 use nomsens_pipeline::{
-    Controller, ControllerSpec, DmcEstimator, DmcSpec, Limits, LinearSpec, LqSpec, Model,
-    Nominal,
+    Controller, ControllerSpec, DmcEstimator, DmcSpec, Limits, LinearSpec, LqSpec, Model, Nominal,
 };
 use numpy::PyReadonlyArray2;
 use pyo3::prelude::*;
@@ -39,7 +38,9 @@ fn limits(u_min: Option<Vec<f64>>, u_max: Option<Vec<f64>>, m: usize) -> PyResul
             }
             Ok(Some(Limits { u_min, u_max }))
         }
-        (Some(_), Some(_)) => Err(value_error(format!("u_min and u_max need one value per MV ({m})"))),
+        (Some(_), Some(_)) => Err(value_error(format!(
+            "u_min and u_max need one value per MV ({m})"
+        ))),
         _ => Err(value_error("give both u_min and u_max, or neither")),
     }
 }
@@ -472,6 +473,10 @@ LinearController {
 impl NominalLoop {
     /// S0 for the assessment.
     fn sensitivity_of(&self) -> Sensitivity {
-        Sensitivity::of(self.nominal.clone(), self.limits.clone(), self.offsets.clone())
+        Sensitivity::of(
+            self.nominal.clone(),
+            self.limits.clone(),
+            self.offsets.clone(),
+        )
     }
 }

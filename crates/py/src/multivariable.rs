@@ -165,7 +165,10 @@ pub fn assess_channels(
         _ => return Err(value_error("give both u_min and u_max, or neither")),
     };
     let own = |array: &PyReadonlyArray2<'_, f64>, name: &str| -> PyResult<Vec<Vec<f64>>> {
-        Ok(rows(array, name)?.into_iter().map(<[f64]>::to_vec).collect())
+        Ok(rows(array, name)?
+            .into_iter()
+            .map(<[f64]>::to_vec)
+            .collect())
     };
     let arrays = Arrays {
         names: Names {

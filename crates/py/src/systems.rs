@@ -104,12 +104,13 @@ pub fn discretize(
     dead_time: f64,
     ts: f64,
 ) -> PyResult<DiscreteModel> {
-    let discretized = nomsens_pipeline::discretize(&num, &den, dead_time, ts).map_err(|source| {
-        files_error(nomsens_files::Error::Pipeline {
-            path: "nomsens discretize".into(),
-            source,
-        })
-    })?;
+    let discretized =
+        nomsens_pipeline::discretize(&num, &den, dead_time, ts).map_err(|source| {
+            files_error(nomsens_files::Error::Pipeline {
+                path: "nomsens discretize".into(),
+                source,
+            })
+        })?;
     let json = discretized.tf;
     let tf = DiscreteTf::new(json.num, json.den, json.sample_time)
         .map_err(value_error)?
@@ -301,7 +302,12 @@ impl Sensitivity {
         };
         let filter = NominalSensitivity::from_tf(&tf).map_err(value_error)?;
         Ok(Self::of(
-            Nominal::from_sensitivity(filter, Some(&tf), "given", format!("given: {name} coefficients")),
+            Nominal::from_sensitivity(
+                filter,
+                Some(&tf),
+                "given",
+                format!("given: {name} coefficients"),
+            ),
             None,
             None,
         ))
@@ -323,7 +329,12 @@ impl Sensitivity {
         let filter = NominalSensitivity::from_ss(ss.clone()).map_err(value_error)?;
         let tf = (ss.n_inputs() == 1).then(|| ss.to_tf().ok()).flatten();
         Ok(Self::of(
-            Nominal::from_sensitivity(filter, tf.as_ref(), "given", "given: S0 state space".to_string()),
+            Nominal::from_sensitivity(
+                filter,
+                tf.as_ref(),
+                "given",
+                "given: S0 state space".to_string(),
+            ),
             None,
             None,
         ))

@@ -95,13 +95,33 @@ fn cv_panel(a: &Report, i: usize, time: &[f64], x_label: &str) -> Result<String,
     let cv = &a.cvs[i];
     let name = &cv.name;
     let outputs = line_plot(
-        &format!("{name}: set-point r, measured y and nominal y0 (what the loop would have done without mismatch)"),
+        &format!(
+            "{name}: set-point r, measured y and nominal y0 (what the loop would have done without mismatch)"
+        ),
         x_label,
         name,
         &[
-            Line { label: "r", colour: SET_POINT_COLOUR, x: time, y: &s.set_points[i], width: 1 },
-            Line { label: "y (measured)", colour: OUTPUT_COLOUR, x: time, y: &s.outputs[i], width: 1 },
-            Line { label: "y0 (nominal)", colour: NOMINAL_COLOUR, x: time, y: &s.nominal_outputs[i], width: 1 },
+            Line {
+                label: "r",
+                colour: SET_POINT_COLOUR,
+                x: time,
+                y: &s.set_points[i],
+                width: 1,
+            },
+            Line {
+                label: "y (measured)",
+                colour: OUTPUT_COLOUR,
+                x: time,
+                y: &s.outputs[i],
+                width: 1,
+            },
+            Line {
+                label: "y0 (nominal)",
+                colour: NOMINAL_COLOUR,
+                x: time,
+                y: &s.nominal_outputs[i],
+                width: 1,
+            },
         ],
         &[],
     )?;
@@ -110,8 +130,20 @@ fn cv_panel(a: &Report, i: usize, time: &[f64], x_label: &str) -> Result<String,
         x_label,
         name,
         &[
-            Line { label: "y (measured)", colour: OUTPUT_COLOUR, x: time, y: &s.outputs[i], width: 1 },
-            Line { label: "ŷ (model)", colour: MODEL_COLOUR, x: time, y: &s.model_outputs[i], width: 1 },
+            Line {
+                label: "y (measured)",
+                colour: OUTPUT_COLOUR,
+                x: time,
+                y: &s.outputs[i],
+                width: 1,
+            },
+            Line {
+                label: "ŷ (model)",
+                colour: MODEL_COLOUR,
+                x: time,
+                y: &s.model_outputs[i],
+                width: 1,
+            },
         ],
         &[],
     )?;
@@ -122,7 +154,13 @@ fn cv_panel(a: &Report, i: usize, time: &[f64], x_label: &str) -> Result<String,
         "lag (samples)",
         "ACF",
         &[
-            Line { label: "y − r (measured)", colour: OUTPUT_COLOUR, x: &lags, y: &cv.acf_y, width: 2 },
+            Line {
+                label: "y − r (measured)",
+                colour: OUTPUT_COLOUR,
+                x: &lags,
+                y: &cv.acf_y,
+                width: 2,
+            },
             Line {
                 label: "y0 − r (nominal, no mismatch)",
                 colour: NOMINAL_COLOUR,
@@ -222,7 +260,11 @@ fn models(a: &Report) -> String {
                     } else {
                         format!("{} ← {}: ", a.cvs[i].name, a.mvs[j].name)
                     };
-                    cells.push(format!("<code>{}{}</code>", escape(&label), escape(&tf_text(tf))));
+                    cells.push(format!(
+                        "<code>{}{}</code>",
+                        escape(&label),
+                        escape(&tf_text(tf))
+                    ));
                 }
             }
             cells.join("<br>")
@@ -313,13 +355,22 @@ code {{ font-size: 0.9em; word-break: break-all; }}
     );
     page.push_str("<h2>Data quality</h2>\n<table>\n");
     for (name, value) in quality_rows(a) {
-        let _ = writeln!(page, "<tr><th>{}</th><td>{}</td></tr>", escape(&name), escape(&value));
+        let _ = writeln!(
+            page,
+            "<tr><th>{}</th><td>{}</td></tr>",
+            escape(&name),
+            escape(&value)
+        );
     }
     page.push_str("</table>\n");
     if !a.warnings.is_empty() {
         page.push_str("<ul class=\"warnings\">\n");
         for warning in &a.warnings {
-            let _ = writeln!(page, "<li><strong>Warning:</strong> {}</li>", escape(warning));
+            let _ = writeln!(
+                page,
+                "<li><strong>Warning:</strong> {}</li>",
+                escape(warning)
+            );
         }
         page.push_str("</ul>\n");
     }

@@ -111,7 +111,11 @@ pub(crate) fn render(a: &Report) -> String {
             let nominal = nominal
                 .get(lag)
                 .map_or_else(|| "—".to_string(), |v| format!("{v:.4}{}", flag(*v)));
-            let _ = writeln!(md, "| {lag} | {measured:.4}{} | {nominal} |", flag(*measured));
+            let _ = writeln!(
+                md,
+                "| {lag} | {measured:.4}{} | {nominal} |",
+                flag(*measured)
+            );
         }
         let _ = writeln!(md, "\n\\* outside the band.");
     }
@@ -130,7 +134,11 @@ pub(crate) fn render(a: &Report) -> String {
             }
         }
         None => {
-            let _ = writeln!(md, "- G0 (controller's model): a state space of {} states", a.g0.order);
+            let _ = writeln!(
+                md,
+                "- G0 (controller's model): a state space of {} states",
+                a.g0.order
+            );
         }
     }
     let n = &a.nominal;
@@ -138,7 +146,8 @@ pub(crate) fn render(a: &Report) -> String {
         md,
         "- S0 (nominal output sensitivity, {}){}: order {}, spectral radius {:.4}",
         n.description,
-        n.s0.as_ref().map_or(String::new(), |tf| format!(": {}", tf_text(tf))),
+        n.s0.as_ref()
+            .map_or(String::new(), |tf| format!(": {}", tf_text(tf))),
         n.s0_order,
         n.spectral_radius
     );

@@ -194,4 +194,3 @@ pub(crate) fn line_plot(
     }
     Ok(svg)
 }
-

@@ -75,8 +75,14 @@ pub(crate) fn tf_text(tf: &TfReport) -> String {
 pub(crate) fn headline(effect: Effect) -> (&'static str, &'static str) {
     match effect {
         Effect::Degrades => ("The mismatch degrades control at this tuning", "bad"),
-        Effect::Helps => ("The mismatch happens to help control at this tuning", "good"),
-        Effect::Negligible => ("The mismatch does not matter for control at this tuning", "ok"),
+        Effect::Helps => (
+            "The mismatch happens to help control at this tuning",
+            "good",
+        ),
+        Effect::Negligible => (
+            "The mismatch does not matter for control at this tuning",
+            "ok",
+        ),
         Effect::Inconclusive => (
             "Inconclusive: the data do not decide whether the mismatch matters",
             "unsure",
@@ -128,12 +134,20 @@ pub(crate) fn time_range_text(a: &Report) -> String {
         nomsens_pipeline::TimeStamp::Number(_) => format!(" {}", a.time_unit.symbol()),
         nomsens_pipeline::TimeStamp::Iso(_) => String::new(),
     };
-    let from = if range.from_column { "time" } else { "sample time" };
+    let from = if range.from_column {
+        "time"
+    } else {
+        "sample time"
+    };
     format!("{from} {} to {}{unit}", range.first, range.last)
 }
 
 /// `name v` per channel, joined.
-fn per_channel<T>(names: impl Iterator<Item = String>, values: impl Iterator<Item = T>, f: impl Fn(T) -> String) -> String {
+fn per_channel<T>(
+    names: impl Iterator<Item = String>,
+    values: impl Iterator<Item = T>,
+    f: impl Fn(T) -> String,
+) -> String {
     names
         .zip(values)
         .map(|(name, v)| format!("{name} {}", f(v)))
@@ -187,7 +201,10 @@ pub(crate) fn quality_rows(a: &Report) -> Vec<(String, String)> {
     rows.push((
         "input saturated".to_string(),
         if one {
-            format!("{:.1} % of samples ({source})", 100.0 * a.mvs[0].saturated_fraction)
+            format!(
+                "{:.1} % of samples ({source})",
+                100.0 * a.mvs[0].saturated_fraction
+            )
         } else {
             format!(
                 "{} % of samples ({source})",
@@ -221,7 +238,10 @@ pub(crate) fn quality_rows(a: &Report) -> Vec<(String, String)> {
         format!(
             "{point}: {}",
             per_channel(
-                a.mvs.iter().map(|m| m.name.clone()).chain(a.cvs.iter().map(|c| c.name.clone())),
+                a.mvs
+                    .iter()
+                    .map(|m| m.name.clone())
+                    .chain(a.cvs.iter().map(|c| c.name.clone())),
                 q.u_offset.iter().chain(&q.y_offset),
                 |v| format!("{v:.6}"),
             )
