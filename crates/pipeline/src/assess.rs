@@ -146,6 +146,7 @@ impl<'s> Prepared<'s> {
         let longest = record.segment_lengths.iter().copied().max().unwrap_or(0);
         if !long_enough.contains(&true) {
             return Err(Error::TooFewSamples {
+                segments: record.segment_lengths.len(),
                 purpose: format!(
                     "acf_lags = {} (at most a quarter of a segment)",
                     settings.acf_lags()

@@ -93,9 +93,12 @@ pub enum Error {
     },
     /// No segment is long enough.
     #[error(
-        "{found} samples in the longest segment, but {purpose} needs at least {required}; lower acf_lags or select longer periods"
+        "{found} samples{}, but {purpose} needs at least {required}; lower acf_lags or select longer periods",
+        if *segments > 1 { format!(" in the longest of {segments} segments") } else { String::new() }
     )]
     TooFewSamples {
+        /// The record's segments.
+        segments: usize,
         /// What needs them.
         purpose: String,
         /// The fewest samples needed.

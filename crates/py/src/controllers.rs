@@ -408,15 +408,19 @@ OffsetFreeLq {
             output_weight: matrix(&output_weight),
             input_weight: matrix(&input_weight),
         });
-        let offsets = (
-            u_offset.unwrap_or_else(|| vec![0.0; m]),
-            y_offset.unwrap_or_else(|| vec![0.0; p]),
-        );
+        // The controller's operating point, when stated: the assessment's unless another
+        // is given (else found from the record's start).
+        let offsets = (u_offset.is_some() || y_offset.is_some()).then(|| {
+            (
+                u_offset.unwrap_or_else(|| vec![0.0; m]),
+                y_offset.unwrap_or_else(|| vec![0.0; p]),
+            )
+        });
         let limits = Limits {
             u_min: u_min.unwrap_or_else(|| vec![f64::NEG_INFINITY; m]),
             u_max: u_max.unwrap_or_else(|| vec![f64::INFINITY; m]),
         };
-        let nominal = nominal_of(&spec, &g0, Some(offsets), Some(limits))?;
+        let nominal = nominal_of(&spec, &g0, offsets, Some(limits))?;
         // The saturation check needs finite limits; the clipping uses them as given.
         let finite = nominal
             .limits

@@ -47,8 +47,9 @@ def test_assess_config_equals_the_cli_report(config, cli_report):
     expected, _ = cli_report(config)
     result = nomsens.assess_config(config)
     assert_close(result.to_dict(), expected)
-    assert result.ivar == pytest.approx(expected["ivar"], rel=RTOL)
-    assert result.effect == expected["diagnosis"]["effect"]
+    if isinstance(result, nomsens.Assessment):
+        assert result.ivar == pytest.approx(expected["cvs"][0]["ivar"], rel=RTOL)
+    assert result.effect == expected["verdict"]["effect"]
 
 
 def test_assess_config_writes_the_cli_files(tmp_path, cli_report):
@@ -81,9 +82,11 @@ def test_assess_of_arrays_equals_the_cli_on_m2f(cli_report):
     data, g0, dmc = m2f_loop()
     result = nomsens.assess(data, model=g0, sensitivity=dmc.sensitivity(), acf_lags=40)
     report = result.to_dict()
-    for key in ("ivar", "var_control_error", "var_nominal_control_error", "acf_band",
-                "acf_y", "acf_y0", "matched_ivar", "diagnosis", "g0", "s0", "n_samples",
-                "data_quality", "acf_lags", "sample_time"):
+    # The config adds a base case (SQR): every other number is the CLI's.
+    for cv in expected["cvs"]:
+        cv["sqr"] = None
+    for key in ("cvs", "mvs", "verdict", "g0", "nominal", "n_samples", "data_quality",
+                "controller_replay", "acf_lags", "sample_time", "warnings", "notes"):
         assert_close(report[key], expected[key], key)
     # The signals: y0 and ŷ as y0.csv holds them (the CLI writes shortest round-trip text).
     written = pd.read_csv(cli_out / "y0.csv")
@@ -161,10 +164,9 @@ def test_assess_of_arrays_equals_the_cli_at_an_operating_point(given, tmp_path, 
                             sensitivity=dmc.sensitivity(), acf_lags=40, **offsets)
     report = result.to_dict()
     assert report["data_quality"]["operating_point"] == ("given" if given else "estimated")
-    for key in ("ivar", "var_control_error", "var_nominal_control_error", "acf_y", "acf_y0",
-                "matched_ivar", "diagnosis", "data_quality", "s0"):
+    for key in ("cvs", "mvs", "verdict", "data_quality", "nominal", "controller_replay",
+                "warnings"):
         assert_close(report[key], expected[key], key)
-    assert len(report["warnings"]) == len(expected["warnings"])
 
 
 TCLAB = sorted((EXAMPLES / "tclab").glob("*.toml"))
@@ -180,9 +182,9 @@ def test_tclab_runs_equal_the_cli_report(config, cli_report):
     assert isinstance(result, nomsens.MultivariableAssessment)
     assert_close(result.to_dict(), expected)
     assert result.cvs == ["T1", "T2"] and result.mvs == ["Q1", "Q2"]
-    for ours, theirs in zip(result.ivar, expected["ivar"]):
+    for ours, theirs in zip(result.ivar, [cv["ivar"] for cv in expected["cvs"]]):
         assert (ours is None and theirs is None) or ours == pytest.approx(theirs, rel=RTOL)
-    assert result.effect == expected["loop_diagnosis"]["effect"]
+    assert result.effect == expected["verdict"]["effect"]
     assert [c["cv"] for c in result.channels] == [c["cv"] for c in expected["channels"]]
 
 

@@ -183,10 +183,11 @@ def test_the_fleet_equals_the_serial_results(fleet, capsys):
             elif index % 4 == 2:
                 serial = nomsens.assess_config(config).to_dict()
                 assert row["status"] == "ok", row["error"]
-                worst = int(np.argmax(serial["ivar"]))
-                assert row["ivar"] == serial["ivar"][worst]
-                assert row["matched_ivar"] == serial["matched_ivar"][worst]["index"]
-                assert row["effect"] == serial["loop_diagnosis"]["effect"]
+                ivar = [cv["ivar"] for cv in serial["cvs"]]
+                worst = int(np.argmax(ivar))
+                assert row["ivar"] == ivar[worst]
+                assert row["matched_ivar"] == serial["cvs"][worst]["matched_ivar"]["index"]
+                assert row["effect"] == serial["verdict"]["effect"]
                 assert row["n_samples"] == N_SAMPLES
             else:
                 serial = nomsens.assess_config(config)

@@ -51,16 +51,9 @@ def test_assess_of_arrays_equals_the_cli_report(run, cli_report):
     )
     assert isinstance(result, nomsens.MultivariableAssessment)
     report = result.to_dict()
-    for key in ("ivar", "matched_ivar", "acf_y", "acf_y0", "acf_band", "diagnosis",
-                "loop_diagnosis", "saturated_fraction", "saturated_fraction_per_mv",
-                "innovation_whiteness", "channels", "localisation", "cvs", "mvs",
-                "set_points", "n_samples", "notes"):
+    for key in ("cvs", "mvs", "verdict", "channels", "localisation", "data_quality",
+                "controller_replay", "nominal", "g0", "n_samples", "notes", "warnings"):
         assert_close(report[key], expected[key], key)
-    # The source names the controller class here, the config's key in the CLI.
-    nominal, expected_nominal = dict(report["nominal"]), dict(expected["nominal"])
-    assert "offset-free LQ" in nominal.pop("source")
-    expected_nominal.pop("source")
-    assert_close(nominal, expected_nominal, "nominal")
     assert result.cvs == ["T1", "T2"] and result.mvs == ["Q1", "Q2"]
     if run.startswith("dist"):
         assert result.ivar == [None, None]
@@ -78,7 +71,7 @@ def test_separate_frames_name_the_channels_and_match_the_config(cli_report):
         u_offset=config["model"]["u_offset"], y_offset=config["model"]["y_offset"],
         u_min=lq["u_min"], u_max=lq["u_max"],
     )
-    assert_close(result.to_dict()["ivar"], expected["ivar"], "ivar")
+    assert_close(result.to_dict()["cvs"], expected["cvs"], "cvs")
     assert [ch["mv"] for ch in result.channels] == [ch["mv"] for ch in expected["channels"]]
 
 
@@ -210,9 +203,8 @@ def test_multivariable_dmc_assess_equals_the_cli_on_the_same_record(tmp_path, cl
     result = nomsens.assess(frame[["r1", "r2"]], frame[["u1", "u2"]], frame[["y1", "y2"]],
                             g0, dmc.sensitivity())
     report = result.to_dict()
-    for key in ("ivar", "matched_ivar", "acf_y", "acf_y0", "diagnosis", "loop_diagnosis",
-                "saturated_fraction", "innovation_whiteness", "channels", "localisation",
-                "cvs", "mvs", "warnings"):
+    for key in ("cvs", "mvs", "verdict", "data_quality", "channels", "localisation",
+                "controller_replay", "warnings"):
         assert_close(report[key], expected[key], key)
     for key in ("spectral_radius", "s0_order", "t_r_order", "full_order"):
         assert_close(report["nominal"][key], expected["nominal"][key], key)

@@ -6,8 +6,9 @@ residual into the output the loop would have had with a perfect model,
 y0 = y - S0 (y - yhat), and Ivar = var(y - r) / var(y0 - r), the autocorrelations of the
 control errors and a diagnosis compare y with y0.
 
-The numerics are those of the Rust crates (``nomsens-lti``, ``-mpc``, ``-assess``,
-``-cli``); this package converts signals at the boundary (numpy arrays, pandas Series and
+The numerics are those of the Rust crates (``nomsens-lti``, ``-mpc``, ``-assess``, and
+the one assessment of ``nomsens-pipeline``; configs through ``nomsens-files``, the code of
+the ``nomsens`` command); this package converts signals at the boundary (numpy arrays, pandas Series and
 DataFrames; any real dtype; non-contiguous arrays are copied once, contiguous float64
 arrays are read in place) and raises ``ValueError`` with the message the ``nomsens``
 command prints for the same bad input (``OSError`` for files it cannot read or write).
@@ -335,9 +336,10 @@ def assess(
     ``model`` is G0 (:func:`discretize` or :class:`DiscreteModel`), ``sensitivity`` S0
     (``Dmc.sensitivity()``, ``OffsetFreeLq.sensitivity()``, ``LinearController.sensitivity()``
     or :class:`Sensitivity` from coefficients). The settings are those of a config's
-    ``[assess]`` table (and ``[model] u_offset``/``y_offset``), with the same defaults; the
-    record is one segment, assessed from its start as ``nomsens assess`` assesses a CSV
-    without a window or mode column. Returns an :class:`Assessment`.
+    ``[assess]`` table (and ``[model] u_offset``/``y_offset``, ``u_min``/``u_max`` for the
+    saturation check), with the same defaults; the record is one segment, assessed from
+    its start by the pipeline ``nomsens assess`` runs (a SISO loop is its 1 x 1 case).
+    Returns an :class:`Assessment`.
 
     A multivariable loop (G0 a :class:`DiscreteModelMatrix` or :class:`StateSpace`, S0 the
     p x p ``sensitivity()`` of its controller) takes r and y of shape (n, p) and u of shape
@@ -358,11 +360,6 @@ def assess(
             bootstrap_replicates=bootstrap_replicates, confidence=confidence, seed=seed,
         )
         return _assess_channels(r, u, y, model, sensitivity, columns, settings)
-    if u_min is not None or u_max is not None:
-        raise ValueError(
-            "u_min and u_max are taken for multivariable loops; a SISO loop's saturation is "
-            "judged from the recorded input's extremes"
-        )
     if _is_frame(r):
         if u is not None or y is not None:
             raise ValueError("pass either a DataFrame or the signals r, u and y, not both")
@@ -383,6 +380,8 @@ def assess(
         ivar_upper=ivar_upper,
         u_offset=u_offset,
         y_offset=y_offset,
+        u_min=None if u_min is None else float(u_min),
+        u_max=None if u_max is None else float(u_max),
         model_error_length=model_error_length,
         bootstrap_replicates=bootstrap_replicates,
         confidence=confidence,
@@ -393,9 +392,9 @@ def assess(
 def assess_config(path: Any, out: Any = None) -> Any:
     """Runs the ``nomsens assess`` config at ``path`` through the same code as the
     command; with ``out``, also writes ``report.json``, ``y0.csv``, ``report.md`` and
-    ``report.html`` into that directory. A config in the SISO forms gives an
-    :class:`Assessment`, one in the multivariable forms (lists of columns, a transfer
-    matrix or state space) a :class:`MultivariableAssessment`."""
+    ``report.html`` into that directory. A 1 x 1 loop (in either spelling) gives an
+    :class:`Assessment`, a larger one a :class:`MultivariableAssessment`; both hold the one
+    report of ``report.json``."""
     return _nomsens.assess_config(str(path), None if out is None else str(out))
 
 

@@ -141,6 +141,8 @@ class Dmc:
         bias_gain: Optional[float] = None,
         disturbance_to_noise_ratio: Optional[float] = None,
         preview: bool = False,
+        u_min: Optional[float] = None,
+        u_max: Optional[float] = None,
     ) -> None: ...
     def sensitivity(self) -> Sensitivity: ...
     def set_point_response(self) -> StateSpace: ...
@@ -287,8 +289,8 @@ def assess(
     ivar_upper: float = 1.05,
     u_offset: Union[None, float, Sequence[float]] = None,
     y_offset: Union[None, float, Sequence[float]] = None,
-    u_min: Optional[Sequence[float]] = None,
-    u_max: Optional[Sequence[float]] = None,
+    u_min: Union[None, float, Sequence[float]] = None,
+    u_max: Union[None, float, Sequence[float]] = None,
     model_error_length: Optional[int] = None,
     bootstrap_replicates: Optional[int] = None,
     confidence: Optional[float] = None,
@@ -307,7 +309,10 @@ class MultivariableAssessment:
     def effect(self) -> str: ...
     @property
     def y0(self) -> List[_F64]: ...
+    @property
+    def warnings(self) -> List[str]: ...
     def to_dict(self) -> Dict[str, Any]: ...
+    def to_json(self) -> str: ...
     def to_html(self, path: _Path) -> None: ...
 
 def assess_config(

@@ -51,33 +51,21 @@ def assess_loop(name: str, config: str, out: Optional[str] = None) -> Dict[str, 
     except (ValueError, OSError) as error:
         row.update(status="failed", error=str(error))
         return row
-    if isinstance(result, nomsens.MultivariableAssessment):
-        # As `nomsens assess-batch` sums a multivariable loop up: its largest defined Ivar
-        # (and that CV's matched Ivar) and the loop's effect.
-        report = result.to_dict()
-        defined = [(v, i) for i, v in enumerate(report["ivar"]) if v is not None]
-        worst = max(defined)[1] if defined else None
-        matched = (report["matched_ivar"][worst] if worst is not None else None) or {}
-        row.update(
-            status="ok",
-            n_samples=report["n_samples"],
-            ivar=report["ivar"][worst] if worst is not None else None,
-            matched_ivar=matched.get("index"),
-            matched_ivar_lower=matched.get("lower"),
-            matched_ivar_upper=matched.get("upper"),
-            effect=report["loop_diagnosis"]["effect"],
-            error="",
-        )
-        return row
-    matched = result.matched_ivar or {}
+    # As `nomsens assess-batch` sums a loop up: its largest defined Ivar (and that CV's
+    # matched Ivar) and the loop's verdict; one CV for a 1 x 1 loop.
+    report = result.to_dict()
+    cvs = report["cvs"]
+    defined = [(cv["ivar"], i) for i, cv in enumerate(cvs) if cv["ivar"] is not None]
+    worst = max(defined)[1] if defined else None
+    matched = (cvs[worst]["matched_ivar"] if worst is not None else None) or {}
     row.update(
         status="ok",
-        n_samples=result.n_samples,
-        ivar=result.ivar,
+        n_samples=report["n_samples"],
+        ivar=cvs[worst]["ivar"] if worst is not None else None,
         matched_ivar=matched.get("index"),
         matched_ivar_lower=matched.get("lower"),
         matched_ivar_upper=matched.get("upper"),
-        effect=result.effect,
+        effect=report["verdict"]["effect"],
         error="",
     )
     return row
