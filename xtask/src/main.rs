@@ -11,6 +11,9 @@
 //!   fails when localisation misses a mismatched channel.
 //! - `soak [--loops N] [--files F] [--singles K]`: `nomsens assess-batch` over N generated
 //!   loops in one process, its memory sampled (see `soak.rs` and docs/fuzzing.md).
+//! - `tidy`: what ARCHITECTURE.md says about the workspace, checked (the crate graph, no
+//!   file system in the library crates, file lengths, no figures in doc comments, every
+//!   example config parses); `cargo test` runs it (see `tidy.rs`).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -22,6 +25,7 @@ mod golden;
 mod mimo_study;
 mod reproduce;
 mod soak;
+mod tidy;
 
 fn main() -> Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -37,6 +41,7 @@ fn main() -> Result<()> {
             reproduce::run(&root, &options)
         }
         Some("soak") => soak::run(&root, &soak::Options::parse(&args[1..])?),
+        Some("tidy") => tidy::run(&root),
         Some("--help") | Some("-h") | None => {
             print_help();
             Ok(())
@@ -63,7 +68,8 @@ fn print_help() {
              offset-free LQ: per-CV Ivar and localisation (default DIR: target/mimo-study)\n  \
          soak [--loops N] [--files F] [--singles K]\n      \
              assess-batch over N generated loops (default 10000) in one process,\n      \
-             failing on RSS growth or on results that differ from single runs"
+             failing on RSS growth or on results that differ from single runs\n  \
+         tidy               check what ARCHITECTURE.md says (cargo test runs it)"
     );
 }
 

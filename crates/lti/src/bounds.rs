@@ -10,10 +10,9 @@ pub const MAX_DELAY_SAMPLES: usize = 1 << 24;
 
 /// The largest state dimension realised as dense matrices (state-space realisations of
 /// transfer functions, ZOH through the matrix exponential, conversion to transfer
-/// functions): 1000 states, 8 MB per matrix; the matrix exponential of the ZOH is O(n³)
-/// and takes about 2 s at 500 states on one core, so this bound keeps any accepted
-/// request within tens of seconds. Delays are kept out of realisations (see
-/// [`MAX_DELAY_SAMPLES`]).
+/// functions): 1000 states, 8 MB per matrix; the matrix exponential of the ZOH is O(n³),
+/// which this bound keeps to one dense factorisation's scale. Delays are kept out of
+/// realisations (see [`MAX_DELAY_SAMPLES`]).
 pub const MAX_DENSE_ORDER: usize = 1000;
 
 /// The largest polynomial degree whose roots are computed (poles, zeros, spectral radius):
