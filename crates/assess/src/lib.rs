@@ -28,7 +28,8 @@
 //!   case, on the SISO kernels). [`mismatch_evidence_channels`] estimates the model error
 //!   ΔG of every channel and the matched Ivar of every CV; [`localise_mismatch`] ranks the
 //!   channels and says whether the data can separate them; [`saturation`] counts samples
-//!   at MV limits; [`ljung_box`] and [`innovation_whiteness`] are the regulation check on
+//!   at MV limits; [`ljung_box_segmented`] of the innovations ([`bias_innovations`],
+//!   [`filtered_bias_innovations`], [`filter_innovations`]) is the regulation check on
 //!   records whose set-points do not move.
 //!
 //! # Why y0 is exact
@@ -119,5 +120,5 @@ pub use saturation::{LIMIT_TOLERANCE, SATURATION_WARNING, Saturation, saturation
 pub use systems::{NominalModel, NominalSensitivity};
 pub use whiteness::{
     LjungBox, bias_innovations, chi_square_survival, filter_innovations, filtered_bias_innovations,
-    innovation_whiteness, ljung_box, ljung_box_segmented,
+    ljung_box, ljung_box_segmented,
 };

@@ -136,27 +136,6 @@ pub fn filter_innovations(
     Ok(innovations)
 }
 
-/// The Ljung–Box test of each CV's innovations from an estimator given as a filter
-/// (inputs [u; y] in deviation variables, m + p; outputs the p innovations, as
-/// `nomsens-mpc`'s `LqMpc::innovation_filter` gives it), run on the record from zero
-/// state. The first `skip` samples (the estimator's start-up) are left out of the test.
-///
-/// Fails when the filter's inputs are not m + p or its outputs not p, or as
-/// [`ljung_box`] does.
-pub fn innovation_whiteness(
-    filter: &nomsens_lti::DiscreteSs,
-    inputs: &[&[f64]],
-    outputs: &[&[f64]],
-    lags: usize,
-    skip: usize,
-) -> Result<Vec<LjungBox>> {
-    let innovations = filter_innovations(filter, inputs, outputs)?;
-    innovations
-        .iter()
-        .map(|nu| ljung_box(&nu[skip.min(nu.len())..], lags))
-        .collect()
-}
-
 /// P(χ²_ν ≥ x), the regularised upper incomplete gamma function Q(ν/2, x/2).
 pub fn chi_square_survival(x: f64, dof: f64) -> f64 {
     if x.is_nan() || dof.is_nan() || dof <= 0.0 {

@@ -93,3 +93,65 @@ fn saturation_counts_samples_at_any_limit() {
         Err(Error::ChannelCount { what: "u_min", .. })
     ));
 }
+
+/// A filtered bias of gain L on a ramp residual e(k) = k: ν(k + 1) = 1 + (1 − L)·ν(k)
+/// from ν(1) = 1, so ν(k) = (1 − (1 − L)^k)/L; the gain 1 is the output bias.
+#[test]
+fn filtered_bias_innovations_follow_their_closed_form() {
+    let ramp: Vec<f64> = (0..50).map(f64::from).collect();
+    for gain in [0.1, 0.5, 0.9] {
+        let innovations = nomsens_assess::filtered_bias_innovations(&ramp, gain);
+        assert_eq!(innovations.len(), 49);
+        for (k, nu) in (1..).zip(&innovations) {
+            let expected = (1.0 - (1.0 - gain).powi(k)) / gain;
+            assert!(
+                (nu - expected).abs() < 1e-12 * expected,
+                "L = {gain}, k = {k}: {nu}"
+            );
+        }
+    }
+    // The gain 1 is the output bias: d̂(k − 1) + (e(k) − d̂(k − 1)) is e(k) to rounding
+    // (4 ε of the residual's size).
+    let residual: Vec<f64> = (0..40).map(|k| (f64::from(k) * 0.7).sin()).collect();
+    let filtered = nomsens_assess::filtered_bias_innovations(&residual, 1.0);
+    for (a, b) in filtered.iter().zip(nomsens_assess::bias_innovations(&residual)) {
+        assert!((a - b).abs() <= 4.0 * f64::EPSILON, "{a} vs {b}");
+    }
+}
+
+/// The Ljung–Box statistic over segments is n(n + 2) Σ ρ_k²/(n − k) with the pooled ACF
+/// (lagged products within segments), computed here by hand; one segment is ljung_box.
+#[test]
+fn ljung_box_over_segments_pools_within_segments() {
+    let series: Vec<f64> = (0..300)
+        .map(|k| (f64::from(k) * 0.37).sin() + 0.1 * f64::from(k % 7))
+        .collect();
+    let lengths = [120, 180];
+    let lags = 10;
+    let test = nomsens_assess::ljung_box_segmented(&series, &lengths, lags).unwrap();
+    let n = series.len() as f64;
+    let mean = series.iter().sum::<f64>() / n;
+    let centred: Vec<f64> = series.iter().map(|v| v - mean).collect();
+    let denominator: f64 = centred.iter().map(|v| v * v).sum();
+    let mut q = 0.0;
+    for k in 1..=lags {
+        let mut sum = 0.0;
+        let mut start = 0;
+        for &length in &lengths {
+            for t in start..start + length - k {
+                sum += centred[t] * centred[t + k];
+            }
+            start += length;
+        }
+        let rho = sum / denominator;
+        q += rho * rho / (n - k as f64);
+    }
+    q *= n * (n + 2.0);
+    assert!(
+        (test.statistic - q).abs() < 1e-10 * q,
+        "{} vs {q}",
+        test.statistic
+    );
+    let whole = nomsens_assess::ljung_box_segmented(&series, &[300], lags).unwrap();
+    assert_eq!(whole, nomsens_assess::ljung_box(&series, lags).unwrap());
+}

@@ -16,7 +16,7 @@
 //! Everything is deterministic: no random signal is used.
 //!
 //! With `--samples N` the set-point pattern repeats until N samples, for timing long
-//! records (the 1e7-sample run is documented in the crate docs of `nomsens_cli`).
+//! records (the 1e7-sample run is in the README's performance section).
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
