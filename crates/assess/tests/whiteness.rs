@@ -114,7 +114,10 @@ fn filtered_bias_innovations_follow_their_closed_form() {
     // (4 ε of the residual's size).
     let residual: Vec<f64> = (0..40).map(|k| (f64::from(k) * 0.7).sin()).collect();
     let filtered = nomsens_assess::filtered_bias_innovations(&residual, 1.0);
-    for (a, b) in filtered.iter().zip(nomsens_assess::bias_innovations(&residual)) {
+    for (a, b) in filtered
+        .iter()
+        .zip(nomsens_assess::bias_innovations(&residual))
+    {
         assert!((a - b).abs() <= 4.0 * f64::EPSILON, "{a} vs {b}");
     }
 }

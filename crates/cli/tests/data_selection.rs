@@ -159,3 +159,34 @@ fn a_bad_cell_ends_the_segment_with_drop_segment() {
     let mode = assess_m2f(&with_mode("drop_segment_mode", 399..401));
     assert_eq!(ivar(&report), ivar(&mode));
 }
+
+/// Several `[[data.exclude]]` periods remove their rows as a mode column would: the same
+/// segments, the same report.
+#[test]
+fn exclusion_periods_are_the_mode_columns_manual_periods() {
+    // Rows 200..=299 and 700..=799 (t = 15 k s), appended as tables at the config's end.
+    let excluded = m2f_rewritten("exclude", "t,r,u,y", |_, f| Some(f.join(",")));
+    let config = excluded.join("m2f.toml");
+    let text = std::fs::read_to_string(&config).unwrap();
+    std::fs::write(
+        &config,
+        format!("{text}\n[[data.exclude]]\nstart = 3000.0\nend = 4485.0\n\n[[data.exclude]]\nstart = 10500.0\nend = 11985.0\n"),
+    )
+    .unwrap();
+    let report = assess_m2f(&excluded);
+    let manual = |k: usize| (200..300).contains(&k) || (700..800).contains(&k);
+    let mode = m2f_rewritten("exclude_mode", "t,r,u,y,MODE", |k, f| {
+        Some(format!(
+            "{},{}",
+            f.join(","),
+            if manual(k) { "MAN" } else { "AUTO" }
+        ))
+    });
+    add_to_data_table(&mode, "mode = \"MODE\"");
+    let by_mode = assess_m2f(&mode);
+    assert_eq!(report["data_quality"]["segments"], 3);
+    assert_eq!(report["data_quality"]["samples_used"], N_ROWS - 200);
+    assert_eq!(report["cvs"], by_mode["cvs"]);
+    let y0 = std::fs::read_to_string(excluded.join("out/y0.csv")).unwrap();
+    assert_eq!(y0.lines().count(), 1 + N_ROWS - 200);
+}

@@ -163,3 +163,80 @@ fn other_tag_spellings_get_their_roles() {
         }
     }
 }
+
+/// A multivariable historian export (the TCLab run `sp_aug_pca` under instrument tags,
+/// columns out of order) in a data folder beside the config: `init` lists every CV and
+/// MV, pairs each CV with the set-point of its own tag, names the data relative to the
+/// config, and the template, its model and controller filled in from the run's config,
+/// gives the run's own report.
+#[test]
+fn a_multivariable_export_gives_lists_and_a_relative_path() {
+    let directory = scratch("init_multivariable");
+    std::fs::create_dir_all(directory.join("exports")).unwrap();
+    let run = std::fs::read_to_string(examples_dir().join("tclab/runs/sp_aug_pca.csv")).unwrap();
+    // t, T1_sp, T2_sp, Q1, Q2, T1, T2 as Time, TI2.SP, TI1.PV, HTR1.OP, TI1.SP, TI2.PV, HTR2.OP.
+    let order = [0, 2, 5, 3, 1, 6, 4];
+    let mut csv = String::from("Time,TI2.SP,TI1.PV,HTR1.OP,TI1.SP,TI2.PV,HTR2.OP\n");
+    for line in run.lines().skip(1) {
+        let cells: Vec<&str> = line.split(',').collect();
+        let row: Vec<&str> = order.iter().map(|&i| cells[i]).collect();
+        csv.push_str(&row.join(","));
+        csv.push('\n');
+    }
+    std::fs::write(directory.join("exports/run.csv"), csv).unwrap();
+    std::fs::create_dir_all(directory.join("configs")).unwrap();
+    let output = nomsens_in(
+        &directory,
+        &["init", "exports/run.csv", "-o", "configs/loop.toml"],
+    );
+    assert!(output.status.success(), "{}", stderr(&output));
+    let template = std::fs::read_to_string(directory.join("configs/loop.toml")).unwrap();
+    for line in [
+        "path = \"../exports/run.csv\"",
+        "r = [\"TI1.SP\", \"TI2.SP\"]",
+        "u = [\"HTR1.OP\", \"HTR2.OP\"]",
+        "y = [\"TI1.PV\", \"TI2.PV\"]",
+        "time = \"Time\"",
+        "sample_time = 1.0",
+        "2 × 2",
+    ] {
+        assert!(template.contains(line), "lacks {line:?}:\n{template}");
+    }
+    // Filled in: the run's [model], [nominal] and [assess] tables in place of the
+    // placeholders.
+    let reference = std::fs::read_to_string(examples_dir().join("tclab/sp_aug_pca.toml")).unwrap();
+    let tables = &reference[reference.find("[model]").unwrap()..];
+    let head = &template[..template.find("\n[model]").unwrap()];
+    std::fs::write(
+        directory.join("configs/loop.toml"),
+        format!("{head}\n{tables}"),
+    )
+    .unwrap();
+    let assessed = nomsens_in(&directory, &["assess", "configs/loop.toml", "--out", "out"]);
+    assert!(assessed.status.success(), "{}", stderr(&assessed));
+    let report = report_json(&directory.join("out"));
+    let expected_out = scratch("init_multivariable_reference");
+    let reference_run = nomsens(&[
+        "assess",
+        examples_dir()
+            .join("tclab/sp_aug_pca.toml")
+            .to_str()
+            .unwrap(),
+        "--out",
+        expected_out.to_str().unwrap(),
+    ]);
+    assert!(reference_run.status.success(), "{}", stderr(&reference_run));
+    let expected = report_json(&expected_out);
+    for i in 0..2 {
+        assert_eq!(
+            report["cvs"][i]["ivar"], expected["cvs"][i]["ivar"],
+            "CV {i}"
+        );
+        assert_eq!(
+            report["cvs"][i]["matched_ivar"], expected["cvs"][i]["matched_ivar"],
+            "CV {i}"
+        );
+    }
+    assert_eq!(report["cvs"][0]["name"], "TI1.PV");
+    assert_eq!(report["mvs"][1]["name"], "HTR2.OP");
+}

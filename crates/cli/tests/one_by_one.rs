@@ -5,7 +5,8 @@
 //!
 //! The loops: the three SISO examples (M2F with S0 from the DMC and identified, the
 //! historian export FIC101), and the M2F record as the tests vary it (given S0, the
-//! filtered bias with preview, a mode column and a window, bad values dropping segments,
+//! filtered bias with preview, a mode column, a window and an exclusion period, bad values
+//! dropping segments,
 //! engineering units without offsets, MV limits).
 
 mod common;
@@ -196,6 +197,13 @@ fn the_test_loops() {
         Some(format!("{},{mode}", f.join(",")))
     });
     add_to_data_table(&selected, "mode = \"MODE\"\nend = 17000.0");
+    let config = selected.join("m2f.toml");
+    let text = std::fs::read_to_string(&config).unwrap();
+    std::fs::write(
+        &config,
+        format!("{text}\n[[data.exclude]]\nstart = 1500.0\nend = 2985.0\n"),
+    )
+    .unwrap();
     check(&selected, "m2f.toml");
     // A bad cell ending a segment.
     let dropped = m2f_rewritten("1x1-drop", "t,r,u,y", |k, f| {

@@ -106,7 +106,7 @@ pub(crate) fn check_data(c: &Checker<'_>, data: RawData) -> Result<DataSpec> {
     };
     let start = time_point(data.start, "start")?;
     let end = time_point(data.end, "end")?;
-    if let (Some(start), Some(end)) = (start, end) {
+    let ordered = |start: TimePoint, end: TimePoint, table: &str| -> Result<()> {
         let ordered = match (start, end) {
             (TimePoint::Number(a), TimePoint::Number(b))
             | (TimePoint::DateTime { seconds: a, .. }, TimePoint::DateTime { seconds: b, .. }) => {
@@ -114,14 +114,34 @@ pub(crate) fn check_data(c: &Checker<'_>, data: RawData) -> Result<DataSpec> {
             }
             _ => {
                 return Err(c.invalid(
-                    "data.end",
-                    "and data.start must both be numbers or both date-times",
+                    &format!("{table}end"),
+                    format!("and {table}start must both be numbers or both date-times"),
                 ));
             }
         };
-        if !ordered {
-            return Err(c.invalid("data.end", "is before data.start"));
+        if ordered {
+            Ok(())
+        } else {
+            Err(c.invalid(&format!("{table}end"), format!("is before {table}start")))
         }
+    };
+    if let (Some(start), Some(end)) = (start, end) {
+        ordered(start, end, "data.")?;
+    }
+    let mut exclude = Vec::with_capacity(data.exclude.len());
+    for (index, window) in data.exclude.into_iter().enumerate() {
+        let key = |k: &str| format!("exclude[{}].{k}", index + 1);
+        let table = format!("data.exclude #{}", index + 1);
+        let hint = "the period's first (or last) time stamp: a number or an ISO 8601 date-time";
+        let start = c.required(
+            time_point(window.start, &key("start"))?,
+            &table,
+            "start",
+            hint,
+        )?;
+        let end = c.required(time_point(window.end, &key("end"))?, &table, "end", hint)?;
+        ordered(start, end, &format!("data.exclude[{}].", index + 1))?;
+        exclude.push((start, end));
     }
     let mode = match (data.mode, data.auto) {
         (Some(column), auto) => {
@@ -177,7 +197,12 @@ pub(crate) fn check_data(c: &Checker<'_>, data: RawData) -> Result<DataSpec> {
                 BadValuesName::DropSegment => BadValues::DropSegment,
             },
         },
-        selection: Selection { start, end, mode },
+        selection: Selection {
+            start,
+            end,
+            mode,
+            exclude,
+        },
     })
 }
 

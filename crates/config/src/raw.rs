@@ -57,10 +57,20 @@ pub(super) struct RawData {
     pub(super) skip_rows: usize,
     pub(super) start: Option<toml::Value>,
     pub(super) end: Option<toml::Value>,
+    #[serde(default)]
+    pub(super) exclude: Vec<RawWindow>,
     pub(super) mode: Option<String>,
     pub(super) auto: Option<Vec<String>>,
     #[serde(default)]
     pub(super) bad_values: BadValuesName,
+}
+
+/// One `[[data.exclude]]` table: a period left out of the assessment.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawWindow {
+    pub(super) start: Option<toml::Value>,
+    pub(super) end: Option<toml::Value>,
 }
 
 /// A field delimiter as written in a config.

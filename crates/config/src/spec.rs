@@ -94,6 +94,9 @@ pub struct Selection {
     pub end: Option<TimePoint>,
     /// The mode column, when samples are kept by mode.
     pub mode: Option<ModeSelection>,
+    /// Periods left out (`[[data.exclude]]`), each from its first to its last time stamp
+    /// (inclusive).
+    pub exclude: Vec<(TimePoint, TimePoint)>,
 }
 
 /// A base case for SQR: a CSV with the same rows as the data, one column per CV.

@@ -180,6 +180,14 @@ pub fn load(config: &Config) -> Result<Loaded> {
     };
     let start = window("start", selection.start)?;
     let end = window("end", selection.end)?;
+    let mut excluded = Vec::with_capacity(selection.exclude.len());
+    for (index, &(first, last)) in selection.exclude.iter().enumerate() {
+        let bound =
+            |key: &str, point| window(&format!("exclude[{}].{key}", index + 1), Some(point));
+        if let (Some(first), Some(last)) = (bound("start", first)?, bound("end", last)?) {
+            excluded.push((first, last));
+        }
+    }
     let signals: Vec<&[f64]> = (0..n_signals)
         .map(|index| table.values(index).expect("required column"))
         .collect();
@@ -189,7 +197,12 @@ pub fn load(config: &Config) -> Result<Loaded> {
         .and_then(|_| table.values(n_signals + 1));
     let in_window = |row: usize| {
         time.is_none_or(|time| {
-            start.is_none_or(|start| time[row] >= start) && end.is_none_or(|end| time[row] <= end)
+            let t = time[row];
+            start.is_none_or(|start| t >= start)
+                && end.is_none_or(|end| t <= end)
+                && !excluded
+                    .iter()
+                    .any(|&(first, last)| t >= first && t <= last)
         })
     };
     let keep = |row: usize| {
@@ -352,6 +365,7 @@ fn nothing_selected(
     let plain = selection.mode.is_none()
         && selection.start.is_none()
         && selection.end.is_none()
+        && selection.exclude.is_empty()
         && segments.n_selected == n_rows;
     if plain {
         return Error::TooFewSamples {
