@@ -8,15 +8,60 @@
 //! per CV, the models and the notes. Nothing here reads or writes a file.
 //!
 //! # Example
+//! An integral controller on the paper's model (a given linear controller), its plant 20 %
+//! stronger, assessed by the pipeline and rendered.
 //! ```
-//! # fn report() -> nomsens_pipeline::Report { unimplemented!() }
-//! # fn example() -> Result<(), nomsens_report::Error> {
-//! let report = report(); // from nomsens_pipeline::assess
+//! use nalgebra::DMatrix;
+//! use nomsens_pipeline::{
+//!     ControllerSpec, LinearSpec, LoopSpec, ModelSpec, Names, NominalSpec, Provenance, Record,
+//!     Settings, System, TimeRange, TimeStamp, TimeUnit,
+//! };
+//!
+//! let (ts, ki) = (15.0, 0.1);
+//! let a = (-ts / 63.1f64).exp();
+//! let b = 3.04 * (1.0 - a);
+//! let m = |v: f64| DMatrix::from_element(1, 1, v);
+//! let spec = LoopSpec {
+//!     model: ModelSpec::StateSpace { a: m(a), b: m(b), c: m(1.0), d: m(0.0) },
+//!     u_offset: None,
+//!     y_offset: None,
+//!     limits: None,
+//!     // u(k) = u(k−1) + ki·(r(k) − y(k)): xc the summed error, u = ki·(xc + r − y).
+//!     nominal: NominalSpec::Controller(ControllerSpec::Linear(LinearSpec {
+//!         a: m(1.0), b_r: m(1.0), b_y: m(-1.0), c: m(ki), d_r: m(ki), d_y: m(-ki),
+//!     })),
+//! };
+//! let system = System::new(&spec, ts)?;
+//! let n = 1200;
+//! let r: Vec<f64> = (0..n).map(|k| if (k / 100) % 2 == 1 { 1.0 } else { 0.0 }).collect();
+//! let (mut y, mut u) = (vec![0.0; n], vec![0.0; n]);
+//! for k in 0..n {
+//!     let (y_prev, u_prev) = if k > 0 { (y[k - 1], u[k - 1]) } else { (0.0, 0.0) };
+//!     y[k] = a * y_prev + 1.2 * b * u_prev;
+//!     u[k] = u_prev + ki * (r[k] - y[k]);
+//! }
+//! let time: Vec<f64> = (0..n).map(|k| k as f64 * ts).collect();
+//! let record = Record::new(Names::numbered(1, 1), time, vec![r], vec![u], vec![y], vec![n])?;
+//! let provenance = Provenance {
+//!     config: "<example>".into(),
+//!     data: "<simulated>".into(),
+//!     time_unit: TimeUnit::Seconds,
+//!     time_range: TimeRange {
+//!         first: TimeStamp::Number(0.0),
+//!         last: TimeStamp::Number((n - 1) as f64 * ts),
+//!         from_column: false,
+//!     },
+//!     warnings: Vec::new(),
+//! };
+//! let report = nomsens_pipeline::assess(record, &system, &Settings::default(), provenance)?;
+//!
 //! let page = nomsens_report::html(&report)?;
 //! assert!(page.starts_with("<!DOCTYPE html>") && !page.contains("<script"));
-//! let json: String = nomsens_report::json(&report);
-//! assert!(json.contains("\"verdict\""));
-//! # Ok(()) }
+//! assert_eq!(page.matches("<svg").count(), 3); // r, y, y0; y and ŷ; the ACFs
+//! let json: serde_json::Value = serde_json::from_str(&nomsens_report::json(&report))?;
+//! assert_eq!(json["verdict"]["effect"], report.verdict.effect.as_str());
+//! assert!(nomsens_report::console_text(&report).starts_with(report.verdict.effect.as_str()));
+//! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 #![deny(missing_docs)]
 
