@@ -217,7 +217,7 @@ fn saturated_share(input: &[f64]) -> f64 {
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| {
             (lo.min(v), hi.max(v))
         });
-    if !(u_hi > u_lo) {
+    if u_hi <= u_lo {
         return 0.0;
     }
     let u_tolerance = 1e-9 * u_lo.abs().max(u_hi.abs()).max(f64::MIN_POSITIVE);

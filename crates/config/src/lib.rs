@@ -105,8 +105,11 @@ impl Config {
         };
         let data = check_data(&c, data)?;
         let shape = (data.columns.outputs.len(), data.columns.inputs.len());
-        let (model, u_offset, y_offset) =
-            model::check_model(&c, model, shape, sample_time, time_unit)?;
+        let model::ModelTable {
+            spec: model,
+            u_offset,
+            y_offset,
+        } = model::check_model(&c, model, shape, sample_time, time_unit)?;
         let (nominal, limits) = nominal::check_nominal(&c, nominal, &model, shape)?;
         let (settings, base) = check_assess(&c, raw.assess, &data.columns.outputs)?;
         Ok(Self {

@@ -9,6 +9,13 @@ use crate::check::{Checker, bounded_states, matrix, per_channel, rows_of};
 use crate::error::Result;
 use crate::raw::{DeadTimes, DomainName, Polynomials, RawModel};
 
+/// The `[model]` table checked: G0 and the operating point, when given.
+pub(crate) struct ModelTable {
+    pub(crate) spec: ModelSpec,
+    pub(crate) u_offset: Option<Vec<f64>>,
+    pub(crate) y_offset: Option<Vec<f64>>,
+}
+
 /// G0 and its operating point (u_offset, y_offset), checked against the loop's shape
 /// (p CVs, m MVs).
 pub(crate) fn check_model(
@@ -17,7 +24,7 @@ pub(crate) fn check_model(
     (p, m): (usize, usize),
     sample_time: f64,
     unit: TimeUnit,
-) -> Result<(ModelSpec, Option<Vec<f64>>, Option<Vec<f64>>)> {
+) -> Result<ModelTable> {
     let u_offset = model
         .u_offset
         .map(|v| {
@@ -177,7 +184,11 @@ pub(crate) fn check_model(
             .collect();
         ModelSpec::Transfer { elements, domain }
     };
-    Ok((spec, u_offset, y_offset))
+    Ok(ModelTable {
+        spec,
+        u_offset,
+        y_offset,
+    })
 }
 
 /// A dead time: finite, non-negative, within the delay limit, and for a discrete model a

@@ -148,7 +148,7 @@ fn check_dmc(
         p,
         "one per CV, in the order of data.y",
     )?;
-    if let Some(&w) = cv_weights.iter().find(|&&w| !(w > 0.0)) {
+    if let Some(&w) = cv_weights.iter().find(|&&w| w.is_nan() || w <= 0.0) {
         return Err(c.invalid(
             "nominal.dmc.cv_weight",
             format!("must be a positive number, got {w}"),
@@ -161,7 +161,7 @@ fn check_dmc(
         m,
         "one per MV, in the order of data.u",
     )?;
-    if let Some(&l) = move_suppressions.iter().find(|&&l| !(l >= 0.0)) {
+    if let Some(&l) = move_suppressions.iter().find(|&&l| l.is_nan() || l < 0.0) {
         return Err(c.invalid(
             "nominal.dmc.move_suppression",
             format!("must be a non-negative number, got {l}"),

@@ -140,7 +140,7 @@ pub fn write_all(report: &Report, directory: &Path) -> Result<Vec<PathBuf>> {
 /// `name`, or `nomsens_<name>` (again until unused) when `taken` already has it.
 fn unused(name: String, taken: &[String]) -> String {
     let mut name = name;
-    while taken.iter().any(|t| *t == name) {
+    while taken.contains(&name) {
         name = format!("nomsens_{name}");
     }
     name

@@ -3,7 +3,7 @@
 //! record comes from ([`data`]: named columns, every cell checked with its line and
 //! column, the dialect detected, ISO 8601 time stamps; [`select`]: the rows in the window
 //! and in automatic mode, as segments), the nominal simulation and the base case; runs
-//! `nomsens-pipeline` on them ([`assess`]); and writes the reports ([`write`]: staged
+//! `nomsens-pipeline` on them ([`assess`]); and writes the reports ([`write`](mod@write): staged
 //! under temporary names and renamed into place all or nothing, never over an input).
 //! [`batch`] runs many loops in parallel, [`init`] guesses a template config from a CSV.
 //!

@@ -52,7 +52,7 @@ pub struct Prepared<'s> {
     base: Option<BaseCase>,
     signals: Signals,
     /// Per segment assessed, the operating point (u_offset, y_offset).
-    offsets: Vec<(Vec<f64>, Vec<f64>)>,
+    offsets: Vec<Offsets>,
     /// u − u_offset per MV, when some offset is not zero (else u itself).
     input_deviations: Option<Vec<Vec<f64>>>,
     /// y0 − y_offset per CV, when some offset is not zero (else y0 itself).
@@ -79,6 +79,9 @@ pub struct Findings {
     sqr: Option<Vec<Sqr>>,
 }
 
+/// A segment's operating point: (u_offset, y_offset).
+type Offsets = (Vec<f64>, Vec<f64>);
+
 /// Channel views of whole signals.
 fn views(channels: &[Vec<f64>]) -> Vec<&[f64]> {
     channels.iter().map(Vec::as_slice).collect()
@@ -93,8 +96,8 @@ fn slice<'a>(channels: &[&'a [f64]], range: &std::ops::Range<usize>) -> Vec<&'a 
 fn deviations(
     channels: &[Vec<f64>],
     lengths: &[usize],
-    offsets: &[(Vec<f64>, Vec<f64>)],
-    pick: fn(&(Vec<f64>, Vec<f64>)) -> &[f64],
+    offsets: &[Offsets],
+    pick: fn(&Offsets) -> &[f64],
 ) -> Vec<Vec<f64>> {
     channels
         .iter()
@@ -252,7 +255,7 @@ impl<'s> Prepared<'s> {
         } = record;
         let (p, m) = (outputs.len(), inputs.len());
         let n = time.len();
-        let offsets: Vec<(Vec<f64>, Vec<f64>)> = starts
+        let offsets: Vec<Offsets> = starts
             .segments
             .iter()
             .filter(|s| !s.withheld)
@@ -599,20 +602,18 @@ impl<'s> Prepared<'s> {
         let withheld = if self.start_withheld {
             Some((
                 Unjudged::StartsInTransient,
-                "the record does not start at rest at the operating point, so the indices carry a start-up transient",
+                "the record does not start at rest at the operating point, so the indices carry a start-up transient".to_string(),
             ))
         } else if replay_withholds {
             Some((
                 Unjudged::ControllerMismatch,
-                "the configured controller does not reproduce the recorded moves (its replay fit is below 50 %), so S0 is not this loop's",
+                format!(
+                    "the configured controller does not reproduce the recorded moves (its replay fit is below {REPLAY_VERDICT_FIT} %), so S0 is not this loop's"
+                ),
             ))
         } else {
             None
         };
-        debug_assert!(
-            REPLAY_VERDICT_FIT == 50.0,
-            "the sentence states the threshold"
-        );
         // The model's sample time is in the record's time unit.
         let days = self.signals.time.len() as f64
             * self.system.model.sample_time()
@@ -627,7 +628,9 @@ impl<'s> Prepared<'s> {
                     named: p > 1,
                     diagnosis: d,
                     failure: mismatch.failure.as_deref(),
-                    withheld,
+                    withheld: withheld
+                        .as_ref()
+                        .map(|(reason, why)| (*reason, why.as_str())),
                     innovations: &innovations[i],
                     moves: (self.set_point_moves[i], self.step_sizes[i]),
                     days,

@@ -218,7 +218,7 @@ impl Model {
         let radius = ss
             .spectral_radius()
             .map_err(lti_error(Place::Config, MODEL))?;
-        if !(radius < 1.0) {
+        if radius.is_nan() || radius >= 1.0 {
             return Err(invalid(
                 "model",
                 format!(

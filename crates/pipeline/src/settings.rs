@@ -49,8 +49,9 @@ impl Default for SettingsSpec {
     }
 }
 
-/// Validated settings: every range of [`SettingsSpec`] checked.
-#[derive(Debug, Clone, PartialEq)]
+/// Validated settings: every range of [`SettingsSpec`] checked; the default is
+/// [`SettingsSpec`]'s.
+#[derive(Debug, Clone, Default, PartialEq)]
 pub struct Settings {
     spec: SettingsSpec,
 }
@@ -124,13 +125,5 @@ impl Settings {
             .acf_lags
             .saturating_mul(4)
             .max(nomsens_assess::MIN_SAMPLES)
-    }
-}
-
-impl Default for Settings {
-    fn default() -> Self {
-        Self {
-            spec: SettingsSpec::default(),
-        }
     }
 }

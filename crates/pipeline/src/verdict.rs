@@ -154,8 +154,8 @@ pub(crate) fn judge_cv(e: &CvEvidence<'_>) -> CvVerdict {
     });
     let ivar = d.variance_index().unwrap_or(f64::NAN);
     let mut advice_found = None;
-    let (effect, unjudged, first) = match d.effect() {
-        None => (
+    let (effect, unjudged, first) = match (d.effect(), e.withheld) {
+        (None, _) => (
             Effect::NotDefined,
             Some(Unjudged::RegulationData),
             format!(
@@ -165,8 +165,7 @@ pub(crate) fn judge_cv(e: &CvEvidence<'_>) -> CvVerdict {
                 estimator_words(e.innovations.estimator).0
             ),
         ),
-        Some(_) if e.withheld.is_some() => {
-            let (reason, why) = e.withheld.expect("checked");
+        (Some(_), Some((reason, why))) => {
             let index = d
                 .evidence()
                 .map(|ev| {
@@ -184,7 +183,7 @@ pub(crate) fn judge_cv(e: &CvEvidence<'_>) -> CvVerdict {
                 format!("Inconclusive: {why} (see the warnings){index}."),
             )
         }
-        Some(MismatchEffect::Degrades) => (
+        (Some(MismatchEffect::Degrades), None) => (
             Effect::Degrades,
             None,
             format!(
@@ -192,7 +191,7 @@ pub(crate) fn judge_cv(e: &CvEvidence<'_>) -> CvVerdict {
                 interval.clone().unwrap_or_default()
             ),
         ),
-        Some(MismatchEffect::Helps) => (
+        (Some(MismatchEffect::Helps), None) => (
             Effect::Helps,
             None,
             format!(
@@ -200,7 +199,7 @@ pub(crate) fn judge_cv(e: &CvEvidence<'_>) -> CvVerdict {
                 interval.clone().unwrap_or_default()
             ),
         ),
-        Some(MismatchEffect::Negligible) => (
+        (Some(MismatchEffect::Negligible), None) => (
             Effect::Negligible,
             None,
             format!(
@@ -208,7 +207,7 @@ pub(crate) fn judge_cv(e: &CvEvidence<'_>) -> CvVerdict {
                 interval.clone().unwrap_or_default()
             ),
         ),
-        Some(_) => match d.evidence() {
+        (Some(_), None) => match d.evidence() {
             None => (
                 Effect::Inconclusive,
                 Some(Unjudged::NoEvidence),

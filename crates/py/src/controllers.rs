@@ -30,7 +30,9 @@ fn limits(u_min: Option<Vec<f64>>, u_max: Option<Vec<f64>>, m: usize) -> PyResul
     match (u_min, u_max) {
         (None, None) => Ok(None),
         (Some(u_min), Some(u_max)) if u_min.len() == m && u_max.len() == m => {
-            if let Some(j) = (0..m).find(|&j| !(u_min[j] <= u_max[j])) {
+            if let Some(j) =
+                (0..m).find(|&j| u_min[j].is_nan() || u_max[j].is_nan() || u_min[j] > u_max[j])
+            {
                 return Err(value_error(format!(
                     "u_min[{j}] = {} is above u_max[{j}] = {}",
                     u_min[j], u_max[j]

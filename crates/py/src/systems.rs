@@ -383,9 +383,16 @@ impl Sensitivity {
         self.filter().spectral_radius()
     }
 
-    /// Where S0 comes from, as the report's `nominal.description` says it.
+    /// Where S0 comes from, as the report's `nominal.source` names it (`dmc`,
+    /// `offset_free_lq`, `controller`, `given`).
     #[getter]
     fn source(&self) -> &str {
+        &self.nominal.report().source
+    }
+
+    /// How S0 was obtained, in words (the report's `nominal.description`).
+    #[getter]
+    fn description(&self) -> &str {
         &self.nominal.report().description
     }
 
@@ -394,14 +401,14 @@ impl Sensitivity {
         let source = &self.nominal.report().description;
         match self.nominal.transfer_function() {
             Some(tf) => format!(
-                "Sensitivity(order={}, delay={}, spectral_radius={:.6}, source={:?})",
+                "Sensitivity(order={}, delay={}, spectral_radius={:.6}, description={:?})",
                 tf.order(),
                 tf.delay(),
                 self.filter().spectral_radius(),
                 source
             ),
             None => format!(
-                "Sensitivity(shape=({p}, {p}), order={}, spectral_radius={:.6}, source={:?})",
+                "Sensitivity(shape=({p}, {p}), order={}, spectral_radius={:.6}, description={:?})",
                 self.nominal.report().s0_order,
                 self.filter().spectral_radius(),
                 source

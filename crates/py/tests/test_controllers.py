@@ -119,8 +119,8 @@ def test_dmc_s0_reports_its_source_and_preview_does_not_change_it():
                   move_suppression=15778.794187655858, weight_convention="linear")
     plain = nomsens.Dmc(g0, **tuning)
     preview = nomsens.Dmc(g0, preview=True, **tuning)
-    assert plain.sensitivity().source.startswith("dmc: exact")
-    assert "preview does not change S0" in preview.sensitivity().source
+    assert plain.sensitivity().description.startswith("dmc: exact")
+    assert "preview does not change S0" in preview.sensitivity().description
     np.testing.assert_array_equal(plain.sensitivity().num, preview.sensitivity().num)
     # The nominal loop's poles are S0's (0.926 is the loop on the M2F plant, not on G0).
     assert plain.spectral_radius == pytest.approx(plain.sensitivity().spectral_radius, abs=1e-9)
