@@ -211,6 +211,30 @@ impl RawRecords {
     }
 }
 
+/// A CSV reader of `bytes` with fields trimmed and records of any length (a header row
+/// first).
+pub(crate) fn csv_reader(bytes: &[u8], delimiter: u8) -> csv::Reader<&[u8]> {
+    csv::ReaderBuilder::new()
+        .has_headers(true)
+        .delimiter(delimiter)
+        .flexible(true)
+        .trim(csv::Trim::All)
+        .from_reader(bytes)
+}
+
+/// The header row of `reader`, reading the file `path`.
+pub(crate) fn header_row(reader: &mut csv::Reader<&[u8]>, path: &Path) -> Result<Vec<String>> {
+    Ok(reader
+        .headers()
+        .map_err(|error| Error::Csv {
+            path: path.to_path_buf(),
+            message: error.to_string(),
+        })?
+        .iter()
+        .map(str::to_string)
+        .collect())
+}
+
 /// `bytes` without trailing line ends (blank lines after a record included).
 fn trim_line_end(bytes: &[u8]) -> &[u8] {
     let keep = bytes
@@ -310,20 +334,8 @@ pub fn read_columns_with(
             path: path.to_path_buf(),
         });
     }
-    let mut header_reader = csv::ReaderBuilder::new()
-        .has_headers(true)
-        .delimiter(dialect.delimiter)
-        .trim(csv::Trim::All)
-        .from_reader(bytes.as_slice());
-    let headers: Vec<String> = header_reader
-        .headers()
-        .map_err(|error| Error::Csv {
-            path: path.to_path_buf(),
-            message: error.to_string(),
-        })?
-        .iter()
-        .map(str::to_string)
-        .collect();
+    let mut header_reader = csv_reader(bytes.as_slice(), dialect.delimiter);
+    let headers = header_row(&mut header_reader, path)?;
     let header_end = usize::try_from(header_reader.position().byte())
         .unwrap_or(bytes.len())
         .min(bytes.len());

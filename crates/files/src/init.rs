@@ -74,20 +74,8 @@ pub fn guess(path: &Path, data_path: &str) -> Result<InitGuess> {
     }
     // The delimiter from the header; the decimal sign once a units row is skipped.
     let delimiter = detect_dialect(text.as_bytes(), &CsvOptions::default()).delimiter;
-    let mut reader = csv::ReaderBuilder::new()
-        .delimiter(delimiter)
-        .flexible(true)
-        .trim(csv::Trim::All)
-        .from_reader(text.as_bytes());
-    let headers: Vec<String> = reader
-        .headers()
-        .map_err(|error| Error::Csv {
-            path: path.to_path_buf(),
-            message: error.to_string(),
-        })?
-        .iter()
-        .map(str::to_string)
-        .collect();
+    let mut reader = crate::data::csv_reader(text.as_bytes(), delimiter);
+    let headers = crate::data::header_row(&mut reader, path)?;
     let mut rows: Vec<Vec<String>> = Vec::new();
     for record in reader.records().take(GUESS_ROWS + MAX_SKIPPED_ROWS) {
         // The last record of the head may be cut in the middle; it is not needed.

@@ -4,6 +4,8 @@
 //! joined by [`Prepared::finish`] into the [`Report`]. A front end may write the signals
 //! ([`Prepared::signals`]) while the second half runs.
 
+use std::borrow::Cow;
+
 use nomsens_assess::{Diagnosis, DiagnosisSettings, MEMORY_HORIZON, RecordedLoop};
 use rayon::prelude::*;
 
@@ -13,7 +15,7 @@ use crate::innovations::InnovationInputs;
 use crate::mismatch::{EstimatorInput, Mismatch};
 use crate::operating_point::Starts;
 use crate::record::{BaseCase, Dropped, Names, Provenance, Record, ranges};
-use crate::replay::{REPLAY_VERDICT_FIT, ReplayInput, Replayed};
+use crate::replay::{REPLAY_VERDICT_FIT, Replayed, Segment as ReplaySegment};
 use crate::report::{
     Channel, CvReport, DataQuality, Innovations, Localisation, MatchedIvar, MvReport, Oscillation,
     Report, SaturationSource, Signals, Sqr, Unjudged,
@@ -90,6 +92,26 @@ fn views(channels: &[Vec<f64>]) -> Vec<&[f64]> {
 /// Each channel's samples `range`.
 fn slice<'a>(channels: &[&'a [f64]], range: &std::ops::Range<usize>) -> Vec<&'a [f64]> {
     channels.iter().map(|c| &c[range.clone()]).collect()
+}
+
+/// Each channel's samples `range` less its offset, borrowed where the offset is zero.
+fn shifted<'a>(
+    channels: &'a [Vec<f64>],
+    offsets: &[f64],
+    range: &std::ops::Range<usize>,
+) -> Vec<Cow<'a, [f64]>> {
+    channels
+        .iter()
+        .zip(offsets)
+        .map(|(c, &o)| {
+            let part = &c[range.clone()];
+            if o == 0.0 {
+                Cow::Borrowed(part)
+            } else {
+                Cow::Owned(part.iter().map(|v| v - o).collect())
+            }
+        })
+        .collect()
 }
 
 /// `values` less each segment's offset, per channel (`pick` chooses u's or y's).
@@ -424,31 +446,16 @@ impl<'s> Prepared<'s> {
             .count();
         let replay = || {
             self.system.nominal.controller().map(|controller| {
-                let segments = ranges(lengths)
-                    .into_iter()
-                    .zip(&self.offsets)
-                    .map(|(range, (u_off, y_off))| {
-                        let shift = |channels: &[Vec<f64>], offsets: &[f64]| -> Vec<Vec<f64>> {
-                            channels
-                                .iter()
-                                .zip(offsets)
-                                .map(|(c, o)| c[range.clone()].iter().map(|v| v - o).collect())
-                                .collect()
-                        };
+                let segments = ranges(lengths).into_iter().zip(&self.offsets).map(
+                    |(range, (u_off, y_off))| -> ReplaySegment<'_> {
                         [
-                            shift(&s.set_points, y_off),
-                            shift(&s.outputs, y_off),
-                            shift(&s.inputs, u_off),
+                            shifted(&s.set_points, y_off, &range),
+                            shifted(&s.outputs, y_off, &range),
+                            shifted(&s.inputs, u_off, &range),
                         ]
-                    })
-                    .collect();
-                crate::replay::replay(
-                    controller,
-                    &ReplayInput {
-                        mvs: &self.names.mvs,
-                        segments,
                     },
-                )
+                );
+                crate::replay::replay(controller, &self.names.mvs, s.time.len(), segments)
             })
         };
         let estimate = || {

@@ -11,6 +11,8 @@
 //! any reasonable law would score high). Data made by another controller or tuning give a
 //! low fit, and then S0, y0 and the verdict describe a loop that did not run.
 
+use std::borrow::Cow;
+
 use crate::controller::Controller;
 use crate::report::ControllerReplay;
 
@@ -22,13 +24,9 @@ pub const MIN_REPLAY_FIT_PERCENT: f64 = 90.0;
 /// one that made the data, and no verdict is given.
 pub const REPLAY_VERDICT_FIT: f64 = 50.0;
 
-/// The record in deviation variables, one slice per channel and segment.
-pub(crate) struct ReplayInput<'a> {
-    /// The MV names, for the messages.
-    pub(crate) mvs: &'a [String],
-    /// Per segment: (r − y_offset, y − y_offset, u − u_offset), one vector per channel.
-    pub(crate) segments: Vec<[Vec<Vec<f64>>; 3]>,
-}
+/// One segment in deviation variables: (r − y_offset, y − y_offset, u − u_offset), one
+/// slice per channel (borrowed where the offset is zero).
+pub(crate) type Segment<'a> = [Vec<Cow<'a, [f64]>>; 3];
 
 /// The replay's finding: the report, a warning, and whether it withholds the verdict.
 #[derive(Debug)]
@@ -38,15 +36,20 @@ pub(crate) struct Replayed {
     pub(crate) withholds: bool,
 }
 
-/// Replays `controller` on `input`.
-pub(crate) fn replay(controller: &Controller, input: &ReplayInput<'_>) -> Replayed {
+/// Replays `controller` on the `segments` (`samples` in all; one at a time, so that at
+/// most one segment's deviation copies exist), `mvs` naming the MVs.
+pub(crate) fn replay<'a>(
+    controller: &Controller,
+    mvs: &[String],
+    samples: usize,
+    segments: impl Iterator<Item = Segment<'a>>,
+) -> Replayed {
     let name = controller.name();
-    let m = input.mvs.len();
-    let samples: usize = input.segments.iter().map(|s| s[0][0].len()).sum();
+    let m = mvs.len();
     let mut recorded_moves = vec![Vec::with_capacity(samples); m];
     let mut replayed_moves = vec![Vec::with_capacity(samples); m];
-    for [r, y, u] in &input.segments {
-        let replayed = match controller.replay(&view(r), &view(y), &view(u)) {
+    for [r, y, u] in segments {
+        let replayed = match controller.replay(&view(&r), &view(&y), &view(&u)) {
             None => {
                 return Replayed {
                     report: Some(ControllerReplay {
@@ -86,7 +89,7 @@ pub(crate) fn replay(controller: &Controller, input: &ReplayInput<'_>) -> Replay
     });
     let worst = fits
         .iter()
-        .zip(input.mvs)
+        .zip(mvs)
         .filter_map(|(fit, mv)| fit.map(|f| (f, mv)))
         .min_by(|a, b| a.0.total_cmp(&b.0));
     let warning = worst.filter(|(fit, _)| *fit < MIN_REPLAY_FIT_PERCENT).map(|(fit, mv)| {
@@ -107,8 +110,8 @@ pub(crate) fn replay(controller: &Controller, input: &ReplayInput<'_>) -> Replay
 }
 
 /// Channel views.
-fn view(channels: &[Vec<f64>]) -> Vec<&[f64]> {
-    channels.iter().map(Vec::as_slice).collect()
+fn view<'s>(channels: &'s [Cow<'_, [f64]>]) -> Vec<&'s [f64]> {
+    channels.iter().map(|c| c.as_ref()).collect()
 }
 
 /// A replay that could not run: reported as not defined, with a warning, and the verdict

@@ -320,8 +320,42 @@ impl Assessment {
     }
 }
 
-#[pymethods]
-impl Assessment {
+/// `#[pymethods]` of a class that holds a report in `inner`: the methods in the braces, and
+/// the four every such class shares (the warnings, the report as a dict and as JSON, the
+/// HTML page).
+macro_rules! with_report {
+    ($class:ident { $($methods:tt)* }) => {
+        #[pymethods]
+        impl $class {
+            $($methods)*
+
+            /// The warnings of the assessment.
+            #[getter]
+            fn warnings(&self) -> Vec<String> {
+                self.inner.warnings.clone()
+            }
+
+            /// The report as `report.json` of `nomsens assess` holds it.
+            fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+                report_dict(py, &self.inner)
+            }
+
+            /// The report as the JSON text of `report.json`.
+            fn to_json(&self) -> String {
+                nomsens_report::json(&self.inner)
+            }
+
+            /// Writes the self-contained HTML page of `nomsens assess` (`report.html`) to
+            /// `path`.
+            fn to_html(&self, py: Python<'_>, path: PathBuf) -> PyResult<()> {
+                write_html(py, &self.inner, path)
+            }
+        }
+    };
+}
+
+with_report! {
+Assessment {
     /// Ivar = var(y − r)/var(y0 − r) (eq. 14); `None` when the set-point never moves.
     #[getter]
     fn ivar(&self) -> Option<f64> {
@@ -379,11 +413,6 @@ impl Assessment {
         self.inner.n_samples
     }
 
-    /// The warnings of the assessment.
-    #[getter]
-    fn warnings(&self) -> Vec<String> {
-        self.inner.warnings.clone()
-    }
 
     /// The nominal output y0 of the samples assessed.
     #[getter]
@@ -404,20 +433,7 @@ impl Assessment {
         self.compute_seconds
     }
 
-    /// The report as `report.json` of `nomsens assess` holds it.
-    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        report_dict(py, &self.inner)
-    }
 
-    /// The report as the JSON text of `report.json`.
-    fn to_json(&self) -> String {
-        nomsens_report::json(&self.inner)
-    }
-
-    /// Writes the self-contained HTML page of `nomsens assess` (`report.html`) to `path`.
-    fn to_html(&self, py: Python<'_>, path: PathBuf) -> PyResult<()> {
-        write_html(py, &self.inner, path)
-    }
 
     fn __repr__(&self) -> String {
         format!(
@@ -430,6 +446,7 @@ impl Assessment {
         )
     }
 }
+}
 
 /// The result of a p × m assessment: per-CV indices, the loop's verdict and the channels
 /// ranked, with `report.json` as a dict and the HTML page.
@@ -439,8 +456,8 @@ pub struct MultivariableAssessment {
     pub(crate) inner: Report,
 }
 
-#[pymethods]
-impl MultivariableAssessment {
+with_report! {
+MultivariableAssessment {
     /// Ivar (eq. 14) per CV, in CV order; `None` where the CV's set-point never moves.
     #[getter]
     fn ivar(&self) -> Vec<Option<f64>> {
@@ -483,26 +500,8 @@ impl MultivariableAssessment {
             .collect()
     }
 
-    /// The warnings of the assessment.
-    #[getter]
-    fn warnings(&self) -> Vec<String> {
-        self.inner.warnings.clone()
-    }
 
-    /// The report as `report.json` of `nomsens assess` holds it.
-    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        report_dict(py, &self.inner)
-    }
 
-    /// The report as the JSON text of `report.json`.
-    fn to_json(&self) -> String {
-        nomsens_report::json(&self.inner)
-    }
-
-    /// Writes the HTML page of `nomsens assess` (`report.html`) to `path`.
-    fn to_html(&self, py: Python<'_>, path: PathBuf) -> PyResult<()> {
-        write_html(py, &self.inner, path)
-    }
 
     fn __repr__(&self) -> String {
         let ivar: Vec<String> = self
@@ -523,4 +522,5 @@ impl MultivariableAssessment {
             self.inner.verdict.effect.as_str()
         )
     }
+}
 }
