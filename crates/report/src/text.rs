@@ -275,8 +275,8 @@ pub(crate) fn quality_rows(a: &Report) -> Vec<(String, String)> {
     rows
 }
 
-/// The lines `nomsens assess` prints: the loop's verdict, each CV's index, the warnings and
-/// the loop's sentences.
+/// The lines `nomsens assess` prints: the loop's verdict and its sentences, the warnings,
+/// then each CV's index with the sentences of its own that the loop's do not already say.
 pub fn console_text(a: &Report) -> String {
     let mut text = format!(
         "{} ({} × {} loop, {} samples)\n",
@@ -285,6 +285,12 @@ pub fn console_text(a: &Report) -> String {
         a.mvs.len(),
         a.n_samples
     );
+    for sentence in &a.verdict.sentences {
+        text.push_str(&format!("  {sentence}\n"));
+    }
+    for warning in &a.warnings {
+        text.push_str(&format!("  warning: {warning}\n"));
+    }
     for cv in &a.cvs {
         text.push_str(&format!(
             "  {}: {}, {} (Ivar of eq. 14 = {})\n",
@@ -293,12 +299,13 @@ pub fn console_text(a: &Report) -> String {
             matched_text(cv, 3),
             number(cv.ivar)
         ));
-    }
-    for warning in &a.warnings {
-        text.push_str(&format!("  warning: {warning}\n"));
-    }
-    for sentence in &a.verdict.sentences {
-        text.push_str(&format!("  {sentence}\n"));
+        for sentence in cv
+            .sentences
+            .iter()
+            .filter(|s| !a.verdict.sentences.contains(s))
+        {
+            text.push_str(&format!("    {sentence}\n"));
+        }
     }
     text
 }
