@@ -118,15 +118,52 @@ pub(crate) fn eigenvalues(m: DMatrix<f64>, field: &'static str) -> Result<Vec<Co
     if let Some(schur) = nalgebra::linalg::Schur::try_new(m.clone(), f64::EPSILON, max_iterations) {
         return Ok(schur.complex_eigenvalues().iter().copied().collect());
     }
-    let shift = m.norm().max(1.0);
-    let shifted = m + DMatrix::identity(n, n) * shift;
-    let schur = nalgebra::linalg::Schur::try_new(shifted, f64::EPSILON, max_iterations)
-        .ok_or(Error::EigenFailed { field })?;
-    Ok(schur
-        .complex_eigenvalues()
+    // nalgebra's QR iteration has no exceptional shifts and can cycle (on matrices with
+    // defective repeated eigenvalues, a closed loop's cancelled modes for one); faer's
+    // (LAPACK's strategy), run on one thread so that the result does not depend on the
+    // machine, does not.
+    faer_eigenvalues(&m).ok_or(Error::EigenFailed { field })
+}
+
+/// The eigenvalues of `m` by faer's real Schur decomposition, sequentially; `None` when it
+/// does not converge.
+fn faer_eigenvalues(m: &DMatrix<f64>) -> Option<Vec<Complex<f64>>> {
+    use faer::dyn_stack::{MemBuffer, MemStack};
+    use faer::linalg::evd;
+    let n = m.nrows();
+    let a = faer::Mat::<f64>::from_fn(n, n, |i, j| m[(i, j)]);
+    let mut re = faer::diag::Diag::<f64>::zeros(n);
+    let mut im = faer::diag::Diag::<f64>::zeros(n);
+    let par = faer::Par::Seq;
+    let scratch = evd::evd_scratch::<f64>(
+        n,
+        evd::ComputeEigenvectors::No,
+        evd::ComputeEigenvectors::No,
+        par,
+        Default::default(),
+    );
+    let mut buffer = MemBuffer::new(scratch);
+    evd::evd_real(
+        a.as_ref(),
+        re.as_mut(),
+        im.as_mut(),
+        None,
+        None,
+        par,
+        MemStack::new(&mut buffer),
+        Default::default(),
+    )
+    .ok()?;
+    let values: Vec<Complex<f64>> = re
+        .column_vector()
         .iter()
-        .map(|l| Complex::new(l.re - shift, l.im))
-        .collect())
+        .zip(im.column_vector().iter())
+        .map(|(&re, &im)| Complex::new(re, im))
+        .collect();
+    values
+        .iter()
+        .all(|v| v.re.is_finite() && v.im.is_finite())
+        .then_some(values)
 }
 
 /// The monic polynomial (descending powers) whose roots are given.
