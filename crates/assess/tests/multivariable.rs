@@ -46,6 +46,7 @@ fn dmc(model: &DiscreteTfm) -> MimoDmc {
         move_suppressions: vec![2.0, 2.0],
         weight_convention: WeightConvention::Linear,
         estimator: nomsens_mpc::MimoEstimator::Bias,
+        preview: false,
         constraints: None,
     };
     MimoDmc::new(config, model).unwrap()

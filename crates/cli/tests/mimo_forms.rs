@@ -185,6 +185,7 @@ fn mimo_dmc_with_lists() {
         move_suppressions: vec![2.0, 3.0],
         weight_convention: nomsens_mpc::WeightConvention::Linear,
         estimator: nomsens_mpc::MimoEstimator::Bias,
+        preview: false,
         constraints: None,
     };
     let dmc = nomsens_mpc::MimoDmc::new(config, &model).unwrap();

@@ -82,6 +82,7 @@ fn controller(data: &Data, constraints: Option<MimoConstraints>) -> MimoDmc {
             move_suppressions: vec![1.0; 3],
             weight_convention: WeightConvention::Linear,
             estimator: MimoEstimator::Bias,
+            preview: false,
             constraints,
         },
         &model,
@@ -95,6 +96,8 @@ fn bench_step(c: &mut Criterion) {
     let bounds = MimoConstraints {
         input: vec![Bounds::symmetric(0.5); 3],
         rate: vec![Bounds::symmetric(0.05); 3],
+        output: vec![Bounds::UNBOUNDED; 3],
+        output_slack_weight: 1.0,
     };
     let unconstrained = controller(&data, None);
     let constrained = controller(&data, Some(bounds));

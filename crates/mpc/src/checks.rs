@@ -57,3 +57,16 @@ pub(crate) fn check_vector(field: &'static str, v: &[f64], expected: usize) -> R
         None => Ok(()),
     }
 }
+
+/// `Err(LengthMismatch)` unless `found` is `expected`.
+pub(crate) fn check_length(field: &'static str, expected: usize, found: usize) -> Result<()> {
+    if expected == found {
+        Ok(())
+    } else {
+        Err(Error::LengthMismatch {
+            field,
+            expected,
+            found,
+        })
+    }
+}

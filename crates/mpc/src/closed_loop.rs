@@ -3,17 +3,9 @@
 use crate::dmc::Dmc;
 use crate::error::check_finite_signal;
 use crate::linear::{check_loop_stable, check_sample_times, loop_spectral_radius};
+use crate::mimo_closed_loop::{DIVERGENCE_FACTOR, QP_BREAKDOWN_FACTOR};
 use crate::plant::{Plant, SsStepper};
 use crate::{Error, Result};
-
-/// A constrained loop counts as diverged once |y| or |u| exceeds this factor times the
-/// size of the external signals (plus one): far beyond anything a bounded loop produces,
-/// and far below overflow.
-pub const DIVERGENCE_FACTOR: f64 = 1e6;
-
-/// A QP that fails after |y| or |u| has grown past this factor times the external signals
-/// is reported as a divergence: the solver broke down on a loop that was already running away.
-pub const QP_BREAKDOWN_FACTOR: f64 = 1e3;
 
 /// The external signals of a closed-loop run, all of one length n.
 #[derive(Debug, Clone, Copy)]

@@ -1,4 +1,8 @@
-//! The unchecked configuration of a DMC: plain data, validated by [`crate::Dmc::new`].
+//! The unchecked configuration of a DMC: plain data, validated by [`crate::MimoDmc::new`].
+//!
+//! [`MimoDmcConfig`] configures the one DMC, with any number of CVs and MVs; [`DmcConfig`]
+//! is its 1 × 1 spelling (scalar weights, one estimator gain, one set of bounds), turned
+//! into the general form by `From` (see [`crate::MimoDmc::siso`]).
 
 /// How the tuning weights enter the cost J (docs/method.md §4).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -118,7 +122,8 @@ pub struct Constraints {
     pub output_slack_weight: f64,
 }
 
-/// The unchecked DMC configuration; [`crate::Dmc::new`] validates it against a model.
+/// The unchecked configuration of a SISO DMC: the 1 × 1 spelling of [`MimoDmcConfig`]
+/// (`From` converts it; [`crate::MimoDmc::siso`] validates it against a SISO model).
 #[derive(Debug, Clone, PartialEq)]
 pub struct DmcConfig {
     /// Prediction horizon P (samples), P ≥ 1.
@@ -143,4 +148,105 @@ pub struct DmcConfig {
     pub preview: bool,
     /// Constraints; `None` runs the unconstrained closed-form law.
     pub constraints: Option<Constraints>,
+}
+
+/// Constraints of a multivariable DMC (our extension beyond the paper), one bound pair per
+/// channel, applied to every move of the control horizon and every predicted output of the
+/// prediction horizon; an infinite end means no bound on that side.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MimoConstraints {
+    /// Hard bounds on each input u_j(k+l), l = 0..M−1 (one per MV).
+    pub input: Vec<Bounds>,
+    /// Hard bounds on each move Δu_j(k+l) = u_j(k+l) − u_j(k+l−1), l = 0..M−1 (one per MV).
+    pub rate: Vec<Bounds>,
+    /// Soft bounds on each predicted output ŷ_i(k+t), t = 1..P (one per CV), relaxed by
+    /// one slack ε ≥ 0 shared by all of them.
+    pub output: Vec<Bounds>,
+    /// The weight ρ of the slack's cost ρ·ε² (used only when an output is bounded).
+    pub output_slack_weight: f64,
+}
+
+impl MimoConstraints {
+    /// Input and rate bounds per MV, no output bound (`ny` unbounded outputs).
+    pub fn inputs_only(input: Vec<Bounds>, rate: Vec<Bounds>, ny: usize) -> Self {
+        Self {
+            input,
+            rate,
+            output: vec![Bounds::UNBOUNDED; ny],
+            output_slack_weight: 1.0,
+        }
+    }
+}
+
+/// The disturbance estimator of a multivariable DMC, per CV: the SISO [`Estimator`]
+/// applied to each output.
+#[derive(Debug, Clone, PartialEq)]
+pub enum MimoEstimator {
+    /// The output bias d_i(k) = y_i(k) − ŷ_i(k) per CV, held over the horizon: without
+    /// preview the law depends on r − y only (one degree of freedom).
+    Bias,
+    /// A filtered bias per CV, d_i(k) = d_i(k−1) + L_i·(y_i(k) − ŷ_i(k) − d_i(k−1)), gains
+    /// L_i in (0, 1] (one per CV; L_i = 1 is the plain bias); ŷ_i is the truncated
+    /// step-response model's output. The law becomes two-degree-of-freedom.
+    FilteredBias {
+        /// The filter gains L_i, one per CV.
+        gains: Vec<f64>,
+    },
+}
+
+/// The unchecked configuration of a DMC with any number of CVs (ny) and MVs (nu): plain
+/// data, validated by [`crate::MimoDmc::new`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct MimoDmcConfig {
+    /// Prediction horizon P (samples).
+    pub prediction_horizon: usize,
+    /// Control horizon M (moves), at most P.
+    pub control_horizon: usize,
+    /// Model horizon N: fixed, or the smallest N by which every channel has settled.
+    pub model_horizon: ModelHorizon,
+    /// Relative settling tolerance in (0, 1) of each channel's step response: it counts as
+    /// settled from sample n on when |s_m − s_∞| ≤ tolerance·max|s| for every m ≥ n.
+    pub settling_tolerance: f64,
+    /// One weight per CV (output), positive.
+    pub cv_weights: Vec<f64>,
+    /// One move suppression per MV (input), positive.
+    pub move_suppressions: Vec<f64>,
+    /// How the weights enter the cost (no default).
+    pub weight_convention: WeightConvention,
+    /// The disturbance estimator (output bias or filtered bias per CV).
+    pub estimator: MimoEstimator,
+    /// Set-point preview: use the known future set-points r(k+1..k+P) instead of holding
+    /// r(k) over the horizon.
+    pub preview: bool,
+    /// Constraints; `None` runs the unconstrained closed-form law.
+    pub constraints: Option<MimoConstraints>,
+}
+
+impl From<DmcConfig> for MimoDmcConfig {
+    /// The 1 × 1 configuration: one CV weight, one move suppression, one estimator gain and
+    /// one bound pair of each kind.
+    fn from(config: DmcConfig) -> Self {
+        Self {
+            prediction_horizon: config.prediction_horizon,
+            control_horizon: config.control_horizon,
+            model_horizon: config.model_horizon,
+            settling_tolerance: config.settling_tolerance,
+            cv_weights: vec![config.cv_weight],
+            move_suppressions: vec![config.move_suppression],
+            weight_convention: config.weight_convention,
+            estimator: match config.estimator {
+                Estimator::Bias => MimoEstimator::Bias,
+                Estimator::FilteredBias { gain } => {
+                    MimoEstimator::FilteredBias { gains: vec![gain] }
+                }
+            },
+            preview: config.preview,
+            constraints: config.constraints.map(|c| MimoConstraints {
+                input: vec![c.input],
+                rate: vec![c.rate],
+                output: vec![c.output],
+                output_slack_weight: c.output_slack_weight,
+            }),
+        }
+    }
 }

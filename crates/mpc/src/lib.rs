@@ -102,37 +102,46 @@ mod active_set;
 mod checks;
 mod closed_loop;
 mod config;
+mod controller_replay;
 mod dare;
 mod dmc;
+mod dmc_checks;
+mod dmc_state;
 mod error;
 mod linear;
 mod linear_controller;
 mod lq;
+mod mimo_closed_loop;
 mod mimo_dmc;
 mod noise;
 mod plant;
 mod qp;
+mod realisation;
 mod reduce;
 mod replay;
 mod stability;
 mod window_products;
 
-pub use closed_loop::{
-    ClosedLoopRecord, DIVERGENCE_FACTOR, ExternalSignals, QP_BREAKDOWN_FACTOR, simulate_closed_loop,
-};
+pub use closed_loop::{ClosedLoopRecord, ExternalSignals, simulate_closed_loop};
 pub use config::{
-    Bounds, Constraints, DmcConfig, Estimator, ModelHorizon, WeightConvention, kalman_bias_gain,
+    Bounds, Constraints, DmcConfig, Estimator, MimoConstraints, MimoDmcConfig, MimoEstimator,
+    ModelHorizon, WeightConvention, kalman_bias_gain,
 };
+pub use controller_replay::Replay;
 pub use dare::{kalman_predictor_gain, lqr_gain, solve_discrete_are};
 pub use dmc::{Dmc, DmcState, MAX_CONTROL_HORIZON, MAX_MODEL_HORIZON, MAX_PREDICTION_HORIZON};
+pub use dmc_state::MimoDmcState;
 pub use error::{Error, Result, SolverStatus};
 pub use linear::{LinearLoop, MAX_DENSE_ORDER};
-pub use linear_controller::{LinearController, NOMINAL_LOOP_TOLERANCE, NominalLoop};
-pub use lq::{KalmanGain, LqMpc, LqMpcConfig, LqMpcState};
-pub use mimo_dmc::{
-    MAX_MIMO_CHANNELS, MimoClosedLoopRecord, MimoConstraints, MimoDmc, MimoDmcConfig, MimoDmcState,
-    MimoEstimator, simulate_mimo_closed_loop,
+pub use linear_controller::{
+    LinearController, LinearControllerState, NOMINAL_LOOP_TOLERANCE, NominalLoop,
 };
+pub use lq::{KalmanGain, LqMpc, LqMpcConfig, LqMpcState};
+pub use mimo_closed_loop::{
+    DIVERGENCE_FACTOR, MimoClosedLoopRecord, QP_BREAKDOWN_FACTOR, simulate_mimo_closed_loop,
+};
+pub use mimo_dmc::{MAX_MIMO_CHANNELS, MimoDmc};
 pub use noise::gaussian_noise;
 pub use plant::Plant;
+pub use realisation::{REDUCED_LAW_MAX_ERROR, REDUCED_LAW_TOLERANCE_FACTOR};
 pub use reduce::{MAX_REDUCED_DENOMINATOR, REDUCTION_TOLERANCE};

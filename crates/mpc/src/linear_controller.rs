@@ -23,7 +23,8 @@
 use nalgebra::DMatrix;
 use nomsens_lti::{Discrete, DiscreteSs, MINREAL_TOLERANCE, StateSpace};
 
-use crate::checks::{check_matrix, check_vector};
+use crate::checks::{check_length, check_matrix, check_vector};
+use crate::error::check_finite_signal;
 use crate::{Error, Result};
 
 /// A general linear two-degree-of-freedom controller in state space (module documentation:
@@ -84,8 +85,7 @@ impl LinearController {
 
     /// The controller realised by a discrete system from (r, y) to u: its first
     /// `n_setpoints` inputs are r, the others y, so a = A, [b_r, b_y] = B, c = C,
-    /// [d_r, d_y] = D. [`crate::Dmc::linear_realisation`] is such a system with one set-point
-    /// (w, the set-point as the realisation takes it) and one output.
+    /// [d_r, d_y] = D.
     ///
     /// # Errors
     /// [`Error::ShapeMismatch`] naming `"n_setpoints"` when it exceeds the system's inputs.
@@ -181,6 +181,101 @@ impl LinearController {
         self.b_r.ncols()
     }
 
+    /// A state at rest, xc = 0.
+    pub fn new_state(&self) -> LinearControllerState {
+        LinearControllerState {
+            state: vec![0.0; self.n_states()],
+            work: vec![0.0; self.n_states()],
+        }
+    }
+
+    /// u(k) in absolute units, c·xc(k) + d_r·(r(k) − y_offset) + d_y·(y(k) − y_offset) +
+    /// u_offset, from the state and the set-point and measurement (absolute, nr and p
+    /// values), written to `u` (m values). Allocates nothing; the state is not advanced
+    /// ([`LinearController::update`] does that).
+    ///
+    /// # Errors
+    /// [`Error::LengthMismatch`] when a slice or the state does not have this controller's
+    /// size, [`Error::NonFiniteSample`] for a non-finite set-point or measurement.
+    pub fn step(
+        &self,
+        state: &LinearControllerState,
+        setpoint: &[f64],
+        measured_output: &[f64],
+        u: &mut [f64],
+    ) -> Result<()> {
+        self.check_step(state, setpoint, measured_output)?;
+        check_length("u", self.n_inputs(), u.len())?;
+        for (i, u) in u.iter_mut().enumerate() {
+            let mut v = self.u_offset[i];
+            for (j, &x) in state.state.iter().enumerate() {
+                v += self.c[(i, j)] * x;
+            }
+            for (j, (&r, &offset)) in setpoint.iter().zip(self.setpoint_offset()).enumerate() {
+                v += self.d_r[(i, j)] * (r - offset);
+            }
+            for (j, (&y, &offset)) in measured_output.iter().zip(&self.y_offset).enumerate() {
+                v += self.d_y[(i, j)] * (y - offset);
+            }
+            *u = v;
+        }
+        Ok(())
+    }
+
+    /// xc(k+1) = a·xc(k) + b_r·(r(k) − y_offset) + b_y·(y(k) − y_offset), the set-point and
+    /// measurement absolute. The realisation's states depend on r and y only: it assumes
+    /// that the input it computes is the one applied. Allocates nothing.
+    ///
+    /// # Errors
+    /// As [`LinearController::step`].
+    pub fn update(
+        &self,
+        state: &mut LinearControllerState,
+        setpoint: &[f64],
+        measured_output: &[f64],
+    ) -> Result<()> {
+        self.check_step(state, setpoint, measured_output)?;
+        let LinearControllerState { state, work } = state;
+        for (i, next) in work.iter_mut().enumerate() {
+            let mut v = 0.0;
+            for (j, &x) in state.iter().enumerate() {
+                v += self.a[(i, j)] * x;
+            }
+            for (j, (&r, &offset)) in setpoint.iter().zip(self.setpoint_offset()).enumerate() {
+                v += self.b_r[(i, j)] * (r - offset);
+            }
+            for (j, (&y, &offset)) in measured_output.iter().zip(&self.y_offset).enumerate() {
+                v += self.b_y[(i, j)] * (y - offset);
+            }
+            *next = v;
+        }
+        state.copy_from_slice(work);
+        Ok(())
+    }
+
+    /// The offset subtracted from the set-point: y_offset when there are as many
+    /// set-points as outputs, else zeros (`with_offsets` refuses a non-zero one then).
+    fn setpoint_offset(&self) -> impl Iterator<Item = &f64> {
+        let zero = self.n_setpoints() != self.n_outputs();
+        self.y_offset
+            .iter()
+            .map(move |v| if zero { &0.0 } else { v })
+            .chain(std::iter::repeat(&0.0))
+    }
+
+    fn check_step(
+        &self,
+        state: &LinearControllerState,
+        setpoint: &[f64],
+        measured_output: &[f64],
+    ) -> Result<()> {
+        check_length("setpoint", self.n_setpoints(), setpoint.len())?;
+        check_length("measured_output", self.n_outputs(), measured_output.len())?;
+        check_length("state", self.n_states(), state.state.len())?;
+        check_finite_signal("setpoint", setpoint)?;
+        check_finite_signal("measured_output", measured_output)
+    }
+
     /// The closed loop's state matrix with the model G0 (module documentation), after
     /// checking G0's shapes against the controller.
     fn closed_loop(&self, model: &DiscreteSs) -> Result<ClosedLoopMatrices> {
@@ -236,7 +331,9 @@ impl LinearController {
 
     /// The nominal loop with the model G0 (`DiscreteSs`, p outputs, m inputs, strictly
     /// proper): its spectral radius, S0 (v → y, p × p) and T_r (r → y), each reduced by
-    /// lti's `minreal` at [`NOMINAL_LOOP_TOLERANCE`].
+    /// lti's `minreal` at [`NOMINAL_LOOP_TOLERANCE`]. This is the one route from a
+    /// controller to its nominal loop; a DMC's ([`crate::MimoDmc::nominal_loop`]) runs it
+    /// on the DMC's low-order realisation.
     ///
     /// # Errors
     /// As [`LinearController::nominal_spectral_radius`], and [`Error::UnstableLoop`] with
@@ -263,7 +360,23 @@ impl LinearController {
             full_order: s0.n_states(),
             output_sensitivity: s0.minreal(NOMINAL_LOOP_TOLERANCE)?,
             setpoint_response: t_r.minreal(NOMINAL_LOOP_TOLERANCE)?,
+            output_sensitivity_error: NOMINAL_LOOP_TOLERANCE,
+            setpoint_response_error: NOMINAL_LOOP_TOLERANCE,
         })
+    }
+}
+
+/// What changes per step of a [`LinearController`] run on data: its state xc.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LinearControllerState {
+    state: Vec<f64>,
+    work: Vec<f64>,
+}
+
+impl LinearControllerState {
+    /// The state xc(k).
+    pub fn state(&self) -> &[f64] {
+        &self.state
     }
 }
 
@@ -301,6 +414,8 @@ pub struct NominalLoop {
     full_order: usize,
     output_sensitivity: DiscreteSs,
     setpoint_response: DiscreteSs,
+    output_sensitivity_error: f64,
+    setpoint_response_error: f64,
 }
 
 impl NominalLoop {
@@ -319,5 +434,30 @@ impl NominalLoop {
     /// T_r: the set-point r → y (p × nr, D = 0).
     pub fn setpoint_response(&self) -> &DiscreteSs {
         &self.setpoint_response
+    }
+    /// A bound on how far [`NominalLoop::output_sensitivity`] is from the S0 of the loop
+    /// the controller makes: Σ_k Σ_ij |h_k − ĥ_k| ≤ bound·Σ_k Σ_ij |h_k| over their impulse
+    /// responses. For [`LinearController::nominal_loop`] the reduction's tolerance
+    /// [`NOMINAL_LOOP_TOLERANCE`] (lti's `minreal` accepts no cut beyond it); for a DMC the
+    /// distance measured against its truncated law ([`crate::MimoDmc::nominal_loop`]), at
+    /// most [`crate::REDUCED_LAW_TOLERANCE_FACTOR`] settling tolerances and
+    /// [`crate::REDUCED_LAW_MAX_ERROR`], or [`NOMINAL_LOOP_TOLERANCE`] when its truncated
+    /// realisation's loop was reduced instead. So y − S0·(y − ŷ) moves by at most
+    /// bound·‖h‖₁·max|y − ŷ| from what the exact S0 gives, ‖h‖₁ the sum above.
+    pub fn output_sensitivity_error(&self) -> f64 {
+        self.output_sensitivity_error
+    }
+    /// The same bound for [`NominalLoop::setpoint_response`].
+    pub fn setpoint_response_error(&self) -> f64 {
+        self.setpoint_response_error
+    }
+
+    /// The same loop with the reduction errors measured against a controller's exact law.
+    pub(crate) fn with_errors(self, output_sensitivity: f64, setpoint_response: f64) -> Self {
+        Self {
+            output_sensitivity_error: output_sensitivity,
+            setpoint_response_error: setpoint_response,
+            ..self
+        }
     }
 }

@@ -26,7 +26,7 @@
 use nalgebra::DMatrix;
 use nomsens_lti::{Discrete, DiscreteSs, StateSpace};
 
-use crate::checks::{check_matrix, check_vector};
+use crate::checks::{check_length, check_matrix, check_vector};
 use crate::dare::{check_symmetric_psd, kalman_predictor_gain, lqr_gain};
 use crate::error::check_finite_signal;
 use crate::linear_controller::{LinearController, NominalLoop};
@@ -467,17 +467,4 @@ fn target_matrix(
     target.view_mut((n, 0), (m, n)).copy_from(&m21);
     target.view_mut((n, n), (m, p)).copy_from(&l);
     Ok(target)
-}
-
-/// `Err(LengthMismatch)` unless `found` is `expected`.
-fn check_length(field: &'static str, expected: usize, found: usize) -> Result<()> {
-    if expected == found {
-        Ok(())
-    } else {
-        Err(Error::LengthMismatch {
-            field,
-            expected,
-            found,
-        })
-    }
 }

@@ -1,9 +1,9 @@
-//! The multivariable DMC: [`MimoDmcConfig`] validated against a [`DiscreteTfm`] into
-//! [`MimoDmc`], its run-time [`MimoDmcState`], its linear realisation as a
-//! [`LinearController`] and a closed-loop simulation on a MIMO plant. With
-//! [`MimoConstraints`] (bounds per MV on the inputs and on their moves) a step solves the
-//! QP of module `qp`, the same one the SISO `Dmc` solves (it is its 1 × 1 case), with the
-//! same active-set certificate before clarabel.
+//! The DMC: [`MimoDmcConfig`] validated against a [`DiscreteTfm`] into [`MimoDmc`], and
+//! its control step on a run-time [`MimoDmcState`]. Any number of CVs and MVs; the SISO
+//! DMC is the 1 × 1 case ([`MimoDmc::siso`] builds it from the scalar [`DmcConfig`]). With
+//! [`crate::MimoConstraints`] (bounds per MV on the inputs and their moves, soft bounds per CV on
+//! the predicted outputs) a step solves the QP of module `qp`, after the unconstrained plan
+//! and the active-set certificate.
 //!
 //! With ny outputs (CVs), nu inputs (MVs) and the step coefficients s_ij(n) of the channel
 //! from input j to output i (s_ij(0) = 0, s_ij(n) = s_ij(N) for n ≥ N), the prediction of
@@ -15,89 +15,44 @@
 //!
 //! Stacking the predictions t = 1..P (output index fastest) and the moves l = 0..M−1 (input
 //! index fastest) gives the dynamic matrix A (P·ny × M·nu), A[(t−1)·ny + i, l·nu + j] =
-//! s_ij(t−l). The cost Σ_t Σ_i q_i·e_i(k+t)² + Σ_l Σ_j λ_j·Δu_j(k+l)² is minimised by the
-//! moves (AᵀQA + Λ)⁻¹AᵀQ·(r − f), f the free response; the first nu rows K of that gain
-//! give Δu(k). Rearranged for the per-step closed form,
+//! s_ij(t−l). The cost Σ_t Σ_i q_i·e_i(k+t)² + Σ_l Σ_j λ_j·Δu_j(k+l)² (docs/method.md §4) is
+//! minimised by the moves (AᵀQA + Λ)⁻¹AᵀQ·(r − f), f the free response; the first nu rows
+//! K of that gain give Δu(k). Rearranged for the per-step closed form,
 //!
-//! Δu(k) = K_r·(r(k) − y(k)) − Σ_j Σ_{n=1}^{N−1} g_j(n)·Δu_j(k−n),
-//! K_r[a, i] = Σ_t K[a, (t−1)·ny + i],
+//! Δu(k) = Σ_t K_t·r(k+t) − K_r·y(k) − Σ_j Σ_{n=1}^{N−1} g_j(n)·Δu_j(k−n),
+//! K_t = K[·, (t−1)·ny .. t·ny],  K_r = Σ_t K_t,
 //! g_j(n)[a] = Σ_t Σ_i K[a, (t−1)·ny + i]·(s_ij(n+t) − s_ij(n)),
 //!
-//! with r(k) held over the horizon: O(nu·ny + nu²·N) work per step, no allocation. The law
-//! depends on r − y only (one degree of freedom), so S0 = 1 − T0 on the nominal loop.
+//! with r(k+t) = r(k) without preview (the set-point held over the horizon, so the first
+//! term is K_r·r(k)) and the known future set-points with it: O(nu·ny + nu²·N) work per
+//! step (O(nu·ny·P) more with preview), no allocation. With the plain bias and no preview
+//! the law depends on r − y only (one degree of freedom), so S0 = 1 − T0 on the nominal
+//! loop.
 //!
-//! With the filtered bias ([`MimoEstimator::FilteredBias`], the SISO estimator per CV),
-//! y(k) above is replaced by the level ŷ(k) + d(k), ŷ the truncated step-response model's
-//! output and d_i(k) = d_i(k−1) + L_i·(y_i(k) − ŷ_i(k) − d_i(k−1)): O(ny·nu·N) more work
-//! per step, a two-degree-of-freedom law (S0 ≠ 1 − T0), still exactly realised by
-//! [`MimoDmc::linear_controller`].
+//! With the filtered bias ([`MimoEstimator::FilteredBias`]), y(k) above is replaced by the
+//! level ŷ(k) + d(k), ŷ the truncated step-response model's output and
+//! d_i(k) = d_i(k−1) + L_i·(y_i(k) − ŷ_i(k) − d_i(k−1)): O(ny·nu·N) more work per step, a
+//! two-degree-of-freedom law (S0 ≠ 1 − T0), as preview makes it too.
 
-use nalgebra::{DMatrix, DVector};
-use nomsens_lti::{DiscreteSs, DiscreteTf, DiscreteTfm};
+use nalgebra::DMatrix;
+use nomsens_lti::{DiscreteTf, DiscreteTfm};
 use pulp::Arch;
 
-use crate::config::{Bounds, ModelHorizon, WeightConvention};
-use crate::dmc::{check_dead_time, check_horizons, poles_at_one, settling_horizon};
+use crate::config::{DmcConfig, MimoDmcConfig, MimoEstimator};
+use crate::dmc_checks::{
+    check_measurement, effective_weights, first_moves_gain, is_zero, model_horizon, validate,
+};
+use crate::dmc_state::MimoDmcState;
 use crate::qp::{QpProblem, QpSpec, add_free_response};
 use crate::window_products::{CoefficientRows, ProductsAhead, Windows};
-use crate::{Error, LinearController, NominalLoop, Result};
+use crate::{Error, Result};
 
 /// The largest number of outputs or of inputs of a [`MimoDmc`]'s model: the stacked
 /// dynamic matrix is P·ny × M·nu and the Hessian M·nu square.
 pub const MAX_MIMO_CHANNELS: usize = 32;
 
-/// Hard bounds of a constrained multivariable DMC, one pair per MV, applied to every move
-/// of the control horizon; an infinite end means no bound on that side.
-#[derive(Debug, Clone, PartialEq)]
-pub struct MimoConstraints {
-    /// Bounds on each input u_j(k+l), l = 0..M−1 (one per MV).
-    pub input: Vec<Bounds>,
-    /// Bounds on each move Δu_j(k+l) = u_j(k+l) − u_j(k+l−1), l = 0..M−1 (one per MV).
-    pub rate: Vec<Bounds>,
-}
-
-/// The disturbance estimator of a multivariable DMC, per CV: the SISO [`crate::Estimator`]
-/// applied to each output.
-#[derive(Debug, Clone, PartialEq)]
-pub enum MimoEstimator {
-    /// The output bias d_i(k) = y_i(k) − ŷ_i(k) per CV, held over the horizon: the law
-    /// depends on r − y only (one degree of freedom).
-    Bias,
-    /// A filtered bias per CV, d_i(k) = d_i(k−1) + L_i·(y_i(k) − ŷ_i(k) − d_i(k−1)), gains
-    /// L_i in (0, 1] (one per CV; L_i = 1 is the plain bias); ŷ_i is the truncated
-    /// step-response model's output. The law becomes two-degree-of-freedom.
-    FilteredBias {
-        /// The filter gains L_i, one per CV.
-        gains: Vec<f64>,
-    },
-}
-
-/// The unchecked configuration of a multivariable DMC: plain data, validated by
-/// [`MimoDmc::new`]. The set-point is held over the horizon (no preview).
-#[derive(Debug, Clone, PartialEq)]
-pub struct MimoDmcConfig {
-    /// Prediction horizon P (samples).
-    pub prediction_horizon: usize,
-    /// Control horizon M (moves), at most P.
-    pub control_horizon: usize,
-    /// Model horizon N: fixed, or the smallest N by which every channel has settled.
-    pub model_horizon: ModelHorizon,
-    /// The relative settling tolerance of each channel's step response (as the SISO DMC's).
-    pub settling_tolerance: f64,
-    /// One weight per CV (output), positive.
-    pub cv_weights: Vec<f64>,
-    /// One move suppression per MV (input), positive.
-    pub move_suppressions: Vec<f64>,
-    /// How the weights enter the cost (no default).
-    pub weight_convention: WeightConvention,
-    /// The disturbance estimator (output bias or filtered bias per CV).
-    pub estimator: MimoEstimator,
-    /// Bounds on the inputs and their moves; `None` runs the unconstrained closed-form law.
-    pub constraints: Option<MimoConstraints>,
-}
-
-/// A validated multivariable DMC (module documentation: the unconstrained law; with
-/// constraints, [`MimoDmc::step`]).
+/// A validated DMC of any shape (module documentation: the unconstrained law; with
+/// constraints, [`MimoDmc::step`]); the SISO DMC is its 1 × 1 case ([`MimoDmc::siso`]).
 ///
 /// # Example
 /// The Wood–Berry column (minutes, sampled every minute) with P = 30, M = 5:
@@ -126,6 +81,7 @@ pub struct MimoDmcConfig {
 ///     move_suppressions: vec![0.5, 0.5],
 ///     weight_convention: WeightConvention::Linear,
 ///     estimator: MimoEstimator::Bias,
+///     preview: false,
 ///     constraints: None,
 /// };
 /// let dmc = MimoDmc::new(config, &model)?;
@@ -162,6 +118,9 @@ pub struct MimoDmc {
     move_weights_effective: Vec<f64>,
     /// The filtered bias's gains L_i (`None` for the plain bias).
     filter_gains: Option<Vec<f64>>,
+    /// With preview, K row by row (nu rows of P·ny, row-major `a·P·ny + (t−1)·ny + i`),
+    /// for Σ_t K_t·r(k+t); empty without.
+    preview_gain: Vec<f64>,
     /// The instruction set the per-step products run on, detected once.
     arch: Arch,
 }
@@ -238,7 +197,6 @@ impl MimoDmc {
             model_horizon: n,
             step_response,
             dynamic_matrix,
-            gain,
             error_gain,
             past_move_gain,
             model_output_gain,
@@ -248,8 +206,30 @@ impl MimoDmc {
                 MimoEstimator::Bias => None,
                 MimoEstimator::FilteredBias { gains } => Some(gains.clone()),
             },
+            preview_gain: if config.preview {
+                (0..nu)
+                    .flat_map(|a| (0..p * ny).map(move |col| (a, col)))
+                    .map(|(a, col)| gain[(a, col)])
+                    .collect()
+            } else {
+                Vec::new()
+            },
+            gain,
             arch: Arch::new(),
             config,
+        })
+    }
+
+    /// The SISO DMC, the 1 × 1 case: `config` in its scalar spelling (converted by
+    /// `From<DmcConfig>`) on the SISO `model`.
+    ///
+    /// # Errors
+    /// As [`MimoDmc::new`]; an error of the model's one channel is returned as it is, not
+    /// wrapped in [`Error::MimoChannel`].
+    pub fn siso(config: DmcConfig, model: &DiscreteTf) -> Result<Self> {
+        Self::new(config.into(), &DiscreteTfm::from(model.clone())).map_err(|e| match e {
+            Error::MimoChannel { source, .. } => *source,
+            other => other,
         })
     }
 
@@ -299,7 +279,44 @@ impl MimoDmc {
         self.config.constraints.is_some()
     }
 
-    /// A fresh run-time state: zero past moves, zero held inputs.
+    /// The effective weights after the convention: q per CV.
+    pub fn cv_weights_effective(&self) -> &[f64] {
+        &self.cv_weights_effective
+    }
+    /// The effective weights after the convention: λ per MV.
+    pub fn move_weights_effective(&self) -> &[f64] {
+        &self.move_weights_effective
+    }
+    /// K_r = Σ_t K_t (nu × ny, row-major `a·ny + i`): the gain on r(k) − y(k) of the law
+    /// without preview.
+    pub fn error_gain(&self) -> &[f64] {
+        &self.error_gain
+    }
+    /// The past-move coefficient g_j(n)[a] (n = 1..N−1) of the closed-form law: how the
+    /// move Δu_j(k−n) enters Δu_a(k).
+    ///
+    /// # Panics
+    /// When an index is out of range (a bug in the caller).
+    #[track_caller]
+    pub fn past_move_gain(&self, input: usize, output_move: usize, lag: usize) -> f64 {
+        assert!(
+            input < self.n_inputs
+                && output_move < self.n_inputs
+                && (1..self.model_horizon).contains(&lag)
+        );
+        self.past_move_gain.get(input, output_move, lag - 1)
+    }
+    /// s_ij(n) for n ≥ 0, held at s_ij(N) beyond N.
+    pub(crate) fn step_at(&self, output: usize, input: usize, n: usize) -> f64 {
+        let len = self.model_horizon + 1;
+        self.step_response[(output * self.n_inputs + input) * len + n.min(self.model_horizon)]
+    }
+    /// The filtered bias's gains (`None` for the plain bias).
+    pub(crate) fn filter_gains(&self) -> Option<&[f64]> {
+        self.filter_gains.as_deref()
+    }
+
+    /// A fresh run-time state: zero past moves, zero held inputs, zero estimates.
     ///
     /// For a constrained controller this sets up the QP solver once.
     ///
@@ -307,9 +324,6 @@ impl MimoDmc {
     /// [`Error::QpSetup`] when clarabel refuses the QP's data (not expected for a validated
     /// controller).
     pub fn new_state(&self) -> Result<MimoDmcState> {
-        let (ny, nu) = (self.n_outputs, self.n_inputs);
-        let n_past = self.model_horizon - 1;
-        let p = self.config.prediction_horizon;
         let qp = match &self.config.constraints {
             None => None,
             Some(constraints) => Some(QpProblem::new(&QpSpec {
@@ -318,37 +332,48 @@ impl MimoDmc {
                 move_weights: &self.move_weights_effective,
                 input: &constraints.input,
                 rate: &constraints.rate,
-                output: &vec![Bounds::UNBOUNDED; ny],
-                output_slack_weight: 1.0,
+                output: &constraints.output,
+                output_slack_weight: constraints.output_slack_weight,
             })?),
         };
+        Ok(self.state_with(qp))
+    }
+
+    /// A fresh state without a QP, for [`MimoDmc::step_unconstrained`].
+    pub(crate) fn new_unconstrained_state(&self) -> MimoDmcState {
+        self.state_with(None)
+    }
+
+    fn state_with(&self, qp: Option<QpProblem>) -> MimoDmcState {
+        let (ny, nu) = (self.n_outputs, self.n_inputs);
+        let p = self.config.prediction_horizon;
         let stacked = if qp.is_some() { p * ny } else { 0 };
-        Ok(MimoDmcState {
-            past_moves: vec![0.0; nu * 2 * n_past],
-            n_past,
-            head: 0,
-            input: vec![0.0; nu],
-            input_move: vec![0.0; nu],
-            step_idx: 0,
-            disturbance: vec![0.0; ny],
-            level: vec![0.0; ny],
-            model_output: vec![0.0; ny],
-            past_term: vec![0.0; nu],
-            past_term_ahead: ProductsAhead::new(nu),
-            model_output_ahead: ProductsAhead::new(if self.model_output_gain.is_some() {
+        let reference = if self.config.preview { p * ny } else { 0 };
+        MimoDmcState::new(
+            nu,
+            ny,
+            self.model_horizon - 1,
+            ProductsAhead::new(nu),
+            ProductsAhead::new(if self.model_output_gain.is_some() {
                 ny
             } else {
                 0
             }),
             qp,
-            free_response: vec![0.0; stacked],
-            target: vec![0.0; stacked],
-        })
+            stacked,
+            reference,
+        )
     }
 
-    /// One control step: y(k) (`measured_output`, ny) has been measured, r(k) (`setpoint`,
-    /// ny) is held over the horizon; u(k) = u(k−1) + Δu(k) is computed, kept in the state
-    /// and returned (nu). The unconstrained step is the closed form and allocates nothing.
+    /// One control step: y(k) (`measured_output`, ny values) has been measured and
+    /// u(k) = u(k−1) + Δu(k) is computed, kept in the state and returned (nu values). The
+    /// unconstrained step is the closed form and allocates nothing.
+    ///
+    /// `setpoint` holds r(k), r(k+1), … sample after sample (ny values each, a whole number
+    /// of samples): without preview only r(k), the first ny values, is used and held over
+    /// the horizon; with preview r(k+t), t = 1..P, is sample t, the last given sample held
+    /// when the slice is shorter. In a record stored sample-major (`r[k·ny + i]`) that is
+    /// `&r[k·ny..]`.
     ///
     /// A constrained controller first forms the unconstrained plan over all M moves of
     /// every input; when it satisfies every bound it is the QP's solution and is applied
@@ -357,17 +382,25 @@ impl MimoDmc {
     /// optimality), and clarabel solves the QP when that fails, its status checked.
     ///
     /// # Errors
-    /// [`Error::ForeignState`], [`Error::LengthMismatch`], [`Error::NonFiniteSample`], and
-    /// for a constrained controller [`Error::QpFailed`] (for example an infeasible QP: the
-    /// held inputs outside their bounds by more than one move can reach) or
-    /// [`Error::QpSetup`].
+    /// [`Error::ForeignState`], [`Error::LengthMismatch`] (a `setpoint` that is empty or not
+    /// a whole number of samples), [`Error::NonFiniteSample`] (a measurement, or a
+    /// set-point the law uses), and for a constrained controller [`Error::QpFailed`] (for
+    /// example an infeasible QP: the held inputs outside their bounds by more than one move
+    /// can reach) or [`Error::QpSetup`].
     pub fn step<'s>(
         &self,
         state: &'s mut MimoDmcState,
         measured_output: &[f64],
         setpoint: &[f64],
     ) -> Result<&'s [f64]> {
-        self.step_with(state, measured_output, setpoint, false)
+        self.step_with(
+            state,
+            measured_output,
+            setpoint,
+            Law::Configured {
+                always_solve: false,
+            },
+        )
     }
 
     /// As [`MimoDmc::step`], but a constrained controller always solves the QP with
@@ -383,31 +416,52 @@ impl MimoDmc {
         measured_output: &[f64],
         setpoint: &[f64],
     ) -> Result<&'s [f64]> {
-        self.step_with(state, measured_output, setpoint, true)
+        self.step_with(
+            state,
+            measured_output,
+            setpoint,
+            Law::Configured { always_solve: true },
+        )
     }
 
+    /// One step of the unconstrained closed-form law whatever the configuration, on a state
+    /// from [`MimoDmc::new_unconstrained_state`]: the law a constrained controller follows
+    /// while no bound is active, which its nominal loop is made of.
+    pub(crate) fn step_unconstrained<'s>(
+        &self,
+        state: &'s mut MimoDmcState,
+        measured_output: &[f64],
+        setpoint: &[f64],
+    ) -> Result<&'s [f64]> {
+        self.step_with(state, measured_output, setpoint, Law::Unconstrained)
+    }
+
+    #[inline]
     fn step_with<'s>(
         &self,
         state: &'s mut MimoDmcState,
         measured_output: &[f64],
         setpoint: &[f64],
-        always_solve: bool,
+        law: Law,
     ) -> Result<&'s [f64]> {
         let (ny, nu) = (self.n_outputs, self.n_inputs);
         let n_past = self.model_horizon - 1;
-        let constrained = self.config.constraints.is_some();
-        if state.n_past != n_past
-            || state.input.len() != nu
-            || state.level.len() != ny
-            || state.qp.is_some() != constrained
-        {
+        let (constrained, always_solve) = match law {
+            Law::Configured { always_solve } => (self.config.constraints.is_some(), always_solve),
+            Law::Unconstrained => (false, false),
+        };
+        if !state.fits(n_past, nu, ny, constrained) {
             return Err(Error::ForeignState {
                 expected: n_past,
                 found: state.n_past,
             });
         }
-        check_sample("measured_output", measured_output, ny, state.step_idx)?;
-        check_sample("setpoint", setpoint, ny, state.step_idx)?;
+        let step_idx = state.step_idx;
+        check_measurement("measured_output", measured_output, ny, step_idx)?;
+        self.check_setpoint(setpoint, step_idx)?;
+        if self.config.preview {
+            self.fill_reference(&mut state.reference, setpoint);
+        }
         // The unconstrained law with the plain bias reads y(k) itself as its level.
         if constrained || self.filter_gains.is_some() {
             self.estimate(state, measured_output);
@@ -418,12 +472,12 @@ impl MimoDmc {
             // Σ_j Σ_n g_j(n)·Δu_j(k−n) for every output move in one pass over the windows
             // (every other step from the part the step before computed ahead, adding only
             // the newest moves: module `window_products`), then Δu(k) = K_r·(r − level)
-            // minus it, each in a register.
+            // (with preview Σ_t K_t·r(k+t) − K_r·level) minus it, each in a register.
             state.past_term_ahead.products(
                 self.arch,
                 &self.past_move_gain,
                 Windows::doubled_ring(&state.past_moves, nu, n_past, state.head),
-                state.step_idx,
+                step_idx,
                 &mut state.past_term,
             );
             // The plain bias's level is y(k) itself.
@@ -431,18 +485,39 @@ impl MimoDmc {
                 None => measured_output,
                 Some(_) => &state.level,
             };
-            for (a, (input_move, &past)) in state
-                .input_move
-                .iter_mut()
-                .zip(&state.past_term)
-                .enumerate()
-            {
-                let error_gain = &self.error_gain[a * ny..(a + 1) * ny];
-                let mut feedback = 0.0;
-                for ((&k, &r), &level) in error_gain.iter().zip(setpoint).zip(level) {
-                    feedback += k * (r - level);
+            if self.config.preview {
+                let width = self.config.prediction_horizon * ny;
+                for (a, (input_move, &past)) in state
+                    .input_move
+                    .iter_mut()
+                    .zip(&state.past_term)
+                    .enumerate()
+                {
+                    let row = &self.preview_gain[a * width..(a + 1) * width];
+                    let mut reference = 0.0;
+                    for (&k, &r) in row.iter().zip(&state.reference) {
+                        reference += k * r;
+                    }
+                    let mut correction = 0.0;
+                    for (&k, &level) in self.error_gain[a * ny..(a + 1) * ny].iter().zip(level) {
+                        correction += k * level;
+                    }
+                    *input_move = (reference - correction) - past;
                 }
-                *input_move = feedback - past;
+            } else {
+                for (a, (input_move, &past)) in state
+                    .input_move
+                    .iter_mut()
+                    .zip(&state.past_term)
+                    .enumerate()
+                {
+                    let error_gain = &self.error_gain[a * ny..(a + 1) * ny];
+                    let mut feedback = 0.0;
+                    for ((&k, &r), &level) in error_gain.iter().zip(setpoint).zip(level) {
+                        feedback += k * (r - level);
+                    }
+                    *input_move = feedback - past;
+                }
             }
         }
         if self.filter_gains.is_some() {
@@ -457,9 +532,53 @@ impl MimoDmc {
         Ok(&state.input)
     }
 
+    /// A `setpoint` slice is a whole, non-zero number of samples, and every value the law
+    /// reads from it is finite: r(k) without preview, r(k+1..k+P) (the last sample held)
+    /// with it.
+    #[inline]
+    fn check_setpoint(&self, setpoint: &[f64], step_idx: usize) -> Result<()> {
+        let ny = self.n_outputs;
+        // One sample, the usual slice without preview, needs no division.
+        if setpoint.len() != ny && (setpoint.len() < ny || setpoint.len() % ny != 0) {
+            return Err(Error::LengthMismatch {
+                field: "setpoint",
+                expected: ny,
+                found: setpoint.len(),
+            });
+        }
+        let used = if self.config.preview {
+            let p = self.config.prediction_horizon;
+            let last = (setpoint.len() / ny - 1).min(p);
+            // Sample 0 is r(k), which preview does not read, unless it is the only one.
+            &setpoint[ny.min(last * ny)..(last + 1) * ny]
+        } else {
+            &setpoint[..ny]
+        };
+        match used.iter().find(|v| !v.is_finite()) {
+            Some(&value) => Err(Error::NonFiniteSample {
+                field: "setpoint",
+                sample_idx: step_idx,
+                value,
+            }),
+            None => Ok(()),
+        }
+    }
+
+    /// r(k+t), t = 1..P, into `reference` (P·ny, sample by sample): sample t of
+    /// `setpoint`, the last one held.
+    #[inline]
+    fn fill_reference(&self, reference: &mut [f64], setpoint: &[f64]) {
+        let ny = self.n_outputs;
+        let last = setpoint.len() / ny - 1;
+        for (t, target) in reference.chunks_exact_mut(ny).enumerate() {
+            let sample = (t + 1).min(last);
+            target.copy_from_slice(&setpoint[sample * ny..(sample + 1) * ny]);
+        }
+    }
+
     /// ŷ_i(k) = Σ_j s_ij(N)·u_j(k−1) + Σ_j Σ_{n=1}^{N−1} (s_ij(n) − s_ij(N))·Δu_j(k−n) for
-    /// every output into `state.model_output`: the truncated step-response model's output
-    /// (as the SISO DMC's filtered bias uses it). Only for the filtered bias.
+    /// every output into `state.model_output`: the truncated step-response model's output,
+    /// which the filtered bias uses.
     fn model_outputs(&self, state: &mut MimoDmcState) {
         let Some(model_output_gain) = &self.model_output_gain else {
             return;
@@ -506,7 +625,8 @@ impl MimoDmc {
     }
 
     /// The constrained step's moves into `state.input_move`: the free response over the
-    /// horizon (from the estimator's level, r held), then the QP (module `qp`).
+    /// horizon (from the estimator's level), the target (r(k) held, or the preview), then
+    /// the QP (module `qp`).
     fn constrained_moves(
         &self,
         state: &mut MimoDmcState,
@@ -515,6 +635,7 @@ impl MimoDmc {
     ) -> Result<()> {
         let (ny, nu) = (self.n_outputs, self.n_inputs);
         let len = self.model_horizon + 1;
+        let preview = self.config.preview;
         for (row, (free, target)) in state
             .free_response
             .iter_mut()
@@ -522,7 +643,11 @@ impl MimoDmc {
             .enumerate()
         {
             *free = state.level[row % ny];
-            *target = setpoint[row % ny];
+            *target = if preview {
+                state.reference[row]
+            } else {
+                setpoint[row % ny]
+            };
         }
         for i in 0..ny {
             for j in 0..nu {
@@ -550,511 +675,21 @@ impl MimoDmc {
         state.input_move.copy_from_slice(qp.first_moves());
         Ok(())
     }
-
-    /// The unconstrained law as a [`LinearController`] from (r, y) to u (for a constrained
-    /// controller the law it follows while no bound is active). Its states are the
-    /// past moves of each input over N − 1 samples (input by input, the newest first), the
-    /// held inputs u(k−1) and, with the filtered bias, the estimates d(k−1) per CV; with
-    /// them u(k) = u(k−1) + Δu(k) as [`MimoDmc::step`] computes.
-    ///
-    /// # Errors
-    /// [`Error::ShapeMismatch`] or [`Error::NonFiniteEntry`] from
-    /// [`LinearController::new`] (not expected for a validated controller).
-    pub fn linear_controller(&self) -> Result<LinearController> {
-        let (ny, nu) = (self.n_outputs, self.n_inputs);
-        let n_past = self.model_horizon - 1;
-        let held = nu * n_past;
-        // The filtered bias adds d(k−1) per CV after the held inputs.
-        let n_filtered = if self.filter_gains.is_some() { ny } else { 0 };
-        let filtered = held + nu;
-        let nc = filtered + n_filtered;
-        let len = self.model_horizon + 1;
-        // ŷ_i(k) = W_i·xc: s_ij(N) on the held input j, s_ij(n) − s_ij(N) on Δu_j(k−n).
-        let mut model_output = DMatrix::zeros(ny, nc);
-        for i in 0..ny {
-            for j in 0..nu {
-                let s = &self.step_response[(i * nu + j) * len..(i * nu + j + 1) * len];
-                let settled = s[self.model_horizon];
-                model_output[(i, held + j)] = settled;
-                for lag in 0..n_past {
-                    model_output[(i, j * n_past + lag)] = s[lag + 1] - settled;
-                }
-            }
-        }
-        // The level the prediction starts from: level = Λ_y·y + level_x·xc, with
-        // level = y (plain bias), or (1 − L)∘(ŷ + d(k−1)) + L∘y (filtered).
-        let mut level_x = DMatrix::zeros(ny, nc);
-        let mut level_y = DMatrix::identity(ny, ny);
-        if let Some(gains) = &self.filter_gains {
-            for (i, &gain) in gains.iter().enumerate() {
-                for col in 0..nc {
-                    level_x[(i, col)] = (1.0 - gain) * model_output[(i, col)];
-                }
-                level_x[(i, filtered + i)] += 1.0 - gain;
-                level_y[(i, i)] = gain;
-            }
-        }
-        let error_gain = DMatrix::from_row_slice(nu, ny, &self.error_gain);
-        // Δu(k) = K_r·(r − level) − Σ g·past = moves_x·xc + K_r·r + moves_y·y.
-        let mut moves_x = -(&error_gain * &level_x);
-        for a in 0..nu {
-            for j in 0..nu {
-                for lag in 0..n_past {
-                    moves_x[(a, j * n_past + lag)] -= self.past_move_gain.get(j, a, lag);
-                }
-            }
-        }
-        let moves_y = -(&error_gain * &level_y);
-        // u(k) = u(k−1) + Δu(k).
-        let mut c = moves_x.clone();
-        for a in 0..nu {
-            c[(a, held + a)] += 1.0;
-        }
-        let d_r = error_gain.clone();
-        let d_y = moves_y.clone();
-        let mut a = DMatrix::zeros(nc, nc);
-        let mut b_r = DMatrix::zeros(nc, ny);
-        let mut b_y = DMatrix::zeros(nc, ny);
-        for j in 0..nu {
-            let block = j * n_past;
-            if n_past > 0 {
-                // The newest past move of input j becomes Δu_j(k); the older ones shift.
-                a.row_mut(block).copy_from(&moves_x.row(j));
-                b_r.row_mut(block).copy_from(&d_r.row(j));
-                b_y.row_mut(block).copy_from(&moves_y.row(j));
-                for lag in 1..n_past {
-                    a[(block + lag, block + lag - 1)] = 1.0;
-                }
-            }
-            // The held input becomes u(k).
-            a.row_mut(held + j).copy_from(&c.row(j));
-            b_r.row_mut(held + j).copy_from(&d_r.row(j));
-            b_y.row_mut(held + j).copy_from(&moves_y.row(j));
-        }
-        if let Some(gains) = &self.filter_gains {
-            // d(k) = level − ŷ(k) = −L∘ŷ(k) + (1 − L)∘d(k−1) + L∘y.
-            for (i, &gain) in gains.iter().enumerate() {
-                for col in 0..nc {
-                    a[(filtered + i, col)] = -gain * model_output[(i, col)];
-                }
-                a[(filtered + i, filtered + i)] += 1.0 - gain;
-                b_y[(filtered + i, i)] = gain;
-            }
-        }
-        LinearController::new(a, b_r, b_y, c, d_r, d_y)
-    }
-
-    /// The nominal loop around the controller's own model (realised by `to_ss`): S0 and T_r
-    /// from [`LinearController::nominal_loop`].
-    ///
-    /// # Errors
-    /// As [`LinearController::nominal_loop`], and [`Error::Lti`] from the realisation.
-    pub fn nominal_loop(&self) -> Result<NominalLoop> {
-        self.linear_controller()?.nominal_loop(&self.model.to_ss()?)
-    }
 }
 
-/// The mutable part of a running [`MimoDmc`]: past moves per input, the held inputs and,
-/// for a constrained controller, the QP solver. Made by [`MimoDmc::new_state`].
-#[derive(Debug)]
-pub struct MimoDmcState {
-    /// Per input j a doubled ring buffer of its N − 1 past moves at
-    /// `j·2(N−1) + head ..`, Δu_j(k−1) first.
-    past_moves: Vec<f64>,
-    n_past: usize,
-    head: usize,
-    input: Vec<f64>,
-    input_move: Vec<f64>,
-    step_idx: usize,
-    /// The filtered bias's d(k−1) per CV (zero for the plain bias).
-    disturbance: Vec<f64>,
-    /// Workspace: the level each prediction starts from (ny).
-    level: Vec<f64>,
-    /// Workspace: the truncated model's output ŷ(k) of the filtered bias (ny).
-    model_output: Vec<f64>,
-    /// Workspace: the past-move term Σ_j Σ_n g_j(n)·Δu_j(k−n) of the law (nu).
-    past_term: Vec<f64>,
-    /// The next step's past-move term (nu) and truncated model output (ny, with the
-    /// filtered bias) without their newest moves, computed ahead.
-    past_term_ahead: ProductsAhead,
-    model_output_ahead: ProductsAhead,
-    qp: Option<QpProblem>,
-    /// The free response and the target over the horizon (P·ny, output index fastest);
-    /// empty for an unconstrained controller.
-    free_response: Vec<f64>,
-    target: Vec<f64>,
-}
-
-impl MimoDmcState {
-    /// The inputs held now, u(k−1) before a step and u(k) after it.
-    pub fn input(&self) -> &[f64] {
-        &self.input
-    }
-    /// The moves Δu(k) of the last step.
-    pub fn last_move(&self) -> &[f64] {
-        &self.input_move
-    }
-    /// The filtered bias's estimate d(k−1) per CV (zeros for the plain bias).
-    pub fn disturbance_estimate(&self) -> &[f64] {
-        &self.disturbance
-    }
-    /// Steps taken.
-    pub fn n_steps(&self) -> usize {
-        self.step_idx
-    }
-    /// The interior-point iterations of the last step's QP solve: zero when no solve was
-    /// needed (the unconstrained plan was feasible, or the last active set was certified
-    /// optimal), `None` for an unconstrained controller or before the first step.
-    pub fn qp_iterations(&self) -> Option<u32> {
-        self.qp
-            .as_ref()
-            .filter(|_| self.step_idx > 0)
-            .map(QpProblem::iterations)
-    }
-
-    fn push_moves(&mut self) {
-        let len = self.n_past;
-        if len > 0 {
-            self.head = if self.head == 0 {
-                len - 1
-            } else {
-                self.head - 1
-            };
-        }
-        for (j, &input_move) in self.input_move.iter().enumerate() {
-            self.input[j] += input_move;
-            if len > 0 {
-                let base = j * 2 * len + self.head;
-                self.past_moves[base] = input_move;
-                self.past_moves[base + len] = input_move;
-            }
-        }
-    }
-}
-
-/// A recorded MIMO closed loop: time along rows, one column per channel.
-#[derive(Debug, Clone, PartialEq)]
-pub struct MimoClosedLoopRecord {
-    /// r (n_samples × ny).
-    pub setpoint: DMatrix<f64>,
-    /// u (n_samples × nu), u(k) computed from y(k) and held over [k, k+1).
-    pub input: DMatrix<f64>,
-    /// Measured y (n_samples × ny), output disturbance included.
-    pub output: DMatrix<f64>,
-}
-
-/// Runs `plant` (a strictly proper `DiscreteSs`, ny × nu, from zero state; a `DiscreteTfm`
-/// through its `to_ss`) under `dmc` for the set-point `setpoint` (n_samples × ny) and an
-/// optional additive output disturbance of the same shape. At sample k: y(k) = C·x(k) + v(k)
-/// is measured, u(k) computed and held, x(k+1) = A·x(k) + B·u(k).
-///
-/// # Errors
-/// [`Error::InvalidMimoPlant`] (shape or feedthrough), [`Error::SampleTimeMismatch`],
-/// [`Error::ShapeMismatch`] for the signals, [`Error::UnstableLoop`] (refused before the
-/// simulation, from the spectral radius of the loop with this plant), and errors of
-/// [`MimoDmc::step`].
-pub fn simulate_mimo_closed_loop(
-    dmc: &MimoDmc,
-    plant: &DiscreteSs,
-    setpoint: &DMatrix<f64>,
-    output_disturbance: Option<&DMatrix<f64>>,
-) -> Result<MimoClosedLoopRecord> {
-    let (ny, nu) = (dmc.n_outputs(), dmc.n_inputs());
-    if plant.n_outputs() != ny || plant.n_inputs() != nu {
-        return Err(Error::InvalidMimoPlant {
-            reason: "its inputs and outputs differ from the controller's model",
-        });
-    }
-    if plant.d().iter().any(|&v| v != 0.0) {
-        return Err(Error::InvalidMimoPlant {
-            reason: "it has direct feedthrough (D ≠ 0)",
-        });
-    }
-    let (model_ts, plant_ts) = (dmc.model().sample_time(), plant.sample_time());
-    if (model_ts - plant_ts).abs() > 1e-12 * model_ts.abs() {
-        return Err(Error::SampleTimeMismatch {
-            model: model_ts,
-            plant: plant_ts,
-        });
-    }
-    let n_samples = setpoint.nrows();
-    if setpoint.ncols() != ny {
-        return Err(Error::ShapeMismatch {
-            field: "setpoint",
-            expected: (n_samples, ny),
-            found: setpoint.shape(),
-        });
-    }
-    if let Some(v) = output_disturbance
-        && v.shape() != setpoint.shape()
-    {
-        return Err(Error::ShapeMismatch {
-            field: "output_disturbance",
-            expected: setpoint.shape(),
-            found: v.shape(),
-        });
-    }
-    let spectral_radius = dmc.linear_controller()?.nominal_spectral_radius(plant)?;
-    if spectral_radius.is_nan() || spectral_radius >= 1.0 {
-        return Err(Error::UnstableLoop { spectral_radius });
-    }
-    let mut state = dmc.new_state()?;
-    let mut x = DVector::zeros(plant.n_states());
-    let mut x_next = DVector::zeros(plant.n_states());
-    let mut u = DVector::zeros(nu);
-    let mut y = vec![0.0; ny];
-    let mut r = vec![0.0; ny];
-    let mut record = MimoClosedLoopRecord {
-        setpoint: setpoint.clone(),
-        input: DMatrix::zeros(n_samples, nu),
-        output: DMatrix::zeros(n_samples, ny),
-    };
-    let c = plant.c();
-    for k in 0..n_samples {
-        for i in 0..ny {
-            let mut acc = output_disturbance.map_or(0.0, |v| v[(k, i)]);
-            for s in 0..x.len() {
-                acc += c[(i, s)] * x[s];
-            }
-            y[i] = acc;
-            r[i] = setpoint[(k, i)];
-            record.output[(k, i)] = acc;
-        }
-        let input = dmc.step(&mut state, &y, &r)?;
-        for j in 0..nu {
-            u[j] = input[j];
-            record.input[(k, j)] = input[j];
-        }
-        x_next.gemv(1.0, plant.a(), &x, 0.0);
-        x_next.gemv(1.0, plant.b(), &u, 1.0);
-        std::mem::swap(&mut x, &mut x_next);
-    }
-    Ok(record)
-}
-
-fn check_sample(
-    field: &'static str,
-    values: &[f64],
-    expected: usize,
-    step_idx: usize,
-) -> Result<()> {
-    if values.len() != expected {
-        return Err(Error::LengthMismatch {
-            field,
-            expected,
-            found: values.len(),
-        });
-    }
-    match values.iter().find(|v| !v.is_finite()) {
-        Some(&value) => Err(Error::NonFiniteSample {
-            field,
-            sample_idx: step_idx,
-            value,
-        }),
-        None => Ok(()),
-    }
-}
-
-fn is_zero(element: &DiscreteTf) -> bool {
-    element.num().iter().all(|&c| c == 0.0)
-}
-
-fn validate(config: &MimoDmcConfig, ny: usize, nu: usize) -> Result<()> {
-    check_horizons(
-        config.prediction_horizon,
-        config.control_horizon,
-        config.model_horizon,
-        &[
-            ("n_outputs", ny, MAX_MIMO_CHANNELS),
-            ("n_inputs", nu, MAX_MIMO_CHANNELS),
-        ],
-    )?;
-    if config.cv_weights.len() != ny {
-        return Err(Error::ShapeMismatch {
-            field: "cv_weights",
-            expected: (ny, 1),
-            found: (config.cv_weights.len(), 1),
-        });
-    }
-    if config.move_suppressions.len() != nu {
-        return Err(Error::ShapeMismatch {
-            field: "move_suppressions",
-            expected: (nu, 1),
-            found: (config.move_suppressions.len(), 1),
-        });
-    }
-    for (field, weights) in [
-        ("cv_weights", &config.cv_weights),
-        ("move_suppressions", &config.move_suppressions),
-    ] {
-        if let Some(index) = weights.iter().position(|&w| !(w.is_finite() && w > 0.0)) {
-            return Err(Error::InvalidChannelWeight {
-                field,
-                index,
-                value: weights[index],
-            });
-        }
-    }
-    let tolerance = config.settling_tolerance;
-    if !(tolerance.is_finite() && tolerance > 0.0 && tolerance < 1.0) {
-        return Err(Error::InvalidSettlingTolerance { value: tolerance });
-    }
-    if let MimoEstimator::FilteredBias { gains } = &config.estimator {
-        if gains.len() != ny {
-            return Err(Error::ShapeMismatch {
-                field: "estimator.gains",
-                expected: (ny, 1),
-                found: (gains.len(), 1),
-            });
-        }
-        if let Some(index) = gains
-            .iter()
-            .position(|&g| !(g.is_finite() && g > 0.0 && g <= 1.0))
-        {
-            return Err(Error::InvalidChannelEstimatorGain {
-                index,
-                value: gains[index],
-            });
-        }
-    }
-    if let Some(constraints) = &config.constraints {
-        for (field, bounds) in [
-            ("constraints.input", &constraints.input),
-            ("constraints.rate", &constraints.rate),
-        ] {
-            if bounds.len() != nu {
-                return Err(Error::ShapeMismatch {
-                    field,
-                    expected: (nu, 1),
-                    found: (bounds.len(), 1),
-                });
-            }
-            for (index, b) in bounds.iter().enumerate() {
-                if b.validate(field).is_err() {
-                    return Err(Error::InvalidChannelBounds {
-                        field,
-                        index,
-                        min: b.min,
-                        max: b.max,
-                    });
-                }
-            }
-        }
-    }
-    Ok(())
-}
-
-/// The model horizon over all channels, after checking every element; the checks on
-/// dead time and integrators come before any settling computation is sized.
-fn model_horizon(config: &MimoDmcConfig, model: &DiscreteTfm) -> Result<usize> {
-    let (ny, nu) = model.shape();
-    let p = config.prediction_horizon;
-    let tolerance = config.settling_tolerance;
-    let at = |output: usize, input: usize| {
-        move |source: Error| Error::MimoChannel {
-            output,
-            input,
-            source: Box::new(source),
-        }
-    };
-    let mut reaches = vec![false; nu];
-    for i in 0..ny {
-        for j in 0..nu {
-            let element = model.element(i, j);
-            if !element.is_strictly_proper() {
-                return Err(at(i, j)(Error::ModelNotStrictlyProper));
-            }
-            if is_zero(element) {
-                continue;
-            }
-            reaches[j] |= check_dead_time(element, p).is_ok();
-            let n_integrators = poles_at_one(element.den());
-            if n_integrators > 0 {
-                return Err(at(i, j)(Error::IntegratingModel { n_integrators }));
-            }
-        }
-    }
-    if let Some(input) = reaches.iter().position(|&r| !r) {
-        return Err(Error::InputWithoutEffect {
-            input,
-            prediction_horizon: p,
-        });
-    }
-    let mut required = 1;
-    for i in 0..ny {
-        for j in 0..nu {
-            let element = model.element(i, j);
-            if is_zero(element) {
-                continue;
-            }
-            let spectral_radius = element.spectral_radius().map_err(|e| at(i, j)(e.into()))?;
-            if spectral_radius.is_nan() || spectral_radius >= 1.0 {
-                return Err(at(i, j)(Error::UnstableModel { spectral_radius }));
-            }
-            let channel = settling_horizon(element, spectral_radius, tolerance)?;
-            if let ModelHorizon::Fixed(n) = config.model_horizon
-                && n < channel
-            {
-                return Err(at(i, j)(Error::ModelHorizonTooShort {
-                    model_horizon: n,
-                    required: channel,
-                    tolerance,
-                }));
-            }
-            required = required.max(channel);
-        }
-    }
-    Ok(match config.model_horizon {
-        ModelHorizon::Fixed(n) => n,
-        ModelHorizon::Settled => required,
-    })
-}
-
-fn effective_weights(config: &MimoDmcConfig) -> (Vec<f64>, Vec<f64>) {
-    let apply = |w: &[f64]| -> Vec<f64> {
-        match config.weight_convention {
-            WeightConvention::Linear => w.to_vec(),
-            WeightConvention::Squared => w.iter().map(|v| v * v).collect(),
-        }
-    };
-    (apply(&config.cv_weights), apply(&config.move_suppressions))
-}
-
-/// The first nu rows of (AᵀQA + Λ)⁻¹AᵀQ, Q = diag(q) repeated over the horizon, Λ =
-/// diag(λ) repeated over the moves; by Cholesky, since the Hessian is positive definite.
-fn first_moves_gain(
-    dynamic_matrix: &DMatrix<f64>,
-    q: &[f64],
-    lambda: &[f64],
-    ny: usize,
-    nu: usize,
-) -> Result<DMatrix<f64>> {
-    let out_of_range = || Error::WeightsOutOfRange {
-        cv_weight_effective: q.iter().copied().fold(f64::NAN, f64::max),
-        move_suppression_effective: lambda.iter().copied().fold(f64::NAN, f64::min),
-    };
-    if q.iter().chain(lambda).any(|&w| !(w.is_finite() && w > 0.0)) {
-        return Err(out_of_range());
-    }
-    let mut weighted_t = dynamic_matrix.transpose();
-    for (col, mut column) in weighted_t.column_iter_mut().enumerate() {
-        column *= q[col % ny];
-    }
-    let mut hessian = &weighted_t * dynamic_matrix;
-    for d in 0..hessian.nrows() {
-        hessian[(d, d)] += lambda[d % nu];
-    }
-    if hessian.iter().any(|v| !v.is_finite()) {
-        return Err(out_of_range());
-    }
-    let cholesky = hessian.cholesky().ok_or_else(out_of_range)?;
-    let full_gain = cholesky.solve(&weighted_t);
-    Ok(full_gain.rows(0, nu).into_owned())
+/// Which law a step runs.
+#[derive(Debug, Clone, Copy)]
+enum Law {
+    /// The configured one: the QP when constrained (`always_solve` skips the shortcuts).
+    Configured { always_solve: bool },
+    /// The unconstrained closed form, on a state without a QP.
+    Unconstrained,
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::config::{ModelHorizon, WeightConvention};
 
     fn controller(move_suppression: f64) -> MimoDmc {
         let element = |gain: f64, pole: f64| {
@@ -1075,6 +710,7 @@ mod tests {
                 move_suppressions: vec![move_suppression; 2],
                 weight_convention: WeightConvention::Linear,
                 estimator: MimoEstimator::Bias,
+                preview: false,
                 constraints: None,
             },
             &model,

@@ -72,6 +72,7 @@ fn config(
         move_suppressions,
         weight_convention: WeightConvention::Linear,
         estimator: MimoEstimator::Bias,
+        preview: false,
         constraints,
     }
 }
@@ -186,6 +187,8 @@ proptest! {
         let constraints = MimoConstraints {
             input: (0..2).map(|j| Bounds::new(input_min[j], input_max[j])).collect(),
             rate: rate.iter().map(|&r| Bounds::symmetric(r)).collect(),
+            output: vec![Bounds::UNBOUNDED; ny],
+            output_slack_weight: 1.0,
         };
         let lambda = log_lambda.iter().map(|l| 10f64.powf(*l)).collect();
         let dmc = MimoDmc::new(config(ny, lambda, Some(constraints)), &model).unwrap();
@@ -227,6 +230,7 @@ fn wood_berry_config(constraints: Option<MimoConstraints>) -> MimoDmcConfig {
         move_suppressions: vec![0.5, 0.5],
         weight_convention: WeightConvention::Linear,
         estimator: MimoEstimator::Bias,
+        preview: false,
         constraints,
     }
 }
@@ -239,6 +243,8 @@ fn certificate_replaces_most_solves() {
     let constraints = MimoConstraints {
         input: vec![Bounds::new(-0.15, 0.15), Bounds::new(-0.1, 0.12)],
         rate: vec![Bounds::symmetric(0.02), Bounds::symmetric(0.03)],
+        output: vec![Bounds::UNBOUNDED; 2],
+        output_slack_weight: 1.0,
     };
     let dmc = MimoDmc::new(wood_berry_config(Some(constraints)), &wood_berry()).unwrap();
     let setpoint = DMatrix::from_fn(1000, 2, |k, c| {
@@ -289,15 +295,21 @@ fn check_inactive_bounds(estimator: MimoEstimator) {
     let loose = MimoConstraints {
         input: vec![Bounds::symmetric(100.0); 2],
         rate: vec![Bounds::symmetric(10.0); 2],
+        output: vec![Bounds::UNBOUNDED; 2],
+        output_slack_weight: 1.0,
     };
     let unbounded = MimoConstraints {
         input: vec![Bounds::UNBOUNDED; 2],
         rate: vec![Bounds::new(f64::NEG_INFINITY, 10.0), Bounds::UNBOUNDED],
+        output: vec![Bounds::UNBOUNDED; 2],
+        output_slack_weight: 1.0,
     };
     // No finite bound at all: a QP without rows.
     let none = MimoConstraints {
         input: vec![Bounds::UNBOUNDED; 2],
         rate: vec![Bounds::UNBOUNDED; 2],
+        output: vec![Bounds::UNBOUNDED; 2],
+        output_slack_weight: 1.0,
     };
     let scale = reference.input.amax();
     for constraints in [loose, unbounded, none] {
@@ -316,6 +328,8 @@ fn infeasible_qp_is_a_typed_error() {
     let constraints = MimoConstraints {
         input: vec![Bounds::new(1.0, 2.0), Bounds::symmetric(1.0)],
         rate: vec![Bounds::symmetric(0.1), Bounds::symmetric(0.1)],
+        output: vec![Bounds::UNBOUNDED; 2],
+        output_slack_weight: 1.0,
     };
     let dmc = MimoDmc::new(wood_berry_config(Some(constraints)), &wood_berry()).unwrap();
     let mut state = dmc.new_state().unwrap();
@@ -341,6 +355,8 @@ fn bad_bounds_are_typed_errors() {
     let good = || MimoConstraints {
         input: vec![Bounds::symmetric(1.0); 2],
         rate: vec![Bounds::symmetric(0.1); 2],
+        output: vec![Bounds::UNBOUNDED; 2],
+        output_slack_weight: 1.0,
     };
     check(
         MimoConstraints {

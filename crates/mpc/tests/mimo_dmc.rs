@@ -78,6 +78,7 @@ fn config(
         move_suppressions,
         weight_convention: WeightConvention::Linear,
         estimator: MimoEstimator::Bias,
+        preview: false,
         constraints: None,
     }
 }
@@ -120,6 +121,7 @@ fn wood_berry_matches_the_numpy_reference() {
             move_suppressions: reference.move_suppressions.clone(),
             weight_convention: WeightConvention::Linear,
             estimator: MimoEstimator::Bias,
+            preview: false,
             constraints: None,
         },
         &model,
@@ -246,6 +248,7 @@ fn check_siso_case(estimator: Estimator, mimo_estimator: MimoEstimator) {
             move_suppressions: vec![move_suppression],
             weight_convention: WeightConvention::Linear,
             estimator: mimo_estimator,
+            preview: false,
             constraints: None,
         },
         &DiscreteTfm::from(siso_model.clone()),

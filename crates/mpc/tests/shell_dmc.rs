@@ -64,6 +64,8 @@ fn controller(reference: &Reference, constrained: bool) -> MimoDmc {
     let constraints = constrained.then(|| MimoConstraints {
         input: vec![Bounds::symmetric(reference.u_max); 3],
         rate: vec![Bounds::symmetric(reference.du_max); 3],
+        output: vec![Bounds::UNBOUNDED; 3],
+        output_slack_weight: 1.0,
     });
     MimoDmc::new(
         MimoDmcConfig {
@@ -75,6 +77,7 @@ fn controller(reference: &Reference, constrained: bool) -> MimoDmc {
             move_suppressions: reference.move_suppressions.clone(),
             weight_convention: WeightConvention::Linear,
             estimator: MimoEstimator::Bias,
+            preview: false,
             constraints,
         },
         &model(reference),

@@ -18,21 +18,23 @@
 //! matrix itself (`DiscreteTfm::filter`), not from the realisation the controller sees.
 //!
 //! # Tolerance
-//! In exact arithmetic y0 − T_r·r is zero. In floating point two errors remain.
-//! (1) Rounding in the loop, in ŷ and in the two filters: a few hundred operations per
-//! sample at ε ≈ 2.2e-16, amplified by the loops' ℓ1 gains (row sums of the impulse
-//! responses' ℓ1 norms, median about 2 and at most about 20 for S0 and T_r over this run's
-//! draws): 1e-13 of the scale or below. (2) S0 and T_r come out of `nominal_loop` reduced
-//! by `minreal`, each cut checked at [`nomsens_mpc::NOMINAL_LOOP_TOLERANCE`] = 1e-10
-//! relative ℓ1 on the impulse response, so a filtered signal may move by up to
-//! 1e-10·‖h‖₁·max|input|: a worst-case bound of a few 1e-9 of the scale for the most
-//! resonant loops, reached only if every cut used its whole budget and the signal lined up
-//! with the discarded part. In practice the cuts discard far less (the worst error seen
-//! over the 256 cases is about 3e-11 of the scale). So 1e-9 of the scale (the largest |r|,
-//! |v|, |y|, |ŷ| or |T_r·r|) sits thirty times above what is seen and eight orders of
-//! magnitude below any structural error (a wrong sign, a sample of misalignment, an offset
-//! applied twice are all O(1) of the scale; a one-sample shift of S0·(y − ŷ) fails at
-//! 5e-2).
+//! In exact arithmetic y0 − T_r·r is zero for the S0 and T_r of the law that ran. Two
+//! errors remain. (1) Rounding in the loop, in ŷ and in the two filters: a few hundred
+//! operations per sample at ε ≈ 2.2e-16, amplified by the loops' ℓ1 gains (row sums of
+//! the impulse responses' ℓ1 norms, median about 2 and at most about 20 for S0 and T_r
+//! over this run's draws): 1e-13 of the scale or below, so 1e-9 of the scale (the largest
+//! |r|, |v|, |y|, |ŷ| or |T_r·r|). (2) S0 and T_r come out of `nominal_loop` reduced, and
+//! the loop states how far each is from the law's own: `output_sensitivity_error` e_S
+//! and `setpoint_response_error` e_T, relative ℓ1 distances of the impulse responses
+//! (lti's `minreal` tolerance 1e-10 for a general controller; for the DMC the distance of
+//! its low-order realisation, the prediction in the model's state space, from the
+//! truncated step-response law, here with N from a settling tolerance of 1e-9). A filter
+//! whose impulse response moves by e·‖h‖₁ (‖h‖₁ summed over all channels) moves its
+//! output by at most e·‖h‖₁·max|input|, so the test allows
+//! 1e-9·scale + e_S·‖h_S0‖₁·max|y − ŷ| + e_T·‖h_Tr‖₁·max|r|: a bound, not a fit, and eight
+//! orders of magnitude below any structural error (a wrong sign, a sample of
+//! misalignment, an offset applied twice are all O(1) of the scale; a one-sample shift of
+//! S0·(y − ŷ) fails at 5e-2).
 
 use std::cell::{Cell, RefCell};
 use std::collections::BTreeMap;
@@ -317,11 +319,7 @@ impl Controller {
 
 /// The multivariable DMC on the transfer matrix G0 itself: per-CV weights and per-MV move
 /// suppressions from the tuning, its horizons, the plain or the filtered bias (random gains
-/// per CV: a two-degree-of-freedom law), N where every element has settled to 5 %.
-/// The coarse truncation keeps the realisation's order (nu·N) and so the nominal loop's
-/// reduction small (at 1e-3 a 3 × 2 case takes about a second); the theorem holds for any
-/// linear law, one built on a truncated step-response model included, since ŷ and S0 use
-/// G0 itself.
+/// per CV: a two-degree-of-freedom law), N where every element has settled to 1e-9.
 fn mimo_dmc(model: &DiscreteTfm, t: &Tuning) -> MimoDmc {
     let (p, m) = model.shape();
     let (prediction_horizon, control_horizon) = t.dmc_horizons;
@@ -330,7 +328,7 @@ fn mimo_dmc(model: &DiscreteTfm, t: &Tuning) -> MimoDmc {
             prediction_horizon,
             control_horizon,
             model_horizon: ModelHorizon::Settled,
-            settling_tolerance: 5e-2,
+            settling_tolerance: 1e-9,
             cv_weights: t.output_weight[..p].to_vec(),
             move_suppressions: t.input_weight[..m].to_vec(),
             weight_convention: WeightConvention::Linear,
@@ -340,6 +338,7 @@ fn mimo_dmc(model: &DiscreteTfm, t: &Tuning) -> MimoDmc {
                     gains: gains[..p].to_vec(),
                 },
             },
+            preview: false,
             constraints: None,
         },
         model,
@@ -470,6 +469,22 @@ fn simulate(sys: &DiscreteSs, u: &[f64]) -> Vec<f64> {
     y
 }
 
+/// Σ_k Σ_ij |h_k| over the impulse response of a stable system, run until
+/// ‖C‖·‖A^k·B‖ is below 1e-17 of the sum.
+fn impulse_l1(sys: &DiscreteSs) -> f64 {
+    let mut total: f64 = sys.d().iter().map(|v| v.abs()).sum();
+    let mut x = sys.b().clone();
+    let c_norm = sys.c().norm();
+    for _ in 0..100_000 {
+        total += (sys.c() * &x).iter().map(|v| v.abs()).sum::<f64>();
+        x = sys.a() * &x;
+        if c_norm * x.norm() <= 1e-17 * total {
+            break;
+        }
+    }
+    total
+}
+
 fn max_abs(v: &[f64]) -> f64 {
     v.iter().fold(0.0, |m, x| m.max(x.abs()))
 }
@@ -534,9 +549,14 @@ fn check(case: &Case) -> std::result::Result<f64, TestCaseError> {
     let scale = [&r, &v, &y, &y_hat, &t_r]
         .iter()
         .fold(0.0_f64, |s, x| s.max(max_abs(x)));
+    let reduction = nominal.output_sensitivity_error()
+        * impulse_l1(nominal.output_sensitivity())
+        * max_abs(&residual)
+        + nominal.setpoint_response_error() * impulse_l1(nominal.setpoint_response()) * max_abs(&r);
     prop_assert!(
-        error <= TOLERANCE * scale,
-        "{:?}: |y0 − T_r·r| = {error:e}, scale {scale:e}, real radius {real_radius}",
+        error <= TOLERANCE * scale + reduction,
+        "{:?}: |y0 − T_r·r| = {error:e}, scale {scale:e}, reduction bound {reduction:e}, \
+         real radius {real_radius}",
         case.kind
     );
     Ok(if scale > 0.0 { error / scale } else { 0.0 })

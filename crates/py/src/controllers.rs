@@ -296,6 +296,7 @@ MultivariableDmc {
             estimator: bias_gain.map_or(MimoEstimator::Bias, |gains| MimoEstimator::FilteredBias {
                 gains,
             }),
+            preview: false,
             constraints: None,
         };
         let dmc = nomsens_mpc::MimoDmc::new(config, &model.tfm).map_err(value_error)?;

@@ -283,6 +283,7 @@ fn build(
                     move_suppressions: vec![lambda; m],
                     weight_convention: WeightConvention::Linear,
                     estimator: nomsens_mpc::MimoEstimator::Bias,
+                    preview: false,
                     constraints: None,
                 },
                 &model,

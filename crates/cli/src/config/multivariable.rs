@@ -812,6 +812,7 @@ fn check_dmc(c: &Checker<'_>, dmc: RawDmc, (p, m): (usize, usize)) -> Result<Mim
             move_suppressions,
             weight_convention,
             estimator,
+            preview: false,
             constraints: None,
         },
         limits: limits(c, T, dmc.u_min, dmc.u_max, m)?,
