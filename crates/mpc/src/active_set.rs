@@ -186,6 +186,23 @@ impl ActiveSet {
                 self.work.push(row);
             }
         }
+        self.certify_working_set(c, b)
+    }
+
+    /// The QP's minimiser for `c` and `b` (in `self.z`) from the active set of an
+    /// interior-point solution of this very QP (rows whose dual exceeds their slack),
+    /// corrected and accepted as in [`ActiveSet::certify`]: the solution polished to the
+    /// exact minimiser of its active set, where the interior point stops at its
+    /// tolerance. `false` keeps the interior-point solution.
+    pub(crate) fn polish(&mut self, c: &[f64], b: &[f64], slacks: &[f64], duals: &[f64]) -> bool {
+        self.set_from_solution(slacks, duals);
+        self.work.clear();
+        self.work.extend_from_slice(&self.active);
+        self.certify_working_set(c, b)
+    }
+
+    /// [`ActiveSet::certify`] from the working set in `self.work`.
+    fn certify_working_set(&mut self, c: &[f64], b: &[f64]) -> bool {
         self.work.sort_unstable();
         self.work.dedup();
         // z0 = −H⁻¹c = −L⁻ᵀ L⁻¹ c.

@@ -307,7 +307,10 @@ impl QpProblem {
     /// [`QpProblem::first_moves`].
     ///
     /// With `try_active_set`, the last step's active set is tried first (see
-    /// [`ActiveSet`]): when it is certified optimal no interior-point solve runs.
+    /// [`ActiveSet`]): when it is certified optimal no interior-point solve runs; and after
+    /// a solve, the active set of clarabel's solution is certified on this QP and, when it
+    /// passes, its exact minimiser replaces clarabel's solution. Without it the moves are
+    /// clarabel's as it returns them.
     pub(crate) fn solve(
         &mut self,
         target: &[f64],
@@ -369,7 +372,19 @@ impl QpProblem {
         }
         self.iterations = self.solver.solution.iterations;
         let solution = &self.solver.solution;
+        // Clarabel stops within its tolerances of the optimum; the exact minimiser of the
+        // active set it found replaces its solution when the KKT conditions prove it
+        // optimal, so that the step's moves are the QP's to rounding (and equal
+        // controllers fed equal data agree to rounding, not to clarabel's tolerance).
         if let Some(active) = self.active.as_mut() {
+            if try_active_set
+                && active.polish(&self.linear_term, &self.rhs, &solution.s, &solution.z)
+            {
+                for j in 0..nu {
+                    self.first_moves[j] = active.z[j] - previous_input[j];
+                }
+                return Ok(());
+            }
             active.set_from_solution(&solution.s, &solution.z);
         }
         for j in 0..nu {
