@@ -27,7 +27,7 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, Result, bail, ensure};
 use nomsens_lti::ContinuousTf;
 use nomsens_mpc::{
-    Dmc, DmcConfig, Estimator, ExternalSignals, ModelHorizon, WeightConvention,
+    DmcConfig, Estimator, ExternalSignals, MimoDmc, ModelHorizon, WeightConvention,
     simulate_closed_loop,
 };
 
@@ -173,7 +173,7 @@ fn write_record(dir: &Path, index: usize, bad: Option<BadKind>) -> Result<Record
     let gain = 3.04 * (0.8 + 0.45 * rng.uniform());
     let lag = 63.1 * (0.7 + 0.7 * rng.uniform());
     let plant = ContinuousTf::new(vec![gain], vec![lag, 1.0])?.zoh(SAMPLE_TIME)?;
-    let dmc = Dmc::new(dmc_config(), &model)?;
+    let dmc = MimoDmc::siso(dmc_config(), &model)?;
     let mut level = 0.0;
     let setpoint: Vec<f64> = (0..n_samples)
         .map(|k| {

@@ -51,10 +51,10 @@ fn dmc60_first_order_model() -> (NominalModel, NominalSensitivity) {
 }
 
 /// The paper's DMC itself (`nomsens-mpc`): P = 32, M = 8, model horizon N = 60 on the
-/// paper's model, its exact S0 from the nominal loop (61 states, unreduced, a genuine
-/// 61st-order denominator), with the first-order G0.
+/// paper's model, its exact S0 from its truncated realisation's loop (about 60 states, a
+/// genuine high-order denominator), with the first-order G0.
 fn dmc60_controller() -> (NominalModel, NominalSensitivity) {
-    use nomsens_mpc::{Dmc, DmcConfig, Estimator, ModelHorizon, WeightConvention};
+    use nomsens_mpc::{DmcConfig, Estimator, MimoDmc, ModelHorizon, WeightConvention};
     let config = DmcConfig {
         prediction_horizon: 32,
         control_horizon: 8,
@@ -67,9 +67,15 @@ fn dmc60_controller() -> (NominalModel, NominalSensitivity) {
         preview: false,
         constraints: None,
     };
-    let dmc = Dmc::new(config, &common::paper_model()).unwrap();
-    let sensitivity = dmc.nominal_loop().unwrap().output_sensitivity().clone();
-    assert_eq!(sensitivity.n_states(), 61);
+    let dmc = MimoDmc::siso(config, &common::paper_model()).unwrap();
+    let sensitivity = dmc
+        .truncated_linear_controller()
+        .unwrap()
+        .nominal_loop(&common::paper_model().to_ss().unwrap())
+        .unwrap()
+        .output_sensitivity()
+        .clone();
+    assert!(sensitivity.n_states() >= 59);
     (
         NominalModel::from_tf(&common::paper_model()).unwrap(),
         NominalSensitivity::from_ss(sensitivity).unwrap(),

@@ -1,6 +1,7 @@
-//! The one-pass filter on the exact S0 of the paper's DMC (`nomsens-mpc`, model horizon
-//! 60 and 126, with preview and with a filtered bias): the rational kernel takes the
-//! unreduced realisations (61 to 127 states, genuine high-order denominators), and agrees
+//! The one-pass filter on the exact S0 of the paper's DMC (`nomsens-mpc`: its truncated
+//! realisation's loop, model horizon 60 and 126, with preview and with a filtered bias): the
+//! rational kernel takes the high-order ones (about 61 to 92 states, genuine high-order
+//! denominators), and agrees
 //! with the three-pass route through `nomsens-lti` on short records (one pass) and long
 //! ones (parallel segments).
 
@@ -8,7 +9,7 @@ mod common;
 
 use common::*;
 use nomsens_assess::{Kernel, NominalModel, NominalOutputFilter, NominalSensitivity, RecordedLoop};
-use nomsens_mpc::{Dmc, DmcConfig, Estimator, ModelHorizon, WeightConvention};
+use nomsens_mpc::{DmcConfig, Estimator, MimoDmc, ModelHorizon, WeightConvention};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -29,8 +30,14 @@ fn dmc_sensitivity(
         preview,
         constraints: None,
     };
-    let dmc = Dmc::new(config, &paper_model()).unwrap();
-    let realisation = dmc.nominal_loop().unwrap().output_sensitivity().clone();
+    let dmc = MimoDmc::siso(config, &paper_model()).unwrap();
+    let realisation = dmc
+        .truncated_linear_controller()
+        .unwrap()
+        .nominal_loop(&paper_model().to_ss().unwrap())
+        .unwrap()
+        .output_sensitivity()
+        .clone();
     NominalSensitivity::from_ss(realisation).unwrap()
 }
 
@@ -46,7 +53,8 @@ fn dmc_sensitivities_run_the_rational_kernel() {
     let mut rng = ChaCha8Rng::seed_from_u64(126);
     for (horizon, preview, estimator, n_states) in cases {
         let sensitivity = dmc_sensitivity(horizon, preview, estimator);
-        // nomsens-mpc now hands out the reduced S0 where the reduction is exact.
+        // minreal cuts what does not reach the response to 1e-10 (at N = 126 all but
+        // order two).
         assert!(sensitivity.state_space().unwrap().n_states() <= n_states);
         let filter = NominalOutputFilter::new(&sensitivity, &model).unwrap();
         assert!(

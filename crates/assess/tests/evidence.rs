@@ -9,7 +9,7 @@ use nomsens_assess::{
 };
 use nomsens_lti::{ContinuousTf, DiscreteTf};
 use nomsens_mpc::{
-    Dmc, DmcConfig, Estimator, ExternalSignals, ModelHorizon, WeightConvention,
+    DmcConfig, Estimator, ExternalSignals, MimoDmc, ModelHorizon, WeightConvention,
     simulate_closed_loop,
 };
 use rand::SeedableRng;
@@ -26,7 +26,7 @@ fn first_order(gain: f64, tau: f64, dead_time: f64) -> DiscreteTf {
         .unwrap()
 }
 
-fn dmc(model: &DiscreteTf) -> Dmc {
+fn dmc(model: &DiscreteTf) -> MimoDmc {
     let tuning = DmcConfig {
         prediction_horizon: 32,
         control_horizon: 8,
@@ -39,7 +39,7 @@ fn dmc(model: &DiscreteTf) -> Dmc {
         preview: false,
         constraints: None,
     };
-    Dmc::new(tuning, model).unwrap()
+    MimoDmc::siso(tuning, model).unwrap()
 }
 
 fn set_point() -> Vec<f64> {

@@ -36,12 +36,12 @@ fn wood_berry(channel: (usize, usize), gain: f64) -> DiscreteTfm {
     .unwrap()
 }
 
-fn dmc(model: &DiscreteTfm) -> MimoDmc {
+fn dmc(model: &DiscreteTfm, settling_tolerance: f64) -> MimoDmc {
     let config = MimoDmcConfig {
         prediction_horizon: 30,
         control_horizon: 5,
         model_horizon: ModelHorizon::Settled,
-        settling_tolerance: 1e-3,
+        settling_tolerance,
         cv_weights: vec![1.0, 1.0],
         move_suppressions: vec![2.0, 2.0],
         weight_convention: WeightConvention::Linear,
@@ -87,6 +87,8 @@ fn refs(v: &[Vec<f64>]) -> Vec<&[f64]> {
 }
 
 struct Run {
+    /// The bound on |y0 − T_r·r| that the nominal loop's reduction states.
+    reduction: f64,
     r: Vec<Vec<f64>>,
     u: Vec<Vec<f64>>,
     y: Vec<Vec<f64>>,
@@ -95,9 +97,28 @@ struct Run {
     nominal: Vec<Vec<f64>>,
 }
 
-fn run(channel: (usize, usize), gain: f64, noise: f64, both_set_points: bool) -> Run {
+/// Σ_k Σ_ij |h_k| over the impulse response of a stable system.
+fn impulse_l1(sys: &nomsens_lti::DiscreteSs) -> f64 {
+    let mut total: f64 = sys.d().iter().map(|v| v.abs()).sum();
+    let mut x = sys.b().clone();
+    for _ in 0..20_000 {
+        total += (sys.c() * &x).iter().map(|v| v.abs()).sum::<f64>();
+        x = sys.a() * &x;
+    }
+    total
+}
+
+/// The loop with a step model settled to `settling_tolerance` (1e-3 for the assessment
+/// tests, 1e-9 where y0 is compared with T_r·r).
+fn run_with(
+    channel: (usize, usize),
+    gain: f64,
+    noise: f64,
+    both_set_points: bool,
+    settling_tolerance: f64,
+) -> Run {
     let model_tfm = wood_berry((0, 0), 1.0);
-    let controller = dmc(&model_tfm);
+    let controller = dmc(&model_tfm, settling_tolerance);
     let plant = wood_berry(channel, gain).to_ss().unwrap();
     let (mut r, v) = signals(noise);
     if !both_set_points {
@@ -105,23 +126,49 @@ fn run(channel: (usize, usize), gain: f64, noise: f64, both_set_points: bool) ->
     }
     let record = simulate_mimo_closed_loop(&controller, &plant, &r, Some(&v)).unwrap();
     let nominal_loop = controller.nominal_loop().unwrap();
+    let model = NominalModel::from_tfm(&model_tfm).unwrap();
+    let y_hat = model
+        .simulate_channels(&refs(&columns(&record.input)))
+        .unwrap();
+    let residual = columns(&record.output)
+        .iter()
+        .zip(&y_hat)
+        .flat_map(|(y, yh)| {
+            y.iter()
+                .zip(yh)
+                .map(|(a, b)| (a - b).abs())
+                .collect::<Vec<_>>()
+        })
+        .fold(0.0f64, f64::max);
+    let max_r = r.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let reduction = nominal_loop.output_sensitivity_error()
+        * impulse_l1(nominal_loop.output_sensitivity())
+        * residual
+        + nominal_loop.setpoint_response_error()
+            * impulse_l1(nominal_loop.setpoint_response())
+            * max_r;
     let s0 = NominalSensitivity::from_ss(nominal_loop.output_sensitivity().clone()).unwrap();
     let t_r = NominalModel::from_ss(nominal_loop.setpoint_response().clone()).unwrap();
     let rc = columns(&r);
     let nominal = t_r.simulate_channels(&refs(&rc)).unwrap();
     Run {
+        reduction,
         r: rc,
         u: columns(&record.input),
         y: columns(&record.output),
-        model: NominalModel::from_tfm(&model_tfm).unwrap(),
+        model,
         s0,
         nominal,
     }
 }
 
+fn run(channel: (usize, usize), gain: f64, noise: f64, both_set_points: bool) -> Run {
+    run_with(channel, gain, noise, both_set_points, 1e-3)
+}
+
 #[test]
 fn nominal_output_is_the_nominal_set_point_response() {
-    let run = run((1, 0), 1.6, 0.0, true);
+    let run = run_with((1, 0), 1.6, 0.0, true, 1e-9);
     let filter = NominalOutputFilter::new(&run.s0, &run.model).unwrap();
     assert_eq!(filter.kernel(), Kernel::Multivariable);
     assert_eq!(filter.shape(), (2, 2));
@@ -136,10 +183,10 @@ fn nominal_output_is_the_nominal_set_point_response() {
     let scale = run.y.iter().flatten().fold(1.0f64, |m, v| m.max(v.abs()));
     for i in 0..2 {
         for k in 0..N {
-            // 1e-9 of the scale: the minreal cuts of S0 and T_r (1e-10 relative ℓ1 each)
-            // dominate rounding (see the mpc crate's MIMO theorem test).
+            // 1e-9 of the scale for rounding, plus what the nominal loop states its
+            // reduced S0 and T_r may move y0 by (see the mpc crate's MIMO theorem test).
             assert!(
-                (y0[i][k] - run.nominal[i][k]).abs() < 1e-9 * scale,
+                (y0[i][k] - run.nominal[i][k]).abs() < 1e-9 * scale + run.reduction,
                 "cv {i} k {k}"
             );
             assert!((y0[i][k] - y0_passes[i][k]).abs() < 1e-12 * scale);

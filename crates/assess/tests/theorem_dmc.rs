@@ -1,19 +1,27 @@
 //! The theorem with the paper's controller: random DMC tunings (through the dev-dependency
 //! on `nomsens-mpc`), random stable plants that differ from the model, random set-point
-//! steps and output disturbances. y0 computed with the exact S0 of the DMC's nominal loop
-//! equals the nominal loop's response to the same set-point (T0·r) to 1e-9 of the signal
-//! scale, through the three-pass route and the one-pass filter; for the plain bias
-//! estimator without preview, S0 = 1 − T0 does too (1-DOF).
+//! steps and output disturbances. y0 computed with the S0 of the DMC's nominal loop equals
+//! the nominal loop's response to the same set-point (T0·r, the controller simulated on its
+//! model), through the three-pass route and the one-pass filter; for the plain bias
+//! estimator without preview, S0 = 1 − T0 does too (1-DOF). Tolerance: 1e-9 of the signal
+//! scale (rounding) plus what the nominal loop states its reduced S0 (or T0) may move y0
+//! by, e·‖h‖₁·max|y − ŷ| (e its stated distance from the law that ran, ‖h‖₁ its impulse
+//! response's ℓ1 norm; the step model is settled to 1e-9, so e is about 5e-10).
 
 use nomsens_assess::{Kernel, NominalModel, NominalOutputFilter, NominalSensitivity, RecordedLoop};
 use nomsens_lti::{Complex, ContinuousTf, DiscreteTf, poly};
 use nomsens_mpc::{
-    Dmc, DmcConfig, Estimator, ExternalSignals, LinearLoop, ModelHorizon, WeightConvention,
+    DmcConfig, Estimator, ExternalSignals, MimoDmc, ModelHorizon, WeightConvention,
     simulate_closed_loop,
 };
 use proptest::prelude::*;
 
 const TS: f64 = 15.0;
+
+/// Σ_k |h_k| over the impulse response of a stable SISO system.
+fn impulse_l1(sys: &nomsens_lti::DiscreteSs) -> f64 {
+    sys.impulse(20_000).unwrap().iter().map(|v| v.abs()).sum()
+}
 
 fn model() -> DiscreteTf {
     ContinuousTf::new(vec![3.04], vec![63.1, 1.0])
@@ -81,9 +89,9 @@ proptest! {
             constraints: None,
         };
         let model = model();
-        let dmc = Dmc::new(config, &model).unwrap();
+        let dmc = MimoDmc::siso(config, &model).unwrap();
         // Only stable loops are assessed (an unstable one is refused by the simulation).
-        prop_assume!(LinearLoop::new(&dmc, &plant).unwrap().spectral_radius().unwrap() < 0.98);
+        prop_assume!(dmc.loop_spectral_radius(&plant.to_ss().unwrap()).unwrap() < 0.98);
         let r = steps(&levels, 80);
         let mut disturbance = vec![0.0; r.len()];
         for d in disturbance.iter_mut().skip(r.len() / 2) {
@@ -99,10 +107,16 @@ proptest! {
         let s0 = NominalSensitivity::from_ss(nominal_loop.output_sensitivity().clone()).unwrap();
         let y0 = data.nominal_output(&s0).unwrap();
         let scale = run.output.iter().chain(&r).fold(1.0f64, |m, v| m.max(v.abs()));
+        let residual = run.output.iter().zip(&run.model_output).fold(0.0f64, |m, (y, yh)| m.max((y - yh).abs()));
+        let max_r = r.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let t0_bound = nominal_loop.setpoint_response_error() * impulse_l1(nominal_loop.setpoint_response());
+        let tolerance = 1e-9 * scale
+            + nominal_loop.output_sensitivity_error() * impulse_l1(nominal_loop.output_sensitivity()) * residual
+            + t0_bound * max_r;
         let err = y0.iter().zip(&nominal.output).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
-        prop_assert!(err <= 1e-9 * scale, "exact S0: error {err:e} (scale {scale})");
-        // The one-pass filter (the rational kernel for these realisations of tens to
-        // hundreds of states) gives the same.
+        prop_assert!(err <= tolerance, "S0: error {err:e} (scale {scale}, bound {tolerance:e})");
+        // The one-pass filter (the low-order cascade for these realisations, the rational
+        // kernel for larger ones) gives the same.
         let filter = NominalOutputFilter::new(&s0, &nominal_model).unwrap();
         prop_assert!(
             matches!(filter.kernel(), Kernel::Rational { .. } | Kernel::Cascade),
@@ -111,13 +125,14 @@ proptest! {
         );
         let y0_one_pass = filter.nominal_output(&run.input, &run.output).unwrap();
         let err = y0_one_pass.iter().zip(&nominal.output).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
-        prop_assert!(err <= 1e-9 * scale, "one pass: error {err:e} (scale {scale}, kernel {:?})", filter.kernel());
+        prop_assert!(err <= tolerance, "one pass: error {err:e} (scale {scale}, kernel {:?})", filter.kernel());
 
         if estimator_gain.is_none() && !preview {
-            let s0_from_t0 = NominalSensitivity::from_complementary_ss(nominal_loop.complementary_sensitivity()).unwrap();
+            let s0_from_t0 = NominalSensitivity::from_complementary_ss(nominal_loop.setpoint_response()).unwrap();
             let y0_t0 = data.nominal_output(&s0_from_t0).unwrap();
             let err = y0_t0.iter().zip(&nominal.output).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
-            prop_assert!(err <= 1e-9 * scale, "1 − T0: error {err:e} (scale {scale})");
+            let tolerance = tolerance + t0_bound * residual;
+            prop_assert!(err <= tolerance, "1 − T0: error {err:e} (scale {scale})");
         }
     }
 }

@@ -21,7 +21,7 @@ use std::fmt::Write as _;
 use std::path::PathBuf;
 
 use nomsens_lti::{ContinuousTf, DiscreteTf};
-use nomsens_mpc::{Dmc, DmcConfig, Estimator, ModelHorizon, WeightConvention};
+use nomsens_mpc::{DmcConfig, Estimator, MimoDmc, ModelHorizon, WeightConvention};
 
 const SAMPLE_TIME: f64 = 15.0;
 const N_SAMPLES: usize = 2000;
@@ -152,7 +152,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     std::fs::create_dir_all(&directory)?;
     let model = ContinuousTf::new(vec![3.04], vec![63.1, 1.0])?.zoh(SAMPLE_TIME)?;
     let plant_tf = ContinuousTf::new(vec![3.04], vec![960.0, 33.0, 1.0])?.zoh(SAMPLE_TIME)?;
-    let dmc = Dmc::new(
+    let dmc = MimoDmc::siso(
         DmcConfig {
             prediction_horizon: 32,
             control_horizon: 8,
@@ -201,7 +201,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             (y, u)
         } else {
             let r = set_point(k, segment_set_point) - PV_OPERATING_POINT;
-            let u = u_origin + dmc.step(&mut state, y - y_origin, &[r - y_origin])?;
+            let u = u_origin + dmc.step(&mut state, &[y - y_origin], &[r - y_origin])?[0];
             (r, u)
         };
         u_held = u;

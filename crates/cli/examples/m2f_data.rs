@@ -23,7 +23,7 @@ use std::path::{Path, PathBuf};
 
 use nomsens_lti::ContinuousTf;
 use nomsens_mpc::{
-    Dmc, DmcConfig, Estimator, ExternalSignals, LinearLoop, ModelHorizon, WeightConvention,
+    DmcConfig, Estimator, ExternalSignals, MimoDmc, ModelHorizon, WeightConvention,
     simulate_closed_loop,
 };
 
@@ -110,11 +110,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let model = ContinuousTf::new(vec![3.04], vec![63.1, 1.0])?.zoh(SAMPLE_TIME)?;
     let plant = ContinuousTf::new(vec![3.04], vec![960.0, 33.0, 1.0])?.zoh(SAMPLE_TIME)?;
 
-    let literal = Dmc::new(config(PAPER_MOVE_SUPPRESSION), &model)?;
-    let literal_radius = LinearLoop::new(&literal, &plant)?.spectral_radius()?;
+    let literal = MimoDmc::siso(config(PAPER_MOVE_SUPPRESSION), &model)?;
+    let literal_radius = literal.loop_spectral_radius(&plant.to_ss()?)?;
     let move_suppression = calibrated_fast_move_suppression()?;
-    let dmc = Dmc::new(config(move_suppression), &model)?;
-    let radius = LinearLoop::new(&dmc, &plant)?.spectral_radius()?;
+    let dmc = MimoDmc::siso(config(move_suppression), &model)?;
+    let radius = dmc.loop_spectral_radius(&plant.to_ss()?)?;
     println!(
         "move suppression {PAPER_MOVE_SUPPRESSION}: closed-loop spectral radius {literal_radius:.4}"
     );

@@ -8,7 +8,7 @@ use nomsens_assess::{
     Oscillation, RecordedLoop, StartState, diagnose_segmented, squared_residual,
 };
 use nomsens_lti::DiscreteTf;
-use nomsens_mpc::{Dmc, DmcConfig};
+use nomsens_mpc::{DmcConfig, MimoDmc};
 
 use crate::config::TimePoint;
 use crate::config::{
@@ -43,7 +43,7 @@ struct Sensitivity {
     tf: DiscreteTf,
     source: String,
     /// The controller built for S0 (`source = "dmc"`), kept for the controller replay.
-    controller: Option<Dmc>,
+    controller: Option<MimoDmc>,
 }
 
 /// Reads, checks and assesses the loop of the config at `config_path`.
@@ -1050,7 +1050,7 @@ fn unused_name(name: &str, headers: &[String]) -> String {
 }
 
 /// The highest order of a DMC loop's S0 that is filtered as its realisation; above it, S0
-/// runs in polynomial form (see [`nomsens_mpc::LinearLoop::output_sensitivity_tf`]).
+/// runs in transfer-function form.
 const REALISED_S0_MAX_ORDER: usize = 64;
 
 /// S0 from the configured source.
@@ -1083,12 +1083,14 @@ fn nominal_sensitivity(
                 preview: false,
                 ..spec.clone()
             };
-            let dmc = Dmc::new(dmc_config, g0).map_err(mpc_error)?;
+            let dmc = MimoDmc::siso(dmc_config, g0).map_err(mpc_error)?;
             let nominal = dmc.nominal_loop().map_err(mpc_error)?;
-            let tf = nominal.output_sensitivity_tf().map_err(mpc_error)?;
             let s0 = nominal.output_sensitivity();
-            // A low-order S0 (the reduced channel) is filtered as its realisation; one of
-            // the loop's full order, in polynomial form at O(order) per sample.
+            let tf = s0
+                .to_tf()
+                .map_err(|source| mpc_error(nomsens_mpc::Error::Lti(source)))?;
+            // S0 is of low order (nomsens_mpc::MimoDmc::nominal_loop) and filtered as its
+            // realisation; a larger one, in transfer-function form at O(order) per sample.
             let filter = if s0.n_states() <= REALISED_S0_MAX_ORDER {
                 NominalSensitivity::from_ss(s0.clone())
             } else {
@@ -1103,8 +1105,8 @@ fn nominal_sensitivity(
                 tf,
                 source: format!(
                     "dmc: exact, from the controller's linear realisation (P = {}, M = {}, N = {}{})",
-                    dmc.prediction_horizon(),
-                    dmc.control_horizon(),
+                    dmc.config().prediction_horizon,
+                    dmc.config().control_horizon,
                     dmc.model_horizon(),
                     if spec.preview {
                         "; set-point preview does not change S0"

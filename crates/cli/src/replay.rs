@@ -1,7 +1,7 @@
 //! Controller replay: does the configured DMC explain the recorded input?
 //!
 //! For `source = "dmc"` the configured controller is run on the assessed record
-//! ([`nomsens_mpc::Dmc::replay`]: at each sample the move it would have made from the
+//! ([`nomsens_mpc::Replay`]: at each sample the move it would have made from the
 //! recorded r and y(k), its memory fed with the recorded inputs) and its moves
 //! Δû(k) = û(k) − u(k−1) are compared with the recorded moves Δu(k) = u(k) − u(k−1) by the
 //! NRMSE fit of MATLAB's `compare`, 100·(1 − ‖Δu − Δû‖₂/‖Δu − mean(Δu)‖₂)
@@ -13,7 +13,8 @@
 //! or tuning gives a low fit, and then S0, y0 and the verdict describe a loop that did not
 //! run.
 
-use nomsens_mpc::{Dmc, DmcConfig};
+use nalgebra::DMatrix;
+use nomsens_mpc::{DmcConfig, MimoDmc, Replay};
 use serde::Serialize;
 
 /// Below this fit (percent) the report warns that the data may come from another
@@ -55,7 +56,7 @@ impl ControllerReplayJson {
 /// must see the set-point as the controller did, so a controller with the configured
 /// preview is built here when the two differ.
 pub fn controller_replay(
-    dmc: &Dmc,
+    dmc: &MimoDmc,
     configured: &DmcConfig,
     set_point: &[f64],
     input: &[f64],
@@ -66,11 +67,7 @@ pub fn controller_replay(
     let controller = if dmc.config().preview == configured.preview {
         dmc
     } else {
-        let config = DmcConfig {
-            preview: configured.preview,
-            ..dmc.config().clone()
-        };
-        match Dmc::new(config, dmc.model()) {
+        match MimoDmc::siso(configured.clone(), dmc.model().element(0, 0)) {
             Ok(controller) => {
                 rebuilt = controller;
                 &rebuilt
@@ -78,8 +75,10 @@ pub fn controller_replay(
             Err(error) => return failed(samples, &error),
         }
     };
-    let mut replayed = match controller.replay(set_point, output, input) {
-        Ok(replayed) => replayed,
+    let column = |v: &[f64]| DMatrix::from_column_slice(v.len(), 1, v);
+    let mut replayed = match controller.replay(&column(set_point), &column(output), &column(input))
+    {
+        Ok(replayed) => replayed.as_slice().to_vec(),
         Err(error) => return failed(samples, &error),
     };
     // The fit is taken on the moves: û(k) = u(k−1) + Δû(k) starts from the recorded input,
@@ -146,7 +145,7 @@ fn failed(samples: usize, error: &nomsens_mpc::Error) -> (ControllerReplayJson, 
 /// controller to replay).
 pub fn for_nominal(
     nominal: &crate::config::NominalSpec,
-    controller: Option<&Dmc>,
+    controller: Option<&MimoDmc>,
     set_point: &[f64],
     input: &[f64],
     output: &[f64],

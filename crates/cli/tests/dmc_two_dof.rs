@@ -1,6 +1,7 @@
-//! `source = "dmc"` computes the exact S0 of two-degree-of-freedom DMC variants (filtered
-//! bias, set-point preview), for which 1 − T0 would be wrong (docs/method.md §2): y0 must equal
-//! the nominal loop's response, simulated here with nomsens-mpc.
+//! `source = "dmc"` computes the S0 of two-degree-of-freedom DMC variants (filtered bias,
+//! set-point preview), for which 1 − T0 would be wrong (docs/method.md §2): y0 must equal
+//! the nominal loop's response, simulated here with nomsens-mpc, within the distance the
+//! nominal loop states for its reduced S0.
 
 mod common;
 
@@ -9,7 +10,7 @@ use std::fmt::Write as _;
 use common::*;
 use nomsens_lti::ContinuousTf;
 use nomsens_mpc::{
-    Dmc, DmcConfig, Estimator, ExternalSignals, ModelHorizon, WeightConvention,
+    DmcConfig, Estimator, ExternalSignals, MimoDmc, ModelHorizon, WeightConvention,
     simulate_closed_loop,
 };
 
@@ -36,7 +37,7 @@ fn check(name: &str, estimator: Estimator, preview: bool, toml_lines: &str) {
         preview,
         constraints: None,
     };
-    let dmc = Dmc::new(config, &model).unwrap();
+    let dmc = MimoDmc::siso(config.clone(), &model).unwrap();
     let setpoint: Vec<f64> = (0..480)
         .map(|k| [0.0, 1.0, 0.3, -0.5][(k / 120) % 4])
         .collect();
@@ -65,12 +66,16 @@ fn check(name: &str, estimator: Estimator, preview: bool, toml_lines: &str) {
     let run = nomsens_in(&directory, &["assess", "m2f.toml", "--out", "out"]);
     assert!(run.status.success(), "stderr: {}", stderr(&run));
     let table = read_csv(&directory.join("out/y0.csv"));
-    // The identity holds to rounding over the ~60-state filter: 1e3 ε on outputs of order one.
+    // The identity holds to rounding (1e3 ε on outputs of order one) plus what the reduced
+    // S0 is stated to move y0 by.
+    let residual = measured
+        .output
+        .iter()
+        .zip(&measured.model_output)
+        .fold(0.0f64, |m, (y, yh)| m.max((y - yh).abs()));
+    let tolerance = 1e3 * f64::EPSILON + dmc_s0_bound(&config, &model, residual);
     for (k, (y0, y)) in column(&table, "y0").iter().zip(&nominal.output).enumerate() {
-        assert!(
-            (y0 - y).abs() < 1e3 * f64::EPSILON,
-            "sample {k}: {y0} vs {y}"
-        );
+        assert!((y0 - y).abs() < tolerance, "sample {k}: {y0} vs {y}");
     }
 }
 

@@ -36,22 +36,53 @@ fn dmc_example_nominal_output_is_the_nominal_loop_response() {
     );
     let y_nominal = column(&nominal_table, "y");
     // The bias-corrected DMC is a linear loop, so y0 = y − S0·(y − ŷ) equals the nominal
-    // loop's response to the same r as an identity (docs/method.md §2). The tolerance is rounding
-    // over the 60-state filter: 1e3 ε on outputs of order one.
+    // loop's response to the same r as an identity (docs/method.md §2). The tolerance is
+    // rounding (1e3 ε on outputs of order one) plus what the reduced (order-two) S0 is
+    // stated to move y0 by.
+    let residual = y
+        .iter()
+        .zip(column(&y0_table, "yhat"))
+        .fold(0.0f64, |m, (y, yh)| m.max((y - yh).abs()));
+    let config = nomsens_mpc::DmcConfig {
+        prediction_horizon: 32,
+        control_horizon: 8,
+        model_horizon: nomsens_mpc::ModelHorizon::Settled,
+        settling_tolerance: 1e-6,
+        cv_weight: 550.0,
+        move_suppression: 15778.794187655858,
+        weight_convention: nomsens_mpc::WeightConvention::Linear,
+        estimator: nomsens_mpc::Estimator::Bias,
+        preview: false,
+        constraints: None,
+    };
+    let model = nomsens_lti::ContinuousTf::new(vec![3.04], vec![63.1, 1.0])
+        .unwrap()
+        .zoh(15.0)
+        .unwrap();
+    let bound = 1e3 * f64::EPSILON + dmc_s0_bound(&config, &model, residual);
     let worst = y0
         .iter()
         .zip(y_nominal)
         .map(|(a, b)| (a - b).abs())
         .fold(0.0, f64::max);
-    assert!(worst < 1e3 * f64::EPSILON, "max |y0 − y_nominal| = {worst}");
-
-    // Ivar (eq. 14) recomputed here from the files, population variances.
-    let error = |a: &[f64]| -> Vec<f64> { a.iter().zip(r).map(|(a, r)| a - r).collect() };
-    let ivar_here = population_variance(&error(y)) / population_variance(&error(y_nominal));
+    assert!(worst < bound, "max |y0 − y_nominal| = {worst}");
     let json = report(&out);
+    assert_eq!(
+        json["s0"]["den"].as_array().unwrap().len(),
+        3,
+        "S0 of order two"
+    );
+
+    // Ivar (eq. 14) recomputed here from the files, population variances: y0 and the
+    // nominal output differ by at most `bound` per sample, so the variances of y0 − r and
+    // y_nominal − r by at most 2·σ·bound + bound².
+    let error = |a: &[f64]| -> Vec<f64> { a.iter().zip(r).map(|(a, r)| a - r).collect() };
+    let nominal_variance = population_variance(&error(y_nominal));
+    let ivar_here = population_variance(&error(y)) / nominal_variance;
     let ivar = json["ivar"].as_f64().unwrap();
+    let relative = (2.0 * nominal_variance.sqrt() * bound + bound * bound) / nominal_variance;
     assert!(
-        (ivar - ivar_here).abs() < 1e-12 * ivar_here,
+        (ivar - ivar_here).abs() <= 1e-12 * ivar_here + 1.01 * relative * ivar_here,
         "{ivar} vs {ivar_here}"
     );
     let ratio = json["var_control_error"].as_f64().unwrap()
@@ -64,8 +95,9 @@ fn dmc_example_nominal_output_is_the_nominal_loop_response() {
     assert_eq!(json["acf_y"].as_array().unwrap().len(), 41);
     assert_eq!(json["acf_y0"].as_array().unwrap().len(), 41);
     assert!(json["acf_y"][0].as_f64().unwrap() == 1.0);
-    // The base case is the nominal loop itself, so SQR is rounding only.
-    assert!(json["sqr"]["sum"].as_f64().unwrap() < 1e-20);
+    // The base case is the nominal loop itself, so SQR is at most n·bound².
+    let n = y0.len() as f64;
+    assert!(json["sqr"]["sum"].as_f64().unwrap() <= n * bound * bound + 1e-20);
 }
 
 /// The calibrated M2F Ivar that `cargo xtask reproduce-paper` computes and checks, from

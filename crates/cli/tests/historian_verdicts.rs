@@ -16,7 +16,7 @@ use std::path::{Path, PathBuf};
 use common::*;
 use nomsens_lti::{ContinuousTf, DiscreteTf};
 use nomsens_mpc::{
-    Dmc, DmcConfig, Estimator, ExternalSignals, ModelHorizon, WeightConvention,
+    DmcConfig, Estimator, ExternalSignals, MimoDmc, ModelHorizon, WeightConvention,
     simulate_closed_loop,
 };
 use rand::SeedableRng;
@@ -39,7 +39,7 @@ const DMC_TABLE: &str = "[nominal]\nsource = \"dmc\"\n[nominal.dmc]\nprediction_
     control_horizon = 8\ncv_weight = 1.0\nmove_suppression = 0.05\nweight_convention = \"linear\"\n\
     settling_tolerance = 1e-9\n";
 
-fn controller() -> Dmc {
+fn controller() -> MimoDmc {
     let tuning = DmcConfig {
         prediction_horizon: 32,
         control_horizon: 8,
@@ -52,7 +52,7 @@ fn controller() -> Dmc {
         preview: false,
         constraints: None,
     };
-    Dmc::new(tuning, &plant(15.0)).unwrap()
+    MimoDmc::siso(tuning, &plant(15.0)).unwrap()
 }
 
 /// The set-point in deviation variables: at rest for `rest` samples, then steps.

@@ -8,7 +8,7 @@ mod common;
 use common::*;
 use nomsens_lti::ContinuousTf;
 use nomsens_mpc::{
-    Dmc, DmcConfig, Estimator, ExternalSignals, ModelHorizon, WeightConvention,
+    DmcConfig, Estimator, ExternalSignals, MimoDmc, ModelHorizon, WeightConvention,
     simulate_closed_loop,
 };
 
@@ -70,7 +70,7 @@ fn fractional_dead_time_and_coloured_disturbance_match_the_exact_s0() {
         preview: false,
         constraints: None,
     };
-    let dmc = Dmc::new(tuning, &model).unwrap();
+    let dmc = MimoDmc::siso(tuning, &model).unwrap();
     let n = 1500;
     let setpoint: Vec<f64> = (0..n)
         .map(|k| [0.0, 1.0, -0.5, 2.0, 0.5][(k / 300) % 5])

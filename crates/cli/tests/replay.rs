@@ -7,7 +7,7 @@ mod common;
 use common::*;
 use nomsens_lti::ContinuousTf;
 use nomsens_mpc::{
-    Dmc, DmcConfig, Estimator, ExternalSignals, ModelHorizon, WeightConvention, gaussian_noise,
+    DmcConfig, Estimator, ExternalSignals, MimoDmc, ModelHorizon, WeightConvention, gaussian_noise,
     simulate_closed_loop,
 };
 
@@ -50,7 +50,7 @@ fn dmc_loop(config: DmcConfig) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
         .unwrap()
         .zoh(SAMPLE_TIME)
         .unwrap();
-    let dmc = Dmc::new(config, &model).unwrap();
+    let dmc = MimoDmc::siso(config, &model).unwrap();
     let setpoint = setpoint();
     let noise = gaussian_noise(N_SAMPLES, 0.02, 11).unwrap();
     let signals = ExternalSignals {

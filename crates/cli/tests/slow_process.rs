@@ -43,7 +43,7 @@ fn slow_loop(name: &str, dmc_extra: &str) -> std::path::PathBuf {
 fn a_slow_process_is_assessed_and_its_y0_is_the_nominal_response() {
     use nomsens_lti::ContinuousTf;
     use nomsens_mpc::{
-        Dmc, DmcConfig, Estimator, ExternalSignals, ModelHorizon, WeightConvention,
+        DmcConfig, Estimator, ExternalSignals, MimoDmc, ModelHorizon, WeightConvention,
         simulate_closed_loop,
     };
     let directory = slow_loop("slow_process", "");
@@ -64,13 +64,13 @@ fn a_slow_process_is_assessed_and_its_y0_is_the_nominal_response() {
         preview: false,
         constraints: None,
     };
-    let dmc = Dmc::new(tuning, &zoh(3.04, 2000.0)).unwrap();
+    let dmc = MimoDmc::siso(tuning, &zoh(3.04, 2000.0)).unwrap();
     let setpoint: Vec<f64> = (0..1220)
         .map(|k| [0.0, 1.0, -0.5, 2.0][(k / 300) % 4])
         .collect();
     let signals = ExternalSignals::setpoint_only(&setpoint);
     let plant = simulate_closed_loop(&dmc, &zoh(3.5, 1600.0), &signals).unwrap();
-    let nominal = simulate_closed_loop(&dmc, dmc.model(), &signals).unwrap();
+    let nominal = simulate_closed_loop(&dmc, dmc.model().element(0, 0), &signals).unwrap();
     let mut csv = String::from("t,r,u,y\n");
     for k in 0..setpoint.len() {
         csv.push_str(&format!(

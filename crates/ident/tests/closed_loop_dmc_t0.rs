@@ -9,7 +9,7 @@
 use nomsens_ident::{ArxOrders, Error, IdData, arx};
 use nomsens_lti::ContinuousTf;
 use nomsens_mpc::{
-    Dmc, DmcConfig, Estimator, ExternalSignals, ModelHorizon, WeightConvention,
+    DmcConfig, Estimator, ExternalSignals, MimoDmc, ModelHorizon, WeightConvention,
     simulate_closed_loop,
 };
 
@@ -59,7 +59,7 @@ fn arx_of_the_right_order_reproduces_the_dmc_t0() {
             preview: false,
             constraints: None,
         };
-        let dmc = Dmc::new(config, &model).unwrap();
+        let dmc = MimoDmc::siso(config, &model).unwrap();
         let r = binary_setpoint(3000);
         let run = simulate_closed_loop(&dmc, &model, &ExternalSignals::setpoint_only(&r)).unwrap();
         let data = IdData::new(&r, &run.output, TS).unwrap();
@@ -73,11 +73,7 @@ fn arx_of_the_right_order_reproduces_the_dmc_t0() {
         )
         .unwrap();
 
-        let exact = dmc
-            .nominal_loop()
-            .unwrap()
-            .complementary_sensitivity()
-            .clone();
+        let exact = dmc.nominal_loop().unwrap().setpoint_response().clone();
         let zero = vec![0.0; exact.n_states()];
         let step_exact = exact.step(400).unwrap();
         let step_identified = fit.model().step(400);

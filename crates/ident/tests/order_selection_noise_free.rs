@@ -11,8 +11,8 @@ use nomsens_ident::{
 };
 use nomsens_lti::{ContinuousTf, DiscreteTf};
 use nomsens_mpc::{
-    Dmc, DmcConfig, Estimator, ExternalSignals, ModelHorizon, WeightConvention, kalman_bias_gain,
-    simulate_closed_loop,
+    DmcConfig, Estimator, ExternalSignals, MimoDmc, ModelHorizon, WeightConvention,
+    kalman_bias_gain, simulate_closed_loop,
 };
 
 /// The paper's sample time, seconds.
@@ -114,7 +114,7 @@ fn paper_dmc_t0_is_selected_from_noise_free_data() {
         .zoh(TS)
         .unwrap();
     for move_suppression in [100.0, 50_000.0] {
-        let dmc = Dmc::new(dmc_config(move_suppression, Estimator::Bias), &model).unwrap();
+        let dmc = MimoDmc::siso(dmc_config(move_suppression, Estimator::Bias), &model).unwrap();
         let r = step_sequence(3000);
         let run = simulate_closed_loop(&dmc, &model, &ExternalSignals::setpoint_only(&r)).unwrap();
         let data = IdData::new(&r, &run.output, TS).unwrap();
@@ -141,7 +141,7 @@ fn paper_dmc_t0_is_selected_from_noise_free_data() {
         let exact = dmc
             .nominal_loop()
             .unwrap()
-            .complementary_sensitivity()
+            .setpoint_response()
             .step(400)
             .unwrap();
         let err = max_abs_diff(&selection.fit.model().step(400), &exact);
@@ -187,7 +187,7 @@ fn higher_order_t0_with_dead_time_and_coloured_disturbance() {
     let nk = model.delay();
     assert_eq!(nk, 2, "{model:?}");
     assert_eq!(model.num().len(), 3, "{model:?}");
-    let dmc = Dmc::new(
+    let dmc = MimoDmc::siso(
         dmc_config(
             100.0,
             Estimator::FilteredBias {
@@ -200,7 +200,7 @@ fn higher_order_t0_with_dead_time_and_coloured_disturbance() {
     let exact = dmc
         .nominal_loop()
         .unwrap()
-        .complementary_sensitivity()
+        .setpoint_response()
         .step(400)
         .unwrap();
     let r = step_sequence(4000);

@@ -1,13 +1,13 @@
-//! Control steps per second: the unconstrained closed form, the constrained QP, and a whole
-//! closed-loop simulation of the paper's size.
+//! Control steps per second of the SISO DMC (the 1 × 1 `MimoDmc`): the unconstrained
+//! closed form, the constrained QP, and a whole closed-loop simulation of the paper's size.
 
 use std::hint::black_box;
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use nomsens_lti::{ContinuousTf, DiscreteTf};
 use nomsens_mpc::{
-    Bounds, Constraints, Dmc, DmcConfig, Estimator, ExternalSignals, ModelHorizon,
-    WeightConvention, simulate_closed_loop,
+    Bounds, Constraints, DmcConfig, Estimator, ExternalSignals, MimoDmc, MimoDmcState,
+    ModelHorizon, WeightConvention, simulate_closed_loop,
 };
 
 const N_STEPS: usize = 1000;
@@ -44,20 +44,15 @@ fn square_wave(n: usize) -> Vec<f64> {
 
 /// Runs `n` control steps against the first-order plant 4/(80 s + 1) stepped inline
 /// (y(k+1) = a y(k) + b u(k)), so that the time is the controller's.
-fn run_steps(
-    dmc: &Dmc,
-    state: &mut nomsens_mpc::DmcState,
-    setpoint: &[f64],
-    always_solve: bool,
-) -> f64 {
+fn run_steps(dmc: &MimoDmc, state: &mut MimoDmcState, setpoint: &[f64], always_solve: bool) -> f64 {
     let a = (-15.0f64 / 80.0).exp();
     let b = 4.0 * (1.0 - a);
     let mut y = 0.0;
     for r in setpoint.chunks(1) {
         let u = if always_solve {
-            dmc.step_solving_qp(state, y, r).unwrap()
+            dmc.step_solving_qp(state, &[y], r).unwrap()[0]
         } else {
-            dmc.step(state, y, r).unwrap()
+            dmc.step(state, &[y], r).unwrap()[0]
         };
         y = a * y + b * u;
     }
@@ -69,7 +64,7 @@ fn unconstrained_step(c: &mut Criterion) {
     group.throughput(Throughput::Elements(N_STEPS as u64));
     let setpoint = square_wave(N_STEPS);
     for model_horizon in [60, 100] {
-        let dmc = Dmc::new(config(model_horizon, None), &model(3.04, 63.1)).unwrap();
+        let dmc = MimoDmc::siso(config(model_horizon, None), &model(3.04, 63.1)).unwrap();
         let mut state = dmc.new_state().unwrap();
         group.bench_with_input(
             BenchmarkId::from_parameter(model_horizon),
@@ -100,7 +95,7 @@ fn bench_constrained(c: &mut Criterion, name: &str, setpoint: &[f64], always_sol
     group.throughput(Throughput::Elements(setpoint.len() as u64));
     for model_horizon in [60, 100] {
         let config = config(model_horizon, Some(active_constraints()));
-        let dmc = Dmc::new(config, &model(3.04, 63.1)).unwrap();
+        let dmc = MimoDmc::siso(config, &model(3.04, 63.1)).unwrap();
         let mut state = dmc.new_state().unwrap();
         group.bench_with_input(
             BenchmarkId::from_parameter(model_horizon),
@@ -151,7 +146,8 @@ fn closed_loop_simulation(c: &mut Criterion) {
             |bench, setpoint| {
                 bench.iter(|| {
                     // Building the controller is part of the cost a calibration search pays.
-                    let dmc = Dmc::new(config(model_horizon, None), &model(3.04, 63.1)).unwrap();
+                    let dmc =
+                        MimoDmc::siso(config(model_horizon, None), &model(3.04, 63.1)).unwrap();
                     let signals = ExternalSignals::setpoint_only(setpoint);
                     black_box(simulate_closed_loop(&dmc, &plant, &signals).unwrap())
                 })
@@ -161,43 +157,8 @@ fn closed_loop_simulation(c: &mut Criterion) {
     group.finish();
 }
 
-/// The slow process 3.04/(2000 s + 1): `Dmc::new`, the nominal loop (stability verdict,
-/// impulse responses, reduced or full channels), S0 and T0, and the spectral radius, for
-/// the settled horizon (tolerance 1e-6, N ≈ 1850, full realisation) and N = 5000 (order two).
-fn slow_loop_analysis(c: &mut Criterion) {
-    let mut group = c.benchmark_group("slow_loop_analysis");
-    group.sample_size(10);
-    let slow = model(3.04, 2000.0);
-    for (name, model_horizon) in [
-        ("settled", ModelHorizon::Settled),
-        ("5000", ModelHorizon::Fixed(5000)),
-    ] {
-        let config = DmcConfig {
-            model_horizon,
-            ..config(1, None)
-        };
-        group.bench_with_input(
-            BenchmarkId::from_parameter(name),
-            &config,
-            |bench, config| {
-                bench.iter(|| {
-                    let dmc = Dmc::new(config.clone(), &slow).unwrap();
-                    let nominal = dmc.nominal_loop().unwrap();
-                    let orders = (
-                        nominal.output_sensitivity().n_states(),
-                        nominal.complementary_sensitivity().n_states(),
-                    );
-                    black_box((orders, nominal.spectral_radius().unwrap()))
-                })
-            },
-        );
-    }
-    group.finish();
-}
-
 criterion_group!(
     benches,
-    slow_loop_analysis,
     unconstrained_step,
     constrained_step,
     constrained_step_bounds_active,

@@ -4,9 +4,10 @@
 use std::hint::black_box;
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
+use nalgebra::DMatrix;
 use nomsens_lti::ContinuousTf;
 use nomsens_mpc::{
-    Bounds, Constraints, Dmc, DmcConfig, Estimator, ExternalSignals, ModelHorizon,
+    Bounds, Constraints, DmcConfig, Estimator, ExternalSignals, MimoDmc, ModelHorizon, Replay,
     WeightConvention, gaussian_noise, simulate_closed_loop,
 };
 
@@ -42,7 +43,7 @@ fn replay(c: &mut Criterion) {
     };
     let mut group = c.benchmark_group("replay");
     for (name, constraints) in [("unconstrained", None), ("constrained", Some(bounds))] {
-        let dmc = Dmc::new(config(constraints), &model).unwrap();
+        let dmc = MimoDmc::siso(config(constraints), &model).unwrap();
         for n in [10_000usize, 100_000] {
             let setpoint: Vec<f64> = (0..n)
                 .map(|k| if (k / 50) % 2 == 0 { 2.0 } else { 0.0 })
@@ -54,14 +55,15 @@ fn replay(c: &mut Criterion) {
                 measurement_noise: Some(&noise),
             };
             let run = simulate_closed_loop(&dmc, &plant, &signals).unwrap();
-            let mut replayed = vec![0.0; n];
+            let column = |v: &[f64]| DMatrix::from_column_slice(n, 1, v);
+            let (r, y, u) = (
+                column(&run.setpoint),
+                column(&run.output),
+                column(&run.input),
+            );
             group.throughput(Throughput::Elements(n as u64));
             group.bench_with_input(BenchmarkId::new(name, n), &n, |b, _| {
-                b.iter(|| {
-                    dmc.replay_into(&run.setpoint, &run.output, &run.input, &mut replayed)
-                        .unwrap();
-                    black_box(replayed[n - 1])
-                })
+                b.iter(|| black_box(dmc.replay(&r, &y, &u).unwrap()[(n - 1, 0)]))
             });
         }
     }

@@ -11,7 +11,7 @@
 use clarabel::algebra::CscMatrix;
 use nalgebra::DMatrix;
 
-use crate::dmc::dot;
+use crate::checks::dot;
 
 /// The last step's active set and the dense data to certify it at the next step.
 ///

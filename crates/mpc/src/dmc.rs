@@ -1,18 +1,58 @@
-//! The validated controller [`Dmc`] and its mutable run-time state [`DmcState`].
+//! The DMC: [`MimoDmcConfig`] validated against a [`DiscreteTfm`] into [`MimoDmc`], and
+//! its control step on a run-time [`MimoDmcState`]. Any number of CVs and MVs; the SISO
+//! DMC is the 1 × 1 case ([`MimoDmc::siso`] builds it from the scalar [`DmcConfig`]). With
+//! [`crate::MimoConstraints`] (bounds per MV on the inputs and their moves, soft bounds per CV on
+//! the predicted outputs) a step solves the QP of module `qp`, after the unconstrained plan
+//! and the active-set certificate.
+//!
+//! With ny outputs (CVs), nu inputs (MVs) and the step coefficients s_ij(n) of the channel
+//! from input j to output i (s_ij(0) = 0, s_ij(n) = s_ij(N) for n ≥ N), the prediction of
+//! output i, t samples ahead, under the plain output bias d_i(k) = y_i(k) − ŷ_i(k) held over
+//! the horizon, is
+//!
+//! ŷ_i(k+t) = y_i(k) + Σ_j Σ_{n=1}^{N−1} (s_ij(n+t) − s_ij(n))·Δu_j(k−n)
+//!            + Σ_j Σ_{l=0}^{M−1} s_ij(t−l)·Δu_j(k+l).
+//!
+//! Stacking the predictions t = 1..P (output index fastest) and the moves l = 0..M−1 (input
+//! index fastest) gives the dynamic matrix A (P·ny × M·nu), A[(t−1)·ny + i, l·nu + j] =
+//! s_ij(t−l). The cost Σ_t Σ_i q_i·e_i(k+t)² + Σ_l Σ_j λ_j·Δu_j(k+l)² (docs/method.md §4) is
+//! minimised by the moves (AᵀQA + Λ)⁻¹AᵀQ·(r − f), f the free response; the first nu rows
+//! K of that gain give Δu(k). Rearranged for the per-step closed form,
+//!
+//! Δu(k) = Σ_t K_t·r(k+t) − K_r·y(k) − Σ_j Σ_{n=1}^{N−1} g_j(n)·Δu_j(k−n),
+//! K_t = K[·, (t−1)·ny .. t·ny],  K_r = Σ_t K_t,
+//! g_j(n)[a] = Σ_t Σ_i K[a, (t−1)·ny + i]·(s_ij(n+t) − s_ij(n)),
+//!
+//! with r(k+t) = r(k) without preview (the set-point held over the horizon, so the first
+//! term is K_r·r(k)) and the known future set-points with it: O(nu·ny + nu²·N) work per
+//! step (O(nu·ny·P) more with preview), no allocation. With the plain bias and no preview
+//! the law depends on r − y only (one degree of freedom), so S0 = 1 − T0 on the nominal
+//! loop.
+//!
+//! With the filtered bias ([`MimoEstimator::FilteredBias`]), y(k) above is replaced by the
+//! level ŷ(k) + d(k), ŷ the truncated step-response model's output and
+//! d_i(k) = d_i(k−1) + L_i·(y_i(k) − ŷ_i(k) − d_i(k−1)): O(ny·nu·N) more work per step, a
+//! two-degree-of-freedom law (S0 ≠ 1 − T0), as preview makes it too.
 
 use nalgebra::DMatrix;
-use nomsens_lti::DiscreteTf;
+use nomsens_lti::{DiscreteTf, DiscreteTfm};
+use pulp::Arch;
 
-use crate::config::{DmcConfig, Estimator, ModelHorizon, WeightConvention};
+use crate::config::{DmcConfig, MimoDmcConfig, MimoEstimator};
+use crate::dmc_checks::{
+    check_measurement, effective_weights, first_moves_gain, is_zero, model_horizon, validate,
+};
+use crate::dmc_state::MimoDmcState;
 use crate::qp::{QpProblem, QpSpec, add_free_response};
+use crate::window_products::{CoefficientRows, ProductsAhead, Windows};
 use crate::{Error, Result};
 
-/// The largest model horizon N, given ([`ModelHorizon::Fixed`]) or derived
-/// ([`ModelHorizon::Settled`]).
+/// The largest model horizon N, given ([`crate::ModelHorizon::Fixed`]) or derived
+/// ([`crate::ModelHorizon::Settled`]).
 ///
 /// The controller keeps N step coefficients and N − 1 past moves, and the nominal loop's
 /// stability test works on its characteristic polynomial of degree about N in O(N²) per
-/// test; at this limit `Dmc::new` plus the loop's verdict take about a second.
+/// test; at this limit `MimoDmc::new` plus the loop's verdict take about a second.
 pub const MAX_MODEL_HORIZON: usize = 10_000;
 
 /// The largest prediction horizon P: the dynamic matrix is P×M and each step's free
@@ -23,747 +63,733 @@ pub const MAX_PREDICTION_HORIZON: usize = 2_000;
 /// step solves a QP in M (or M + 1) unknowns.
 pub const MAX_CONTROL_HORIZON: usize = 200;
 
-/// A validated DMC: the configuration, the model's step coefficients and the gains, all
-/// computed once.
+/// The largest number of outputs or of inputs of a [`MimoDmc`]'s model: the stacked
+/// dynamic matrix is P·ny × M·nu and the Hessian M·nu square.
+pub const MAX_MIMO_CHANNELS: usize = 32;
+
+/// A validated DMC of any shape (module documentation: the unconstrained law; with
+/// constraints, [`MimoDmc::step`]); the SISO DMC is its 1 × 1 case ([`MimoDmc::siso`]).
 ///
-/// The prediction of the model output i samples ahead, with the moves Δu(k..k+M−1) still to
-/// be chosen, is (s_n = 0 for n ≤ 0, s_n = s_N for n ≥ N)
+/// # Example
+/// The Wood–Berry column (minutes, sampled every minute) with P = 30, M = 5:
+/// ```
+/// use nalgebra::DMatrix;
+/// use nomsens_lti::{ContinuousTf, ContinuousTfm};
+/// use nomsens_mpc::{
+///     MimoDmc, MimoDmcConfig, MimoEstimator, ModelHorizon, WeightConvention,
+///     simulate_mimo_closed_loop,
+/// };
 ///
-/// ŷ(k+i) = ŷ_N(k) + d(k) + Σ_{n=1}^{N−1} (s_{min(n+i,N)} − s_n)·Δu(k−n) + Σ_{j=0}^{M−1} s_{i−j}·Δu(k+j),
-///
-/// where ŷ_N(k) = s_N·u(k−1) + Σ_{n=1}^{N−1} (s_n − s_N)·Δu(k−n) is the output of the
-/// truncated step-response model and d(k) the estimator's offset. With the dynamic matrix
-/// A[i, j] = s_{i−j+1} (P×M) and the cost J = Σ q·e(k+i)² + Σ λ·Δu(k+j)² (docs/method.md §4), the
-/// unconstrained first move is Δu(k) = K·(r − free response), K the first row of
-/// (q AᵀA + λ I)⁻¹ q Aᵀ. For the closed form used per step this is rearranged into
-///
-/// Δu(k) = Σ_i K_i r(k+i) − (Σ_i K_i)·(ŷ_N(k) + d(k)) − Σ_{n=1}^{N−1} g_n Δu(k−n),
-/// g_n = Σ_i K_i (s_{min(n+i,N)} − s_n),
-///
-/// and with the plain bias ŷ_N(k) + d(k) = y(k): O(N + P) work per step, no allocation.
+/// let fopdt = |k: f64, tau: f64, dead: f64| {
+///     ContinuousTf::new(vec![k], vec![tau, 1.0])?.with_dead_time(dead)
+/// };
+/// let model = ContinuousTfm::new(vec![
+///     vec![fopdt(12.8, 16.7, 1.0)?, fopdt(-18.9, 21.0, 3.0)?],
+///     vec![fopdt(6.6, 10.9, 7.0)?, fopdt(-19.4, 14.4, 3.0)?],
+/// ])?
+/// .zoh(1.0)?;
+/// let config = MimoDmcConfig {
+///     prediction_horizon: 30,
+///     control_horizon: 5,
+///     model_horizon: ModelHorizon::Settled,
+///     settling_tolerance: 1e-3,
+///     cv_weights: vec![1.0, 1.0],
+///     move_suppressions: vec![0.5, 0.5],
+///     weight_convention: WeightConvention::Linear,
+///     estimator: MimoEstimator::Bias,
+///     preview: false,
+///     constraints: None,
+/// };
+/// let dmc = MimoDmc::new(config, &model)?;
+/// // A step on the first set-point: both outputs end at their set-points.
+/// let setpoint = DMatrix::from_fn(300, 2, |k, c| if c == 0 && k >= 5 { 1.0 } else { 0.0 });
+/// let run = simulate_mimo_closed_loop(&dmc, &model.to_ss()?, &setpoint, None)?;
+/// assert!((run.output[(299, 0)] - 1.0).abs() < 1e-6 && run.output[(299, 1)].abs() < 1e-6);
+/// // S0 and T_r from the realisation, through LinearController::nominal_loop.
+/// let nominal = dmc.nominal_loop()?;
+/// assert!(nominal.spectral_radius() < 1.0);
+/// # Ok::<(), nomsens_mpc::Error>(())
+/// ```
 #[derive(Debug, Clone)]
-pub struct Dmc {
-    config: DmcConfig,
-    model: DiscreteTf,
-    /// s_0 = 0, s_1, …, s_N: index n holds s_n.
+pub struct MimoDmc {
+    config: MimoDmcConfig,
+    model: DiscreteTfm,
+    n_outputs: usize,
+    n_inputs: usize,
+    model_horizon: usize,
+    /// s_ij(0..=N) at `((i·nu + j)·(N + 1)) + n`.
     step_response: Vec<f64>,
-    cv_weight_effective: f64,
-    move_weight_effective: f64,
     dynamic_matrix: DMatrix<f64>,
-    gain: Vec<f64>,
-    gain_sum: f64,
-    past_move_gain: Vec<f64>,
-    model_output_weights: Vec<f64>,
+    gain: DMatrix<f64>,
+    /// K_r (nu × ny), row-major: `a·ny + i`.
+    error_gain: Vec<f64>,
+    /// g_j(n)[a] as row a of input j, lag n − 1: the rows of one input together, so that
+    /// one pass over its past moves serves every output move.
+    past_move_gain: CoefficientRows,
+    /// With the filtered bias, s_ij(n) − s_ij(N) as row i of input j, lag n − 1: the
+    /// truncated model's output in the same layout (`None` for the plain bias).
+    model_output_gain: Option<CoefficientRows>,
+    /// The weights after the convention: q per CV, λ per MV.
+    cv_weights_effective: Vec<f64>,
+    move_weights_effective: Vec<f64>,
+    /// The filtered bias's gains L_i (`None` for the plain bias).
+    filter_gains: Option<Vec<f64>>,
+    /// With preview, K row by row (nu rows of P·ny, row-major `a·P·ny + (t−1)·ny + i`),
+    /// for Σ_t K_t·r(k+t); empty without.
+    preview_gain: Vec<f64>,
+    /// The instruction set the per-step products run on, detected once.
+    arch: Arch,
 }
 
-impl Dmc {
-    /// Validates `config` against the controller's `model` (a stable, strictly proper
-    /// discrete SISO model, dead time included) and computes the step coefficients and gains.
-    pub fn new(config: DmcConfig, model: &DiscreteTf) -> Result<Self> {
-        validate_scalars(&config)?;
+impl MimoDmc {
+    /// Validates `config` against the controller's `model` (ny × nu, every element stable,
+    /// strictly proper and not integrating, dead time included) and computes the step
+    /// coefficients and the gains.
+    ///
+    /// # Errors
+    /// [`Error::ZeroHorizon`], [`Error::HorizonTooLarge`],
+    /// [`Error::ControlHorizonExceedsPrediction`], [`Error::InvalidSettlingTolerance`],
+    /// [`Error::ShapeMismatch`] when the weights do not match the model,
+    /// [`Error::InvalidChannelWeight`], [`Error::InvalidChannelBounds`] (or
+    /// [`Error::ShapeMismatch`] when there is not one pair per MV) for the constraints,
+    /// [`Error::MimoChannel`] for an element that is not
+    /// strictly proper, integrates, is unstable or does not settle within a fixed N,
+    /// [`Error::InputWithoutEffect`], [`Error::ModelTooSlow`], [`Error::WeightsOutOfRange`].
+    pub fn new(config: MimoDmcConfig, model: &DiscreteTfm) -> Result<Self> {
+        let (ny, nu) = model.shape();
+        validate(&config, ny, nu)?;
         let n = model_horizon(&config, model)?;
         let p = config.prediction_horizon;
         let m = config.control_horizon;
-        // The filter runs the model from zero state: step[0] = s_0 = 0 for a strictly proper model.
-        let step_response = model.step(n + 1);
-        let s = |idx: usize| step_response[idx.min(n)];
-        // The dead time was checked from the coefficients; this also catches a step
-        // response that is zero over P for any other reason.
-        if (1..=p).all(|i| s(i) == 0.0) {
-            return Err(Error::DeadTimeCoversHorizon {
-                prediction_horizon: p,
-                dead_time: p,
-            });
+        let mut step_response = vec![0.0; ny * nu * (n + 1)];
+        for i in 0..ny {
+            for j in 0..nu {
+                let element = model.element(i, j);
+                if !is_zero(element) {
+                    let step = element.step(n + 1);
+                    step_response[(i * nu + j) * (n + 1)..(i * nu + j + 1) * (n + 1)]
+                        .copy_from_slice(&step);
+                }
+            }
         }
-        let (cv_weight_effective, move_weight_effective) = match config.weight_convention {
-            WeightConvention::Linear => (config.cv_weight, config.move_suppression),
-            WeightConvention::Squared => (
-                config.cv_weight * config.cv_weight,
-                config.move_suppression * config.move_suppression,
-            ),
+        let s = |i: usize, j: usize, idx: usize| step_response[(i * nu + j) * (n + 1) + idx.min(n)];
+        let dynamic_matrix = DMatrix::from_fn(p * ny, m * nu, |row, col| {
+            let (t, i) = (row / ny + 1, row % ny);
+            let (l, j) = (col / nu, col % nu);
+            if t > l { s(i, j, t - l) } else { 0.0 }
+        });
+        let (q, lambda) = effective_weights(&config);
+        let gain = first_moves_gain(&dynamic_matrix, &q, &lambda, ny, nu)?;
+        let mut error_gain = vec![0.0; nu * ny];
+        for a in 0..nu {
+            for t in 0..p {
+                for i in 0..ny {
+                    error_gain[a * ny + i] += gain[(a, t * ny + i)];
+                }
+            }
+        }
+        let past_move_gain = CoefficientRows::new(nu, nu, n - 1, |j, a, lag| {
+            let lag = lag + 1;
+            let mut acc = 0.0;
+            for t in 1..=p {
+                for i in 0..ny {
+                    acc += gain[(a, (t - 1) * ny + i)] * (s(i, j, lag + t) - s(i, j, lag));
+                }
+            }
+            acc
+        });
+        let model_output_gain = match config.estimator {
+            MimoEstimator::Bias => None,
+            MimoEstimator::FilteredBias { .. } => {
+                Some(CoefficientRows::new(nu, ny, n - 1, |j, i, lag| {
+                    s(i, j, lag + 1) - s(i, j, n)
+                }))
+            }
         };
-        // A[i−1, j] = s_{i−j} for predictions i = 1..P and moves j = 0..M−1.
-        let dynamic_matrix = DMatrix::from_fn(
-            p,
-            m,
-            |row, j| if row + 1 > j { s(row + 1 - j) } else { 0.0 },
-        );
-        let gain = first_move_gain(&dynamic_matrix, cv_weight_effective, move_weight_effective)?;
-        let gain_sum = gain.iter().sum();
-        let s_n = s(n);
-        let past_move_gain = (1..n)
-            .map(|lag| {
-                (1..=p)
-                    .map(|i| gain[i - 1] * (s(lag + i) - s(lag)))
-                    .sum::<f64>()
-            })
-            .collect();
-        let model_output_weights = (1..n).map(|lag| s(lag) - s_n).collect();
         Ok(Self {
-            config,
             model: model.clone(),
+            n_outputs: ny,
+            n_inputs: nu,
+            model_horizon: n,
             step_response,
-            cv_weight_effective,
-            move_weight_effective,
             dynamic_matrix,
-            gain,
-            gain_sum,
+            error_gain,
             past_move_gain,
-            model_output_weights,
+            model_output_gain,
+            cv_weights_effective: q,
+            move_weights_effective: lambda,
+            filter_gains: match &config.estimator {
+                MimoEstimator::Bias => None,
+                MimoEstimator::FilteredBias { gains } => Some(gains.clone()),
+            },
+            preview_gain: if config.preview {
+                (0..nu)
+                    .flat_map(|a| (0..p * ny).map(move |col| (a, col)))
+                    .map(|(a, col)| gain[(a, col)])
+                    .collect()
+            } else {
+                Vec::new()
+            },
+            gain,
+            arch: Arch::new(),
+            config,
+        })
+    }
+
+    /// The SISO DMC, the 1 × 1 case: `config` in its scalar spelling (converted by
+    /// `From<DmcConfig>`) on the SISO `model`.
+    ///
+    /// # Errors
+    /// As [`MimoDmc::new`], named as the scalar config names its fields: an error of the
+    /// model's one channel as it is (not wrapped in [`Error::MimoChannel`]), a bad weight
+    /// as [`Error::InvalidWeight`] (`"cv_weight"`, `"move_suppression"`), bad bounds as
+    /// [`Error::InvalidBounds`] (`"input"`, `"rate"`, `"output"`).
+    pub fn siso(config: DmcConfig, model: &DiscreteTf) -> Result<Self> {
+        Self::new(config.into(), &DiscreteTfm::from(model.clone())).map_err(|e| match e {
+            Error::MimoChannel { source, .. } => *source,
+            Error::InvalidChannelWeight { field, value, .. } => Error::InvalidWeight {
+                field: field.strip_suffix('s').unwrap_or(field),
+                value,
+            },
+            Error::InvalidChannelBounds {
+                field, min, max, ..
+            } => Error::InvalidBounds {
+                field: field.strip_prefix("constraints.").unwrap_or(field),
+                min,
+                max,
+            },
+            other => other,
         })
     }
 
     /// The configuration this controller was built from.
-    pub fn config(&self) -> &DmcConfig {
+    pub fn config(&self) -> &MimoDmcConfig {
         &self.config
     }
-    /// The controller's model (as given, exact: the recorded ŷ uses it).
-    pub fn model(&self) -> &DiscreteTf {
+    /// The controller's model.
+    pub fn model(&self) -> &DiscreteTfm {
         &self.model
     }
-    /// Prediction horizon P.
-    pub fn prediction_horizon(&self) -> usize {
-        self.config.prediction_horizon
+    /// Outputs ny (CVs).
+    pub fn n_outputs(&self) -> usize {
+        self.n_outputs
     }
-    /// Control horizon M.
-    pub fn control_horizon(&self) -> usize {
-        self.config.control_horizon
+    /// Inputs nu (MVs).
+    pub fn n_inputs(&self) -> usize {
+        self.n_inputs
     }
-    /// Model horizon N (given or derived).
+    /// Model horizon N (given or derived, the same for every channel).
     pub fn model_horizon(&self) -> usize {
-        self.step_response.len() - 1
+        self.model_horizon
     }
-    /// The step coefficients s_1..s_N.
-    pub fn step_coefficients(&self) -> &[f64] {
-        &self.step_response[1..]
+    /// The step coefficients s_ij(1..=N) of the channel from input `input` to output
+    /// `output`.
+    ///
+    /// # Panics
+    /// When `output` or `input` is out of range (a bug in the caller).
+    #[track_caller]
+    pub fn step_coefficients(&self, output: usize, input: usize) -> &[f64] {
+        assert!(output < self.n_outputs && input < self.n_inputs);
+        let len = self.model_horizon + 1;
+        let start = (output * self.n_inputs + input) * len;
+        &self.step_response[start + 1..start + len]
     }
-    /// The weight q on the squared output error, after the weight convention.
-    pub fn cv_weight_effective(&self) -> f64 {
-        self.cv_weight_effective
-    }
-    /// The weight λ on the squared move, after the weight convention.
-    pub fn move_weight_effective(&self) -> f64 {
-        self.move_weight_effective
-    }
-    /// The dynamic matrix A (P×M), A[i, j] = s_{i−j+1} with 0-based i, j.
+    /// The stacked dynamic matrix A (P·ny × M·nu), A[(t−1)·ny + i, l·nu + j] = s_ij(t−l).
     pub fn dynamic_matrix(&self) -> &DMatrix<f64> {
         &self.dynamic_matrix
     }
-    /// The unconstrained gain K (length P): the first row of (q AᵀA + λI)⁻¹ q Aᵀ.
-    pub fn gain(&self) -> &[f64] {
+    /// The unconstrained gain K (nu × P·ny): the first nu rows of (AᵀQA + Λ)⁻¹AᵀQ.
+    pub fn gain(&self) -> &DMatrix<f64> {
         &self.gain
     }
-    /// The coefficients g_n (n = 1..N−1) of the past moves in the closed-form law.
-    pub fn past_move_gain(&self) -> &[f64] {
-        &self.past_move_gain
-    }
-    /// True when constraints are configured (each step then solves a QP).
+
+    /// True when constraints are configured (a step then goes through the QP).
     pub fn is_constrained(&self) -> bool {
         self.config.constraints.is_some()
     }
 
-    pub(crate) fn gain_sum(&self) -> f64 {
-        self.gain_sum
+    /// The effective weights after the convention: q per CV.
+    pub fn cv_weights_effective(&self) -> &[f64] {
+        &self.cv_weights_effective
     }
-    pub(crate) fn model_output_weights(&self) -> &[f64] {
-        &self.model_output_weights
+    /// The effective weights after the convention: λ per MV.
+    pub fn move_weights_effective(&self) -> &[f64] {
+        &self.move_weights_effective
     }
-    pub(crate) fn settled_step(&self) -> f64 {
-        self.step_response[self.model_horizon()]
+    /// K_r = Σ_t K_t (nu × ny, row-major `a·ny + i`): the gain on r(k) − y(k) of the law
+    /// without preview.
+    pub fn error_gain(&self) -> &[f64] {
+        &self.error_gain
     }
-    /// s_n with s_n = s_N beyond N.
-    pub(crate) fn step_at(&self, idx: usize) -> f64 {
-        self.step_response[idx.min(self.model_horizon())]
+    /// The past-move coefficient g_j(n) of MV `output_move` (n = `lag` in 1..N−1, j =
+    /// `input`) in the closed-form law: how the move Δu_j(k−n) enters that MV's move.
+    ///
+    /// # Panics
+    /// When an index is out of range (a bug in the caller).
+    #[track_caller]
+    pub fn past_move_gain(&self, input: usize, output_move: usize, lag: usize) -> f64 {
+        assert!(
+            input < self.n_inputs
+                && output_move < self.n_inputs
+                && (1..self.model_horizon).contains(&lag)
+        );
+        self.past_move_gain.get(input, output_move, lag - 1)
     }
-    pub(crate) fn estimator_gain(&self) -> Option<f64> {
-        match self.config.estimator {
-            Estimator::Bias => None,
-            Estimator::FilteredBias { gain } => Some(gain),
-        }
+    /// s_ij(n) for n ≥ 0, held at s_ij(N) beyond N.
+    pub(crate) fn step_at(&self, output: usize, input: usize, n: usize) -> f64 {
+        let len = self.model_horizon + 1;
+        self.step_response[(output * self.n_inputs + input) * len + n.min(self.model_horizon)]
+    }
+    /// The filtered bias's gains (`None` for the plain bias).
+    pub(crate) fn filter_gains(&self) -> Option<&[f64]> {
+        self.filter_gains.as_deref()
     }
 
-    /// A fresh run-time state: zero past moves, zero input, zero disturbance estimate.
+    /// A fresh run-time state: zero past moves, zero held inputs, zero estimates.
     ///
     /// For a constrained controller this sets up the QP solver once.
-    pub fn new_state(&self) -> Result<DmcState> {
-        let mut state = self.new_unconstrained_state();
-        if let Some(constraints) = &self.config.constraints {
-            state.qp = Some(QpProblem::new(&QpSpec {
+    ///
+    /// # Errors
+    /// [`Error::QpSetup`] when clarabel refuses the QP's data (not expected for a validated
+    /// controller).
+    pub fn new_state(&self) -> Result<MimoDmcState> {
+        let qp = match &self.config.constraints {
+            None => None,
+            Some(constraints) => Some(QpProblem::new(&QpSpec {
                 dynamic_matrix: &self.dynamic_matrix,
-                cv_weights: &[self.cv_weight_effective],
-                move_weights: &[self.move_weight_effective],
-                input: &[constraints.input],
-                rate: &[constraints.rate],
-                output: &[constraints.output],
+                cv_weights: &self.cv_weights_effective,
+                move_weights: &self.move_weights_effective,
+                input: &constraints.input,
+                rate: &constraints.rate,
+                output: &constraints.output,
                 output_slack_weight: constraints.output_slack_weight,
-            })?);
-        }
-        Ok(state)
-    }
-
-    /// One control step: y(k) has been measured, u(k) is computed and returned (then held).
-    ///
-    /// `setpoint` holds r(k), r(k+1), …: without preview only r(k) = `setpoint[0]` is used
-    /// and held over the horizon; with preview r(k+i), i = 1..P, is `setpoint[i]`, the last
-    /// given value held when the slice is shorter. The unconstrained step allocates nothing.
-    ///
-    /// A constrained controller first forms the unconstrained plan over all M moves; when it
-    /// satisfies every bound it is the QP's solution and is applied without a solve (so the
-    /// law equals the unconstrained one exactly where no constraint is active). Otherwise the
-    /// QP is updated in place; the previous step's active set is tried first (its
-    /// equality-constrained optimum, accepted only when it satisfies every bound with
-    /// non-negative multipliers, which proves it the QP's minimiser), and clarabel solves
-    /// the QP when it fails, its status checked.
-    pub fn step(
-        &self,
-        state: &mut DmcState,
-        measured_output: f64,
-        setpoint: &[f64],
-    ) -> Result<f64> {
-        self.step_with(state, measured_output, setpoint, false)
-    }
-
-    /// As [`Dmc::step`], but a constrained controller always solves the QP with clarabel,
-    /// even when the unconstrained plan or the last active set would do: for checking the
-    /// QP against the closed form and for timing solves. For an unconstrained controller
-    /// it is [`Dmc::step`].
-    pub fn step_solving_qp(
-        &self,
-        state: &mut DmcState,
-        measured_output: f64,
-        setpoint: &[f64],
-    ) -> Result<f64> {
-        self.step_with(state, measured_output, setpoint, true)
-    }
-
-    fn step_with(
-        &self,
-        state: &mut DmcState,
-        measured_output: f64,
-        setpoint: &[f64],
-        always_solve: bool,
-    ) -> Result<f64> {
-        let (offset_level, disturbance) = self.estimate(state, measured_output, setpoint)?;
-        let input_move = match state.qp.as_mut() {
-            None => self.closed_form_move(state, offset_level, setpoint)?,
-            Some(qp) => {
-                let p = self.config.prediction_horizon;
-                for i in 1..=p {
-                    let r = self.setpoint_ahead(setpoint, i);
-                    if !r.is_finite() {
-                        return Err(first_non_finite(setpoint, state.step_idx));
-                    }
-                    state.target[i - 1] = r;
-                }
-                let n_moves = self.model_horizon() - 1;
-                let window = &state.past_moves[state.head..state.head + n_moves];
-                state.free_response.fill(offset_level);
-                add_free_response(&self.step_response, window, &mut state.free_response, 1);
-                let previous_input = std::slice::from_ref(&state.previous_input);
-                let shortcut = !always_solve
-                    && qp.feasible_unconstrained_move(
-                        &state.target,
-                        &state.free_response,
-                        previous_input,
-                    );
-                if !shortcut {
-                    qp.solve(
-                        &state.target,
-                        &state.free_response,
-                        previous_input,
-                        state.step_idx,
-                        !always_solve,
-                    )?;
-                }
-                qp.first_moves()[0]
-            }
+            })?),
         };
-        Ok(state.apply_move(input_move, disturbance))
+        Ok(self.state_with(qp))
     }
 
-    /// One step of the unconstrained closed-form law, whatever the configuration: what the
-    /// linear loop runs to obtain its impulse responses (a constrained controller follows
-    /// this law while no constraint is active).
-    pub(crate) fn step_unconstrained(
+    /// A fresh state without a QP, for [`MimoDmc::step_unconstrained`].
+    pub(crate) fn new_unconstrained_state(&self) -> MimoDmcState {
+        self.state_with(None)
+    }
+
+    fn state_with(&self, qp: Option<QpProblem>) -> MimoDmcState {
+        let (ny, nu) = (self.n_outputs, self.n_inputs);
+        let p = self.config.prediction_horizon;
+        let stacked = if qp.is_some() { p * ny } else { 0 };
+        let reference = if self.config.preview { p * ny } else { 0 };
+        MimoDmcState::new(
+            nu,
+            ny,
+            self.model_horizon - 1,
+            ProductsAhead::new(nu),
+            ProductsAhead::new(if self.model_output_gain.is_some() {
+                ny
+            } else {
+                0
+            }),
+            qp,
+            stacked,
+            reference,
+        )
+    }
+
+    /// One control step: y(k) (`measured_output`, ny values) has been measured and
+    /// u(k) = u(k−1) + Δu(k) is computed, kept in the state and returned (nu values). The
+    /// unconstrained step is the closed form and allocates nothing.
+    ///
+    /// `setpoint` holds r(k), r(k+1), … sample after sample (ny values each, a whole number
+    /// of samples): without preview only r(k), the first ny values, is used and held over
+    /// the horizon; with preview r(k+t), t = 1..P, is sample t, the last given sample held
+    /// when the slice is shorter. In a record stored sample-major (`r[k·ny + i]`) that is
+    /// `&r[k·ny..]`.
+    ///
+    /// A constrained controller first forms the unconstrained plan over all M moves of
+    /// every input; when it satisfies every bound it is the QP's solution and is applied
+    /// without a solve (the law equals the unconstrained one where no bound is active).
+    /// Otherwise the previous step's active set is tried (accepted only with a KKT proof of
+    /// optimality), and clarabel solves the QP when that fails, its status checked.
+    ///
+    /// # Errors
+    /// [`Error::ForeignState`], [`Error::LengthMismatch`] (a `setpoint` that is empty or not
+    /// a whole number of samples), [`Error::NonFiniteSample`] (a measurement, or a
+    /// set-point the law uses), and for a constrained controller [`Error::QpFailed`] (for
+    /// example an infeasible QP: the held inputs outside their bounds by more than one move
+    /// can reach) or [`Error::QpSetup`].
+    pub fn step<'s>(
         &self,
-        state: &mut DmcState,
-        measured_output: f64,
+        state: &'s mut MimoDmcState,
+        measured_output: &[f64],
         setpoint: &[f64],
-    ) -> Result<f64> {
-        let (offset_level, disturbance) = self.estimate(state, measured_output, setpoint)?;
-        let input_move = self.closed_form_move(state, offset_level, setpoint)?;
-        Ok(state.apply_move(input_move, disturbance))
+    ) -> Result<&'s [f64]> {
+        self.step_with(
+            state,
+            measured_output,
+            setpoint,
+            Law::Configured {
+                always_solve: false,
+            },
+        )
     }
 
-    /// A fresh state without a QP, for [`Dmc::step_unconstrained`].
-    pub(crate) fn new_unconstrained_state(&self) -> DmcState {
-        let n_moves = self.model_horizon() - 1;
-        let p = self.prediction_horizon();
-        DmcState {
-            past_moves: vec![0.0; 2 * n_moves],
-            head: 0,
-            previous_input: 0.0,
-            previous_disturbance: 0.0,
-            step_idx: 0,
-            qp: None,
-            free_response: vec![0.0; p],
-            target: vec![0.0; p],
-        }
-    }
-
-    /// The move Δu(k) the unconstrained closed-form law would make from `state`, without
-    /// changing it: what a constrained controller does while no constraint is active.
-    pub fn unconstrained_move(
+    /// As [`MimoDmc::step`], but a constrained controller always solves the QP with
+    /// clarabel, even when the unconstrained plan or the last active set would do: for
+    /// checking the QP against the closed form and the certificate, and for timing solves.
+    /// For an unconstrained controller it is [`MimoDmc::step`].
+    ///
+    /// # Errors
+    /// As [`MimoDmc::step`].
+    pub fn step_solving_qp<'s>(
         &self,
-        state: &DmcState,
-        measured_output: f64,
+        state: &'s mut MimoDmcState,
+        measured_output: &[f64],
         setpoint: &[f64],
-    ) -> Result<f64> {
-        let (offset_level, _) = self.estimate(state, measured_output, setpoint)?;
-        self.closed_form_move(state, offset_level, setpoint)
+    ) -> Result<&'s [f64]> {
+        self.step_with(
+            state,
+            measured_output,
+            setpoint,
+            Law::Configured { always_solve: true },
+        )
     }
 
-    /// r(k+i) as the law sees it: `setpoint[i]` (last value held) with preview, r(k) without.
+    /// One step of the unconstrained closed-form law whatever the configuration, on a state
+    /// from [`MimoDmc::new_unconstrained_state`]: the law a constrained controller follows
+    /// while no bound is active, which its nominal loop is made of.
+    pub(crate) fn step_unconstrained<'s>(
+        &self,
+        state: &'s mut MimoDmcState,
+        measured_output: &[f64],
+        setpoint: &[f64],
+    ) -> Result<&'s [f64]> {
+        self.step_with(state, measured_output, setpoint, Law::Unconstrained)
+    }
+
     #[inline]
-    fn setpoint_ahead(&self, setpoint: &[f64], i: usize) -> f64 {
-        if self.config.preview {
-            setpoint[i.min(setpoint.len() - 1)]
-        } else {
-            setpoint[0]
-        }
-    }
-
-    /// Checks the inputs and returns ŷ_N(k) + d(k), the level the prediction starts from,
-    /// and the new disturbance estimate d(k) (zero for the plain bias, which keeps none).
-    #[inline]
-    fn estimate(
+    fn step_with<'s>(
         &self,
-        state: &DmcState,
-        measured_output: f64,
+        state: &'s mut MimoDmcState,
+        measured_output: &[f64],
         setpoint: &[f64],
-    ) -> Result<(f64, f64)> {
-        if state.past_moves.len() != 2 * (self.model_horizon() - 1) {
+        law: Law,
+    ) -> Result<&'s [f64]> {
+        let (ny, nu) = (self.n_outputs, self.n_inputs);
+        let n_past = self.model_horizon - 1;
+        let (constrained, always_solve) = match law {
+            Law::Configured { always_solve } => (self.config.constraints.is_some(), always_solve),
+            Law::Unconstrained => (false, false),
+        };
+        if !state.fits(n_past, nu, ny, constrained) {
             return Err(Error::ForeignState {
-                expected: self.model_horizon() - 1,
-                found: state.past_moves.len() / 2,
+                expected: n_past,
+                found: state.n_past,
             });
         }
-        if !measured_output.is_finite() {
-            return Err(Error::NonFiniteSample {
-                field: "measured_output",
-                sample_idx: state.step_idx,
-                value: measured_output,
-            });
+        let step_idx = state.step_idx;
+        check_measurement("measured_output", measured_output, ny, step_idx)?;
+        self.check_setpoint(setpoint, step_idx)?;
+        if self.config.preview {
+            self.fill_reference(&mut state.reference, setpoint);
         }
-        if setpoint.is_empty() {
+        // The unconstrained law with the plain bias reads y(k) itself as its level.
+        if constrained || self.filter_gains.is_some() {
+            self.estimate(state, measured_output);
+        }
+        if constrained {
+            self.constrained_moves(state, setpoint, always_solve)?;
+        } else {
+            // Σ_j Σ_n g_j(n)·Δu_j(k−n) for every output move in one pass over the windows
+            // (every other step from the part the step before computed ahead, adding only
+            // the newest moves: module `window_products`), then Δu(k) = K_r·(r − level)
+            // (with preview Σ_t K_t·r(k+t) − K_r·level) minus it, each in a register.
+            state.past_term_ahead.products(
+                self.arch,
+                &self.past_move_gain,
+                Windows::doubled_ring(&state.past_moves, nu, n_past, state.head),
+                step_idx,
+                &mut state.past_term,
+            );
+            // The plain bias's level is y(k) itself.
+            let level = match self.filter_gains {
+                None => measured_output,
+                Some(_) => &state.level,
+            };
+            if self.config.preview {
+                let width = self.config.prediction_horizon * ny;
+                for (a, (input_move, &past)) in state
+                    .input_move
+                    .iter_mut()
+                    .zip(&state.past_term)
+                    .enumerate()
+                {
+                    let row = &self.preview_gain[a * width..(a + 1) * width];
+                    let mut reference = 0.0;
+                    for (&k, &r) in row.iter().zip(&state.reference) {
+                        reference += k * r;
+                    }
+                    let mut correction = 0.0;
+                    for (&k, &level) in self.error_gain[a * ny..(a + 1) * ny].iter().zip(level) {
+                        correction += k * level;
+                    }
+                    *input_move = (reference - correction) - past;
+                }
+            } else {
+                for (a, (input_move, &past)) in state
+                    .input_move
+                    .iter_mut()
+                    .zip(&state.past_term)
+                    .enumerate()
+                {
+                    let error_gain = &self.error_gain[a * ny..(a + 1) * ny];
+                    let mut feedback = 0.0;
+                    for ((&k, &r), &level) in error_gain.iter().zip(setpoint).zip(level) {
+                        feedback += k * (r - level);
+                    }
+                    *input_move = feedback - past;
+                }
+            }
+        }
+        if self.filter_gains.is_some() {
+            // d(k) = level − ŷ(k), kept only once the step has succeeded; ŷ(k) is the one
+            // the estimate used (the past moves and held inputs have not changed since).
+            for i in 0..ny {
+                state.disturbance[i] = state.level[i] - state.model_output[i];
+            }
+        }
+        state.push_moves();
+        state.step_idx += 1;
+        Ok(&state.input)
+    }
+
+    /// A `setpoint` slice is a whole, non-zero number of samples, and every value the law
+    /// reads from it is finite: r(k) without preview, r(k+1..k+P) (the last sample held)
+    /// with it.
+    #[inline]
+    fn check_setpoint(&self, setpoint: &[f64], step_idx: usize) -> Result<()> {
+        let ny = self.n_outputs;
+        // One sample, the usual slice without preview, needs no division.
+        if setpoint.len() != ny && (setpoint.len() < ny || setpoint.len() % ny != 0) {
             return Err(Error::LengthMismatch {
                 field: "setpoint",
-                expected: 1,
-                found: 0,
+                expected: ny,
+                found: setpoint.len(),
             });
         }
-        Ok(match self.estimator_gain() {
-            None => (measured_output, 0.0),
-            Some(filter_gain) => {
-                let model_output = self.settled_step() * state.previous_input
-                    + dot(self.model_output_weights(), state.window());
-                let disturbance = state.previous_disturbance
-                    + filter_gain * (measured_output - model_output - state.previous_disturbance);
-                (model_output + disturbance, disturbance)
-            }
-        })
-    }
-
-    /// Δu(k) = Σ_i K_i r(k+i) − (Σ_i K_i)·(ŷ_N(k) + d(k)) − Σ_n g_n Δu(k−n).
-    #[inline]
-    fn closed_form_move(
-        &self,
-        state: &DmcState,
-        offset_level: f64,
-        setpoint: &[f64],
-    ) -> Result<f64> {
-        let reference_term = if self.config.preview {
-            let mut acc = 0.0;
-            for (i, k) in self.gain.iter().enumerate() {
-                acc += k * self.setpoint_ahead(setpoint, i + 1);
-            }
-            acc
+        let used = if self.config.preview {
+            let p = self.config.prediction_horizon;
+            let last = (setpoint.len() / ny - 1).min(p);
+            // Sample 0 is r(k), which preview does not read, unless it is the only one.
+            &setpoint[ny.min(last * ny)..(last + 1) * ny]
         } else {
-            self.gain_sum * setpoint[0]
+            &setpoint[..ny]
         };
-        if !reference_term.is_finite() {
-            return Err(first_non_finite(setpoint, state.step_idx));
-        }
-        Ok(reference_term
-            - self.gain_sum * offset_level
-            - dot(&self.past_move_gain, state.window()))
-    }
-}
-
-fn first_non_finite(setpoint: &[f64], step_idx: usize) -> Error {
-    let value = setpoint
-        .iter()
-        .copied()
-        .find(|v| !v.is_finite())
-        .unwrap_or(f64::NAN);
-    Error::NonFiniteSample {
-        field: "setpoint",
-        sample_idx: step_idx,
-        value,
-    }
-}
-
-/// The mutable part of a running DMC: past moves, the held input, the disturbance estimate
-/// and, for a constrained controller, the QP solver. Made by [`Dmc::new_state`].
-#[derive(Debug)]
-pub struct DmcState {
-    /// A doubled ring buffer of the N−1 past moves: `past_moves[head..head + N − 1]` is
-    /// Δu(k−1), Δu(k−2), …, contiguous so that the dot product needs no wrap-around.
-    past_moves: Vec<f64>,
-    head: usize,
-    previous_input: f64,
-    previous_disturbance: f64,
-    step_idx: usize,
-    qp: Option<QpProblem>,
-    free_response: Vec<f64>,
-    target: Vec<f64>,
-}
-
-impl DmcState {
-    /// The input u(k−1) held from the previous step.
-    pub fn previous_input(&self) -> f64 {
-        self.previous_input
-    }
-    /// The number of control steps taken.
-    pub fn n_steps(&self) -> usize {
-        self.step_idx
-    }
-    /// The filtered-bias estimate d(k−1) (zero for the plain bias, which keeps no estimate).
-    pub fn disturbance_estimate(&self) -> f64 {
-        self.previous_disturbance
-    }
-
-    /// The interior-point iterations of the last step's QP solve: zero when no solve was
-    /// needed (the unconstrained plan was feasible, or the last active set was certified
-    /// optimal), `None` for an unconstrained controller or before the first step.
-    pub fn qp_iterations(&self) -> Option<u32> {
-        self.qp
-            .as_ref()
-            .filter(|_| self.step_idx > 0)
-            .map(|qp| qp.iterations())
-    }
-
-    /// Applies the move Δu(k) and the new estimate d(k), and returns u(k).
-    fn apply_move(&mut self, input_move: f64, disturbance: f64) -> f64 {
-        let input = self.previous_input + input_move;
-        self.push_move(input_move);
-        self.previous_input = input;
-        self.previous_disturbance = disturbance;
-        self.step_idx += 1;
-        input
-    }
-
-    /// Replaces the input the last step applied by the recorded one: u(k) = `recorded`
-    /// and Δu(k) = `recorded − recorded_previous` (the recorded u(k−1)), so that the next
-    /// step starts from the memory of the recorded inputs (controller replay).
-    ///
-    /// When `recorded` equals the computed u(k) the state is left as it is: the move the
-    /// step stored is kept bit for bit, which is what makes a replay of the controller's
-    /// own data exact rather than exact to rounding.
-    pub(crate) fn overwrite_last_input(&mut self, recorded_previous: f64, recorded: f64) {
-        if recorded == self.previous_input {
-            return;
-        }
-        let input_move = recorded - recorded_previous;
-        let len = self.past_moves.len() / 2;
-        if len > 0 {
-            self.past_moves[self.head] = input_move;
-            self.past_moves[self.head + len] = input_move;
-        }
-        self.previous_input = recorded;
-    }
-
-    /// Δu(k−1), Δu(k−2), …, Δu(k−N+1).
-    #[inline]
-    fn window(&self) -> &[f64] {
-        let n_moves = self.past_moves.len() / 2;
-        &self.past_moves[self.head..self.head + n_moves]
-    }
-
-    fn push_move(&mut self, input_move: f64) {
-        let len = self.past_moves.len() / 2;
-        if len == 0 {
-            return;
-        }
-        self.head = if self.head == 0 {
-            len - 1
-        } else {
-            self.head - 1
-        };
-        self.past_moves[self.head] = input_move;
-        self.past_moves[self.head + len] = input_move;
-    }
-}
-
-/// A dot product with four accumulators, so the additions can overlap.
-#[inline]
-pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
-    assert_eq!(a.len(), b.len());
-    let mut acc = [0.0f64; 4];
-    let chunks = a.len() / 4;
-    for c in 0..chunks {
-        let i = 4 * c;
-        acc[0] += a[i] * b[i];
-        acc[1] += a[i + 1] * b[i + 1];
-        acc[2] += a[i + 2] * b[i + 2];
-        acc[3] += a[i + 3] * b[i + 3];
-    }
-    let mut tail = 0.0;
-    for i in 4 * chunks..a.len() {
-        tail += a[i] * b[i];
-    }
-    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
-}
-
-/// H = q AᵀA + λ I, the QP's Hessian (half of the cost's second derivative).
-fn hessian(dynamic_matrix: &DMatrix<f64>, q: f64, lambda: f64) -> DMatrix<f64> {
-    let m = dynamic_matrix.ncols();
-    dynamic_matrix.transpose() * dynamic_matrix * q + DMatrix::identity(m, m) * lambda
-}
-
-pub(crate) fn positive_weight(field: &'static str, value: f64) -> Result<()> {
-    if value.is_finite() && value > 0.0 {
-        Ok(())
-    } else {
-        Err(Error::InvalidWeight { field, value })
-    }
-}
-
-/// The horizon checks every DMC shares, in this order: none is zero, each (and each of the
-/// `extra` sizes, as (field, value, limit)) is within its bound, and M ≤ P.
-pub(crate) fn check_horizons(
-    prediction_horizon: usize,
-    control_horizon: usize,
-    model_horizon: ModelHorizon,
-    extra: &[(&'static str, usize, usize)],
-) -> Result<()> {
-    for (field, value) in [
-        ("prediction_horizon", prediction_horizon),
-        ("control_horizon", control_horizon),
-    ] {
-        if value == 0 {
-            return Err(Error::ZeroHorizon { field });
-        }
-    }
-    if model_horizon == ModelHorizon::Fixed(0) {
-        return Err(Error::ZeroHorizon {
-            field: "model_horizon",
-        });
-    }
-    let fixed_model_horizon = match model_horizon {
-        ModelHorizon::Fixed(n) => n,
-        ModelHorizon::Settled => 0,
-    };
-    let bounds = [
-        (
-            "prediction_horizon",
-            prediction_horizon,
-            MAX_PREDICTION_HORIZON,
-        ),
-        ("control_horizon", control_horizon, MAX_CONTROL_HORIZON),
-        ("model_horizon", fixed_model_horizon, MAX_MODEL_HORIZON),
-    ];
-    for &(field, value, limit) in bounds.iter().chain(extra) {
-        if value > limit {
-            return Err(Error::HorizonTooLarge {
-                field,
+        match used.iter().find(|v| !v.is_finite()) {
+            Some(&value) => Err(Error::NonFiniteSample {
+                field: "setpoint",
+                sample_idx: step_idx,
                 value,
-                limit,
-            });
+            }),
+            None => Ok(()),
         }
     }
-    if control_horizon > prediction_horizon {
-        return Err(Error::ControlHorizonExceedsPrediction {
-            control_horizon,
-            prediction_horizon,
-        });
-    }
-    Ok(())
-}
 
-fn validate_scalars(config: &DmcConfig) -> Result<()> {
-    check_horizons(
-        config.prediction_horizon,
-        config.control_horizon,
-        config.model_horizon,
-        &[],
-    )?;
-    positive_weight("cv_weight", config.cv_weight)?;
-    positive_weight("move_suppression", config.move_suppression)?;
-    let tolerance = config.settling_tolerance;
-    if !(tolerance.is_finite() && tolerance > 0.0 && tolerance < 1.0) {
-        return Err(Error::InvalidSettlingTolerance { value: tolerance });
+    /// r(k+t), t = 1..P, into `reference` (P·ny, sample by sample): sample t of
+    /// `setpoint`, the last one held.
+    #[inline]
+    fn fill_reference(&self, reference: &mut [f64], setpoint: &[f64]) {
+        let ny = self.n_outputs;
+        let last = setpoint.len() / ny - 1;
+        for (t, target) in reference.chunks_exact_mut(ny).enumerate() {
+            let sample = (t + 1).min(last);
+            target.copy_from_slice(&setpoint[sample * ny..(sample + 1) * ny]);
+        }
     }
-    if let Estimator::FilteredBias { gain } = config.estimator
-        && !(gain.is_finite() && gain > 0.0 && gain <= 1.0)
-    {
-        return Err(Error::InvalidEstimatorGain { value: gain });
+
+    /// ŷ_i(k) = Σ_j s_ij(N)·u_j(k−1) + Σ_j Σ_{n=1}^{N−1} (s_ij(n) − s_ij(N))·Δu_j(k−n) for
+    /// every output into `state.model_output`: the truncated step-response model's output,
+    /// which the filtered bias uses.
+    fn model_outputs(&self, state: &mut MimoDmcState) {
+        let Some(model_output_gain) = &self.model_output_gain else {
+            return;
+        };
+        let nu = self.n_inputs;
+        let len = self.model_horizon + 1;
+        state.model_output_ahead.products(
+            self.arch,
+            model_output_gain,
+            Windows::doubled_ring(&state.past_moves, nu, state.n_past, state.head),
+            state.step_idx,
+            &mut state.model_output,
+        );
+        for (i, model_output) in state.model_output.iter_mut().enumerate() {
+            for (j, &input) in state.input.iter().enumerate() {
+                let settled = self.step_response[(i * nu + j) * len + self.model_horizon];
+                *model_output += settled * input;
+            }
+        }
     }
-    if let Some(constraints) = &config.constraints {
-        constraints.input.validate("input")?;
-        constraints.rate.validate("rate")?;
-        constraints.output.validate("output")?;
-        if constraints.output.is_bounded() {
-            positive_weight(
-                "constraints.output_slack_weight",
-                constraints.output_slack_weight,
+
+    /// The level each prediction starts from, into `state.level`: y_i(k) for the plain
+    /// bias, ŷ_i(k) + d_i(k) with d_i(k) = d_i(k−1) + L_i·(y_i − ŷ_i − d_i(k−1)) for the
+    /// filtered one.
+    fn estimate(&self, state: &mut MimoDmcState, measured_output: &[f64]) {
+        match &self.filter_gains {
+            None => {
+                // Element by element: for a few values cheaper than a call to copy memory.
+                for (level, &y) in state.level.iter_mut().zip(measured_output) {
+                    *level = y;
+                }
+            }
+            Some(gains) => {
+                self.model_outputs(state);
+                for (i, &gain) in gains.iter().enumerate() {
+                    let model_output = state.model_output[i];
+                    let previous = state.disturbance[i];
+                    let disturbance =
+                        previous + gain * (measured_output[i] - model_output - previous);
+                    state.level[i] = model_output + disturbance;
+                }
+            }
+        }
+    }
+
+    /// The constrained step's moves into `state.input_move`: the free response over the
+    /// horizon (from the estimator's level), the target (r(k) held, or the preview), then
+    /// the QP (module `qp`).
+    fn constrained_moves(
+        &self,
+        state: &mut MimoDmcState,
+        setpoint: &[f64],
+        always_solve: bool,
+    ) -> Result<()> {
+        let (ny, nu) = (self.n_outputs, self.n_inputs);
+        let len = self.model_horizon + 1;
+        let preview = self.config.preview;
+        for (row, (free, target)) in state
+            .free_response
+            .iter_mut()
+            .zip(state.target.iter_mut())
+            .enumerate()
+        {
+            *free = state.level[row % ny];
+            *target = if preview {
+                state.reference[row]
+            } else {
+                setpoint[row % ny]
+            };
+        }
+        for i in 0..ny {
+            for j in 0..nu {
+                let start = (i * nu + j) * len;
+                let step_response = &self.step_response[start..start + len];
+                let window_start = j * 2 * state.n_past + state.head;
+                let window = &state.past_moves[window_start..window_start + state.n_past];
+                add_free_response(step_response, window, &mut state.free_response[i..], ny);
+            }
+        }
+        let Some(qp) = state.qp.as_mut() else {
+            return Ok(());
+        };
+        let shortcut = !always_solve
+            && qp.feasible_unconstrained_move(&state.target, &state.free_response, &state.input);
+        if !shortcut {
+            qp.solve(
+                &state.target,
+                &state.free_response,
+                &state.input,
+                state.step_idx,
+                !always_solve,
             )?;
         }
-    }
-    Ok(())
-}
-
-/// Checks the model (strictly proper, dead time below P, no integrator, stable) and
-/// returns the model horizon N: the given one when it covers the settling, else the
-/// settled one.
-fn model_horizon(config: &DmcConfig, model: &DiscreteTf) -> Result<usize> {
-    if !model.is_strictly_proper() {
-        return Err(Error::ModelNotStrictlyProper);
-    }
-    // Both checks come before anything sized by the model's dynamics is computed: a dead
-    // time beyond P or an integrator would otherwise first show as a huge (or endless)
-    // settling computation.
-    check_dead_time(model, config.prediction_horizon)?;
-    let n_integrators = poles_at_one(model.den());
-    if n_integrators > 0 {
-        return Err(Error::IntegratingModel { n_integrators });
-    }
-    let spectral_radius = model.spectral_radius()?;
-    if spectral_radius.is_nan() || spectral_radius >= 1.0 {
-        return Err(Error::UnstableModel { spectral_radius });
-    }
-    let tolerance = config.settling_tolerance;
-    let required = settling_horizon(model, spectral_radius, tolerance)?;
-    match config.model_horizon {
-        ModelHorizon::Fixed(0) => Err(Error::ZeroHorizon {
-            field: "model_horizon",
-        }),
-        ModelHorizon::Fixed(n) if n < required => Err(Error::ModelHorizonTooShort {
-            model_horizon: n,
-            required,
-            tolerance,
-        }),
-        ModelHorizon::Fixed(n) => Ok(n),
-        ModelHorizon::Settled => Ok(required),
+        state.input_move.copy_from_slice(qp.first_moves());
+        Ok(())
     }
 }
 
-/// K, the first row of (q AᵀA + λI)⁻¹ q Aᵀ, by a Cholesky solve.
-fn first_move_gain(dynamic_matrix: &DMatrix<f64>, q: f64, lambda: f64) -> Result<Vec<f64>> {
-    let out_of_range = || Error::WeightsOutOfRange {
-        cv_weight_effective: q,
-        move_suppression_effective: lambda,
-    };
-    // Validated weights are positive and finite, but squaring (or q·AᵀA) can overflow to
-    // infinity or underflow to zero.
-    if !(q.is_finite() && q > 0.0 && lambda.is_finite() && lambda > 0.0) {
-        return Err(out_of_range());
-    }
-    let hessian = hessian(dynamic_matrix, q, lambda);
-    if hessian.iter().any(|v| !v.is_finite()) {
-        return Err(out_of_range());
-    }
-    // The Hessian is q AᵀA + λI with λ > 0, so it is symmetric positive definite in exact
-    // arithmetic; in floating point λ can vanish against q·AᵀA.
-    let cholesky = hessian.cholesky().ok_or_else(out_of_range)?;
-    let full_gain = cholesky.solve(&(dynamic_matrix.transpose() * q));
-    Ok(full_gain.row(0).iter().copied().collect())
+/// Which law a step runs.
+#[derive(Debug, Clone, Copy)]
+enum Law {
+    /// The configured one: the QP when constrained (`always_solve` skips the shortcuts).
+    Configured { always_solve: bool },
+    /// The unconstrained closed form, on a state without a QP.
+    Unconstrained,
 }
 
-/// Refuses a model whose first non-zero Markov parameter comes after sample P: its step
-/// response is zero over the whole prediction horizon. Works on the coefficients alone, so
-/// a dead time of any length costs nothing.
-pub(crate) fn check_dead_time(model: &DiscreteTf, prediction_horizon: usize) -> Result<()> {
-    // With a monic denominator the first non-zero impulse sample is at the index of the
-    // first non-zero coefficient of the delayed numerator, and has that coefficient's value.
-    let first = model
-        .num()
-        .iter()
-        .position(|&c| c != 0.0)
-        .map(|lead| lead.saturating_add(model.delay()));
-    match first {
-        Some(first) if first <= prediction_horizon => Ok(()),
-        _ => Err(Error::DeadTimeCoversHorizon {
-            prediction_horizon,
-            dead_time: first.map_or(usize::MAX, |f| f - 1),
-        }),
-    }
-}
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::{ModelHorizon, WeightConvention};
 
-/// How many times (1 − z⁻¹) divides the monic denominator `den` (ascending powers of z⁻¹),
-/// each root at one accepted when the polynomial's value at z = 1 is within rounding
-/// (64 ε times the sum of the coefficients' moduli, the error bound of that sum).
-pub(crate) fn poles_at_one(den: &[f64]) -> usize {
-    let mut poly = den.to_vec();
-    let mut count = 0;
-    while poly.len() > 1 {
-        let value: f64 = poly.iter().sum();
-        let size: f64 = poly.iter().map(|c| c.abs()).sum();
-        if value.abs() > 64.0 * f64::EPSILON * size {
-            break;
+    fn controller(move_suppression: f64) -> MimoDmc {
+        let element = |gain: f64, pole: f64| {
+            DiscreteTf::new(vec![0.0, gain * (1.0 - pole)], vec![1.0, -pole], 1.0).unwrap()
+        };
+        let model = DiscreteTfm::new(vec![
+            vec![element(1.0, 0.8), element(0.4, 0.7)],
+            vec![element(-0.3, 0.6), element(1.2, 0.85)],
+        ])
+        .unwrap();
+        MimoDmc::new(
+            MimoDmcConfig {
+                prediction_horizon: 12,
+                control_horizon: 3,
+                model_horizon: ModelHorizon::Fixed(60),
+                settling_tolerance: 1e-3,
+                cv_weights: vec![1.0, 1.0],
+                move_suppressions: vec![move_suppression; 2],
+                weight_convention: WeightConvention::Linear,
+                estimator: MimoEstimator::Bias,
+                preview: false,
+                constraints: None,
+            },
+            &model,
+        )
+        .unwrap()
+    }
+
+    /// The moves of one step of `dmc` on `state`, at sample k of a fixed record.
+    fn step_at(dmc: &MimoDmc, state: &mut MimoDmcState, k: usize) -> Vec<f64> {
+        let output = [0.1 * k as f64, -0.05 * (k * k) as f64];
+        dmc.step(state, &output, &[1.0, -0.5]).unwrap().to_vec()
+    }
+
+    fn assert_close(a: &[f64], b: &[f64], k: usize) {
+        for (a, b) in a.iter().zip(b) {
+            assert!(
+                (a - b).abs() <= 1e-14 * (1.0 + b.abs()),
+                "step {k}: {a} against {b}"
+            );
         }
-        // Synthetic division by (1 − q): quotient coefficients are the partial sums.
-        let mut acc = 0.0;
-        let quotient: Vec<f64> = poly[..poly.len() - 1]
-            .iter()
-            .map(|c| {
-                acc += c;
-                acc
-            })
-            .collect();
-        poly = quotient;
-        count += 1;
     }
-    count
-}
 
-/// The smallest N from which on |s_m − s_∞| ≤ tolerance·max|s| for all m.
-///
-/// The residual s_∞ − s_m of a stable model decays like ρ^m (times a polynomial in m for
-/// repeated poles), so the step response is computed far enough that ρ^m has fallen a
-/// further factor of 10⁻³ below the tolerance, and twice that for margin against the
-/// polynomial factor; beyond that the residual cannot climb back above the tolerance.
-pub(crate) fn settling_horizon(
-    model: &DiscreteTf,
-    spectral_radius: f64,
-    tolerance: f64,
-) -> Result<usize> {
-    let transient = model.order() + model.delay() + 1;
-    let decay = if spectral_radius > 0.0 {
-        2.0 * ((tolerance * 1e-3).ln() / spectral_radius.ln()).ceil()
-    } else {
-        0.0
-    };
-    let horizon = transient as f64 + decay;
-    if horizon > MAX_MODEL_HORIZON as f64 {
-        return Err(Error::ModelTooSlow {
-            limit: MAX_MODEL_HORIZON,
-            tolerance,
-        });
+    /// The past-move term a step computes ahead serves only the next step of the same
+    /// controller: a state stepped by another controller of the same shape (here after an
+    /// odd number of steps, when the part ahead is kept) gets that controller's law, as a
+    /// state without the part ahead does.
+    #[test]
+    fn the_part_ahead_is_for_its_own_controller() {
+        let (first, second) = (controller(1.0), controller(0.2));
+        let mut kept = first.new_state().unwrap();
+        let mut cleared = first.new_state().unwrap();
+        for k in 0..3 {
+            assert_eq!(
+                step_at(&first, &mut kept, k),
+                step_at(&first, &mut cleared, k)
+            );
+        }
+        assert!(kept.past_term_ahead.is_kept());
+        cleared.past_term_ahead.clear();
+        for k in 3..6 {
+            let a = step_at(&second, &mut kept, k);
+            assert_close(&a, &step_at(&second, &mut cleared, k), k);
+        }
+        // And the controller's own next step uses it: the same moves as computing afresh.
+        let mut fresh = first.new_state().unwrap();
+        let mut reference = first.new_state().unwrap();
+        for k in 0..6 {
+            let a = step_at(&first, &mut fresh, k);
+            reference.past_term_ahead.clear();
+            assert_close(&a, &step_at(&first, &mut reference, k), k);
+        }
     }
-    let horizon = horizon as usize;
-    let step = model.step(horizon + 1);
-    let final_value = model.dc_gain();
-    let scale = step
-        .iter()
-        .fold(final_value.abs(), |acc, v| acc.max(v.abs()));
-    let threshold = tolerance * scale;
-    let last_unsettled = step
-        .iter()
-        .rposition(|&s| (s - final_value).abs() > threshold);
-    let required = match last_unsettled {
-        Some(idx) => idx + 1,
-        None => 1,
-    };
-    Ok(required.max(1))
 }

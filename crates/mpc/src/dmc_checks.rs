@@ -5,9 +5,8 @@ use nomsens_lti::{DiscreteTf, DiscreteTfm};
 
 use crate::config::{Bounds, MimoDmcConfig, MimoEstimator, ModelHorizon, WeightConvention};
 use crate::dmc::{
-    check_dead_time, check_horizons, poles_at_one, positive_weight, settling_horizon,
+    MAX_CONTROL_HORIZON, MAX_MIMO_CHANNELS, MAX_MODEL_HORIZON, MAX_PREDICTION_HORIZON,
 };
-use crate::mimo_dmc::MAX_MIMO_CHANNELS;
 use crate::{Error, Result};
 
 /// A measurement (or any per-sample signal of a step) has `expected` values, all finite.
@@ -154,7 +153,7 @@ pub(crate) fn model_horizon(config: &MimoDmcConfig, model: &DiscreteTfm) -> Resu
             if is_zero(element) {
                 continue;
             }
-            reaches[j] |= check_dead_time(element, p).is_ok();
+            reaches[j] |= acts_within(element, p);
             let n_integrators = poles_at_one(element.den());
             if n_integrators > 0 {
                 return Err(at(i, j)(Error::IntegratingModel { n_integrators }));
@@ -237,4 +236,147 @@ pub(crate) fn first_moves_gain(
     let cholesky = hessian.cholesky().ok_or_else(out_of_range)?;
     let full_gain = cholesky.solve(&weighted_t);
     Ok(full_gain.rows(0, nu).into_owned())
+}
+
+/// A weight is positive and finite.
+pub(crate) fn positive_weight(field: &'static str, value: f64) -> Result<()> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(Error::InvalidWeight { field, value })
+    }
+}
+
+/// The horizon checks every DMC shares, in this order: none is zero, each (and each of the
+/// `extra` sizes, as (field, value, limit)) is within its bound, and M ≤ P.
+pub(crate) fn check_horizons(
+    prediction_horizon: usize,
+    control_horizon: usize,
+    model_horizon: ModelHorizon,
+    extra: &[(&'static str, usize, usize)],
+) -> Result<()> {
+    for (field, value) in [
+        ("prediction_horizon", prediction_horizon),
+        ("control_horizon", control_horizon),
+    ] {
+        if value == 0 {
+            return Err(Error::ZeroHorizon { field });
+        }
+    }
+    if model_horizon == ModelHorizon::Fixed(0) {
+        return Err(Error::ZeroHorizon {
+            field: "model_horizon",
+        });
+    }
+    let fixed_model_horizon = match model_horizon {
+        ModelHorizon::Fixed(n) => n,
+        ModelHorizon::Settled => 0,
+    };
+    let bounds = [
+        (
+            "prediction_horizon",
+            prediction_horizon,
+            MAX_PREDICTION_HORIZON,
+        ),
+        ("control_horizon", control_horizon, MAX_CONTROL_HORIZON),
+        ("model_horizon", fixed_model_horizon, MAX_MODEL_HORIZON),
+    ];
+    for &(field, value, limit) in bounds.iter().chain(extra) {
+        if value > limit {
+            return Err(Error::HorizonTooLarge {
+                field,
+                value,
+                limit,
+            });
+        }
+    }
+    if control_horizon > prediction_horizon {
+        return Err(Error::ControlHorizonExceedsPrediction {
+            control_horizon,
+            prediction_horizon,
+        });
+    }
+    Ok(())
+}
+
+/// Whether a move of the model's input shows in its output within the prediction
+/// horizon: its first non-zero Markov parameter comes at sample P or earlier. Works on the
+/// coefficients alone, so a dead time of any length costs nothing.
+pub(crate) fn acts_within(model: &DiscreteTf, prediction_horizon: usize) -> bool {
+    // With a monic denominator the first non-zero impulse sample is at the index of the
+    // first non-zero coefficient of the delayed numerator.
+    model
+        .num()
+        .iter()
+        .position(|&c| c != 0.0)
+        .map(|lead| lead.saturating_add(model.delay()))
+        .is_some_and(|first| first <= prediction_horizon)
+}
+
+/// How many times (1 − z⁻¹) divides the monic denominator `den` (ascending powers of z⁻¹),
+/// each root at one accepted when the polynomial's value at z = 1 is within rounding
+/// (64 ε times the sum of the coefficients' moduli, the error bound of that sum).
+pub(crate) fn poles_at_one(den: &[f64]) -> usize {
+    let mut poly = den.to_vec();
+    let mut count = 0;
+    while poly.len() > 1 {
+        let value: f64 = poly.iter().sum();
+        let size: f64 = poly.iter().map(|c| c.abs()).sum();
+        if value.abs() > 64.0 * f64::EPSILON * size {
+            break;
+        }
+        // Synthetic division by (1 − q): quotient coefficients are the partial sums.
+        let mut acc = 0.0;
+        let quotient: Vec<f64> = poly[..poly.len() - 1]
+            .iter()
+            .map(|c| {
+                acc += c;
+                acc
+            })
+            .collect();
+        poly = quotient;
+        count += 1;
+    }
+    count
+}
+
+/// The smallest N from which on |s_m − s_∞| ≤ tolerance·max|s| for all m.
+///
+/// The residual s_∞ − s_m of a stable model decays like ρ^m (times a polynomial in m for
+/// repeated poles), so the step response is computed far enough that ρ^m has fallen a
+/// further factor of 10⁻³ below the tolerance, and twice that for margin against the
+/// polynomial factor; beyond that the residual cannot climb back above the tolerance.
+pub(crate) fn settling_horizon(
+    model: &DiscreteTf,
+    spectral_radius: f64,
+    tolerance: f64,
+) -> Result<usize> {
+    let transient = model.order() + model.delay() + 1;
+    let decay = if spectral_radius > 0.0 {
+        2.0 * ((tolerance * 1e-3).ln() / spectral_radius.ln()).ceil()
+    } else {
+        0.0
+    };
+    let horizon = transient as f64 + decay;
+    if horizon > MAX_MODEL_HORIZON as f64 {
+        return Err(Error::ModelTooSlow {
+            limit: MAX_MODEL_HORIZON,
+            tolerance,
+        });
+    }
+    let horizon = horizon as usize;
+    let step = model.step(horizon + 1);
+    let final_value = model.dc_gain();
+    let scale = step
+        .iter()
+        .fold(final_value.abs(), |acc, v| acc.max(v.abs()));
+    let threshold = tolerance * scale;
+    let last_unsettled = step
+        .iter()
+        .rposition(|&s| (s - final_value).abs() > threshold);
+    let required = match last_unsettled {
+        Some(idx) => idx + 1,
+        None => 1,
+    };
+    Ok(required.max(1))
 }

@@ -32,14 +32,10 @@ pub enum Error {
     /// A weight is zero, negative or not finite.
     #[error("{field} must be positive and finite, got {value}")]
     InvalidWeight {
-        /// `"cv_weight"`, `"move_suppression"` or `"constraints.output_slack_weight"`.
+        /// `"constraints.output_slack_weight"`; for [`crate::MimoDmc::siso`] also
+        /// `"cv_weight"` or `"move_suppression"` (the per-channel weights of the general
+        /// config are [`Error::InvalidChannelWeight`]).
         field: &'static str,
-        /// The value given.
-        value: f64,
-    },
-    /// The filtered-bias gain is outside (0, 1].
-    #[error("estimator gain must lie in (0, 1], got {value}")]
-    InvalidEstimatorGain {
         /// The value given.
         value: f64,
     },
@@ -64,18 +60,6 @@ pub enum Error {
          then hold)"
     )]
     ModelNotStrictlyProper,
-    /// The model's step response is zero over the whole prediction horizon (dead time ≥ P).
-    #[error(
-        "prediction_horizon P = {prediction_horizon} does not reach past the model's dead time \
-         of {dead_time} samples: no move affects the predicted outputs"
-    )]
-    DeadTimeCoversHorizon {
-        /// P.
-        prediction_horizon: usize,
-        /// The samples after the first (which every strictly proper model waits) before a
-        /// move shows in the output; `usize::MAX` for a model whose numerator is zero.
-        dead_time: usize,
-    },
     /// The model has poles at z = 1: an integrator, whose step response ramps for ever.
     #[error(
         "the model has {n_integrators} pole(s) at z = 1 (an integrating model): its step \
@@ -126,7 +110,7 @@ pub enum Error {
     },
     /// A run-time state made by another controller.
     #[error(
-        "the DmcState holds {found} past moves, this controller needs {expected}: make it with this Dmc's new_state()"
+        "the state holds {found} past moves, this controller needs {expected}: make it with this controller's new_state()"
     )]
     ForeignState {
         /// Past moves this controller keeps (N − 1).
@@ -211,30 +195,6 @@ pub enum Error {
     UnstableLoop {
         /// The largest closed-loop pole modulus.
         spectral_radius: f64,
-    },
-    /// A dense realisation would exceed [`crate::MAX_DENSE_ORDER`] states.
-    #[error(
-        "the controller's realisation would have {order} states, above the limit of {limit} \
-         for a dense realisation"
-    )]
-    RealisationTooLarge {
-        /// The realisation's order.
-        order: usize,
-        /// [`crate::MAX_DENSE_ORDER`].
-        limit: usize,
-    },
-    /// A stable loop's channels have no low-order realisation (see [`crate::LinearLoop`])
-    /// and its full realisation would exceed [`crate::MAX_DENSE_ORDER`] states.
-    #[error(
-        "the loop's channels have no realisation of low order that reproduces them, and the \
-         full one would have {order} states, above the limit of {limit}: shorten the model \
-         horizon"
-    )]
-    LoopTooLarge {
-        /// The full realisation's order.
-        order: usize,
-        /// [`crate::MAX_DENSE_ORDER`].
-        limit: usize,
     },
     /// A constrained closed-loop simulation grew without bound.
     #[error(

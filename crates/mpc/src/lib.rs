@@ -1,59 +1,49 @@
-//! Dynamic matrix control (DMC): the paper's controller, a constrained QP extension,
-//! closed-loop simulation, and the controller's linear realisation.
+//! The controllers of nomsens and their nominal loops: dynamic matrix control (DMC, the
+//! paper's controller, with a constrained QP extension), the offset-free LQ MPC, and any
+//! linear controller; closed-loop simulation, controller replay on recorded data, and the
+//! nominal sensitivity S0 of each.
 //!
 //! # Main types and how they interact
-//! - [`DmcConfig`] is plain data: horizons P, M and N (or a settling tolerance that derives
-//!   N), CV weight and move suppression with their [`WeightConvention`], the disturbance
-//!   [`Estimator`], set-point preview, optional [`Constraints`].
-//! - [`Dmc::new`] validates it against the controller's model (a stable, strictly proper
-//!   [`nomsens_lti::DiscreteTf`], dead time included), takes the step coefficients from the
-//!   model and computes the unconstrained gain once. [`Dmc::new_state`] makes the mutable
-//!   [`DmcState`]; [`Dmc::step`] takes y(k) and the set-point and returns u(k). The
-//!   unconstrained step is a closed form that allocates nothing; a constrained one takes
-//!   the unconstrained plan when it is feasible, else the last step's active set (shifted
-//!   by one move and corrected) when its KKT conditions prove it optimal, else solves the
-//!   QP with clarabel, set up once per state and updated in place (module `qp`).
-//! - [`simulate_closed_loop`] runs a plant ([`Plant`]: a `DiscreteTf` or `DiscreteSs` that
-//!   may differ from the model) under the controller with [`ExternalSignals`] (set-point,
-//!   optional output disturbance and measurement noise, see [`gaussian_noise`]) and returns
-//!   a [`ClosedLoopRecord`] of r, u, measured y, ŷ = G0·u and Δu.
-//! - [`Dmc::linear_realisation`] is the unconstrained law as a `DiscreteSs` from (r, y) to u
-//!   (dense, of order about N). [`LinearLoop`] closes the law around a plant without
-//!   forming that realisation when it need not: stability by the Schur–Cohn test on the
-//!   loop's characteristic polynomial (O(N²)), T (r → y), the output sensitivity S
-//!   (additive output disturbance → y) and the input channels from the loop's own impulse
-//!   responses, each the lowest-order realisation that reproduces them to
-//!   [`REDUCTION_TOLERANCE`] (the full one where none does). [`Dmc::nominal_loop`] closes
-//!   it around the controller's own model: T0 and S0 of the paper (eq. 2), as state-space
-//!   systems ready for filtering long signals.
-//! - [`Dmc::replay`] runs the controller on a recorded loop (r, y and the applied u) and
-//!   returns the inputs û it would have computed, its memory fed with the recorded inputs:
-//!   û = u on data this controller made, and a difference on data made by another one.
-//! - [`LinearController`] is the one MIMO realisation every linear controller reduces to
-//!   (xc(k+1) = a·xc + b_r·r + b_y·y, u = c·xc + d_r·r + d_y·y); its
-//!   [`LinearController::nominal_loop`] with a model G0 gives the spectral radius, S0 and
-//!   T_r ([`NominalLoop`]).
-//! - [`MimoDmc`] (from the plain [`MimoDmcConfig`], on a `DiscreteTfm`) is the
-//!   multivariable DMC: per-CV weights, per-MV move suppression, output bias or filtered
-//!   bias per CV ([`MimoEstimator`]);
-//!   [`MimoDmc::step`] runs the unconstrained law in closed form without allocating, and
-//!   with [`MimoConstraints`] (input and rate bounds per MV) goes through the same QP and
-//!   active-set certificate as the SISO [`Dmc`] (its 1 × 1 case). [`MimoDmc::linear_controller`]
-//!   is the unconstrained law's realisation (S0 and T_r from
-//!   [`LinearController::nominal_loop`]) and [`simulate_mimo_closed_loop`] runs it on a
-//!   MIMO plant.
-//! - [`solve_discrete_are`] solves the discrete Riccati equation (structured doubling,
-//!   the result checked to be stabilising); [`lqr_gain`] and [`kalman_predictor_gain`]
-//!   are the LQR and the (dual) predictor-form Kalman gains.
+//! - [`MimoDmc`] is the one DMC, for any number of CVs and MVs (the SISO DMC is its 1 × 1
+//!   case). [`MimoDmcConfig`] is plain data: horizons P, M and N (or a settling tolerance
+//!   that derives N), a weight per CV and a move suppression per MV with their
+//!   [`WeightConvention`], the disturbance estimator per CV ([`MimoEstimator`]), set-point
+//!   preview, optional [`MimoConstraints`] (input, rate and soft output bounds).
+//!   [`MimoDmc::new`] validates it against the controller's model (a stable, strictly
+//!   proper [`nomsens_lti::DiscreteTfm`], dead times included), takes the step
+//!   coefficients and computes the gains once; [`MimoDmc::siso`] does the same from the
+//!   scalar [`DmcConfig`] and a [`nomsens_lti::DiscreteTf`].
+//! - [`MimoDmc::new_state`] makes the mutable [`MimoDmcState`]; [`MimoDmc::step`] takes y(k)
+//!   and the set-point and returns u(k). The unconstrained step is a closed form that
+//!   allocates nothing; a constrained one takes the unconstrained plan when it is
+//!   feasible, else the last step's active set when its KKT conditions prove it optimal,
+//!   else solves the QP with clarabel (set up once per state, updated in place) and
+//!   polishes its solution to the exact minimiser of its active set.
+//! - [`simulate_mimo_closed_loop`] runs a plant (a `DiscreteSs` that may differ from the
+//!   model) under the controller; [`simulate_closed_loop`] is its 1 × 1 spelling on SISO
+//!   signals ([`ExternalSignals`], see [`gaussian_noise`]), returning a
+//!   [`ClosedLoopRecord`] of r, u, measured y, ŷ = G0·u and Δu.
+//! - [`LinearController`] is the one realisation every linear controller reduces to
+//!   (xc(k+1) = a·xc + b_r·r + b_y·y, u = c·xc + d_r·r + d_y·y), and
+//!   [`LinearController::nominal_loop`] with a model G0 is the one route to the nominal
+//!   loop ([`NominalLoop`]: the spectral radius, S0 and T_r, reduced, with bounds on how
+//!   far the reduction moved them). [`MimoDmc::linear_controller`] is the DMC's, of low
+//!   order (its prediction in the model's own state space), and [`MimoDmc::nominal_loop`]
+//!   checks the loop it gives against the law that runs.
 //! - [`LqMpc`] (from the plain [`LqMpcConfig`]) is the offset-free linear-quadratic MPC of
 //!   the TCLab data: Kalman predictor on the disturbance-augmented model, steady-state
-//!   target, LQR gain from the Riccati equation, input limits as clipping. [`LqMpc::step`]
-//!   and [`LqMpc::update`] run it on data without allocating; its unclipped law is
-//!   [`LqMpc::linear_controller`], so S0 and T_r come from [`LinearController::nominal_loop`].
+//!   target, LQR gain from the Riccati equation ([`solve_discrete_are`], [`lqr_gain`],
+//!   [`kalman_predictor_gain`]), input limits as clipping. [`LqMpc::step`] and
+//!   [`LqMpc::update`] run it on data without allocating; its unclipped law is
+//!   [`LqMpc::linear_controller`].
+//! - [`Replay`] runs any of the three on a recorded loop and returns the inputs it would
+//!   have applied, its memory fed with the recorded inputs: on data it made, the recorded
+//!   inputs bit for bit.
 //!
 //! # Timing
 //! At sample k the output y(k) is measured, then u(k) is computed and held over [k, k+1)
-//! (docs/method.md §1). Models and plants are strictly proper, so y(k) depends on u(k−1) and earlier.
+//! (docs/method.md §1). Models and plants are strictly proper, so y(k) depends on u(k−1)
+//! and earlier.
 //!
 //! # One or two degrees of freedom
 //! With the plain output bias and no preview, u depends on r − y only, and S0 = 1 − T0
@@ -65,7 +55,7 @@
 //! ```
 //! use nomsens_lti::ContinuousTf;
 //! use nomsens_mpc::{
-//!     Dmc, DmcConfig, Estimator, ExternalSignals, ModelHorizon, WeightConvention,
+//!     DmcConfig, Estimator, ExternalSignals, MimoDmc, ModelHorizon, WeightConvention,
 //!     simulate_closed_loop,
 //! };
 //!
@@ -82,15 +72,16 @@
 //!     preview: false,
 //!     constraints: None,
 //! };
-//! let dmc = Dmc::new(config, &model)?;
+//! let dmc = MimoDmc::siso(config, &model)?;
 //! let setpoint = vec![1.0; 200];
 //! let run = simulate_closed_loop(&dmc, &model, &ExternalSignals::setpoint_only(&setpoint))?;
 //! // The bias gives integral action: no offset once the step has settled.
 //! assert!((run.output[199] - 1.0).abs() < 1e-9);
-//! // The nominal loop as state-space systems: T0 (r → y), S0 (output disturbance → y).
+//! // The nominal loop: S0 (output disturbance → y) of the model's order plus one.
 //! let nominal = dmc.nominal_loop()?;
-//! assert!(nominal.spectral_radius()? < 1.0);
+//! assert!(nominal.spectral_radius() < 1.0);
 //! let s0 = nominal.output_sensitivity();
+//! assert_eq!(s0.n_states(), 2);
 //! let step = s0.step(400)?;
 //! // S0 starts at one (the disturbance shows at once) and ends at zero (integral action).
 //! assert!((step[0] - 1.0).abs() < 1e-12 && step[399].abs() < 1e-9);
@@ -102,46 +93,39 @@ mod active_set;
 mod checks;
 mod closed_loop;
 mod config;
-mod controller_replay;
 mod dare;
 mod dmc;
 mod dmc_checks;
 mod dmc_state;
 mod error;
-mod linear;
 mod linear_controller;
 mod lq;
-mod mimo_closed_loop;
-mod mimo_dmc;
 mod noise;
 mod plant;
 mod qp;
 mod realisation;
-mod reduce;
 mod replay;
-mod stability;
 mod window_products;
 
-pub use closed_loop::{ClosedLoopRecord, ExternalSignals, simulate_closed_loop};
+pub use closed_loop::{
+    ClosedLoopRecord, DIVERGENCE_FACTOR, ExternalSignals, MimoClosedLoopRecord,
+    QP_BREAKDOWN_FACTOR, simulate_closed_loop, simulate_mimo_closed_loop,
+};
 pub use config::{
     Bounds, Constraints, DmcConfig, Estimator, MimoConstraints, MimoDmcConfig, MimoEstimator,
     ModelHorizon, WeightConvention, kalman_bias_gain,
 };
-pub use controller_replay::Replay;
 pub use dare::{kalman_predictor_gain, lqr_gain, solve_discrete_are};
-pub use dmc::{Dmc, DmcState, MAX_CONTROL_HORIZON, MAX_MODEL_HORIZON, MAX_PREDICTION_HORIZON};
+pub use dmc::{
+    MAX_CONTROL_HORIZON, MAX_MIMO_CHANNELS, MAX_MODEL_HORIZON, MAX_PREDICTION_HORIZON, MimoDmc,
+};
 pub use dmc_state::MimoDmcState;
 pub use error::{Error, Result, SolverStatus};
-pub use linear::{LinearLoop, MAX_DENSE_ORDER};
 pub use linear_controller::{
     LinearController, LinearControllerState, NOMINAL_LOOP_TOLERANCE, NominalLoop,
 };
 pub use lq::{KalmanGain, LqMpc, LqMpcConfig, LqMpcState};
-pub use mimo_closed_loop::{
-    DIVERGENCE_FACTOR, MimoClosedLoopRecord, QP_BREAKDOWN_FACTOR, simulate_mimo_closed_loop,
-};
-pub use mimo_dmc::{MAX_MIMO_CHANNELS, MimoDmc};
 pub use noise::gaussian_noise;
 pub use plant::Plant;
 pub use realisation::{REDUCED_LAW_MAX_ERROR, REDUCED_LAW_TOLERANCE_FACTOR};
-pub use reduce::{MAX_REDUCED_DENOMINATOR, REDUCTION_TOLERANCE};
+pub use replay::Replay;

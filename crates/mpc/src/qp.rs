@@ -1,5 +1,5 @@
-//! The one place that builds a constrained DMC's QP for clarabel, for the SISO [`Dmc`]
-//! (one output, one input) and the multivariable DMC alike.
+//! The one place that builds a constrained DMC's QP for clarabel, for any number of
+//! outputs and inputs.
 //!
 //! With ny outputs, nu inputs, horizons P and M, the moves stacked move by move (input
 //! index fastest, column l·nu + j) and the predictions sample by sample (output index
@@ -27,8 +27,6 @@
 //!
 //! Before a step calls clarabel it tries the last step's active set (module `active_set`),
 //! which works with the Cholesky factor of the same Hessian.
-//!
-//! [`Dmc`]: crate::Dmc
 
 use std::collections::HashMap;
 
@@ -39,8 +37,8 @@ use clarabel::solver::{
 use nalgebra::DMatrix;
 
 use crate::active_set::ActiveSet;
+use crate::checks::dot;
 use crate::config::Bounds;
-use crate::dmc::dot;
 use crate::{Error, Result};
 
 /// What a constrained DMC's QP is built from: the dynamic matrix in move coordinates, the

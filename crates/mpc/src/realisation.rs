@@ -43,7 +43,7 @@ use std::ops::{AddAssign, SubAssign};
 use nalgebra::{DMatrix, DVector};
 use nomsens_lti::DiscreteSs;
 
-use crate::mimo_dmc::MimoDmc;
+use crate::dmc::MimoDmc;
 use crate::{Error, LinearController, NominalLoop, Result};
 
 /// The low-order S0 and T_r are accepted within this many settling tolerances of the
@@ -278,11 +278,14 @@ impl MimoDmc {
 
     /// The spectral radius of the loop of `plant` (a strictly proper `DiscreteSs` with this
     /// controller's inputs and outputs) under the unconstrained law exactly as
-    /// [`MimoDmc::step`] runs it (the eigenvalues of the loop of
-    /// [`MimoDmc::truncated_linear_controller`], O((nu·N)³)). Stable or not.
+    /// [`MimoDmc::step`] runs it: the eigenvalues of the loop of
+    /// [`MimoDmc::truncated_linear_controller`], O((nu·N)³), stable or not. (The loop's
+    /// modes of the low-order law are those of [`MimoDmc::linear_controller`]; the
+    /// truncation adds modes whose moduli are set by the step response's tail.)
     ///
     /// # Errors
-    /// As [`LinearController::nominal_spectral_radius`].
+    /// As [`LinearController::nominal_spectral_radius`]; [`Error::Lti`] when the loop has
+    /// more states than lti computes eigenvalues for (`nomsens_lti::MAX_ROOT_ORDER`).
     pub fn loop_spectral_radius(&self, plant: &DiscreteSs) -> Result<f64> {
         self.truncated_linear_controller()?
             .nominal_spectral_radius(plant)

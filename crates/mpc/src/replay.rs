@@ -1,82 +1,198 @@
-//! Controller replay: the moves the configured DMC would have made on recorded data.
+//! Controller replay: the inputs a configured controller would have applied on recorded
+//! data (docs/method.md §8), for every controller of this crate through one trait,
+//! [`Replay`].
 //!
-//! At each sample k the replay takes the recorded set-point r and output y(k), computes
-//! û(k) exactly as [`Dmc::step`] does (the QP included, for a constrained controller), and
-//! then overwrites the controller's input memory (the held input and the last move) with
-//! the *recorded* u(k) before going on. Its memory (past moves, held input, filtered-bias
-//! estimate) is therefore that of a controller which applied the recorded inputs, whatever
-//! made them; û(k) is what this controller would have done at sample k given everything
-//! that actually happened before it. Data made by this controller give û = u; data made by
-//! another controller (another law, other weights, another weight convention, other
-//! horizons, another estimator) do not, and the difference measures how far apart the two
-//! laws are on this record.
+//! At each sample k the replay takes the recorded set-point and output, computes the input
+//! û(k) exactly as the controller's own step does (the QP included for a constrained DMC,
+//! the clipping for the LQ MPC), and then feeds the controller's memory of its inputs with
+//! the *recorded* u(k) before going on. Its memory is therefore that of a controller which
+//! applied the recorded inputs, whatever made them; û(k) is what this controller would have
+//! done at sample k given everything that actually happened before it. Data made by this
+//! controller give û = u bit for bit (at every sample it sees the same state and
+//! measurement as when it ran, and performs the same operations; a recorded input equal to
+//! the computed one leaves the memory untouched); data made by another controller (another
+//! law, other weights or horizons, another estimator) do not, and the difference measures
+//! how far apart the two laws are on this record.
+//!
+//! What "its memory of its inputs" is depends on the controller:
+//! - [`MimoDmc`]: the held inputs and the newest past moves (the filtered-bias estimate
+//!   already depends on the inputs up to k − 1 only); it starts at rest (u(−1) = 0, no past
+//!   moves, zero estimates), in deviation variables, like [`crate::simulate_mimo_closed_loop`].
+//!   With preview it sees r(k+1..k+P), the last recorded set-point held beyond the end.
+//! - [`LqMpc`]: its Kalman predictor, updated with the recorded (applied) input, in
+//!   absolute units with the controller's offsets, from x̂a(0) = 0.
+//! - [`LinearController`]: none. Its states follow r and y only (the realisation assumes
+//!   that the input it computes is applied), so its replay is its run on the recorded r and
+//!   y, in absolute units with its offsets, from xc(0) = 0.
 
-use crate::dmc::Dmc;
-use crate::error::check_finite_signal;
-use crate::{Error, Result};
+use nalgebra::DMatrix;
 
-impl Dmc {
-    /// The inputs û(0..n) this controller would have computed on the recorded loop
-    /// (`setpoint` r, measured `output` y and applied `input` u, all of length n), its
-    /// memory fed with the recorded inputs; see [`Dmc::replay_into`].
-    pub fn replay(&self, setpoint: &[f64], output: &[f64], input: &[f64]) -> Result<Vec<f64>> {
-        let mut replayed = vec![0.0; setpoint.len()];
-        self.replay_into(setpoint, output, input, &mut replayed)?;
+use crate::{Error, LinearController, LqMpc, MimoDmc, Result};
+
+/// A controller that can be replayed on a recorded loop (module documentation).
+pub trait Replay {
+    /// The inputs û (n_samples × m, one column per MV) the controller would have applied
+    /// on the recorded loop: set-point `setpoint` (n_samples × its set-points), measured
+    /// `output` (n_samples × p) and applied `input` (n_samples × m), its memory fed with the
+    /// recorded inputs.
+    ///
+    /// # Errors
+    /// [`Error::ShapeMismatch`] naming `"setpoint"`, `"output"` or `"input"` when a signal
+    /// does not have the controller's channels or the set-point's number of samples,
+    /// [`Error::NonFiniteSample`] naming the signal and sample, and errors of the
+    /// controller's step (for a constrained DMC [`Error::QpFailed`] with the sample index:
+    /// recorded inputs far outside the configured bounds can make the QP infeasible).
+    fn replay(
+        &self,
+        setpoint: &DMatrix<f64>,
+        output: &DMatrix<f64>,
+        input: &DMatrix<f64>,
+    ) -> Result<DMatrix<f64>>;
+}
+
+/// The shapes (set-points, outputs, inputs) of a controller's signals.
+struct Channels {
+    setpoints: usize,
+    outputs: usize,
+    inputs: usize,
+}
+
+/// Checks the record's shapes and finiteness against `channels`.
+fn check_record(
+    channels: Channels,
+    setpoint: &DMatrix<f64>,
+    output: &DMatrix<f64>,
+    input: &DMatrix<f64>,
+) -> Result<()> {
+    let n = setpoint.nrows();
+    for (field, signal, columns) in [
+        ("setpoint", setpoint, channels.setpoints),
+        ("output", output, channels.outputs),
+        ("input", input, channels.inputs),
+    ] {
+        if signal.shape() != (n, columns) {
+            return Err(Error::ShapeMismatch {
+                field,
+                expected: (n, columns),
+                found: signal.shape(),
+            });
+        }
+        if let Some(idx) = signal.iter().position(|v| !v.is_finite()) {
+            return Err(Error::NonFiniteSample {
+                field,
+                sample_idx: idx % n.max(1),
+                value: signal[idx],
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Row `k` of `signal` into `out`.
+fn row_into(signal: &DMatrix<f64>, k: usize, out: &mut [f64]) {
+    for (j, v) in out.iter_mut().enumerate() {
+        *v = signal[(k, j)];
+    }
+}
+
+impl Replay for MimoDmc {
+    fn replay(
+        &self,
+        setpoint: &DMatrix<f64>,
+        output: &DMatrix<f64>,
+        input: &DMatrix<f64>,
+    ) -> Result<DMatrix<f64>> {
+        let (ny, nu) = (self.n_outputs(), self.n_inputs());
+        let channels = Channels {
+            setpoints: ny,
+            outputs: ny,
+            inputs: nu,
+        };
+        check_record(channels, setpoint, output, input)?;
+        let n = setpoint.nrows();
+        // Sample-major, so that the step sees r(k), r(k+1), … as one slice.
+        let r: Vec<f64> = (0..n * ny)
+            .map(|idx| setpoint[(idx / ny, idx % ny)])
+            .collect();
+        let mut state = self.new_state()?;
+        let mut replayed = DMatrix::zeros(n, nu);
+        let mut y = vec![0.0; ny];
+        let (mut recorded, mut recorded_previous) = (vec![0.0; nu], vec![0.0; nu]);
+        for k in 0..n {
+            row_into(output, k, &mut y);
+            let computed = self.step(&mut state, &y, &r[k * ny..])?;
+            for (j, &u) in computed.iter().enumerate() {
+                replayed[(k, j)] = u;
+            }
+            row_into(input, k, &mut recorded);
+            state.overwrite_last_input(&recorded_previous, &recorded);
+            std::mem::swap(&mut recorded, &mut recorded_previous);
+        }
         Ok(replayed)
     }
+}
 
-    /// [`Dmc::replay`] into a caller's buffer `replayed` of length n: no allocation per
-    /// sample (one state, and for a constrained controller one QP, is set up per call).
-    ///
-    /// The controller starts at rest, as [`Dmc::new_state`] makes it (u(−1) = 0, no past
-    /// moves, zero disturbance estimate), like [`crate::simulate_closed_loop`]; a record in
-    /// deviation variables that starts at rest meets that assumption. The timing is the
-    /// crate's: y(k) is measured, then û(k) computed. With preview the law at sample k sees
-    /// r(k+1..k+P), the last recorded set-point held beyond the end of the record, exactly as
-    /// the closed-loop simulation feeds it.
-    ///
-    /// On a record that [`crate::simulate_closed_loop`] produced with this controller the
-    /// replay returns the recorded inputs bit for bit: at every sample it sees the same
-    /// state and the same measurement, so it performs the same operations, and the
-    /// overwrite leaves a state whose computed input equals the recorded one untouched.
-    ///
-    /// Errors: signals of different lengths, or a `replayed` buffer of another length, are
-    /// [`Error::LengthMismatch`] (field `"output"`, `"input"` or `"replayed"`); a NaN or
-    /// infinite sample is [`Error::NonFiniteSample`] (field `"setpoint"`, `"output"` or
-    /// `"input"`, with its index); a constrained step whose QP fails (recorded inputs far
-    /// outside the configured bounds can make it infeasible) is [`Error::QpFailed`] with the
-    /// sample index.
-    pub fn replay_into(
+impl Replay for LqMpc {
+    fn replay(
         &self,
-        setpoint: &[f64],
-        output: &[f64],
-        input: &[f64],
-        replayed: &mut [f64],
-    ) -> Result<()> {
-        let n = setpoint.len();
-        for (field, length) in [
-            ("output", output.len()),
-            ("input", input.len()),
-            ("replayed", replayed.len()),
-        ] {
-            if length != n {
-                return Err(Error::LengthMismatch {
-                    field,
-                    expected: n,
-                    found: length,
-                });
+        setpoint: &DMatrix<f64>,
+        output: &DMatrix<f64>,
+        input: &DMatrix<f64>,
+    ) -> Result<DMatrix<f64>> {
+        let law = self.linear_controller();
+        let (nr, p, m) = (law.n_setpoints(), law.n_outputs(), law.n_inputs());
+        let channels = Channels {
+            setpoints: nr,
+            outputs: p,
+            inputs: m,
+        };
+        check_record(channels, setpoint, output, input)?;
+        let n = setpoint.nrows();
+        let mut state = self.new_state();
+        let mut replayed = DMatrix::zeros(n, m);
+        let (mut r, mut y) = (vec![0.0; nr], vec![0.0; p]);
+        let (mut computed, mut recorded) = (vec![0.0; m], vec![0.0; m]);
+        for k in 0..n {
+            row_into(setpoint, k, &mut r);
+            row_into(output, k, &mut y);
+            row_into(input, k, &mut recorded);
+            self.step(&state, &r, &mut computed)?;
+            self.update(&mut state, &recorded, &y)?;
+            for (j, &u) in computed.iter().enumerate() {
+                replayed[(k, j)] = u;
             }
         }
-        check_finite_signal("setpoint", setpoint)?;
-        check_finite_signal("output", output)?;
-        check_finite_signal("input", input)?;
-        let mut state = self.new_state()?;
-        let mut recorded_previous = 0.0;
+        Ok(replayed)
+    }
+}
+
+impl Replay for LinearController {
+    fn replay(
+        &self,
+        setpoint: &DMatrix<f64>,
+        output: &DMatrix<f64>,
+        input: &DMatrix<f64>,
+    ) -> Result<DMatrix<f64>> {
+        let (nr, p, m) = (self.n_setpoints(), self.n_outputs(), self.n_inputs());
+        let channels = Channels {
+            setpoints: nr,
+            outputs: p,
+            inputs: m,
+        };
+        check_record(channels, setpoint, output, input)?;
+        let n = setpoint.nrows();
+        let mut state = self.new_state();
+        let mut replayed = DMatrix::zeros(n, m);
+        let (mut r, mut y, mut computed) = (vec![0.0; nr], vec![0.0; p], vec![0.0; m]);
         for k in 0..n {
-            replayed[k] = self.step(&mut state, output[k], &setpoint[k..])?;
-            state.overwrite_last_input(recorded_previous, input[k]);
-            recorded_previous = input[k];
+            row_into(setpoint, k, &mut r);
+            row_into(output, k, &mut y);
+            self.step(&state, &r, &y, &mut computed)?;
+            self.update(&mut state, &r, &y)?;
+            for (j, &u) in computed.iter().enumerate() {
+                replayed[(k, j)] = u;
+            }
         }
-        Ok(())
+        Ok(replayed)
     }
 }

@@ -1,4 +1,4 @@
-//! The constrained step's active-set certificate: where `Dmc::step` skips clarabel (the
+//! The constrained step's active-set certificate: where `MimoDmc::step` skips clarabel (the
 //! last step's active set, shifted and corrected, satisfies the KKT conditions), its move
 //! is the QP's minimiser. Checked against clarabel's solve of the same QP at every step
 //! (`step_solving_qp` on a second controller fed the same measurements), over random
@@ -7,7 +7,7 @@
 mod common;
 
 use common::{model1, model2, paper_config};
-use nomsens_mpc::{Bounds, Constraints, Dmc, DmcConfig, WeightConvention};
+use nomsens_mpc::{Bounds, Constraints, DmcConfig, MimoDmc, WeightConvention};
 use proptest::prelude::*;
 use proptest::test_runner::RngSeed;
 
@@ -30,17 +30,17 @@ fn config(move_suppression: f64, constraints: Constraints) -> DmcConfig {
 /// second controller solves the same step with clarabel; returns the largest difference
 /// of the moves, the largest bound violation of the inputs that skipped clarabel (those it
 /// solved keep its tolerance), and the number of steps that needed clarabel (up to the first step clarabel does not solve).
-fn compare(dmc: &Dmc, setpoint: &[f64], constraints: &Constraints) -> (f64, f64, usize) {
+fn compare(dmc: &MimoDmc, setpoint: &[f64], constraints: &Constraints) -> (f64, f64, usize) {
     let (a, b) = (0.8, 0.6);
     let mut certified = dmc.new_state().unwrap();
     let mut solved = dmc.new_state().unwrap();
     let (mut y, mut previous) = (0.0, 0.0);
     let (mut difference, mut violation, mut solves) = (0.0f64, 0.0f64, 0);
     for &r in setpoint {
-        let u = dmc.step(&mut certified, y, &[r]).unwrap();
+        let u = dmc.step(&mut certified, &[y], &[r]).unwrap()[0];
         // Clarabel may stop at AlmostSolved (reduced tolerances) on a hard step, which the
         // controller reports as a failure; the comparison ends there.
-        let Ok(u_qp) = dmc.step_solving_qp(&mut solved, y, &[r]) else {
+        let Ok(&[u_qp]) = dmc.step_solving_qp(&mut solved, &[y], &[r]) else {
             break;
         };
         difference = difference.max((u - u_qp).abs());
@@ -87,7 +87,7 @@ proptest! {
             output_slack_weight: 1e4,
         };
         let model = if second_model { model2() } else { model1() };
-        let dmc = Dmc::new(config(10f64.powf(log_lambda), constraints), &model).unwrap();
+        let dmc = MimoDmc::siso(config(10f64.powf(log_lambda), constraints), &model).unwrap();
         let setpoint: Vec<f64> = levels.iter().flat_map(|&l| std::iter::repeat_n(l, 60)).collect();
         // The plant starts at u = 0, which the box must contain for the first QP to be
         // feasible.
@@ -109,7 +109,7 @@ fn certificate_replaces_most_solves() {
         output: Bounds::UNBOUNDED,
         output_slack_weight: 1.0,
     };
-    let dmc = Dmc::new(config(100.0, constraints), &model1()).unwrap();
+    let dmc = MimoDmc::siso(config(100.0, constraints), &model1()).unwrap();
     let setpoint: Vec<f64> = (0..2000)
         .map(|k| if (k / 50) % 2 == 0 { 2.0 } else { 0.0 })
         .collect();

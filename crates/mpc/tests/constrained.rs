@@ -9,8 +9,8 @@ use common::{
 };
 use nalgebra::{DMatrix, DVector};
 use nomsens_mpc::{
-    Bounds, Constraints, Dmc, DmcConfig, Error, ExternalSignals, SolverStatus, WeightConvention,
-    simulate_closed_loop,
+    Bounds, Constraints, DmcConfig, Error, ExternalSignals, MimoDmc, Replay, SolverStatus,
+    WeightConvention, simulate_closed_loop,
 };
 
 fn constrained_config(constraints: Constraints) -> DmcConfig {
@@ -45,12 +45,12 @@ fn inactive_constraints_reproduce_the_unconstrained_law() {
     let setpoint = setpoint_steps(600, 100);
     let signals = ExternalSignals::setpoint_only(&setpoint);
     for plant in [model1(), model3()] {
-        let free = Dmc::new(
+        let free = MimoDmc::siso(
             paper_config(FAST_MOVE_SUPPRESSION, WeightConvention::Linear),
             &model1(),
         )
         .unwrap();
-        let boxed = Dmc::new(constrained_config(loose()), &model1()).unwrap();
+        let boxed = MimoDmc::siso(constrained_config(loose()), &model1()).unwrap();
         let a = simulate_closed_loop(&free, &plant, &signals).unwrap();
         let b = simulate_closed_loop(&boxed, &plant, &signals).unwrap();
         let err = max_abs_diff(&a.input, &b.input);
@@ -65,21 +65,21 @@ struct PlanCheck {
 }
 
 impl PlanCheck {
-    fn new(dmc: &Dmc) -> Self {
+    fn new(dmc: &MimoDmc) -> Self {
         let a = dmc.dynamic_matrix();
-        let q = dmc.cv_weight_effective();
+        let q = dmc.cv_weights_effective()[0];
         let m = a.ncols();
-        let h = a.transpose() * a * q + DMatrix::identity(m, m) * dmc.move_weight_effective();
+        let h = a.transpose() * a * q + DMatrix::identity(m, m) * dmc.move_weights_effective()[0];
         let full_gain = h.cholesky().unwrap().solve(&(a.transpose() * q));
         Self { full_gain }
     }
 
     /// The plan's moves and predicted outputs at step k, for the plain bias without preview.
-    fn plan(&self, dmc: &Dmc, moves: &[f64], y: f64, r: f64) -> (DVector<f64>, DVector<f64>) {
-        let s = dmc.step_coefficients();
+    fn plan(&self, dmc: &MimoDmc, moves: &[f64], y: f64, r: f64) -> (DVector<f64>, DVector<f64>) {
+        let s = dmc.step_coefficients(0, 0);
         let n = s.len();
         let step = |idx: usize| if idx == 0 { 0.0 } else { s[idx.min(n) - 1] };
-        let p = dmc.prediction_horizon();
+        let p = dmc.config().prediction_horizon;
         let k = moves.len();
         let free = DVector::from_fn(p, |row, _| {
             let i = row + 1;
@@ -101,7 +101,7 @@ impl PlanCheck {
 fn active_bounds_hold_and_the_law_is_unconstrained_elsewhere() {
     let setpoint = setpoint_steps(700, 100);
     let constraints = tight();
-    let dmc = Dmc::new(constrained_config(constraints), &model1()).unwrap();
+    let dmc = MimoDmc::siso(constrained_config(constraints), &model1()).unwrap();
     let run =
         simulate_closed_loop(&dmc, &model3(), &ExternalSignals::setpoint_only(&setpoint)).unwrap();
     let slack = 1e-7;
@@ -150,22 +150,36 @@ fn active_bounds_hold_and_the_law_is_unconstrained_elsewhere() {
     assert!(n_free > 300, "only {n_free} unconstrained steps");
 }
 
-/// `Dmc::unconstrained_move` (the closed form) agrees with the move a constrained
-/// controller with bounds that never bind gets from clarabel, solving the QP at every step.
+/// The closed form, replayed on the record of a constrained controller whose bounds never
+/// bind and which solves its QP with clarabel at every step, makes at every sample the move
+/// that controller made (the replay's memory is the constrained controller's).
 #[test]
-fn unconstrained_move_is_the_closed_form() {
+fn inactive_bounds_give_the_closed_form_move() {
     let setpoint = setpoint_steps(300, 100);
-    let dmc = Dmc::new(constrained_config(loose()), &model1()).unwrap();
+    let dmc = MimoDmc::siso(constrained_config(loose()), &model1()).unwrap();
+    let closed_form = MimoDmc::siso(
+        paper_config(FAST_MOVE_SUPPRESSION, WeightConvention::Linear),
+        &model1(),
+    )
+    .unwrap();
     let mut state = dmc.new_state().unwrap();
-    let mut y = 0.0;
-    let mut worst: f64 = 0.0;
+    let (mut y, mut outputs, mut inputs) = (0.0, Vec::new(), Vec::new());
     for k in 0..setpoint.len() {
-        let predicted = dmc.unconstrained_move(&state, y, &setpoint[k..]).unwrap();
-        let previous = state.previous_input();
-        let u = dmc.step_solving_qp(&mut state, y, &setpoint[k..]).unwrap();
-        worst = worst.max((u - previous - predicted).abs());
+        let u = dmc
+            .step_solving_qp(&mut state, &[y], &setpoint[k..])
+            .unwrap()[0];
+        outputs.push(y);
+        inputs.push(u);
         y = 0.8 * y + 0.3 * u;
     }
+    let column = |v: &[f64]| DMatrix::from_column_slice(v.len(), 1, v);
+    let replayed = closed_form
+        .replay(&column(&setpoint), &column(&outputs), &column(&inputs))
+        .unwrap();
+    let worst = replayed
+        .iter()
+        .zip(&inputs)
+        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
     // clarabel's default tolerances are 1e-8; the measured agreement is about 2e-9.
     assert!(
         worst < 1e-8,
@@ -184,7 +198,7 @@ fn soft_output_bound_caps_the_output() {
         output: Bounds::new(-1.0, 1.5),
         output_slack_weight: 1e7,
     };
-    let dmc = Dmc::new(constrained_config(constraints), &model1()).unwrap();
+    let dmc = MimoDmc::siso(constrained_config(constraints), &model1()).unwrap();
     let run =
         simulate_closed_loop(&dmc, &model1(), &ExternalSignals::setpoint_only(&setpoint)).unwrap();
     let peak = run.output.iter().copied().fold(f64::MIN, f64::max);
@@ -206,9 +220,9 @@ fn infeasible_qp_is_a_typed_error() {
         output: Bounds::UNBOUNDED,
         output_slack_weight: 1.0,
     };
-    let dmc = Dmc::new(constrained_config(constraints), &model1()).unwrap();
+    let dmc = MimoDmc::siso(constrained_config(constraints), &model1()).unwrap();
     let mut state = dmc.new_state().unwrap();
-    match dmc.step(&mut state, 0.0, &[1.0]) {
+    match dmc.step(&mut state, &[0.0], &[1.0]) {
         Err(Error::QpFailed { step_idx, status }) => {
             assert_eq!(step_idx, 0);
             assert!(
@@ -234,7 +248,7 @@ fn diverging_constrained_loop_is_reported() {
         output: Bounds::UNBOUNDED,
         output_slack_weight: 1.0,
     };
-    let dmc = Dmc::new(constrained_config(constraints), &model1()).unwrap();
+    let dmc = MimoDmc::siso(constrained_config(constraints), &model1()).unwrap();
     match simulate_closed_loop(&dmc, &model2(), &ExternalSignals::setpoint_only(&setpoint)) {
         Err(Error::Diverged {
             unconstrained_spectral_radius,
@@ -260,23 +274,36 @@ fn forced_qp_matches_the_closed_form_when_inactive() {
         output: Bounds::new(-10.0, 10.0),
         output_slack_weight: 1e4,
     };
-    let dmc = Dmc::new(constrained_config(constraints), &model1()).unwrap();
+    let dmc = MimoDmc::siso(constrained_config(constraints), &model1()).unwrap();
+    let closed_form = MimoDmc::siso(
+        paper_config(FAST_MOVE_SUPPRESSION, WeightConvention::Linear),
+        &model1(),
+    )
+    .unwrap();
     let mut state = dmc.new_state().unwrap();
     let setpoint = setpoint_steps(400, 100);
     // Model 3 after ZOH: y(k+1) = a y(k) + b u(k).
     let a = (-common::SAMPLE_TIME / 80.0).exp();
     let b = 4.0 * (1.0 - a);
-    let mut y = 0.0;
-    let mut worst = 0.0f64;
+    let (mut y, mut outputs, mut inputs) = (0.0, Vec::new(), Vec::new());
     for k in 0..setpoint.len() {
-        let closed_form = dmc.unconstrained_move(&state, y, &setpoint[k..]).unwrap();
-        let previous = state.previous_input();
-        let u = dmc.step_solving_qp(&mut state, y, &setpoint[k..]).unwrap();
+        let u = dmc
+            .step_solving_qp(&mut state, &[y], &setpoint[k..])
+            .unwrap()[0];
         assert!(state.qp_iterations().unwrap() > 0);
-        let diff = (u - previous - closed_form).abs();
-        worst = worst.max(diff);
+        outputs.push(y);
+        inputs.push(u);
         y = a * y + b * u;
     }
+    // The closed form's moves from the QP controller's memory: its replay of the record.
+    let column = |v: &[f64]| DMatrix::from_column_slice(v.len(), 1, v);
+    let replayed = closed_form
+        .replay(&column(&setpoint), &column(&outputs), &column(&inputs))
+        .unwrap();
+    let worst = replayed
+        .iter()
+        .zip(&inputs)
+        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
     eprintln!("forced QP vs closed form: {worst:.2e}");
     assert!(worst < 1e-8, "QP and closed form differ by {worst:e}");
 }
@@ -298,12 +325,12 @@ fn prediction_horizon_beyond_the_model_horizon() {
         constraints: Some(constraints),
         ..paper_config(1.0, WeightConvention::Linear)
     };
-    let dmc = Dmc::new(config, &model).unwrap();
-    assert!(dmc.model_horizon() + 1 < dmc.prediction_horizon());
+    let dmc = MimoDmc::siso(config, &model).unwrap();
+    assert!(dmc.model_horizon() + 1 < dmc.config().prediction_horizon);
     let mut state = dmc.new_state().unwrap();
     let mut y = 0.0;
     for _ in 0..40 {
-        let u = dmc.step(&mut state, y, &[1.0]).unwrap();
+        let u = dmc.step(&mut state, &[y], &[1.0]).unwrap()[0];
         assert!((-0.5 - 1e-9..=0.5 + 1e-9).contains(&u), "{u}");
         y = 0.5 * y + 0.5 * u;
     }

@@ -1,13 +1,13 @@
-//! Property tests of the realisation's identities over random tunings (fixed case count,
+//! Property tests of the nominal loop's identities over random tunings (fixed case count,
 //! deterministic seed): S0 = 1 − T0 for the plain bias without preview, and the simulated
-//! nominal loop equals the realisation.
+//! nominal loop equals its set-point response T_r within the bound the loop states.
 
 mod common;
 
-use common::{max_abs_diff, model1, setpoint_steps};
+use common::{max_abs_diff, model1, reduction_bound, setpoint_steps};
 use nomsens_lti::{ContinuousTf, DiscreteTf};
 use nomsens_mpc::{
-    Dmc, DmcConfig, Estimator, ExternalSignals, ModelHorizon, WeightConvention,
+    DmcConfig, Estimator, ExternalSignals, MimoDmc, ModelHorizon, WeightConvention,
     simulate_closed_loop,
 };
 use proptest::prelude::*;
@@ -67,7 +67,8 @@ fn plain_bias_is_one_degree_of_freedom() {
     runner()
         .run(&strategy, |(p, m, log_ratio, tau, zeta, delay)| {
             let g = model(tau, zeta, delay);
-            let Ok(dmc) = Dmc::new(config(p + delay, m, log_ratio, Estimator::Bias, false), &g)
+            let Ok(dmc) =
+                MimoDmc::siso(config(p + delay, m, log_ratio, Estimator::Bias, false), &g)
             else {
                 return Ok(());
             };
@@ -76,7 +77,7 @@ fn plain_bias_is_one_degree_of_freedom() {
                 .map(|k| if k == 0 || k >= 100 { 1.0 } else { 0.0 })
                 .collect();
             let s0 = nominal.output_sensitivity();
-            let complement = nominal.complementary_sensitivity().one_minus().unwrap();
+            let complement = nominal.setpoint_response().one_minus().unwrap();
             let a = s0.simulate(&input, &vec![0.0; s0.n_states()]).unwrap();
             let b = complement
                 .simulate(&input, &vec![0.0; complement.n_states()])
@@ -87,11 +88,12 @@ fn plain_bias_is_one_degree_of_freedom() {
         .unwrap();
 }
 
-/// Plant = model: the closed-loop simulation equals the realisation's T0 response to 1e-9
-/// (random tunings include near-deadbeat ones with inputs of order 10³), for every
-/// estimator and preview setting.
+/// Plant = model: the closed-loop simulation equals the nominal loop's T_r response, for
+/// every estimator and preview setting: to 1e-9 (rounding; random tunings include
+/// near-deadbeat ones with inputs of order 10³) plus the bound the low-order T_r's stated
+/// distance from the truncated law allows.
 #[test]
-fn simulation_equals_realisation() {
+fn simulation_equals_the_setpoint_response() {
     let strategy = (
         2usize..36,
         1usize..10,
@@ -108,19 +110,20 @@ fn simulation_equals_realisation() {
                 Estimator::FilteredBias { gain }
             };
             let g = model1();
-            let dmc = Dmc::new(config(p, m, log_ratio, estimator, preview), &g).unwrap();
-            let nominal = dmc.nominal_loop().unwrap();
-            if nominal.spectral_radius().unwrap() >= 1.0 {
+            let dmc = MimoDmc::siso(config(p, m, log_ratio, estimator, preview), &g).unwrap();
+            let Ok(nominal) = dmc.nominal_loop() else {
                 return Ok(());
-            }
+            };
             let run =
                 simulate_closed_loop(&dmc, &g, &ExternalSignals::setpoint_only(&setpoint)).unwrap();
             let lead = if preview { p } else { 0 };
             let n = setpoint.len();
             let w: Vec<f64> = (0..n).map(|k| setpoint[(k + lead).min(n - 1)]).collect();
-            let t0 = nominal.complementary_sensitivity();
+            let t0 = nominal.setpoint_response();
             let y = t0.simulate(&w, &vec![0.0; t0.n_states()]).unwrap();
-            prop_assert!(max_abs_diff(&run.output, &y) < 1e-9);
+            let max_w = w.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            let tolerance = 1e-9 + reduction_bound(&nominal, 0.0, max_w);
+            prop_assert!(max_abs_diff(&run.output, &y) <= tolerance);
             Ok(())
         })
         .unwrap();

@@ -231,46 +231,6 @@ fn shapes_and_unstable_loops_are_typed_errors() {
     ));
 }
 
-#[test]
-fn the_dmc_realisation_gives_the_same_s0_and_t0_as_its_linear_loop() {
-    use nomsens_lti::ContinuousTf;
-    use nomsens_mpc::{Dmc, DmcConfig, Estimator, ModelHorizon, WeightConvention};
-    let model_tf = ContinuousTf::new(vec![3.04], vec![63.1, 1.0])
-        .unwrap()
-        .zoh(15.0)
-        .unwrap();
-    let config = DmcConfig {
-        prediction_horizon: 32,
-        control_horizon: 8,
-        model_horizon: ModelHorizon::Settled,
-        settling_tolerance: 1e-6,
-        cv_weight: 550.0,
-        move_suppression: 100.0,
-        weight_convention: WeightConvention::Linear,
-        estimator: Estimator::FilteredBias { gain: 0.4 },
-        preview: false,
-        constraints: None,
-    };
-    let dmc = Dmc::new(config, &model_tf).unwrap();
-    let ctl = LinearController::from_state_space(&dmc.linear_realisation().unwrap(), 1).unwrap();
-    let model = model_tf.to_ss().unwrap();
-    let ours = ctl.nominal_loop(&model).unwrap();
-    let dmc_loop = dmc.nominal_loop().unwrap();
-    let n_samples = 400;
-    let pairs = [
-        (ours.output_sensitivity(), dmc_loop.output_sensitivity()),
-        (
-            ours.setpoint_response(),
-            dmc_loop.complementary_sensitivity(),
-        ),
-    ];
-    for (a, b) in pairs {
-        let (ia, ib) = (a.impulse(n_samples).unwrap(), b.impulse(n_samples).unwrap());
-        let err = max_diff(&ia, &ib);
-        assert!(err <= 1e-9 * max_abs(&ib), "{err:e}");
-    }
-}
-
 proptest! {
     #![proptest_config(ProptestConfig {
         cases: 64,

@@ -1,13 +1,13 @@
 //! The unconstrained multivariable DMC on the Wood–Berry column: against an independent
 //! numpy reference (`data/gen_mimo_dmc_reference.py`), S0 of its realisation against a
-//! closed-loop experiment, offset-free control under mismatch, the 1 × 1 case against the
-//! SISO `Dmc`, and typed errors for bad input.
+//! closed-loop experiment, offset-free control under mismatch, and typed errors for bad
+//! input (the 1 × 1 case against the SISO DMC's records: `tests/siso_records.rs`).
 
 use nalgebra::DMatrix;
 use nomsens_lti::{ContinuousTf, ContinuousTfm, DiscreteSs, DiscreteTf, DiscreteTfm};
 use nomsens_mpc::{
-    Dmc, DmcConfig, Error, Estimator, ExternalSignals, MimoDmc, MimoDmcConfig, MimoEstimator,
-    ModelHorizon, WeightConvention, simulate_closed_loop, simulate_mimo_closed_loop,
+    Error, MimoDmc, MimoDmcConfig, MimoEstimator, ModelHorizon, WeightConvention,
+    simulate_mimo_closed_loop,
 };
 use serde::Deserialize;
 
@@ -199,89 +199,6 @@ fn no_offset_under_gain_mismatch() {
     for c in 0..2 {
         let offset = (run.output[(last, c)] - setpoint[(last, c)]).abs();
         assert!(offset < 1e-8, "output {c}: offset {offset:e}");
-    }
-}
-
-#[test]
-fn siso_case_equals_the_siso_dmc() {
-    // The plain bias, and the filtered bias (the SISO estimator applied per CV).
-    for (estimator, mimo_estimator) in [
-        (Estimator::Bias, MimoEstimator::Bias),
-        (
-            Estimator::FilteredBias { gain: 0.3 },
-            MimoEstimator::FilteredBias { gains: vec![0.3] },
-        ),
-    ] {
-        check_siso_case(estimator, mimo_estimator);
-    }
-}
-
-fn check_siso_case(estimator: Estimator, mimo_estimator: MimoEstimator) {
-    let siso_model = ContinuousTf::new(vec![3.04], vec![63.1, 1.0])
-        .unwrap()
-        .zoh(15.0)
-        .unwrap();
-    let move_suppression = 15778.794187655858;
-    let siso = Dmc::new(
-        DmcConfig {
-            prediction_horizon: 32,
-            control_horizon: 8,
-            model_horizon: ModelHorizon::Settled,
-            settling_tolerance: 1e-6,
-            cv_weight: 550.0,
-            move_suppression,
-            weight_convention: WeightConvention::Linear,
-            estimator,
-            preview: false,
-            constraints: None,
-        },
-        &siso_model,
-    )
-    .unwrap();
-    let mimo = MimoDmc::new(
-        MimoDmcConfig {
-            prediction_horizon: 32,
-            control_horizon: 8,
-            model_horizon: ModelHorizon::Settled,
-            settling_tolerance: 1e-6,
-            cv_weights: vec![550.0],
-            move_suppressions: vec![move_suppression],
-            weight_convention: WeightConvention::Linear,
-            estimator: mimo_estimator,
-            preview: false,
-            constraints: None,
-        },
-        &DiscreteTfm::from(siso_model.clone()),
-    )
-    .unwrap();
-    assert_eq!(mimo.model_horizon(), siso.model_horizon());
-    let n_samples = 300;
-    let setpoint: Vec<f64> = (0..n_samples)
-        .map(|k| f64::from(k >= 2) - 0.4 * f64::from(k >= 150))
-        .collect();
-    // An output disturbance step, which the two estimators follow differently.
-    let disturbance: Vec<f64> = (0..n_samples).map(|k| 0.3 * f64::from(k >= 220)).collect();
-    let siso_run = simulate_closed_loop(
-        &siso,
-        &siso_model,
-        &ExternalSignals {
-            setpoint: &setpoint,
-            output_disturbance: Some(&disturbance),
-            measurement_noise: None,
-        },
-    )
-    .unwrap();
-    let mimo_run = simulate_mimo_closed_loop(
-        &mimo,
-        &siso_model.to_ss().unwrap(),
-        &DMatrix::from_column_slice(n_samples, 1, &setpoint),
-        Some(&DMatrix::from_column_slice(n_samples, 1, &disturbance)),
-    )
-    .unwrap();
-    let scale = siso_run.input.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-    for k in 0..n_samples {
-        let diff = (mimo_run.input[(k, 0)] - siso_run.input[k]).abs();
-        assert!(diff <= 1e-12 * scale, "u({k}): {diff:e}");
     }
 }
 

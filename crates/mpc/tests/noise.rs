@@ -2,9 +2,12 @@
 
 mod common;
 
-use common::{FAST_MOVE_SUPPRESSION, max_abs_diff, model1, model3, paper_config, setpoint_steps};
+use common::{
+    FAST_MOVE_SUPPRESSION, max_abs_diff, model1, model3, paper_config, reduction_bound,
+    setpoint_steps,
+};
 use nomsens_mpc::{
-    Dmc, DmcConfig, Estimator, ExternalSignals, WeightConvention, gaussian_noise,
+    DmcConfig, Estimator, ExternalSignals, MimoDmc, WeightConvention, gaussian_noise,
     simulate_closed_loop,
 };
 
@@ -22,7 +25,8 @@ fn noise_is_reproducible_from_its_seed() {
 }
 
 /// docs/method.md §2: with measurement noise (and mismatch), y − S0·(y − ŷ) is the noise-free
-/// nominal output T0·r, to 1e-9, for the one- and the two-degree-of-freedom law.
+/// nominal output T0·r, for the one- and the two-degree-of-freedom law: to rounding (1e-12)
+/// plus what the low-order S0's stated distance from the law's allows.
 #[test]
 fn s0_correction_removes_noise_and_mismatch() {
     let setpoint = setpoint_steps(800, 150);
@@ -34,7 +38,7 @@ fn s0_correction_removes_noise_and_mismatch() {
         ..base.clone()
     };
     for config in [base, filtered] {
-        let dmc = Dmc::new(config, &model1()).unwrap();
+        let dmc = MimoDmc::siso(config, &model1()).unwrap();
         let signals = ExternalSignals {
             measurement_noise: Some(&noise),
             ..ExternalSignals::setpoint_only(&setpoint)
@@ -43,7 +47,8 @@ fn s0_correction_removes_noise_and_mismatch() {
         let nominal_run =
             simulate_closed_loop(&dmc, &model1(), &ExternalSignals::setpoint_only(&setpoint))
                 .unwrap();
-        let s0 = dmc.nominal_loop().unwrap().output_sensitivity().clone();
+        let nominal = dmc.nominal_loop().unwrap();
+        let s0 = nominal.output_sensitivity().clone();
         let residual: Vec<f64> = run
             .output
             .iter()
@@ -57,6 +62,10 @@ fn s0_correction_removes_noise_and_mismatch() {
             .zip(&correction)
             .map(|(y, c)| y - c)
             .collect();
-        assert!(max_abs_diff(&y0, &nominal_run.output) < 1e-9);
+        // S0 is the low-order one: the bound its reduction states, on top of rounding.
+        let max_residual = residual.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let tolerance = 1e-12 + reduction_bound(&nominal, max_residual, 0.0);
+        let error = max_abs_diff(&y0, &nominal_run.output);
+        assert!(error <= tolerance, "{error:e} above {tolerance:e}");
     }
 }

@@ -5,7 +5,7 @@ mod common;
 use common::{FAST_MOVE_SUPPRESSION, SLOW_MOVE_SUPPRESSION, model1, model2, model3, paper_config};
 use nomsens_lti::{ContinuousTf, DiscreteTf};
 use nomsens_mpc::{
-    Dmc, DmcConfig, Estimator, ExternalSignals, LinearLoop, WeightConvention, simulate_closed_loop,
+    DmcConfig, Estimator, ExternalSignals, MimoDmc, WeightConvention, simulate_closed_loop,
 };
 
 /// A plant with twice the model's gain and a dead time of two samples.
@@ -36,11 +36,8 @@ fn no_offset_after_setpoint_steps_under_mismatch() {
                             preview,
                             ..paper_config(move_suppression, convention)
                         };
-                        let dmc = Dmc::new(config, &model1()).unwrap();
-                        let rho = LinearLoop::new(&dmc, &plant)
-                            .unwrap()
-                            .spectral_radius()
-                            .unwrap();
+                        let dmc = MimoDmc::siso(config, &model1()).unwrap();
+                        let rho = dmc.loop_spectral_radius(&plant.to_ss().unwrap()).unwrap();
                         if rho >= 1.0 {
                             continue;
                         }
@@ -58,7 +55,11 @@ fn no_offset_after_setpoint_steps_under_mismatch() {
                         let run = simulate_closed_loop(&dmc, &plant, &signals).unwrap();
                         for (step_idx, level) in levels.iter().enumerate() {
                             // With preview the next step starts to show P samples early.
-                            let lead = if preview { dmc.prediction_horizon() } else { 0 };
+                            let lead = if preview {
+                                dmc.config().prediction_horizon
+                            } else {
+                                0
+                            };
                             let k = (step_idx + 1) * period - 1 - lead;
                             let offset = (run.output[k] - level).abs();
                             assert!(

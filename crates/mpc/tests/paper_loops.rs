@@ -9,9 +9,7 @@ use common::{
     setpoint_steps,
 };
 use nomsens_lti::DiscreteTf;
-use nomsens_mpc::{
-    Dmc, Error, ExternalSignals, LinearLoop, WeightConvention, simulate_closed_loop,
-};
+use nomsens_mpc::{Error, ExternalSignals, MimoDmc, WeightConvention, simulate_closed_loop};
 
 fn scenarios() -> Vec<(&'static str, f64, DiscreteTf)> {
     vec![
@@ -24,10 +22,10 @@ fn scenarios() -> Vec<(&'static str, f64, DiscreteTf)> {
     ]
 }
 
-/// Every loop's spectral radius, printed (run with `--nocapture`) and checked: only M2F is
-/// unstable, under both conventions; the others are stable. The expected values were
-/// come from an independent eigenvalue computation in numpy of the same loop in another
-/// realisation (`data/gen_paper_loops.py`, `paper_loops.json`). The tolerance is 1e-6: the
+/// Every loop's spectral radius (the truncated law's, `MimoDmc::loop_spectral_radius`),
+/// printed (run with `--nocapture`) and checked: only M2F is unstable, under both
+/// conventions; the others are stable. The expected values come from an independent
+/// eigenvalue computation in numpy of the same loop in another realisation (`data/gen_paper_loops.py`, `paper_loops.json`). The tolerance is 1e-6: the
 /// dominant poles sit in clusters, whose eigenvalues are only about √ε-accurate (1e-8); the
 /// differences seen are of order 1e-9.
 #[test]
@@ -36,15 +34,12 @@ fn six_loops_spectral_radius() {
         serde_json::from_str(include_str!("data/paper_loops.json")).unwrap();
     for convention in [WeightConvention::Linear, WeightConvention::Squared] {
         for (name, move_suppression, plant) in scenarios() {
-            let dmc = Dmc::new(paper_config(move_suppression, convention), &model1()).unwrap();
+            let dmc = MimoDmc::siso(paper_config(move_suppression, convention), &model1()).unwrap();
             assert_eq!(
                 Some(dmc.model_horizon() as u64),
                 reference["model_horizon"].as_u64()
             );
-            let spectral_radius = LinearLoop::new(&dmc, &plant)
-                .unwrap()
-                .spectral_radius()
-                .unwrap();
+            let spectral_radius = dmc.loop_spectral_radius(&plant.to_ss().unwrap()).unwrap();
             let key = format!("{convention:?}_{name}").to_lowercase();
             let expected = reference[&key].as_f64().expect("scenario in the reference");
             let diff = (spectral_radius - expected).abs();
@@ -66,7 +61,8 @@ fn six_loops_spectral_radius() {
 fn unstable_loop_reports_its_spectral_radius() {
     let setpoint = setpoint_steps(1000, 150);
     for convention in [WeightConvention::Linear, WeightConvention::Squared] {
-        let dmc = Dmc::new(paper_config(FAST_MOVE_SUPPRESSION, convention), &model1()).unwrap();
+        let dmc =
+            MimoDmc::siso(paper_config(FAST_MOVE_SUPPRESSION, convention), &model1()).unwrap();
         let result =
             simulate_closed_loop(&dmc, &model2(), &ExternalSignals::setpoint_only(&setpoint));
         match result {

@@ -1,15 +1,21 @@
-//! The linear realisation against the closed-loop simulation, and the sensitivities it gives.
+//! The DMC's two linear realisations against its closed-loop simulation, and the
+//! sensitivities its nominal loop gives: the truncated one (the law as it runs) to
+//! rounding, the low-order one (its prediction in the model's state space) to rounding
+//! when the step response's tail beyond N vanishes, and S0 and T_r within the bounds the
+//! nominal loop states.
 
 mod common;
 
+use common::reduction_bound;
 use common::{
     FAST_MOVE_SUPPRESSION, SLOW_MOVE_SUPPRESSION, max_abs_diff, model1, model2, model3,
     paper_config, setpoint_steps,
 };
-use nomsens_lti::DiscreteSs;
+use nalgebra::{DMatrix, DVector};
+use nomsens_lti::{DiscreteSs, DiscreteTf};
 use nomsens_mpc::{
-    Dmc, DmcConfig, Estimator, ExternalSignals, LinearLoop, WeightConvention, kalman_bias_gain,
-    simulate_closed_loop,
+    DmcConfig, Estimator, ExternalSignals, LinearController, MimoDmc, MimoEstimator,
+    WeightConvention, kalman_bias_gain, simulate_closed_loop,
 };
 
 fn simulate_ss(system: &DiscreteSs, input: &[f64]) -> Vec<f64> {
@@ -51,62 +57,139 @@ fn configs() -> Vec<(&'static str, DmcConfig)> {
     ]
 }
 
-/// Plant = model: the simulated y and u equal T0·w and (w → u)·w to 1e-10 over 1000
-/// samples of set-point steps (signals of order 1, so this is about 10⁶ ε).
+/// Runs `plant` under `controller` (a realisation with inputs w and y) sample by sample
+/// through `LinearController::step` and `update`: y(k) = plant + v(k), then u(k). Returns
+/// (u, y).
+fn run_realisation(
+    controller: &LinearController,
+    plant: &DiscreteTf,
+    w: &[f64],
+    disturbance: &[f64],
+) -> (Vec<f64>, Vec<f64>) {
+    let plant = plant.to_ss().unwrap();
+    let mut state = controller.new_state();
+    let mut x = DVector::zeros(plant.n_states());
+    let (mut inputs, mut outputs) = (Vec::new(), Vec::new());
+    let mut u = [0.0];
+    for (k, &w) in w.iter().enumerate() {
+        let y = (plant.c() * &x)[0] + disturbance[k];
+        controller.step(&state, &[w], &[y], &mut u).unwrap();
+        controller.update(&mut state, &[w], &[y]).unwrap();
+        inputs.push(u[0]);
+        outputs.push(y);
+        x = plant.a() * &x + plant.b() * u[0];
+    }
+    (inputs, outputs)
+}
+
+fn realisation_setpoint(dmc: &MimoDmc, setpoint: &[f64]) -> Vec<f64> {
+    let w = dmc.realisation_setpoint(&DMatrix::from_column_slice(setpoint.len(), 1, setpoint));
+    w.as_slice().to_vec()
+}
+
+/// The truncated realisation is the law as `step` runs it: on a mismatched plant with an
+/// output disturbance, its u and y equal the closed-loop simulation's to 1e-10 over 1000
+/// samples (signals of order 1, so about 10⁶ ε), for every estimator and preview setting.
 #[test]
-fn nominal_simulation_equals_linear_realisation() {
-    let model = model1();
-    let setpoint = setpoint_steps(1000, 120);
-    for (name, config) in configs() {
-        let dmc = Dmc::new(config, &model).unwrap();
-        let run =
-            simulate_closed_loop(&dmc, &model, &ExternalSignals::setpoint_only(&setpoint)).unwrap();
-        let nominal = dmc.nominal_loop().unwrap();
-        let w = dmc.realisation_setpoint(&setpoint);
-        let y_linear = simulate_ss(nominal.complementary_sensitivity(), &w);
-        let u_linear = simulate_ss(nominal.setpoint_to_input(), &w);
-        let y_err = max_abs_diff(&run.output, &y_linear);
-        let u_err = max_abs_diff(&run.input, &u_linear);
-        assert!(y_err < 1e-10, "{name}: y differs by {y_err:e}");
-        assert!(u_err < 1e-10, "{name}: u differs by {u_err:e}");
-        // Plant = model, no disturbance: ŷ is the output itself.
-        assert!(
-            max_abs_diff(&run.output, &run.model_output) < 1e-10,
-            "{name}: ŷ ≠ y"
-        );
+fn truncated_realisation_is_the_law() {
+    let setpoint = setpoint_steps(1000, 150);
+    let disturbance: Vec<f64> = (0..1000)
+        .map(|k| if k >= 400 { 0.25 } else { 0.0 } + 0.05 * (0.07 * k as f64).sin())
+        .collect();
+    for plant in [model1(), model2(), model3()] {
+        for (name, config) in configs() {
+            let dmc = MimoDmc::siso(config, &model1()).unwrap();
+            if dmc.loop_spectral_radius(&plant.to_ss().unwrap()).unwrap() >= 1.0 {
+                continue;
+            }
+            let signals = ExternalSignals {
+                setpoint: &setpoint,
+                output_disturbance: Some(&disturbance),
+                measurement_noise: None,
+            };
+            let run = simulate_closed_loop(&dmc, &plant, &signals).unwrap();
+            let w = realisation_setpoint(&dmc, &setpoint);
+            let controller = dmc.truncated_linear_controller().unwrap();
+            let (u, y) = run_realisation(&controller, &plant, &w, &disturbance);
+            let u_err = max_abs_diff(&run.input, &u);
+            let y_err = max_abs_diff(&run.output, &y);
+            assert!(
+                u_err < 1e-10 && y_err < 1e-10,
+                "{name}: |Δu| {u_err:e}, |Δy| {y_err:e}"
+            );
+        }
     }
 }
 
-/// Mismatched plant with an output disturbance: y = T·w + S·v by superposition.
+/// The low-order realisation differs from the law only through the step response beyond
+/// N: with N where the response has settled to 1e-13 (its tail below rounding of the
+/// gains' effect), its u equals the closed-loop simulation's to 1e-9 on a mismatched,
+/// disturbed plant, for every estimator and preview setting.
 #[test]
-fn mismatched_simulation_equals_linear_loop() {
+fn low_order_realisation_is_the_law_when_the_tail_vanishes() {
+    let setpoint = setpoint_steps(1000, 150);
+    let disturbance: Vec<f64> = (0..1000).map(|k| 0.25 * f64::from(k >= 400)).collect();
+    for (name, config) in configs() {
+        let config = DmcConfig {
+            settling_tolerance: 1e-13,
+            ..config
+        };
+        let dmc = MimoDmc::siso(config, &model1()).unwrap();
+        let signals = ExternalSignals {
+            setpoint: &setpoint,
+            output_disturbance: Some(&disturbance),
+            measurement_noise: None,
+        };
+        let run = simulate_closed_loop(&dmc, &model3(), &signals).unwrap();
+        let w = realisation_setpoint(&dmc, &setpoint);
+        let controller = dmc.linear_controller().unwrap();
+        assert_eq!(
+            controller.n_states(),
+            controller.n_states().min(2 + 1 + 31),
+            "{name}"
+        );
+        let (u, _) = run_realisation(&controller, &model3(), &w, &disturbance);
+        let u_err = max_abs_diff(&run.input, &u);
+        assert!(u_err < 1e-9, "{name}: |Δu| {u_err:e}");
+    }
+}
+
+/// Mismatched plant with an output disturbance: y = T·w + S·v by superposition, T and S of
+/// the truncated realisation closed around the plant (`LinearController::nominal_loop`
+/// with the plant as its model, reduced at 1e-10), to 1e-9.
+#[test]
+fn mismatched_simulation_is_the_superposition_of_its_channels() {
     let setpoint = setpoint_steps(1000, 150);
     let disturbance: Vec<f64> = (0..1000)
         .map(|k| if k >= 400 { 0.25 } else { 0.0 } + 0.05 * (0.07 * k as f64).sin())
         .collect();
     for plant in [model2(), model3()] {
         for (name, config) in configs() {
-            let dmc = Dmc::new(config, &model1()).unwrap();
+            let dmc = MimoDmc::siso(config, &model1()).unwrap();
+            let plant_ss = plant.to_ss().unwrap();
+            let Ok(channels) = dmc
+                .truncated_linear_controller()
+                .unwrap()
+                .nominal_loop(&plant_ss)
+            else {
+                continue;
+            };
             let signals = ExternalSignals {
                 setpoint: &setpoint,
                 output_disturbance: Some(&disturbance),
                 measurement_noise: None,
             };
-            let linear = LinearLoop::new(&dmc, &plant).unwrap();
-            if linear.spectral_radius().unwrap() >= 1.0 {
-                continue;
-            }
             let run = simulate_closed_loop(&dmc, &plant, &signals).unwrap();
-            let w = dmc.realisation_setpoint(&setpoint);
-            let from_setpoint = simulate_ss(linear.complementary_sensitivity(), &w);
-            let from_disturbance = simulate_ss(linear.output_sensitivity(), &disturbance);
+            let w = realisation_setpoint(&dmc, &setpoint);
+            let from_setpoint = simulate_ss(channels.setpoint_response(), &w);
+            let from_disturbance = simulate_ss(channels.output_sensitivity(), &disturbance);
             let y_linear: Vec<f64> = from_setpoint
                 .iter()
                 .zip(&from_disturbance)
                 .map(|(a, b)| a + b)
                 .collect();
             let y_err = max_abs_diff(&run.output, &y_linear);
-            assert!(y_err < 1e-10, "{name}: y differs by {y_err:e}");
+            assert!(y_err < 1e-9, "{name}: y differs by {y_err:e}");
         }
     }
 }
@@ -128,16 +211,17 @@ fn probe_input() -> Vec<f64> {
 }
 
 /// Plain bias without preview is one-degree-of-freedom: S0 = 1 − T0, to 1e-10 on the
-/// responses to a pulse, a step and a sine (600 samples), for both conventions and tunings.
+/// responses to a pulse, a step and a sine (600 samples), for both conventions and tunings
+/// (both from the one low-order loop, each cut by `minreal` at 1e-10).
 #[test]
 fn bias_without_preview_has_s0_equal_one_minus_t0() {
     let input = probe_input();
     for convention in [WeightConvention::Linear, WeightConvention::Squared] {
         for move_suppression in [FAST_MOVE_SUPPRESSION, SLOW_MOVE_SUPPRESSION] {
-            let dmc = Dmc::new(paper_config(move_suppression, convention), &model1()).unwrap();
+            let dmc = MimoDmc::siso(paper_config(move_suppression, convention), &model1()).unwrap();
             let nominal = dmc.nominal_loop().unwrap();
             let s0 = simulate_ss(nominal.output_sensitivity(), &input);
-            let complement = one_minus_response(nominal.complementary_sensitivity(), &input);
+            let complement = one_minus_response(nominal.setpoint_response(), &input);
             let err = max_abs_diff(&s0, &complement);
             assert!(
                 err < 1e-10,
@@ -156,27 +240,28 @@ fn preview_and_filtered_bias_break_s0_equal_one_minus_t0() {
         if matches!(config.estimator, Estimator::Bias) && !config.preview {
             continue;
         }
-        let dmc = Dmc::new(config, &model1()).unwrap();
+        let dmc = MimoDmc::siso(config, &model1()).unwrap();
         let nominal = dmc.nominal_loop().unwrap();
         let s0 = simulate_ss(nominal.output_sensitivity(), &input);
-        let complement = one_minus_response(nominal.complementary_sensitivity(), &input);
+        let complement = one_minus_response(nominal.setpoint_response(), &input);
         let gap = max_abs_diff(&s0, &complement);
         assert!(gap > 1e-2, "{name}: S0 and 1 − T0 differ only by {gap:e}");
     }
 }
 
 /// docs/method.md §2: y − y0 = S0·(y − ŷ) for any linear controller, y0 the nominal loop's
-/// output. Checked to 1e-9 on mismatched runs for every estimator and preview setting;
-/// with a two-degree-of-freedom law the paper's 1 − T0 misses by more than 0.01.
+/// output. Checked on mismatched runs for every estimator and preview setting, to 1e-9
+/// (rounding) plus the bound the low-order S0's stated distance allows; with a
+/// two-degree-of-freedom law the paper's 1 − T0 misses by more than 0.01.
 #[test]
 fn output_sensitivity_recovers_nominal_output() {
     let setpoint = setpoint_steps(900, 150);
     let plant = model3();
     for (name, config) in configs() {
-        let dmc = Dmc::new(config, &model1()).unwrap();
+        let dmc = MimoDmc::siso(config, &model1()).unwrap();
         let signals = ExternalSignals::setpoint_only(&setpoint);
         let run = simulate_closed_loop(&dmc, &plant, &signals).unwrap();
-        let nominal_run = simulate_closed_loop(&dmc, dmc.model(), &signals).unwrap();
+        let nominal_run = simulate_closed_loop(&dmc, &model1(), &signals).unwrap();
         let nominal = dmc.nominal_loop().unwrap();
         let residual: Vec<f64> = run
             .output
@@ -191,17 +276,21 @@ fn output_sensitivity_recovers_nominal_output() {
             .zip(&correction)
             .map(|(y, c)| y - c)
             .collect();
+        let max_residual = residual.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let tolerance = 1e-9 + reduction_bound(&nominal, max_residual, 0.0);
         let err = max_abs_diff(&y0, &nominal_run.output);
         assert!(
-            err < 1e-9,
+            err <= tolerance,
             "{name}: y0 from S0 misses the nominal output by {err:e}"
         );
-        let paper = one_minus_response(nominal.complementary_sensitivity(), &residual);
+        let paper = one_minus_response(nominal.setpoint_response(), &residual);
         let y0_paper: Vec<f64> = run.output.iter().zip(&paper).map(|(y, c)| y - c).collect();
         let paper_err = max_abs_diff(&y0_paper, &nominal_run.output);
-        let one_dof = matches!(dmc.config().estimator, Estimator::Bias) && !dmc.config().preview;
+        let one_dof =
+            matches!(dmc.config().estimator, MimoEstimator::Bias) && !dmc.config().preview;
         if one_dof {
-            assert!(paper_err < 1e-9, "{name}: 1 − T0 misses by {paper_err:e}");
+            let bound = tolerance + reduction_bound(&nominal, 0.0, max_residual);
+            assert!(paper_err <= bound, "{name}: 1 − T0 misses by {paper_err:e}");
         } else {
             assert!(
                 paper_err > 1e-2,
@@ -215,8 +304,8 @@ fn output_sensitivity_recovers_nominal_output() {
 #[test]
 fn filtered_bias_with_unit_gain_is_the_plain_bias() {
     let config = paper_config(FAST_MOVE_SUPPRESSION, WeightConvention::Linear);
-    let plain = Dmc::new(config.clone(), &model1()).unwrap();
-    let unit = Dmc::new(
+    let plain = MimoDmc::siso(config.clone(), &model1()).unwrap();
+    let unit = MimoDmc::siso(
         DmcConfig {
             estimator: Estimator::FilteredBias { gain: 1.0 },
             ..config

@@ -1,4 +1,5 @@
-//! The DMC against an independent numpy implementation (`data/gen_dmc_reference.py`).
+//! The DMC, in its 1 × 1 case, against an independent numpy implementation of the SISO
+//! DMC (`data/gen_dmc_reference.py`).
 #![allow(clippy::print_stderr)]
 
 mod common;
@@ -6,7 +7,7 @@ mod common;
 use common::{max_abs_diff, model1, model2, model3};
 use nomsens_lti::DiscreteTf;
 use nomsens_mpc::{
-    Dmc, DmcConfig, Estimator, ExternalSignals, ModelHorizon, WeightConvention,
+    DmcConfig, Estimator, ExternalSignals, MimoDmc, ModelHorizon, WeightConvention,
     simulate_closed_loop,
 };
 use serde::Deserialize;
@@ -87,9 +88,9 @@ fn step_coefficients_and_gain_match_numpy() {
     let reference = load();
     assert_eq!(reference.sample_time, common::SAMPLE_TIME);
     for case in &reference.cases {
-        let dmc = Dmc::new(config_of(case), &model_named(&case.model)).unwrap();
-        let step_err = max_abs_diff(dmc.step_coefficients(), &case.step);
-        let gain_err = max_abs_diff(dmc.gain(), &case.gain);
+        let dmc = MimoDmc::siso(config_of(case), &model_named(&case.model)).unwrap();
+        let step_err = max_abs_diff(dmc.step_coefficients(0, 0), &case.step);
+        let gain_err = max_abs_diff(dmc.gain().as_slice(), &case.gain);
         assert!(
             step_err < 1e-12,
             "{}: step coefficients differ by {step_err:e}",
@@ -109,7 +110,7 @@ fn step_coefficients_and_gain_match_numpy() {
 fn closed_loop_matches_numpy_to_1e_10() {
     let reference = load();
     for case in &reference.cases {
-        let dmc = Dmc::new(config_of(case), &model_named(&case.model)).unwrap();
+        let dmc = MimoDmc::siso(config_of(case), &model_named(&case.model)).unwrap();
         let plant = model_named(&case.plant);
         let signals = ExternalSignals {
             setpoint: &reference.setpoint,

@@ -17,9 +17,12 @@
 
 mod common;
 
-use common::{FAST_MOVE_SUPPRESSION, model1, paper_config, setpoint_steps};
+use common::{FAST_MOVE_SUPPRESSION, model1, model3, paper_config, setpoint_steps};
 use nalgebra::DMatrix;
-use nomsens_mpc::{Bounds, Constraints, DmcConfig, Estimator, MimoDmc, Replay, WeightConvention};
+use nomsens_mpc::{
+    Bounds, Constraints, DmcConfig, Estimator, ExternalSignals, MimoDmc, Replay, WeightConvention,
+    gaussian_noise, simulate_closed_loop,
+};
 use serde::Deserialize;
 
 const TOLERANCE: f64 = 1e-12;
@@ -118,6 +121,30 @@ fn the_one_by_one_dmc_replays_the_siso_records() {
         assert!(
             error <= TOLERANCE * scale,
             "{name}: replay |Δu| {error:e} of {scale}"
+        );
+    }
+}
+#[test]
+fn the_one_by_one_dmc_simulates_the_siso_records() {
+    let records = records();
+    let n = records.n_samples;
+    let setpoint = setpoint_steps(n, 100);
+    let disturbance: Vec<f64> = (0..n).map(|k| 0.3 * f64::from(k >= 320)).collect();
+    let noise = gaussian_noise(n, 0.01, 7).unwrap();
+    for variant in &records.variants {
+        let name = variant.name();
+        let dmc = MimoDmc::siso(variant.config(), &model1()).unwrap();
+        let signals = ExternalSignals {
+            setpoint: &setpoint,
+            output_disturbance: Some(&disturbance),
+            measurement_noise: Some(&noise),
+        };
+        let run = simulate_closed_loop(&dmc, &model3(), &signals).unwrap();
+        let scale = max_abs(variant.input.iter().copied());
+        let error = max_abs(run.input.iter().zip(&variant.input).map(|(a, b)| a - b));
+        assert!(
+            error <= TOLERANCE * scale,
+            "{name}: |Δu| {error:e} of {scale}"
         );
     }
 }

@@ -1,14 +1,15 @@
 //! A slow process, G0 = 3.04/(2000 s + 1) at 15 s: a model horizon of about 1850 samples
-//! (settling tolerance 1e-6), and 5000. The loop is analysed without a dense decomposition
-//! of its order (about N), and its S0 reproduces a sample-by-sample simulation of the DMC
-//! loop against G0 with an output disturbance.
+//! (settling tolerance 1e-6), and 5000. The nominal loop is formed without anything of
+//! the truncated realisation's order (about N): its S0 is of order two and reproduces a
+//! sample-by-sample simulation of the DMC loop against G0 with an output disturbance,
+//! within the distance the loop states.
 
 mod common;
 
-use common::max_abs_diff;
+use common::{max_abs_diff, reduction_bound};
 use nomsens_lti::{ContinuousTf, DiscreteTf};
 use nomsens_mpc::{
-    Dmc, DmcConfig, Estimator, ExternalSignals, ModelHorizon, WeightConvention,
+    DmcConfig, Estimator, ExternalSignals, MimoDmc, ModelHorizon, WeightConvention,
     simulate_closed_loop,
 };
 
@@ -46,8 +47,10 @@ fn disturbance(n: usize) -> Vec<f64> {
 }
 
 /// y = S0·v for the nominal loop with zero set-point, checked against the DMC loop run
-/// sample by sample against G0, to 1e-9 of the disturbance's scale (max |v| + 1).
-fn check_s0_against_simulation(dmc: &Dmc, n_samples: usize) {
+/// sample by sample against G0, to 1e-9 of the disturbance's scale (max |v| + 1, rounding)
+/// plus the bound the stated distance of the low-order S0 allows; the same for its
+/// transfer function, filtered in direct form.
+fn check_s0_against_simulation(dmc: &MimoDmc, n_samples: usize) {
     let v = disturbance(n_samples);
     let zero = vec![0.0; n_samples];
     let signals = ExternalSignals {
@@ -55,69 +58,54 @@ fn check_s0_against_simulation(dmc: &Dmc, n_samples: usize) {
         output_disturbance: Some(&v),
         measurement_noise: None,
     };
-    let run = simulate_closed_loop(dmc, dmc.model(), &signals).unwrap();
+    let run = simulate_closed_loop(dmc, &slow_model(), &signals).unwrap();
     let nominal = dmc.nominal_loop().unwrap();
     let s0 = nominal.output_sensitivity();
     let y = s0.simulate(&v, &vec![0.0; s0.n_states()]).unwrap();
-    let scale = 1.0 + v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let max_v = v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let tolerance = 1e-9 * (1.0 + max_v) + reduction_bound(&nominal, max_v, 0.0);
     let err = max_abs_diff(&run.output, &y);
     assert!(
-        err <= 1e-9 * scale,
+        err <= tolerance,
         "N = {}: S0 misses the simulation by {err:e}",
         dmc.model_horizon()
     );
-    // The transfer-function form (reduced, or the polynomial form of the full order),
-    // filtered in direct form, to the same tolerance.
-    let tf = nominal.output_sensitivity_tf().unwrap();
+    let tf = s0.to_tf().unwrap();
     let err = max_abs_diff(&run.output, &tf.filter(&v));
     assert!(
-        err <= 1e-9 * scale,
-        "N = {}: S0 of order {} as a transfer function misses the simulation by {err:e}",
-        dmc.model_horizon(),
-        tf.order()
+        err <= tolerance,
+        "N = {}: S0 as a transfer function misses the simulation by {err:e}",
+        dmc.model_horizon()
     );
 }
 
-/// The settled horizon (tolerance 1e-6) is about 1850 samples; the loop is stable, with a
-/// spectral radius between 0.9 and 1 (it is set by modes of the truncated step model close
-/// to the model's pole e^(−15/2000) ≈ 0.9925, nearly cancelled in every channel), and S0 is
-/// exact against the simulation. The truncation at this N changes S0 by about 1e-6 of its
-/// size, so the exact S0 has no low-order realisation (see tests/reduction.rs) and is the
-/// full one.
+/// The settled horizon (tolerance 1e-6) is about 1850 samples; the truncated law's loop is
+/// stable with a spectral radius between 0.9 and 1 (set by modes of the truncated step
+/// model close to the model's pole e^(−15/2000) ≈ 0.9925, nearly cancelled in every
+/// channel), and the nominal loop's S0 is of order two and matches the simulation.
 #[test]
 fn settled_slow_loop_s0_matches_the_simulation() {
-    let dmc = Dmc::new(slow_config(ModelHorizon::Settled), &slow_model()).unwrap();
+    let dmc = MimoDmc::siso(slow_config(ModelHorizon::Settled), &slow_model()).unwrap();
     assert!(
         (1800..1900).contains(&dmc.model_horizon()),
         "N = {}",
         dmc.model_horizon()
     );
     let nominal = dmc.nominal_loop().unwrap();
-    assert!(nominal.is_stable());
-    let radius = nominal.spectral_radius().unwrap();
-    assert!(radius > 0.9 && radius < 1.0, "spectral radius {radius}");
-    assert_eq!(nominal.full_order(), dmc.model_horizon() + 1);
-    // The polynomial form has the full order, and the same Schur–Cohn radius.
-    let tf = nominal.output_sensitivity_tf().unwrap();
-    assert_eq!(tf.order(), nominal.full_order());
-    let tf_radius = nomsens_lti::poly::schur_spectral_radius(tf.den());
-    assert!(
-        (tf_radius - radius).abs() <= 1e-12,
-        "{tf_radius} vs {radius}"
-    );
-    // 400 samples: the dense S0 of order about 1850 costs O(N²) per sample to simulate.
-    check_s0_against_simulation(&dmc, 400);
+    assert!(nominal.spectral_radius() < 1.0);
+    assert_eq!(nominal.output_sensitivity().n_states(), 2);
+    check_s0_against_simulation(&dmc, 3000);
 }
 
 /// N = 5000 (fixed, beyond the settled horizon): the truncation is far below rounding, S0
-/// and T0 reduce to order two, and S0 matches the simulation over 3000 samples.
+/// and T0 are of order two, and S0 matches the simulation over 3000 samples.
 #[test]
-fn long_model_horizon_reduces_and_matches_the_simulation() {
-    let dmc = Dmc::new(slow_config(ModelHorizon::Fixed(5000)), &slow_model()).unwrap();
+fn long_model_horizon_matches_the_simulation() {
+    let dmc = MimoDmc::siso(slow_config(ModelHorizon::Fixed(5000)), &slow_model()).unwrap();
     let nominal = dmc.nominal_loop().unwrap();
-    assert!(nominal.is_stable());
+    assert!(nominal.spectral_radius() < 1.0);
     assert_eq!(nominal.output_sensitivity().n_states(), 2);
-    assert_eq!(nominal.complementary_sensitivity().n_states(), 2);
+    assert_eq!(nominal.setpoint_response().n_states(), 2);
     assert!(nominal.output_sensitivity().spectral_radius().unwrap() < 1.0);
     check_s0_against_simulation(&dmc, 3000);
 }

@@ -1,13 +1,15 @@
-//! The loop's stability verdict and spectral radius (Schur–Cohn on the characteristic
-//! polynomial formed from the controller's transfer function) against the eigenvalues of
-//! the dense loop assembled here from the controller's realisation, over random tunings,
-//! estimators, preview settings, models and mismatched plants (fixed case count,
+//! The truncated law's loop spectral radius (`MimoDmc::loop_spectral_radius`: the
+//! eigenvalues of the loop of its exact realisation) against the Schur–Cohn radius of the
+//! loop's characteristic polynomial, formed here from the controller's transfer function
+//! (its step coefficients and past-move gains) and the plant's polynomials, over random
+//! tunings, estimators, preview settings, models and mismatched plants (fixed case count,
 //! deterministic seed).
 
 mod common;
 
-use nomsens_lti::{ContinuousTf, DMatrix, DiscreteSs, DiscreteTf, StateSpace};
-use nomsens_mpc::{Dmc, DmcConfig, Estimator, LinearLoop, ModelHorizon, WeightConvention};
+use nomsens_lti::poly::{add_ascending, mul, schur_spectral_radius};
+use nomsens_lti::{ContinuousTf, DiscreteTf};
+use nomsens_mpc::{DmcConfig, Estimator, MimoDmc, ModelHorizon, WeightConvention};
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
 
@@ -36,42 +38,41 @@ fn second_order(gain: f64, time_constant: f64, damping: f64, delay: usize) -> Di
     .with_delay(delay)
 }
 
-/// The dense loop's state matrix: [Ap + Bp·dy·Cp, Bp·Cc; Bcy·Cp, Ac], from the plant and
-/// the controller's realisation (inputs w, y), written out independently of the crate.
-fn dense_loop_matrix(dmc: &Dmc, plant: &DiscreteTf) -> DMatrix<f64> {
-    let plant = plant.to_ss().unwrap();
-    let controller = dmc.linear_realisation().unwrap();
-    let (np, nc) = (plant.n_states(), controller.n_states());
-    let dy = controller.d()[(0, 1)];
-    let mut a = DMatrix::zeros(np + nc, np + nc);
-    a.view_mut((0, 0), (np, np))
-        .copy_from(&(plant.a() + plant.b() * plant.c() * dy));
-    a.view_mut((0, np), (np, nc))
-        .copy_from(&(plant.b() * controller.c()));
-    a.view_mut((np, 0), (nc, np))
-        .copy_from(&(controller.b().column(1) * plant.c()));
-    a.view_mut((np, np), (nc, nc)).copy_from(controller.a());
-    a
-}
-
-fn eigen_radius(a: DMatrix<f64>) -> f64 {
-    let n = a.nrows();
-    let probe: DiscreteSs = StateSpace::new(
-        a,
-        DMatrix::zeros(n, 1),
-        DMatrix::zeros(1, n),
-        DMatrix::zeros(1, 1),
-        nomsens_lti::Discrete::new(common::SAMPLE_TIME).unwrap(),
+/// The loop's characteristic polynomial A·D_c + B·N_c (ascending in q = z⁻¹), A and B the
+/// plant's denominator and delayed numerator, D_c and N_c the controller's: with
+/// G(q) = 1 + Σ_{n<N} g_n qⁿ (the past-move gains), F(q) = Σ_{n≤N} (s_n − s_{n−1}) qⁿ (the
+/// truncated model) and ΣK the gains' sum, the plain bias gives (1 − q)·G·u = … − ΣK·y, the
+/// filtered bias with gain α, E(q) = 1 − (1 − α)·q, gives
+/// (1 − q)·(E·G + ΣK·(1 − α)·F)·u = … − ΣK·α·y. Preview only adds poles at zero.
+fn characteristic_polynomial(dmc: &MimoDmc, plant: &DiscreteTf, estimator: Estimator) -> Vec<f64> {
+    let n = dmc.model_horizon();
+    let gain_sum = dmc.error_gain()[0];
+    let mut past = vec![1.0];
+    past.extend((1..n).map(|lag| dmc.past_move_gain(0, 0, lag)));
+    let s = dmc.step_coefficients(0, 0);
+    let step = |idx: usize| if idx == 0 { 0.0 } else { s[idx - 1] };
+    let (inner, numerator) = match estimator {
+        Estimator::Bias => (past, gain_sum),
+        Estimator::FilteredBias { gain: alpha } => {
+            let mut inner = mul(&past, &[1.0, -(1.0 - alpha)]);
+            inner.resize(inner.len().max(n + 1), 0.0);
+            for idx in 1..=n {
+                inner[idx] += gain_sum * (1.0 - alpha) * (step(idx) - step(idx - 1));
+            }
+            (inner, gain_sum * alpha)
+        }
+    };
+    let controller_den = mul(&inner, &[1.0, -1.0]);
+    add_ascending(
+        &mul(plant.den(), &controller_den),
+        &mul(&plant.delayed_num().unwrap(), &[numerator]),
     )
-    .unwrap();
-    probe.spectral_radius().unwrap()
 }
 
-/// The Schur–Cohn spectral radius equals the dense eigenvalues' to 1e-6 (eigenvalues in
-/// clusters, as the truncated step model makes them, are only about √ε accurate), and
-/// the stability verdict agrees with them wherever the radius is more than that from one.
+/// The dense eigenvalues' spectral radius equals the Schur–Cohn one to 1e-6 (eigenvalues
+/// in clusters, as the truncated step model makes them, are only about √ε accurate).
 #[test]
-fn spectral_radius_matches_dense_eigenvalues() {
+fn spectral_radius_matches_the_characteristic_polynomial() {
     let strategy = (
         (2usize..30, 1usize..6, -2.0f64..4.0),
         (0usize..3, 0.2f64..1.0, any::<bool>()),
@@ -104,20 +105,16 @@ fn spectral_radius_matches_dense_eigenvalues() {
                     constraints: None,
                 };
                 let model = second_order(2.0, tau, zeta, delay);
-                let dmc = Dmc::new(config, &model).unwrap();
+                let dmc = MimoDmc::siso(config, &model).unwrap();
                 let plant = second_order(2.0 * plant_gain, tau * plant_tau, zeta, delay);
                 for plant in [&model, &plant] {
-                    let linear = LinearLoop::new(&dmc, plant).unwrap();
-                    let radius = linear.spectral_radius().unwrap();
-                    let reference = eigen_radius(dense_loop_matrix(&dmc, plant));
+                    let radius = dmc.loop_spectral_radius(&plant.to_ss().unwrap()).unwrap();
+                    let reference =
+                        schur_spectral_radius(&characteristic_polynomial(&dmc, plant, estimator));
                     prop_assert!(
                         (radius - reference).abs() <= 1e-6 * reference.max(1.0),
-                        "Schur–Cohn {radius} vs eigenvalues {reference}"
+                        "eigenvalues {radius} vs Schur–Cohn {reference}"
                     );
-                    if (reference - 1.0).abs() > 1e-6 {
-                        prop_assert_eq!(linear.is_stable(), reference < 1.0);
-                    }
-                    prop_assert_eq!(linear.full_order(), dense_loop_matrix(&dmc, plant).nrows());
                 }
                 Ok(())
             },

@@ -1,11 +1,12 @@
-//! Configuration and input validation: every bad value is a typed error naming its field.
+//! Configuration and input validation of the DMC in its 1 × 1 spelling (`MimoDmc::siso`):
+//! every bad value is a typed error naming its field.
 
 mod common;
 
 use common::{FAST_MOVE_SUPPRESSION, model1, paper_config};
 use nomsens_lti::DiscreteTf;
 use nomsens_mpc::{
-    Bounds, Constraints, Dmc, DmcConfig, Error, Estimator, ExternalSignals, ModelHorizon,
+    Bounds, Constraints, DmcConfig, Error, Estimator, ExternalSignals, MimoDmc, ModelHorizon,
     WeightConvention, gaussian_noise, simulate_closed_loop,
 };
 
@@ -14,7 +15,7 @@ fn base() -> DmcConfig {
 }
 
 fn check(config: DmcConfig, model: &DiscreteTf, expected: Error) {
-    match Dmc::new(config, model) {
+    match MimoDmc::siso(config, model) {
         Err(e) => assert_eq!(e, expected, "message: {e}"),
         Ok(_) => panic!("expected {expected:?}, got a controller"),
     }
@@ -70,7 +71,7 @@ fn horizons_are_checked() {
 fn weights_are_checked() {
     let model = model1();
     for value in [0.0, -1.0, f64::NAN, f64::INFINITY] {
-        let e = Dmc::new(
+        let e = MimoDmc::siso(
             DmcConfig {
                 cv_weight: value,
                 ..base()
@@ -88,7 +89,7 @@ fn weights_are_checked() {
             ),
             "{e}"
         );
-        let e = Dmc::new(
+        let e = MimoDmc::siso(
             DmcConfig {
                 move_suppression: value,
                 ..base()
@@ -106,7 +107,7 @@ fn weights_are_checked() {
             ),
             "{e}"
         );
-        let e = Dmc::new(
+        let e = MimoDmc::siso(
             DmcConfig {
                 settling_tolerance: value,
                 ..base()
@@ -121,15 +122,18 @@ fn weights_are_checked() {
             estimator: Estimator::FilteredBias { gain },
             ..base()
         };
-        let e = Dmc::new(config, &model).unwrap_err();
-        assert!(matches!(e, Error::InvalidEstimatorGain { .. }), "{e}");
+        let e = MimoDmc::siso(config, &model).unwrap_err();
+        assert!(
+            matches!(e, Error::InvalidChannelEstimatorGain { index: 0, .. }),
+            "{e}"
+        );
     }
 }
 
 #[test]
 fn models_are_checked() {
     let unstable = DiscreteTf::new(vec![0.0, 1.0], vec![1.0, -1.1], 15.0).unwrap();
-    let e = Dmc::new(base(), &unstable).unwrap_err();
+    let e = MimoDmc::siso(base(), &unstable).unwrap_err();
     assert!(
         matches!(e, Error::UnstableModel { spectral_radius } if (spectral_radius - 1.1).abs() < 1e-12),
         "{e}"
@@ -137,7 +141,7 @@ fn models_are_checked() {
     // An integrator is named as such, not as a model too slow to settle; a double one
     // counts both poles.
     let integrator = DiscreteTf::new(vec![0.0, 1.0], vec![1.0, -1.0], 15.0).unwrap();
-    let e = Dmc::new(base(), &integrator).unwrap_err();
+    let e = MimoDmc::siso(base(), &integrator).unwrap_err();
     assert_eq!(e, Error::IntegratingModel { n_integrators: 1 });
     assert!(e.to_string().contains("z = 1"), "{e}");
     let double = DiscreteTf::new(vec![0.0, 1.0], vec![1.0, -2.0, 1.0], 15.0).unwrap();
@@ -162,25 +166,31 @@ fn models_are_checked() {
     check(
         base(),
         &dead,
-        Error::DeadTimeCoversHorizon {
+        Error::InputWithoutEffect {
+            input: 0,
             prediction_horizon: 32,
-            dead_time: 40,
         },
     );
     // A dead time of 3000 samples (or the saturated maximum) is refused from the
     // coefficients, before any step response of that length is computed.
     for delay in [3000, usize::MAX] {
-        let e = Dmc::new(base(), &model1().with_delay(delay)).unwrap_err();
+        let e = MimoDmc::siso(base(), &model1().with_delay(delay)).unwrap_err();
         assert!(
-            matches!(e, Error::DeadTimeCoversHorizon { prediction_horizon: 32, dead_time } if dead_time >= 3000),
+            matches!(
+                e,
+                Error::InputWithoutEffect {
+                    input: 0,
+                    prediction_horizon: 32
+                }
+            ),
             "{e}"
         );
-        assert!(e.to_string().contains("dead time"), "{e}");
+        assert!(e.to_string().contains("affects no output"), "{e}");
     }
     // Dead time P − 1 still leaves the last prediction for the first move to act on.
-    assert!(Dmc::new(base(), &model1().with_delay(31)).is_ok());
+    assert!(MimoDmc::siso(base(), &model1().with_delay(31)).is_ok());
     let slow = DiscreteTf::new(vec![0.0, 1e-7], vec![1.0, -(1.0 - 1e-7)], 15.0).unwrap();
-    let e = Dmc::new(base(), &slow).unwrap_err();
+    let e = MimoDmc::siso(base(), &slow).unwrap_err();
     assert!(matches!(e, Error::ModelTooSlow { .. }), "{e}");
 }
 
@@ -193,7 +203,7 @@ fn model_horizon_must_cover_settling() {
         settling_tolerance: 1e-6,
         ..base()
     };
-    match Dmc::new(config.clone(), &model1()) {
+    match MimoDmc::siso(config.clone(), &model1()) {
         Err(Error::ModelHorizonTooShort {
             model_horizon: 40,
             required,
@@ -204,7 +214,7 @@ fn model_horizon_must_cover_settling() {
         }
         other => panic!("expected ModelHorizonTooShort, got {other:?}"),
     }
-    let settled = Dmc::new(
+    let settled = MimoDmc::siso(
         DmcConfig {
             model_horizon: ModelHorizon::Settled,
             ..config.clone()
@@ -212,7 +222,7 @@ fn model_horizon_must_cover_settling() {
         &model1(),
     );
     assert_eq!(settled.unwrap().model_horizon(), 59);
-    let fixed = Dmc::new(
+    let fixed = MimoDmc::siso(
         DmcConfig {
             model_horizon: ModelHorizon::Fixed(59),
             ..config
@@ -254,7 +264,7 @@ fn constraints_are_checked() {
         ),
     ];
     for (constraints, field) in cases {
-        let e = Dmc::new(
+        let e = MimoDmc::siso(
             DmcConfig {
                 constraints: Some(constraints),
                 ..base()
@@ -272,7 +282,7 @@ fn constraints_are_checked() {
         output_slack_weight: 0.0,
         ..good
     };
-    let e = Dmc::new(
+    let e = MimoDmc::siso(
         DmcConfig {
             constraints: Some(soft),
             ..base()
@@ -294,7 +304,7 @@ fn constraints_are_checked() {
 
 #[test]
 fn signals_are_checked() {
-    let dmc = Dmc::new(base(), &model1()).unwrap();
+    let dmc = MimoDmc::siso(base(), &model1()).unwrap();
     let model = model1();
     let mut setpoint = vec![1.0; 50];
     let short = vec![0.0; 49];
@@ -335,7 +345,7 @@ fn signals_are_checked() {
     ));
     let mut state = dmc.new_state().unwrap();
     assert!(matches!(
-        dmc.step(&mut state, f64::NAN, &[1.0]),
+        dmc.step(&mut state, &[f64::NAN], &[1.0]),
         Err(Error::NonFiniteSample {
             field: "measured_output",
             sample_idx: 0,
@@ -343,7 +353,7 @@ fn signals_are_checked() {
         })
     ));
     assert!(matches!(
-        dmc.step(&mut state, 0.0, &[]),
+        dmc.step(&mut state, &[0.0], &[]),
         Err(Error::LengthMismatch {
             field: "setpoint",
             ..
@@ -389,7 +399,7 @@ fn extreme_weights_huge_horizons_and_foreign_states_are_errors() {
             move_suppression,
             ..paper_config(100.0, convention)
         };
-        let err = Dmc::new(config, &model1()).unwrap_err();
+        let err = MimoDmc::siso(config, &model1()).unwrap_err();
         assert!(
             matches!(err, Error::WeightsOutOfRange { .. }),
             "{cv_weight} {move_suppression}: {err:?}"
@@ -402,7 +412,7 @@ fn extreme_weights_huge_horizons_and_foreign_states_are_errors() {
             ..paper_config(100.0, WeightConvention::Linear)
         };
         assert_eq!(
-            Dmc::new(config, &model1()).unwrap_err(),
+            MimoDmc::siso(config, &model1()).unwrap_err(),
             Error::HorizonTooLarge {
                 field: "model_horizon",
                 value: n,
@@ -410,7 +420,7 @@ fn extreme_weights_huge_horizons_and_foreign_states_are_errors() {
             }
         );
     }
-    let short = Dmc::new(
+    let short = MimoDmc::siso(
         DmcConfig {
             model_horizon: ModelHorizon::Fixed(100),
             ..paper_config(100.0, WeightConvention::Linear)
@@ -418,7 +428,7 @@ fn extreme_weights_huge_horizons_and_foreign_states_are_errors() {
         &model1(),
     )
     .unwrap();
-    let long = Dmc::new(
+    let long = MimoDmc::siso(
         DmcConfig {
             model_horizon: ModelHorizon::Fixed(120),
             ..paper_config(100.0, WeightConvention::Linear)
@@ -427,7 +437,7 @@ fn extreme_weights_huge_horizons_and_foreign_states_are_errors() {
     )
     .unwrap();
     let mut foreign = short.new_state().unwrap();
-    let err = long.step(&mut foreign, 0.0, &[1.0]).unwrap_err();
+    let err = long.step(&mut foreign, &[0.0], &[1.0]).unwrap_err();
     assert!(
         matches!(
             err,
@@ -479,7 +489,7 @@ fn sizing_values_are_bounded_before_allocation() {
         ),
     ];
     for (config, field, value, limit) in cases {
-        let e = Dmc::new(config, &model1()).unwrap_err();
+        let e = MimoDmc::siso(config, &model1()).unwrap_err();
         assert_eq!(
             e,
             Error::HorizonTooLarge {
@@ -490,20 +500,21 @@ fn sizing_values_are_bounded_before_allocation() {
         );
         assert!(e.to_string().contains(field) && e.to_string().contains(&limit.to_string()));
     }
-    // The limits themselves are accepted, and the loop they make is analysed without a
-    // dense realisation of its order (about N).
+    // The limits themselves are accepted, and the nominal loop they make is formed from
+    // the low-order realisation (the truncated one has about N states).
     let at_limit = DmcConfig {
         model_horizon: nomsens_mpc::ModelHorizon::Fixed(MAX_MODEL_HORIZON),
         ..base.clone()
     };
-    let dmc = Dmc::new(at_limit, &model1()).unwrap();
+    let dmc = MimoDmc::siso(at_limit, &model1()).unwrap();
     assert_eq!(dmc.model_horizon(), MAX_MODEL_HORIZON);
     let nominal = dmc.nominal_loop().unwrap();
-    assert!(nominal.is_stable());
+    assert!(nominal.spectral_radius() < 1.0);
+    assert_eq!(nominal.output_sensitivity().n_states(), 2);
     let wide = DmcConfig {
         prediction_horizon: MAX_PREDICTION_HORIZON,
         control_horizon: MAX_CONTROL_HORIZON,
         ..base
     };
-    assert!(Dmc::new(wide, &model1()).is_ok());
+    assert!(MimoDmc::siso(wide, &model1()).is_ok());
 }

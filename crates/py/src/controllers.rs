@@ -5,8 +5,8 @@ use std::cmp::Ordering::{Equal, Less};
 use nalgebra::DMatrix;
 use nomsens_lti::DiscreteSs;
 use nomsens_mpc::{
-    DmcConfig, Estimator, KalmanGain, LinearLoop, LqMpcConfig, MimoDmcConfig, MimoEstimator,
-    ModelHorizon, WeightConvention,
+    DmcConfig, Estimator, KalmanGain, LqMpcConfig, MimoDmcConfig, MimoEstimator, ModelHorizon,
+    WeightConvention,
 };
 use numpy::PyReadonlyArray2;
 use pyo3::prelude::*;
@@ -57,9 +57,9 @@ fn convention(name: &str) -> PyResult<WeightConvention> {
 #[pyclass(module = "nomsens", frozen)]
 #[derive(Debug)]
 pub struct Dmc {
-    dmc: nomsens_mpc::Dmc,
+    dmc: nomsens_mpc::MimoDmc,
     /// The nominal loop of the tuning as configured.
-    nominal: LinearLoop,
+    nominal: nomsens_mpc::NominalLoop,
 }
 
 #[pymethods]
@@ -125,7 +125,7 @@ impl Dmc {
             preview,
             constraints: None,
         };
-        let dmc = nomsens_mpc::Dmc::new(config, &model.tf).map_err(value_error)?;
+        let dmc = nomsens_mpc::MimoDmc::siso(config, &model.tf).map_err(value_error)?;
         let nominal = dmc.nominal_loop().map_err(value_error)?;
         Ok(Self { dmc, nominal })
     }
@@ -133,17 +133,17 @@ impl Dmc {
     /// S0, exact from the controller's linear realisation, as `source = "dmc"` computes it
     /// (set-point preview does not change S0, so it is computed without).
     fn sensitivity(&self) -> PyResult<Sensitivity> {
-        let config = DmcConfig {
+        let config = MimoDmcConfig {
             preview: false,
             ..self.dmc.config().clone()
         };
-        let dmc = nomsens_mpc::Dmc::new(config, self.dmc.model()).map_err(value_error)?;
+        let dmc = nomsens_mpc::MimoDmc::new(config, self.dmc.model()).map_err(value_error)?;
         let nominal = dmc.nominal_loop().map_err(value_error)?;
-        let tf = nominal.output_sensitivity_tf().map_err(value_error)?;
+        let tf = nominal.output_sensitivity().to_tf().map_err(value_error)?;
         let source = format!(
             "dmc: exact, from the controller's linear realisation (P = {}, M = {}, N = {}{})",
-            dmc.prediction_horizon(),
-            dmc.control_horizon(),
+            dmc.config().prediction_horizon,
+            dmc.config().control_horizon,
             dmc.model_horizon(),
             if self.dmc.config().preview {
                 "; set-point preview does not change S0"
@@ -157,25 +157,25 @@ impl Dmc {
     /// T_r: the nominal loop's response from the set-point (as the realisation takes it,
     /// advanced by P samples with preview) to y.
     fn set_point_response(&self) -> StateSpace {
-        StateSpace::from_ss(self.nominal.complementary_sensitivity().clone())
+        StateSpace::from_ss(self.nominal.setpoint_response().clone())
     }
 
     /// The nominal closed loop's spectral radius (below one for a stable loop).
     #[getter]
-    fn spectral_radius(&self) -> PyResult<f64> {
-        self.nominal.spectral_radius().map_err(value_error)
+    fn spectral_radius(&self) -> f64 {
+        self.nominal.spectral_radius()
     }
 
     /// The prediction horizon P.
     #[getter]
     fn prediction_horizon(&self) -> usize {
-        self.dmc.prediction_horizon()
+        self.dmc.config().prediction_horizon
     }
 
     /// The control horizon M.
     #[getter]
     fn control_horizon(&self) -> usize {
-        self.dmc.control_horizon()
+        self.dmc.config().control_horizon
     }
 
     /// The model horizon N (step coefficients).
@@ -187,8 +187,8 @@ impl Dmc {
     fn __repr__(&self) -> String {
         format!(
             "Dmc(P={}, M={}, N={})",
-            self.dmc.prediction_horizon(),
-            self.dmc.control_horizon(),
+            self.dmc.config().prediction_horizon,
+            self.dmc.config().control_horizon,
             self.dmc.model_horizon()
         )
     }

@@ -9,7 +9,7 @@ use nomsens_assess::{
 use nomsens_ident::ArxOrders;
 use nomsens_lti::DiscreteTf;
 use nomsens_mpc::{
-    ClosedLoopRecord, Dmc, DmcConfig, Estimator, ExternalSignals, LinearLoop, ModelHorizon,
+    ClosedLoopRecord, DmcConfig, Estimator, ExternalSignals, MimoDmc, ModelHorizon,
     WeightConvention, simulate_closed_loop,
 };
 use serde::Serialize;
@@ -181,10 +181,10 @@ pub struct StableRun {
     pub identified_fit_percent: f64,
 }
 
-/// The controller model (Model 1) and the Dmc of a tuning under a convention.
-pub fn controller(convention: &Convention, tuning: Tuning) -> Result<(DiscreteTf, Dmc)> {
+/// The controller model (Model 1) and the DMC of a tuning under a convention.
+pub fn controller(convention: &Convention, tuning: Tuning) -> Result<(DiscreteTf, MimoDmc)> {
     let model = Model::One.discrete()?;
-    let dmc = Dmc::new(convention.dmc_config(tuning), &model)?;
+    let dmc = MimoDmc::siso(convention.dmc_config(tuning), &model)?;
     Ok((model, dmc))
 }
 
@@ -196,7 +196,7 @@ pub fn run(
 ) -> Result<ScenarioRun> {
     let (model, dmc) = controller(convention, scenario.tuning)?;
     let plant = scenario.plant.discrete()?;
-    let spectral_radius = LinearLoop::new(&dmc, &plant)?.spectral_radius()?;
+    let spectral_radius = dmc.loop_spectral_radius(&plant.to_ss()?)?;
     if spectral_radius >= 1.0 {
         return Ok(ScenarioRun {
             scenario: *scenario,
@@ -279,7 +279,7 @@ pub fn run(
 /// S0 = 1 − T0 with T0 identified by ARX from a nominal closed-loop simulation driven by a
 /// random binary set-point, as the paper recommends; and the fit % of that T0.
 pub fn identified_sensitivity(
-    dmc: &Dmc,
+    dmc: &MimoDmc,
     model: &DiscreteTf,
     settings: &IdentificationSettings,
 ) -> Result<(NominalSensitivity, f64)> {
@@ -304,12 +304,12 @@ pub fn ivar_only(
     setpoint: &[f64],
 ) -> Result<Option<f64>> {
     let model = Model::One.discrete()?;
-    let dmc = Dmc::new(
+    let dmc = MimoDmc::siso(
         dmc_config(move_suppression, WeightConvention::Linear),
         &model,
     )?;
     let plant = scenario.plant.discrete()?;
-    if LinearLoop::new(&dmc, &plant)?.spectral_radius()? >= 1.0 {
+    if dmc.loop_spectral_radius(&plant.to_ss()?)? >= 1.0 {
         return Ok(None);
     }
     let record = simulate_closed_loop(&dmc, &plant, &ExternalSignals::setpoint_only(setpoint))?;

@@ -102,7 +102,8 @@ impl GridSummary {
 /// The computation is deterministic; the tolerance only absorbs differences of floating
 /// point evaluation order between compilers and machines, far below anything reported.
 pub const DRIFT_RTOL: f64 = 1e-6;
-/// The absolute floor of the drift check (the proposed SQR is ~1e-28 in exact arithmetic).
+/// The absolute floor of the drift check, for values near zero (the proposed SQR, zero for
+/// the exact S0, is of the order of the squared distance of the order-two S0 from it).
 pub const DRIFT_ATOL: f64 = 1e-12;
 
 fn close(a: f64, b: f64) -> bool {

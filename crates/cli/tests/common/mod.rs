@@ -337,3 +337,26 @@ pub fn iso_on_first_of_november(seconds: f64, separator: char) -> String {
     }
     text
 }
+
+/// The bound on |y0 − y_nominal| that the reduction of a SISO DMC's S0 allows for residuals
+/// y − ŷ of at most `max_residual`: e·‖h‖₁·max|y − ŷ|, e the distance of the nominal loop's
+/// S0 from the law that runs (`NominalLoop::output_sensitivity_error`), ‖h‖₁ its impulse
+/// response's ℓ1 norm. The controller is built without preview, as `source = "dmc"` builds
+/// it for S0.
+pub fn dmc_s0_bound(
+    config: &nomsens_mpc::DmcConfig,
+    model: &nomsens_lti::DiscreteTf,
+    max_residual: f64,
+) -> f64 {
+    let config = nomsens_mpc::DmcConfig {
+        preview: false,
+        ..config.clone()
+    };
+    let nominal = nomsens_mpc::MimoDmc::siso(config, model)
+        .unwrap()
+        .nominal_loop()
+        .unwrap();
+    let s0 = nominal.output_sensitivity();
+    let l1: f64 = s0.impulse(20_000).unwrap().iter().map(|v| v.abs()).sum();
+    nominal.output_sensitivity_error() * l1 * max_residual
+}

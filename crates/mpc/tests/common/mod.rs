@@ -75,3 +75,31 @@ pub fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
         .map(|(x, y)| (x - y).abs())
         .fold(0.0, f64::max)
 }
+
+/// Σ_k Σ_ij |h_k| over the impulse response of a stable system (h_0 = D), run until
+/// ‖C‖·‖A^k·B‖ is below 1e-17 of the sum.
+pub fn impulse_l1(sys: &nomsens_lti::DiscreteSs) -> f64 {
+    let mut total: f64 = sys.d().iter().map(|v| v.abs()).sum();
+    let mut x = sys.b().clone();
+    let c_norm = sys.c().norm();
+    for _ in 0..1_000_000 {
+        total += (sys.c() * &x).iter().map(|v| v.abs()).sum::<f64>();
+        x = sys.a() * &x;
+        if c_norm * x.norm() <= 1e-17 * total {
+            break;
+        }
+    }
+    total
+}
+
+/// The bound on |y0 − T_r·r| that the reduction of a nominal loop allows: a filter whose
+/// impulse response moves by e·‖h‖₁ moves its output by at most e·‖h‖₁·max|input|
+/// (`NominalLoop::output_sensitivity_error` and `setpoint_response_error`).
+pub fn reduction_bound(
+    nominal: &nomsens_mpc::NominalLoop,
+    max_residual: f64,
+    max_setpoint: f64,
+) -> f64 {
+    nominal.output_sensitivity_error() * impulse_l1(nominal.output_sensitivity()) * max_residual
+        + nominal.setpoint_response_error() * impulse_l1(nominal.setpoint_response()) * max_setpoint
+}
