@@ -132,6 +132,33 @@ impl Replay for MimoDmc {
     }
 }
 
+/// The replay loop of a controller stepped sample by sample: `step(r(k), y(k), u(k)
+/// recorded, û(k) out)` computes û(k) and then feeds the controller's memory.
+fn replay_by_rows(
+    channels: Channels,
+    setpoint: &DMatrix<f64>,
+    output: &DMatrix<f64>,
+    input: &DMatrix<f64>,
+    mut step: impl FnMut(&[f64], &[f64], &[f64], &mut [f64]) -> Result<()>,
+) -> Result<DMatrix<f64>> {
+    let (nr, p, m) = (channels.setpoints, channels.outputs, channels.inputs);
+    check_record(channels, setpoint, output, input)?;
+    let n = setpoint.nrows();
+    let mut replayed = DMatrix::zeros(n, m);
+    let (mut r, mut y) = (vec![0.0; nr], vec![0.0; p]);
+    let (mut computed, mut recorded) = (vec![0.0; m], vec![0.0; m]);
+    for k in 0..n {
+        row_into(setpoint, k, &mut r);
+        row_into(output, k, &mut y);
+        row_into(input, k, &mut recorded);
+        step(&r, &y, &recorded, &mut computed)?;
+        for (j, &u) in computed.iter().enumerate() {
+            replayed[(k, j)] = u;
+        }
+    }
+    Ok(replayed)
+}
+
 impl Replay for LqMpc {
     fn replay(
         &self,
@@ -140,29 +167,22 @@ impl Replay for LqMpc {
         input: &DMatrix<f64>,
     ) -> Result<DMatrix<f64>> {
         let law = self.linear_controller();
-        let (nr, p, m) = (law.n_setpoints(), law.n_outputs(), law.n_inputs());
         let channels = Channels {
-            setpoints: nr,
-            outputs: p,
-            inputs: m,
+            setpoints: law.n_setpoints(),
+            outputs: law.n_outputs(),
+            inputs: law.n_inputs(),
         };
-        check_record(channels, setpoint, output, input)?;
-        let n = setpoint.nrows();
         let mut state = self.new_state();
-        let mut replayed = DMatrix::zeros(n, m);
-        let (mut r, mut y) = (vec![0.0; nr], vec![0.0; p]);
-        let (mut computed, mut recorded) = (vec![0.0; m], vec![0.0; m]);
-        for k in 0..n {
-            row_into(setpoint, k, &mut r);
-            row_into(output, k, &mut y);
-            row_into(input, k, &mut recorded);
-            self.step(&state, &r, &mut computed)?;
-            self.update(&mut state, &recorded, &y)?;
-            for (j, &u) in computed.iter().enumerate() {
-                replayed[(k, j)] = u;
-            }
-        }
-        Ok(replayed)
+        replay_by_rows(
+            channels,
+            setpoint,
+            output,
+            input,
+            |r, y, recorded, computed| {
+                self.step(&state, r, computed)?;
+                self.update(&mut state, recorded, y)
+            },
+        )
     }
 }
 
@@ -173,26 +193,15 @@ impl Replay for LinearController {
         output: &DMatrix<f64>,
         input: &DMatrix<f64>,
     ) -> Result<DMatrix<f64>> {
-        let (nr, p, m) = (self.n_setpoints(), self.n_outputs(), self.n_inputs());
         let channels = Channels {
-            setpoints: nr,
-            outputs: p,
-            inputs: m,
+            setpoints: self.n_setpoints(),
+            outputs: self.n_outputs(),
+            inputs: self.n_inputs(),
         };
-        check_record(channels, setpoint, output, input)?;
-        let n = setpoint.nrows();
         let mut state = self.new_state();
-        let mut replayed = DMatrix::zeros(n, m);
-        let (mut r, mut y, mut computed) = (vec![0.0; nr], vec![0.0; p], vec![0.0; m]);
-        for k in 0..n {
-            row_into(setpoint, k, &mut r);
-            row_into(output, k, &mut y);
-            self.step(&state, &r, &y, &mut computed)?;
-            self.update(&mut state, &r, &y)?;
-            for (j, &u) in computed.iter().enumerate() {
-                replayed[(k, j)] = u;
-            }
-        }
-        Ok(replayed)
+        replay_by_rows(channels, setpoint, output, input, |r, y, _, computed| {
+            self.step(&state, r, y, computed)?;
+            self.update(&mut state, r, y)
+        })
     }
 }

@@ -150,13 +150,10 @@ fn active_bounds_hold_and_the_law_is_unconstrained_elsewhere() {
     assert!(n_free > 300, "only {n_free} unconstrained steps");
 }
 
-/// The closed form, replayed on the record of a constrained controller whose bounds never
-/// bind and which solves its QP with clarabel at every step, makes at every sample the move
-/// that controller made (the replay's memory is the constrained controller's).
-#[test]
-fn inactive_bounds_give_the_closed_form_move() {
-    let setpoint = setpoint_steps(300, 100);
-    let dmc = MimoDmc::siso(constrained_config(loose()), &model1()).unwrap();
+/// Runs `dmc` with clarabel at every step on the plant y(k+1) = a·y(k) + b·u(k), and
+/// returns the largest difference between its inputs and those the unconstrained closed
+/// form makes from the same memory (its replay of the record).
+fn forced_qp_against_the_closed_form(dmc: &MimoDmc, setpoint: &[f64], (a, b): (f64, f64)) -> f64 {
     let closed_form = MimoDmc::siso(
         paper_config(FAST_MOVE_SUPPRESSION, WeightConvention::Linear),
         &model1(),
@@ -168,18 +165,28 @@ fn inactive_bounds_give_the_closed_form_move() {
         let u = dmc
             .step_solving_qp(&mut state, &[y], &setpoint[k..])
             .unwrap()[0];
+        assert!(state.qp_iterations().unwrap() > 0);
         outputs.push(y);
         inputs.push(u);
-        y = 0.8 * y + 0.3 * u;
+        y = a * y + b * u;
     }
     let column = |v: &[f64]| DMatrix::from_column_slice(v.len(), 1, v);
     let replayed = closed_form
-        .replay(&column(&setpoint), &column(&outputs), &column(&inputs))
+        .replay(&column(setpoint), &column(&outputs), &column(&inputs))
         .unwrap();
-    let worst = replayed
+    replayed
         .iter()
         .zip(&inputs)
-        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()))
+}
+
+/// The closed form, replayed on the record of a constrained controller whose bounds never
+/// bind and which solves its QP with clarabel at every step, makes at every sample the move
+/// that controller made (the replay's memory is the constrained controller's).
+#[test]
+fn inactive_bounds_give_the_closed_form_move() {
+    let dmc = MimoDmc::siso(constrained_config(loose()), &model1()).unwrap();
+    let worst = forced_qp_against_the_closed_form(&dmc, &setpoint_steps(300, 100), (0.8, 0.3));
     // clarabel's default tolerances are 1e-8; the measured agreement is about 2e-9.
     assert!(
         worst < 1e-8,
@@ -275,35 +282,10 @@ fn forced_qp_matches_the_closed_form_when_inactive() {
         output_slack_weight: 1e4,
     };
     let dmc = MimoDmc::siso(constrained_config(constraints), &model1()).unwrap();
-    let closed_form = MimoDmc::siso(
-        paper_config(FAST_MOVE_SUPPRESSION, WeightConvention::Linear),
-        &model1(),
-    )
-    .unwrap();
-    let mut state = dmc.new_state().unwrap();
-    let setpoint = setpoint_steps(400, 100);
     // Model 3 after ZOH: y(k+1) = a y(k) + b u(k).
     let a = (-common::SAMPLE_TIME / 80.0).exp();
-    let b = 4.0 * (1.0 - a);
-    let (mut y, mut outputs, mut inputs) = (0.0, Vec::new(), Vec::new());
-    for k in 0..setpoint.len() {
-        let u = dmc
-            .step_solving_qp(&mut state, &[y], &setpoint[k..])
-            .unwrap()[0];
-        assert!(state.qp_iterations().unwrap() > 0);
-        outputs.push(y);
-        inputs.push(u);
-        y = a * y + b * u;
-    }
-    // The closed form's moves from the QP controller's memory: its replay of the record.
-    let column = |v: &[f64]| DMatrix::from_column_slice(v.len(), 1, v);
-    let replayed = closed_form
-        .replay(&column(&setpoint), &column(&outputs), &column(&inputs))
-        .unwrap();
-    let worst = replayed
-        .iter()
-        .zip(&inputs)
-        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+    let worst =
+        forced_qp_against_the_closed_form(&dmc, &setpoint_steps(400, 100), (a, 4.0 * (1.0 - a)));
     eprintln!("forced QP vs closed form: {worst:.2e}");
     assert!(worst < 1e-8, "QP and closed form differ by {worst:e}");
 }

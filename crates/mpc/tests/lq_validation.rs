@@ -1,28 +1,13 @@
 //! Bad input to the LQ MPC is a typed error naming the field, never a panic; the Kalman
 //! gain computed from covariances gives a stable estimator and an offset-free loop.
 
+mod common;
+
 use nalgebra::DMatrix;
 use nomsens_mpc::{Error, KalmanGain, LqMpc, LqMpcConfig};
 
 fn base() -> LqMpcConfig {
-    LqMpcConfig {
-        a: DMatrix::from_row_slice(2, 2, &[0.95, 0.01, 0.02, 0.9]),
-        b: DMatrix::from_row_slice(2, 2, &[0.05, 0.0, 0.01, 0.08]),
-        c: DMatrix::identity(2, 2),
-        bd: DMatrix::zeros(2, 2),
-        cd: DMatrix::identity(2, 2),
-        kalman_gain: KalmanGain::FromCovariances {
-            process: DMatrix::identity(4, 4) * 0.01,
-            measurement: DMatrix::identity(2, 2),
-        },
-        output_weight: DMatrix::identity(2, 2),
-        input_weight: DMatrix::identity(2, 2) * 0.1,
-        u_offset: vec![50.0, 50.0],
-        y_offset: vec![20.0, 20.0],
-        u_min: vec![0.0, 0.0],
-        u_max: vec![100.0, 100.0],
-        sample_time: 1.0,
-    }
+    common::lq_config()
 }
 
 fn check(config: LqMpcConfig, expected_field: &str) {

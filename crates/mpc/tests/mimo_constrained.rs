@@ -6,6 +6,9 @@
 //! and 3 × 2 models with dead times, weights, bounds and set-points; bounds that never bind
 //! give the unconstrained closed form; an infeasible QP and bad bounds are typed errors.
 
+mod common;
+
+use common::wood_berry;
 use nalgebra::DMatrix;
 use nomsens_lti::{DiscreteTf, DiscreteTfm};
 use nomsens_mpc::{
@@ -201,23 +204,6 @@ proptest! {
         // Clarabel's own inputs keep its 1e-8 feasibility tolerance.
         prop_assert!(found.solved_violation <= 1e-6, "{found:?}");
     }
-}
-
-/// The Wood–Berry column (minutes, sampled every minute) with P = 30, M = 5.
-fn wood_berry() -> DiscreteTfm {
-    let fopdt = |k: f64, tau: f64, dead: f64| {
-        nomsens_lti::ContinuousTf::new(vec![k], vec![tau, 1.0])
-            .unwrap()
-            .with_dead_time(dead)
-            .unwrap()
-    };
-    nomsens_lti::ContinuousTfm::new(vec![
-        vec![fopdt(12.8, 16.7, 1.0), fopdt(-18.9, 21.0, 3.0)],
-        vec![fopdt(6.6, 10.9, 7.0), fopdt(-19.4, 14.4, 3.0)],
-    ])
-    .unwrap()
-    .zoh(1.0)
-    .unwrap()
 }
 
 fn wood_berry_config(constraints: Option<MimoConstraints>) -> MimoDmcConfig {

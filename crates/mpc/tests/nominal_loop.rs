@@ -17,7 +17,7 @@ mod common;
 
 use common::{FAST_MOVE_SUPPRESSION, SLOW_MOVE_SUPPRESSION, model1, paper_config};
 use nalgebra::{DMatrix, DVector};
-use nomsens_lti::{ContinuousTf, ContinuousTfm, DiscreteSs};
+use nomsens_lti::DiscreteSs;
 use nomsens_mpc::{
     Bounds, Constraints, DmcConfig, Estimator, MimoDmc, MimoDmcConfig, MimoEstimator, ModelHorizon,
     NOMINAL_LOOP_TOLERANCE, REDUCED_LAW_MAX_ERROR, REDUCED_LAW_TOLERANCE_FACTOR, WeightConvention,
@@ -184,19 +184,7 @@ fn two_degree_of_freedom_loops() {
 /// stated distance; the truncated realisation's loop would have about 2·N + 14 states.
 #[test]
 fn wood_berry_loops_are_of_the_models_order() {
-    let fopdt = |k: f64, tau: f64, dead: f64| {
-        ContinuousTf::new(vec![k], vec![tau, 1.0])
-            .unwrap()
-            .with_dead_time(dead)
-            .unwrap()
-    };
-    let model = ContinuousTfm::new(vec![
-        vec![fopdt(12.8, 16.7, 1.0), fopdt(-18.9, 21.0, 3.0)],
-        vec![fopdt(6.6, 10.9, 7.0), fopdt(-19.4, 14.4, 3.0)],
-    ])
-    .unwrap()
-    .zoh(1.0)
-    .unwrap();
+    let model = common::wood_berry();
     let model_order = model.to_ss().unwrap().n_states();
     for (settling_tolerance, horizon) in [(1e-3, 149), (1e-6, 294)] {
         for estimator in [

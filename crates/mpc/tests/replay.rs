@@ -9,12 +9,11 @@ mod common;
 
 use common::{FAST_MOVE_SUPPRESSION, model1, model3, paper_config, setpoint_steps};
 use nalgebra::{DMatrix, DVector};
-use nomsens_lti::{ContinuousTf, ContinuousTfm, DiscreteSs};
+use nomsens_lti::DiscreteSs;
 use nomsens_mpc::{
     Bounds, ClosedLoopRecord, Constraints, DmcConfig, Error, Estimator, ExternalSignals,
-    KalmanGain, LinearController, LqMpc, LqMpcConfig, MimoConstraints, MimoDmc, MimoDmcConfig,
-    MimoEstimator, ModelHorizon, Replay, WeightConvention, gaussian_noise, simulate_closed_loop,
-    simulate_mimo_closed_loop,
+    LinearController, LqMpc, MimoConstraints, MimoDmc, MimoDmcConfig, MimoEstimator, ModelHorizon,
+    Replay, WeightConvention, gaussian_noise, simulate_closed_loop, simulate_mimo_closed_loop,
 };
 
 const N_SAMPLES: usize = 700;
@@ -270,21 +269,13 @@ fn replay_refuses_bad_signals() {
     assert_eq!(dmc.replay(&empty, &empty, &empty).unwrap().shape(), (0, 1));
 }
 
-/// The Wood–Berry column (minutes, sampled every minute), the 2 × 2 DMC in a variant.
-fn wood_berry(estimator: MimoEstimator, preview: bool, constrained: bool) -> (MimoDmc, DiscreteSs) {
-    let fopdt = |k: f64, tau: f64, dead: f64| {
-        ContinuousTf::new(vec![k], vec![tau, 1.0])
-            .unwrap()
-            .with_dead_time(dead)
-            .unwrap()
-    };
-    let model = ContinuousTfm::new(vec![
-        vec![fopdt(12.8, 16.7, 1.0), fopdt(-18.9, 21.0, 3.0)],
-        vec![fopdt(6.6, 10.9, 7.0), fopdt(-19.4, 14.4, 3.0)],
-    ])
-    .unwrap()
-    .zoh(1.0)
-    .unwrap();
+/// The Wood–Berry column, the 2 × 2 DMC in a variant.
+fn wood_berry_dmc(
+    estimator: MimoEstimator,
+    preview: bool,
+    constrained: bool,
+) -> (MimoDmc, DiscreteSs) {
+    let model = common::wood_berry();
     let constraints = constrained.then(|| MimoConstraints {
         input: vec![Bounds::symmetric(0.15), Bounds::new(-0.12, 0.1)],
         rate: vec![Bounds::symmetric(0.02); 2],
@@ -330,7 +321,7 @@ fn replay_reproduces_the_multivariable_dmcs_own_inputs() {
         for preview in [false, true] {
             for constrained in [false, true] {
                 let name = format!("{estimator:?}, preview {preview}, constrained {constrained}");
-                let (dmc, plant) = wood_berry(estimator.clone(), preview, constrained);
+                let (dmc, plant) = wood_berry_dmc(estimator.clone(), preview, constrained);
                 let run =
                     simulate_mimo_closed_loop(&dmc, &plant, &setpoint, Some(&disturbance)).unwrap();
                 if constrained {
@@ -344,28 +335,9 @@ fn replay_reproduces_the_multivariable_dmcs_own_inputs() {
     }
 }
 
-/// A 2 × 2 offset-free LQ MPC: state-space model, output disturbances, Kalman gain from
-/// covariances, limits that clip.
+/// The 2 × 2 offset-free LQ MPC of the tests' common data, its limits clipping.
 fn lq_mpc() -> LqMpc {
-    LqMpc::new(LqMpcConfig {
-        a: DMatrix::from_row_slice(2, 2, &[0.95, 0.01, 0.02, 0.9]),
-        b: DMatrix::from_row_slice(2, 2, &[0.05, 0.0, 0.01, 0.08]),
-        c: DMatrix::identity(2, 2),
-        bd: DMatrix::zeros(2, 2),
-        cd: DMatrix::identity(2, 2),
-        kalman_gain: KalmanGain::FromCovariances {
-            process: DMatrix::identity(4, 4) * 0.01,
-            measurement: DMatrix::identity(2, 2),
-        },
-        output_weight: DMatrix::identity(2, 2),
-        input_weight: DMatrix::identity(2, 2) * 0.1,
-        u_offset: vec![50.0, 50.0],
-        y_offset: vec![20.0, 20.0],
-        u_min: vec![0.0, 0.0],
-        u_max: vec![100.0, 100.0],
-        sample_time: 1.0,
-    })
-    .unwrap()
+    LqMpc::new(common::lq_config()).unwrap()
 }
 
 /// Runs `plant` (deviation variables, x(k+1) = A·x + B·(u − u_offset), y = C·x + y_offset

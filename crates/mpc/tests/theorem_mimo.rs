@@ -36,6 +36,8 @@
 //! misalignment, an offset applied twice are all O(1) of the scale; a one-sample shift of
 //! S0·(y − ŷ) fails at 5e-2).
 
+mod common;
+
 use std::cell::{Cell, RefCell};
 use std::collections::BTreeMap;
 
@@ -469,22 +471,6 @@ fn simulate(sys: &DiscreteSs, u: &[f64]) -> Vec<f64> {
     y
 }
 
-/// Σ_k Σ_ij |h_k| over the impulse response of a stable system, run until
-/// ‖C‖·‖A^k·B‖ is below 1e-17 of the sum.
-fn impulse_l1(sys: &DiscreteSs) -> f64 {
-    let mut total: f64 = sys.d().iter().map(|v| v.abs()).sum();
-    let mut x = sys.b().clone();
-    let c_norm = sys.c().norm();
-    for _ in 0..100_000 {
-        total += (sys.c() * &x).iter().map(|v| v.abs()).sum::<f64>();
-        x = sys.a() * &x;
-        if c_norm * x.norm() <= 1e-17 * total {
-            break;
-        }
-    }
-    total
-}
-
 fn max_abs(v: &[f64]) -> f64 {
     v.iter().fold(0.0, |m, x| m.max(x.abs()))
 }
@@ -549,10 +535,7 @@ fn check(case: &Case) -> std::result::Result<f64, TestCaseError> {
     let scale = [&r, &v, &y, &y_hat, &t_r]
         .iter()
         .fold(0.0_f64, |s, x| s.max(max_abs(x)));
-    let reduction = nominal.output_sensitivity_error()
-        * impulse_l1(nominal.output_sensitivity())
-        * max_abs(&residual)
-        + nominal.setpoint_response_error() * impulse_l1(nominal.setpoint_response()) * max_abs(&r);
+    let reduction = common::reduction_bound(&nominal, max_abs(&residual), max_abs(&r));
     prop_assert!(
         error <= TOLERANCE * scale + reduction,
         "{:?}: |y0 − T_r·r| = {error:e}, scale {scale:e}, reduction bound {reduction:e}, \

@@ -103,3 +103,44 @@ pub fn reduction_bound(
     nominal.output_sensitivity_error() * impulse_l1(nominal.output_sensitivity()) * max_residual
         + nominal.setpoint_response_error() * impulse_l1(nominal.setpoint_response()) * max_setpoint
 }
+
+/// The Wood–Berry column (minutes, sampled every minute).
+pub fn wood_berry() -> nomsens_lti::DiscreteTfm {
+    let fopdt = |k: f64, tau: f64, dead: f64| {
+        ContinuousTf::new(vec![k], vec![tau, 1.0])
+            .unwrap()
+            .with_dead_time(dead)
+            .unwrap()
+    };
+    nomsens_lti::ContinuousTfm::new(vec![
+        vec![fopdt(12.8, 16.7, 1.0), fopdt(-18.9, 21.0, 3.0)],
+        vec![fopdt(6.6, 10.9, 7.0), fopdt(-19.4, 14.4, 3.0)],
+    ])
+    .unwrap()
+    .zoh(1.0)
+    .unwrap()
+}
+
+/// A 2 × 2 offset-free LQ MPC's data: state-space model, output disturbances, the Kalman
+/// gain from covariances, absolute units around (50, 50) and (20, 20), limits 0 to 100.
+pub fn lq_config() -> nomsens_mpc::LqMpcConfig {
+    use nalgebra::DMatrix;
+    nomsens_mpc::LqMpcConfig {
+        a: DMatrix::from_row_slice(2, 2, &[0.95, 0.01, 0.02, 0.9]),
+        b: DMatrix::from_row_slice(2, 2, &[0.05, 0.0, 0.01, 0.08]),
+        c: DMatrix::identity(2, 2),
+        bd: DMatrix::zeros(2, 2),
+        cd: DMatrix::identity(2, 2),
+        kalman_gain: nomsens_mpc::KalmanGain::FromCovariances {
+            process: DMatrix::identity(4, 4) * 0.01,
+            measurement: DMatrix::identity(2, 2),
+        },
+        output_weight: DMatrix::identity(2, 2),
+        input_weight: DMatrix::identity(2, 2) * 0.1,
+        u_offset: vec![50.0, 50.0],
+        y_offset: vec![20.0, 20.0],
+        u_min: vec![0.0, 0.0],
+        u_max: vec![100.0, 100.0],
+        sample_time: 1.0,
+    }
+}
