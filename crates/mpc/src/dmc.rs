@@ -479,7 +479,12 @@ impl MimoDmc {
             Law::Configured { always_solve } => (self.config.constraints.is_some(), always_solve),
             Law::Unconstrained => (false, false),
         };
-        if !state.fits(n_past, nu, ny, constrained) {
+        let reference = if self.config.preview {
+            self.config.prediction_horizon * ny
+        } else {
+            0
+        };
+        if !state.fits(n_past, nu, ny, reference, constrained) {
             return Err(Error::ForeignState {
                 expected: n_past,
                 found: state.n_past,

@@ -71,12 +71,21 @@ impl MimoDmcState {
     }
 
     /// Whether this state has the sizes of a controller with `n_past` past moves, `nu`
-    /// inputs and `ny` outputs, and a QP exactly when `constrained`.
+    /// inputs, `ny` outputs and a preview of `reference` values, and a QP exactly when
+    /// `constrained`.
     #[inline]
-    pub(crate) fn fits(&self, n_past: usize, nu: usize, ny: usize, constrained: bool) -> bool {
+    pub(crate) fn fits(
+        &self,
+        n_past: usize,
+        nu: usize,
+        ny: usize,
+        reference: usize,
+        constrained: bool,
+    ) -> bool {
         self.n_past == n_past
             && self.input.len() == nu
             && self.level.len() == ny
+            && self.reference.len() == reference
             && self.qp.is_some() == constrained
     }
 

@@ -391,6 +391,44 @@ fn bad_input_is_a_typed_error() {
         other.step(&mut state, &[0.0, 0.0], &[0.0, 0.0]),
         Err(Error::ForeignState { .. })
     ));
+    // A state without room for the preview is foreign to the same controller with it.
+    let previewing = MimoDmc::new(
+        MimoDmcConfig {
+            preview: true,
+            ..dmc.config().clone()
+        },
+        &model,
+    )
+    .unwrap();
+    let mut plain_state = dmc.new_state().unwrap();
+    assert!(matches!(
+        previewing.step(&mut plain_state, &[0.0, 0.0], &[0.0, 0.0]),
+        Err(Error::ForeignState { .. })
+    ));
+    // Set-points as a whole number of samples: three values for two CVs are refused.
+    let mut state = previewing.new_state().unwrap();
+    assert!(matches!(
+        previewing.step(&mut state, &[0.0, 0.0], &[0.0, 0.0, 1.0]),
+        Err(Error::LengthMismatch {
+            field: "setpoint",
+            expected: 2,
+            found: 3
+        })
+    ));
+    // With preview a non-finite set-point ahead is refused, one beyond P is not read.
+    let p = previewing.config().prediction_horizon;
+    let mut ahead = vec![0.0; 2 * (p + 2)];
+    ahead[2 * p] = f64::NAN;
+    assert!(matches!(
+        previewing.step(&mut state, &[0.0, 0.0], &ahead),
+        Err(Error::NonFiniteSample {
+            field: "setpoint",
+            ..
+        })
+    ));
+    ahead[2 * p] = 0.0;
+    ahead[2 * (p + 1)] = f64::NAN;
+    assert!(previewing.step(&mut state, &[0.0, 0.0], &ahead).is_ok());
     let wrong_plant = DiscreteTfm::from(model.element(0, 0).clone())
         .to_ss()
         .unwrap();
