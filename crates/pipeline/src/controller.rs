@@ -7,8 +7,8 @@ use nalgebra::DMatrix;
 use nomsens_assess::NominalSensitivity;
 use nomsens_lti::DiscreteSs;
 use nomsens_mpc::{
-    Dmc, DmcConfig, Estimator, KalmanGain, LinearController, LqMpc, LqMpcConfig, MimoDmc,
-    MimoDmcConfig, MimoEstimator, ModelHorizon, WeightConvention,
+    DmcConfig, Estimator, KalmanGain, LinearController, LqMpc, LqMpcConfig, MimoDmc,
+    MimoDmcConfig, MimoEstimator, ModelHorizon, Replay, WeightConvention,
 };
 
 use crate::error::{Error, Place, Result, invalid};
@@ -115,10 +115,6 @@ impl ControllerSpec {
     }
 }
 
-/// The highest order of a DMC loop's S0 that is filtered as its realisation; above it,
-/// S0 runs in polynomial form.
-const REALISED_S0_MAX_ORDER: usize = 64;
-
 /// A controller built against its model.
 #[derive(Debug, Clone)]
 pub struct Controller {
@@ -127,12 +123,11 @@ pub struct Controller {
 
 #[derive(Debug, Clone)]
 enum Law {
-    /// A 1 × 1 DMC as configured (preview included).
-    SisoDmc(Box<Dmc>),
-    /// A p × m DMC.
-    MimoDmc(Box<MimoDmc>),
-    /// The offset-free LQ MPC.
-    Lq(Box<LqMpc>),
+    /// A DMC of any shape as configured (preview included).
+    Dmc(Box<MimoDmc>),
+    /// The offset-free LQ MPC, which runs in absolute units, and its operating point
+    /// (u_offset, y_offset) for the replay of deviation variables.
+    Lq(Box<LqMpc>, Box<(Vec<f64>, Vec<f64>)>),
     /// A given linear controller, and the model it is closed around.
     Linear(Box<LinearController>, Box<DiscreteSs>),
 }
@@ -162,34 +157,13 @@ impl Controller {
                     ));
                 };
                 check_dmc_lengths(dmc, p, m)?;
-                if (p, m) == (1, 1) {
-                    let config = siso_dmc_config(dmc);
-                    Law::SisoDmc(Box::new(Dmc::new(config, tfm.element(0, 0)).map_err(mpc)?))
+                // The 1 × 1 spelling reports its errors as the SISO DMC's (scalar keys).
+                let dmc = if (p, m) == (1, 1) {
+                    MimoDmc::siso(siso_dmc_config(dmc), tfm.element(0, 0))
                 } else {
-                    if dmc.preview {
-                        return Err(invalid(
-                            "nominal.dmc.preview",
-                            "is available for a 1 × 1 DMC only; the multivariable DMC holds the set-points over the horizon",
-                        ));
-                    }
-                    let config = MimoDmcConfig {
-                        prediction_horizon: dmc.prediction_horizon,
-                        control_horizon: dmc.control_horizon,
-                        model_horizon: dmc.model_horizon,
-                        settling_tolerance: dmc.settling_tolerance,
-                        cv_weights: dmc.cv_weights.clone(),
-                        move_suppressions: dmc.move_suppressions.clone(),
-                        weight_convention: dmc.weight_convention,
-                        estimator: match &dmc.estimator {
-                            DmcEstimator::Bias => MimoEstimator::Bias,
-                            DmcEstimator::FilteredBias { gains } => MimoEstimator::FilteredBias {
-                                gains: gains.clone(),
-                            },
-                        },
-                        constraints: None,
-                    };
-                    Law::MimoDmc(Box::new(MimoDmc::new(config, tfm).map_err(mpc)?))
-                }
+                    MimoDmc::new(mimo_dmc_config(dmc), tfm)
+                };
+                Law::Dmc(Box::new(dmc.map_err(mpc)?))
             }
             ControllerSpec::OffsetFreeLq(lq) => {
                 let ss = model.state_space()?;
@@ -203,6 +177,8 @@ impl Controller {
                     Some(l) => (l.u_min.clone(), l.u_max.clone()),
                     None => (vec![f64::NEG_INFINITY; m], vec![f64::INFINITY; m]),
                 };
+                let u_offset = offsets.0.map_or_else(|| vec![0.0; m], <[f64]>::to_vec);
+                let y_offset = offsets.1.map_or_else(|| vec![0.0; p], <[f64]>::to_vec);
                 let config = LqMpcConfig {
                     a: ss.a().clone(),
                     b: ss.b().clone(),
@@ -212,13 +188,16 @@ impl Controller {
                     kalman_gain: lq.kalman_gain.clone(),
                     output_weight: lq.output_weight.clone(),
                     input_weight: lq.input_weight.clone(),
-                    u_offset: offsets.0.map_or_else(|| vec![0.0; m], <[f64]>::to_vec),
-                    y_offset: offsets.1.map_or_else(|| vec![0.0; p], <[f64]>::to_vec),
+                    u_offset: u_offset.clone(),
+                    y_offset: y_offset.clone(),
                     u_min,
                     u_max,
                     sample_time: model.sample_time(),
                 };
-                Law::Lq(Box::new(LqMpc::new(config).map_err(mpc)?))
+                Law::Lq(
+                    Box::new(LqMpc::new(config).map_err(mpc)?),
+                    Box::new((u_offset, y_offset)),
+                )
             }
             ControllerSpec::Linear(law) => {
                 let controller = LinearController::new(
@@ -239,8 +218,8 @@ impl Controller {
     /// The source's name: `dmc`, `offset_free_lq` or `controller`.
     pub fn name(&self) -> &'static str {
         match self.law {
-            Law::SisoDmc(_) | Law::MimoDmc(_) => "dmc",
-            Law::Lq(_) => "offset_free_lq",
+            Law::Dmc(_) => "dmc",
+            Law::Lq(..) => "offset_free_lq",
             Law::Linear(..) => "controller",
         }
     }
@@ -249,9 +228,8 @@ impl Controller {
     /// controllers.
     pub fn model_horizon(&self) -> Option<usize> {
         match &self.law {
-            Law::SisoDmc(dmc) => Some(dmc.model_horizon()),
-            Law::MimoDmc(dmc) => Some(dmc.model_horizon()),
-            Law::Lq(_) | Law::Linear(..) => None,
+            Law::Dmc(dmc) => Some(dmc.model_horizon()),
+            Law::Lq(..) | Law::Linear(..) => None,
         }
     }
 
@@ -270,76 +248,46 @@ impl Controller {
             source,
         };
         let (sensitivity, tf, realisations, report, innovation_filter) = match &self.law {
-            Law::SisoDmc(dmc) => {
-                // S0 = 1/(1 + G0·C_y) depends only on how u responds to y; preview changes
+            Law::Dmc(dmc) => {
+                // S0 = (I + G0·C_y)⁻¹ depends only on how u responds to y; preview changes
                 // only how future set-points enter (C_r), so the loop without preview has
                 // the same S0, and a smaller realisation (without the P future set-points).
-                let without_preview;
-                let s0_dmc = if dmc.config().preview {
-                    let config = DmcConfig {
+                // T_r is that of the loop as configured (with preview, the set-point as the
+                // realisation takes it, advanced by P samples).
+                let preview = dmc.config().preview;
+                let nominal = if preview {
+                    let config = MimoDmcConfig {
                         preview: false,
                         ..dmc.config().clone()
                     };
-                    without_preview = Dmc::new(config, dmc.model()).map_err(mpc)?;
-                    &without_preview
-                } else {
-                    dmc.as_ref()
-                };
-                let nominal = s0_dmc.nominal_loop().map_err(mpc)?;
-                let tf = nominal.output_sensitivity_tf().map_err(mpc)?;
-                // T_r of the loop as configured (with preview, the set-point as the
-                // realisation takes it, advanced by P samples).
-                let t_r = if dmc.config().preview {
-                    dmc.nominal_loop()
+                    MimoDmc::new(config, dmc.model())
+                        .and_then(|d| d.nominal_loop())
                         .map_err(mpc)?
-                        .complementary_sensitivity()
-                        .clone()
                 } else {
-                    nominal.complementary_sensitivity().clone()
+                    dmc.nominal_loop().map_err(mpc)?
                 };
-                let s0 = nominal.output_sensitivity();
-                // A low-order S0 is filtered as its realisation; one of the loop's full
-                // order, in polynomial form at O(order) per sample.
-                let sensitivity = if s0.n_states() <= REALISED_S0_MAX_ORDER {
-                    NominalSensitivity::from_ss(s0.clone())
-                } else {
-                    NominalSensitivity::from_tf(&tf)
-                }
-                .map_err(s0_error)?;
-                let report = NominalReport {
-                    source: name.to_string(),
-                    description: format!(
-                        "dmc: exact, from the controller's linear realisation (P = {}, M = {}, N = {}{})",
-                        dmc.prediction_horizon(),
-                        dmc.control_horizon(),
-                        dmc.model_horizon(),
-                        if dmc.config().preview {
-                            "; set-point preview does not change S0"
-                        } else {
-                            ""
-                        }
-                    ),
-                    spectral_radius: nominal.spectral_radius().map_err(mpc)?,
-                    s0_order: s0.n_states(),
-                    t_r_order: Some(t_r.n_states()),
-                    full_order: Some(nominal.full_order()),
-                    s0: Some(TfReport::from_tf_trimmed(&tf)),
-                };
-                let realisations = Some((s0.clone(), t_r));
-                (sensitivity, Some(tf), realisations, report, None)
-            }
-            Law::MimoDmc(dmc) => {
-                let nominal = dmc.nominal_loop().map_err(mpc)?;
                 let description = format!(
-                    "dmc: exact, from the controller's linear realisation (P = {}, M = {}, N = {})",
+                    "dmc: exact, from the controller's linear realisation (P = {}, M = {}, N = {}{})",
                     dmc.config().prediction_horizon,
                     dmc.config().control_horizon,
-                    dmc.model_horizon()
+                    dmc.model_horizon(),
+                    if preview {
+                        "; set-point preview does not change S0"
+                    } else {
+                        ""
+                    }
                 );
-                let (s, tf, r) = loop_sensitivity(name, description, &nominal, s0_error)?;
-                (s, tf, realised(&nominal), r, None)
+                let (s, tf, mut r) = loop_sensitivity(name, description, &nominal, s0_error)?;
+                let mut realisations = realised(&nominal);
+                if preview {
+                    let configured = dmc.nominal_loop().map_err(mpc)?;
+                    let t_r = configured.setpoint_response().clone();
+                    r.t_r_order = Some(t_r.n_states());
+                    realisations = Some((nominal.output_sensitivity().clone(), t_r));
+                }
+                (s, tf, realisations, r, None)
             }
-            Law::Lq(lq) => {
+            Law::Lq(lq, _) => {
                 let nominal = lq.nominal_loop().map_err(mpc)?;
                 let description = "offset_free_lq: exact, from the controller's linear realisation (Kalman predictor, target and LQR gain)".to_string();
                 let (s, tf, r) = loop_sensitivity(name, description, &nominal, s0_error)?;
@@ -372,36 +320,64 @@ impl Controller {
     }
 
     /// The moves this controller would have made on a record in deviation variables (the
-    /// recorded r, y and u, one slice per channel, the controller at rest at the start):
-    /// `None` when this controller cannot be replayed.
+    /// recorded r, y and u, one slice per channel, the controller at rest at the start;
+    /// see [`nomsens_mpc::Replay`]).
     pub(crate) fn replay(
         &self,
         set_points: &[&[f64]],
         outputs: &[&[f64]],
         inputs: &[&[f64]],
-    ) -> Option<std::result::Result<Vec<Vec<f64>>, nomsens_mpc::Error>> {
-        match &self.law {
-            Law::SisoDmc(dmc) => Some(
-                dmc.replay(set_points[0], outputs[0], inputs[0])
-                    .map(|replayed| vec![replayed]),
-            ),
-            Law::MimoDmc(_) | Law::Lq(_) | Law::Linear(..) => None,
-        }
+    ) -> std::result::Result<Vec<Vec<f64>>, nomsens_mpc::Error> {
+        let matrix = |channels: &[&[f64]]| {
+            let n = channels.first().map_or(0, |c| c.len());
+            DMatrix::from_fn(n, channels.len(), |k, j| channels[j][k])
+        };
+        let columns = |matrix: DMatrix<f64>| {
+            (0..matrix.ncols())
+                .map(|j| matrix.column(j).iter().copied().collect())
+                .collect()
+        };
+        let replayed = match &self.law {
+            Law::Dmc(dmc) => dmc.replay(&matrix(set_points), &matrix(outputs), &matrix(inputs)),
+            Law::Linear(law, _) => {
+                law.replay(&matrix(set_points), &matrix(outputs), &matrix(inputs))
+            }
+            Law::Lq(lq, offsets) => {
+                // The LQ MPC runs in absolute units: the deviation record is shifted back
+                // by the operating point, and its inputs into deviations again.
+                let (u_offset, y_offset) = offsets.as_ref();
+                let shifted = |channels: &[&[f64]], offset: &[f64]| {
+                    let mut m = matrix(channels);
+                    for (j, o) in offset.iter().enumerate() {
+                        m.column_mut(j).add_scalar_mut(*o);
+                    }
+                    m
+                };
+                lq.replay(
+                    &shifted(set_points, y_offset),
+                    &shifted(outputs, y_offset),
+                    &shifted(inputs, u_offset),
+                )
+                .map(|mut u| {
+                    for (j, o) in u_offset.iter().enumerate() {
+                        u.column_mut(j).add_scalar_mut(-*o);
+                    }
+                    u
+                })
+            }
+        };
+        replayed.map(columns)
     }
 
     /// The estimator whose innovations the regulation check tests, as the report names
     /// it.
     pub(crate) fn estimator(&self) -> Estimation {
         match &self.law {
-            Law::SisoDmc(dmc) => match dmc.config().estimator {
-                Estimator::FilteredBias { gain } => Estimation::FilteredBias(vec![gain]),
-                _ => Estimation::Bias,
-            },
-            Law::MimoDmc(dmc) => match &dmc.config().estimator {
+            Law::Dmc(dmc) => match &dmc.config().estimator {
                 MimoEstimator::FilteredBias { gains } => Estimation::FilteredBias(gains.clone()),
                 _ => Estimation::Bias,
             },
-            Law::Lq(_) => Estimation::Kalman,
+            Law::Lq(..) => Estimation::Kalman,
             Law::Linear(..) => Estimation::Bias,
         }
     }
@@ -466,6 +442,27 @@ fn siso_dmc_config(dmc: &DmcSpec) -> DmcConfig {
         estimator: match &dmc.estimator {
             DmcEstimator::Bias => Estimator::Bias,
             DmcEstimator::FilteredBias { gains } => Estimator::FilteredBias { gain: gains[0] },
+        },
+        preview: dmc.preview,
+        constraints: None,
+    }
+}
+
+/// The p × m DMC's configuration.
+fn mimo_dmc_config(dmc: &DmcSpec) -> MimoDmcConfig {
+    MimoDmcConfig {
+        prediction_horizon: dmc.prediction_horizon,
+        control_horizon: dmc.control_horizon,
+        model_horizon: dmc.model_horizon,
+        settling_tolerance: dmc.settling_tolerance,
+        cv_weights: dmc.cv_weights.clone(),
+        move_suppressions: dmc.move_suppressions.clone(),
+        weight_convention: dmc.weight_convention,
+        estimator: match &dmc.estimator {
+            DmcEstimator::Bias => MimoEstimator::Bias,
+            DmcEstimator::FilteredBias { gains } => MimoEstimator::FilteredBias {
+                gains: gains.clone(),
+            },
         },
         preview: dmc.preview,
         constraints: None,

@@ -32,7 +32,7 @@
 //! here, assessed end to end; y0 is the nominal loop's response to the same set-point.
 //! ```
 //! use nomsens_lti::ContinuousTf;
-//! use nomsens_mpc::{Dmc, DmcConfig, Estimator, ExternalSignals, ModelHorizon, WeightConvention};
+//! use nomsens_mpc::{DmcConfig, Estimator, ExternalSignals, MimoDmc, ModelHorizon, WeightConvention};
 //! use nomsens_pipeline::{
 //!     ControllerSpec, DmcEstimator, DmcSpec, Domain, Effect, LoopSpec, ModelSpec, Names,
 //!     NominalSpec, Provenance, Record, Settings, System, TimeRange, TimeStamp, TimeUnit,
@@ -64,7 +64,7 @@
 //! // The record: the same DMC on a plant of 20 % more gain, set-point steps.
 //! let model = ContinuousTf::new(vec![3.04], vec![63.1, 1.0])?.zoh(ts)?;
 //! let plant = ContinuousTf::new(vec![1.2 * 3.04], vec![63.1, 1.0])?.zoh(ts)?;
-//! let dmc = Dmc::new(
+//! let dmc = MimoDmc::siso(
 //!     DmcConfig {
 //!         prediction_horizon: 32,
 //!         control_horizon: 8,

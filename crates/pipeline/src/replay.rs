@@ -50,22 +50,8 @@ pub(crate) fn replay<'a>(
     let mut replayed_moves = vec![Vec::with_capacity(samples); m];
     for [r, y, u] in segments {
         let replayed = match controller.replay(&view(&r), &view(&y), &view(&u)) {
-            None => {
-                return Replayed {
-                    report: Some(ControllerReplay {
-                        controller: name.to_string(),
-                        fit_percent: vec![None; m],
-                        samples: 0,
-                        reason: Some(format!(
-                            "the replay of a {name} controller of this shape is not available"
-                        )),
-                    }),
-                    warning: None,
-                    withholds: false,
-                };
-            }
-            Some(Err(error)) => return failed(name, m, samples, &error),
-            Some(Ok(replayed)) => replayed,
+            Err(error) => return failed(name, m, samples, &error),
+            Ok(replayed) => replayed,
         };
         // u(−1) = 0: the replay's controller starts at rest.
         for j in 0..m {

@@ -7,7 +7,7 @@ mod common;
 
 use common::*;
 use nomsens_lti::ContinuousTf;
-use nomsens_mpc::{Dmc, DmcConfig, Estimator, ExternalSignals, ModelHorizon, WeightConvention};
+use nomsens_mpc::{DmcConfig, Estimator, ExternalSignals, MimoDmc, ModelHorizon, WeightConvention};
 use nomsens_pipeline::{
     ControllerSpec, DmcEstimator, DmcSpec, Domain, Effect, LoopSpec, ModelSpec, Names, NominalSpec,
     Record, System, TransferElement, Unjudged,
@@ -68,7 +68,7 @@ fn record(lambda: f64) -> Record {
         preview: false,
         constraints: None,
     };
-    let dmc = Dmc::new(config, &model).unwrap();
+    let dmc = MimoDmc::siso(config, &model).unwrap();
     let n = 2000;
     let r: Vec<f64> = (0..n)
         .map(|k| [0.0, 1.0, -0.5, 0.5][(k / 150) % 4])

@@ -127,6 +127,7 @@ pub fn simulate(
         move_suppressions: lambda.to_vec(),
         weight_convention: WeightConvention::Linear,
         estimator: MimoEstimator::Bias,
+        preview: false,
         constraints: None,
     };
     let dmc = MimoDmc::new(config, &model).unwrap();
