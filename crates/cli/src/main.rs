@@ -1,7 +1,18 @@
 //! The `nomsens` command: assess model–plant mismatch of an MPC loop from recorded data.
 //!
-//! Errors are reported as one line on stderr and exit with code 2; `--help` and
-//! `--version` exit with 0. See the crate documentation of `nomsens_cli` for the formats.
+//! A thin binary: it parses the command line with clap, calls `nomsens-files` (which reads
+//! the files, runs `nomsens-pipeline` and writes the reports rendered by
+//! `nomsens-report`), prints a summary, and maps every error to exit code 2 and one line
+//! on stderr naming the file and the place; `--help` and `--version` exit with 0, and
+//! `assess-batch` exits with 1 when the batch ran but some loops failed (their errors are
+//! in `summary.csv`). Every config key is described in docs/config.md.
+//!
+//! ```text
+//! nomsens init DATA.csv [-o CONFIG.toml] [--force] # a template config guessed from the CSV
+//! nomsens assess CONFIG.toml [--out DIR]        # default DIR: ./nomsens-report
+//! nomsens assess-batch MANIFEST.toml [--out DIR] # default DIR: ./nomsens-batch
+//! nomsens discretize --num 3.04 --den 63.1 1 [--dead-time 30] --ts 15
+//! ```
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -54,14 +65,15 @@ enum Command {
     /// Write a commented template config guessed from a CSV's header and first rows.
     ///
     /// The r, u, y, time and mode columns are guessed from their names (tags ending in
-    /// .SP, .OP, .PV, MODE), the delimiter, decimal sign and a units row from the first
-    /// rows, the sample time from the time column. The model and controller are left as
-    /// placeholders to fill in; see docs/config.md.
+    /// .SP, .OP, .PV, MODE; every column of a role, so a multivariable export gives
+    /// lists), the delimiter, decimal sign and a units row from the first rows, the sample
+    /// time from the time column. The model and controller are left as placeholders to
+    /// fill in; see docs/config.md.
     Init {
         /// The loop's CSV.
         data: PathBuf,
         /// Write the config to this file instead of stdout (never over an existing file
-        /// without --force).
+        /// without --force); the data path in it is relative to the file.
         #[arg(short, long)]
         output: Option<PathBuf>,
         /// Replace the -o file if it exists.
@@ -126,7 +138,13 @@ fn run(cli: Cli) -> Result<ExitCode> {
             dead_time,
             ts,
         } => {
-            let discretized = nomsens_cli::discretize::discretize(&num, &den, dead_time, ts)?;
+            let discretized =
+                nomsens_pipeline::discretize(&num, &den, dead_time, ts).map_err(|source| {
+                    nomsens_files::Error::Pipeline {
+                        path: "nomsens discretize".into(),
+                        source,
+                    }
+                })?;
             let json = serde_json::to_string_pretty(&discretized)
                 .context("cannot format the model as JSON")?;
             say(&format!("{json}\n"))?;
@@ -137,11 +155,11 @@ fn run(cli: Cli) -> Result<ExitCode> {
             output,
             force,
         } => {
-            let data_path = nomsens_cli::init::data_path_for(&data, output.as_deref());
-            let template = nomsens_cli::init::guess(&data, &data_path)?.template();
+            let data_path = nomsens_files::init::data_path_for(&data, output.as_deref());
+            let template = nomsens_files::init::guess(&data, &data_path)?.template();
             match output {
                 Some(path) => {
-                    nomsens_cli::init::write_template(&path, &template, force)?;
+                    nomsens_files::init::write_template(&path, &template, force)?;
                     say(&format!(
                         "wrote {}; fill in [model] and [nominal], then run nomsens assess {}\n",
                         path.display(),
@@ -153,14 +171,14 @@ fn run(cli: Cli) -> Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
         Command::Assess { config, out } => {
-            let written = nomsens_cli::assess::assess_and_write(&config, &out)?;
-            let mut text = written.report.console_text();
+            let written = nomsens_files::assess::assess_and_write(&config, &out)?;
+            let mut text = nomsens_report::console_text(&written.report);
             text.push_str(&format!("wrote {}\n", out.join("report.html").display()));
             say(&text)?;
             Ok(ExitCode::SUCCESS)
         }
         Command::AssessBatch { manifest, out } => {
-            let n_loops = nomsens_cli::config::read_manifest(&manifest)?.len();
+            let n_loops = nomsens_files::load::read_manifest(&manifest)?.len();
             let bar = indicatif::ProgressBar::new(n_loops as u64);
             bar.set_style(
                 indicatif::ProgressStyle::with_template(
@@ -168,23 +186,23 @@ fn run(cli: Cli) -> Result<ExitCode> {
                 )
                 .context("progress bar template")?,
             );
-            let outcomes = nomsens_cli::batch::run_batch(&manifest, &out, &|name| {
+            let outcomes = nomsens_files::batch::run_batch(&manifest, &out, &|name| {
                 bar.set_message(name.to_string());
                 bar.inc(1);
             })?;
             bar.finish_and_clear();
-            let summary = nomsens_cli::batch::summary_csv(&outcomes);
-            nomsens_cli::report::write_files(
+            let summary = nomsens_files::batch::summary_csv(&outcomes);
+            nomsens_files::write::write_files(
                 &out,
                 &[(
                     "summary.csv",
-                    nomsens_cli::report::Contents::Bytes(&summary),
+                    nomsens_files::write::Contents::Bytes(&summary),
                 )],
             )?;
             let n_failed = outcomes.iter().filter(|o| o.result.is_err()).count();
             say(&format!(
                 "{}{} of {} loops assessed; summary in {}\n",
-                nomsens_cli::batch::summary_table(&outcomes),
+                nomsens_files::batch::summary_table(&outcomes),
                 outcomes.len() - n_failed,
                 outcomes.len(),
                 out.join("summary.csv").display()

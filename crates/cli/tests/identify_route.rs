@@ -8,7 +8,7 @@ mod common;
 use common::*;
 use nomsens_lti::ContinuousTf;
 use nomsens_mpc::{
-    Dmc, DmcConfig, Estimator, ExternalSignals, ModelHorizon, WeightConvention,
+    DmcConfig, Estimator, ExternalSignals, MimoDmc, ModelHorizon, WeightConvention,
     simulate_closed_loop,
 };
 
@@ -20,7 +20,7 @@ fn ivar(directory: &std::path::Path, config: &str) -> f64 {
     assert_eq!(run.status.code(), Some(0), "{config}: {}", stderr(&run));
     let text = std::fs::read_to_string(directory.join(&out).join("report.json")).unwrap();
     let json: serde_json::Value = serde_json::from_str(&text).unwrap();
-    json["ivar"].as_f64().expect("a defined Ivar")
+    json["cvs"][0]["ivar"].as_f64().expect("a defined Ivar")
 }
 
 #[test]
@@ -70,7 +70,7 @@ fn fractional_dead_time_and_coloured_disturbance_match_the_exact_s0() {
         preview: false,
         constraints: None,
     };
-    let dmc = Dmc::new(tuning, &model).unwrap();
+    let dmc = MimoDmc::siso(tuning, &model).unwrap();
     let n = 1500;
     let setpoint: Vec<f64> = (0..n)
         .map(|k| [0.0, 1.0, -0.5, 2.0, 0.5][(k / 300) % 5])

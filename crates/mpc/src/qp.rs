@@ -1,5 +1,5 @@
-//! The one place that builds a constrained DMC's QP for clarabel, for the SISO [`Dmc`]
-//! (one output, one input) and the multivariable DMC alike.
+//! The one place that builds a constrained DMC's QP for clarabel, for any number of
+//! outputs and inputs.
 //!
 //! With ny outputs, nu inputs, horizons P and M, the moves stacked move by move (input
 //! index fastest, column l·nu + j) and the predictions sample by sample (output index
@@ -27,8 +27,6 @@
 //!
 //! Before a step calls clarabel it tries the last step's active set (module `active_set`),
 //! which works with the Cholesky factor of the same Hessian.
-//!
-//! [`Dmc`]: crate::Dmc
 
 use std::collections::HashMap;
 
@@ -39,8 +37,8 @@ use clarabel::solver::{
 use nalgebra::DMatrix;
 
 use crate::active_set::ActiveSet;
+use crate::checks::dot;
 use crate::config::Bounds;
-use crate::dmc::dot;
 use crate::{Error, Result};
 
 /// What a constrained DMC's QP is built from: the dynamic matrix in move coordinates, the
@@ -307,7 +305,10 @@ impl QpProblem {
     /// [`QpProblem::first_moves`].
     ///
     /// With `try_active_set`, the last step's active set is tried first (see
-    /// [`ActiveSet`]): when it is certified optimal no interior-point solve runs.
+    /// [`ActiveSet`]): when it is certified optimal no interior-point solve runs; and after
+    /// a solve, the active set of clarabel's solution is certified on this QP and, when it
+    /// passes, its exact minimiser replaces clarabel's solution. Without it the moves are
+    /// clarabel's as it returns them.
     pub(crate) fn solve(
         &mut self,
         target: &[f64],
@@ -369,7 +370,19 @@ impl QpProblem {
         }
         self.iterations = self.solver.solution.iterations;
         let solution = &self.solver.solution;
+        // Clarabel stops within its tolerances of the optimum; the exact minimiser of the
+        // active set it found replaces its solution when the KKT conditions prove it
+        // optimal, so that the step's moves are the QP's to rounding (and equal
+        // controllers fed equal data agree to rounding, not to clarabel's tolerance).
         if let Some(active) = self.active.as_mut() {
+            if try_active_set
+                && active.polish(&self.linear_term, &self.rhs, &solution.s, &solution.z)
+            {
+                for j in 0..nu {
+                    self.first_moves[j] = active.z[j] - previous_input[j];
+                }
+                return Ok(());
+            }
             active.set_from_solution(&solution.s, &solution.z);
         }
         for j in 0..nu {
