@@ -455,14 +455,12 @@ fn report_markdown(repro: &Reproduction) -> String {
         md,
         "\n**What reproduces.** The proposed estimate is closer to the base case than Badwe et al.'s in \
         every mismatch scenario: {}. **What does not, and why.** Absolute values differ from the paper's. Here the \
-        proposed y0 is exact but for the reduction of S0: the loop is linear and noise-free and S0 is computed \
-        from the controller's realisation, reduced to order two within the settling tolerance of the \
-        truncated step model's own S0, so its SQR is of the order of that distance squared (about 1e-12); \
-        the paper's non-zero values reflect its own \
+        proposed y0 is exact but for the reduction of S0: the loop is linear and noise-free and S0 is computed from the \
+        controller's realisation, reduced to order two within the settling tolerance of the truncated step model's \
+        own S0, so its SQR is of the order of that distance squared (about 1e-12); the paper's non-zero values reflect its own \
         identification of T0 and its unstated set-point amplitudes. Badwe et al.'s estimate depends on two \
         third-order output-error fits; with the paper's first- and second-order plants and noise-free data these fits are \
-        close, so its SQR is small here too, but never below the proposed one. Compare orderings and ratios, \
-        not absolute values (docs/method.md §6).\n",
+        close, so its SQR is small here too, but never below the proposed one. Compare orderings and ratios, not absolute values (docs/method.md §6).\n",
         if proposed_below {
             "yes"
         } else {

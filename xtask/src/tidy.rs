@@ -25,10 +25,8 @@ pub const MAX_LINES: usize = 800;
 
 /// Files of logic allowed above [`MAX_LINES`] until they are split, each at most the
 /// length it had when it was listed (so none grows).
-const LONG_FILES: [(&str, usize); 4] = [
-    ("crates/assess/src/evidence.rs", 1720),
+const LONG_FILES: [(&str, usize); 2] = [
     ("crates/lti/src/sim.rs", 1105),
-    ("crates/mpc/src/mimo_dmc.rs", 1130),
     ("xtask/src/reproduce.rs", 809),
 ];
 

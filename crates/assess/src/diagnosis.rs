@@ -209,14 +209,10 @@ pub fn diagnose_segmented(
             Err(e) => return Err(e),
         };
     let evidence = if regulation { None } else { evidence };
-    let effect = (!regulation).then(|| match evidence {
-        None => MismatchEffect::Inconclusive,
-        Some(e) if e.lower() > settings.ivar_upper => MismatchEffect::Degrades,
-        Some(e) if e.upper() < settings.ivar_lower => MismatchEffect::Helps,
-        Some(e) if e.lower() >= settings.ivar_lower && e.upper() <= settings.ivar_upper => {
-            MismatchEffect::Negligible
-        }
-        Some(_) => MismatchEffect::Inconclusive,
+    let effect = (!regulation).then(|| {
+        evidence.map_or(MismatchEffect::Inconclusive, |e| {
+            e.effect(settings.ivar_lower, settings.ivar_upper)
+        })
     });
     let measured_oscillation = oscillation(&measured_acf, settings.oscillation_depth);
     let nominal_oscillation = nominal_acf

@@ -68,7 +68,7 @@ fn dmc_example_nominal_output_is_the_nominal_loop_response() {
     assert!(worst < bound, "max |y0 − y_nominal| = {worst}");
     let json = report(&out);
     assert_eq!(
-        json["s0"]["den"].as_array().unwrap().len(),
+        json["nominal"]["s0"]["den"].as_array().unwrap().len(),
         3,
         "S0 of order two"
     );

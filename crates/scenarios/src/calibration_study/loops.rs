@@ -212,6 +212,7 @@ impl Controller {
                         move_suppressions: vec![lambda; m],
                         weight_convention: WeightConvention::Linear,
                         estimator: MimoEstimator::Bias,
+                        preview: false,
                         constraints: None,
                     },
                     &model,
