@@ -57,7 +57,9 @@ impl Options {
                 }
                 "--runs" => {
                     let spec = args.next().context("--runs needs PERFECT,MISMATCH")?;
-                    let (a, b) = spec.split_once(',').context("--runs needs PERFECT,MISMATCH")?;
+                    let (a, b) = spec
+                        .split_once(',')
+                        .context("--runs needs PERFECT,MISMATCH")?;
                     options.runs = Some((a.parse()?, b.parse()?));
                 }
                 "--out" => {
@@ -114,7 +116,12 @@ pub fn misses(row: &CalibrationRow) -> Vec<String> {
         .filter_map(|&(name, bound, lower)| {
             let v = value(row, name)?;
             let missed = if lower { v < bound } else { v > bound };
-            missed.then(|| format!("{} on {}: {name} {v:.3} (target {bound})", row.class, row.loop_name))
+            missed.then(|| {
+                format!(
+                    "{} on {}: {name} {v:.3} (target {bound})",
+                    row.class, row.loop_name
+                )
+            })
         })
         .collect()
 }
@@ -157,11 +164,10 @@ fn cases_csv(outcomes: &[CaseOutcome]) -> String {
             .map_or(String::new(), |(i, j)| format!("y{}<-u{}", i + 1, j + 1));
         let failure = o.failure.as_deref().unwrap_or("").replace([',', '\n'], ";");
         for (i, cv) in o.cvs.iter().enumerate() {
-            let (index, lower, upper) = cv
-                .estimate
-                .map_or((String::new(), String::new(), String::new()), |(x, l, u)| {
-                    (format!("{x}"), format!("{l}"), format!("{u}"))
-                });
+            let (index, lower, upper) = cv.estimate.map_or(
+                (String::new(), String::new(), String::new()),
+                |(x, l, u)| (format!("{x}"), format!("{l}"), format!("{u}")),
+            );
             let _ = writeln!(
                 out,
                 "{},{},{},{channel},{},{},{},{},{index},{lower},{upper},{},{:?},{first},{failure}",

@@ -7,8 +7,8 @@ use nalgebra::DMatrix;
 use nomsens_assess::NominalSensitivity;
 use nomsens_lti::DiscreteSs;
 use nomsens_mpc::{
-    DmcConfig, Estimator, KalmanGain, LinearController, LqMpc, LqMpcConfig, MimoDmc,
-    MimoDmcConfig, MimoEstimator, ModelHorizon, Replay, WeightConvention,
+    DmcConfig, Estimator, KalmanGain, LinearController, LqMpc, LqMpcConfig, MimoDmc, MimoDmcConfig,
+    MimoEstimator, ModelHorizon, Replay, WeightConvention,
 };
 
 use crate::error::{Error, Place, Result, invalid};

@@ -165,7 +165,10 @@ mod tests {
         let closed = |a: f64| (a / (1.0 - a * a)).powf(2.0 / 3.0);
         let ratio = politis_white(&ar1(n, 0.9, 2)) / politis_white(&ar1(n, 0.5, 3));
         let want = closed(0.9) / closed(0.5);
-        assert!((ratio / want - 1.0).abs() < 0.35, "ratio {ratio}, closed form {want}");
+        assert!(
+            (ratio / want - 1.0).abs() < 0.35,
+            "ratio {ratio}, closed form {want}"
+        );
     }
 
     /// A replicate's sums are sums of whole blocks of the series: with one sub-block per

@@ -78,9 +78,13 @@ pub(crate) fn gram(a: &Design<'_>, b: &Design<'_>, segments: &[SegmentRows]) -> 
             for (fa, lags_a, col_a) in a.parts(sa) {
                 for sb in 0..b.layout.sources {
                     for (fb, lags_b, col_b) in b.parts(sb) {
-                        lagged_gram((fa, lags_a.clone()), (fb, lags_b), start, rows, |i, j, v| {
-                            out[(col_a + i, col_b + j)] += v
-                        });
+                        lagged_gram(
+                            (fa, lags_a.clone()),
+                            (fb, lags_b),
+                            start,
+                            rows,
+                            |i, j, v| out[(col_a + i, col_b + j)] += v,
+                        );
                     }
                 }
                 // Against B's constant column.
@@ -98,9 +102,9 @@ pub(crate) fn gram(a: &Design<'_>, b: &Design<'_>, segments: &[SegmentRows]) -> 
             for (fb, lags_b, col_b) in b.parts(sb) {
                 match a.constant {
                     None => lagged_sum((fb, lags_b), start, rows, |j, v| out[(ca, col_b + j)] += v),
-                    Some(c) => {
-                        lagged_cross((fb, lags_b), c, start, rows, |j, v| out[(ca, col_b + j)] += v)
-                    }
+                    Some(c) => lagged_cross((fb, lags_b), c, start, rows, |j, v| {
+                        out[(ca, col_b + j)] += v
+                    }),
                 }
             }
         }
@@ -152,7 +156,10 @@ pub(crate) fn apply(a: &Design<'_>, theta: &[f64], segments: &[SegmentRows], out
                         continue;
                     }
                     let first = (*start + lag).min(span.end);
-                    for (y, x) in out[first..span.end].iter_mut().zip(&f[first - lag..span.end - lag]) {
+                    for (y, x) in out[first..span.end]
+                        .iter_mut()
+                        .zip(&f[first - lag..span.end - lag])
+                    {
                         *y += w * x;
                     }
                 }
@@ -213,7 +220,9 @@ mod tests {
     use super::*;
 
     fn signal(n: usize, seed: f64) -> Vec<f64> {
-        (0..n).map(|t| (t as f64 * seed).sin() + (t as f64 * seed * 0.31).cos()).collect()
+        (0..n)
+            .map(|t| (t as f64 * seed).sin() + (t as f64 * seed * 0.31).cos())
+            .collect()
     }
 
     /// The design formed explicitly (zero before each segment's start).
@@ -246,12 +255,22 @@ mod tests {
         let konst = signal(n, 0.5);
         let segments: Vec<SegmentRows> = vec![(0, 3..900), (900, 900..1700), (1700, 1710..n)];
         let a = Design {
-            layout: Layout { sources: 2, fir: 7, tail: 2, first_lag: 1 },
+            layout: Layout {
+                sources: 2,
+                fir: 7,
+                tail: 2,
+                first_lag: 1,
+            },
             signals: &refs,
             constant: None,
         };
         let b = Design {
-            layout: Layout { sources: 3, fir: 4, tail: 1, first_lag: 0 },
+            layout: Layout {
+                sources: 3,
+                fir: 4,
+                tail: 1,
+                first_lag: 0,
+            },
             signals: &refs,
             constant: Some(&konst),
         };

@@ -25,8 +25,8 @@ pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
             sums[k] += x[k] * y[k];
         }
     }
-    let mut total = ((sums[0] + sums[1]) + (sums[2] + sums[3]))
-        + ((sums[4] + sums[5]) + (sums[6] + sums[7]));
+    let mut total =
+        ((sums[0] + sums[1]) + (sums[2] + sums[3])) + ((sums[4] + sums[5]) + (sums[6] + sums[7]));
     for (x, y) in a[main..].iter().zip(&b[main..]) {
         total += x * y;
     }
@@ -36,7 +36,11 @@ pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
 /// f(t) read as zero before `start`.
 #[inline]
 fn at(f: &[f64], start: usize, t: isize) -> f64 {
-    if t < start as isize { 0.0 } else { f[t as usize] }
+    if t < start as isize {
+        0.0
+    } else {
+        f[t as usize]
+    }
 }
 
 /// Σ_(t ∈ rows) f(t − shift_f)·g(t − shift_g), both read as zero before `start`; the
@@ -60,7 +64,10 @@ fn shifted_dot(
     let mut done = 0;
     while done < count {
         let len = CHUNK.min(count - done);
-        total += dot(&f[fs + done..fs + done + len], &g[gs + done..gs + done + len]);
+        total += dot(
+            &f[fs + done..fs + done + len],
+            &g[gs + done..gs + done + len],
+        );
         done += len;
     }
     total
@@ -118,7 +125,10 @@ pub(crate) fn lagged_cross(
     mut out: impl FnMut(usize, f64),
 ) {
     for a in lags.clone() {
-        out(a - lags.start, shifted_dot((f, a as isize), (e, 0), start, rows));
+        out(
+            a - lags.start,
+            shifted_dot((f, a as isize), (e, 0), start, rows),
+        );
     }
 }
 
@@ -171,12 +181,15 @@ mod tests {
         let n = 5000;
         let (f, g) = (signal(n, 0.013), signal(n, 0.071));
         for (start, rows) in [(0, 0..n), (100, 130..4000), (100, 100..n), (10, 4990..n)] {
-            for (lags_f, lags_g) in [(1..21, 1..21), (0..10, 3..4), (21..22, 1..21), (2..5, 0..9)]
-            {
+            for (lags_f, lags_g) in [(1..21, 1..21), (0..10, 3..4), (21..22, 1..21), (2..5, 0..9)] {
                 let mut out = vec![vec![0.0; lags_g.len()]; lags_f.len()];
-                lagged_gram((&f, lags_f.clone()), (&g, lags_g.clone()), start, &rows, |i, j, v| {
-                    out[i][j] += v
-                });
+                lagged_gram(
+                    (&f, lags_f.clone()),
+                    (&g, lags_g.clone()),
+                    start,
+                    &rows,
+                    |i, j, v| out[i][j] += v,
+                );
                 for (i, a) in lags_f.clone().enumerate() {
                     for (j, b) in lags_g.clone().enumerate() {
                         let want = direct(&f, a, &g, b, start, &rows);

@@ -77,321 +77,32 @@
 mod basis;
 mod bootstrap;
 mod design;
+mod index;
+mod instruments;
 mod lags;
 mod noise;
+mod outcome;
+mod settings;
 
 use nalgebra::{DMatrix, DVector};
 
-use crate::diagnosis::MismatchEffect;
 use crate::error::{Error, Result, check_len};
 use crate::indices::{population_variance_of, require_changing_set_point};
 use crate::record::RecordedLoop;
-use crate::systems::{NominalModel, NominalSensitivity};
+use crate::systems::NominalSensitivity;
 use basis::{expand, laguerre_forms, laguerre_impulses};
 use bootstrap::{BlockBootstrap, grid, politis_white};
 use design::{Design, Layout, SegmentRows, apply, block_sums, cross, gram, prefilter};
+use index::{IndexForm, index_signals};
+use instruments::{first_stage, input_condition, inverse};
 use noise::noise_model;
-
-/// The default seed of the bootstrap's generator.
-pub const DEFAULT_SEED: u64 = 0x006e_6f6d_7365_6e73;
-
-/// The fewest replicates a setting may ask for.
-pub const MIN_REPLICATES: usize = 40;
-
-/// The record's samples per parameter of the model error's row (each CV's FIR and tail
-/// over every MV, and the constant): L_g is shortened to keep at least this many.
-pub const SAMPLES_PER_PARAMETER: usize = 10;
-
-/// The shortest L_g the record's length may impose.
-const MIN_MODEL_ERROR_LENGTH: usize = 4;
-
-/// The most Laguerre functions a setting may ask for the model error's tail.
-pub const MAX_TAIL_FUNCTIONS: usize = 12;
-
-/// The highest order a setting may ask for the noise model.
-pub const MAX_NOISE_ORDER: usize = 200;
-
-/// The bounds of the default L_g, [`EvidenceSettings::model_error_length_for`], in samples.
-pub const DEFAULT_MODEL_ERROR_LENGTH: (usize, usize) = (10, 60);
-
-/// The samples the default FIR reaches beyond the model's largest delay
-/// ([`EvidenceSettings::model_error_length_for`]): room for a longer dead time and the
-/// sharp start of the error; the tail holds what follows.
-pub const FIR_BEYOND_DELAY: usize = 14;
-
-/// The Laguerre functions of the default tail ([`EvidenceSettings::for_model`]).
-pub const DEFAULT_TAIL_FUNCTIONS: usize = 2;
-
-/// The default highest order of the noise model.
-pub const DEFAULT_NOISE_ORDER: usize = 24;
-
-/// The set-points' lags of the first stage (lags 0..this), before its Laguerre forms.
-pub const FIRST_STAGE_LAGS: usize = 10;
-
-/// The set-points' Laguerre forms of the first stage.
-pub const FIRST_STAGE_TAIL: usize = 6;
-
-/// The horizon, in samples, over which [`EvidenceSettings::for_model`] looks for the
-/// model's memory and delays.
-pub const MEMORY_HORIZON: usize = 100_000;
-
-/// How [`mismatch_evidence`] estimates and bootstraps.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct EvidenceSettings {
-    /// L_g, the FIR length of the model error ΔG in samples (default 30): the delays and
-    /// the sharp start of the error; the tail holds the rest.
-    pub model_error_length: usize,
-    /// K, the discrete Laguerre functions that hold ΔG's tail beyond the FIR's L_g lags
-    /// (module documentation; 0, the default, for an FIR alone; at most
-    /// [`MAX_TAIL_FUNCTIONS`]).
-    pub tail_functions: usize,
-    /// The Laguerre functions' pole a, in [0, 1): the tail's decay per sample (default 0;
-    /// [`EvidenceSettings::for_model`] takes it from the model's memory).
-    pub tail_pole: f64,
-    /// The highest order of the autoregressive noise model that prefilters the equation
-    /// (default [`DEFAULT_NOISE_ORDER`]; 0 for none; at most [`MAX_NOISE_ORDER`]).
-    pub noise_order: usize,
-    /// The refinements of the noise model and the estimate (default 2).
-    pub refinements: usize,
-    /// Bootstrap replicates (default 500; at least [`MIN_REPLICATES`]).
-    pub replicates: usize,
-    /// The interval's coverage (default 0.95; in (0.5, 1)).
-    pub confidence: f64,
-    /// The generator's seed (default [`DEFAULT_SEED`]).
-    pub seed: u64,
-}
-
-impl Default for EvidenceSettings {
-    fn default() -> Self {
-        Self {
-            model_error_length: 30,
-            tail_functions: 0,
-            tail_pole: 0.0,
-            noise_order: DEFAULT_NOISE_ORDER,
-            refinements: 2,
-            replicates: 500,
-            confidence: 0.95,
-            seed: DEFAULT_SEED,
-        }
-    }
-}
-
-impl EvidenceSettings {
-    /// The default L_g for a model of `memory` samples (its [`NominalModel::memory`] at
-    /// 1 %) whose largest channel delay is `delay` samples: the smaller of memory + 5 and
-    /// delay + [`FIR_BEYOND_DELAY`], within [`DEFAULT_MODEL_ERROR_LENGTH`].
-    pub fn model_error_length_for(memory: usize, delay: usize) -> usize {
-        (memory + 5)
-            .min(delay + FIR_BEYOND_DELAY)
-            .clamp(DEFAULT_MODEL_ERROR_LENGTH.0, DEFAULT_MODEL_ERROR_LENGTH.1)
-    }
-
-    /// The settings the product uses for `model` and a record of `n_samples` samples, the
-    /// others at their defaults: L_g by [`EvidenceSettings::model_error_length_for`] and a
-    /// tail of [`DEFAULT_TAIL_FUNCTIONS`] Laguerre functions whose pole
-    /// a = 0.01^(1/memory) decays to 1 % over the model's memory. The memory and the delays
-    /// are looked for within `n_samples` (at most [`MEMORY_HORIZON`]).
-    pub fn for_model(model: &NominalModel, n_samples: usize) -> Result<Self> {
-        let horizon = n_samples.clamp(1, MEMORY_HORIZON);
-        let memory = model.memory(0.01, horizon)?;
-        let delay = model.largest_delay(horizon)?;
-        Ok(Self {
-            model_error_length: Self::model_error_length_for(memory, delay),
-            tail_functions: DEFAULT_TAIL_FUNCTIONS,
-            tail_pole: 0.01f64.powf(1.0 / memory.max(1) as f64),
-            ..Self::default()
-        })
-    }
-
-    /// Checks the ranges stated on each field.
-    pub fn validate(&self) -> Result<()> {
-        let invalid = |setting, value: f64, requirement| {
-            Err(Error::InvalidSetting {
-                setting,
-                value,
-                requirement,
-            })
-        };
-        if self.replicates < MIN_REPLICATES {
-            return invalid("replicates", self.replicates as f64, "must be at least 40");
-        }
-        if !(self.confidence > 0.5 && self.confidence < 1.0) {
-            return invalid("confidence", self.confidence, "must lie in (0.5, 1)");
-        }
-        if self.model_error_length == 0 {
-            return invalid("model_error_length", 0.0, "must be at least 1");
-        }
-        if self.tail_functions > MAX_TAIL_FUNCTIONS {
-            return invalid(
-                "tail_functions",
-                self.tail_functions as f64,
-                "must be at most 12",
-            );
-        }
-        if !(self.tail_pole >= 0.0 && self.tail_pole < 1.0) {
-            return invalid("tail_pole", self.tail_pole, "must lie in [0, 1)");
-        }
-        if self.noise_order > MAX_NOISE_ORDER {
-            return invalid("noise_order", self.noise_order as f64, "must be at most 200");
-        }
-        Ok(())
-    }
-}
-/// The matched Ivar with its interval (see the module documentation).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Evidence {
-    index: f64,
-    lower: f64,
-    upper: f64,
-    raw_index: f64,
-    model_error_length: usize,
-    block_length: usize,
-    replicates: usize,
-    confidence: f64,
-}
-
-impl Evidence {
-    /// The matched Ivar: the median of the bootstrap's θ* (module documentation).
-    pub fn index(&self) -> f64 {
-        self.index
-    }
-    /// The interval's lower end (not below zero).
-    pub fn lower(&self) -> f64 {
-        self.lower
-    }
-    /// The interval's upper end.
-    pub fn upper(&self) -> f64 {
-        self.upper
-    }
-    /// θ̂ = var(y − r)/var(y − r − Φ·ĝ) at the estimate itself.
-    pub fn raw_index(&self) -> f64 {
-        self.raw_index
-    }
-    /// L_g, the model error's FIR length used (shortened from the setting only by the work
-    /// budget or the record's length).
-    pub fn model_error_length(&self) -> usize {
-        self.model_error_length
-    }
-    /// The bootstrap's block length.
-    pub fn block_length(&self) -> usize {
-        self.block_length
-    }
-    /// The replicates run.
-    pub fn replicates(&self) -> usize {
-        self.replicates
-    }
-    /// The interval's coverage.
-    pub fn confidence(&self) -> f64 {
-        self.confidence
-    }
-
-    /// The verdict the interval supports against the thresholds `ivar_lower` ≤ 1 ≤
-    /// `ivar_upper`: `Degrades` when the whole interval lies above `ivar_upper`, `Helps`
-    /// below `ivar_lower`, `Negligible` within both, else `Inconclusive`.
-    pub fn effect(&self, ivar_lower: f64, ivar_upper: f64) -> MismatchEffect {
-        if self.lower > ivar_upper {
-            MismatchEffect::Degrades
-        } else if self.upper < ivar_lower {
-            MismatchEffect::Helps
-        } else if self.lower >= ivar_lower && self.upper <= ivar_upper {
-            MismatchEffect::Negligible
-        } else {
-            MismatchEffect::Inconclusive
-        }
-    }
-}
-
-/// The model error ΔG = G − G0 estimated by [`mismatch_evidence_channels`]: an FIR of
-/// `length` coefficients per channel (CV i, MV j), lags 1..=length, in the record's
-/// units, plus a constant per CV (an operating-point error).
-#[derive(Debug, Clone, PartialEq)]
-pub struct ModelErrorEstimate {
-    n_outputs: usize,
-    n_inputs: usize,
-    /// The score window W: L_g, and the tail's window when there is a tail.
-    length: usize,
-    fir_length: usize,
-    tail_functions: usize,
-    /// Channel (i, j)'s impulse response over W at `(i·m + j)·length ..`.
-    fir: Vec<f64>,
-    constant: Vec<f64>,
-    /// tr Cov(Δŝ_ij) of channel (i, j) at `i·m + j`.
-    step_noise: Vec<f64>,
-    input_condition: f64,
-}
-
-impl ModelErrorEstimate {
-    /// The number of CVs p.
-    pub fn n_outputs(&self) -> usize {
-        self.n_outputs
-    }
-    /// The number of MVs m.
-    pub fn n_inputs(&self) -> usize {
-        self.n_inputs
-    }
-    /// W, the window of [`ModelErrorEstimate::impulse`] in samples: L_g for an FIR
-    /// alone; with a tail, L_g plus the samples that hold all but 1e-4 of every tail
-    /// function's energy (module documentation).
-    pub fn length(&self) -> usize {
-        self.length
-    }
-    /// L_g, the FIR part's length.
-    pub fn fir_length(&self) -> usize {
-        self.fir_length
-    }
-    /// K, the Laguerre functions of the tail (0 for an FIR alone).
-    pub fn tail_functions(&self) -> usize {
-        self.tail_functions
-    }
-    /// The impulse response of ΔG from MV `input` to CV `output`, lags 1..=W: the FIR's
-    /// L_g coefficients, then the tail's (zero without a tail).
-    pub fn impulse(&self, output: usize, input: usize) -> &[f64] {
-        let start = (output * self.n_inputs + input) * self.length;
-        &self.fir[start..start + self.length]
-    }
-    /// The constant of CV `output` (its residual's offset).
-    pub fn constant(&self, output: usize) -> f64 {
-        self.constant[output]
-    }
-    /// The estimation noise's expected share of ‖Δŝ_ij‖², tr Cov(Δŝ_ij), for Δŝ_ij the
-    /// step response over lags 1..=W of the channel's [`ModelErrorEstimate::impulse`]
-    /// (its running sum), in the record's units squared. The covariance is the block
-    /// bootstrap's (module documentation): the mean of δ*·δ*ᵀ over the replicates'
-    /// changes δ* of the channel's parameters, carried through the impulse expansion and
-    /// the running sum. Since E‖Δŝ_ij‖² = ‖Δs_ij‖² + tr Cov(Δŝ_ij), it is what the noise
-    /// adds to the squared norm on average.
-    pub fn step_noise_variance(&self, output: usize, input: usize) -> f64 {
-        self.step_noise[output * self.n_inputs + input]
-    }
-    /// The variance inflation 1/(1 − ρ²) of the worst-separated MV, ρ the largest
-    /// canonical correlation between the lags of its set-point-driven part (the
-    /// instruments) and the other MVs' (the constant partialled out): 1 for
-    /// one MV or uncorrelated MVs, large when the set-points moved the MVs together so
-    /// that the data cannot tell their channels apart (infinite when they moved as one).
-    pub fn input_condition(&self) -> f64 {
-        self.input_condition
-    }
-}
-
-/// The matched Ivar of every CV of a record, and the model-error estimate it rests on.
-#[derive(Debug, Clone, PartialEq)]
-pub struct ChannelEvidence {
-    evidence: Vec<Option<Evidence>>,
-    model_error: ModelErrorEstimate,
-}
-
-impl ChannelEvidence {
-    /// Per CV, the matched Ivar with its interval; `None` for a CV whose set-point does
-    /// not change (Ivar is not defined there) or whose control error is constant.
-    pub fn evidence(&self) -> &[Option<Evidence>] {
-        &self.evidence
-    }
-    /// The estimated model error ΔG, for localisation.
-    pub fn model_error(&self) -> &ModelErrorEstimate {
-        &self.model_error
-    }
-}
-
+pub use outcome::{ChannelEvidence, Evidence, ModelErrorEstimate};
+use settings::MIN_MODEL_ERROR_LENGTH;
+pub use settings::{
+    DEFAULT_MODEL_ERROR_LENGTH, DEFAULT_NOISE_ORDER, DEFAULT_SEED, DEFAULT_TAIL_FUNCTIONS,
+    EvidenceSettings, FIR_BEYOND_DELAY, FIRST_STAGE_LAGS, FIRST_STAGE_TAIL, MAX_NOISE_ORDER,
+    MAX_TAIL_FUNCTIONS, MEMORY_HORIZON, MIN_REPLICATES, SAMPLES_PER_PARAMETER,
+};
 
 /// The matched Ivar of a SISO record (r, u, y, ŷ, y0) under the nominal sensitivity S0,
 /// and its bootstrap interval (see the module documentation for the method and its
@@ -444,78 +155,6 @@ fn refs(signals: &[Vec<f64>]) -> Vec<&[f64]> {
     signals.iter().map(Vec::as_slice).collect()
 }
 
-/// The pseudo-inverse of a square Gram, singular values below 1e-12 of the largest
-/// dropped; `None` when it is not finite.
-fn inverse(m: &DMatrix<f64>) -> Option<DMatrix<f64>> {
-    if m.iter().any(|v| !v.is_finite()) {
-        return None;
-    }
-    let svd = m.clone().svd(true, true);
-    let largest = svd.singular_values.max();
-    svd.pseudo_inverse(1e-12 * largest).ok()
-}
-
-/// The set-point-driven part of each MV (scaled): least squares of u_j(t) on the
-/// set-points' lags 0..[`FIRST_STAGE_LAGS`], their [`FIRST_STAGE_TAIL`] Laguerre forms of
-/// pole `pole` at lag [`FIRST_STAGE_LAGS`], and 1, over every segment's samples.
-fn first_stage(
-    inputs: &[Vec<f64>],
-    set_points: Vec<Vec<f64>>,
-    segments: &[SegmentRows],
-    segment_lengths: &[usize],
-    pole: f64,
-) -> Result<Vec<Vec<f64>>> {
-    let n = inputs[0].len();
-    let p = set_points.len();
-    let signals: Vec<Vec<f64>> = set_points
-        .into_iter()
-        .flat_map(|r| with_forms(r, segment_lengths, pole, FIRST_STAGE_TAIL))
-        .collect();
-    let signal_refs = refs(&signals);
-    let design = Design {
-        layout: Layout {
-            sources: p,
-            fir: FIRST_STAGE_LAGS,
-            tail: FIRST_STAGE_TAIL,
-            first_lag: 0,
-        },
-        signals: &signal_refs,
-        constant: None,
-    };
-    let factor = ridge_cholesky(&gram(&design, &design, segments)).ok_or(
-        Error::NonFiniteIndex {
-            quantity: "the inputs' set-point-driven parts (their normal equations)",
-            value: f64::NAN,
-        },
-    )?;
-    Ok(inputs
-        .iter()
-        .map(|u| {
-            let theta = factor.solve(&cross(&design, u, segments));
-            let mut fitted = vec![0.0; n];
-            apply(&design, theta.as_slice(), segments, &mut fitted);
-            fitted
-        })
-        .collect())
-}
-
-/// The Cholesky factor of G + λI, λ = 1e-12 of G's mean diagonal (collinear lags of a
-/// slow signal), then 1e-10 and 1e-8 when rounding has cost G its definiteness.
-fn ridge_cholesky(gram: &DMatrix<f64>) -> Option<nalgebra::Cholesky<f64, nalgebra::Dyn>> {
-    let p = gram.nrows();
-    for relative in [1e-12, 1e-10, 1e-8] {
-        let ridge = (relative * gram.trace() / p as f64).max(f64::MIN_POSITIVE);
-        let mut regularised = gram.clone();
-        for i in 0..p {
-            regularised[(i, i)] += ridge;
-        }
-        if let Some(factor) = regularised.cholesky() {
-            return Some(factor);
-        }
-    }
-    None
-}
-
 /// One CV's estimate: the parameters (the constant as a level), the map from the sums of
 /// its scores to their change, and the filtered problem its scores come from.
 struct CvFit {
@@ -543,8 +182,16 @@ fn fit_cv(
 ) -> Result<CvFit> {
     let n = e.len();
     let (u_refs, z_refs) = (refs(u_signals), refs(z_signals));
-    let x = Design { layout, signals: &u_refs, constant: None };
-    let z = Design { layout, signals: &z_refs, constant: None };
+    let x = Design {
+        layout,
+        signals: &u_refs,
+        constant: None,
+    };
+    let z = Design {
+        layout,
+        signals: &z_refs,
+        constant: None,
+    };
     let mut gain = initial_gain.clone();
     let mut theta: Vec<f64> = (&gain * cross(&z, e, segments)).iter().copied().collect();
     let mut fitted = vec![0.0; n];
@@ -561,8 +208,14 @@ fn fit_cv(
             break;
         }
         let order = poly.len() - 1;
-        let xf: Vec<Vec<f64>> = u_signals.iter().map(|s| prefilter(s, &poly, segments)).collect();
-        let zf: Vec<Vec<f64>> = z_signals.iter().map(|s| prefilter(s, &poly, segments)).collect();
+        let xf: Vec<Vec<f64>> = u_signals
+            .iter()
+            .map(|s| prefilter(s, &poly, segments))
+            .collect();
+        let zf: Vec<Vec<f64>> = z_signals
+            .iter()
+            .map(|s| prefilter(s, &poly, segments))
+            .collect();
         let ef = prefilter(e, &poly, segments);
         let rows: Vec<SegmentRows> = segments
             .iter()
@@ -572,9 +225,20 @@ fn fit_cv(
             })
             .collect();
         let (xf_refs, zf_refs) = (refs(&xf), refs(&zf));
-        let xd = Design { layout, signals: &xf_refs, constant: None };
-        let zd = Design { layout, signals: &zf_refs, constant: None };
-        let no_factor = || Error::NonFiniteIndex { quantity, value: f64::NAN };
+        let xd = Design {
+            layout,
+            signals: &xf_refs,
+            constant: None,
+        };
+        let zd = Design {
+            layout,
+            signals: &zf_refs,
+            constant: None,
+        };
+        let no_factor = || Error::NonFiniteIndex {
+            quantity,
+            value: f64::NAN,
+        };
         gain = inverse(&gram(&zd, &xd, &rows)).ok_or_else(no_factor)?;
         equation_theta = (&gain * cross(&zd, &ef, &rows)).iter().copied().collect();
         // The filtered equation's constant is A(1)·c.
@@ -589,7 +253,11 @@ fn fit_cv(
     let (instruments, residual, rows) = match filtered {
         Some((xf, zf, ef, rows)) => {
             let xf_refs = refs(&xf);
-            let xd = Design { layout, signals: &xf_refs, constant: None };
+            let xd = Design {
+                layout,
+                signals: &xf_refs,
+                constant: None,
+            };
             apply(&xd, &equation_theta, &rows, &mut fitted);
             let mut residual = vec![0.0; n];
             for (_, r) in &rows {
@@ -605,72 +273,13 @@ fn fit_cv(
             (z_signals.to_vec(), residual, segments.to_vec())
         }
     };
-    Ok(CvFit { theta, gain, instruments, residual, rows })
-}
-
-/// S0's row `i` applied to each source (scaled to CV i's units), per input channel k:
-/// for each k, each MV's filtered signal and its K Laguerre forms, and the filtered 1.
-fn index_signals(
-    filters: &mut [crate::systems::ColumnFilter],
-    i: usize,
-    (inputs, sy): (&[Vec<f64>], &[f64]),
-    segment_lengths: &[usize],
-    (pole, k_tail): (f64, usize),
-) -> Result<(Vec<Vec<Vec<f64>>>, Vec<Vec<f64>>)> {
-    let p = filters.len();
-    let n: usize = segment_lengths.iter().sum();
-    let longest = segment_lengths.iter().copied().max().unwrap_or(0);
-    let mut scratch = vec![0.0; longest * p];
-    let ones = vec![1.0; n];
-    let mut run = |filter: &mut crate::systems::ColumnFilter, source: &[f64], scale: f64| {
-        let mut out = vec![0.0; n];
-        let mut offset = 0;
-        for &length in segment_lengths {
-            filter.reset();
-            let chunk = &mut scratch[..length * p];
-            filter.run(&source[offset..offset + length], chunk)?;
-            for (o, sample) in out[offset..offset + length].iter_mut().zip(chunk.chunks_exact(p)) {
-                *o = sample[i] * scale;
-            }
-            offset += length;
-        }
-        Ok::<_, Error>(out)
-    };
-    let mut blocks = Vec::with_capacity(p);
-    let mut constants = Vec::with_capacity(p);
-    for (k, filter) in filters.iter_mut().enumerate() {
-        let scale = sy[i] / sy[k];
-        let mut block = Vec::with_capacity(inputs.len() * (1 + k_tail));
-        for u in inputs {
-            block.extend(with_forms(run(filter, u, scale)?, segment_lengths, pole, k_tail));
-        }
-        blocks.push(block);
-        constants.push(run(filter, &ones, scale)?);
-    }
-    Ok((blocks, constants))
-}
-
-/// CV i's index as a quadratic form in the stacked parameters G of every CV:
-/// V(G) = (Σa² − 2Gᵀb + GᵀHG)/n − ((Σa − sᵀG)/n)², with H = ΦᵀΦ, b = Φᵀa, s = Φᵀ1.
-struct IndexForm {
-    h: DMatrix<f64>,
-    b: DVector<f64>,
-    s: DVector<f64>,
-    a_sum: f64,
-    a_squares: f64,
-    n: f64,
-}
-
-impl IndexForm {
-    fn variance(&self, g: &DVector<f64>) -> f64 {
-        let sum = self.a_sum - self.s.dot(g);
-        let squares = self.a_squares - 2.0 * self.b.dot(g) + g.dot(&(&self.h * g));
-        (squares - sum * sum / self.n) / self.n
-    }
-    /// The centred Gram H_c = (H − s·sᵀ/n)/n.
-    fn centred(&self) -> DMatrix<f64> {
-        (&self.h - &self.s * self.s.transpose() / self.n) / self.n
-    }
+    Ok(CvFit {
+        theta,
+        gain,
+        instruments,
+        residual,
+        rows,
+    })
 }
 
 /// The matched Ivar of each CV of a record of any shape (p CVs, m MVs; SISO is the 1 × 1
@@ -693,7 +302,13 @@ pub fn mismatch_evidence_channels(
     settings.validate()?;
     let (p, m) = (record.n_outputs(), record.n_inputs());
     let n = record.n_samples();
-    crate::channels::check_channels("nominal_output", nominal_outputs, p, "the record's outputs", n)?;
+    crate::channels::check_channels(
+        "nominal_output",
+        nominal_outputs,
+        p,
+        "the record's outputs",
+        n,
+    )?;
     crate::channels::check_finite_channels("nominal_output", nominal_outputs)?;
     if sensitivity.n_channels() != p {
         return Err(Error::ChannelCount {
@@ -755,7 +370,11 @@ pub fn mismatch_evidence_channels(
             )
         })
         .collect();
-    let su: Vec<f64> = record.inputs().iter().map(|u| reciprocal(largest(u))).collect();
+    let su: Vec<f64> = record
+        .inputs()
+        .iter()
+        .map(|u| reciprocal(largest(u)))
+        .collect();
     let scaled = |v: &[f64], s: f64| -> Vec<f64> { v.iter().map(|x| x * s).collect() };
     let difference = |x: &[f64], y: &[f64], s: f64| -> Vec<f64> {
         x.iter().zip(y).map(|(x, y)| (x - y) * s).collect()
@@ -801,8 +420,16 @@ pub fn mismatch_evidence_channels(
         .flat_map(|s| with_forms(s, segment_lengths, pole, k_tail))
         .collect();
     let (u_refs, z_refs) = (refs(&u_signals), refs(&z_signals));
-    let x = Design { layout, signals: &u_refs, constant: None };
-    let z = Design { layout, signals: &z_refs, constant: None };
+    let x = Design {
+        layout,
+        signals: &u_refs,
+        constant: None,
+    };
+    let z = Design {
+        layout,
+        signals: &z_refs,
+        constant: None,
+    };
     let quantity = "the model-error estimate (its normal equations)";
     let initial_gain = inverse(&gram(&z, &x, &segments)).ok_or(Error::NonFiniteIndex {
         quantity,
@@ -826,7 +453,10 @@ pub fn mismatch_evidence_channels(
         .collect::<Result<_>>()?;
     let stacked = DVector::from_iterator(p * pg, fits.iter().flat_map(|f| f.theta.iter().copied()));
     if let Some(&value) = stacked.iter().find(|v| !v.is_finite()) {
-        return Err(Error::NonFiniteIndex { quantity: "the model error estimate", value });
+        return Err(Error::NonFiniteIndex {
+            quantity: "the model error estimate",
+            value,
+        });
     }
 
     // Stage 4: each CV's index as a quadratic form, its nominal control error and the
@@ -862,11 +492,14 @@ pub fn mismatch_evidence_channels(
                     let g = gram(&design(k), &design(l), &segments);
                     h.view_mut((k * pg, l * pg), (pg, pg)).copy_from(&g);
                     if l != k {
-                        h.view_mut((l * pg, k * pg), (pg, pg)).copy_from(&g.transpose());
+                        h.view_mut((l * pg, k * pg), (pg, pg))
+                            .copy_from(&g.transpose());
                     }
                 }
-                b.rows_mut(k * pg, pg).copy_from(&cross(&design(k), &a[i], &segments));
-                s.rows_mut(k * pg, pg).copy_from(&cross(&design(k), &ones, &segments));
+                b.rows_mut(k * pg, pg)
+                    .copy_from(&cross(&design(k), &a[i], &segments));
+                s.rows_mut(k * pg, pg)
+                    .copy_from(&cross(&design(k), &ones, &segments));
             }
             let form = IndexForm {
                 h,
@@ -881,7 +514,10 @@ pub fn mismatch_evidence_channels(
             let mut effect = vec![0.0; n];
             for (k, fit) in fits.iter().enumerate() {
                 apply(&design(k), &fit.theta, &segments, &mut effect);
-                nominal_error.iter_mut().zip(&effect).for_each(|(x, f)| *x -= f);
+                nominal_error
+                    .iter_mut()
+                    .zip(&effect)
+                    .for_each(|(x, f)| *x -= f);
             }
             let mean = nominal_error.iter().sum::<f64>() / n as f64;
             nominal_error.iter_mut().for_each(|x| *x -= mean);
@@ -891,7 +527,14 @@ pub fn mismatch_evidence_channels(
                 gradient_part.rows_mut(k * pg, pg).copy_from(&c);
             }
             drop(block_refs);
-            Ok(CvIndex { blocks, constants, form, variance, nominal_error, gradient_part })
+            Ok(CvIndex {
+                blocks,
+                constants,
+                form,
+                variance,
+                nominal_error,
+                gradient_part,
+            })
         })
         .collect::<Result<_>>()?;
 
@@ -914,7 +557,12 @@ pub fn mismatch_evidence_channels(
         for (k, fit) in fits.iter().enumerate() {
             let grad = index.gradient_part.rows(k * pg, pg) * scale;
             let w = fit.gain.transpose() * grad;
-            apply(&instrument_design(k), w.as_slice(), &fit.rows, &mut weighted);
+            apply(
+                &instrument_design(k),
+                w.as_slice(),
+                &fit.rows,
+                &mut weighted,
+            );
             for (_, rows) in &fit.rows {
                 for t in rows.clone() {
                     influence[t] += fit.residual[t] * weighted[t];
@@ -929,8 +577,16 @@ pub fn mismatch_evidence_channels(
     let mut changes = DMatrix::zeros(p * pg, n_sub);
     for (k, fit) in fits.iter().enumerate() {
         let mut scores = DMatrix::zeros(pg, n_sub);
-        block_sums(&instrument_design(k), &fit.residual, &fit.rows, sub, &mut scores);
-        changes.rows_mut(k * pg, pg).copy_from(&(&fit.gain * scores));
+        block_sums(
+            &instrument_design(k),
+            &fit.residual,
+            &fit.rows,
+            sub,
+            &mut scores,
+        );
+        changes
+            .rows_mut(k * pg, pg)
+            .copy_from(&(&fit.gain * scores));
     }
     // Centred: the bootstrap resamples scores of mean zero.
     let mean_change = changes.column_mean();
@@ -992,14 +648,21 @@ pub fn mismatch_evidence_channels(
         }
         let raw_index = error_variance[i] / indices[i].variance;
         if !raw_index.is_finite() || raw_index < 0.0 || th.iter().any(|t| t.is_nan()) {
-            return Err(Error::NonFiniteIndex { quantity: "the matched Ivar", value: raw_index });
+            return Err(Error::NonFiniteIndex {
+                quantity: "the matched Ivar",
+                value: raw_index,
+            });
         }
         th.sort_by(f64::total_cmp);
         let quantile = |q: f64| {
             let position = q * (replicates - 1) as f64;
             let (lo, frac) = (position.floor() as usize, position.fract());
             let hi = (lo + 1).min(replicates - 1);
-            if frac == 0.0 { th[lo] } else { th[lo] * (1.0 - frac) + th[hi] * frac }
+            if frac == 0.0 {
+                th[lo]
+            } else {
+                th[lo] * (1.0 - frac) + th[hi] * frac
+            }
         };
         evidence.push(Some(Evidence {
             index: quantile(0.5),
@@ -1046,7 +709,10 @@ pub fn mismatch_evidence_channels(
     // Scaled back to the record's units, an estimate of signals near the ends of f64's
     // range can overflow; it is then no estimate.
     if let Some(&value) = fir.iter().chain(&constant).find(|v| !v.is_finite()) {
-        return Err(Error::NonFiniteIndex { quantity: "the model error estimate", value });
+        return Err(Error::NonFiniteIndex {
+            quantity: "the model error estimate",
+            value,
+        });
     }
     let model_error = ModelErrorEstimate {
         n_outputs: p,
@@ -1059,62 +725,8 @@ pub fn mismatch_evidence_channels(
         step_noise,
         input_condition: input_condition(&instrument_gram, m, l_g, k_tail),
     };
-    Ok(ChannelEvidence { evidence, model_error })
+    Ok(ChannelEvidence {
+        evidence,
+        model_error,
+    })
 }
-/// The variance inflation of the worst-separated MV: 1/(1 − ρ²) for ρ the largest
-/// canonical correlation between one MV's block of instrumented regressors (its L_g
-/// lags as the instruments predict them) and all the other MVs' blocks, in the
-/// instrumented Gram `a` (pg × pg, the constant last, partialled out). See
-/// [`ModelErrorEstimate::input_condition`].
-fn input_condition(a: &DMatrix<f64>, m: usize, l_g: usize, k_tail: usize) -> f64 {
-    if m == 1 {
-        return 1.0;
-    }
-    // The FIR's lags only: the tail's Laguerre forms of slow MVs are alike across MVs
-    // whatever the set-points did, and SEPARABILITY_LIMIT is a bound on the lags' blocks.
-    let block = l_g + k_tail;
-    let c = m * l_g;
-    let index = |r: usize| (r / l_g) * block + r % l_g;
-    let last = m * block;
-    let acc = a[(last, last)];
-    let mut g = DMatrix::from_fn(c, c, |r, k| a[(index(r), index(k))]);
-    if acc > 0.0 {
-        let col = DMatrix::from_fn(c, 1, |r, _| a[(index(r), last)]);
-        g -= &col * col.transpose() / acc;
-    }
-    // A relative ridge keeps the blocks' factors defined: an FIR's lags of a slow signal
-    // are nearly collinear within a block, which says nothing of separability.
-    let ridge = 1e-9 * g.trace() / c as f64;
-    for i in 0..c {
-        g[(i, i)] += ridge.max(f64::MIN_POSITIVE);
-    }
-    let mut worst = 0.0f64;
-    for j in 0..m {
-        let own: Vec<usize> = (j * l_g..(j + 1) * l_g).collect();
-        let other: Vec<usize> = (0..c).filter(|k| !own.contains(k)).collect();
-        let pick = |rows: &[usize], cols: &[usize]| {
-            DMatrix::from_fn(rows.len(), cols.len(), |r, k| g[(rows[r], cols[k])])
-        };
-        let (g_jj, g_jo, g_oo) = (pick(&own, &own), pick(&own, &other), pick(&other, &other));
-        let (Some(l_jj), Some(c_oo)) = (g_jj.cholesky(), g_oo.cholesky()) else {
-            return f64::INFINITY;
-        };
-        // S = L⁻¹ G_jo G_oo⁻¹ G_oj L⁻ᵀ, whose largest eigenvalue is ρ².
-        let Some(left) = l_jj.l().solve_lower_triangular(&g_jo) else {
-            return f64::INFINITY;
-        };
-        let s = &left * c_oo.solve(&left.transpose());
-        let s = (&s + s.transpose()) * 0.5;
-        let rho2 = s
-            .symmetric_eigenvalues()
-            .iter()
-            .fold(0.0f64, |m, &v| m.max(v));
-        worst = worst.max(rho2);
-    }
-    if worst >= 1.0 {
-        f64::INFINITY
-    } else {
-        1.0 / (1.0 - worst)
-    }
-}
-

@@ -36,9 +36,13 @@ pub(crate) fn noise_model(v: &[f64], segments: &[SegmentRows], max_order: usize)
     let mut cross = DVector::zeros(max_order);
     let mut total = 0.0;
     for (start, rows) in &rows {
-        lagged_gram((v, 1..max_order + 1), (v, 1..max_order + 1), *start, rows, |i, j, x| {
-            gram[(i, j)] += x
-        });
+        lagged_gram(
+            (v, 1..max_order + 1),
+            (v, 1..max_order + 1),
+            *start,
+            rows,
+            |i, j, x| gram[(i, j)] += x,
+        );
         lagged_cross((v, 1..max_order + 1), v, *start, rows, |i, x| cross[i] -= x);
         total += super::lags::dot(&v[rows.clone()], &v[rows.clone()]);
     }
@@ -58,7 +62,10 @@ pub(crate) fn noise_model(v: &[f64], segments: &[SegmentRows], max_order: usize)
         }
         let bic = n * (rss / n).ln() + order as f64 * n.ln();
         if bic < best.0 {
-            best = (bic, std::iter::once(1.0).chain(theta.iter().copied()).collect());
+            best = (
+                bic,
+                std::iter::once(1.0).chain(theta.iter().copied()).collect(),
+            );
         }
     }
     best.1
@@ -90,13 +97,18 @@ mod tests {
         let poly = noise_model(&v, &[(0, 0..n)], 12);
         assert_eq!(poly.len(), 3, "{poly:?}");
         let se = 4.0 / (n as f64).sqrt();
-        assert!((poly[1] + 1.2).abs() < 2.0 * se && (poly[2] - 0.5).abs() < 2.0 * se, "{poly:?}");
+        assert!(
+            (poly[1] + 1.2).abs() < 2.0 * se && (poly[2] - 0.5).abs() < 2.0 * se,
+            "{poly:?}"
+        );
         assert_eq!(noise_model(&white(n, 8), &[(0, 0..n)], 12), vec![1.0]);
-        let walk: Vec<f64> = e.iter().scan(0.0, |s, x| {
-            *s += x;
-            Some(*s)
-        })
-        .collect();
+        let walk: Vec<f64> = e
+            .iter()
+            .scan(0.0, |s, x| {
+                *s += x;
+                Some(*s)
+            })
+            .collect();
         let poly = noise_model(&walk, &[(0, 0..n)], 12);
         let dc: f64 = poly.iter().sum();
         assert!(dc.abs() < 0.01, "{poly:?}");

@@ -139,7 +139,11 @@ pub fn disturbance(
                 (d.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / d.len() as f64).sqrt()
             };
             let largest = outputs.iter().map(|d| spread(d)).fold(0.0, f64::max);
-            let scale = if largest > 0.0 { DISTURBANCE_SIZE / largest } else { 0.0 };
+            let scale = if largest > 0.0 {
+                DISTURBANCE_SIZE / largest
+            } else {
+                0.0
+            };
             for (i, d) in outputs.iter().enumerate() {
                 for (k, x) in d.iter().enumerate() {
                     v[(k, i)] = scale * x;

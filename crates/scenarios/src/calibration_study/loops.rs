@@ -156,7 +156,11 @@ impl Mismatch {
 }
 
 /// The loop's plant with `mismatch` in `channel` (CV, MV), sampled.
-pub fn plant(study_loop: StudyLoop, channel: (usize, usize), mismatch: Mismatch) -> Result<DiscreteTfm> {
+pub fn plant(
+    study_loop: StudyLoop,
+    channel: (usize, usize),
+    mismatch: Mismatch,
+) -> Result<DiscreteTfm> {
     let ts = study_loop.sample_time();
     let mut rows = Vec::new();
     for (i, row) in study_loop.elements().iter().enumerate() {

@@ -140,13 +140,20 @@ pub fn calibration_cases(settings: &CalibrationSettings) -> Vec<CalibrationCase>
     // Each case's seed depends on its class, loop, mismatch and run, not on which others
     // run, so a part of the study reproduces the same cases.
     for &class in &settings.classes {
-        let c = DisturbanceClass::ALL.iter().position(|&k| k == class).unwrap_or(0);
+        let c = DisturbanceClass::ALL
+            .iter()
+            .position(|&k| k == class)
+            .unwrap_or(0);
         for &study_loop in &settings.loops {
-            let l = StudyLoop::ALL.iter().position(|&k| k == study_loop).unwrap_or(0);
+            let l = StudyLoop::ALL
+                .iter()
+                .position(|&k| k == study_loop)
+                .unwrap_or(0);
             let (p, m) = study_loop.shape();
             let mut push = |mismatch, channel, run: usize, kind: usize| {
                 let mut rng = ChaCha8Rng::seed_from_u64(
-                    settings.seed ^ ((c as u64) << 48 | (l as u64) << 40 | (kind as u64) << 32)
+                    settings.seed
+                        ^ ((c as u64) << 48 | (l as u64) << 40 | (kind as u64) << 32)
                         ^ run as u64,
                 );
                 cases.push(CalibrationCase {
@@ -202,7 +209,10 @@ fn settling_time(nominal: &nomsens_mpc::NominalLoop, n: usize) -> Result<usize> 
         u.column_mut(i).fill(1.0);
         let y = t_r.simulate_mimo(&u, &vec![0.0; t_r.n_states()])?;
         let last = y[(n - 1, i)];
-        if let Some(k) = (0..n).rev().find(|&k| (y[(k, i)] - last).abs() > 0.02 * last.abs()) {
+        if let Some(k) = (0..n)
+            .rev()
+            .find(|&k| (y[(k, i)] - last).abs() > 0.02 * last.abs())
+        {
             settling = settling.max(k + 1);
         }
     }
@@ -384,16 +394,22 @@ pub fn summarise<'a>(
     loop_name: String,
     outcomes: impl Iterator<Item = &'a CaseOutcome> + Clone,
 ) -> CalibrationRow {
-    let cvs = || outcomes.clone().flat_map(|o| o.cvs.iter().map(move |cv| (o, cv)));
+    let cvs = || {
+        outcomes
+            .clone()
+            .flat_map(|o| o.cvs.iter().map(move |cv| (o, cv)))
+    };
     let perfect = || cvs().filter(|(o, _)| o.case.mismatch == Mismatch::None);
     let mismatched = || cvs().filter(|(o, _)| o.case.mismatch != Mismatch::None);
     let with_interval = cvs().filter(|(_, cv)| cv.estimate.is_some()).count();
     let covered = cvs()
-        .filter(|(_, cv)| cv.estimate.is_some_and(|(_, lo, hi)| lo <= cv.truth && cv.truth <= hi))
+        .filter(|(_, cv)| {
+            cv.estimate
+                .is_some_and(|(_, lo, hi)| lo <= cv.truth && cv.truth <= hi)
+        })
         .count();
-    let confident = |cv: &CvOutcome| {
-        matches!(cv.effect, MismatchEffect::Degrades | MismatchEffect::Helps)
-    };
+    let confident =
+        |cv: &CvOutcome| matches!(cv.effect, MismatchEffect::Degrades | MismatchEffect::Helps);
     let false_verdicts = perfect().filter(|(_, cv)| confident(cv)).count();
     let strong = || mismatched().filter(|(_, cv)| cv.truth >= POWER_THRESHOLD);
     let detected = strong()
@@ -409,8 +425,7 @@ pub fn summarise<'a>(
     let localisable: Vec<&CaseOutcome> = outcomes
         .clone()
         .filter(|o| {
-            o.case.mismatch != Mismatch::None
-                && o.cvs.iter().any(|cv| cv.truth >= POWER_THRESHOLD)
+            o.case.mismatch != Mismatch::None && o.cvs.iter().any(|cv| cv.truth >= POWER_THRESHOLD)
         })
         .collect();
     let named = localisable
@@ -435,14 +450,21 @@ pub fn summarise<'a>(
 }
 
 /// The rows of a study: per class and loop, in the settings' order.
-pub fn calibration_rows(settings: &CalibrationSettings, outcomes: &[CaseOutcome]) -> Vec<CalibrationRow> {
+pub fn calibration_rows(
+    settings: &CalibrationSettings,
+    outcomes: &[CaseOutcome],
+) -> Vec<CalibrationRow> {
     let mut rows = Vec::new();
     for &class in &settings.classes {
         for &study_loop in &settings.loops {
             let group = outcomes
                 .iter()
                 .filter(|o| o.case.class == class && o.case.study_loop == study_loop);
-            rows.push(summarise(class.name(), study_loop.name().to_string(), group));
+            rows.push(summarise(
+                class.name(),
+                study_loop.name().to_string(),
+                group,
+            ));
         }
     }
     rows
