@@ -1,8 +1,8 @@
-//! The matched Ivar (`mismatch_evidence`: ΔG by two-stage least squares with y0 as
-//! instrument, and its 200-replicate block bootstrap) over 10⁵ and 10⁶ samples, in samples
+//! The matched Ivar (`mismatch_evidence`: ΔG by refined instrumental variables and the
+//! joint block bootstrap of the product's settings) over 10⁵ and 10⁶ samples, in samples
 //! per second, on the loop the CLI assesses most: the paper's model 3.04/(63.1 s + 1) at
 //! 15 s under integral control, a plant with 40 % more gain, white measurement noise and a
-//! square-wave set-point; L_g = 30 (the default for this model).
+//! square-wave set-point; `EvidenceSettings::default()`.
 
 #[path = "../tests/common/mod.rs"]
 mod common;

@@ -3,9 +3,10 @@
 //! The model error ΔG is the one [`crate::mismatch_evidence_channels`] estimates for the
 //! matched Ivar: for each CV, an FIR of every MV's lags (and, with the product's settings,
 //! [`crate::EvidenceSettings::for_model`], a tail of Laguerre functions beyond it) fitted
-//! to the residual e_i = y_i − ŷ_i by two-stage least squares with the nominal outputs y0
-//! (driven by the set-points only) as instruments. Each channel is scored by the size of its estimated
-//! error, with the estimation noise's share removed, relative to the model's own channel,
+//! to the residual e_i = y_i − ŷ_i by refined instrumental variables, the instruments the
+//! MVs' set-point-driven parts (driven by the set-points only). Each channel is scored by
+//! the size of its estimated error, with the estimation noise's share removed, relative to
+//! the model's own channel,
 //!
 //! score_ij = √max(0, ‖Δŝ_ij‖₂² − tr Cov(Δŝ_ij)) / max(‖s0_ij‖₂, 0.1·max_j′ ‖s0_ij′‖₂),
 //!
@@ -21,10 +22,9 @@
 //! Δŝ_ij = T·ĝ_ij, T the running sum over the lags, is linear in the estimate, so its
 //! squared norm is biased upward by the noise: E‖Δŝ_ij‖² = ‖Δs_ij‖² + tr Cov(Δŝ_ij). The
 //! covariance is the one the block bootstrap of [`crate::mismatch_evidence_channels`]
-//! implies for the estimate ĝ_i of CV i: K·(Σ_b Ψ_b,i·Ψ_b,iᵀ)·Kᵀ, Ψ_b,i the centred sums
-//! of the estimator's score over the bootstrap's blocks and K the map from them to ĝ,
-//! which is exactly the covariance of the bootstrap's replicates
-//! ([`crate::ModelErrorEstimate::step_noise_variance`]). Subtracting its trace makes the
+//! gives for the estimate ĝ_i of CV i: the mean of δ*·δ*ᵀ over the replicates' changes δ*
+//! of the parameters, each the estimator's map applied to the resampled blocks of its
+//! estimating equations ([`crate::ModelErrorEstimate::step_noise_variance`]). Subtracting its trace makes the
 //! squared norm unbiased up to the covariance's own error; a channel whose estimate is no
 //! larger than its noise scores zero. Without it a channel of small gain, whose floored
 //! norm divides the noise of every channel of its CV alike, could outrank the mismatched

@@ -1,0 +1,74 @@
+//! The quick form of the verdict's calibration study (`cargo xtask calibrate --quick`):
+//! two disturbance classes (white, and an AR(1) of ten settling times), the SISO and the
+//! 2 × 2 DMC. Its bounds are looser than the full study's targets (`cargo xtask calibrate
+//! --check`), as its counts are small: about 24 perfect-model CVs and 30 mismatched ones.
+
+use nomsens_scenarios::calibration_study::{
+    CalibrationSettings, DisturbanceClass, StudyLoop, calibration_cases, calibration_rows,
+    class_rows, run_calibration, summarise,
+};
+
+#[test]
+fn quick_study_meets_loose_targets() {
+    let settings = CalibrationSettings::quick();
+    let outcomes = run_calibration(&settings).unwrap();
+    assert_eq!(outcomes.len(), calibration_cases(&settings).len());
+    assert!(
+        outcomes.iter().all(|o| o.failure.is_none()),
+        "every case gives evidence"
+    );
+    let all = summarise("quick".into(), "all".into(), outcomes.iter());
+    let (coverage, false_rate, power, localisation) = (
+        all.coverage.unwrap(),
+        all.false_verdict_rate.unwrap(),
+        all.power.unwrap(),
+        all.localisation.unwrap(),
+    );
+    assert!(coverage >= 0.85, "coverage {coverage}");
+    assert!(false_rate <= 0.1, "false verdicts {false_rate}");
+    assert!(power >= 0.75, "power {power}");
+    assert!(localisation >= 0.75, "localisation {localisation}");
+    assert_eq!(all.wrong_direction_rate, Some(0.0));
+    // A row per class and loop, and one per class.
+    assert_eq!(calibration_rows(&settings, &outcomes).len(), 4);
+    assert_eq!(class_rows(&settings, &outcomes).len(), 2);
+}
+
+#[test]
+fn cases_do_not_depend_on_which_others_run() {
+    let full = CalibrationSettings::full();
+    let part = CalibrationSettings {
+        classes: vec![DisturbanceClass::Drift],
+        loops: vec![StudyLoop::WoodBerryLq],
+        ..full.clone()
+    };
+    let every = calibration_cases(&full);
+    let some = calibration_cases(&part);
+    assert_eq!(some.len(), full.perfect_runs + 5 * full.mismatch_runs);
+    for case in &some {
+        assert!(every.contains(case), "{case:?} is a case of the full study");
+    }
+    // Seeds differ from case to case.
+    let mut seeds: Vec<u64> = every.iter().map(|c| c.seed).collect();
+    seeds.sort_unstable();
+    seeds.dedup();
+    assert_eq!(seeds.len(), every.len());
+}
+
+#[test]
+fn a_case_gives_the_same_outcome_alone_and_in_parallel() {
+    let settings = CalibrationSettings {
+        perfect_runs: 2,
+        mismatch_runs: 0,
+        classes: vec![DisturbanceClass::Steps],
+        loops: vec![StudyLoop::SisoPi],
+        ..CalibrationSettings::full()
+    };
+    let parallel = run_calibration(&settings).unwrap();
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap()
+        .install(|| run_calibration(&settings).unwrap());
+    assert_eq!(parallel, one);
+}
