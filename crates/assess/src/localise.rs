@@ -4,9 +4,22 @@
 //! matched Ivar: for each CV, an FIR of every MV's lags (and, with the product's settings,
 //! [`crate::EvidenceSettings::for_model`], a tail of Laguerre functions beyond it) fitted
 //! to the residual e_i = y_i − ŷ_i by refined instrumental variables, the instruments the
-//! MVs' set-point-driven parts (driven by the set-points only). Each channel is scored by
-//! the size of its estimated error, with the estimation noise's share removed, relative to
-//! the model's own channel,
+//! MVs' set-point-driven parts (driven by the set-points only).
+//!
+//! # The ranking: harm to control
+//! Channels are ranked by the harm their estimated error does to control
+//! ([`crate::ModelErrorEstimate::harm`]): the matched Ivar the channel's error alone would
+//! give, on the CV where it is furthest from one, V_c(ĝ − ĝ_ij)/V_c(ĝ), both variances of
+//! CV c's nominal control error a_c − Φ_c·g (the quadratic form of the matched Ivar), the
+//! numerator with every *other* channel's estimated error removed. A channel whose error is
+//! estimation noise gives about one, whatever its gain; the mismatched channel gives about
+//! the matched Ivar its error causes. A dead-time error, whose step-response error is short
+//! next to the model's step response, is ranked by the harm it does, not by its size.
+//!
+//! # The size of the error
+//! Beside the harm, each channel is scored by the size of its estimated error, with the
+//! estimation noise's share removed, relative to the model's own channel (it breaks ties,
+//! and says how large the error is),
 //!
 //! score_ij = √max(0, ‖Δŝ_ij‖₂² − tr Cov(Δŝ_ij)) / max(‖s0_ij‖₂, 0.1·max_j′ ‖s0_ij′‖₂),
 //!
@@ -79,9 +92,12 @@ pub struct ChannelScore {
     pub noise_norm: f64,
     /// ‖s0_ij‖₂, the model's step response over the same window.
     pub model_norm: f64,
+    /// The matched Ivar this channel's estimated error alone would give
+    /// ([`crate::ModelErrorEstimate::harm`]): what ranks the channels.
+    pub harm: f64,
 }
 
-/// The channels ranked by score, and whether the data separate them.
+/// The channels ranked by harm, and whether the data separate them.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Localisation {
     channels: Vec<ChannelScore>,
@@ -91,11 +107,11 @@ pub struct Localisation {
 }
 
 impl Localisation {
-    /// Every channel, largest score first.
+    /// Every channel, the most harmful first (|ln harm|, then score).
     pub fn channels(&self) -> &[ChannelScore] {
         &self.channels
     }
-    /// The channel with the largest score.
+    /// The most harmful channel.
     pub fn first(&self) -> ChannelScore {
         self.channels[0]
     }
@@ -172,6 +188,7 @@ pub fn localise_mismatch(
                 mismatch_norm,
                 noise_norm,
                 model_norm,
+                harm: estimate.harm(i, j),
             });
         }
     }
@@ -186,7 +203,13 @@ pub fn localise_mismatch(
             }
         }
     }
-    channels.sort_by(|a, b| b.score.total_cmp(&a.score));
+    // By the harm to control, |ln harm| (an error that helps as far as one that degrades),
+    // the size of the error breaking ties.
+    channels.sort_by(|a, b| {
+        (b.harm.ln().abs())
+            .total_cmp(&a.harm.ln().abs())
+            .then(b.score.total_cmp(&a.score))
+    });
     Ok(Localisation {
         channels,
         input_condition: estimate.input_condition(),

@@ -86,7 +86,8 @@ fn advice(index: f64, width: f64, evidence: &CvEvidence<'_>) -> Option<Advice> {
         (index - lower).min(upper - index)
     };
     let target_width = 2.0 * distance;
-    if !(target_width > 0.0 && width > 0.0 && moves > 0) {
+    // An unbounded interval (the estimate mostly noise) scales to no finite record.
+    if !(target_width > 0.0 && width > 0.0 && width.is_finite() && moves > 0) {
         return None;
     }
     let moves_needed = moves as f64 * (width / target_width).powi(2);
@@ -222,7 +223,11 @@ pub(crate) fn judge_cv(e: &CvEvidence<'_>) -> CvVerdict {
                     .as_ref()
                     .map(advice_sentence)
                     .unwrap_or_else(|| {
-                        "A record with more set-point moves would narrow it.".to_string()
+                        if ev.upper().is_finite() {
+                            "A record with more set-point moves would narrow it.".to_string()
+                        } else {
+                            "The interval is unbounded above: the record identifies the model error too weakly for any bound (more set-points moving independently, or larger moves, would identify it).".to_string()
+                        }
                     });
                 (
                     Effect::Inconclusive,

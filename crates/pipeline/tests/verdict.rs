@@ -126,8 +126,18 @@ fn a_straddling_interval_comes_with_what_the_record_would_need() {
         report.verdict.sentences
     );
     for cv in straddling {
-        let advice = cv.advice.expect("advice for a straddling interval");
         let m = cv.matched_ivar.expect("an interval");
+        if !m.upper.is_finite() {
+            // Unbounded: no record of finite length is advised, and the sentence says why.
+            assert!(cv.advice.is_none());
+            assert!(
+                cv.sentences.join(" ").contains("unbounded above"),
+                "{:?}",
+                cv.sentences
+            );
+            continue;
+        }
+        let advice = cv.advice.expect("advice for a straddling interval");
         let (lower, upper) = (report.ivar_lower, report.ivar_upper);
         // The width that decides: the interval inside one side of the nearest threshold.
         let distance = if m.index > upper {

@@ -4,7 +4,7 @@
 use nalgebra::DMatrix;
 
 use super::design::{Design, Layout, SegmentRows, apply, cross, gram};
-use super::{FIRST_STAGE_LAGS, FIRST_STAGE_TAIL, refs, with_forms};
+use super::{FIRST_STAGE_LAGS, FIRST_STAGE_TAILS, with_forms};
 use crate::error::{Error, Result};
 
 /// The pseudo-inverse of a square Gram, singular values below 1e-12 of the largest
@@ -19,46 +19,79 @@ pub(super) fn inverse(m: &DMatrix<f64>) -> Option<DMatrix<f64>> {
 }
 
 /// The set-point-driven part of each MV (scaled): least squares of u_j(t) on the
-/// set-points' lags 0..[`FIRST_STAGE_LAGS`], their [`FIRST_STAGE_TAIL`] Laguerre forms of
-/// pole `pole` at lag [`FIRST_STAGE_LAGS`], and 1, over every segment's samples.
+/// set-points' lags 0..[`FIRST_STAGE_LAGS`] and K Laguerre forms of pole `pole` at lag
+/// [`FIRST_STAGE_LAGS`] over every segment's samples, K the one of [`FIRST_STAGE_TAILS`]
+/// (within `parameters` regressors) of least BIC summed over the MVs,
+/// n·ln(RSS_j/n) + k·ln n. The real loop's set-point response is what the first stage
+/// follows: one that rings (a mismatch that makes the loop oscillate) needs more forms of
+/// the nominal loop's pole than a damped one.
 pub(super) fn first_stage(
     inputs: &[Vec<f64>],
     set_points: Vec<Vec<f64>>,
     segments: &[SegmentRows],
     segment_lengths: &[usize],
     pole: f64,
+    parameters: usize,
 ) -> Result<Vec<Vec<f64>>> {
     let n = inputs[0].len();
     let p = set_points.len();
-    let signals: Vec<Vec<f64>> = set_points
+    let largest = FIRST_STAGE_TAILS[FIRST_STAGE_TAILS.len() - 1];
+    let forms: Vec<Vec<Vec<f64>>> = set_points
         .into_iter()
-        .flat_map(|r| with_forms(r, segment_lengths, pole, FIRST_STAGE_TAIL))
+        .map(|r| with_forms(r, segment_lengths, pole, largest))
         .collect();
-    let signal_refs = refs(&signals);
-    let design = Design {
-        layout: Layout {
-            sources: p,
-            fir: FIRST_STAGE_LAGS,
-            tail: FIRST_STAGE_TAIL,
-            first_lag: 0,
-        },
-        signals: &signal_refs,
-        constant: None,
-    };
-    let factor =
-        ridge_cholesky(&gram(&design, &design, segments)).ok_or(Error::NonFiniteIndex {
-            quantity: "the inputs' set-point-driven parts (their normal equations)",
-            value: f64::NAN,
-        })?;
-    Ok(inputs
+    let rows: usize = segments.iter().map(|(_, r)| r.len()).sum();
+    let squares: Vec<f64> = inputs
         .iter()
         .map(|u| {
-            let theta = factor.solve(&cross(&design, u, segments));
+            segments
+                .iter()
+                .flat_map(|(_, r)| u[r.clone()].iter())
+                .map(|v| v * v)
+                .sum()
+        })
+        .collect();
+    let mut best: Option<(f64, Vec<Vec<f64>>)> = None;
+    for tail in FIRST_STAGE_TAILS {
+        let k = p * (FIRST_STAGE_LAGS + tail);
+        if best.is_some() && k > parameters {
+            break;
+        }
+        let signals: Vec<&[f64]> = forms
+            .iter()
+            .flat_map(|f| f[..=tail].iter().map(Vec::as_slice))
+            .collect();
+        let design = Design {
+            layout: Layout {
+                sources: p,
+                fir: FIRST_STAGE_LAGS,
+                tail,
+                first_lag: 0,
+            },
+            signals: &signals,
+            constant: None,
+        };
+        let factor =
+            ridge_cholesky(&gram(&design, &design, segments)).ok_or(Error::NonFiniteIndex {
+                quantity: "the inputs' set-point-driven parts (their normal equations)",
+                value: f64::NAN,
+            })?;
+        let mut criterion = k as f64 * (rows as f64).ln() * inputs.len() as f64;
+        let mut fits = Vec::with_capacity(inputs.len());
+        for (u, &squares) in inputs.iter().zip(&squares) {
+            let c = cross(&design, u, segments);
+            let theta = factor.solve(&c);
+            let rss = (squares - theta.dot(&c)).max(f64::MIN_POSITIVE * squares.max(1.0));
+            criterion += rows as f64 * (rss / rows as f64).ln();
             let mut fitted = vec![0.0; n];
             apply(&design, theta.as_slice(), segments, &mut fitted);
-            fitted
-        })
-        .collect())
+            fits.push(fitted);
+        }
+        if best.as_ref().is_none_or(|(b, _)| criterion < *b) {
+            best = Some((criterion, fits));
+        }
+    }
+    Ok(best.map(|(_, fits)| fits).unwrap_or_default())
 }
 
 /// The Cholesky factor of G + λI, λ = 1e-12 of G's mean diagonal (collinear lags of a

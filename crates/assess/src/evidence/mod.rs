@@ -33,7 +33,8 @@
 //! 1. **Instruments.** The set-point is external to the loop, so any function of it alone
 //!    is uncorrelated with v. The best such instrument of u(t − l) is u's set-point-driven
 //!    part ū = T_ur·r: it is estimated by least squares of each MV on the set-points'
-//!    lags 0..[`FIRST_STAGE_LAGS`] and [`FIRST_STAGE_TAIL`] Laguerre forms (pole S0's
+//!    lags 0..[`FIRST_STAGE_LAGS`] and Laguerre forms (as many of [`FIRST_STAGE_TAILS`] as
+//!    BIC chooses: a real loop that rings needs more than a damped one; pole S0's
 //!    spectral radius, the nominal loop's slowest mode), and its lags and Laguerre forms instrument the regressors one for
 //!    one (exactly identified: no many-instrument bias, whatever the controller).
 //! 2. **Initial estimate.** Instrumental variables on the unfiltered equation.
@@ -100,7 +101,7 @@ pub use outcome::{ChannelEvidence, Evidence, ModelErrorEstimate};
 use settings::MIN_MODEL_ERROR_LENGTH;
 pub use settings::{
     DEFAULT_MODEL_ERROR_LENGTH, DEFAULT_NOISE_ORDER, DEFAULT_SEED, DEFAULT_TAIL_FUNCTIONS,
-    EvidenceSettings, FIR_BEYOND_DELAY, FIRST_STAGE_LAGS, FIRST_STAGE_TAIL, MAX_NOISE_ORDER,
+    EvidenceSettings, FIR_BEYOND_DELAY, FIRST_STAGE_LAGS, FIRST_STAGE_TAILS, MAX_NOISE_ORDER,
     MAX_TAIL_FUNCTIONS, MEMORY_HORIZON, MIN_REPLICATES, SAMPLES_PER_PARAMETER,
 };
 
@@ -332,7 +333,7 @@ pub fn mismatch_evidence_channels(
     // of the first stage.
     let k_tail = settings.tail_functions;
     let parameters = n / SAMPLES_PER_PARAMETER;
-    let first_stage_parameters = p * (FIRST_STAGE_LAGS + FIRST_STAGE_TAIL) + 1;
+    let first_stage_parameters = p * (FIRST_STAGE_LAGS + FIRST_STAGE_TAILS[0]);
     let l_g = settings
         .model_error_length
         .min((parameters.saturating_sub(1) / m).saturating_sub(k_tail));
@@ -414,7 +415,14 @@ pub fn mismatch_evidence_channels(
     // The first stage's Laguerre pole follows the nominal loop's slowest mode.
     let first_pole = sensitivity.spectral_radius().clamp(0.0, 0.999);
     let r_scaled: Vec<Vec<f64>> = (0..p).map(|c| scaled(set_points[c], sy[c])).collect();
-    let u0 = first_stage(&u, r_scaled, &segments, segment_lengths, first_pole)?;
+    let u0 = first_stage(
+        &u,
+        r_scaled,
+        &segments,
+        segment_lengths,
+        first_pole,
+        parameters,
+    )?;
     let z_signals: Vec<Vec<f64>> = u0
         .into_iter()
         .flat_map(|s| with_forms(s, segment_lengths, pole, k_tail))
@@ -664,8 +672,15 @@ pub fn mismatch_evidence_channels(
                 th[lo] * (1.0 - frac) + th[hi] * frac
             }
         };
+        // More than half the replicates without a positive nominal variance (an estimate
+        // mostly noise) leave no median: the plug-in index stands, the interval unbounded.
+        let median = quantile(0.5);
         evidence.push(Some(Evidence {
-            index: quantile(0.5),
+            index: if median.is_finite() {
+                median
+            } else {
+                raw_index
+            },
             lower: quantile(alpha / 2.0),
             upper: quantile(1.0 - alpha / 2.0),
             raw_index,
@@ -677,6 +692,29 @@ pub fn mismatch_evidence_channels(
     }
 
     // ΔĜ in the record's units: g_ij = ĝ_ij·su_j/sy_i, and the noise of its step response.
+    // Each channel's harm: the matched Ivar its estimated error alone would give, on the
+    // CV it moves most (in the sense of |ln|), V_i(ĝ − ĝ_kj)/V_i(ĝ): the nominal control
+    // error with that channel's error put back.
+    let mut harm = vec![1.0; p * m];
+    for k in 0..p {
+        for j in 0..m {
+            // ĝ without channel (k, j): every other estimated error removed from the loop.
+            let mut others_removed = stacked.clone();
+            others_removed.rows_mut(k * pg + j * nb, nb).fill(0.0);
+            let mut worst = 1.0f64;
+            for index in &indices {
+                if !(index.variance > 0.0) {
+                    continue;
+                }
+                let ratio = index.form.variance(&others_removed) / index.variance;
+                if ratio.is_finite() && ratio > 0.0 && ratio.ln().abs() > worst.ln().abs() {
+                    worst = ratio;
+                }
+            }
+            harm[k * m + j] = worst;
+        }
+    }
+
     let (tail_impulses, tail_window) = laguerre_impulses(pole, k_tail);
     let window = l_g + tail_window;
     let basis = (l_g, tail_impulses.as_slice(), tail_window);
@@ -723,6 +761,7 @@ pub fn mismatch_evidence_channels(
         fir,
         constant,
         step_noise,
+        harm,
         input_condition: input_condition(&instrument_gram, m, l_g, k_tail),
     };
     Ok(ChannelEvidence {

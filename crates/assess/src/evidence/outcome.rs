@@ -16,7 +16,8 @@ pub struct Evidence {
 }
 
 impl Evidence {
-    /// The matched Ivar: the median of the bootstrap's θ* (module documentation).
+    /// The matched Ivar: the median of the bootstrap's θ* (module documentation), or the
+    /// plug-in index var(a)/V(ĝ) when more than half the replicates are unbounded.
     pub fn index(&self) -> f64 {
         self.index
     }
@@ -82,6 +83,8 @@ pub struct ModelErrorEstimate {
     pub(super) constant: Vec<f64>,
     /// tr Cov(Δŝ_ij) of channel (i, j) at `i·m + j`.
     pub(super) step_noise: Vec<f64>,
+    /// The harm of channel (i, j) at `i·m + j` (see [`ModelErrorEstimate::harm`]).
+    pub(super) harm: Vec<f64>,
     pub(super) input_condition: f64,
 }
 
@@ -113,6 +116,14 @@ impl ModelErrorEstimate {
     pub fn impulse(&self, output: usize, input: usize) -> &[f64] {
         let start = (output * self.n_inputs + input) * self.length;
         &self.fir[start..start + self.length]
+    }
+    /// The harm of channel (`output`, `input`): the matched Ivar its estimated error alone
+    /// would give, on the CV where it is furthest from one (|ln|), V_c(ĝ − ĝ_ij)/V_c(ĝ) —
+    /// the variance of CV c's nominal control error with every other channel's estimated
+    /// error removed, over that with all removed. One for a channel whose error does
+    /// nothing to control; the channel ranking of [`crate::localise_mismatch`].
+    pub fn harm(&self, output: usize, input: usize) -> f64 {
+        self.harm[output * self.n_inputs + input]
     }
     /// The constant of CV `output` (its residual's offset).
     pub fn constant(&self, output: usize) -> f64 {

@@ -38,8 +38,8 @@ pub const DEFAULT_NOISE_ORDER: usize = 24;
 /// The set-points' lags of the first stage (lags 0..this), before its Laguerre forms.
 pub const FIRST_STAGE_LAGS: usize = 10;
 
-/// The set-points' Laguerre forms of the first stage.
-pub const FIRST_STAGE_TAIL: usize = 6;
+/// The numbers of the set-points' Laguerre forms the first stage chooses from by BIC.
+pub const FIRST_STAGE_TAILS: [usize; 4] = [6, 12, 18, 24];
 
 /// The horizon, in samples, over which [`EvidenceSettings::for_model`] looks for the
 /// model's memory and delays.
