@@ -98,39 +98,62 @@ fn prefix(sums: &DMatrix<f64>) -> DMatrix<f64> {
 /// The moving-block bootstrap on the grid: each replicate draws blocks of `per_block`
 /// consecutive sub-blocks until it has as many sub-blocks as the record, and sums the
 /// columns of every series in `series` over them (each series a matrix with one column
-/// per sub-block); `visit` gets the replicate's sums, series by series.
+/// per sub-block). The series are stacked, so that a block is one subtraction of two
+/// contiguous columns of prefix sums.
 pub(crate) struct BlockBootstrap {
-    prefixes: Vec<DMatrix<f64>>,
+    /// The prefix sums of every series, their rows one series after the other.
+    prefix: DMatrix<f64>,
+    /// Each series' rows.
+    rows: Vec<usize>,
     per_block: usize,
     draws: usize,
     starts: usize,
     rng: ChaCha8Rng,
+    /// One replicate's sums, stacked.
+    sums: Vec<f64>,
 }
 
 impl BlockBootstrap {
     pub(crate) fn new(series: &[&DMatrix<f64>], per_block: usize, seed: u64) -> Self {
         let n_sub = series.first().map_or(0, |s| s.ncols());
         let per_block = per_block.clamp(1, n_sub.max(1));
+        let rows: Vec<usize> = series.iter().map(|s| s.nrows()).collect();
+        let total: usize = rows.iter().sum();
+        let mut stacked = DMatrix::zeros(total, n_sub);
+        let mut offset = 0;
+        for s in series {
+            stacked.rows_mut(offset, s.nrows()).copy_from(s);
+            offset += s.nrows();
+        }
         Self {
-            prefixes: series.iter().map(|s| prefix(s)).collect(),
+            prefix: prefix(&stacked),
+            rows,
             per_block,
             draws: n_sub.div_ceil(per_block),
             starts: n_sub.saturating_sub(per_block) + 1,
             rng: ChaCha8Rng::seed_from_u64(seed),
+            sums: vec![0.0; total],
         }
     }
 
     /// One replicate's sums into `out` (one vector per series).
     pub(crate) fn draw(&mut self, out: &mut [DVector<f64>]) {
-        for o in out.iter_mut() {
-            o.fill(0.0);
-        }
+        self.sums.fill(0.0);
+        let total = self.sums.len();
+        let prefix = self.prefix.as_slice();
         for _ in 0..self.draws {
             let s = self.rng.random_range(0..self.starts);
             let e = s + self.per_block;
-            for (o, p) in out.iter_mut().zip(&self.prefixes) {
-                *o += p.column(e) - p.column(s);
+            let (end, begin) = (&prefix[e * total..][..total], &prefix[s * total..][..total]);
+            for ((o, x), y) in self.sums.iter_mut().zip(end).zip(begin) {
+                *o += x - y;
             }
+        }
+        let mut offset = 0;
+        for (o, &rows) in out.iter_mut().zip(&self.rows) {
+            o.as_mut_slice()
+                .copy_from_slice(&self.sums[offset..offset + rows]);
+            offset += rows;
         }
     }
 }

@@ -7,7 +7,7 @@ use std::ops::Range;
 
 use nalgebra::{DMatrix, DVector};
 
-use super::lags::{lagged_cross, lagged_gram, lagged_sum};
+use super::lags::{LaggedGram, cross_jobs, lagged_sum, shifted_dots};
 
 /// A segment's start and the rows of it that enter the sums.
 pub(crate) type SegmentRows = (usize, Range<usize>);
@@ -57,6 +57,12 @@ pub(crate) struct Design<'a> {
 }
 
 impl<'a> Design<'a> {
+    /// The columns of every source, source by source.
+    fn all_parts(&self) -> Vec<(&'a [f64], Range<usize>, usize)> {
+        (0..self.layout.sources)
+            .flat_map(|s| self.parts(s))
+            .collect()
+    }
     /// The columns of source s: (signal, lags, first column).
     fn parts(&self, s: usize) -> impl Iterator<Item = (&'a [f64], Range<usize>, usize)> + '_ {
         let l = self.layout;
@@ -68,44 +74,89 @@ impl<'a> Design<'a> {
     }
 }
 
-/// Aᵀ·B over the rows of every segment (`A.columns() × B.columns()`).
+/// True when A and B are one design (the same signals), so that AᵀB is symmetric.
+fn same(a: &Design<'_>, b: &Design<'_>) -> bool {
+    let constants = match (a.constant, b.constant) {
+        (None, None) => true,
+        (Some(x), Some(y)) => std::ptr::eq(x, y),
+        _ => false,
+    };
+    constants
+        && a.layout == b.layout
+        && a.signals.len() == b.signals.len()
+        && a.signals
+            .iter()
+            .zip(b.signals)
+            .all(|(x, y)| std::ptr::eq(*x, *y))
+}
+
+/// Aᵀ·B over the rows of every segment (`A.columns() × B.columns()`): per segment, every
+/// sum of lagged products formed in one pass over the rows ([`shifted_dots`]). For AᵀA
+/// only the blocks on and above the diagonal are formed, the others are their mirror (the
+/// same sums formed the same way, their factors swapped).
 pub(crate) fn gram(a: &Design<'_>, b: &Design<'_>, segments: &[SegmentRows]) -> DMatrix<f64> {
     let (ca, cb) = (a.layout.constant(), b.layout.constant());
     let mut out = DMatrix::zeros(a.layout.columns(), b.layout.columns());
+    let (parts_a, parts_b) = (a.all_parts(), b.all_parts());
+    let symmetric = same(a, b);
     for (start, rows) in segments {
         let start = *start;
-        for sa in 0..a.layout.sources {
-            for (fa, lags_a, col_a) in a.parts(sa) {
-                for sb in 0..b.layout.sources {
-                    for (fb, lags_b, col_b) in b.parts(sb) {
-                        lagged_gram(
-                            (fa, lags_a.clone()),
-                            (fb, lags_b),
-                            start,
-                            rows,
-                            |i, j, v| out[(col_a + i, col_b + j)] += v,
-                        );
-                    }
-                }
-                // Against B's constant column.
-                match b.constant {
-                    None => lagged_sum((fa, lags_a.clone()), start, rows, |i, v| {
-                        out[(col_a + i, cb)] += v
-                    }),
-                    Some(c) => lagged_cross((fa, lags_a.clone()), c, start, rows, |i, v| {
-                        out[(col_a + i, cb)] += v
-                    }),
-                }
+        let mut grams = Vec::new();
+        for (p, &(fa, ref lags_a, col_a)) in parts_a.iter().enumerate() {
+            let skip = if symmetric { p } else { 0 };
+            for &(fb, ref lags_b, col_b) in parts_b.iter().skip(skip) {
+                grams.push((
+                    LaggedGram::new((fa, lags_a.clone()), (fb, lags_b.clone())),
+                    col_a,
+                    col_b,
+                ));
             }
         }
-        for sb in 0..b.layout.sources {
-            for (fb, lags_b, col_b) in b.parts(sb) {
-                match a.constant {
-                    None => lagged_sum((fb, lags_b), start, rows, |j, v| out[(ca, col_b + j)] += v),
-                    Some(c) => lagged_cross((fb, lags_b), c, start, rows, |j, v| {
-                        out[(ca, col_b + j)] += v
-                    }),
-                }
+        let mut jobs = Vec::new();
+        let mut ends = Vec::with_capacity(grams.len());
+        for (gram, _, _) in &grams {
+            gram.jobs(&mut jobs);
+            ends.push(jobs.len());
+        }
+        // The lagged columns against the other design's constant signal, and their entries.
+        let crosses = jobs.len();
+        let mut targets = Vec::new();
+        if let Some(c) = b.constant {
+            for &(fa, ref lags_a, col_a) in &parts_a {
+                targets.extend((0..lags_a.len()).map(|i| (col_a + i, cb)));
+                cross_jobs((fa, lags_a.clone()), c, &mut jobs);
+            }
+        }
+        if let (Some(c), false) = (a.constant, symmetric) {
+            for &(fb, ref lags_b, col_b) in &parts_b {
+                targets.extend((0..lags_b.len()).map(|j| (ca, col_b + j)));
+                cross_jobs((fb, lags_b.clone()), c, &mut jobs);
+            }
+        }
+        let sums = shifted_dots(&jobs, start, rows);
+        let mut begin = 0;
+        for ((gram, col_a, col_b), &end) in grams.iter().zip(&ends) {
+            gram.finish(&sums[begin..end], start, rows, |i, j, v| {
+                out[(col_a + i, col_b + j)] += v
+            });
+            begin = end;
+        }
+        for (&target, &v) in targets.iter().zip(&sums[crosses..]) {
+            out[target] += v;
+        }
+        // Against a constant column of ones.
+        if b.constant.is_none() {
+            for &(fa, ref lags_a, col_a) in &parts_a {
+                lagged_sum((fa, lags_a.clone()), start, rows, |i, v| {
+                    out[(col_a + i, cb)] += v
+                });
+            }
+        }
+        if a.constant.is_none() && !symmetric {
+            for &(fb, ref lags_b, col_b) in &parts_b {
+                lagged_sum((fb, lags_b.clone()), start, rows, |j, v| {
+                    out[(ca, col_b + j)] += v
+                });
             }
         }
         out[(ca, cb)] += match (a.constant, b.constant) {
@@ -114,18 +165,38 @@ pub(crate) fn gram(a: &Design<'_>, b: &Design<'_>, segments: &[SegmentRows]) -> 
             (Some(x), Some(y)) => super::lags::dot(&x[rows.clone()], &y[rows.clone()]),
         };
     }
+    if symmetric {
+        for (p, (_, lags_p, col_p)) in parts_a.iter().enumerate() {
+            for (_, lags_q, col_q) in parts_a.iter().skip(p + 1) {
+                for i in 0..lags_p.len() {
+                    for j in 0..lags_q.len() {
+                        out[(col_q + j, col_p + i)] = out[(col_p + i, col_q + j)];
+                    }
+                }
+            }
+            for i in 0..lags_p.len() {
+                out[(ca, col_p + i)] = out[(col_p + i, cb)];
+            }
+        }
+    }
     out
 }
 
-/// Aᵀ·e over the rows of every segment.
+/// Aᵀ·e over the rows of every segment, every lagged column's sum in one pass.
 pub(crate) fn cross(a: &Design<'_>, e: &[f64], segments: &[SegmentRows]) -> DVector<f64> {
     let mut out = DVector::zeros(a.layout.columns());
     let c = a.layout.constant();
     for (start, rows) in segments {
+        let mut jobs = Vec::new();
+        let mut targets = Vec::new();
         for s in 0..a.layout.sources {
             for (f, lags, col) in a.parts(s) {
-                lagged_cross((f, lags), e, *start, rows, |i, v| out[col + i] += v);
+                targets.extend(col..col + lags.len());
+                cross_jobs((f, lags), e, &mut jobs);
             }
+        }
+        for (&target, v) in targets.iter().zip(shifted_dots(&jobs, *start, rows)) {
+            out[target] += v;
         }
         out[c] += match a.constant {
             None => e[rows.clone()].iter().sum(),
@@ -135,7 +206,12 @@ pub(crate) fn cross(a: &Design<'_>, e: &[f64], segments: &[SegmentRows]) -> DVec
     out
 }
 
-/// A·θ at every sample of every segment (not only its rows) into `out`.
+/// The samples of a product with coefficients formed at a time, so that the output's
+/// slice stays in cache while every column's term is added.
+const CHUNK: usize = 4096;
+
+/// A·θ at every sample of every segment (not only its rows) into `out`: each sample's
+/// terms added in the order of the columns, the samples chunk by chunk.
 pub(crate) fn apply(a: &Design<'_>, theta: &[f64], segments: &[SegmentRows], out: &mut [f64]) {
     let c = a.layout.constant();
     for (start, rows) in segments {
@@ -148,29 +224,35 @@ pub(crate) fn apply(a: &Design<'_>, theta: &[f64], segments: &[SegmentRows], out
                 }
             }
         }
-        for s in 0..a.layout.sources {
-            for (f, lags, col) in a.parts(s) {
-                for (i, lag) in lags.enumerate() {
-                    let w = theta[col + i];
-                    if w == 0.0 {
-                        continue;
-                    }
-                    let first = (*start + lag).min(span.end);
-                    for (y, x) in out[first..span.end]
-                        .iter_mut()
-                        .zip(&f[first - lag..span.end - lag])
-                    {
-                        *y += w * x;
+        let mut chunk_start = span.start;
+        while chunk_start < span.end {
+            let chunk_end = (chunk_start + CHUNK).min(span.end);
+            for s in 0..a.layout.sources {
+                for (f, lags, col) in a.parts(s) {
+                    for (i, lag) in lags.enumerate() {
+                        let w = theta[col + i];
+                        if w == 0.0 {
+                            continue;
+                        }
+                        let first = (*start + lag).clamp(chunk_start, chunk_end);
+                        for (y, x) in out[first..chunk_end]
+                            .iter_mut()
+                            .zip(&f[first - lag..chunk_end - lag])
+                        {
+                            *y += w * x;
+                        }
                     }
                 }
             }
+            chunk_start = chunk_end;
         }
     }
 }
 
 /// For each sub-block of `sub` samples (sub-block b holds samples b·sub ..), the sums over
 /// its samples within the rows of A's columns times w: column-major, `A.columns()` per
-/// sub-block, added into `out`.
+/// sub-block, added into `out`. Sub-block by sub-block, each sum's terms in the order of
+/// the rows.
 pub(crate) fn block_sums(
     a: &Design<'_>,
     w: &[f64],
@@ -180,19 +262,46 @@ pub(crate) fn block_sums(
 ) {
     let c = a.layout.constant();
     for (start, rows) in segments {
-        for s in 0..a.layout.sources {
-            for (f, lags, col) in a.parts(s) {
-                for (i, lag) in lags.enumerate() {
-                    let first = (*start + lag).max(rows.start);
-                    for t in first..rows.end {
-                        out[(col + i, t / sub)] += f[t - lag] * w[t];
+        let mut block_start = rows.start;
+        while block_start < rows.end {
+            let b = block_start / sub;
+            let block_end = ((b + 1) * sub).min(rows.end);
+            let rows_out = out.nrows();
+            for s in 0..a.layout.sources {
+                for (f, lags, col) in a.parts(s) {
+                    let sums = &mut out.as_mut_slice()[b * rows_out + col..][..lags.len()];
+                    // Until every lag reads within the segment, lag by lag; then sample by
+                    // sample, every lag's term (sums[i] reads f(t − lags.start − i)).
+                    let all = (*start + lags.end - 1).clamp(block_start, block_end);
+                    for (sum, lag) in sums.iter_mut().zip(lags.clone()) {
+                        let first = (*start + lag).max(block_start);
+                        for t in first..all {
+                            *sum += f[t - lag] * w[t];
+                        }
+                    }
+                    for t in all..block_end {
+                        let wt = w[t];
+                        let window = &f[t + 1 - lags.end..t + 1 - lags.start];
+                        for (sum, x) in sums.iter_mut().zip(window.iter().rev()) {
+                            *sum += x * wt;
+                        }
                     }
                 }
             }
-        }
-        for t in rows.clone() {
-            let k = a.constant.map_or(1.0, |k| k[t]);
-            out[(c, t / sub)] += k * w[t];
+            let mut sum = out[(c, b)];
+            match a.constant {
+                None => w[block_start..block_end].iter().for_each(|y| sum += y),
+                Some(k) => {
+                    for (x, y) in k[block_start..block_end]
+                        .iter()
+                        .zip(&w[block_start..block_end])
+                    {
+                        sum += x * y;
+                    }
+                }
+            }
+            out[(c, b)] = sum;
+            block_start = block_end;
         }
     }
 }

@@ -16,6 +16,7 @@ use std::ops::Range;
 const CHUNK: usize = 2048;
 
 /// Σ a·b in eight interleaved sums (vectorised by the compiler), in a fixed order.
+#[inline(always)]
 pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
     debug_assert_eq!(a.len(), b.len());
     let mut sums = [0.0; 8];
@@ -43,113 +44,238 @@ fn at(f: &[f64], start: usize, t: isize) -> f64 {
     }
 }
 
-/// Σ_(t ∈ rows) f(t − shift_f)·g(t − shift_g), both read as zero before `start`; the
-/// shifts may be negative only where the rows stay within the signals.
-fn shifted_dot(
-    (f, shift_f): (&[f64], isize),
-    (g, shift_g): (&[f64], isize),
-    start: usize,
-    rows: &Range<usize>,
-) -> f64 {
-    // The rows at which both reads lie at or after `start`.
-    let first = (start as isize + shift_f.max(shift_g)).max(rows.start as isize);
-    if first >= rows.end as isize {
-        return 0.0;
+/// The chunk loop of [`shifted_dots`], compiled through `pulp`'s runtime dispatch for the
+/// widest instruction set the processor has: the same additions in the same order whatever
+/// it is (eight lanes of [`dot`], multiplies and adds never fused).
+struct Dots<'a, 'b> {
+    jobs: &'b [Shifted<'a>],
+    /// Per job: where its reads of f and g begin, and its row count.
+    spans: &'b [(usize, usize, usize)],
+    totals: &'b mut [f64],
+}
+
+impl pulp::WithSimd for Dots<'_, '_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) {
+        let longest = self.spans.iter().map(|s| s.2).max().unwrap_or(0);
+        let mut done = 0;
+        while done < longest {
+            for ((&(fs, gs, count), total), &(f, _, g, _)) in
+                self.spans.iter().zip(self.totals.iter_mut()).zip(self.jobs)
+            {
+                if done < count {
+                    let len = CHUNK.min(count - done);
+                    *total += dot(
+                        &f[fs + done..fs + done + len],
+                        &g[gs + done..gs + done + len],
+                    );
+                }
+            }
+            done += CHUNK;
+        }
     }
-    let first = first as usize;
-    let count = rows.end - first;
-    let fs = (first as isize - shift_f) as usize;
-    let gs = (first as isize - shift_g) as usize;
-    let mut total = 0.0;
-    let mut done = 0;
-    while done < count {
-        let len = CHUNK.min(count - done);
-        total += dot(
-            &f[fs + done..fs + done + len],
-            &g[gs + done..gs + done + len],
+}
+
+/// One sum of products of shifted signals, Σ_(t ∈ rows) f(t − shift_f)·g(t − shift_g):
+/// (f, shift_f, g, shift_g).
+pub(crate) type Shifted<'a> = (&'a [f64], isize, &'a [f64], isize);
+
+/// Each sum of `jobs`, both signals read as zero before `start`; the shifts may be negative
+/// only where the rows stay within the signals. Each sum is the dot products of its rows'
+/// chunks of [`CHUNK`] added in order, and the chunks of every sum are formed together, so
+/// that each signal is read from memory once for all the sums rather than once per sum.
+pub(crate) fn shifted_dots(jobs: &[Shifted<'_>], start: usize, rows: &Range<usize>) -> Vec<f64> {
+    // Per sum: where its reads of f and g begin, and its row count.
+    let spans: Vec<(usize, usize, usize)> = jobs
+        .iter()
+        .map(|&(_, shift_f, _, shift_g)| {
+            // The rows at which both reads lie at or after `start`.
+            let first = (start as isize + shift_f.max(shift_g)).max(rows.start as isize);
+            if first >= rows.end as isize {
+                return (0, 0, 0);
+            }
+            let count = rows.end - first as usize;
+            (
+                (first - shift_f) as usize,
+                (first - shift_g) as usize,
+                count,
+            )
+        })
+        .collect();
+    let mut totals = vec![0.0; jobs.len()];
+    pulp::Arch::new().dispatch(Dots {
+        jobs,
+        spans: &spans,
+        totals: &mut totals,
+    });
+    totals
+}
+
+/// The sums Σ_(t ∈ rows) f(t − a)·g(t − b) for a in `lags_f` and b in `lags_g`, f and g
+/// read as zero before the segment's start (every lag at least zero), by diagonals:
+/// [`LaggedGram::jobs`] gives the one sum per diagonal d = b − a that
+/// [`shifted_dots`] forms, [`LaggedGram::finish`] the rest.
+pub(crate) struct LaggedGram<'a> {
+    f: &'a [f64],
+    g: &'a [f64],
+    lags_f: Range<usize>,
+    lags_g: Range<usize>,
+    /// (d, a_min, a_max) of each diagonal with a pair of lags.
+    diagonals: Vec<(isize, isize, isize)>,
+}
+
+impl<'a> LaggedGram<'a> {
+    pub(crate) fn new(
+        (f, lags_f): (&'a [f64], Range<usize>),
+        (g, lags_g): (&'a [f64], Range<usize>),
+    ) -> Self {
+        let diagonals = if lags_f.is_empty() || lags_g.is_empty() {
+            Vec::new()
+        } else {
+            let d_min = lags_g.start as isize - (lags_f.end as isize - 1);
+            let d_max = (lags_g.end as isize - 1) - lags_f.start as isize;
+            (d_min..=d_max)
+                .filter_map(|d| {
+                    let a_min = (lags_f.start as isize).max(lags_g.start as isize - d);
+                    let a_max = (lags_f.end as isize - 1).min(lags_g.end as isize - 1 - d);
+                    (a_min <= a_max).then_some((d, a_min, a_max))
+                })
+                .collect()
+        };
+        Self {
+            f,
+            g,
+            lags_f,
+            lags_g,
+            diagonals,
+        }
+    }
+
+    /// Each diagonal's pair of smallest lags (a_min, a_min + d), one sum per diagonal.
+    pub(crate) fn jobs(&self, jobs: &mut Vec<Shifted<'a>>) {
+        jobs.extend(
+            self.diagonals
+                .iter()
+                .map(|&(d, a_min, _)| (self.f, a_min, self.g, a_min + d)),
         );
-        done += len;
     }
-    total
+
+    /// Adds each sum to `out(a − lags_f.start, b − lags_g.start)`, from the diagonals' sums
+    /// `firsts` (as [`LaggedGram::jobs`] ordered them) over `rows` of the segment that
+    /// begins at `start` (`rows.start ≥ start`): each next pair (a + 1, b + 1) of a
+    /// diagonal by the term that leaves at the rows' end and the one that enters before
+    /// their start.
+    pub(crate) fn finish(
+        &self,
+        firsts: &[f64],
+        start: usize,
+        rows: &Range<usize>,
+        mut out: impl FnMut(usize, usize, f64),
+    ) {
+        if rows.is_empty() {
+            return;
+        }
+        let (f, g) = (self.f, self.g);
+        let (t0, t1) = (rows.start as isize, rows.end as isize);
+        for (&(d, a_min, a_max), &first) in self.diagonals.iter().zip(firsts) {
+            let mut sum = first;
+            let product = |t: isize| at(f, start, t - a_min) * at(g, start, t - a_min - d);
+            for a in a_min..=a_max {
+                let k = a - a_min;
+                if k > 0 {
+                    // Rows t ∈ [t0, t1) at lags (a, a + d) are rows t − k at (a_min, a_min + d).
+                    sum += product(t0 - k) - product(t1 - k);
+                }
+                out(
+                    (a - self.lags_f.start as isize) as usize,
+                    (a + d - self.lags_g.start as isize) as usize,
+                    sum,
+                );
+            }
+        }
+    }
 }
 
 /// Adds Σ_(t ∈ rows) f(t − a)·g(t − b) for a in `lags_f` and b in `lags_g` to
 /// `out(a − lags_f.start, b − lags_g.start)`; f and g read as zero before `start`
 /// (`rows.start ≥ start`, every lag at least zero).
 pub(crate) fn lagged_gram(
-    (f, lags_f): (&[f64], Range<usize>),
-    (g, lags_g): (&[f64], Range<usize>),
+    f: (&[f64], Range<usize>),
+    g: (&[f64], Range<usize>),
     start: usize,
     rows: &Range<usize>,
-    mut out: impl FnMut(usize, usize, f64),
+    out: impl FnMut(usize, usize, f64),
 ) {
-    if lags_f.is_empty() || lags_g.is_empty() || rows.is_empty() {
-        return;
-    }
-    let (t0, t1) = (rows.start as isize, rows.end as isize);
-    // Each diagonal d = b − a: its pair of smallest lags (a_min, a_min + d) as a dot product
-    // over the rows, then each next pair (a + 1, b + 1) by the term that leaves at the rows'
-    // end and the one that enters before their start.
-    let d_min = lags_g.start as isize - (lags_f.end as isize - 1);
-    let d_max = (lags_g.end as isize - 1) - lags_f.start as isize;
-    for d in d_min..=d_max {
-        let a_min = (lags_f.start as isize).max(lags_g.start as isize - d);
-        let a_max = (lags_f.end as isize - 1).min(lags_g.end as isize - 1 - d);
-        if a_min > a_max {
-            continue;
-        }
-        let mut sum = shifted_dot((f, a_min), (g, a_min + d), start, rows);
-        let product = |t: isize| at(f, start, t - a_min) * at(g, start, t - a_min - d);
-        for a in a_min..=a_max {
-            let k = a - a_min;
-            if k > 0 {
-                // Rows t ∈ [t0, t1) at lags (a, a + d) are rows t − k at (a_min, a_min + d).
-                sum += product(t0 - k) - product(t1 - k);
-            }
-            out(
-                (a - lags_f.start as isize) as usize,
-                (a + d - lags_g.start as isize) as usize,
-                sum,
-            );
-        }
-    }
+    let gram = LaggedGram::new(f, g);
+    let mut jobs = Vec::new();
+    gram.jobs(&mut jobs);
+    gram.finish(&shifted_dots(&jobs, start, rows), start, rows, out);
+}
+
+/// The sums Σ_(t ∈ rows) f(t − a)·e(t) for a in `lags`, as jobs of [`shifted_dots`].
+pub(crate) fn cross_jobs<'a>(
+    (f, lags): (&'a [f64], Range<usize>),
+    e: &'a [f64],
+    jobs: &mut Vec<Shifted<'a>>,
+) {
+    jobs.extend(lags.map(|a| (f, a as isize, e, 0)));
 }
 
 /// Adds Σ_(t ∈ rows) f(t − a)·e(t) for a in `lags` to `out(a − lags.start)`; f reads as
 /// zero before `start`, e is read over the rows only.
 pub(crate) fn lagged_cross(
-    (f, lags): (&[f64], Range<usize>),
+    f: (&[f64], Range<usize>),
     e: &[f64],
     start: usize,
     rows: &Range<usize>,
     mut out: impl FnMut(usize, f64),
 ) {
-    for a in lags.clone() {
-        out(
-            a - lags.start,
-            shifted_dot((f, a as isize), (e, 0), start, rows),
-        );
+    let mut jobs = Vec::new();
+    cross_jobs(f, e, &mut jobs);
+    for (i, total) in shifted_dots(&jobs, start, rows).into_iter().enumerate() {
+        out(i, total);
     }
 }
 
-/// Σ_(t ∈ rows) f(t − a) for a in `lags` (f zero before `start`), to `out(a − lags.start)`.
+/// Σ_(t ∈ rows) f(t − a) for a in `lags` (f zero before `start`), to `out(a − lags.start)`:
+/// each a sum in the order of the rows, the lags' sums formed together.
 pub(crate) fn lagged_sum(
     (f, lags): (&[f64], Range<usize>),
     start: usize,
     rows: &Range<usize>,
     mut out: impl FnMut(usize, f64),
 ) {
-    if rows.is_empty() {
+    if rows.is_empty() || lags.is_empty() {
         return;
     }
-    for a in lags.clone() {
-        let first = (start + a).max(rows.start);
-        let sum = if first < rows.end {
-            f[first - a..rows.end - a].iter().sum()
-        } else {
-            0.0
-        };
-        out(a - lags.start, sum);
+    // The first row of each lag; from the latest of them on, every lag sums every row.
+    let firsts: Vec<usize> = lags.clone().map(|a| (start + a).max(rows.start)).collect();
+    let common = firsts
+        .iter()
+        .copied()
+        .max()
+        .unwrap_or(rows.end)
+        .min(rows.end);
+    let mut totals: Vec<f64> = lags
+        .clone()
+        .zip(&firsts)
+        .map(|(a, &first)| {
+            if first < rows.end {
+                f[first - a..common - a].iter().sum()
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    for t in common..rows.end {
+        for (total, a) in totals.iter_mut().zip(lags.clone()) {
+            *total += f[t - a];
+        }
+    }
+    for (i, total) in totals.into_iter().enumerate() {
+        out(i, total);
     }
 }
 

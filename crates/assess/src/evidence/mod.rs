@@ -71,8 +71,10 @@
 //! # Cost
 //! The designs are never formed: their cross products are sums of lagged products,
 //! Toeplitz up to the rows' edges, formed in O(n·L) per pair of signals
-//! (`lags.rs`), and their products with coefficients are FIR filters. The sums are added
-//! in a fixed order, so the result does not depend on the number of threads.
+//! (`lags.rs`), every sum of a Gram in one pass over the rows (chunk by chunk, so that each
+//! signal is read from memory once), and their products with coefficients are FIR filters.
+//! The sums are added in a fixed order, so the result does not depend on the number of
+//! threads.
 
 mod basis;
 mod bootstrap;
@@ -435,7 +437,12 @@ pub fn mismatch_evidence_channels(
         quantity,
         value: f64::NAN,
     })?;
-    let instrument_gram = gram(&z, &z, &segments);
+    // The MVs' separation (one MV is separated from none).
+    let condition = if m > 1 {
+        input_condition(&gram(&z, &z, &segments), m, l_g, k_tail)
+    } else {
+        1.0
+    };
 
     // Stages 2 and 3, CV by CV.
     let fits: Vec<CvFit> = (0..p)
@@ -723,7 +730,7 @@ pub fn mismatch_evidence_channels(
         fir,
         constant,
         step_noise,
-        input_condition: input_condition(&instrument_gram, m, l_g, k_tail),
+        input_condition: condition,
     };
     Ok(ChannelEvidence {
         evidence,
