@@ -1,6 +1,7 @@
 //! The moving-block bootstrap of the estimator's scores, its block length from the data
 //! (Politis and White 2004, with Patton, Politis and White's 2009 correction), and its
-//! blocks drawn on a grid of sub-blocks whose prefix sums make a draw one subtraction.
+//! blocks drawn on a grid of sub-blocks whose prefix sums give every block's sum by one
+//! subtraction; a replicate is the blocks' sums weighted by how often it drew each.
 
 use nalgebra::{DMatrix, DVector};
 use rand::{Rng, SeedableRng};
@@ -98,19 +99,16 @@ fn prefix(sums: &DMatrix<f64>) -> DMatrix<f64> {
 /// The moving-block bootstrap on the grid: each replicate draws blocks of `per_block`
 /// consecutive sub-blocks until it has as many sub-blocks as the record, and sums the
 /// columns of every series in `series` over them (each series a matrix with one column
-/// per sub-block). The series are stacked, so that a block is one subtraction of two
-/// contiguous columns of prefix sums.
+/// per sub-block). The series are stacked; a replicate's sums are the blocks' sums
+/// weighted by how often the replicate drew each, so that all the replicates are one
+/// matrix product.
 pub(crate) struct BlockBootstrap {
-    /// The prefix sums of every series, their rows one series after the other.
-    prefix: DMatrix<f64>,
+    /// The sums of every block (one column per start), the series' rows one after the other.
+    blocks: DMatrix<f64>,
     /// Each series' rows.
     rows: Vec<usize>,
-    per_block: usize,
     draws: usize,
-    starts: usize,
     rng: ChaCha8Rng,
-    /// One replicate's sums, stacked.
-    sums: Vec<f64>,
 }
 
 impl BlockBootstrap {
@@ -125,34 +123,38 @@ impl BlockBootstrap {
             stacked.rows_mut(offset, s.nrows()).copy_from(s);
             offset += s.nrows();
         }
+        let prefix = prefix(&stacked);
+        let starts = n_sub.saturating_sub(per_block) + 1;
+        let blocks = DMatrix::from_fn(total, starts, |i, s| {
+            prefix[(i, s + per_block)] - prefix[(i, s)]
+        });
         Self {
-            prefix: prefix(&stacked),
+            blocks,
             rows,
-            per_block,
             draws: n_sub.div_ceil(per_block),
-            starts: n_sub.saturating_sub(per_block) + 1,
             rng: ChaCha8Rng::seed_from_u64(seed),
-            sums: vec![0.0; total],
         }
     }
 
-    /// One replicate's sums into `out` (one vector per series).
-    pub(crate) fn draw(&mut self, out: &mut [DVector<f64>]) {
-        self.sums.fill(0.0);
-        let total = self.sums.len();
-        let prefix = self.prefix.as_slice();
-        for _ in 0..self.draws {
-            let s = self.rng.random_range(0..self.starts);
-            let e = s + self.per_block;
-            let (end, begin) = (&prefix[e * total..][..total], &prefix[s * total..][..total]);
-            for ((o, x), y) in self.sums.iter_mut().zip(end).zip(begin) {
-                *o += x - y;
+    /// `replicates` replicates' sums, one column each (the series stacked): the draws of
+    /// each replicate's starts in turn, then the blocks' sums weighted by their counts.
+    pub(crate) fn replicates(&mut self, replicates: usize) -> DMatrix<f64> {
+        let starts = self.blocks.ncols();
+        let mut counts = DMatrix::<f64>::zeros(starts, replicates);
+        for r in 0..replicates {
+            for _ in 0..self.draws {
+                counts[(self.rng.random_range(0..starts), r)] += 1.0;
             }
         }
+        &self.blocks * counts
+    }
+
+    /// One replicate's stacked sums split into `out` (one vector per series).
+    pub(crate) fn split(&self, sums: &[f64], out: &mut [DVector<f64>]) {
         let mut offset = 0;
         for (o, &rows) in out.iter_mut().zip(&self.rows) {
             o.as_mut_slice()
-                .copy_from_slice(&self.sums[offset..offset + rows]);
+                .copy_from_slice(&sums[offset..offset + rows]);
             offset += rows;
         }
     }
@@ -200,9 +202,10 @@ mod tests {
     fn replicates_sum_blocks() {
         let series = DMatrix::from_element(2, 40, 1.0);
         let mut boot = BlockBootstrap::new(&[&series], 4, 9);
+        let sums = boot.replicates(10);
         let mut out = vec![DVector::zeros(2)];
-        for _ in 0..10 {
-            boot.draw(&mut out);
+        for r in 0..10 {
+            boot.split(sums.column(r).as_slice(), &mut out);
             assert_eq!(out[0][0], 40.0);
         }
     }

@@ -627,8 +627,9 @@ pub fn mismatch_evidence_channels(
     let mut thetas: Vec<Vec<f64>> = vec![Vec::with_capacity(replicates); p];
     let mut channel_cov = vec![DMatrix::<f64>::zeros(nb, nb); p * m];
     let nf = n as f64;
-    for _ in 0..replicates {
-        bootstrap.draw(&mut draws);
+    let replicate_sums = bootstrap.replicates(replicates);
+    for sums in replicate_sums.column_iter() {
+        bootstrap.split(sums.as_slice(), &mut draws);
         let (delta, index_draws) = draws.split_first().expect("the changes come first");
         for (i, q) in index_draws.iter().enumerate() {
             let d = -2.0 * delta.dot(q) / nf + delta.dot(&(&centred[i] * delta));
