@@ -1,6 +1,7 @@
 //! The moving-block bootstrap of the estimator's scores, its block length from the data
 //! (Politis and White 2004, with Patton, Politis and White's 2009 correction), and its
-//! blocks drawn on a grid of sub-blocks whose prefix sums make a draw one subtraction.
+//! blocks drawn on a grid of sub-blocks whose prefix sums give every block's sum by one
+//! subtraction; a replicate is the blocks' sums weighted by how often it drew each.
 
 use nalgebra::{DMatrix, DVector};
 use rand::{Rng, SeedableRng};
@@ -98,12 +99,15 @@ fn prefix(sums: &DMatrix<f64>) -> DMatrix<f64> {
 /// The moving-block bootstrap on the grid: each replicate draws blocks of `per_block`
 /// consecutive sub-blocks until it has as many sub-blocks as the record, and sums the
 /// columns of every series in `series` over them (each series a matrix with one column
-/// per sub-block); `visit` gets the replicate's sums, series by series.
+/// per sub-block). The series are stacked; a replicate's sums are the blocks' sums
+/// weighted by how often the replicate drew each, so that all the replicates are one
+/// matrix product.
 pub(crate) struct BlockBootstrap {
-    prefixes: Vec<DMatrix<f64>>,
-    per_block: usize,
+    /// The sums of every block (one column per start), the series' rows one after the other.
+    blocks: DMatrix<f64>,
+    /// Each series' rows.
+    rows: Vec<usize>,
     draws: usize,
-    starts: usize,
     rng: ChaCha8Rng,
 }
 
@@ -111,26 +115,47 @@ impl BlockBootstrap {
     pub(crate) fn new(series: &[&DMatrix<f64>], per_block: usize, seed: u64) -> Self {
         let n_sub = series.first().map_or(0, |s| s.ncols());
         let per_block = per_block.clamp(1, n_sub.max(1));
+        let rows: Vec<usize> = series.iter().map(|s| s.nrows()).collect();
+        let total: usize = rows.iter().sum();
+        let mut stacked = DMatrix::zeros(total, n_sub);
+        let mut offset = 0;
+        for s in series {
+            stacked.rows_mut(offset, s.nrows()).copy_from(s);
+            offset += s.nrows();
+        }
+        let prefix = prefix(&stacked);
+        let starts = n_sub.saturating_sub(per_block) + 1;
+        let blocks = DMatrix::from_fn(total, starts, |i, s| {
+            prefix[(i, s + per_block)] - prefix[(i, s)]
+        });
         Self {
-            prefixes: series.iter().map(|s| prefix(s)).collect(),
-            per_block,
+            blocks,
+            rows,
             draws: n_sub.div_ceil(per_block),
-            starts: n_sub.saturating_sub(per_block) + 1,
             rng: ChaCha8Rng::seed_from_u64(seed),
         }
     }
 
-    /// One replicate's sums into `out` (one vector per series).
-    pub(crate) fn draw(&mut self, out: &mut [DVector<f64>]) {
-        for o in out.iter_mut() {
-            o.fill(0.0);
-        }
-        for _ in 0..self.draws {
-            let s = self.rng.random_range(0..self.starts);
-            let e = s + self.per_block;
-            for (o, p) in out.iter_mut().zip(&self.prefixes) {
-                *o += p.column(e) - p.column(s);
+    /// `replicates` replicates' sums, one column each (the series stacked): the draws of
+    /// each replicate's starts in turn, then the blocks' sums weighted by their counts.
+    pub(crate) fn replicates(&mut self, replicates: usize) -> DMatrix<f64> {
+        let starts = self.blocks.ncols();
+        let mut counts = DMatrix::<f64>::zeros(starts, replicates);
+        for r in 0..replicates {
+            for _ in 0..self.draws {
+                counts[(self.rng.random_range(0..starts), r)] += 1.0;
             }
+        }
+        &self.blocks * counts
+    }
+
+    /// One replicate's stacked sums split into `out` (one vector per series).
+    pub(crate) fn split(&self, sums: &[f64], out: &mut [DVector<f64>]) {
+        let mut offset = 0;
+        for (o, &rows) in out.iter_mut().zip(&self.rows) {
+            o.as_mut_slice()
+                .copy_from_slice(&sums[offset..offset + rows]);
+            offset += rows;
         }
     }
 }
@@ -177,9 +202,10 @@ mod tests {
     fn replicates_sum_blocks() {
         let series = DMatrix::from_element(2, 40, 1.0);
         let mut boot = BlockBootstrap::new(&[&series], 4, 9);
+        let sums = boot.replicates(10);
         let mut out = vec![DVector::zeros(2)];
-        for _ in 0..10 {
-            boot.draw(&mut out);
+        for r in 0..10 {
+            boot.split(sums.column(r).as_slice(), &mut out);
             assert_eq!(out[0][0], 40.0);
         }
     }

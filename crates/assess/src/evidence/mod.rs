@@ -72,8 +72,10 @@
 //! # Cost
 //! The designs are never formed: their cross products are sums of lagged products,
 //! Toeplitz up to the rows' edges, formed in O(n·L) per pair of signals
-//! (`lags.rs`), and their products with coefficients are FIR filters. The sums are added
-//! in a fixed order, so the result does not depend on the number of threads.
+//! (`lags.rs`), every sum of a Gram in one pass over the rows (chunk by chunk, so that each
+//! signal is read from memory once), and their products with coefficients are FIR filters.
+//! The sums are added in a fixed order, so the result does not depend on the number of
+//! threads.
 
 mod basis;
 mod bootstrap;
@@ -443,7 +445,12 @@ pub fn mismatch_evidence_channels(
         quantity,
         value: f64::NAN,
     })?;
-    let instrument_gram = gram(&z, &z, &segments);
+    // The MVs' separation (one MV is separated from none).
+    let condition = if m > 1 {
+        input_condition(&gram(&z, &z, &segments), m, l_g, k_tail)
+    } else {
+        1.0
+    };
 
     // Stages 2 and 3, CV by CV.
     let fits: Vec<CvFit> = (0..p)
@@ -628,8 +635,9 @@ pub fn mismatch_evidence_channels(
     let mut thetas: Vec<Vec<f64>> = vec![Vec::with_capacity(replicates); p];
     let mut channel_cov = vec![DMatrix::<f64>::zeros(nb, nb); p * m];
     let nf = n as f64;
-    for _ in 0..replicates {
-        bootstrap.draw(&mut draws);
+    let replicate_sums = bootstrap.replicates(replicates);
+    for sums in replicate_sums.column_iter() {
+        bootstrap.split(sums.as_slice(), &mut draws);
         let (delta, index_draws) = draws.split_first().expect("the changes come first");
         for (i, q) in index_draws.iter().enumerate() {
             let d = -2.0 * delta.dot(q) / nf + delta.dot(&(&centred[i] * delta));
@@ -762,7 +770,7 @@ pub fn mismatch_evidence_channels(
         constant,
         step_noise,
         harm,
-        input_condition: input_condition(&instrument_gram, m, l_g, k_tail),
+        input_condition: condition,
     };
     Ok(ChannelEvidence {
         evidence,
