@@ -46,7 +46,7 @@ import numpy as np  # noqa: E402
 from scipy.signal import lfilter, ss2tf  # noqa: E402
 
 FIRST_STAGE_LAGS = 10
-FIRST_STAGE_TAIL = 6
+FIRST_STAGE_TAILS = (6, 12, 18, 24)
 SAMPLES_PER_PARAMETER = 10
 MAX_SUB_BLOCKS = 1 << 12
 MAX_RULE_LAGS = 2000
@@ -354,9 +354,22 @@ def mismatch_evidence(r, u, y, yhat, y0, s0_tf, radius, st, seed=DEFAULT_SEED):
     # Stage 1: the set-point-driven part of u.
     first_pole = min(max(radius, 0.0), 0.999)
     rs = r * sy
-    fs = Design(rs, laguerre_forms(rs, first_pole, FIRST_STAGE_TAIL), 0, FIRST_STAGE_LAGS)
-    coef = ridge_solve(gram(fs, fs, 0, n), cross(fs, us, 0, n))
-    u0 = apply(fs, coef)
+    # The number of Laguerre forms by BIC, n·ln(RSS/n) + k·ln n.
+    all_forms = laguerre_forms(rs, first_pole, FIRST_STAGE_TAILS[-1])
+    squares = float(np.dot(us, us))
+    best = None
+    for tail in FIRST_STAGE_TAILS:
+        k = FIRST_STAGE_LAGS + tail
+        if best is not None and k > parameters:
+            break
+        fs = Design(rs, all_forms[:tail], 0, FIRST_STAGE_LAGS)
+        c = cross(fs, us, 0, n)
+        coef = ridge_solve(gram(fs, fs, 0, n), c)
+        rss = max(squares - float(coef @ c), np.finfo(float).tiny * max(squares, 1.0))
+        criterion = k * np.log(n) + n * np.log(rss / n)
+        if best is None or criterion < best[0]:
+            best = (criterion, apply(fs, coef))
+    u0 = best[1]
 
     x = Design(us, laguerre_forms(us, pole, k_tail), 1, l_g)
     z = Design(u0, laguerre_forms(u0, pole, k_tail), 1, l_g)

@@ -29,7 +29,7 @@ pub(crate) fn politis_white(s: &[f64]) -> f64 {
     let centred: Vec<f64> = s.iter().map(|x| x - mean).collect();
     let autocovariance = |k: usize| super::lags::dot(&centred[..n - k], &centred[k..]) / nf;
     let r0 = autocovariance(0);
-    if !(r0 > 0.0) {
+    if r0.is_nan() || r0 <= 0.0 {
         return 1.0;
     }
     let kn = 5usize.max(nf.log10().sqrt().ceil() as usize);
@@ -73,7 +73,7 @@ pub(crate) fn politis_white(s: &[f64]) -> f64 {
         spectrum += 2.0 * w * r[k];
     }
     let d = 4.0 / 3.0 * spectrum * spectrum;
-    if !(d > 0.0) {
+    if d.is_nan() || d <= 0.0 {
         return 1.0;
     }
     ((2.0 * g * g / d).cbrt() * nf.cbrt()).max(1.0)

@@ -6,6 +6,9 @@ use nalgebra::{DMatrix, DVector};
 use super::with_forms;
 use crate::error::{Error, Result};
 
+/// Per input channel k: each MV's S0-filtered signal and its forms, and the filtered 1.
+pub(super) type IndexSignals = (Vec<Vec<Vec<f64>>>, Vec<Vec<f64>>);
+
 /// S0's row `i` applied to each source (scaled to CV i's units), per input channel k:
 /// for each k, each MV's filtered signal and its K Laguerre forms, and the filtered 1.
 pub(super) fn index_signals(
@@ -14,7 +17,7 @@ pub(super) fn index_signals(
     (inputs, sy): (&[Vec<f64>], &[f64]),
     segment_lengths: &[usize],
     (pole, k_tail): (f64, usize),
-) -> Result<(Vec<Vec<Vec<f64>>>, Vec<Vec<f64>>)> {
+) -> Result<IndexSignals> {
     let p = filters.len();
     let n: usize = segment_lengths.iter().sum();
     let longest = segment_lengths.iter().copied().max().unwrap_or(0);

@@ -20,7 +20,8 @@ pub(super) fn inverse(m: &DMatrix<f64>) -> Option<DMatrix<f64>> {
 
 /// The set-point-driven part of each MV (scaled): least squares of u_j(t) on the
 /// set-points' lags 0..[`FIRST_STAGE_LAGS`] and K Laguerre forms of pole `pole` at lag
-/// [`FIRST_STAGE_LAGS`] over every segment's samples, K the one of [`FIRST_STAGE_TAILS`]
+/// [`FIRST_STAGE_LAGS`], and 1, over every segment's samples, K the one of
+/// [`FIRST_STAGE_TAILS`]
 /// (within `parameters` regressors) of least BIC summed over the MVs,
 /// n·ln(RSS_j/n) + k·ln n. The real loop's set-point response is what the first stage
 /// follows: one that rings (a mismatch that makes the loop oscillate) needs more forms of
@@ -51,47 +52,81 @@ pub(super) fn first_stage(
                 .sum()
         })
         .collect();
-    let mut best: Option<(f64, Vec<Vec<f64>>)> = None;
-    for tail in FIRST_STAGE_TAILS {
-        let k = p * (FIRST_STAGE_LAGS + tail);
-        if best.is_some() && k > parameters {
-            break;
-        }
-        let signals: Vec<&[f64]> = forms
+    // The candidates within `parameters` (the fewest forms always), and one Gram and one
+    // cross product per MV of the largest: a smaller candidate's are their sub-blocks (per
+    // set-point its lags and then its forms, the constant last).
+    let candidates: Vec<usize> = FIRST_STAGE_TAILS
+        .iter()
+        .copied()
+        .enumerate()
+        .filter(|&(c, tail)| c == 0 || p * (FIRST_STAGE_LAGS + tail) <= parameters)
+        .map(|(_, tail)| tail)
+        .collect();
+    let largest_tail = candidates[candidates.len() - 1];
+    let signals_of = |tail: usize| -> Vec<&[f64]> {
+        forms
             .iter()
             .flat_map(|f| f[..=tail].iter().map(Vec::as_slice))
+            .collect()
+    };
+    let layout_of = |tail: usize| Layout {
+        sources: p,
+        fir: FIRST_STAGE_LAGS,
+        tail,
+        first_lag: 0,
+    };
+    let signals = signals_of(largest_tail);
+    let design = Design {
+        layout: layout_of(largest_tail),
+        signals: &signals,
+        constant: None,
+    };
+    let full_gram = gram(&design, &design, segments);
+    let full_crosses: Vec<_> = inputs.iter().map(|u| cross(&design, u, segments)).collect();
+    let width = FIRST_STAGE_LAGS + largest_tail;
+    let mut best: Option<(f64, usize, Vec<nalgebra::DVector<f64>>)> = None;
+    for &tail in &candidates {
+        // The constant's column comes after every set-point's block.
+        let columns: Vec<usize> = (0..p)
+            .flat_map(|source| (0..FIRST_STAGE_LAGS + tail).map(move |c| source * width + c))
+            .chain(std::iter::once(p * width))
             .collect();
-        let design = Design {
-            layout: Layout {
-                sources: p,
-                fir: FIRST_STAGE_LAGS,
-                tail,
-                first_lag: 0,
-            },
-            signals: &signals,
-            constant: None,
-        };
-        let factor =
-            ridge_cholesky(&gram(&design, &design, segments)).ok_or(Error::NonFiniteIndex {
-                quantity: "the inputs' set-point-driven parts (their normal equations)",
-                value: f64::NAN,
-            })?;
+        let sub_gram = full_gram.select_rows(&columns).select_columns(&columns);
+        let factor = ridge_cholesky(&sub_gram).ok_or(Error::NonFiniteIndex {
+            quantity: "the inputs' set-point-driven parts (their normal equations)",
+            value: f64::NAN,
+        })?;
+        let k = columns.len();
         let mut criterion = k as f64 * (rows as f64).ln() * inputs.len() as f64;
-        let mut fits = Vec::with_capacity(inputs.len());
-        for (u, &squares) in inputs.iter().zip(&squares) {
-            let c = cross(&design, u, segments);
+        let mut thetas = Vec::with_capacity(inputs.len());
+        for (full_cross, &squares) in full_crosses.iter().zip(&squares) {
+            let c = full_cross.select_rows(&columns);
             let theta = factor.solve(&c);
             let rss = (squares - theta.dot(&c)).max(f64::MIN_POSITIVE * squares.max(1.0));
             criterion += rows as f64 * (rss / rows as f64).ln();
-            let mut fitted = vec![0.0; n];
-            apply(&design, theta.as_slice(), segments, &mut fitted);
-            fits.push(fitted);
+            thetas.push(theta);
         }
-        if best.as_ref().is_none_or(|(b, _)| criterion < *b) {
-            best = Some((criterion, fits));
+        if best.as_ref().is_none_or(|(b, ..)| criterion < *b) {
+            best = Some((criterion, tail, thetas));
         }
     }
-    Ok(best.map(|(_, fits)| fits).unwrap_or_default())
+    let Some((_, tail, thetas)) = best else {
+        return Ok(Vec::new());
+    };
+    let signals = signals_of(tail);
+    let design = Design {
+        layout: layout_of(tail),
+        signals: &signals,
+        constant: None,
+    };
+    Ok(thetas
+        .iter()
+        .map(|theta| {
+            let mut fitted = vec![0.0; n];
+            apply(&design, theta.as_slice(), segments, &mut fitted);
+            fitted
+        })
+        .collect())
 }
 
 /// The Cholesky factor of G + λI, λ = 1e-12 of G's mean diagonal (collinear lags of a

@@ -337,9 +337,9 @@ mod tests {
         let (f, e) = (signal(n, 0.02), signal(n, 0.3));
         let ones = vec![1.0; n];
         let (start, rows) = (50, 60..2900);
-        let mut cross = vec![0.0; 12];
+        let mut cross = [0.0; 12];
         lagged_cross((&f, 1..13), &e, start, &rows, |i, v| cross[i] += v);
-        let mut sums = vec![0.0; 12];
+        let mut sums = [0.0; 12];
         lagged_sum((&f, 1..13), start, &rows, |i, v| sums[i] += v);
         for (i, a) in (1..13).enumerate() {
             let want = direct(&f, a, &e, 0, start, &rows);

@@ -175,6 +175,9 @@ struct CvFit {
 /// The instrumental-variable estimate of CV `i`'s row of ΔG with its refinements (module
 /// documentation, stages 2 and 3).
 #[allow(clippy::too_many_arguments)]
+/// The prefiltered equation: regressors, instruments, residual target and rows.
+type Filtered = (Vec<Vec<f64>>, Vec<Vec<f64>>, Vec<f64>, Vec<SegmentRows>);
+
 fn fit_cv(
     e: &[f64],
     (layout, u_signals, z_signals): (Layout, &[Vec<f64>], &[Vec<f64>]),
@@ -198,7 +201,7 @@ fn fit_cv(
     let mut gain = initial_gain.clone();
     let mut theta: Vec<f64> = (&gain * cross(&z, e, segments)).iter().copied().collect();
     let mut fitted = vec![0.0; n];
-    let mut filtered: Option<(Vec<Vec<f64>>, Vec<Vec<f64>>, Vec<f64>, Vec<SegmentRows>)> = None;
+    let mut filtered: Option<Filtered> = None;
     let mut equation_theta = theta.clone();
     let c = layout.constant();
     for _ in 0..settings.refinements {
@@ -391,7 +394,7 @@ pub fn mismatch_evidence_channels(
     let error_variance: Vec<f64> = (0..p)
         .map(|i| population_variance_of(|| a[i].iter().copied()))
         .collect();
-    if p == 1 && !(error_variance[0] > 0.0) {
+    if p == 1 && (error_variance[0].is_nan() || error_variance[0] <= 0.0) {
         return Err(Error::ZeroVariance {
             signal: "y - r",
             quantity: "the matched Ivar",
@@ -564,7 +567,7 @@ pub fn mismatch_evidence_channels(
     let mut block = 1.0f64;
     let mut weighted = vec![0.0; n];
     for (i, index) in indices.iter().enumerate() {
-        if !(index.variance > 0.0) {
+        if index.variance.is_nan() || index.variance <= 0.0 {
             continue;
         }
         let scale = 2.0 * error_variance[i] / (index.variance * index.variance);
@@ -651,14 +654,14 @@ pub fn mismatch_evidence_channels(
         for i in 0..p {
             for j in 0..m {
                 let part = delta.rows(i * pg + j * nb, nb);
-                channel_cov[i * m + j] += &part * part.transpose();
+                channel_cov[i * m + j] += part * part.transpose();
             }
         }
     }
     let alpha = 1.0 - settings.confidence;
     let mut evidence = Vec::with_capacity(p);
     for (i, mut th) in thetas.into_iter().enumerate() {
-        if !moving[i] || !(error_variance[i] > 0.0) {
+        if !moving[i] || error_variance[i].is_nan() || error_variance[i] <= 0.0 {
             evidence.push(None);
             continue;
         }
@@ -711,7 +714,7 @@ pub fn mismatch_evidence_channels(
             others_removed.rows_mut(k * pg + j * nb, nb).fill(0.0);
             let mut worst = 1.0f64;
             for index in &indices {
-                if !(index.variance > 0.0) {
+                if index.variance.is_nan() || index.variance <= 0.0 {
                     continue;
                 }
                 let ratio = index.form.variance(&others_removed) / index.variance;

@@ -57,7 +57,7 @@ pub(crate) fn noise_model(v: &[f64], segments: &[SegmentRows], max_order: usize)
         let Some(factor) = g.cholesky() else { continue };
         let theta = factor.solve(&c);
         let rss: f64 = total - theta.dot(&c);
-        if !(rss > 0.0) {
+        if rss.is_nan() || rss <= 0.0 {
             continue;
         }
         let bic = n * (rss / n).ln() + order as f64 * n.ln();
