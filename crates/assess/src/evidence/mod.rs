@@ -686,13 +686,16 @@ pub fn mismatch_evidence_channels(
         // More than half the replicates without a positive nominal variance (an estimate
         // mostly noise) leave no median: the plug-in index stands, the interval unbounded.
         let median = quantile(0.5);
+        // When even the interval's lower end is unbounded, the replicates say nothing about
+        // the matched Ivar: the interval is everything, [0, ∞].
+        let lower = quantile(alpha / 2.0);
         evidence.push(Some(Evidence {
             index: if median.is_finite() {
                 median
             } else {
                 raw_index
             },
-            lower: quantile(alpha / 2.0),
+            lower: if lower.is_finite() { lower } else { 0.0 },
             upper: quantile(1.0 - alpha / 2.0),
             raw_index,
             model_error_length: l_g,

@@ -21,7 +21,7 @@ impl Evidence {
     pub fn index(&self) -> f64 {
         self.index
     }
-    /// The interval's lower end (not below zero).
+    /// The interval's lower end (not below zero; zero when every replicate is unbounded).
     pub fn lower(&self) -> f64 {
         self.lower
     }
