@@ -161,16 +161,14 @@ fn transfer_matrix_and_given_controller() {
         (Some("y2"), Some("u1")),
         "{json:#}"
     );
-    let scores: Vec<f64> = json["channels"]
+    // Ranked by harm: the matched Ivar a channel's error alone gives, furthest from one.
+    let harms: Vec<f64> = json["channels"]
         .as_array()
         .unwrap()
         .iter()
-        .map(|c| c["score"].as_f64().unwrap())
+        .map(|c| c["harm"].as_f64().unwrap().ln().abs())
         .collect();
-    assert!(
-        scores.windows(2).all(|w| w[0] >= w[1]),
-        "sorted: {scores:?}"
-    );
+    assert!(harms.windows(2).all(|w| w[0] >= w[1]), "sorted: {harms:?}");
 }
 
 #[test]

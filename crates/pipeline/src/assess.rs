@@ -679,6 +679,7 @@ impl<'s> Prepared<'s> {
                     .map(|c| Channel {
                         cv: names.cvs[c.output].clone(),
                         mv: names.mvs[c.input].clone(),
+                        harm: c.harm,
                         score: c.score,
                         mismatch_norm: c.mismatch_norm,
                         noise_norm: c.noise_norm,
@@ -694,7 +695,12 @@ impl<'s> Prepared<'s> {
             let ranked: Vec<String> = channels
                 .iter()
                 .take(3)
-                .map(|c| format!("{} ← {} (score {:.3})", c.cv, c.mv, c.score))
+                .map(|c| {
+                    format!(
+                        "{} ← {} (its error alone: matched Ivar {:.3}; score {:.3})",
+                        c.cv, c.mv, c.harm, c.score
+                    )
+                })
                 .collect();
             extra.push(if l.separable() {
                 format!(

@@ -270,6 +270,9 @@ pub struct Channel {
     pub cv: String,
     /// The MV.
     pub mv: String,
+    /// The matched Ivar this channel's estimated error alone would give, on the CV it
+    /// moves most: what ranks the channels.
+    pub harm: f64,
     /// √max(0, ‖Δŝ‖₂² − noise_norm²) over the (floored) ‖s0‖₂: the estimated model
     /// error's step response, its estimation noise removed, relative to the model's.
     pub score: f64,
@@ -442,7 +445,7 @@ pub struct Report {
     pub cvs: Vec<CvReport>,
     /// Per MV, in order.
     pub mvs: Vec<MvReport>,
-    /// The channels ranked by score, largest first (empty when the model error could not
+    /// The channels ranked by harm, the most harmful first (empty when the model error could not
     /// be estimated).
     pub channels: Vec<Channel>,
     /// Whether the data separate the channels (null when not estimated).

@@ -89,10 +89,14 @@ pub(crate) fn render(a: &Report) -> String {
     if p * m > 1 && !a.channels.is_empty() {
         let _ = writeln!(
             md,
-            "\n## Channels (largest score first)\n\n| CV | MV | score |\n|---|---|---|"
+            "\n## Channels (most harmful first)\n\n| CV | MV | its error alone: matched Ivar | score |\n|---|---|---|---|"
         );
         for c in &a.channels {
-            let _ = writeln!(md, "| {} | {} | {:.4} |", c.cv, c.mv, c.score);
+            let _ = writeln!(
+                md,
+                "| {} | {} | {:.4} | {:.4} |",
+                c.cv, c.mv, c.harm, c.score
+            );
         }
     }
     for cv in &a.cvs {
