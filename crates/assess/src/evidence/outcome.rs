@@ -67,7 +67,7 @@ impl Evidence {
     }
 }
 
-/// The model error ΔG = G − G0 estimated by [`mismatch_evidence_channels`]: an FIR of
+/// The model error ΔG = G − G0 estimated by [`crate::mismatch_evidence_channels`]: an FIR of
 /// `length` coefficients per channel (CV i, MV j), lags 1..=length, in the record's
 /// units, plus a constant per CV (an operating-point error).
 #[derive(Debug, Clone, PartialEq)]

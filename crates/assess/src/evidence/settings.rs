@@ -45,7 +45,7 @@ pub const FIRST_STAGE_TAILS: [usize; 4] = [6, 12, 18, 24];
 /// model's memory and delays.
 pub const MEMORY_HORIZON: usize = 100_000;
 
-/// How [`mismatch_evidence`] estimates and bootstraps.
+/// How [`crate::mismatch_evidence`] estimates and bootstraps.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EvidenceSettings {
     /// L_g, the FIR length of the model error ΔG in samples (default 30): the delays and
