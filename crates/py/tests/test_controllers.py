@@ -122,9 +122,11 @@ def test_dmc_s0_reports_its_source_and_preview_does_not_change_it():
     assert plain.sensitivity().description.startswith("dmc: exact")
     assert "preview does not change S0" in preview.sensitivity().description
     np.testing.assert_array_equal(plain.sensitivity().num, preview.sensitivity().num)
-    # The nominal loop's poles are S0's (0.926 is the loop on the M2F plant, not on G0).
-    assert plain.spectral_radius == pytest.approx(plain.sensitivity().spectral_radius, abs=1e-9)
-    assert 0.5 < plain.spectral_radius < 1
+    # S0 is the minimal realisation of v → y: its poles are among the nominal loop's, which
+    # also has modes only the set-point reaches (0.926 is the loop on the M2F plant, not G0).
+    assert plain.sensitivity().spectral_radius <= plain.spectral_radius + 1e-9
+    assert 0.5 < plain.sensitivity().spectral_radius
+    assert plain.spectral_radius < 1
 
 
 WOOD_BERRY = dict(
