@@ -57,6 +57,17 @@ pub(crate) struct Design<'a> {
 }
 
 impl<'a> Design<'a> {
+    /// The design of `signals` in `layout` with a constant column of ones.
+    pub(crate) fn with_ones(layout: Layout, signals: &'a [&'a [f64]]) -> Self {
+        Self {
+            layout,
+            signals,
+            constant: None,
+        }
+    }
+}
+
+impl<'a> Design<'a> {
     /// The columns of every source, source by source.
     fn all_parts(&self) -> Vec<(&'a [f64], Range<usize>, usize)> {
         (0..self.layout.sources)

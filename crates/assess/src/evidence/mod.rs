@@ -188,16 +188,10 @@ fn fit_cv(
 ) -> Result<CvFit> {
     let n = e.len();
     let (u_refs, z_refs) = (refs(u_signals), refs(z_signals));
-    let x = Design {
-        layout,
-        signals: &u_refs,
-        constant: None,
-    };
-    let z = Design {
-        layout,
-        signals: &z_refs,
-        constant: None,
-    };
+    let (x, z) = (
+        Design::with_ones(layout, &u_refs),
+        Design::with_ones(layout, &z_refs),
+    );
     let mut gain = initial_gain.clone();
     let mut theta: Vec<f64> = (&gain * cross(&z, e, segments)).iter().copied().collect();
     let mut fitted = vec![0.0; n];
@@ -433,16 +427,10 @@ pub fn mismatch_evidence_channels(
         .flat_map(|s| with_forms(s, segment_lengths, pole, k_tail))
         .collect();
     let (u_refs, z_refs) = (refs(&u_signals), refs(&z_signals));
-    let x = Design {
-        layout,
-        signals: &u_refs,
-        constant: None,
-    };
-    let z = Design {
-        layout,
-        signals: &z_refs,
-        constant: None,
-    };
+    let (x, z) = (
+        Design::with_ones(layout, &u_refs),
+        Design::with_ones(layout, &z_refs),
+    );
     let quantity = "the model-error estimate (its normal equations)";
     let initial_gain = inverse(&gram(&z, &x, &segments)).ok_or(Error::NonFiniteIndex {
         quantity,
