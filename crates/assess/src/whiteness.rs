@@ -192,7 +192,7 @@ fn upper_regularised_gamma(a: f64, x: f64) -> f64 {
 
 /// ln Γ(a) for a > 0 by the Lanczos approximation (g = 7, nine coefficients), relative
 /// error below 1e-15 over the range used here; reflection is not needed (a ≥ 1/2).
-fn ln_gamma(a: f64) -> f64 {
+pub(crate) fn ln_gamma(a: f64) -> f64 {
     const G: f64 = 7.0;
     const COEFFICIENTS: [f64; 9] = [
         0.999_999_999_999_809_9,

@@ -62,7 +62,13 @@
 //!    together in moving blocks (the block bootstrap of the estimating equations and of
 //!    the index's score), which keeps the correlation between the estimate's error and
 //!    the index it enters: each replicate gives D*, and θ* = var(a)/(V(ĝ) − D*). The
-//!    interval is the percentile interval of θ*, the index its median. The block length
+//!    interval is the percentile interval of θ*, the index its median, with D*'s spread
+//!    about its median widened by t_ν/z for the degrees of freedom ν of the scores'
+//!    spread (Satterthwaite's effective number of blocks of the index's influence series,
+//!    `dof.rs`): when the transients after a few set-point moves carry most of the
+//!    scores, the spread is estimated from those few, and the standardised error has
+//!    Student's tails (on the calibration study's slow disturbances ν is 10–40, the
+//!    number of moves' order, and the normal interval covered 91–92 %). The block length
 //!    is Politis and White's rule on the index's influence series, the blocks are drawn
 //!    on a grid of sub-blocks from a ChaCha generator seeded by
 //!    [`EvidenceSettings::seed`], so the same data give the same interval.
@@ -84,6 +90,7 @@
 mod basis;
 mod bootstrap;
 mod design;
+mod dof;
 mod index;
 mod instruments;
 mod lags;
@@ -101,6 +108,7 @@ use crate::systems::NominalSensitivity;
 use basis::{expand, laguerre_forms, laguerre_impulses};
 use bootstrap::{BlockBootstrap, grid, politis_white};
 use design::{Design, Layout, SegmentRows, apply, block_sums, cross, gram, prefilter};
+use dof::{effective_blocks, t_widening};
 use index::{IndexForm, index_signals};
 use instruments::{first_stage, input_condition, inverse};
 use noise::noise_model;
@@ -559,6 +567,9 @@ pub fn mismatch_evidence_channels(
     };
     let mut block = 1.0f64;
     let mut weighted = vec![0.0; n];
+    // Each index's widening for the degrees of freedom of its spread (`dof.rs`), from its
+    // influence series' sums over blocks of its own block length.
+    let mut widening = vec![1.0f64; p];
     for (i, index) in indices.iter().enumerate() {
         if index.variance.is_nan() || index.variance <= 0.0 {
             continue;
@@ -580,7 +591,12 @@ pub fn mismatch_evidence_channels(
                 }
             }
         }
-        block = block.max(politis_white(&influence));
+        let own = politis_white(&influence);
+        block = block.max(own);
+        let own = (own.ceil() as usize).clamp(1, (n / 20).max(1));
+        if let Some(dof) = effective_blocks(&influence, own) {
+            widening[i] = t_widening(dof, settings.confidence);
+        }
     }
     let block = (block.ceil() as usize).clamp(1, (n / 20).max(1));
     let (sub, per_block) = grid(n, block);
@@ -632,17 +648,13 @@ pub fn mismatch_evidence_channels(
     let mut channel_cov = vec![DMatrix::<f64>::zeros(nb, nb); p * m];
     let nf = n as f64;
     let replicate_sums = bootstrap.replicates(replicates);
+    let mut changes_of_variance: Vec<Vec<f64>> = vec![Vec::with_capacity(replicates); p];
     for sums in replicate_sums.column_iter() {
         bootstrap.split(sums.as_slice(), &mut draws);
         let (delta, index_draws) = draws.split_first().expect("the changes come first");
         for (i, q) in index_draws.iter().enumerate() {
-            let d = -2.0 * delta.dot(q) / nf + delta.dot(&(&centred[i] * delta));
-            let denominator = indices[i].variance - d;
-            thetas[i].push(if denominator > 0.0 {
-                error_variance[i] / denominator
-            } else {
-                f64::INFINITY
-            });
+            changes_of_variance[i]
+                .push(-2.0 * delta.dot(q) / nf + delta.dot(&(&centred[i] * delta)));
         }
         for i in 0..p {
             for j in 0..m {
@@ -650,6 +662,21 @@ pub fn mismatch_evidence_channels(
                 channel_cov[i * m + j] += part * part.transpose();
             }
         }
+    }
+    // θ* = var(a)/(V(ĝ) − D*), with D*'s spread about its median widened for its degrees
+    // of freedom (θ is monotone in D, so its quantiles follow D's).
+    for (i, d) in changes_of_variance.iter().enumerate() {
+        let mut sorted = d.clone();
+        sorted.sort_by(f64::total_cmp);
+        let centre = sorted[sorted.len() / 2];
+        thetas[i].extend(d.iter().map(|&d| {
+            let denominator = indices[i].variance - (centre + widening[i] * (d - centre));
+            if denominator > 0.0 {
+                error_variance[i] / denominator
+            } else {
+                f64::INFINITY
+            }
+        }));
     }
     let alpha = 1.0 - settings.confidence;
     let mut evidence = Vec::with_capacity(p);
