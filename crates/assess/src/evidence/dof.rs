@@ -48,6 +48,31 @@ pub(super) fn t_widening(dof: f64, confidence: f64) -> f64 {
     (t / z).max(1.0)
 }
 
+/// The replicates θ* = `numerator`/(`variance` − D*) of the changes D* of the nominal
+/// variance, their spread about their median widened by `widening` (θ is monotone in D,
+/// so its quantiles follow D's); ∞ where the denominator is not positive.
+pub(super) fn widened_replicates(
+    changes: &[f64],
+    widening: f64,
+    numerator: f64,
+    variance: f64,
+) -> Vec<f64> {
+    let mut sorted = changes.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    let centre = sorted.get(sorted.len() / 2).copied().unwrap_or(0.0);
+    changes
+        .iter()
+        .map(|&d| {
+            let denominator = variance - (centre + widening * (d - centre));
+            if denominator > 0.0 {
+                numerator / denominator
+            } else {
+                f64::INFINITY
+            }
+        })
+        .collect()
+}
+
 /// P(|T| > t) for Student's t with `dof` degrees of freedom: I_x(ν/2, 1/2) at
 /// x = ν/(ν + t²).
 pub(super) fn student_two_sided_tail(t: f64, dof: f64) -> f64 {

@@ -108,7 +108,7 @@ use crate::systems::NominalSensitivity;
 use basis::{expand, laguerre_forms, laguerre_impulses};
 use bootstrap::{BlockBootstrap, grid, politis_white};
 use design::{Design, Layout, SegmentRows, apply, block_sums, cross, gram, prefilter};
-use dof::{effective_blocks, t_widening};
+use dof::{effective_blocks, t_widening, widened_replicates};
 use index::{IndexForm, index_signals};
 use instruments::{first_stage, input_condition, inverse};
 use noise::noise_model;
@@ -644,7 +644,7 @@ pub fn mismatch_evidence_channels(
     let mut bootstrap = BlockBootstrap::new(&series, per_block, settings.seed);
     let replicates = settings.replicates;
     let mut draws: Vec<DVector<f64>> = series.iter().map(|s| DVector::zeros(s.nrows())).collect();
-    let mut thetas: Vec<Vec<f64>> = vec![Vec::with_capacity(replicates); p];
+    let mut thetas: Vec<Vec<f64>> = vec![Vec::new(); p];
     let mut channel_cov = vec![DMatrix::<f64>::zeros(nb, nb); p * m];
     let nf = n as f64;
     let replicate_sums = bootstrap.replicates(replicates);
@@ -666,17 +666,7 @@ pub fn mismatch_evidence_channels(
     // θ* = var(a)/(V(ĝ) − D*), with D*'s spread about its median widened for its degrees
     // of freedom (θ is monotone in D, so its quantiles follow D's).
     for (i, d) in changes_of_variance.iter().enumerate() {
-        let mut sorted = d.clone();
-        sorted.sort_by(f64::total_cmp);
-        let centre = sorted[sorted.len() / 2];
-        thetas[i].extend(d.iter().map(|&d| {
-            let denominator = indices[i].variance - (centre + widening[i] * (d - centre));
-            if denominator > 0.0 {
-                error_variance[i] / denominator
-            } else {
-                f64::INFINITY
-            }
-        }));
+        thetas[i] = widened_replicates(d, widening[i], error_variance[i], indices[i].variance);
     }
     let alpha = 1.0 - settings.confidence;
     let mut evidence = Vec::with_capacity(p);
