@@ -99,8 +99,9 @@ pub enum Error {
     },
     /// A system that must be stable (all poles strictly inside the unit circle) is not.
     #[error(
-        "the {system} is not stable: its spectral radius is {spectral_radius} (must be below 1); \
-         filtering by it would diverge"
+        "the {system} is not stable: its spectral radius is {} (must be below 1); \
+         filtering by it would diverge",
+        nomsens_lti::radius_text(*spectral_radius)
     )]
     Unstable {
         /// The system, for example `"nominal sensitivity"`.

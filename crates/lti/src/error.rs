@@ -279,7 +279,7 @@ pub enum Error {
         value: f64,
     },
     /// An operation that needs a stable system (spectral radius below 1).
-    #[error("{operation} needs a stable system, spectral radius is {spectral_radius}")]
+    #[error("{operation} needs a stable system, spectral radius is {}", radius_text(*spectral_radius))]
     NotStable {
         /// What was asked for, for example `"Hankel singular values"`.
         operation: &'static str,
@@ -325,5 +325,18 @@ pub(crate) fn check_sample_time(ts: f64) -> Result<f64> {
         Ok(ts)
     } else {
         Err(Error::InvalidSampleTime { value: ts })
+    }
+}
+
+/// A spectral radius (or any pole modulus) as a message shows it: to three decimals, with
+/// its exact value when that rounds to 1 (0.9996 is not unstable), in exponent form when
+/// it is large or not a number, so that a runaway loop's message stays one short line.
+pub fn radius_text(x: f64) -> String {
+    if x.is_nan() || x.abs() >= 1e6 {
+        format!("{x:.3e}")
+    } else if format!("{x:.3}") == "1.000" {
+        format!("{x:.3} ({x})")
+    } else {
+        format!("{x:.3}")
     }
 }

@@ -333,7 +333,8 @@ fn check_solution(
         .fold(0.0, f64::max);
     if rho.is_nan() || rho >= 1.0 {
         return Err(no_solution(&format!(
-            "the solution found leaves A − B·K with spectral radius {rho}"
+            "the solution found leaves A − B·K with spectral radius {}",
+            nomsens_lti::radius_text(rho)
         )));
     }
     Ok(())

@@ -49,7 +49,7 @@ pub enum Error {
     #[error(
         "the model is unstable (spectral radius {}): DMC needs a stable model \
          whose step response settles",
-        radius(*spectral_radius)
+        nomsens_lti::radius_text(*spectral_radius)
     )]
     UnstableModel {
         /// The largest pole modulus of the model.
@@ -192,7 +192,7 @@ pub enum Error {
         reason: &'static str,
     },
     /// The unconstrained closed loop is unstable: simulating it would only produce growth.
-    #[error("the closed loop is unstable: spectral radius {} ≥ 1", radius(*spectral_radius))]
+    #[error("the closed loop is unstable: spectral radius {} ≥ 1", nomsens_lti::radius_text(*spectral_radius))]
     UnstableLoop {
         /// The largest closed-loop pole modulus.
         spectral_radius: f64,
@@ -200,7 +200,8 @@ pub enum Error {
     /// A constrained closed-loop simulation grew without bound.
     #[error(
         "the closed loop diverged at sample {sample_idx} (|y| or |u| = {magnitude}); the \
-         unconstrained law's closed-loop spectral radius is {unconstrained_spectral_radius}"
+         unconstrained law's closed-loop spectral radius is {}",
+        nomsens_lti::radius_text(*unconstrained_spectral_radius)
     )]
     Diverged {
         /// The first sample where the divergence test fired.
@@ -348,15 +349,5 @@ pub(crate) fn check_finite_signal(field: &'static str, values: &[f64]) -> Result
             value: values[sample_idx],
         }),
         None => Ok(()),
-    }
-}
-
-/// A spectral radius as a message shows it: in exponent form when it is large, so that a
-/// runaway loop's message stays one short line.
-fn radius(x: f64) -> String {
-    if x.abs() < 1e6 {
-        format!("{x}")
-    } else {
-        format!("{x:.4e}")
     }
 }

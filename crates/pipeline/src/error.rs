@@ -62,7 +62,7 @@ pub enum Error {
     /// The controller does not stabilise its own model: there is no S0.
     #[error(
         "the nominal loop of [nominal] source = \"{source_name}\" (the controller around its own model) is unstable: spectral radius {} ≥ 1; the controller does not stabilise its model, so S0 and y0 do not exist — check the model and the controller's tables",
-        radius(*spectral_radius)
+        nomsens_lti::radius_text(*spectral_radius)
     )]
     UnstableNominalLoop {
         /// The `[nominal] source`.
@@ -171,17 +171,5 @@ pub(crate) fn invalid(field: impl Into<String>, requirement: impl Into<String>) 
         place: Place::Config,
         field: field.into(),
         requirement: requirement.into(),
-    }
-}
-
-/// A spectral radius as a message shows it: to three decimals with its exact value when
-/// that rounds to 1, in exponent form when it is large.
-fn radius(x: f64) -> String {
-    if x.is_nan() || x.abs() >= 1e6 {
-        format!("{x:.3e}")
-    } else if format!("{x:.3}") == "1.000" {
-        format!("{x:.3} ({x})")
-    } else {
-        format!("{x:.3}")
     }
 }

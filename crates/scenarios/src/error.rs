@@ -21,7 +21,8 @@ pub enum Error {
     },
     /// A base case (BS, BF) was unstable, so the mismatch scenarios have no reference.
     #[error(
-        "the base case {id} is unstable (spectral radius {spectral_radius}) under {convention}"
+        "the base case {id} is unstable (spectral radius {}) under {convention}",
+        nomsens_lti::radius_text(*spectral_radius)
     )]
     UnstableBase {
         /// The base scenario.
