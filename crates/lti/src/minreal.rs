@@ -15,6 +15,22 @@
 //! system the staircase's result is kept only when it passes the impulse check below (a
 //! Krylov direction can be short and still matter when it is strongly observable).
 //!
+//! # Systems that are not stable
+//! A system whose Gramian series diverge (a pole on or outside the unit circle) is
+//! reduced through its image on a larger circle: with ρ the power of two in
+//! [2r, 4r) for the spectral radius r ≥ 1, the scaled system (A/ρ, B/ρ, C, D) has the
+//! transfer function H(ρz) and Markov parameters ρ^(−k)·h_k, and its poles lie within
+//! radius 1/2. It is reduced as a stable system, and the result scaled back (ρÂ, ρB̂, Ĉ,
+//! D); the scaling by a power of two is exact. The tolerance then holds for the response
+//! on the circle |z| = ρ, that is for the impulse response weighted by ρ^(−k): a near
+//! pole–zero cancellation on the unit circle, whose residue would otherwise be judged only
+//! by the direction of its Krylov vector (every non-zero direction is new, however small
+//! its contribution), is removed once its residue is within the tolerance. A reduction
+//! whose spectral radius exceeds the original's (a kept pole moved outwards, which would
+//! eventually dominate the response however small its residue) is refused, so such a
+//! system may keep more states than the weighted bound alone would allow. An exactly
+//! uncontrollable or unobservable mode goes as before, by the staircase.
+//!
 //! # Tolerance
 //! One relative `tol` (default [`MINREAL_TOLERANCE`] = 1e-10) serves both stages: in the
 //! staircase a Krylov direction is new when its part orthogonal to those found exceeds tol
@@ -30,6 +46,7 @@ use nalgebra::DMatrix;
 
 use crate::bounds::{MAX_DENSE_ORDER, check_order};
 use crate::ss::{Discrete, DiscreteSs, StateSpace};
+use crate::tf::DiscreteTf;
 use crate::{Error, Result};
 
 /// The default relative tolerance of [`StateSpace::minreal`]: Krylov directions shorter
@@ -255,8 +272,9 @@ impl StateSpace<Discrete> {
     /// of this system's (module documentation: the tolerance semantics).
     ///
     /// D is kept; the order never increases, and it is unchanged (same coordinates, same
-    /// matrices) when nothing can be removed. An unstable system is reduced by the
-    /// staircase only. `tol` must be finite in [0, 1) (else [`Error::InvalidTolerance`]);
+    /// matrices) when nothing can be removed. A system that is not stable is reduced
+    /// through its image on the circle |z| = ρ (module documentation), so that `tol`
+    /// bounds its impulse response weighted by ρ^(−k). `tol` must be finite in [0, 1) (else [`Error::InvalidTolerance`]);
     /// fails with [`Error::OrderTooHigh`] above [`MAX_DENSE_ORDER`] states.
     pub fn minreal(&self, tol: f64) -> Result<DiscreteSs> {
         if !(tol.is_finite() && (0.0..1.0).contains(&tol)) {
@@ -266,15 +284,70 @@ impl StateSpace<Discrete> {
             });
         }
         check_order("a minimal realisation", self.n_states(), MAX_DENSE_ORDER)?;
-        let staircase = self.staircase(tol)?;
-        // Stable when the Gramian series converge; an unstable system gets the staircase.
+        // Stable when the Gramian series converge; otherwise the image on |z| = ρ.
         if gramian_factor(self.a(), self.b()).is_none() {
-            return Ok(staircase);
+            return self.minreal_scaled(tol);
         }
+        self.minreal_stable(tol, &|_| true)
+    }
+
+    /// [`StateSpace::minreal`] of a system that is not stable: the stable reduction of
+    /// (A/ρ, B/ρ, C, D), scaled back (module documentation); `self` itself when no state
+    /// can go.
+    fn minreal_scaled(&self, tol: f64) -> Result<DiscreteSs> {
+        // The power of two in [2r, 4r), r ≥ 1: the scaled poles within 1/2, exactly.
+        let radius = self.spectral_radius()?;
+        let rho = 2f64.powi(radius.max(1.0).log2().ceil() as i32 + 1);
+        if !rho.is_finite() {
+            // A spectral radius beyond 2^1022 has no power of two to scale by: the
+            // staircase alone, which needs none.
+            return self.staircase(tol);
+        }
+        let scaled = StateSpace::new(
+            self.a() / rho,
+            self.b() / rho,
+            self.c().clone(),
+            self.d().clone(),
+            self.domain(),
+        )?;
+        // A balanced truncation may move the poles it keeps. Within the unit circle that
+        // is what it is for; here a kept pole moved beyond the spectral radius would grow
+        // faster than anything in the original response, and a tiny residue times a
+        // faster growth is eventually not tiny: such a reduction is refused. The margin
+        // covers the rounding of a pole kept exactly.
+        let scaled_radius = radius / rho * (1.0 + tol.max(64.0 * f64::EPSILON));
+        let keeps_growth = |candidate: &DiscreteSs| {
+            candidate
+                .spectral_radius()
+                .is_ok_and(|r| r <= scaled_radius)
+        };
+        let reduced = scaled.minreal_stable(tol, &keeps_growth)?;
+        if reduced.n_states() == self.n_states() {
+            return Ok(self.clone());
+        }
+        StateSpace::new(
+            reduced.a() * rho,
+            reduced.b() * rho,
+            reduced.c().clone(),
+            reduced.d().clone(),
+            self.domain(),
+        )
+    }
+
+    /// [`StateSpace::minreal`] of a stable system: the staircase, checked on the impulse
+    /// response, then the balanced truncation; a reduction is accepted only when it is
+    /// also `admissible`.
+    fn minreal_stable(
+        &self,
+        tol: f64,
+        admissible: &dyn Fn(&DiscreteSs) -> bool,
+    ) -> Result<DiscreteSs> {
+        let staircase = self.staircase(tol)?;
         // The staircase's cut is checked like the truncation's: a Krylov direction can be
         // short and still matter when it is strongly observable.
         let sys = if staircase.n_states() < self.n_states()
-            && !impulse_error(self, &staircase).is_some_and(|err| err <= tol)
+            && !(impulse_error(self, &staircase).is_some_and(|err| err <= tol)
+                && admissible(&staircase))
         {
             self.clone()
         } else {
@@ -301,8 +374,9 @@ impl StateSpace<Discrete> {
         }
         // A truncation is accepted when it is within tol; one that cannot be checked (the
         // decay is beyond the work budget) on the Hankel bound alone.
-        let accept =
-            |candidate: &DiscreteSs| impulse_error(self, candidate).is_none_or(|err| err <= tol);
+        let accept = |candidate: &DiscreteSs| {
+            impulse_error(self, candidate).is_none_or(|err| err <= tol) && admissible(candidate)
+        };
         if let Some(candidate) = truncate(&sys, &balanced, keep)
             && accept(&candidate)
         {
@@ -337,5 +411,46 @@ impl StateSpace<Discrete> {
             sys = project(&sys, &observable)?;
         }
         Ok(sys)
+    }
+}
+
+impl DiscreteTf {
+    /// The transfer function with its near pole–zero cancellations removed (MATLAB's and
+    /// python-control's `minreal` on a transfer function): realised, reduced by
+    /// [`StateSpace::minreal`] with the same `tol`, and read back. A cancellation is judged
+    /// by its share of the response, not by the distance between the pole and the zero:
+    /// (z − 1.00000000001)(z + 1.0000000001)/(z² − 1) is 1 + r₁/(z − 1) + r₂/(z + 1) with
+    /// |r₂| ≈ 1.0000001e-10, so it reduces to 1 at tol = 1e-9 and is kept at 1e-10.
+    ///
+    /// The delay stays a delay: only as many of its samples are realised as the numerator
+    /// is shorter than the denominator (they add no state, and a zero of the numerator at
+    /// z = 0 can cancel them), and the rest is put back after the reduction. Those first
+    /// samples of the impulse response, zero in the original, are set to exactly zero in
+    /// the reduced one, where the reduction leaves them within `tol`. Unchanged when no
+    /// state can go.
+    ///
+    /// # Errors
+    /// As [`StateSpace::minreal`]: [`Error::InvalidTolerance`], [`Error::OrderTooHigh`].
+    pub fn minreal(&self, tol: f64) -> Result<DiscreteTf> {
+        let inner = self
+            .delay()
+            .min(self.den().len().saturating_sub(self.num().len()));
+        let mut num = vec![0.0; inner];
+        num.extend_from_slice(self.num());
+        let rational = DiscreteTf::from_parts(num, self.den().to_vec(), 0, self.domain());
+        let reduced = rational.to_ss()?.minreal(tol)?;
+        if reduced.n_states() == rational.order() {
+            return Ok(self.clone());
+        }
+        let tf = reduced.to_tf()?;
+        let mut num = tf.num().to_vec();
+        let zeroed = inner.min(num.len());
+        num[..zeroed].fill(0.0);
+        // `normalized` moves the numerator's leading zeros into the delay.
+        Ok(
+            DiscreteTf::from_parts(num, tf.den().to_vec(), 0, self.domain())
+                .normalized()
+                .with_delay(self.delay() - inner),
+        )
     }
 }
