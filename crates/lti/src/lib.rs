@@ -16,7 +16,9 @@
 //! - [`ContinuousTfm`], [`DiscreteTfm`]: p × m transfer matrices, each element a SISO
 //!   transfer function with its own dead time; ZOH and its inverse element by element,
 //!   and [`DiscreteTfm::to_ss`], one compact realisation (a shift register per input);
-//!   [`StateSpace::minreal`] removes what does not reach the input–output behaviour.
+//!   [`StateSpace::minreal`] removes what does not reach the input–output behaviour
+//!   (a system that is not stable through its image on a larger circle), and
+//!   [`DiscreteTf::minreal`] the near pole–zero cancellations of a transfer function.
 //!
 //! Conversions go both ways (controllable canonical realisation, scipy's `tf2ss`;
 //! numerator from Markov parameters and denominator from the eigenvalues), with poles,
