@@ -18,6 +18,9 @@
 //! first (faer's QZ, ordered in [`crate::qz`]). The first n right Schur vectors [U₁; U₂]
 //! span the stable deflating subspace and X = U₂·U₁⁻¹. Nothing is inverted but U₁, so
 //! an ill-conditioned or singular R and an indefinite Q cost no accuracy of their own.
+//! Up to three Newton steps on the equation's residual follow (Hewer's iteration in defect
+//! form, each a Stein equation solved by doubling), each kept only when it shrinks the
+//! residual: scipy stops at the subspace, whose digits a badly scaled pencil loses.
 //!
 //! When the pencil's solution fails its checks and R is positive definite, the structured
 //! doubling algorithm ([`crate::dare_doubling`]) is tried before giving up. The result is
@@ -81,8 +84,9 @@ pub fn solve_discrete_are_with_cross_term(
     if n == 0 {
         return Ok(DMatrix::zeros(0, 0));
     }
-    let pencil =
-        pencil_solution(a, b, q, r, s).and_then(|x| check_solution(a, b, q, r, s, &x).map(|()| x));
+    let pencil = pencil_solution(a, b, q, r, s)
+        .map(|x| refined(a, b, q, r, s, x))
+        .and_then(|x| check_solution(a, b, q, r, s, &x).map(|()| x));
     match pencil {
         Ok(x) => Ok(x),
         // The doubling needs R positive definite and no eigenvalues: it takes over where
@@ -139,6 +143,86 @@ fn pencil_solution(
     let mut x = DMatrix::from_fn(n, n, |i, k| x[(i, k)] * scale[i] * scale[k]);
     symmetrise(&mut x);
     Ok(x)
+}
+
+/// Newton steps (Hewer's, in defect form) on the Riccati residual: with K = K(X) and
+/// A_K = A − B·K, the residual is A_Kᵀ·X·A_K − X + Q_K, so X + Δ for the solution Δ of the
+/// Stein equation A_Kᵀ·Δ·A_K − Δ + residual(X) = 0 is one Newton step. The pencil's X is
+/// already within rounding of the subspace it came from, but a badly scaled pencil (entries
+/// 1e6 apart, a B of 1e-8) loses digits there that the equation itself does not: the steps
+/// recover them. A step is kept only while it shrinks the residual (at most
+/// [`MAX_NEWTON_STEPS`]); nothing is kept when A_K is not stable or a step is not finite.
+fn refined(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    s: &DMatrix<f64>,
+    mut x: DMatrix<f64>,
+) -> DMatrix<f64> {
+    let Some(mut residual) = riccati_residual(a, b, q, r, s, &x) else {
+        return x;
+    };
+    for _ in 0..MAX_NEWTON_STEPS {
+        let Ok(k) = gain_with_cross_term(a, b, r, s, &x) else {
+            break;
+        };
+        let closed = a - b * &k;
+        let Some(delta) = stein_solution(&closed, &residual.0) else {
+            break;
+        };
+        let mut next = &x + delta;
+        symmetrise(&mut next);
+        match riccati_residual(a, b, q, r, s, &next) {
+            Some(next_residual) if next_residual.1 < residual.1 => {
+                x = next;
+                residual = next_residual;
+            }
+            _ => break,
+        }
+    }
+    x
+}
+
+/// At most this many Newton steps refine the pencil's solution.
+const MAX_NEWTON_STEPS: usize = 3;
+
+/// The residual AᵀXA − X + Q − (AᵀXB + S)·K(X), symmetrised, with its Frobenius norm;
+/// `None` when R + BᵀXB is singular or the residual not finite.
+fn riccati_residual(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    s: &DMatrix<f64>,
+    x: &DMatrix<f64>,
+) -> Option<(DMatrix<f64>, f64)> {
+    let k = gain_with_cross_term(a, b, r, s, x).ok()?;
+    let mut residual = a.transpose() * x * a - x + q - (a.transpose() * x * b + s) * k;
+    symmetrise(&mut residual);
+    let norm = residual.norm();
+    norm.is_finite().then_some((residual, norm))
+}
+
+/// Δ = Σ_k (Aᵀ)^k·W·A^k, the solution of AᵀΔA − Δ + W = 0 for a stable A, by the Smith
+/// doubling (Δ ← Δ + MᵀΔM, M ← M², from Δ = W, M = A); `None` when the series has not
+/// converged to rounding after 64 doublings (A not stable) or is not finite.
+fn stein_solution(a: &DMatrix<f64>, w: &DMatrix<f64>) -> Option<DMatrix<f64>> {
+    let mut delta = w.clone();
+    let mut power = a.clone();
+    for _ in 0..64 {
+        let term = power.transpose() * &delta * &power;
+        let (size, size_term) = (delta.norm(), term.norm());
+        if !size_term.is_finite() {
+            return None;
+        }
+        delta += term;
+        if size_term <= f64::EPSILON * size {
+            return Some(delta);
+        }
+        power = &power * &power;
+    }
+    None
 }
 
 /// The pencil (H, J) of the module documentation, (2n + m) square.

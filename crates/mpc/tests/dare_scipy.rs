@@ -5,8 +5,10 @@
 //! scipy's measure (the largest entry of the residual A'XA − X + Q − (A'XB + S)(R +
 //! B'XB)⁻¹(B'XA + S')) against scipy's tolerance for the case, and SLICOT BB02AD examples
 //! with a cross term or an ill-conditioned R. Where an exact (or 60-digit) solution exists,
-//! nomsens's relative error (Frobenius) must be within ten times scipy's, or 1e-13;
-//! [`KNOWN_WORSE`] lists the three cases where nomsens falls short of scipy.
+//! nomsens's relative error (Frobenius) must be within ten times scipy's, or 1e-13. Every
+//! case is held to these bounds, the badly scaled pencils of cases 15–17 (entries 1e6
+//! apart, or B = 1e-8) too: the Newton steps on the residual that follow the pencil
+//! recover the digits its QZ loses there.
 
 use nalgebra::DMatrix;
 use nomsens_mpc::solve_discrete_are_with_cross_term;
@@ -53,19 +55,6 @@ fn residual(
     res.amax()
 }
 
-/// Cases where nomsens is less accurate than scipy (measured: case 15 residual 1.1e-1 and
-/// error 1.1e-13 against scipy's 8.5e-4 and 8.5e-16; case 16 error 6.9e-12 against
-/// 4.0e-13; case 17 residual 9.3e-5 and error 6.7e-5 against 2.5e-8 and 1.8e-8), with the
-/// bounds they are held to: (name prefix, residual bound, relative error bound). These
-/// badly scaled pencils (entries 1e6 apart, or B = 1e-8) lose two to four more digits in
-/// faer's complex QZ with the rotation swaps of `src/qz.rs` than in LAPACK's real QZ with
-/// `dtgsen` that scipy calls; not fixed yet.
-const KNOWN_WORSE: [(&str, f64, f64); 3] = [
-    ("case 15 ", 0.2, 2e-13),
-    ("case 16 ", 2e-4, 1e-11),
-    ("case 17 ", 2e-4, 1e-4),
-];
-
 /// The residual may reach this many ε of the equation's largest terms.
 const ROUNDING_FACTOR: f64 = 8.0;
 
@@ -96,13 +85,7 @@ fn scipy_and_darex_cases_are_solved_to_scipy_accuracy() {
         // scipy's tolerance, but never below rounding of the equation's terms: scipy's
         // own X is exact in case 6 (X = I) and its tolerance 1.5e-18 is below ε·‖X‖.
         let terms = (a.transpose() * &x * &a).amax() + q.amax() + x.amax();
-        let known = KNOWN_WORSE
-            .iter()
-            .find(|(prefix, _, _)| case.name.starts_with(prefix));
-        let tolerance = match known {
-            Some(&(_, residual_bound, _)) => residual_bound,
-            None => case.atol.max(ROUNDING_FACTOR * f64::EPSILON * terms),
-        };
+        let tolerance = case.atol.max(ROUNDING_FACTOR * f64::EPSILON * terms);
         let mut line = format!(
             "{}: residual {res:.1e} (scipy {:.1e}, tolerance {tolerance:.1e})",
             case.name, case.scipy_residual
@@ -114,10 +97,7 @@ fn scipy_and_darex_cases_are_solved_to_scipy_accuracy() {
             let exact = mat(exact);
             let err = (&x - &exact).norm() / exact.norm();
             line += &format!(", error {err:.1e} (scipy {scipy_error:.1e})");
-            let bound = match known {
-                Some(&(_, _, error_bound)) => error_bound,
-                None => (10.0 * scipy_error).max(ERROR_FLOOR),
-            };
+            let bound = (10.0 * scipy_error).max(ERROR_FLOOR);
             if err > bound {
                 failures.push(line.clone());
             }
