@@ -12,7 +12,9 @@ pub(crate) fn laguerre_forms(
     k_tail: usize,
 ) -> Vec<Vec<f64>> {
     let n = signal.len();
-    let mut forms = vec![vec![0.0; n]; k_tail];
+    // One zeroed allocation per form: `vec![vec![0.0; n]; k]` would copy the first into
+    // every other, a pass over fresh memory that the recursion writes again anyway.
+    let mut forms: Vec<Vec<f64>> = (0..k_tail).map(|_| vec![0.0; n]).collect();
     if k_tail == 0 {
         return forms;
     }

@@ -328,21 +328,44 @@ pub(crate) fn block_sums(
 }
 
 /// `signal` filtered by the polynomial `poly` (poly[0] = 1, in powers of q⁻¹), each segment
-/// from rest.
-pub(crate) fn prefilter(signal: &[f64], poly: &[f64], segments: &[SegmentRows]) -> Vec<f64> {
-    let mut out = vec![0.0; signal.len()];
+/// from rest, into `out` (every sample of every segment written). Past a segment's
+/// first `poly.len() − 1` samples it runs term by term over chunks of samples, each
+/// sample's terms added in the order of the powers as a sample-by-sample sum would,
+/// so that the loops vectorise and the sums are the same.
+pub(crate) fn prefilter_into(
+    signal: &[f64],
+    poly: &[f64],
+    segments: &[SegmentRows],
+    out: &mut [f64],
+) {
+    let order = poly.len() - 1;
     for (start, rows) in segments {
-        let span = *start..rows.end;
-        for t in span {
-            let reach = (t - start).min(poly.len() - 1);
+        let (start, end) = (*start, rows.end);
+        let head = (start + order).min(end);
+        for t in start..head {
+            let reach = t - start;
             let mut v = signal[t];
             for (k, a) in poly.iter().enumerate().take(reach + 1).skip(1) {
                 v += a * signal[t - k];
             }
             out[t] = v;
         }
+        let mut chunk_start = head;
+        while chunk_start < end {
+            let chunk_end = (chunk_start + CHUNK).min(end);
+            let target = &mut out[chunk_start..chunk_end];
+            target.copy_from_slice(&signal[chunk_start..chunk_end]);
+            for (k, &a) in poly.iter().enumerate().skip(1) {
+                for (y, x) in target
+                    .iter_mut()
+                    .zip(&signal[chunk_start - k..chunk_end - k])
+                {
+                    *y += a * x;
+                }
+            }
+            chunk_start = chunk_end;
+        }
     }
-    out
 }
 
 #[cfg(test)]
@@ -437,7 +460,8 @@ mod tests {
     #[test]
     fn prefilter_runs_each_segment_from_rest() {
         let x = vec![1.0, 2.0, 3.0, 4.0, 5.0];
-        let y = prefilter(&x, &[1.0, -0.5], &[(0, 0..2), (2, 2..5)]);
+        let mut y = vec![0.0; 5];
+        prefilter_into(&x, &[1.0, -0.5], &[(0, 0..2), (2, 2..5)], &mut y);
         assert_eq!(y, vec![1.0, 1.5, 3.0, 2.5, 3.0]);
     }
 }

@@ -155,7 +155,7 @@ pub(super) fn first_stage(
         signals: &signals,
         constant: None,
     };
-    let mut fitted = vec![vec![0.0; n]; inputs.len()];
+    let mut fitted: Vec<Vec<f64>> = inputs.iter().map(|_| vec![0.0; n]).collect();
     for ((fold, fold_gram), fold_cross) in folds.iter().zip(&fold_grams).zip(&fold_crosses) {
         if fold.is_empty() {
             continue;

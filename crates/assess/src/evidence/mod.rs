@@ -99,6 +99,8 @@ mod noise;
 mod outcome;
 mod settings;
 
+use std::borrow::Cow;
+
 use nalgebra::{DMatrix, DVector};
 
 use crate::error::{Error, Result, check_len};
@@ -107,7 +109,7 @@ use crate::record::RecordedLoop;
 use crate::systems::NominalSensitivity;
 use basis::{expand, laguerre_forms, laguerre_impulses};
 use bootstrap::{BlockBootstrap, grid, politis_white};
-use design::{Design, Layout, SegmentRows, apply, block_sums, cross, gram, prefilter};
+use design::{Design, Layout, SegmentRows, apply, block_sums, cross, gram, prefilter_into};
 use dof::{effective_blocks, t_widening};
 use index::{IndexForm, index_signals};
 use instruments::{first_stage, input_condition, inverse};
@@ -173,32 +175,37 @@ fn refs(signals: &[Vec<f64>]) -> Vec<&[f64]> {
 
 /// One CV's estimate: the parameters (the constant as a level), the map from the sums of
 /// its scores to their change, and the filtered problem its scores come from.
-struct CvFit {
+struct CvFit<'a> {
     /// ĝ in the record's scaled units, the constant as the level c.
     theta: Vec<f64>,
     /// K: ĝ − g ≈ K·Σ z̃(t)·ε(t), the constant's row as the level's.
     gain: DMatrix<f64>,
-    /// The filtered instruments and regressors (each MV and its forms), the filtered
-    /// residual ε̂ over the rows, and the rows.
-    instruments: Vec<Vec<f64>>,
+    /// The filtered instruments and regressors (each MV and its forms; the unfiltered ones
+    /// borrowed when the equation error is white), the filtered residual ε̂ over the rows,
+    /// and the rows.
+    instruments: Cow<'a, [Vec<f64>]>,
     residual: Vec<f64>,
     rows: Vec<SegmentRows>,
 }
 
+/// The prefiltered equation's signals: regressors, instruments and target, each one
+/// vector over the record, written again by every refinement.
+struct FilteredSignals {
+    regressors: Vec<Vec<f64>>,
+    instruments: Vec<Vec<f64>>,
+    target: Vec<f64>,
+}
+
 /// The instrumental-variable estimate of CV `i`'s row of ΔG with its refinements (module
 /// documentation, stages 2 and 3).
-#[allow(clippy::too_many_arguments)]
-/// The prefiltered equation: regressors, instruments, residual target and rows.
-type Filtered = (Vec<Vec<f64>>, Vec<Vec<f64>>, Vec<f64>, Vec<SegmentRows>);
-
-fn fit_cv(
+fn fit_cv<'a>(
     e: &[f64],
-    (layout, u_signals, z_signals): (Layout, &[Vec<f64>], &[Vec<f64>]),
+    (layout, u_signals, z_signals): (Layout, &[Vec<f64>], &'a [Vec<f64>]),
     initial_gain: &DMatrix<f64>,
     segments: &[SegmentRows],
     settings: &EvidenceSettings,
     quantity: &'static str,
-) -> Result<CvFit> {
+) -> Result<CvFit<'a>> {
     let n = e.len();
     let (u_refs, z_refs) = (refs(u_signals), refs(z_signals));
     let (x, z) = (
@@ -207,29 +214,35 @@ fn fit_cv(
     );
     let mut gain = initial_gain.clone();
     let mut theta: Vec<f64> = (&gain * cross(&z, e, segments)).iter().copied().collect();
-    let mut fitted = vec![0.0; n];
-    let mut filtered: Option<Filtered> = None;
+    // The fitted values, then in place the residual e − fitted.
+    let mut work = vec![0.0; n];
+    let mut buffers: Option<FilteredSignals> = None;
+    // The rows of the filtered equation the estimate solves; `None` for the unfiltered one.
+    let mut filtered_rows: Option<Vec<SegmentRows>> = None;
     let mut equation_theta = theta.clone();
     let c = layout.constant();
     for _ in 0..settings.refinements {
-        apply(&x, &theta, segments, &mut fitted);
-        let residual: Vec<f64> = e.iter().zip(&fitted).map(|(e, f)| e - f).collect();
-        let poly = noise_model(&residual, segments, settings.noise_order);
+        apply(&x, &theta, segments, &mut work);
+        work.iter_mut().zip(e).for_each(|(f, e)| *f = e - *f);
+        let poly = noise_model(&work, segments, settings.noise_order);
         if poly.len() == 1 {
             // White: the unfiltered equation is the filtered one.
-            filtered = None;
+            filtered_rows = None;
             break;
         }
         let order = poly.len() - 1;
-        let xf: Vec<Vec<f64>> = u_signals
-            .iter()
-            .map(|s| prefilter(s, &poly, segments))
-            .collect();
-        let zf: Vec<Vec<f64>> = z_signals
-            .iter()
-            .map(|s| prefilter(s, &poly, segments))
-            .collect();
-        let ef = prefilter(e, &poly, segments);
+        let f = buffers.get_or_insert_with(|| FilteredSignals {
+            regressors: u_signals.iter().map(|_| vec![0.0; n]).collect(),
+            instruments: z_signals.iter().map(|_| vec![0.0; n]).collect(),
+            target: vec![0.0; n],
+        });
+        for (s, out) in u_signals.iter().zip(&mut f.regressors) {
+            prefilter_into(s, &poly, segments, out);
+        }
+        for (s, out) in z_signals.iter().zip(&mut f.instruments) {
+            prefilter_into(s, &poly, segments, out);
+        }
+        prefilter_into(e, &poly, segments, &mut f.target);
         let rows: Vec<SegmentRows> = segments
             .iter()
             .filter_map(|(start, r)| {
@@ -237,7 +250,7 @@ fn fit_cv(
                 (first < r.end).then_some((*start, first..r.end))
             })
             .collect();
-        let (xf_refs, zf_refs) = (refs(&xf), refs(&zf));
+        let (xf_refs, zf_refs) = (refs(&f.regressors), refs(&f.instruments));
         let xd = Design {
             layout,
             signals: &xf_refs,
@@ -253,37 +266,41 @@ fn fit_cv(
             value: f64::NAN,
         };
         gain = inverse(&gram(&zd, &xd, &rows)).ok_or_else(no_factor)?;
-        equation_theta = (&gain * cross(&zd, &ef, &rows)).iter().copied().collect();
+        equation_theta = (&gain * cross(&zd, &f.target, &rows))
+            .iter()
+            .copied()
+            .collect();
         // The filtered equation's constant is A(1)·c.
         let dc: f64 = poly.iter().sum();
         let to_level = if dc.abs() >= 0.1 { 1.0 / dc } else { 0.0 };
         theta = equation_theta.clone();
         theta[c] *= to_level;
         gain.row_mut(c).scale_mut(to_level);
-        filtered = Some((xf, zf, ef, rows));
+        filtered_rows = Some(rows);
     }
     // The scores' residual ε̂ over the rows of the equation the estimate solves.
-    let (instruments, residual, rows) = match filtered {
-        Some((xf, zf, ef, rows)) => {
-            let xf_refs = refs(&xf);
+    let (instruments, residual, rows) = match (filtered_rows, buffers) {
+        (Some(rows), Some(f)) => {
+            let xf_refs = refs(&f.regressors);
             let xd = Design {
                 layout,
                 signals: &xf_refs,
                 constant: None,
             };
-            apply(&xd, &equation_theta, &rows, &mut fitted);
+            apply(&xd, &equation_theta, &rows, &mut work);
             let mut residual = vec![0.0; n];
             for (_, r) in &rows {
                 for t in r.clone() {
-                    residual[t] = ef[t] - fitted[t];
+                    residual[t] = f.target[t] - work[t];
                 }
             }
-            (zf, residual, rows)
+            drop(xf_refs);
+            (Cow::Owned(f.instruments), residual, rows)
         }
-        None => {
-            apply(&x, &theta, segments, &mut fitted);
-            let residual = e.iter().zip(&fitted).map(|(e, f)| e - f).collect();
-            (z_signals.to_vec(), residual, segments.to_vec())
+        _ => {
+            apply(&x, &theta, segments, &mut work);
+            work.iter_mut().zip(e).for_each(|(f, e)| *f = e - *f);
+            (Cow::Borrowed(z_signals), work, segments.to_vec())
         }
     };
     Ok(CvFit {
@@ -457,7 +474,7 @@ pub fn mismatch_evidence_channels(
     };
 
     // Stages 2 and 3, CV by CV.
-    let fits: Vec<CvFit> = (0..p)
+    let fits: Vec<CvFit<'_>> = (0..p)
         .into_par_iter()
         .map(|i| {
             fit_cv(
@@ -470,6 +487,9 @@ pub fn mismatch_evidence_channels(
             )
         })
         .collect::<Result<_>>()?;
+    // The regressors are done with: only the instruments of a white equation error stay,
+    // borrowed by the fits.
+    drop(u_signals);
     let stacked = DVector::from_iterator(p * pg, fits.iter().flat_map(|f| f.theta.iter().copied()));
     if let Some(&value) = stacked.iter().find(|v| !v.is_finite()) {
         return Err(Error::NonFiniteIndex {
