@@ -3,11 +3,11 @@
 A faithful numpy implementation of ``nomsens_assess::mismatch_evidence`` for one SISO
 record of one segment (src/evidence/: the set-point-driven first stage, the instrumental
 variables with the AR prefilter chosen by BIC, its refinements, the FIR with its Laguerre
-tail, the index as a quadratic form, Politis and White's block length and the joint
-moving-block bootstrap, and the step-noise of the model error), vectorised as a numpy
-programmer would write it: the Grams of the lagged designs as matrix products (BLAS) of
-the designs formed in chunks of rows (faster in numpy than the Rust route, one ``np.dot``
-per diagonal with the edge terms by a cumulative sum, which is kept as
+tail, the index as a quadratic form, Politis and White's block length, the joint
+moving-block bootstrap with its interval widened by t_ν/z (dof.rs), and the step-noise
+of the model error), vectorised as a numpy programmer would write it: the Grams of the
+lagged designs as matrix products (BLAS) of the designs formed in chunks of rows (faster
+in numpy than the Rust route, one ``np.dot`` per diagonal with the edge terms by a cumulative sum, which is kept as
 ``gram_diagonals``), the designs' products with a signal as one ``np.dot`` per lag,
 filters by ``scipy.signal.lfilter``, products with coefficients by ``np.convolve``, the
 bootstrap as one matrix product of draw counts with the blocks' sums. The bootstrap's generator is
@@ -44,6 +44,7 @@ for variable in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 
 import numpy as np  # noqa: E402
 from scipy.signal import lfilter, ss2tf  # noqa: E402
+from scipy.stats import norm, t as student_t  # noqa: E402
 
 FIRST_STAGE_LAGS = 10
 FIRST_STAGE_TAILS = (6, 12, 18, 24)
@@ -334,6 +335,22 @@ def politis_white(s):
     return max(np.cbrt(2.0 * g * g / d) * np.cbrt(nf), 1.0)
 
 
+def t_widening(series, block, confidence):
+    """The interval's widening t_ν(q)/z(q) (dof.rs): ν Satterthwaite's effective number of
+    the series' sums over consecutive blocks of `block` samples (the last one shorter)."""
+    count = -(-len(series) // block)
+    padded = np.zeros(count * block)
+    padded[:len(series)] = series
+    squares_each = np.square(padded.reshape(count, block).sum(axis=1))
+    squares, fourths = squares_each.sum(), np.square(squares_each).sum()
+    if not (np.isfinite(squares) and np.isfinite(fourths)) or fourths <= 0:
+        return 1.0
+    ratio = squares / np.sqrt(fourths)
+    dof = min(max(3.0 * ratio * ratio - 2.0, 1.0), count)
+    q = 1.0 - (1.0 - confidence) / 2.0
+    return max(student_t.ppf(q, dof) / norm.ppf(q), 1.0)
+
+
 def laguerre_impulses(pole, k):
     if k == 0:
         return np.zeros((0, 0)), 0
@@ -468,13 +485,17 @@ def mismatch_evidence(r, u, y, yhat, y0, s0_tf, radius, st, seed=DEFAULT_SEED):
 
     # Stage 5: the block length and the bootstrap.
     block = 1.0
+    widening = 1.0
     if variance > 0:
         scale = 2.0 * error_variance / (variance * variance)
         w = gain.T @ (gradient_part * scale)
         influence = residual * apply(instruments, w)
         if t0 > 0:
             influence[:t0] = 0.0
-        block = max(block, politis_white(influence))
+        own = politis_white(influence)
+        block = max(block, own)
+        widening = t_widening(influence, min(max(int(np.ceil(own)), 1), max(n // 20, 1)),
+                              st["confidence"])
     block = min(max(int(np.ceil(block)), 1), max(n // 20, 1))
     sub = max(block // 4, 1, -(-n // MAX_SUB_BLOCKS))
     per_block = max(-(-block // sub), 1)
@@ -501,7 +522,9 @@ def mismatch_evidence(r, u, y, yhat, y0, s0_tf, radius, st, seed=DEFAULT_SEED):
     delta = counts @ window_sums(changes).T
     q = counts @ window_sums(index_scores).T
     d = -2.0 * np.sum(delta * q, axis=1) / n + np.einsum("ri,ij,rj->r", delta, centred, delta)
-    denominator = variance - d
+    # D*'s spread about its median widened for its degrees of freedom (dof.rs).
+    centre = np.sort(d)[len(d) // 2]
+    denominator = variance - (centre + widening * (d - centre))
     with np.errstate(divide="ignore"):
         thetas = np.where(denominator > 0, error_variance / denominator, np.inf)
     raw_index = error_variance / variance
