@@ -10,9 +10,8 @@ lagged designs as matrix products (BLAS) of the designs formed in chunks of rows
 in numpy than the Rust route, one ``np.dot`` per diagonal with the edge terms by a
 cumulative sum, which is kept as ``gram_diagonals``), the designs' products with a signal
 as one ``np.dot`` per lag, filters by ``scipy.signal.lfilter``, products with
-coefficients by ``np.convolve``, the
-bootstrap as one matrix product of draw counts with the blocks' sums. The bootstrap's generator is
-numpy's, so the interval agrees with Rust's only loosely; the point index θ̂ (the raw
+coefficients by ``np.convolve``, the bootstrap as one matrix product of draw counts with
+the blocks' sums. The bootstrap's generator is numpy's, so the interval agrees with Rust's only loosely; the point index θ̂ (the raw
 index) before the bootstrap is checked to 1e-6 relative.
 
 The loop is the bench's (benches/evidence.rs): the example ``evidence_timing`` generates
