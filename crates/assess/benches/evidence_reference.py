@@ -11,8 +11,9 @@ in numpy than the Rust route, one ``np.dot`` per diagonal with the edge terms by
 cumulative sum, which is kept as ``gram_diagonals``), the designs' products with a signal
 as one ``np.dot`` per lag, filters by ``scipy.signal.lfilter``, products with
 coefficients by ``np.convolve``, the bootstrap as one matrix product of draw counts with
-the blocks' sums. The bootstrap's generator is numpy's, so the interval agrees with Rust's only loosely; the point index θ̂ (the raw
-index) before the bootstrap is checked to 1e-6 relative.
+the blocks' sums. The bootstrap's generator is numpy's, so the interval agrees with
+Rust's only loosely; the point index θ̂ (the raw index) before the bootstrap is checked
+to 1e-6 relative.
 
 The loop is the bench's (benches/evidence.rs): the example ``evidence_timing`` generates
 it with tests/common's ``integral_loop`` and writes it for this script. Each round runs
