@@ -91,6 +91,7 @@ mod basis;
 mod bootstrap;
 mod design;
 mod dof;
+mod fit;
 mod index;
 mod instruments;
 mod lags;
@@ -107,11 +108,11 @@ use crate::record::RecordedLoop;
 use crate::systems::NominalSensitivity;
 use basis::{expand, laguerre_forms, laguerre_impulses};
 use bootstrap::{BlockBootstrap, grid, politis_white};
-use design::{Design, Layout, SegmentRows, apply, block_sums, cross, gram, prefilter};
+use design::{Design, Layout, SegmentRows, apply, block_sums, cross, gram};
 use dof::{effective_blocks, t_widening, widened_replicates};
+use fit::{CvFit, fit_cv};
 use index::{IndexForm, index_signals};
 use instruments::{first_stage, input_condition, inverse};
-use noise::noise_model;
 pub use outcome::{ChannelEvidence, Evidence, ModelErrorEstimate};
 use settings::MIN_MODEL_ERROR_LENGTH;
 pub use settings::{
@@ -167,132 +168,9 @@ fn with_forms(signal: Vec<f64>, segment_lengths: &[usize], pole: f64, k: usize) 
     std::iter::once(signal).chain(forms).collect()
 }
 
+/// Borrowed slices of `signals`.
 fn refs(signals: &[Vec<f64>]) -> Vec<&[f64]> {
     signals.iter().map(Vec::as_slice).collect()
-}
-
-/// One CV's estimate: the parameters (the constant as a level), the map from the sums of
-/// its scores to their change, and the filtered problem its scores come from.
-struct CvFit {
-    /// ĝ in the record's scaled units, the constant as the level c.
-    theta: Vec<f64>,
-    /// K: ĝ − g ≈ K·Σ z̃(t)·ε(t), the constant's row as the level's.
-    gain: DMatrix<f64>,
-    /// The filtered instruments and regressors (each MV and its forms), the filtered
-    /// residual ε̂ over the rows, and the rows.
-    instruments: Vec<Vec<f64>>,
-    residual: Vec<f64>,
-    rows: Vec<SegmentRows>,
-}
-
-/// The instrumental-variable estimate of CV `i`'s row of ΔG with its refinements (module
-/// documentation, stages 2 and 3).
-#[allow(clippy::too_many_arguments)]
-/// The prefiltered equation: regressors, instruments, residual target and rows.
-type Filtered = (Vec<Vec<f64>>, Vec<Vec<f64>>, Vec<f64>, Vec<SegmentRows>);
-
-fn fit_cv(
-    e: &[f64],
-    (layout, u_signals, z_signals): (Layout, &[Vec<f64>], &[Vec<f64>]),
-    initial_gain: &DMatrix<f64>,
-    segments: &[SegmentRows],
-    settings: &EvidenceSettings,
-    quantity: &'static str,
-) -> Result<CvFit> {
-    let n = e.len();
-    let (u_refs, z_refs) = (refs(u_signals), refs(z_signals));
-    let (x, z) = (
-        Design::with_ones(layout, &u_refs),
-        Design::with_ones(layout, &z_refs),
-    );
-    let mut gain = initial_gain.clone();
-    let mut theta: Vec<f64> = (&gain * cross(&z, e, segments)).iter().copied().collect();
-    let mut fitted = vec![0.0; n];
-    let mut filtered: Option<Filtered> = None;
-    let mut equation_theta = theta.clone();
-    let c = layout.constant();
-    for _ in 0..settings.refinements {
-        apply(&x, &theta, segments, &mut fitted);
-        let residual: Vec<f64> = e.iter().zip(&fitted).map(|(e, f)| e - f).collect();
-        let poly = noise_model(&residual, segments, settings.noise_order);
-        if poly.len() == 1 {
-            // White: the unfiltered equation is the filtered one.
-            filtered = None;
-            break;
-        }
-        let order = poly.len() - 1;
-        let xf: Vec<Vec<f64>> = u_signals
-            .iter()
-            .map(|s| prefilter(s, &poly, segments))
-            .collect();
-        let zf: Vec<Vec<f64>> = z_signals
-            .iter()
-            .map(|s| prefilter(s, &poly, segments))
-            .collect();
-        let ef = prefilter(e, &poly, segments);
-        let rows: Vec<SegmentRows> = segments
-            .iter()
-            .filter_map(|(start, r)| {
-                let first = (start + order).max(r.start);
-                (first < r.end).then_some((*start, first..r.end))
-            })
-            .collect();
-        let (xf_refs, zf_refs) = (refs(&xf), refs(&zf));
-        let xd = Design {
-            layout,
-            signals: &xf_refs,
-            constant: None,
-        };
-        let zd = Design {
-            layout,
-            signals: &zf_refs,
-            constant: None,
-        };
-        let no_factor = || Error::NonFiniteIndex {
-            quantity,
-            value: f64::NAN,
-        };
-        gain = inverse(&gram(&zd, &xd, &rows)).ok_or_else(no_factor)?;
-        equation_theta = (&gain * cross(&zd, &ef, &rows)).iter().copied().collect();
-        // The filtered equation's constant is A(1)·c.
-        let dc: f64 = poly.iter().sum();
-        let to_level = if dc.abs() >= 0.1 { 1.0 / dc } else { 0.0 };
-        theta = equation_theta.clone();
-        theta[c] *= to_level;
-        gain.row_mut(c).scale_mut(to_level);
-        filtered = Some((xf, zf, ef, rows));
-    }
-    // The scores' residual ε̂ over the rows of the equation the estimate solves.
-    let (instruments, residual, rows) = match filtered {
-        Some((xf, zf, ef, rows)) => {
-            let xf_refs = refs(&xf);
-            let xd = Design {
-                layout,
-                signals: &xf_refs,
-                constant: None,
-            };
-            apply(&xd, &equation_theta, &rows, &mut fitted);
-            let mut residual = vec![0.0; n];
-            for (_, r) in &rows {
-                for t in r.clone() {
-                    residual[t] = ef[t] - fitted[t];
-                }
-            }
-            (zf, residual, rows)
-        }
-        None => {
-            apply(&x, &theta, segments, &mut fitted);
-            let residual = e.iter().zip(&fitted).map(|(e, f)| e - f).collect();
-            (z_signals.to_vec(), residual, segments.to_vec())
-        }
-    };
-    Ok(CvFit {
-        theta,
-        gain,
-        instruments,
-        residual,
-        rows,
-    })
 }
 
 /// The matched Ivar of each CV of a record of any shape (p CVs, m MVs; SISO is the 1 × 1
@@ -457,7 +335,7 @@ pub fn mismatch_evidence_channels(
     };
 
     // Stages 2 and 3, CV by CV.
-    let fits: Vec<CvFit> = (0..p)
+    let fits: Vec<CvFit<'_>> = (0..p)
         .into_par_iter()
         .map(|i| {
             fit_cv(
@@ -470,6 +348,9 @@ pub fn mismatch_evidence_channels(
             )
         })
         .collect::<Result<_>>()?;
+    // The regressors are done with: only the instruments of a white equation error stay,
+    // borrowed by the fits.
+    drop(u_signals);
     let stacked = DVector::from_iterator(p * pg, fits.iter().flat_map(|f| f.theta.iter().copied()));
     if let Some(&value) = stacked.iter().find(|v| !v.is_finite()) {
         return Err(Error::NonFiniteIndex {
