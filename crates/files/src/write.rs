@@ -59,38 +59,73 @@ fn stamp(metadata: &std::fs::Metadata) -> Option<(u64, u128)> {
     Some((metadata.len(), modified.as_nanos()))
 }
 
-/// The manifest's entries; none when it is missing or not nomsens'.
-fn read_manifest(directory: &Path) -> Vec<(String, u64, u128)> {
-    let Ok(text) = std::fs::read_to_string(directory.join(MANIFEST)) else {
-        return Vec::new();
+/// The most bytes a [`MANIFEST`] may have: it lists the few files of one directory.
+const MAX_MANIFEST_BYTES: u64 = 1 << 20;
+
+/// What a directory holds under the manifest's name.
+enum Manifest {
+    /// Nothing: no nomsens run since manifests were kept wrote there.
+    Absent,
+    /// nomsens' manifest (a regular file, not a link, of at most [`MAX_MANIFEST_BYTES`],
+    /// starting with [`MANIFEST_HEADER`]): its entries, name, bytes and modification time.
+    Ours(Vec<(String, u64, u128)>),
+    /// Anything else (a directory, a link, a FIFO, a device, another file): never
+    /// followed, trusted or replaced.
+    Foreign,
+}
+
+/// The first `limit` bytes of `path` when it is a regular file itself (not a link, a
+/// directory or a FIFO, whose opening would wait for a writer); `None` otherwise.
+fn regular_head(path: &Path, limit: u64) -> Option<Vec<u8>> {
+    if !std::fs::symlink_metadata(path).ok()?.is_file() {
+        return None;
+    }
+    let file = std::fs::File::open(path).ok()?;
+    let mut bytes = Vec::new();
+    std::io::Read::read_to_end(&mut std::io::Read::take(file, limit), &mut bytes).ok()?;
+    Some(bytes)
+}
+
+/// The manifest of `directory`, judged without following a link or reading past
+/// [`MAX_MANIFEST_BYTES`].
+fn manifest(directory: &Path) -> Manifest {
+    let path = directory.join(MANIFEST);
+    match std::fs::symlink_metadata(&path) {
+        Err(error) if error.kind() == std::io::ErrorKind::NotFound => return Manifest::Absent,
+        Ok(metadata) if metadata.is_file() && metadata.len() <= MAX_MANIFEST_BYTES => {}
+        _ => return Manifest::Foreign,
+    }
+    let Some(text) =
+        regular_head(&path, MAX_MANIFEST_BYTES).and_then(|b| String::from_utf8(b).ok())
+    else {
+        return Manifest::Foreign;
     };
     let mut lines = text.lines();
     if lines.next() != Some(MANIFEST_HEADER) {
-        return Vec::new();
+        return Manifest::Foreign;
     }
-    lines
-        .filter_map(|line| {
-            let mut fields = line.split('\t');
-            let name = fields.next()?.to_string();
-            let bytes = fields.next()?.parse().ok()?;
-            let modified = fields.next()?.parse().ok()?;
-            Some((name, bytes, modified))
-        })
-        .collect()
+    Manifest::Ours(
+        lines
+            .filter_map(|line| {
+                let mut fields = line.split('\t');
+                let name = fields.next()?.to_string();
+                let bytes = fields.next()?.parse().ok()?;
+                let modified = fields.next()?.parse().ok()?;
+                Some((name, bytes, modified))
+            })
+            .collect(),
+    )
 }
 
 /// Records `placed` (names in `directory`, just written) in the manifest, with the other
 /// entries whose files are still as nomsens left them. Best effort: a manifest that is not
 /// nomsens' is left alone, and a later run then refuses to replace these files.
 fn record_written(directory: &Path, placed: &[&str]) {
-    let manifest = directory.join(MANIFEST);
-    if std::fs::symlink_metadata(&manifest).is_ok() && read_manifest(directory).is_empty() {
-        let ours = std::fs::read_to_string(&manifest)
-            .is_ok_and(|text| text.lines().next() == Some(MANIFEST_HEADER));
-        if !ours {
-            return;
-        }
-    }
+    let previous = match manifest(directory) {
+        Manifest::Foreign => return,
+        Manifest::Absent => Vec::new(),
+        Manifest::Ours(entries) => entries,
+    };
     let mut text = format!("{MANIFEST_HEADER}\n");
     let current = |name: &str| {
         std::fs::symlink_metadata(directory.join(name))
@@ -98,7 +133,7 @@ fn record_written(directory: &Path, placed: &[&str]) {
             .filter(std::fs::Metadata::is_file)
             .and_then(|m| stamp(&m))
     };
-    for (name, bytes, modified) in read_manifest(directory) {
+    for (name, bytes, modified) in previous {
         if !placed.contains(&name.as_str()) && current(&name) == Some((bytes, modified)) {
             text.push_str(&format!("{name}\t{bytes}\t{modified}\n"));
         }
@@ -108,23 +143,33 @@ fn record_written(directory: &Path, placed: &[&str]) {
             text.push_str(&format!("{name}\t{bytes}\t{modified}\n"));
         }
     }
-    let Ok((temporary, mut file)) = create_unique(directory, MANIFEST, "partial") else {
-        return;
-    };
-    if file.write_all(text.as_bytes()).is_ok() && file.flush().is_ok() {
-        drop(file);
-        if std::fs::rename(&temporary, &manifest).is_ok() {
-            return;
-        }
+    let _ = replace_with(directory, MANIFEST, text.as_bytes());
+}
+
+/// Writes `contents` to a new file beside `directory/name` and renames it over `name`, so
+/// that whatever was there (and any other link to its data) is replaced, never written
+/// into. Best effort: the new file is removed when anything fails.
+fn replace_with(directory: &Path, name: &str, contents: &[u8]) -> std::io::Result<()> {
+    let (temporary, mut file) = create_unique(directory, name, "partial")?;
+    let written = file
+        .write_all(contents)
+        .and_then(|()| file.flush())
+        .and_then(|()| {
+            drop(file);
+            std::fs::rename(&temporary, directory.join(name))
+        });
+    if written.is_err() {
+        let _ = std::fs::remove_file(&temporary);
     }
-    let _ = std::fs::remove_file(&temporary);
+    written
 }
 
 /// True when `directory/name` is a regular file that nomsens wrote: listed in the
 /// manifest as it is now, or, in a directory without a manifest (a run of an earlier
 /// version), a report recognised by its content
 /// (`report.json`, `report.md`, `report.html`, a batch's `summary.csv`, and `y0.csv`
-/// beside such a `report.json`).
+/// beside such a `report.json`). Nothing under the manifest's name but nomsens' own
+/// manifest is read as one, and no link is followed.
 pub fn written_by_nomsens(directory: &Path, name: &str) -> bool {
     let path = directory.join(name);
     let Ok(metadata) = std::fs::symlink_metadata(&path) else {
@@ -134,21 +179,21 @@ pub fn written_by_nomsens(directory: &Path, name: &str) -> bool {
         return false;
     }
     // A directory with nomsens' manifest is judged by it alone: a report the user has
-    // edited since is theirs.
-    if std::fs::symlink_metadata(directory.join(MANIFEST)).is_ok() {
-        let entries = read_manifest(directory);
-        return stamp(&metadata).is_some_and(|now| {
-            entries
-                .iter()
-                .any(|(n, bytes, modified)| n == name && (*bytes, *modified) == now)
-        });
+    // edited since is theirs. Anything else under the manifest's name vouches for nothing.
+    match manifest(directory) {
+        Manifest::Ours(entries) => {
+            return stamp(&metadata).is_some_and(|now| {
+                entries
+                    .iter()
+                    .any(|(n, bytes, modified)| n == name && (*bytes, *modified) == now)
+            });
+        }
+        Manifest::Foreign => return false,
+        Manifest::Absent => {}
     }
     let head = |name: &str| {
-        std::fs::File::open(directory.join(name)).ok().map(|file| {
-            let mut bytes = Vec::with_capacity(4096);
-            let _ = std::io::Read::read_to_end(&mut std::io::Read::take(file, 4096), &mut bytes);
-            String::from_utf8_lossy(&bytes).into_owned()
-        })
+        regular_head(&directory.join(name), 4096)
+            .map(|bytes| String::from_utf8_lossy(&bytes).into_owned())
     };
     let report_json = || head("report.json").is_some_and(|h| h.contains("\"nomsens_version\""));
     match name {
@@ -411,14 +456,16 @@ pub fn mark_failed(directory: &Path, message: &str) {
     }
     let error = directory.join("error.txt");
     let free = match std::fs::symlink_metadata(&error) {
-        Err(_) => true,
-        Ok(metadata) => {
-            metadata.is_file()
-                && std::fs::read_to_string(&error).is_ok_and(|text| text.starts_with(FAILED_PREFIX))
-        }
+        Err(e) => e.kind() == std::io::ErrorKind::NotFound,
+        Ok(_) => regular_head(&error, FAILED_PREFIX.len() as u64)
+            .is_some_and(|head| head == FAILED_PREFIX.as_bytes()),
     };
     if directory.is_dir() && free {
-        let _ = std::fs::write(&error, format!("{FAILED_PREFIX} {message}\n"));
+        let _ = replace_with(
+            directory,
+            "error.txt",
+            format!("{FAILED_PREFIX} {message}\n").as_bytes(),
+        );
     }
 }
 
