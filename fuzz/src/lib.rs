@@ -632,7 +632,14 @@ fn assert_report_finite(a: &Report) {
     for cv in &a.cvs {
         assert_finite("ivar", &[cv.ivar.unwrap_or(0.0)]);
         if let Some(m) = &cv.matched_ivar {
-            assert_finite("matched_ivar", &[m.index, m.lower, m.upper, m.confidence]);
+            // An interval may be unbounded above (`null` in report.json), never below.
+            assert_finite("matched_ivar", &[m.index, m.lower, m.confidence]);
+            assert!(
+                m.upper == f64::INFINITY || m.upper.is_finite(),
+                "matched_ivar.upper {} in an Ok result",
+                m.upper
+            );
+            assert!(m.lower <= m.upper, "matched_ivar [{}, {}]", m.lower, m.upper);
         }
         assert_finite(
             "variances and band",
