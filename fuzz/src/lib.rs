@@ -12,6 +12,10 @@
 //!
 //! The entry points take paths, so each input is written to a file in a scratch
 //! directory first (a tmpfs one under the fuzzers: `/dev/shm`).
+//!
+//! Target `assess_mimo` builds structured inputs in a module of its own
+//! ([`check_assess_mimo`]: multivariable configs with their lists, offsets, limits, `d`
+//! and controllers chosen by the bytes).
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -23,6 +27,10 @@ use nomsens_files::data::{
 };
 use nomsens_files::load::{read_config, read_manifest};
 use nomsens_pipeline::{ModelSpec, Report};
+
+mod mimo;
+
+pub use mimo::check_assess_mimo;
 
 /// The longest error message accepted, in characters.
 ///
@@ -639,7 +647,12 @@ fn assert_report_finite(a: &Report) {
                 "matched_ivar.upper {} in an Ok result",
                 m.upper
             );
-            assert!(m.lower <= m.upper, "matched_ivar [{}, {}]", m.lower, m.upper);
+            assert!(
+                m.lower <= m.upper,
+                "matched_ivar [{}, {}]",
+                m.lower,
+                m.upper
+            );
         }
         assert_finite(
             "variances and band",

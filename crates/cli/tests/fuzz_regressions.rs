@@ -1,6 +1,8 @@
 //! Every input the fuzzers (`fuzz/`, docs/fuzzing.md) found to break the input contract,
 //! kept under `fuzz/regressions/<target>/` and checked by the fuzzers' own harness: an
-//! `Err` with one bounded line, or an `Ok` with finite numbers, never a panic.
+//! `Err` with one bounded line, or an `Ok` with finite numbers, never a panic. For the
+//! structured targets (`assess_mimo`, `output_folder`) the committed seeds of
+//! `fuzz/corpus/<target>/` are checked too.
 
 use std::path::{Path, PathBuf};
 
@@ -8,27 +10,52 @@ use std::path::{Path, PathBuf};
 #[path = "../../../fuzz/src/lib.rs"]
 mod harness;
 
-/// The committed inputs of one fuzz target, sorted.
-fn inputs(target: &str) -> Vec<PathBuf> {
+/// The committed inputs of one fuzz target under `fuzz/<kind>/<target>/` (`regressions`
+/// or `corpus`), sorted; none when there is no such directory.
+fn committed(kind: &str, target: &str) -> Vec<PathBuf> {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../fuzz/regressions")
+        .join("../../fuzz")
+        .join(kind)
         .join(target);
-    let mut found: Vec<PathBuf> = std::fs::read_dir(&dir)
-        .unwrap_or_else(|e| panic!("cannot read {}: {e}", dir.display()))
+    let Ok(listing) = std::fs::read_dir(&dir) else {
+        return Vec::new();
+    };
+    let mut found: Vec<PathBuf> = listing
         .map(|entry| entry.expect("a directory entry").path())
         .collect();
     found.sort();
-    assert!(!found.is_empty(), "no inputs in {}", dir.display());
     found
 }
 
-/// Runs `check` on every committed input of `target`, naming the input that fails.
+/// The regression inputs of one fuzz target.
+fn inputs(target: &str) -> Vec<PathBuf> {
+    let found = committed("regressions", target);
+    assert!(!found.is_empty(), "no regression inputs for {target}");
+    found
+}
+
+/// Runs `check` on every regression input of `target`, naming the input that fails.
 fn check(target: &str, check: impl Fn(&Path, &[u8])) {
+    check_all(target, inputs(target), check);
+}
+
+/// Runs `check` on every regression input of `target` and on its committed seeds
+/// (`fuzz/corpus/<target>/`), of which there must be some.
+fn check_with_seeds(target: &str, check: impl Fn(&Path, &[u8])) {
+    let seeds = committed("corpus", target);
+    assert!(!seeds.is_empty(), "no seeds for {target}");
+    let mut all = committed("regressions", target);
+    all.extend(seeds);
+    check_all(target, all, check);
+}
+
+/// Runs `check` on each of `inputs`, naming the input that fails.
+fn check_all(target: &str, inputs: Vec<PathBuf>, check: impl Fn(&Path, &[u8])) {
     let scratch = std::env::temp_dir().join(format!(
         "nomsens-fuzz-regressions-{target}-{}",
         std::process::id()
     ));
-    for input in inputs(target) {
+    for input in inputs {
         let data = std::fs::read(&input).expect("read a regression input");
         let outcome =
             std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| check(&scratch, &data)));
@@ -55,4 +82,9 @@ fn discretize() {
 #[test]
 fn assess() {
     check("assess", harness::check_assess);
+}
+
+#[test]
+fn assess_mimo() {
+    check_with_seeds("assess_mimo", harness::check_assess_mimo);
 }

@@ -250,3 +250,33 @@ fn the_harness_reaches_whole_assessments() {
         );
     }
 }
+
+/// The committed seeds of the `assess_mimo` target (named `PxM-…` after their shape)
+/// reach whole assessments of their shape, under each controller kind, so that the
+/// target exercises the pipeline and not only the config's checks.
+#[test]
+fn the_multivariable_harness_reaches_whole_assessments() {
+    let seeds =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fuzz/corpus/assess_mimo");
+    let mut kinds = std::collections::BTreeSet::new();
+    for entry in std::fs::read_dir(&seeds).unwrap() {
+        let path = entry.unwrap().path();
+        let name = path.file_name().unwrap().to_string_lossy().into_owned();
+        let shape: Vec<usize> = name[..3].split('x').map(|d| d.parse().unwrap()).collect();
+        let dir = scratch("mimo-whole");
+        let _cleanup = Cleanup(dir.clone());
+        harness::check_assess_mimo(&dir, &std::fs::read(&path).unwrap());
+        let report = nomsens_files::assess::assess_config(&dir.join("config.toml"));
+        assert!(
+            report
+                .as_ref()
+                .is_ok_and(|r| (r.cvs.len(), r.mvs.len()) == (shape[0], shape[1])),
+            "seed {name}: {:?}",
+            report.err().map(|e| e.to_string())
+        );
+        kinds.insert(name[4..].to_string());
+    }
+    for kind in ["tf-dmc", "ss-offset_free_lq", "ss-controller"] {
+        assert!(kinds.contains(kind), "no seed of kind {kind}: {kinds:?}");
+    }
+}
