@@ -13,9 +13,11 @@
 //! The entry points take paths, so each input is written to a file in a scratch
 //! directory first (a tmpfs one under the fuzzers: `/dev/shm`).
 //!
-//! Target `assess_mimo` builds structured inputs in a module of its own
+//! Two targets build structured inputs in modules of their own: `assess_mimo`
 //! ([`check_assess_mimo`]: multivariable configs with their lists, offsets, limits, `d`
-//! and controllers chosen by the bytes).
+//! and controllers chosen by the bytes) and `output_folder` ([`check_output_folder`]: what
+//! the output folder holds before a run, and that the run keeps what nomsens did not
+//! write).
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -29,8 +31,10 @@ use nomsens_files::load::{read_config, read_manifest};
 use nomsens_pipeline::{ModelSpec, Report};
 
 mod mimo;
+mod output_folder;
 
 pub use mimo::check_assess_mimo;
+pub use output_folder::check_output_folder;
 
 /// The longest error message accepted, in characters.
 ///

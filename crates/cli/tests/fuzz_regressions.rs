@@ -88,3 +88,8 @@ fn assess() {
 fn assess_mimo() {
     check_with_seeds("assess_mimo", harness::check_assess_mimo);
 }
+
+#[test]
+fn output_folder() {
+    check_with_seeds("output_folder", harness::check_output_folder);
+}

@@ -1,6 +1,7 @@
 //! The input contract of the fuzz targets as a short property test in `cargo test`: for
-//! CSV files, config files, `discretize` arguments and small records assessed end to end,
-//! every input gives an `Err` with one bounded line or an `Ok` with finite numbers, and
+//! CSV files, config files, `discretize` arguments, small records assessed end to end and
+//! output folders with whatever they held before, every input gives an `Err` with one
+//! bounded line or an `Ok` with finite numbers (and keeps what nomsens did not write), and
 //! never a panic. The checks are those of the fuzzers (`fuzz/src/lib.rs`); the inputs are
 //! built from pieces that reach past the first parse error more often than raw bytes do.
 
@@ -251,6 +252,20 @@ fn the_harness_reaches_whole_assessments() {
     }
 }
 
+proptest! {
+    #![proptest_config(config(60))]
+
+    /// What the output folder holds before a run (user files under the outputs' names,
+    /// directories, links, FIFOs, staging names, manifests true and false), with or
+    /// without an earlier run, for `assess` and `assess-batch`.
+    #[test]
+    fn output_folders_keep_what_nomsens_did_not_write(input in vec(any::<u8>(), 0..96)) {
+        let dir = scratch("output-folder");
+        let _cleanup = Cleanup(dir.clone());
+        harness::check_output_folder(&dir, &input);
+    }
+}
+
 /// The committed seeds of the `assess_mimo` target (named `PxM-…` after their shape)
 /// reach whole assessments of their shape, under each controller kind, so that the
 /// target exercises the pipeline and not only the config's checks.
@@ -278,5 +293,79 @@ fn the_multivariable_harness_reaches_whole_assessments() {
     }
     for kind in ["tf-dmc", "ss-offset_free_lq", "ss-controller"] {
         assert!(kinds.contains(kind), "no seed of kind {kind}: {kinds:?}");
+    }
+}
+
+/// The output-folder harness reaches successful runs, first and repeated, of both
+/// commands: byte 0 chooses the command and the earlier run, nothing else is changed;
+/// the folder it leaves takes one more run of the same command.
+#[test]
+fn the_output_folder_harness_reaches_successful_runs() {
+    for (setup, outputs) in [
+        (
+            0x00u8,
+            &[
+                "report.json",
+                "report.html",
+                "report.md",
+                "y0.csv",
+                ".nomsens-files",
+            ][..],
+        ),
+        (
+            0x02,
+            &[
+                "report.json",
+                "report.html",
+                "report.md",
+                "y0.csv",
+                ".nomsens-files",
+            ][..],
+        ),
+        (
+            0x01,
+            &[
+                "summary.csv",
+                "L1/report.json",
+                "L1/y0.csv",
+                "L1/.nomsens-files",
+            ][..],
+        ),
+        (
+            0x03,
+            &[
+                "summary.csv",
+                "L1/report.json",
+                "L1/y0.csv",
+                "L1/.nomsens-files",
+            ][..],
+        ),
+    ] {
+        let dir = scratch("output-folder-runs");
+        let _cleanup = Cleanup(dir.clone());
+        harness::check_output_folder(&dir, &[setup, 0, 0]);
+        let (inputs, out) = (dir.join("inputs"), dir.join("out"));
+        if setup & 1 == 0 {
+            let again = nomsens_files::assess::assess_and_write(&inputs.join("config.toml"), &out);
+            assert!(
+                again.is_ok(),
+                "setup {setup:#x}: {:?}",
+                again.err().map(|e| e.to_string())
+            );
+        } else {
+            let again = nomsens_files::batch::run_batch(&inputs.join("batch.toml"), &out, &|_| {})
+                .expect("the batch runs");
+            for outcome in &again {
+                assert!(
+                    outcome.result.is_ok(),
+                    "setup {setup:#x}: {:?}",
+                    outcome.result
+                );
+            }
+        }
+        for output in outputs {
+            let path = dir.join("out").join(output);
+            assert!(path.is_file(), "setup {setup:#x}: no {}", path.display());
+        }
     }
 }
