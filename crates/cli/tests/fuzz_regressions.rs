@@ -75,6 +75,11 @@ fn check_all(target: &str, inputs: Vec<PathBuf>, check: impl Fn(&Path, &[u8])) {
 }
 
 #[test]
+fn csv_columns() {
+    check("csv_columns", harness::check_csv);
+}
+
+#[test]
 fn discretize() {
     check("discretize", |_, data| harness::check_discretize(data));
 }

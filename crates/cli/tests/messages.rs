@@ -132,3 +132,54 @@ fn long_config_values_are_not_echoed_back() {
     let message = assert_user_error(&run(&directory), &["unknown key"]);
     assert!(message.len() < 400, "{} bytes", message.len());
 }
+
+/// Lists taken from the input (headers, column numbers, mode values, row lengths) are cut
+/// in a message, with a count of the rest, so that the message does not grow with them.
+#[test]
+fn long_lists_are_cut_in_messages() {
+    let long = |k: usize| format!("{k}{}", "h".repeat(100));
+    let headers: Vec<String> = (0..8).map(long).collect();
+    let csv = format!("{}\n{}\n", headers.join(","), vec!["0"; 8].join(","));
+    let message = assert_user_error(
+        &run(&with_data("eight_long_headers", csv.as_bytes())),
+        &["no column \"r\"", "and 5 more"],
+    );
+    assert!(message.len() < 500, "{} bytes: {message}", message.len());
+
+    let mut csv = String::from("t,r,u");
+    csv.push_str(&",y".repeat(3000));
+    csv.push_str("\n0,0,0");
+    csv.push_str(&",0".repeat(3000));
+    csv.push('\n');
+    let message = assert_user_error(
+        &run(&with_data("many_duplicates", csv.as_bytes())),
+        &["\"y\" 3000 times", "columns 4, 5, 6", "more"],
+    );
+    assert!(message.len() < 500, "{} bytes: {message}", message.len());
+
+    let mut csv = String::from("t,r,u,y,mode\n");
+    for k in 0..200 {
+        csv.push_str(&format!("{},0,0,0,MAN\n", 15 * k));
+    }
+    let directory = with_data("long_auto_list", csv.as_bytes());
+    let auto: Vec<String> = (0..3000).map(|k| format!("\"A{k}\"")).collect();
+    edit(
+        &directory.join("m2f.toml"),
+        "path = \"data.csv\"",
+        &format!(
+            "path = \"data.csv\"\nmode = \"mode\"\nauto = [{}]",
+            auto.join(", ")
+        ),
+    );
+    let message = assert_user_error(&run(&directory), &["[data] auto", "more"]);
+    assert!(message.len() < 600, "{} bytes: {message}", message.len());
+
+    let directory = m2f_copy("long_num_matrix");
+    edit(
+        &directory.join("m2f.toml"),
+        "num = [3.04]",
+        &format!("num = [{}]", vec!["[[3.04]]"; 3000].join(", ")),
+    );
+    let message = assert_user_error(&run(&directory), &["model.num", "3000 rows", "more"]);
+    assert!(message.len() < 500, "{} bytes: {message}", message.len());
+}

@@ -82,6 +82,37 @@ pub fn bounded(text: &str, max: usize) -> String {
     }
 }
 
+/// The most characters of a list that a message quotes ([`listed`]).
+pub const MAX_LISTED: usize = 200;
+
+/// `items` joined by ", " for a one-line message: as many as fit in [`MAX_LISTED`]
+/// characters (the first always), then how many more there are (" and 9997 more"), so that
+/// a list taken from the input (headers, row lengths, column numbers, mode values) never
+/// makes a message grow with it. The items themselves should be bounded ([`quoted`]).
+pub fn listed<I>(items: I) -> String
+where
+    I: IntoIterator<Item = String>,
+{
+    let mut out = String::new();
+    let (mut used, mut more) = (0, 0usize);
+    for item in items {
+        let chars = item.chars().count() + 2;
+        if more > 0 || (!out.is_empty() && used + chars > MAX_LISTED) {
+            more += 1;
+            continue;
+        }
+        if !out.is_empty() {
+            out.push_str(", ");
+        }
+        out.push_str(&item);
+        used += chars;
+    }
+    if more > 0 {
+        out.push_str(&format!(" and {more} more"));
+    }
+    out
+}
+
 /// `path line N` when the line is known, else `path`.
 fn at_line(path: &Path, line: Option<usize>) -> String {
     match line {

@@ -70,7 +70,7 @@ pub mod suggest;
 pub mod time;
 mod toml_error;
 
-pub use error::{Error, Result, bounded, quoted};
+pub use error::{Error, MAX_LISTED, Result, bounded, listed, quoted};
 pub use manifest::{LoopEntry, RESERVED_LOOP_NAMES, parse_manifest};
 pub use nominal::MAX_IDENTIFY_ORDER;
 pub use spec::{

@@ -6,7 +6,7 @@ use nomsens_lti::MAX_DELAY_SAMPLES;
 use nomsens_pipeline::{Domain, ModelSpec, TimeUnit, TransferElement};
 
 use crate::check::{Checker, bounded_states, matrix, per_channel, rows_of};
-use crate::error::Result;
+use crate::error::{Result, listed};
 use crate::raw::{DeadTimes, DomainName, Polynomials, RawModel};
 
 /// The `[model]` table checked: G0 and the operating point, when given.
@@ -120,13 +120,12 @@ pub(crate) fn check_model(
         let den = matrix_of(model.den, "den", "the denominator coefficients")?;
         for (key, rows) in [("model.num", &num), ("model.den", &den)] {
             if !(rows.len() == p && rows.iter().all(|row| row.len() == m)) {
-                let found: Vec<String> = rows.iter().map(|row| row.len().to_string()).collect();
                 return Err(c.invalid(
                     key,
                     format!(
                         "must be {p} × {m} (rows: CVs from data.y, columns: MVs from data.u), got {} rows of [{}] entries",
                         rows.len(),
-                        found.join(", ")
+                        listed(rows.iter().map(|row| row.len().to_string()))
                     ),
                 ));
             }
@@ -142,13 +141,12 @@ pub(crate) fn check_model(
             }
             Some(DeadTimes::Matrix(rows)) => {
                 if !(rows.len() == p && rows.iter().all(|row| row.len() == m)) {
-                    let found: Vec<String> = rows.iter().map(|row| row.len().to_string()).collect();
                     return Err(c.invalid(
                         "model.dead_time",
                         format!(
                             "must be {p} × {m} like model.num, got {} rows of [{}] entries",
                             rows.len(),
-                            found.join(", ")
+                            listed(rows.iter().map(|row| row.len().to_string()))
                         ),
                     ));
                 }

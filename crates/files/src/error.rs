@@ -47,7 +47,7 @@ pub enum Error {
         quoted(column),
         header_summary(headers, column),
         match suggestion {
-            Some(header) => format!("did you mean \"{header}\"? If so, set {rename_key} = \"{header}\""),
+            Some(header) => format!("did you mean \"{0}\"? If so, set {rename_key} = \"{0}\"", quoted(header)),
             None => format!("set {rename_key} = \"…\" to the header that holds it"),
         }
     )]
@@ -156,7 +156,7 @@ pub enum Error {
         path.display(),
         quoted(column),
         positions.len(),
-        positions.iter().map(ToString::to_string).collect::<Vec<_>>().join(", ")
+        listed(positions.iter().map(ToString::to_string))
     )]
     DuplicateColumn {
         /// The file.
@@ -301,18 +301,14 @@ pub enum Error {
     },
 }
 
-pub use nomsens_config::{bounded, quoted};
+pub use nomsens_config::{bounded, listed, quoted};
 
 /// What a header row holds, for a missing-column message: every header when there are a
-/// few, else the count and the closest few to `wanted`.
+/// few, else the count and the closest few to `wanted`; each quoted, as many as
+/// [`listed`] fits.
 fn header_summary(headers: &[String], wanted: &str) -> String {
     const LISTED: usize = 8;
-    let names = |list: &[&String]| -> String {
-        list.iter()
-            .map(|h| format!("\"{}\"", quoted(h)))
-            .collect::<Vec<_>>()
-            .join(", ")
-    };
+    let names = |list: &[&String]| listed(list.iter().map(|h| format!("\"{}\"", quoted(h))));
     if headers.len() <= LISTED {
         let all: Vec<&String> = headers.iter().collect();
         return format!("the header row has: {}", names(&all));

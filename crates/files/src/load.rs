@@ -13,7 +13,7 @@ use nomsens_pipeline::{
 use crate::data::{
     ColumnKind, ColumnRequest, Columns, RawRecords, TimeCheck, read_columns, read_columns_with,
 };
-use crate::error::{Error, Result, quoted};
+use crate::error::{Error, Result, listed, quoted};
 use crate::select::Segments;
 
 /// A pipeline error, with the file it belongs to.
@@ -392,17 +392,12 @@ fn nothing_selected(
     if let (Some(mode), Some(flags)) = (&selection.mode, flags)
         && !flags.contains(&1.0)
     {
-        let listed: Vec<String> = mode
-            .auto
-            .iter()
-            .map(|a| format!("\"{}\"", quoted(a)))
-            .collect();
         return Error::NothingSelected {
             path,
             what: format!(
                 "no sample of the mode column \"{}\" is one of {} ([data] auto): the loop is never in automatic; list its automatic values in [data] auto",
                 quoted(&mode.column),
-                listed.join(", ")
+                listed(mode.auto.iter().map(|a| format!("\"{}\"", quoted(a))))
             ),
         };
     }
