@@ -270,7 +270,11 @@ fn apply_over(
                         if w == 0.0 {
                             continue;
                         }
-                        let first = (*start + lag).clamp(chunk_start, chunk_end);
+                        // A lag longer than the segment so far reads nothing here.
+                        let first = (*start + lag).max(chunk_start);
+                        if first >= chunk_end {
+                            continue;
+                        }
                         for (y, x) in out[first..chunk_end]
                             .iter_mut()
                             .zip(&f[first - lag..chunk_end - lag])
