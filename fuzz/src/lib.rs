@@ -12,6 +12,12 @@
 //!
 //! The entry points take paths, so each input is written to a file in a scratch
 //! directory first (a tmpfs one under the fuzzers: `/dev/shm`).
+//!
+//! Two targets build structured inputs in modules of their own: `assess_mimo`
+//! ([`check_assess_mimo`]: multivariable configs with their lists, offsets, limits, `d`
+//! and controllers chosen by the bytes) and `output_folder` ([`check_output_folder`]: what
+//! the output folder holds before a run, and that the run keeps what nomsens did not
+//! write).
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -23,6 +29,12 @@ use nomsens_files::data::{
 };
 use nomsens_files::load::{read_config, read_manifest};
 use nomsens_pipeline::{ModelSpec, Report};
+
+mod mimo;
+mod output_folder;
+
+pub use mimo::check_assess_mimo;
+pub use output_folder::check_output_folder;
 
 /// The longest error message accepted, in characters.
 ///
@@ -632,7 +644,19 @@ fn assert_report_finite(a: &Report) {
     for cv in &a.cvs {
         assert_finite("ivar", &[cv.ivar.unwrap_or(0.0)]);
         if let Some(m) = &cv.matched_ivar {
-            assert_finite("matched_ivar", &[m.index, m.lower, m.upper, m.confidence]);
+            // An interval may be unbounded above (`null` in report.json), never below.
+            assert_finite("matched_ivar", &[m.index, m.lower, m.confidence]);
+            assert!(
+                m.upper == f64::INFINITY || m.upper.is_finite(),
+                "matched_ivar.upper {} in an Ok result",
+                m.upper
+            );
+            assert!(
+                m.lower <= m.upper,
+                "matched_ivar [{}, {}]",
+                m.lower,
+                m.upper
+            );
         }
         assert_finite(
             "variances and band",
