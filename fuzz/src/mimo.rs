@@ -89,7 +89,7 @@ fn toml_values(bytes: &mut Bytes<'_>, count: usize, nice: Option<f64>) -> String
         0..=2 => toml_float(bytes.float()),
         3..=6 => toml_list(&(0..count).map(|_| bytes.float()).collect::<Vec<_>>()),
         _ => {
-            let count = if bytes.byte().is_multiple_of(2) {
+            let count = if bytes.byte() % 2 == 0 {
                 count + 1
             } else {
                 count.saturating_sub(1)
@@ -425,7 +425,7 @@ pub fn check_assess_mimo(scratch: &Path, data: &[u8]) {
                 let _ = writeln!(config, "model_horizon = {}", (tuning - 224) * 2);
             }
             // The default settling tolerance (1e-6) unless the tuning is fuzzed.
-            if fuzzed_tuning && tuning.is_multiple_of(8) {
+            if fuzzed_tuning && tuning % 8 == 0 {
                 let tolerance = [1e-3, 1e-2, 0.5][usize::from(bytes.byte() % 4).min(2)];
                 let tolerance = if bytes.byte() >= 224 {
                     bytes.float()

@@ -230,7 +230,7 @@ impl Changes<'_> {
         let mut listed = Vec::new();
         for name in &names {
             let lie = self.bytes.byte();
-            if lie.is_multiple_of(4) {
+            if lie % 4 == 0 {
                 continue;
             }
             let file = directory.join(name);
@@ -327,7 +327,7 @@ impl Changes<'_> {
                 ["/dev/zero", "/dev/null"][usize::from(self.bytes.byte() % 2)],
             )),
             8 => match &layout.fifo {
-                Some(fifo) if self.bytes.byte().is_multiple_of(2) => link(fifo),
+                Some(fifo) if self.bytes.byte() % 2 == 0 => link(fifo),
                 Some(fifo) => {
                     remove(&path);
                     let _ = std::fs::hard_link(fifo, &path);

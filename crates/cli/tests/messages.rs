@@ -139,7 +139,7 @@ fn long_config_values_are_not_echoed_back() {
 fn long_lists_are_cut_in_messages() {
     let long = |k: usize| format!("{k}{}", "h".repeat(100));
     let headers: Vec<String> = (0..8).map(long).collect();
-    let csv = format!("{}\n{}\n", headers.join(","), vec!["0"; 8].join(","));
+    let csv = format!("{}\n{}\n", headers.join(","), ["0"; 8].join(","));
     let message = assert_user_error(
         &run(&with_data("eight_long_headers", csv.as_bytes())),
         &["no column \"r\"", "and 5 more"],
