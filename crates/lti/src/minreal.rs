@@ -16,8 +16,9 @@
 //! Krylov direction can be short and still matter when it is strongly observable).
 //!
 //! # Systems that are not stable
-//! A system whose Gramian series diverge (a pole on or outside the unit circle) is
-//! reduced through its image on a larger circle: with ρ the power of two in
+//! A system whose Gramian series diverge (a pole on or outside the unit circle), or
+//! converge too slowly to be useful (not within 2³² terms: a pole within about 10⁻⁸ of
+//! the unit circle), is reduced through its image on a larger circle: with ρ the power of two in
 //! [2r, 4r) for the spectral radius r ≥ 1, the scaled system (A/ρ, B/ρ, C, D) has the
 //! transfer function H(ρz) and Markov parameters ρ^(−k)·h_k, and its poles lie within
 //! radius 1/2. It is reduced as a stable system, and the result scaled back (ρÂ, ρB̂, Ĉ,
@@ -56,6 +57,17 @@ pub const MINREAL_TOLERANCE: f64 = 1e-10;
 
 /// Doublings of the Smith iteration: 2⁶⁰ terms of the Gramian series.
 const MAX_DOUBLINGS: usize = 60;
+
+/// How far inside the unit circle [`StateSpace::minreal`] needs the spectral radius to
+/// reduce a system as a stable one: below 1 − 10⁻⁸. Closer poles (whose Gramians would be
+/// conditioned beyond 10⁸ and take up to 60 dense doublings each) are reduced through the
+/// scaled image, as a system that is not stable.
+const STABLE_MARGIN: f64 = 1e-8;
+
+/// Doublings within which the controllability Gramian's series must converge for a
+/// system to count as stable when its eigenvalues cannot be computed: 2³² terms, as
+/// [`STABLE_MARGIN`].
+const STABLE_DOUBLINGS: usize = 32;
 
 /// An orthonormal basis (n × r) of the span of B, AB, A²B, …, a direction kept when its
 /// part orthogonal to the basis exceeds `tol` of its length.
@@ -106,12 +118,12 @@ fn project(sys: &DiscreteSs, q: &DMatrix<f64>) -> Result<DiscreteSs> {
 }
 
 /// A factor Z with Σ_k A^k B Bᵀ (Aᵀ)^k = Z Zᵀ (square-root Smith iteration); `None`
-/// when the series has not converged after [`MAX_DOUBLINGS`] doublings.
-fn gramian_factor(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Option<DMatrix<f64>> {
+/// when the series has not converged after `doublings` doublings.
+fn gramian_factor(a: &DMatrix<f64>, b: &DMatrix<f64>, doublings: usize) -> Option<DMatrix<f64>> {
     let n = a.nrows();
     let mut z = b.clone();
     let mut power = a.clone();
-    for _ in 0..MAX_DOUBLINGS {
+    for _ in 0..doublings {
         let next = &power * &z;
         let (size, size_next) = (z.norm(), next.norm());
         if !size_next.is_finite() {
@@ -147,8 +159,9 @@ fn balancing(sys: &DiscreteSs) -> Result<Balancing> {
         operation: "balanced truncation (Gramians)",
         spectral_radius: sys.spectral_radius().unwrap_or(f64::NAN),
     };
-    let zc = gramian_factor(sys.a(), sys.b()).ok_or_else(not_stable)?;
-    let zo = gramian_factor(&sys.a().transpose(), &sys.c().transpose()).ok_or_else(not_stable)?;
+    let zc = gramian_factor(sys.a(), sys.b(), MAX_DOUBLINGS).ok_or_else(not_stable)?;
+    let zo = gramian_factor(&sys.a().transpose(), &sys.c().transpose(), MAX_DOUBLINGS)
+        .ok_or_else(not_stable)?;
     let product = zo.transpose() * &zc;
     let svd = product.svd(true, true);
     let (Some(u), Some(v_t)) = (svd.u, svd.v_t) else {
@@ -284,19 +297,27 @@ impl StateSpace<Discrete> {
             });
         }
         check_order("a minimal realisation", self.n_states(), MAX_DENSE_ORDER)?;
-        // Stable when the Gramian series converge; otherwise the image on |z| = ρ.
-        if gramian_factor(self.a(), self.b()).is_none() {
-            return self.minreal_scaled(tol);
+        // Stable when the spectral radius is below 1 − 10⁻⁸ (without eigenvalues: when the
+        // Gramian series converge within 2³² terms); otherwise the image on |z| = ρ.
+        let radius = self.spectral_radius().ok().filter(|r| r.is_finite());
+        let stable = match radius {
+            Some(r) => r < 1.0 - STABLE_MARGIN,
+            None => gramian_factor(self.a(), self.b(), STABLE_DOUBLINGS).is_some(),
+        };
+        if stable {
+            return self.minreal_stable(tol, &|_| true);
         }
-        self.minreal_stable(tol, &|_| true)
+        match radius {
+            Some(r) => self.minreal_scaled(tol, r),
+            None => self.staircase(tol),
+        }
     }
 
     /// [`StateSpace::minreal`] of a system that is not stable: the stable reduction of
     /// (A/ρ, B/ρ, C, D), scaled back (module documentation); `self` itself when no state
     /// can go.
-    fn minreal_scaled(&self, tol: f64) -> Result<DiscreteSs> {
+    fn minreal_scaled(&self, tol: f64, radius: f64) -> Result<DiscreteSs> {
         // The power of two in [2r, 4r), r ≥ 1: the scaled poles within 1/2, exactly.
-        let radius = self.spectral_radius()?;
         let rho = 2f64.powi(radius.max(1.0).log2().ceil() as i32 + 1);
         if !rho.is_finite() {
             // A spectral radius beyond 2^1022 has no power of two to scale by: the

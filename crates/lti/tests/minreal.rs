@@ -190,3 +190,22 @@ proptest! {
         prop_assert!(err <= IMPULSE_L1_RTOL, "ℓ1 error {:e}, order {} → {}", err, sys.n_states(), reduced.n_states());
     }
 }
+
+/// A pole within 1e-8 of the unit circle (as a DMC's redundant MV direction gives, here
+/// 1 − 1e-13) takes the scaled route rather than 2⁵⁰ terms of Gramian series: it is kept
+/// with its residue, and the modes the input or the output does not see go.
+#[test]
+fn a_pole_next_to_the_unit_circle_is_kept_and_the_rest_reduced() {
+    let slow = 1.0 - 1e-13;
+    // 1/(z − slow) + a pole at 0.5 cancelled by a zero at 0.5: order 3 before, 1 after.
+    let a = DMatrix::from_row_slice(3, 3, &[slow, 0.0, 0.0, 0.0, 0.5, 0.0, 0.0, 0.0, 0.3]);
+    let b = DMatrix::from_row_slice(3, 1, &[1.0, 1.0, 0.0]);
+    let c = DMatrix::from_row_slice(1, 3, &[1.0, 0.0, 1.0]);
+    let sys = StateSpace::new(a, b, c, DMatrix::zeros(1, 1), domain()).unwrap();
+    let reduced = sys.minreal(MINREAL_TOLERANCE).unwrap();
+    assert_eq!(reduced.n_states(), 1);
+    let pole = reduced.a()[(0, 0)];
+    assert!((pole - slow).abs() <= 1e-15, "pole {pole}");
+    let gain = reduced.c()[(0, 0)] * reduced.b()[(0, 0)];
+    assert!((gain - 1.0).abs() <= 1e-12, "residue {gain}");
+}
