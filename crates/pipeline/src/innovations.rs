@@ -96,7 +96,16 @@ pub(crate) fn check(
         .map(|nu| {
             let test = nomsens_assess::ljung_box_segmented(nu, &lengths, lags)
                 .map_err(assess_error(Place::Data, "the innovations"))?;
-            let rms = (nu.iter().map(|v| v * v).sum::<f64>() / nu.len().max(1) as f64).sqrt();
+            // Scaled by the largest |value|, so that the squares cannot overflow: the rms
+            // is at most that value.
+            let scale = nu.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            let rms = if scale > 0.0 {
+                scale
+                    * (nu.iter().map(|v| (v / scale) * (v / scale)).sum::<f64>() / nu.len() as f64)
+                        .sqrt()
+            } else {
+                0.0
+            };
             Ok(Innovations {
                 estimator,
                 rms,
