@@ -36,14 +36,15 @@ fn one_bad_loop_fails_alone() {
     );
     assert!(lines[3].starts_with("absent,failed,,,,") && lines[3].contains("cannot read"));
     assert!(directory.join("out/good/report.html").is_file());
-    let left: Vec<String> = std::fs::read_dir(directory.join("out/bad"))
+    let mut left: Vec<String> = std::fs::read_dir(directory.join("out/bad"))
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
         .collect();
+    left.sort();
     assert_eq!(
         left,
-        ["error.txt"],
-        "no report for the failed loop, only its error"
+        [".nomsens-files", "error.txt"],
+        "no report for the failed loop, only its error, listed as nomsens' own"
     );
     let table = stdout(&run);
     assert!(table.contains("FAILED"), "{table}");

@@ -167,8 +167,8 @@ fn replace_with(directory: &Path, name: &str, contents: &[u8]) -> std::io::Resul
 /// True when `directory/name` is a regular file that nomsens wrote: listed in the
 /// manifest as it is now, or, in a directory without a manifest (a run of an earlier
 /// version), a report recognised by its content
-/// (`report.json`, `report.md`, `report.html`, a batch's `summary.csv`, and `y0.csv`
-/// beside such a `report.json`). Nothing under the manifest's name but nomsens' own
+/// (`report.json`, `report.md`, `report.html`, a batch's `summary.csv`, a failed loop's
+/// `error.txt`, and `y0.csv` beside such a `report.json`). Nothing under the manifest's name but nomsens' own
 /// manifest is read as one, and no link is followed.
 pub fn written_by_nomsens(directory: &Path, name: &str) -> bool {
     let path = directory.join(name);
@@ -202,6 +202,8 @@ pub fn written_by_nomsens(directory: &Path, name: &str) -> bool {
         "summary.csv" => {
             head(name).is_some_and(|h| h.starts_with("loop,status,n_samples,ivar,effect,error"))
         }
+        "error.txt" => regular_head(&path, FAILED_PREFIX.len() as u64)
+            .is_some_and(|head| head == FAILED_PREFIX.as_bytes()),
         "y0.csv" => {
             report_json()
                 && head(name).is_some_and(|h| {
@@ -442,7 +444,7 @@ fn same_file(_: &std::fs::Metadata, _: &std::fs::Metadata) -> bool {
 /// After a loop failed, removes the report it wrote on an earlier run, so that nothing in
 /// `directory` looks like a current result, and leaves `error.txt` with the reason.
 ///
-/// Only files that nomsens wrote are removed (recognised by their content), since the
+/// Only files that nomsens wrote are removed or replaced ([`written_by_nomsens`]), since the
 /// same names could be a user's input files; `y0.csv` is left, since without
 /// `report.json` nothing presents it as a result.
 pub fn mark_failed(directory: &Path, message: &str) {
@@ -457,15 +459,18 @@ pub fn mark_failed(directory: &Path, message: &str) {
     let error = directory.join("error.txt");
     let free = match std::fs::symlink_metadata(&error) {
         Err(e) => e.kind() == std::io::ErrorKind::NotFound,
-        Ok(_) => regular_head(&error, FAILED_PREFIX.len() as u64)
-            .is_some_and(|head| head == FAILED_PREFIX.as_bytes()),
+        Ok(_) => written_by_nomsens(directory, "error.txt"),
     };
-    if directory.is_dir() && free {
-        let _ = replace_with(
+    if directory.is_dir()
+        && free
+        && replace_with(
             directory,
             "error.txt",
             format!("{FAILED_PREFIX} {message}\n").as_bytes(),
-        );
+        )
+        .is_ok()
+    {
+        record_written(directory, &["error.txt"]);
     }
 }
 
