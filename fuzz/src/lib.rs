@@ -666,7 +666,7 @@ fn assert_report_finite(a: &Report) {
                 cv.acf_band,
             ],
         );
-        assert_finite("acf_y", &cv.acf_y);
+        assert_finite("acf_y", cv.acf_y.as_deref().unwrap_or(&[]));
         assert_finite("acf_y0", cv.acf_y0.as_deref().unwrap_or(&[]));
         for oscillation in [&cv.oscillation_y, &cv.oscillation_y0]
             .into_iter()

@@ -94,6 +94,28 @@ pub enum MismatchEffect {
     Inconclusive,
 }
 
+/// Why Ivar and the verdict are not defined for a CV.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
+pub enum NotDefined {
+    /// The set-point does not change over the record (regulation data): y0 − r has no
+    /// nominal excitation to compare with.
+    RegulationData,
+    /// The measured control error y − r is constant to rounding although the set-point
+    /// moves: the set-point tracks the measurement (a loop in manual with set-point
+    /// tracking) or both are one tag; the record holds nothing on the loop's control.
+    ConstantControlError {
+        /// The constant value of y − r.
+        value: f64,
+    },
+    /// The nominal control error y0 − r is constant to rounding although the set-point
+    /// moves: the nominal loop tracks the set-point exactly, so eq. 14 has no denominator.
+    ConstantNominalError {
+        /// The constant value of y0 − r.
+        value: f64,
+    },
+}
+
 /// The oscillation signature in an ACF: a sign change whose first negative lobe is deep.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Oscillation {
@@ -128,7 +150,8 @@ pub struct Diagnosis {
     variance_index: Option<f64>,
     evidence: Option<Evidence>,
     effect: Option<MismatchEffect>,
-    measured_acf: Autocorrelation,
+    not_defined: Option<NotDefined>,
+    measured_acf: Option<Autocorrelation>,
     nominal_acf: Option<Autocorrelation>,
     measured_oscillation: Option<Oscillation>,
     nominal_oscillation: Option<Oscillation>,
@@ -142,8 +165,10 @@ pub struct Diagnosis {
 /// On regulation data (a set-point that does not change over the record) Ivar is not
 /// defined: the diagnosis then has no Ivar and no verdict, says so in its first sentence,
 /// and still reports the ACFs (the nominal one only when y0 − r is not constant, which it
-/// is when the nominal loop sits at the set-point throughout). Any other failure of the
-/// indices, a non-finite Ivar included, is an error rather than a verdict.
+/// is when the nominal loop sits at the set-point throughout). Ivar is not defined either
+/// when y − r or y0 − r is constant to rounding ([`NotDefined`]); the constant one then has
+/// no ACF. Any other failure of the indices, a non-finite Ivar included, is an error
+/// rather than a verdict.
 pub fn diagnose(
     set_point: &[f64],
     output: &[f64],
@@ -179,42 +204,62 @@ pub fn diagnose_segmented(
     settings: &DiagnosisSettings,
 ) -> Result<Diagnosis> {
     settings.validate()?;
+    crate::error::check_len("output", output.len(), "set_point", set_point.len())?;
+    crate::error::check_len(
+        "nominal_output",
+        nominal_output.len(),
+        "set_point",
+        set_point.len(),
+    )?;
     let regulation = require_changing_set_point(set_point).is_err();
-    let variance_index = if regulation {
-        // The signals are still checked, as Ivar would check them.
-        crate::error::check_len("output", output.len(), "set_point", set_point.len())?;
-        crate::error::check_len(
-            "nominal_output",
-            nominal_output.len(),
-            "set_point",
-            set_point.len(),
-        )?;
-        None
-    } else {
-        Some(variance_index(set_point, output, nominal_output)?)
-    };
     let measured_error: Vec<f64> = output.iter().zip(set_point).map(|(y, r)| y - r).collect();
     let nominal_error: Vec<f64> = nominal_output
         .iter()
         .zip(set_point)
         .map(|(y, r)| y - r)
         .collect();
-    let measured_acf =
-        Autocorrelation::segmented(&measured_error, segment_lengths, settings.max_lag)?;
-    let nominal_acf =
-        match Autocorrelation::segmented(&nominal_error, segment_lengths, settings.max_lag) {
-            Ok(acf) => Some(acf),
-            // Only regulation data may have a constant y0 − r: elsewhere Ivar has failed first.
-            Err(Error::ZeroVariance { .. }) if regulation => None,
-            Err(e) => return Err(e),
-        };
-    let evidence = if regulation { None } else { evidence };
-    let effect = (!regulation).then(|| {
+    // A constant error has no ACF; which one is constant decides what is not defined.
+    let acf_of = |error: &[f64]| match Autocorrelation::segmented(
+        error,
+        segment_lengths,
+        settings.max_lag,
+    ) {
+        Ok(acf) => Ok(Some(acf)),
+        Err(Error::ZeroVariance { .. }) => Ok(None),
+        Err(e) => Err(e),
+    };
+    let measured_acf = acf_of(&measured_error)?;
+    let nominal_acf = acf_of(&nominal_error)?;
+    let not_defined = if regulation {
+        Some(NotDefined::RegulationData)
+    } else if measured_acf.is_none() {
+        Some(NotDefined::ConstantControlError {
+            value: measured_error[0],
+        })
+    } else if nominal_acf.is_none() {
+        Some(NotDefined::ConstantNominalError {
+            value: nominal_error[0],
+        })
+    } else {
+        None
+    };
+    let variance_index = match not_defined {
+        Some(_) => None,
+        None => Some(variance_index(set_point, output, nominal_output)?),
+    };
+    let evidence = if not_defined.is_some() {
+        None
+    } else {
+        evidence
+    };
+    let effect = not_defined.is_none().then(|| {
         evidence.map_or(MismatchEffect::Inconclusive, |e| {
             e.effect(settings.ivar_lower, settings.ivar_upper)
         })
     });
-    let measured_oscillation = oscillation(&measured_acf, settings.oscillation_depth);
+    let measured_oscillation = measured_acf
+        .as_ref()
+        .and_then(|acf| oscillation(acf, settings.oscillation_depth));
     let nominal_oscillation = nominal_acf
         .as_ref()
         .and_then(|acf| oscillation(acf, settings.oscillation_depth));
@@ -223,6 +268,7 @@ pub fn diagnose_segmented(
         variance_index,
         evidence,
         effect,
+        not_defined,
         measured_acf,
         nominal_acf,
         measured_oscillation,
@@ -245,20 +291,24 @@ impl Diagnosis {
         self.evidence.as_ref()
     }
     /// The verdict on the matched Ivar's interval; `None` when Ivar is not defined
-    /// (regulation data).
+    /// ([`Diagnosis::not_defined`]).
     pub fn effect(&self) -> Option<MismatchEffect> {
         self.effect
+    }
+    /// Why Ivar and the verdict are not defined; `None` when they are.
+    pub fn not_defined(&self) -> Option<NotDefined> {
+        self.not_defined
     }
     /// The settings used.
     pub fn settings(&self) -> &DiagnosisSettings {
         &self.settings
     }
-    /// The ACF of y − r.
-    pub fn measured_acf(&self) -> &Autocorrelation {
-        &self.measured_acf
+    /// The ACF of y − r; `None` when y − r is constant, where no ACF exists.
+    pub fn measured_acf(&self) -> Option<&Autocorrelation> {
+        self.measured_acf.as_ref()
     }
-    /// The ACF of y0 − r; `None` only on regulation data whose y0 − r is constant (the
-    /// nominal loop at the set-point throughout), where no ACF exists.
+    /// The ACF of y0 − r; `None` when y0 − r is constant (the nominal loop at the
+    /// set-point throughout), where no ACF exists.
     pub fn nominal_acf(&self) -> Option<&Autocorrelation> {
         self.nominal_acf.as_ref()
     }
@@ -285,40 +335,55 @@ impl Diagnosis {
             });
         let interval =
             format!("matched Ivar = {index:.3}, {level:.0} % interval [{lower:.3}, {upper:.3}]");
-        let ivar_sentence = match self.effect {
-            None => "Ivar is not defined: the set-point does not change over the record \
+        let ivar_sentence = match (self.effect, self.not_defined) {
+            (_, Some(NotDefined::ConstantControlError { value })) => format!(
+                "Ivar is not defined: the control error y − r is constant ({value:.6}) \
+                 although the set-point moves, so the set-point tracks the measurement (a \
+                 loop in manual with set-point tracking) or both are one tag; the record \
+                 holds nothing on how the loop controls. Assess a period in automatic."
+            ),
+            (_, Some(NotDefined::ConstantNominalError { value })) => format!(
+                "Ivar is not defined: the nominal control error y0 − r is constant \
+                 ({value:.6}), so the nominal loop tracks the set-point exactly and eq. 14 \
+                 has no denominator; check the model and the controller's settings."
+            ),
+            (None, _) => "Ivar is not defined: the set-point does not change over the record \
                      (regulation data), so y0 − r has no nominal excitation to compare with; \
                      judge the model by the innovations (the controller's one-step prediction \
                      errors), which are white under a right model and disturbance model."
                 .to_string(),
-            Some(MismatchEffect::Degrades) => format!(
+            (Some(MismatchEffect::Degrades), _) => format!(
                 "{interval}, all above {:.3}: the mismatch degrades control at this tuning; \
                  re-identify the model, or detune (more move suppression) until it is done.",
                 s.ivar_upper
             ),
-            Some(MismatchEffect::Helps) => format!(
+            (Some(MismatchEffect::Helps), _) => format!(
                 "{interval}, all below {:.3}: the mismatch happens to improve control at this \
                  tuning; keep the model, but expect the benefit to vanish if the tuning changes.",
                 s.ivar_lower
             ),
-            Some(MismatchEffect::Negligible) => format!(
+            (Some(MismatchEffect::Negligible), _) => format!(
                 "{interval}, within [{:.3}, {:.3}]: the mismatch does not matter for \
                  control at this tuning; no re-identification is needed on its account.",
                 s.ivar_lower, s.ivar_upper
             ),
-            Some(_) if self.evidence.is_none() => format!(
+            (Some(_), _) if self.evidence.is_none() => format!(
                 "Inconclusive: the record is too short to separate the mismatch's effect from \
                  noise (eq. 14 gives Ivar = {ivar:.3}, which noise alone inflates); record \
                  more set-point moves."
             ),
-            Some(_) => format!(
+            (Some(_), _) => format!(
                 "Inconclusive: {interval} straddles a threshold ({:.3} or {:.3}); the data do \
                  not decide whether the mismatch matters. Record more set-point moves (a longer \
                  record, larger steps) to narrow the interval.",
                 s.ivar_lower, s.ivar_upper
             ),
         };
-        let band = self.measured_acf.band();
+        let band = self
+            .measured_acf
+            .as_ref()
+            .or(self.nominal_acf.as_ref())
+            .map_or(f64::NAN, Autocorrelation::band);
         let lags = s.max_lag;
         let depth = -s.oscillation_depth.max(band);
         let acf_sentence = match (self.measured_oscillation, self.nominal_oscillation) {
@@ -349,13 +414,16 @@ impl Diagnosis {
                  (band ±{band:.2}): no oscillation."
             ),
         };
-        let acf_sentence = if self.nominal_acf.is_none() {
-            format!(
+        let acf_sentence = match (&self.measured_acf, &self.nominal_acf) {
+            (Some(_), Some(_)) => acf_sentence,
+            (Some(_), None) => format!(
                 "{acf_sentence} The ACF of y0 − r is not defined: y0 − r is constant, the \
                  nominal loop stays at the set-point throughout."
-            )
-        } else {
-            acf_sentence
+            ),
+            (None, Some(_)) => "The ACF of y − r is not defined: y − r is constant.".to_string(),
+            (None, None) => {
+                "The ACFs of y − r and y0 − r are not defined: both are constant.".to_string()
+            }
         };
         let caveat = if ivar.is_finite() {
             format!(

@@ -95,7 +95,8 @@ mod whiteness;
 
 pub use badwe::{BadweEstimate, BadweSettings, badwe_nominal_output};
 pub use diagnosis::{
-    Diagnosis, DiagnosisSettings, MismatchEffect, Oscillation, diagnose, diagnose_segmented,
+    Diagnosis, DiagnosisSettings, MismatchEffect, NotDefined, Oscillation, diagnose,
+    diagnose_segmented,
 };
 pub use error::{Error, Result};
 pub use evidence::{

@@ -5,7 +5,7 @@ mod common;
 
 use common::integral_loop;
 use nomsens_assess::{
-    DiagnosisSettings, EvidenceSettings, MismatchEffect, diagnose, mismatch_evidence,
+    DiagnosisSettings, EvidenceSettings, MismatchEffect, NotDefined, diagnose, mismatch_evidence,
 };
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -175,5 +175,49 @@ fn oscillation_in_both_loops_points_at_the_tuning() {
         d.to_string().contains("the tuning itself is oscillatory"),
         "{d}"
     );
-    assert_eq!(d.measured_acf().max_lag(), 30);
+    assert_eq!(d.measured_acf().unwrap().max_lag(), 30);
+}
+
+/// A constant y − r (the set-point tracking the measurement) or y0 − r leaves Ivar, the
+/// verdict and that error's ACF not defined, and says why; it is not an error.
+#[test]
+fn a_constant_control_error_is_not_defined() {
+    let r = step_set_point();
+    let noise = ar2(7, 0.5, 0.0, 0.1);
+    let moving = plus(&noise, &r);
+    let offset = |c: f64| -> Vec<f64> { r.iter().map(|v| v + c).collect() };
+    let cases = [
+        (
+            offset(0.25),
+            moving.clone(),
+            NotDefined::ConstantControlError { value: 0.25 },
+        ),
+        (
+            moving.clone(),
+            offset(-0.5),
+            NotDefined::ConstantNominalError { value: -0.5 },
+        ),
+    ];
+    for (y, y0, expected) in cases {
+        let d = diagnose(&r, &y, &y0, None, &settings()).expect("a diagnosis");
+        assert_eq!(d.not_defined(), Some(expected));
+        assert_eq!(d.effect(), None);
+        assert_eq!(d.variance_index(), None);
+        assert!(d.evidence().is_none());
+        let constant_measured = matches!(expected, NotDefined::ConstantControlError { .. });
+        assert_eq!(d.measured_acf().is_none(), constant_measured);
+        assert_eq!(d.nominal_acf().is_none(), !constant_measured);
+        assert!(d.sentences()[0].starts_with("Ivar is not defined"));
+    }
+    // A moving error keeps its verdict.
+    let d = diagnose(
+        &r,
+        &moving,
+        &plus(&ar2(8, 0.5, 0.0, 0.1), &r),
+        None,
+        &settings(),
+    )
+    .expect("a diagnosis");
+    assert_eq!(d.not_defined(), None);
+    assert_eq!(d.effect(), Some(MismatchEffect::Inconclusive));
 }

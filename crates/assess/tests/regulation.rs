@@ -32,7 +32,7 @@ fn ivar_is_not_defined_and_the_acfs_are_reported() {
         "{first}"
     );
     assert!(!first.contains("Ivar ="), "{first}");
-    assert_eq!(d.measured_acf().values().len(), 31);
+    assert_eq!(d.measured_acf().unwrap().values().len(), 31);
     assert!(d.nominal_acf().is_some());
 }
 

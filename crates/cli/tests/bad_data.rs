@@ -186,8 +186,10 @@ fn base_case_of_another_length_is_rejected() {
     );
 }
 
+/// A record in which nothing changes is reported as not defined, without a claim on its
+/// innovations beyond that they are zero.
 #[test]
-fn constant_record_is_rejected_without_output() {
+fn constant_record_is_not_defined() {
     let directory = m2f_copy("constant-record");
     let mut csv = String::from("t,r,u,y\n");
     for k in 0..200 {
@@ -195,11 +197,33 @@ fn constant_record_is_rejected_without_output() {
     }
     std::fs::write(directory.join("data.csv"), csv).unwrap();
     edit(&directory.join("m2f.toml"), "base = \"nominal.csv\"", "");
-    check(
-        &directory,
-        &[
-            "data.csv: CV y's control error (y − r) in the diagnosis",
-            "constant",
-        ],
+    let report = assess_m2f(&directory);
+    assert_eq!(report["verdict"]["effect"], "not_defined");
+    let cv = &report["cvs"][0];
+    assert_eq!(cv["unjudged"], "regulation_data");
+    assert!(cv["acf_y"].is_null() && cv["acf_y0"].is_null());
+    let sentences = cv["sentences"].to_string();
+    assert!(sentences.contains("all zero"), "{sentences}");
+    assert!(!sentences.contains("look white"), "{sentences}");
+}
+
+/// A set-point that tracks the measurement (r = y, as in manual with set-point tracking)
+/// leaves the CV not defined, with its reason, rather than failing the run.
+#[test]
+fn set_point_tracking_the_output_is_not_defined() {
+    let directory = m2f_rewritten("set-point-is-output", "t,r,u,y", |_, f| {
+        Some(format!("{},{},{},{}", f[0], f[3], f[2], f[3]))
+    });
+    let report = assess_m2f(&directory);
+    assert_eq!(report["verdict"]["effect"], "not_defined");
+    let cv = &report["cvs"][0];
+    assert_eq!(cv["unjudged"], "constant_control_error");
+    assert!(cv["ivar"].is_null() && cv["matched_ivar"].is_null());
+    assert!(cv["acf_y"].is_null());
+    assert!(
+        cv["sentences"][0]
+            .as_str()
+            .unwrap()
+            .contains("y − r is constant")
     );
 }

@@ -144,13 +144,33 @@ fn bad_configs_are_named() {
     }
 }
 
+/// A CV whose set-point tracks its measurement is not judged, for that reason, while the
+/// other CV is still assessed and the channels into it are not ranked.
 #[test]
-fn a_control_error_of_zero_names_its_cv() {
+fn a_control_error_of_zero_leaves_its_cv_unjudged() {
     let directory = tclab_copy("set_point_is_the_output");
     let y = column_of(&directory, "T2");
     rewrite_column(&directory, "T2_sp", |_, fields| fields[y].to_string());
     let output = run(&directory);
-    assert_user_error(&output, &["T2", "T2_sp"]);
+    assert_eq!(output.status.code(), Some(0), "{}", stderr(&output));
+    let report = report_json(&directory.join("out"));
+    let cvs = report["cvs"].as_array().expect("cvs");
+    assert_eq!(cvs[1]["name"], "T2");
+    assert_eq!(cvs[1]["effect"], "not_defined");
+    assert_eq!(cvs[1]["unjudged"], "constant_control_error");
+    assert!(cvs[1]["acf_y"].is_null());
+    assert_ne!(cvs[0]["effect"], "not_defined");
+    assert!(cvs[0]["matched_ivar"].is_object());
+    let channels = report["channels"].as_array().expect("channels");
+    assert!(!channels.is_empty());
+    assert!(channels.iter().all(|c| c["cv"] == "T1"), "{channels:?}");
+    assert!(
+        report["verdict"]["unjudged"]
+            .as_array()
+            .expect("unjudged")
+            .iter()
+            .any(|u| u["cv"] == "T2" && u["reason"] == "constant_control_error")
+    );
 }
 
 #[test]

@@ -6,7 +6,9 @@
 
 use std::borrow::Cow;
 
-use nomsens_assess::{Diagnosis, DiagnosisSettings, MEMORY_HORIZON, RecordedLoop};
+use nomsens_assess::{
+    ACF_BAND_QUANTILE, Diagnosis, DiagnosisSettings, MEMORY_HORIZON, NotDefined, RecordedLoop,
+};
 use rayon::prelude::*;
 
 use crate::controller::Estimation;
@@ -658,8 +660,9 @@ impl<'s> Prepared<'s> {
                     matched_ivar: d.evidence().map(MatchedIvar::from),
                     var_control_error: variances[i].0,
                     var_nominal_control_error: variances[i].1,
-                    acf_band: d.measured_acf().band(),
-                    acf_y: d.measured_acf().values().to_vec(),
+                    acf_band: ACF_BAND_QUANTILE
+                        / (self.signals.segment_lengths.iter().sum::<usize>() as f64).sqrt(),
+                    acf_y: d.measured_acf().map(|a| a.values().to_vec()),
                     acf_y0: d.nominal_acf().map(|a| a.values().to_vec()),
                     oscillation_y: d.measured_oscillation().map(Oscillation::from),
                     oscillation_y0: d.nominal_oscillation().map(Oscillation::from),
@@ -683,6 +686,14 @@ impl<'s> Prepared<'s> {
             .map(|l| {
                 l.channels()
                     .iter()
+                    // A CV whose control error does not change holds nothing on its
+                    // channels' effect on control: they are not ranked.
+                    .filter(|c| {
+                        matches!(
+                            diagnoses[c.output].not_defined(),
+                            None | Some(NotDefined::RegulationData)
+                        )
+                    })
                     .map(|c| Channel {
                         cv: names.cvs[c.output].clone(),
                         mv: names.mvs[c.input].clone(),
@@ -698,6 +709,7 @@ impl<'s> Prepared<'s> {
         let mut extra = Vec::new();
         if let Some(l) = localisation
             && p * m > 1
+            && !channels.is_empty()
         {
             let ranked: Vec<String> = channels
                 .iter()

@@ -66,6 +66,9 @@ pub enum Unjudged {
     /// The configured controller does not reproduce the recorded moves: S0 is not this
     /// loop's.
     ControllerMismatch,
+    /// Its control error y − r (or the nominal one, y0 − r) is constant: the set-point
+    /// tracks the measurement, and Ivar is not defined.
+    ConstantControlError,
 }
 
 /// A CV that could not be judged, and why.
@@ -232,8 +235,8 @@ pub struct CvReport {
     pub var_nominal_control_error: f64,
     /// The ±1.96/√n band of the ACFs.
     pub acf_band: f64,
-    /// ACF of y − r at lags 0..=acf_lags.
-    pub acf_y: Vec<f64>,
+    /// ACF of y − r at lags 0..=acf_lags; null when y − r is constant.
+    pub acf_y: Option<Vec<f64>>,
     /// ACF of y0 − r at lags 0..=acf_lags; null when y0 − r is constant.
     pub acf_y0: Option<Vec<f64>>,
     /// Oscillation in y − r, if any.

@@ -15,7 +15,7 @@
 //!   makes it `inconclusive` (`not_defined` when none could, for want of set-point moves),
 //!   so that `helps` and `negligible` are as well-founded as `degrades`.
 
-use nomsens_assess::{Diagnosis, MismatchEffect};
+use nomsens_assess::{Diagnosis, MismatchEffect, NotDefined};
 
 use crate::report::{
     Advice, CvReport, Effect, Estimator, Innovations, LoopVerdict, Unjudged, UnjudgedCv,
@@ -127,7 +127,11 @@ fn advice_sentence(a: &Advice) -> String {
 /// alone.
 fn innovations_sentence(cv: &str, i: &Innovations) -> String {
     let (estimator, assumes) = estimator_words(i.estimator);
-    if i.white {
+    if i.rms == 0.0 {
+        format!(
+            "The {estimator}'s innovations of {cv} (its one-step prediction errors) are all zero: the model predicts {cv} exactly, as it does only on a record without noise or one in which {cv} does not change; there is nothing to test for whiteness."
+        )
+    } else if i.white {
         format!(
             "The {estimator}'s innovations of {cv} (its one-step prediction errors, rms {:.4}) look white (Ljung–Box p = {:.3} over {} lags): consistent with the disturbance it assumes, {assumes}.",
             i.rms, i.p_value, i.lags
@@ -156,6 +160,11 @@ pub(crate) fn judge_cv(e: &CvEvidence<'_>) -> CvVerdict {
     let ivar = d.variance_index().unwrap_or(f64::NAN);
     let mut advice_found = None;
     let (effect, unjudged, first) = match (d.effect(), e.withheld) {
+        (None, _) if d.not_defined() != Some(NotDefined::RegulationData) => (
+            Effect::NotDefined,
+            Some(Unjudged::ConstantControlError),
+            d.sentences()[0].clone(),
+        ),
         (None, _) => (
             Effect::NotDefined,
             Some(Unjudged::RegulationData),
@@ -283,6 +292,7 @@ pub(crate) fn unjudged_words(reason: Unjudged) -> &'static str {
         Unjudged::IntervalStraddles => "its interval straddles a threshold",
         Unjudged::NoEvidence => "its matched Ivar could not be estimated",
         Unjudged::StartsInTransient => "the record starts in a transient",
+        Unjudged::ConstantControlError => "its control error does not change",
         Unjudged::ControllerMismatch => {
             "the configured controller does not make the recorded moves"
         }

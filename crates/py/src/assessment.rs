@@ -373,10 +373,13 @@ Assessment {
             .transpose()
     }
 
-    /// The ACF of y − r at lags 0..=acf_lags.
+    /// The ACF of y − r at lags 0..=acf_lags; `None` when y − r is constant.
     #[getter]
-    fn acf_y<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        PyArray1::from_slice(py, &self.cv().acf_y)
+    fn acf_y<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
+        self.cv()
+            .acf_y
+            .as_ref()
+            .map(|acf| PyArray1::from_slice(py, acf))
     }
 
     /// The ACF of y0 − r at lags 0..=acf_lags; `None` when y0 − r is constant.

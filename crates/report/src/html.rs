@@ -147,7 +147,11 @@ fn cv_panel(a: &Report, i: usize, time: &[f64], x_label: &str) -> Result<String,
         ],
         &[],
     )?;
-    let lags: Vec<f64> = (0..cv.acf_y.len()).map(|k| k as f64).collect();
+    let measured = cv.acf_y.as_deref().unwrap_or(&[]);
+    let nominal = cv.acf_y0.as_deref().unwrap_or(&[]);
+    let lags: Vec<f64> = (0..measured.len().max(nominal.len()))
+        .map(|k| k as f64)
+        .collect();
     let band = cv.acf_band;
     let acf = line_plot(
         &format!("{name}: autocorrelation of the control errors, with the ±1.96/√n band"),
@@ -157,15 +161,15 @@ fn cv_panel(a: &Report, i: usize, time: &[f64], x_label: &str) -> Result<String,
             Line {
                 label: "y − r (measured)",
                 colour: OUTPUT_COLOUR,
-                x: &lags,
-                y: &cv.acf_y,
+                x: &lags[..measured.len()],
+                y: measured,
                 width: 2,
             },
             Line {
                 label: "y0 − r (nominal, no mismatch)",
                 colour: NOMINAL_COLOUR,
-                x: &lags,
-                y: cv.acf_y0.as_deref().unwrap_or(&[]),
+                x: &lags[..nominal.len()],
+                y: nominal,
                 width: 2,
             },
         ],

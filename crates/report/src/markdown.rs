@@ -110,15 +110,18 @@ pub(crate) fn render(a: &Report) -> String {
             cv.acf_band
         );
         let nominal = cv.acf_y0.as_deref().unwrap_or(&[]);
+        let measured = cv.acf_y.as_deref().unwrap_or(&[]);
         let flag = |v: f64| if v.abs() > cv.acf_band { " *" } else { "" };
-        for (lag, measured) in cv.acf_y.iter().enumerate() {
-            let nominal = nominal
-                .get(lag)
-                .map_or_else(|| "—".to_string(), |v| format!("{v:.4}{}", flag(*v)));
+        let cell = |acf: &[f64], lag: usize| {
+            acf.get(lag)
+                .map_or_else(|| "—".to_string(), |v| format!("{v:.4}{}", flag(*v)))
+        };
+        for lag in 0..measured.len().max(nominal.len()) {
             let _ = writeln!(
                 md,
-                "| {lag} | {measured:.4}{} | {nominal} |",
-                flag(*measured)
+                "| {lag} | {} | {} |",
+                cell(measured, lag),
+                cell(nominal, lag)
             );
         }
         let _ = writeln!(md, "\n\\* outside the band.");
