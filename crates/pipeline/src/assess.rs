@@ -7,7 +7,7 @@
 use std::borrow::Cow;
 
 use nomsens_assess::{
-    ACF_BAND_QUANTILE, Diagnosis, DiagnosisSettings, MEMORY_HORIZON, NotDefined, RecordedLoop,
+    ACF_BAND_QUANTILE, Diagnosis, DiagnosisSettings, MEMORY_HORIZON, RecordedLoop,
 };
 use rayon::prelude::*;
 
@@ -19,12 +19,12 @@ use crate::operating_point::Starts;
 use crate::record::{BaseCase, Dropped, Names, Provenance, Record, ranges};
 use crate::replay::{REPLAY_VERDICT_FIT, Replayed, Segment as ReplaySegment};
 use crate::report::{
-    Channel, CvReport, DataQuality, Innovations, Localisation, MatchedIvar, MvReport, Oscillation,
-    Report, SaturationSource, Signals, Sqr, Unjudged,
+    CvReport, DataQuality, Innovations, Localisation, MatchedIvar, MvReport, Oscillation, Report,
+    SaturationSource, Signals, Sqr, Unjudged,
 };
 use crate::settings::Settings;
 use crate::system::System;
-use crate::verdict::{CvEvidence, judge_cv, loop_verdict};
+use crate::verdict::{CvEvidence, judge_cv, loop_verdict, ranked_channels};
 
 /// The share of saturated samples above which a warning is given.
 const SATURATION_WARNING: f64 = nomsens_assess::SATURATION_WARNING;
@@ -682,72 +682,9 @@ impl<'s> Prepared<'s> {
             })
             .collect();
         let localisation = mismatch.localisation.as_ref();
-        let channels: Vec<Channel> = localisation
-            .map(|l| {
-                l.channels()
-                    .iter()
-                    // A CV whose control error does not change holds nothing on its
-                    // channels' effect on control: they are not ranked.
-                    .filter(|c| {
-                        matches!(
-                            diagnoses[c.output].not_defined(),
-                            None | Some(NotDefined::RegulationData)
-                        )
-                    })
-                    .map(|c| Channel {
-                        cv: names.cvs[c.output].clone(),
-                        mv: names.mvs[c.input].clone(),
-                        harm: c.harm,
-                        score: c.score,
-                        mismatch_norm: c.mismatch_norm,
-                        noise_norm: c.noise_norm,
-                        model_norm: c.model_norm,
-                    })
-                    .collect()
-            })
-            .unwrap_or_default();
-        let mut extra = Vec::new();
-        if let Some(l) = localisation
-            && p * m > 1
-            && !channels.is_empty()
-        {
-            let ranked: Vec<String> = channels
-                .iter()
-                .take(3)
-                .map(|c| {
-                    format!(
-                        "{} ← {} (its error alone: matched Ivar {:.3}; score {:.3})",
-                        c.cv, c.mv, c.harm, c.score
-                    )
-                })
-                .collect();
-            extra.push(if l.separable() {
-                format!(
-                    "The model error sits mostly in channel {}; the channels ranked: {}.",
-                    ranked[0],
-                    ranked.join(", ")
-                )
-            } else {
-                format!(
-                    "The data cannot tell the channels apart (see the warnings); the ranking, for information only: {}.",
-                    ranked.join(", ")
-                )
-            });
-            if !l.separable() {
-                warnings.push(if l.moving_set_points() < m {
-                    format!(
-                        "Only {} set-point(s) move for {m} MVs: the data cannot tell the channels of one CV apart (the set-points are the only excitation the estimate uses); the channel ranking is not reliable. Move more set-points independently.",
-                        l.moving_set_points()
-                    )
-                } else {
-                    format!(
-                        "The MVs moved together (variance inflation {:.3e} ≥ {:.0e}): the data cannot tell the channels of one CV apart; the channel ranking is not reliable. Move the set-points independently.",
-                        l.input_condition(),
-                        nomsens_assess::SEPARABILITY_LIMIT
-                    )
-                });
-            }
-        }
+        let (channels, mut extra) = localisation.map_or((Vec::new(), Vec::new()), |l| {
+            ranked_channels(l, names, &diagnoses, &mut warnings)
+        });
         if self.quality.saturated_fraction > 0.0
             && self.quality.saturation_source == SaturationSource::Limits
         {

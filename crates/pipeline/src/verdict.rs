@@ -17,8 +17,9 @@
 
 use nomsens_assess::{Diagnosis, MismatchEffect, NotDefined};
 
+use crate::record::Names;
 use crate::report::{
-    Advice, CvReport, Effect, Estimator, Innovations, LoopVerdict, Unjudged, UnjudgedCv,
+    Advice, Channel, CvReport, Effect, Estimator, Innovations, LoopVerdict, Unjudged, UnjudgedCv,
 };
 
 /// Moves beyond this many times the record's are not advised: no practical record would
@@ -348,4 +349,77 @@ pub(crate) fn loop_verdict(cvs: &[CvReport], extra: Vec<String>) -> LoopVerdict 
         unjudged,
         sentences,
     }
+}
+
+/// The channels ranked by the localisation, for the report, and the loop's sentence on
+/// where the model error sits (none for a 1 × 1 loop); a warning when the data cannot tell
+/// the channels apart. A CV whose control error does not change holds nothing on its
+/// channels' effect on control: they are not ranked.
+pub(crate) fn ranked_channels(
+    l: &nomsens_assess::Localisation,
+    names: &Names,
+    diagnoses: &[Diagnosis],
+    warnings: &mut Vec<String>,
+) -> (Vec<Channel>, Vec<String>) {
+    let m = names.mvs.len();
+    let channels: Vec<Channel> = l
+        .channels()
+        .iter()
+        .filter(|c| {
+            matches!(
+                diagnoses[c.output].not_defined(),
+                None | Some(NotDefined::RegulationData)
+            )
+        })
+        .map(|c| Channel {
+            cv: names.cvs[c.output].clone(),
+            mv: names.mvs[c.input].clone(),
+            harm: c.harm,
+            score: c.score,
+            mismatch_norm: c.mismatch_norm,
+            noise_norm: c.noise_norm,
+            model_norm: c.model_norm,
+        })
+        .collect();
+    let mut extra = Vec::new();
+    if names.cvs.len() * m <= 1 || channels.is_empty() {
+        return (channels, extra);
+    }
+    let ranked: Vec<String> = channels
+        .iter()
+        .take(3)
+        .map(|c| {
+            format!(
+                "{} ← {} (its error alone: matched Ivar {:.3}; score {:.3})",
+                c.cv, c.mv, c.harm, c.score
+            )
+        })
+        .collect();
+    extra.push(if l.separable() {
+        format!(
+            "The model error sits mostly in channel {}; the channels ranked: {}.",
+            ranked[0],
+            ranked.join(", ")
+        )
+    } else {
+        format!(
+            "The data cannot tell the channels apart (see the warnings); the ranking, for information only: {}.",
+            ranked.join(", ")
+        )
+    });
+    if !l.separable() {
+        warnings.push(if l.moving_set_points() < m {
+            format!(
+                "Only {} set-point(s) move for {m} MVs: the data cannot tell the channels of one CV apart (the set-points are the only excitation the estimate uses); the channel ranking is not reliable. Move more set-points independently.",
+                l.moving_set_points()
+            )
+        } else {
+            format!(
+                "The MVs moved together (variance inflation {:.3e} ≥ {:.0e}): the data cannot tell the channels of one CV apart; the channel ranking is not reliable. Move the set-points independently.",
+                l.input_condition(),
+                nomsens_assess::SEPARABILITY_LIMIT
+            )
+        });
+    }
+    (channels, extra)
 }
