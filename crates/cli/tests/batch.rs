@@ -63,3 +63,39 @@ fn duplicate_loop_names_fail_the_batch() {
     assert_user_error(&run, &["\"a\" is used twice"]);
     assert_no_output(&directory.join("out"));
 }
+
+/// A loop that failed and then succeeds loses the `error.txt` its failure left; an
+/// `error.txt` of the user's in another loop's folder stays as it was.
+#[test]
+fn a_loop_that_succeeds_again_loses_its_error() {
+    let directory = m2f_copy("batch-recovers");
+    std::fs::copy(directory.join("data.csv"), directory.join("bad.csv")).unwrap();
+    replace_line(&directory.join("bad.csv"), 20, "270,0,oops,0");
+    let config = std::fs::read_to_string(directory.join("m2f.toml"))
+        .unwrap()
+        .replace("path = \"data.csv\"", "path = \"bad.csv\"");
+    std::fs::write(directory.join("bad.toml"), config).unwrap();
+    std::fs::write(
+        directory.join("batch.toml"),
+        "[[loop]]\nname = \"recovers\"\nconfig = \"bad.toml\"\n\n\
+         [[loop]]\nname = \"good\"\nconfig = \"m2f.toml\"\n",
+    )
+    .unwrap();
+    let user_error = "this loop failed on the last run: my own notes\n";
+    std::fs::create_dir_all(directory.join("out/good")).unwrap();
+    std::fs::write(directory.join("out/good/error.txt"), user_error).unwrap();
+    let run = nomsens_in(&directory, &["assess-batch", "batch.toml", "--out", "out"]);
+    assert_eq!(run.status.code(), Some(1), "stderr: {}", stderr(&run));
+    assert!(directory.join("out/recovers/error.txt").is_file());
+    std::fs::copy(directory.join("data.csv"), directory.join("bad.csv")).unwrap();
+    let run = nomsens_in(&directory, &["assess-batch", "batch.toml", "--out", "out"]);
+    assert_eq!(run.status.code(), Some(0), "stderr: {}", stderr(&run));
+    assert!(directory.join("out/recovers/report.json").is_file());
+    assert!(!directory.join("out/recovers/error.txt").exists());
+    let manifest = std::fs::read_to_string(directory.join("out/recovers/.nomsens-files")).unwrap();
+    assert!(!manifest.contains("error.txt"), "{manifest}");
+    assert_eq!(
+        std::fs::read_to_string(directory.join("out/good/error.txt")).unwrap(),
+        user_error
+    );
+}

@@ -67,8 +67,9 @@ pub fn run_batch(
             let loop_out = out.join(&entry.name);
             let result = crate::assess::assess_and_write(&entry.config, &loop_out)
                 .map(|written| LoopSummary::of(&written.report));
-            if let Err(error) = &result {
-                crate::write::mark_failed(&loop_out, &error.to_string());
+            match &result {
+                Ok(_) => crate::write::clear_failed(&loop_out),
+                Err(error) => crate::write::mark_failed(&loop_out, &error.to_string()),
             }
             on_done(&entry.name);
             LoopOutcome {

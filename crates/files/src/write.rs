@@ -474,6 +474,18 @@ pub fn mark_failed(directory: &Path, message: &str) {
     }
 }
 
+/// After a loop succeeded, removes the `error.txt` an earlier failed run left, so that
+/// nothing in `directory` says the loop failed beside its current report. Only an
+/// `error.txt` the directory's manifest lists as nomsens left it is removed.
+pub fn clear_failed(directory: &Path) {
+    if matches!(manifest(directory), Manifest::Ours(_))
+        && written_by_nomsens(directory, "error.txt")
+        && std::fs::remove_file(directory.join("error.txt")).is_ok()
+    {
+        record_written(directory, &[]);
+    }
+}
+
 /// How `error.txt` starts, which is how a later run knows it may replace it.
 const FAILED_PREFIX: &str = "this loop failed on the last run:";
 
