@@ -84,125 +84,173 @@ pub fn solve_discrete_are_with_cross_term(
     if n == 0 {
         return Ok(DMatrix::zeros(0, 0));
     }
-    let pencil = pencil_solution(a, b, q, r, s)
-        .map(|x| refined(a, b, q, r, s, x))
-        .and_then(|x| check_solution(a, b, q, r, s, &x).map(|()| x));
+    let equation = Equation { a, b, q, r, s };
+    let pencil = equation
+        .pencil_solution()
+        .map(|x| equation.refined(x))
+        .and_then(|x| equation.check_solution(&x).map(|()| x));
     match pencil {
         Ok(x) => Ok(x),
         // The doubling needs R positive definite and no eigenvalues: it takes over where
         // the pencil's eigenvalues are too inaccurate (long Jordan blocks at 0 and ∞).
         Err(error) => match crate::dare_doubling::doubling(a, b, q, r, s) {
-            Some(x) if check_solution(a, b, q, r, s, &x).is_ok() => Ok(x),
+            Some(x) if equation.check_solution(&x).is_ok() => Ok(x),
             _ => Err(error),
         },
     }
 }
 
-/// X from the stable deflating subspace of the balanced, compressed pencil, unchecked
-/// but for the subspace's own tests.
-fn pencil_solution(
-    a: &DMatrix<f64>,
-    b: &DMatrix<f64>,
-    q: &DMatrix<f64>,
-    r: &DMatrix<f64>,
-    s: &DMatrix<f64>,
-) -> Result<DMatrix<f64>> {
-    let (n, m) = b.shape();
-    let (mut h, mut j) = extended_pencil(a, b, q, r, s);
-    let scale = symplectic_balancing(&h, &j, n);
-    for row in 0..h.nrows() {
-        for col in 0..h.ncols() {
-            let factor = scale[row] / scale[col];
-            h[(row, col)] *= factor;
-            j[(row, col)] *= factor;
-        }
-    }
-    // Rows orthogonal to H's last m columns remove u: a 2n × 2n pencil in (x, λ).
-    let compress = orthogonal_complement(&h.columns(2 * n, m).into_owned());
-    let h2 = &compress * h.columns(0, 2 * n);
-    let j2 = &compress * j.columns(0, 2 * n);
-    // The pencil's eigenvalues come in pairs (λ, 1/λ̄): the stable subspace is that of the
-    // n smallest. Classifying each against the unit circle instead would misplace the
-    // eigenvalues of a long Jordan block at 0 or ∞ (a nilpotent A), which rounding
-    // spreads over a circle of radius ε^(1/n) around them; a mode on the unit circle
-    // shows in the n-th and (n+1)-th moduli, and in the checks of the solution.
-    let (z, moduli) = crate::qz::ordered_right_schur_vectors(&h2, &j2, n)
-        .ok_or_else(|| no_solution("the extended pencil is not finite"))?;
-    if !(moduli[n - 1] < 1.0 && moduli[n] > 1.0) && (moduli[n] - moduli[n - 1]) <= 1e-8 {
-        return Err(no_solution(&format!(
-            "the symplectic pencil has eigenvalues on the unit circle (moduli {:e} and \
-             {:e}): a mode on it is not stabilisable or not detectable through q",
-            moduli[n - 1],
-            moduli[n]
-        )));
-    }
-    let u1 = z.view((0, 0), (n, n)).into_owned();
-    let u2 = z.view((n, 0), (n, n)).into_owned();
-    let x = solution_from_subspace(&u1, &u2)?;
-    // Undo the balancing: X = D·X̃·D for the scaling D of the state block.
-    let mut x = DMatrix::from_fn(n, n, |i, k| x[(i, k)] * scale[i] * scale[k]);
-    symmetrise(&mut x);
-    Ok(x)
+/// The data of one Riccati equation (module documentation), checked in shape, finiteness
+/// and symmetry.
+#[derive(Clone, Copy)]
+struct Equation<'a> {
+    a: &'a DMatrix<f64>,
+    b: &'a DMatrix<f64>,
+    q: &'a DMatrix<f64>,
+    r: &'a DMatrix<f64>,
+    s: &'a DMatrix<f64>,
 }
 
-/// Newton steps (Hewer's, in defect form) on the Riccati residual: with K = K(X) and
-/// A_K = A − B·K, the residual is A_Kᵀ·X·A_K − X + Q_K, so X + Δ for the solution Δ of the
-/// Stein equation A_Kᵀ·Δ·A_K − Δ + residual(X) = 0 is one Newton step. The pencil's X is
-/// already within rounding of the subspace it came from, but a badly scaled pencil (entries
-/// 1e6 apart, a B of 1e-8) loses digits there that the equation itself does not: the steps
-/// recover them. A step is kept only while it shrinks the residual (at most
-/// [`MAX_NEWTON_STEPS`]); nothing is kept when A_K is not stable or a step is not finite.
-fn refined(
-    a: &DMatrix<f64>,
-    b: &DMatrix<f64>,
-    q: &DMatrix<f64>,
-    r: &DMatrix<f64>,
-    s: &DMatrix<f64>,
-    mut x: DMatrix<f64>,
-) -> DMatrix<f64> {
-    let Some(mut residual) = riccati_residual(a, b, q, r, s, &x) else {
-        return x;
-    };
-    for _ in 0..MAX_NEWTON_STEPS {
-        let Ok(k) = gain_with_cross_term(a, b, r, s, &x) else {
-            break;
-        };
-        let closed = a - b * &k;
-        let Some(delta) = stein_solution(&closed, &residual.0) else {
-            break;
-        };
-        let mut next = &x + delta;
-        symmetrise(&mut next);
-        match riccati_residual(a, b, q, r, s, &next) {
-            Some(next_residual) if next_residual.1 < residual.1 => {
-                x = next;
-                residual = next_residual;
+impl Equation<'_> {
+    /// X from the stable deflating subspace of the balanced, compressed pencil, unchecked
+    /// but for the subspace's own tests.
+    fn pencil_solution(&self) -> Result<DMatrix<f64>> {
+        let (n, m) = self.b.shape();
+        let (mut h, mut j) = self.extended_pencil();
+        let scale = symplectic_balancing(&h, &j, n);
+        for row in 0..h.nrows() {
+            for col in 0..h.ncols() {
+                let factor = scale[row] / scale[col];
+                h[(row, col)] *= factor;
+                j[(row, col)] *= factor;
             }
-            _ => break,
         }
+        // Rows orthogonal to H's last m columns remove u: a 2n × 2n pencil in (x, λ).
+        let compress = orthogonal_complement(&h.columns(2 * n, m).into_owned());
+        let h2 = &compress * h.columns(0, 2 * n);
+        let j2 = &compress * j.columns(0, 2 * n);
+        // The pencil's eigenvalues come in pairs (λ, 1/λ̄): the stable subspace is that of the
+        // n smallest. Classifying each against the unit circle instead would misplace the
+        // eigenvalues of a long Jordan block at 0 or ∞ (a nilpotent A), which rounding
+        // spreads over a circle of radius ε^(1/n) around them; a mode on the unit circle
+        // shows in the n-th and (n+1)-th moduli, and in the checks of the solution.
+        let (z, moduli) = crate::qz::ordered_right_schur_vectors(&h2, &j2, n)
+            .ok_or_else(|| no_solution("the extended pencil is not finite"))?;
+        if !(moduli[n - 1] < 1.0 && moduli[n] > 1.0) && (moduli[n] - moduli[n - 1]) <= 1e-8 {
+            return Err(no_solution(&format!(
+                "the symplectic pencil has eigenvalues on the unit circle (moduli {:e} and \
+                 {:e}): a mode on it is not stabilisable or not detectable through q",
+                moduli[n - 1],
+                moduli[n]
+            )));
+        }
+        let u1 = z.view((0, 0), (n, n)).into_owned();
+        let u2 = z.view((n, 0), (n, n)).into_owned();
+        let x = solution_from_subspace(&u1, &u2)?;
+        // Undo the balancing: X = D·X̃·D for the scaling D of the state block.
+        let mut x = DMatrix::from_fn(n, n, |i, k| x[(i, k)] * scale[i] * scale[k]);
+        symmetrise(&mut x);
+        Ok(x)
     }
-    x
+
+    /// Newton steps (Hewer's, in defect form) on the Riccati residual: with K = K(X) and
+    /// A_K = A − B·K, the residual is A_Kᵀ·X·A_K − X + Q_K, so X + Δ for the solution Δ of the
+    /// Stein equation A_Kᵀ·Δ·A_K − Δ + residual(X) = 0 is one Newton step. The pencil's X is
+    /// already within rounding of the subspace it came from, but a badly scaled pencil (entries
+    /// 1e6 apart, a B of 1e-8) loses digits there that the equation itself does not: the steps
+    /// recover them. A step is kept only while it shrinks the residual (at most
+    /// [`MAX_NEWTON_STEPS`]); nothing is kept when A_K is not stable or a step is not finite.
+    fn refined(&self, mut x: DMatrix<f64>) -> DMatrix<f64> {
+        let Equation { a, b, r, s, .. } = *self;
+        let Some(mut residual) = self.riccati_residual(&x) else {
+            return x;
+        };
+        for _ in 0..MAX_NEWTON_STEPS {
+            let Ok(k) = gain_with_cross_term(a, b, r, s, &x) else {
+                break;
+            };
+            let closed = a - b * &k;
+            let Some(delta) = stein_solution(&closed, &residual.0) else {
+                break;
+            };
+            let mut next = &x + delta;
+            symmetrise(&mut next);
+            match self.riccati_residual(&next) {
+                Some(next_residual) if next_residual.1 < residual.1 => {
+                    x = next;
+                    residual = next_residual;
+                }
+                _ => break,
+            }
+        }
+        x
+    }
+
+    /// The residual AᵀXA − X + Q − (AᵀXB + S)·K(X), symmetrised, with its Frobenius norm;
+    /// `None` when R + BᵀXB is singular or the residual not finite.
+    fn riccati_residual(&self, x: &DMatrix<f64>) -> Option<(DMatrix<f64>, f64)> {
+        let Equation { a, b, q, r, s } = *self;
+        let k = gain_with_cross_term(a, b, r, s, x).ok()?;
+        let mut residual = a.transpose() * x * a - x + q - (a.transpose() * x * b + s) * k;
+        symmetrise(&mut residual);
+        let norm = residual.norm();
+        norm.is_finite().then_some((residual, norm))
+    }
+
+    /// The pencil (H, J) of the module documentation, (2n + m) square.
+    fn extended_pencil(&self) -> (DMatrix<f64>, DMatrix<f64>) {
+        let Equation { a, b, q, r, s } = *self;
+        let (n, m) = b.shape();
+        let size = 2 * n + m;
+        let mut h = DMatrix::zeros(size, size);
+        h.view_mut((0, 0), (n, n)).copy_from(a);
+        h.view_mut((0, 2 * n), (n, m)).copy_from(b);
+        h.view_mut((n, 0), (n, n)).copy_from(&(-q));
+        h.view_mut((n, n), (n, n)).fill_with_identity();
+        h.view_mut((n, 2 * n), (n, m)).copy_from(&(-s));
+        h.view_mut((2 * n, 0), (m, n)).copy_from(&s.transpose());
+        h.view_mut((2 * n, 2 * n), (m, m)).copy_from(r);
+        let mut j = DMatrix::zeros(size, size);
+        j.view_mut((0, 0), (n, n)).fill_with_identity();
+        j.view_mut((n, n), (n, n)).copy_from(&a.transpose());
+        j.view_mut((2 * n, n), (m, n)).copy_from(&(-b.transpose()));
+        (h, j)
+    }
+
+    fn check_solution(&self, x: &DMatrix<f64>) -> Result<()> {
+        let Equation { a, b, q, r, s } = *self;
+        if x.iter().any(|v| !v.is_finite()) {
+            return Err(no_solution("the solution is not finite"));
+        }
+        let k = gain_with_cross_term(a, b, r, s, x)?;
+        let at_x_a = a.transpose() * x * a;
+        let cross = a.transpose() * x * b + s;
+        let residual = &at_x_a - &cross * &k + q - x;
+        let scale = at_x_a.norm() + q.norm() + x.norm() + s.norm();
+        if residual.norm() > RESIDUAL_LIMIT * scale.max(f64::MIN_POSITIVE) {
+            return Err(no_solution(&format!(
+                "the Riccati residual is {:e} relative",
+                residual.norm() / scale
+            )));
+        }
+        let closed = a - b * &k;
+        let rho = closed
+            .complex_eigenvalues()
+            .iter()
+            .map(|z| z.norm())
+            .fold(0.0, f64::max);
+        if rho.is_nan() || rho >= 1.0 {
+            return Err(no_solution(&format!(
+                "the solution found leaves A − B·K with spectral radius {}",
+                nomsens_lti::radius_text(rho)
+            )));
+        }
+        Ok(())
+    }
 }
 
 /// At most this many Newton steps refine the pencil's solution.
 const MAX_NEWTON_STEPS: usize = 3;
-
-/// The residual AᵀXA − X + Q − (AᵀXB + S)·K(X), symmetrised, with its Frobenius norm;
-/// `None` when R + BᵀXB is singular or the residual not finite.
-fn riccati_residual(
-    a: &DMatrix<f64>,
-    b: &DMatrix<f64>,
-    q: &DMatrix<f64>,
-    r: &DMatrix<f64>,
-    s: &DMatrix<f64>,
-    x: &DMatrix<f64>,
-) -> Option<(DMatrix<f64>, f64)> {
-    let k = gain_with_cross_term(a, b, r, s, x).ok()?;
-    let mut residual = a.transpose() * x * a - x + q - (a.transpose() * x * b + s) * k;
-    symmetrise(&mut residual);
-    let norm = residual.norm();
-    norm.is_finite().then_some((residual, norm))
-}
 
 /// Δ = Σ_k (Aᵀ)^k·W·A^k, the solution of AᵀΔA − Δ + W = 0 for a stable A, by the Smith
 /// doubling (Δ ← Δ + MᵀΔM, M ← M², from Δ = W, M = A); `None` when the series has not
@@ -223,31 +271,6 @@ fn stein_solution(a: &DMatrix<f64>, w: &DMatrix<f64>) -> Option<DMatrix<f64>> {
         power = &power * &power;
     }
     None
-}
-
-/// The pencil (H, J) of the module documentation, (2n + m) square.
-fn extended_pencil(
-    a: &DMatrix<f64>,
-    b: &DMatrix<f64>,
-    q: &DMatrix<f64>,
-    r: &DMatrix<f64>,
-    s: &DMatrix<f64>,
-) -> (DMatrix<f64>, DMatrix<f64>) {
-    let (n, m) = b.shape();
-    let size = 2 * n + m;
-    let mut h = DMatrix::zeros(size, size);
-    h.view_mut((0, 0), (n, n)).copy_from(a);
-    h.view_mut((0, 2 * n), (n, m)).copy_from(b);
-    h.view_mut((n, 0), (n, n)).copy_from(&(-q));
-    h.view_mut((n, n), (n, n)).fill_with_identity();
-    h.view_mut((n, 2 * n), (n, m)).copy_from(&(-s));
-    h.view_mut((2 * n, 0), (m, n)).copy_from(&s.transpose());
-    h.view_mut((2 * n, 2 * n), (m, m)).copy_from(r);
-    let mut j = DMatrix::zeros(size, size);
-    j.view_mut((0, 0), (n, n)).fill_with_identity();
-    j.view_mut((n, n), (n, n)).copy_from(&a.transpose());
-    j.view_mut((2 * n, n), (m, n)).copy_from(&(-b.transpose()));
-    (h, j)
 }
 
 /// Scaling factors d (powers of two) for D·(H, J)·D⁻¹: the balancing of |H| + |J|
@@ -385,43 +408,6 @@ pub fn kalman_predictor_gain(
     // L = A·P·Cᵀ·(C·P·Cᵀ + Rv)⁻¹ is the transpose of the dual LQR gain.
     let zero = DMatrix::zeros(c.ncols(), c.nrows());
     Ok(gain_with_cross_term(&a.transpose(), &c.transpose(), measurement, &zero, &p)?.transpose())
-}
-
-fn check_solution(
-    a: &DMatrix<f64>,
-    b: &DMatrix<f64>,
-    q: &DMatrix<f64>,
-    r: &DMatrix<f64>,
-    s: &DMatrix<f64>,
-    x: &DMatrix<f64>,
-) -> Result<()> {
-    if x.iter().any(|v| !v.is_finite()) {
-        return Err(no_solution("the solution is not finite"));
-    }
-    let k = gain_with_cross_term(a, b, r, s, x)?;
-    let at_x_a = a.transpose() * x * a;
-    let cross = a.transpose() * x * b + s;
-    let residual = &at_x_a - &cross * &k + q - x;
-    let scale = at_x_a.norm() + q.norm() + x.norm() + s.norm();
-    if residual.norm() > RESIDUAL_LIMIT * scale.max(f64::MIN_POSITIVE) {
-        return Err(no_solution(&format!(
-            "the Riccati residual is {:e} relative",
-            residual.norm() / scale
-        )));
-    }
-    let closed = a - b * &k;
-    let rho = closed
-        .complex_eigenvalues()
-        .iter()
-        .map(|z| z.norm())
-        .fold(0.0, f64::max);
-    if rho.is_nan() || rho >= 1.0 {
-        return Err(no_solution(&format!(
-            "the solution found leaves A − B·K with spectral radius {}",
-            nomsens_lti::radius_text(rho)
-        )));
-    }
-    Ok(())
 }
 
 fn no_solution(reason: &str) -> Error {
