@@ -10,12 +10,12 @@
 //! the first set-point: there the data cannot separate the channels, and the study checks
 //! that the assessment says so.
 
-use nalgebra::{DMatrix, DVector};
+use nalgebra::DMatrix;
 use nomsens_assess::{
     EvidenceSettings, Localisation, NominalModel, NominalSensitivity, RecordedLoop,
     localise_mismatch, mismatch_evidence_channels, variance_index,
 };
-use nomsens_lti::{ContinuousTf, ContinuousTfm, DiscreteSs, DiscreteTfm};
+use nomsens_lti::{ContinuousTf, ContinuousTfm, DiscreteTfm};
 use nomsens_mpc::{
     KalmanGain, LqMpc, LqMpcConfig, MimoDmc, MimoDmcConfig, ModelHorizon, NominalLoop,
     WeightConvention, gaussian_noise, simulate_mimo_closed_loop,
@@ -23,6 +23,7 @@ use nomsens_mpc::{
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+use crate::calibration_study::simulate_lq;
 use crate::error::Result;
 
 /// A plant of the study: first-order-plus-dead-time elements (gain, time constant, dead
@@ -360,35 +361,6 @@ fn columns(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
     (0..m.ncols())
         .map(|c| m.column(c).iter().copied().collect())
         .collect()
-}
-
-/// The closed loop of the LQ MPC on `plant` (from rest), measurement noise `v` added to y.
-fn simulate_lq(
-    mpc: &LqMpc,
-    plant: &DiscreteSs,
-    r: &DMatrix<f64>,
-    v: &DMatrix<f64>,
-) -> Result<(DMatrix<f64>, DMatrix<f64>)> {
-    let (n, p, m) = (r.nrows(), plant.n_outputs(), plant.n_inputs());
-    let mut state = mpc.new_state();
-    let mut x = DVector::zeros(plant.n_states());
-    let (mut u, mut y) = (DMatrix::zeros(n, m), DMatrix::zeros(n, p));
-    let (mut uk, mut yk, mut rk) = (vec![0.0; m], vec![0.0; p], vec![0.0; p]);
-    for k in 0..n {
-        let measured = plant.c() * &x;
-        for i in 0..p {
-            yk[i] = measured[i] + v[(k, i)];
-            rk[i] = r[(k, i)];
-            y[(k, i)] = yk[i];
-        }
-        mpc.step(&state, &rk, &mut uk)?;
-        mpc.update(&mut state, &uk, &yk)?;
-        for j in 0..m {
-            u[(k, j)] = uk[j];
-        }
-        x = plant.a() * &x + plant.b() * DVector::from_column_slice(&uk);
-    }
-    Ok((u, y))
 }
 
 /// Every case of the study in `settings`' form (only the plant's and the controller's when

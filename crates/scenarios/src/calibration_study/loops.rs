@@ -321,8 +321,9 @@ impl Controller {
     }
 }
 
-/// The LQ MPC's closed loop (its own step and update).
-fn simulate_lq(
+/// The LQ MPC's closed loop on `plant` from rest (its own step and update), measurement
+/// noise `v` added to y: (u, y), one row per sample.
+pub(crate) fn simulate_lq(
     mpc: &LqMpc,
     plant: &DiscreteSs,
     r: &DMatrix<f64>,

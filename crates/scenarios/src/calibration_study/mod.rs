@@ -27,6 +27,8 @@
 mod disturbance;
 mod loops;
 
+pub(crate) use loops::simulate_lq;
+
 use nalgebra::DMatrix;
 use nomsens_assess::{
     DiagnosisSettings, EvidenceSettings, MismatchEffect, NominalModel, NominalSensitivity,
