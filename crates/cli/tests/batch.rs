@@ -4,16 +4,22 @@ mod common;
 
 use common::*;
 
-#[test]
-fn one_bad_loop_fails_alone() {
-    let directory = m2f_copy("batch-one-bad");
-    // A second config whose data has a non-numeric cell.
+/// A scratch copy of the M2F example with a second config, `bad.toml`, whose data
+/// (`bad.csv`) has a non-numeric cell on line 20.
+fn with_bad_loop(name: &str) -> std::path::PathBuf {
+    let directory = m2f_copy(name);
     std::fs::copy(directory.join("data.csv"), directory.join("bad.csv")).unwrap();
     replace_line(&directory.join("bad.csv"), 20, "270,0,oops,0");
     let bad_config = std::fs::read_to_string(directory.join("m2f.toml"))
         .unwrap()
         .replace("path = \"data.csv\"", "path = \"bad.csv\"");
     std::fs::write(directory.join("bad.toml"), bad_config).unwrap();
+    directory
+}
+
+#[test]
+fn one_bad_loop_fails_alone() {
+    let directory = with_bad_loop("batch-one-bad");
     std::fs::write(
         directory.join("batch.toml"),
         "[[loop]]\nname = \"good\"\nconfig = \"m2f.toml\"\n\n\
@@ -68,13 +74,7 @@ fn duplicate_loop_names_fail_the_batch() {
 /// `error.txt` of the user's in another loop's folder stays as it was.
 #[test]
 fn a_loop_that_succeeds_again_loses_its_error() {
-    let directory = m2f_copy("batch-recovers");
-    std::fs::copy(directory.join("data.csv"), directory.join("bad.csv")).unwrap();
-    replace_line(&directory.join("bad.csv"), 20, "270,0,oops,0");
-    let config = std::fs::read_to_string(directory.join("m2f.toml"))
-        .unwrap()
-        .replace("path = \"data.csv\"", "path = \"bad.csv\"");
-    std::fs::write(directory.join("bad.toml"), config).unwrap();
+    let directory = with_bad_loop("batch-recovers");
     std::fs::write(
         directory.join("batch.toml"),
         "[[loop]]\nname = \"recovers\"\nconfig = \"bad.toml\"\n\n\
