@@ -213,6 +213,10 @@ fn truncate(sys: &DiscreteSs, balanced: &Balancing, keep: usize) -> Option<Discr
     if keep == 0 {
         return StateSpace::gain(sys.d().clone(), sys.domain()).ok();
     }
+    // Beyond the Gramian factors' rank there are no balanced directions to keep.
+    if keep > balanced.right.ncols().min(balanced.left.ncols()) {
+        return None;
+    }
     let x = balanced.right.columns(0, keep).into_owned().qr().q();
     let y = balanced.left.columns(0, keep).into_owned().qr().q();
     let yt = y.transpose();
