@@ -126,7 +126,7 @@ pub use dmc::{
 pub use dmc_state::MimoDmcState;
 pub use error::{Error, Result, SolverStatus};
 pub use linear_controller::{
-    LinearController, LinearControllerState, NOMINAL_LOOP_TOLERANCE, NominalLoop,
+    LinearController, LinearControllerState, MARGINAL_ROUNDING, NOMINAL_LOOP_TOLERANCE, NominalLoop,
 };
 pub use lq::{KalmanGain, LqMpc, LqMpcConfig, LqMpcState};
 pub use noise::gaussian_noise;

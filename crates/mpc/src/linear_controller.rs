@@ -338,11 +338,18 @@ impl LinearController {
     /// # Errors
     /// As [`LinearController::nominal_spectral_radius`], and [`Error::UnstableLoop`] with
     /// the spectral radius when it is not below one.
+    ///
+    /// A loop whose modes reach the unit circle to rounding (radius within
+    /// [`MARGINAL_ROUNDING`] of 1, on either side) is accepted when S0 and T_r, reduced,
+    /// keep none of them: an
+    /// MV direction the model's gain does not see (more MVs than CVs) holds its value
+    /// after a transient, a mode at 1 that y does not show. Its spectral radius is then
+    /// that of the reduced S0 and T_r, the modes the outputs see.
     pub fn nominal_loop(&self, model: &DiscreteSs) -> Result<NominalLoop> {
         let cl = self.closed_loop(model)?;
         let domain = model.domain();
         let spectral_radius = spectral_radius(&cl.a, domain)?;
-        if spectral_radius.is_nan() || spectral_radius >= 1.0 {
+        if spectral_radius.is_nan() || spectral_radius >= 1.0 + MARGINAL_ROUNDING {
             return Err(Error::UnstableLoop { spectral_radius });
         }
         let p = model.n_outputs();
@@ -355,11 +362,25 @@ impl LinearController {
             domain,
         )?;
         let t_r = StateSpace::new(cl.a, cl.b_r, cl.c, DMatrix::zeros(p, nr), domain)?;
+        let full_order = s0.n_states();
+        let (s0, t_r) = (
+            s0.minreal(NOMINAL_LOOP_TOLERANCE)?,
+            t_r.minreal(NOMINAL_LOOP_TOLERANCE)?,
+        );
+        let spectral_radius = if spectral_radius < 1.0 - MARGINAL_ROUNDING {
+            spectral_radius
+        } else {
+            let seen = s0.spectral_radius()?.max(t_r.spectral_radius()?);
+            if seen.is_nan() || seen >= 1.0 {
+                return Err(Error::UnstableLoop { spectral_radius });
+            }
+            seen
+        };
         Ok(NominalLoop {
             spectral_radius,
-            full_order: s0.n_states(),
-            output_sensitivity: s0.minreal(NOMINAL_LOOP_TOLERANCE)?,
-            setpoint_response: t_r.minreal(NOMINAL_LOOP_TOLERANCE)?,
+            full_order,
+            output_sensitivity: s0,
+            setpoint_response: t_r,
             output_sensitivity_error: NOMINAL_LOOP_TOLERANCE,
             setpoint_response_error: NOMINAL_LOOP_TOLERANCE,
         })
@@ -379,6 +400,11 @@ impl LinearControllerState {
         &self.state
     }
 }
+
+/// How far beyond the unit circle a computed eigenvalue of a nominal loop may lie and still
+/// be taken for a mode on it (rounding of an eigenvalue at 1 of a loop with hundreds of
+/// states): [`LinearController::nominal_loop`] then looks at the reduced S0 and T_r.
+pub const MARGINAL_ROUNDING: f64 = 1e-9;
 
 /// The tolerance of the reduction of S0 and T_r in [`LinearController::nominal_loop`]:
 /// lti's `minreal` default, 1e-10 relative ℓ1 on the impulse response.

@@ -61,8 +61,10 @@ pub const REDUCED_LAW_MAX_ERROR: f64 = 1e-3;
 /// truncated realisation instead.
 const IMPULSE_WORK_BUDGET: usize = 200_000_000;
 
-/// A sample counts as decayed when every |y| and |u| is below this fraction of their ℓ1
-/// norms so far: far below any tolerance the comparison uses.
+/// A sample counts as decayed when every |y| and every |Δu| is below this fraction of the
+/// ℓ1 norms of y and u so far: far below any tolerance the comparison uses. u itself need
+/// only settle: an MV direction G0's gain does not see (more MVs than CVs) keeps whatever
+/// value the transient left it at, as the DMC's move suppression makes it.
 const DECAYED: f64 = 1e-17;
 
 /// What a realisation keeps of the past, z, and how the law reads it:
@@ -388,6 +390,7 @@ impl MimoDmc {
         let mut state = self.new_unconstrained_state();
         let (mut x, mut x_next) = (DVector::zeros(n), DVector::zeros(n));
         let mut u = DVector::zeros(nu);
+        let mut u_before = DVector::zeros(nu);
         let mut y = DVector::zeros(ny);
         let mut response = Vec::new();
         let (mut y_norm, mut u_norm, mut quiet) = (0.0, 0.0, 0);
@@ -402,12 +405,17 @@ impl MimoDmc {
                 &zeros
             };
             let input = self.step_unconstrained(&mut state, y.as_slice(), setpoint)?;
+            u_before.copy_from(&u);
             u.copy_from_slice(input);
             x_next.gemv(1.0, model.a(), &x, 0.0);
             x_next.gemv(1.0, model.b(), &u, 1.0);
             std::mem::swap(&mut x, &mut x_next);
             response.extend_from_slice(y.as_slice());
-            let (y_max, u_max) = (max_abs(y.as_slice()), max_abs(u.as_slice()));
+            let y_max = max_abs(y.as_slice());
+            let move_max = u
+                .iter()
+                .zip(u_before.iter())
+                .fold(0.0f64, |m, (now, before)| m.max((now - before).abs()));
             y_norm += y.iter().map(|v| v.abs()).sum::<f64>();
             u_norm += u.iter().map(|v| v.abs()).sum::<f64>();
             if !(y_norm + u_norm).is_finite() {
@@ -416,7 +424,7 @@ impl MimoDmc {
             let small = y_norm > 0.0
                 && u_norm > 0.0
                 && y_max <= DECAYED * y_norm
-                && u_max <= DECAYED * u_norm;
+                && move_max <= DECAYED * u_norm;
             quiet = if small { quiet + 1 } else { 0 };
             if quiet >= memory {
                 return Ok(Some(response));
