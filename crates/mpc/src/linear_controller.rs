@@ -445,7 +445,8 @@ pub struct NominalLoop {
 }
 
 impl NominalLoop {
-    /// The closed loop's spectral radius (below one).
+    /// The closed loop's spectral radius (below one); for a loop with a mode at 1 that
+    /// neither S0 nor T_r keeps ([`LinearController::nominal_loop`]), that of S0 and T_r.
     pub fn spectral_radius(&self) -> f64 {
         self.spectral_radius
     }
