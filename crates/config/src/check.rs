@@ -470,8 +470,8 @@ pub(crate) fn limits(
             format!(
                 "is above u_max for MV {} ({} > {}); each lower limit must be at most its upper limit",
                 j + 1,
-                lo[j],
-                hi[j]
+                crate::number(lo[j]),
+                crate::number(hi[j])
             ),
         ));
     }

@@ -73,6 +73,7 @@ mod toml_error;
 pub use error::{Error, MAX_LISTED, Result, bounded, listed, quoted};
 pub use manifest::{LoopEntry, RESERVED_LOOP_NAMES, parse_manifest};
 pub use nominal::MAX_IDENTIFY_ORDER;
+pub use nomsens_lti::number_text as number;
 pub use spec::{
     BadValues, BaseSpec, ColumnNames, Config, CsvOptions, DataSpec, IdentifyFile, ModeSelection,
     NominalConfig, Selection, TimePoint,

@@ -194,8 +194,8 @@ pub enum Error {
         "{} line {line}: time column \"{}\" steps from {previous} to {current} ({} {unit}), but sample_time is {} {unit}; resample the data or cut the record at this gap",
         path.display(),
         quoted(column),
-        compact(*step),
-        compact(*sample_time)
+        nomsens_config::number(*step),
+        nomsens_config::number(*sample_time)
     )]
     NonUniformTime {
         /// The CSV file.
@@ -324,13 +324,3 @@ fn header_summary(headers: &[String], wanted: &str) -> String {
 
 /// The crate's result type.
 pub type Result<T, E = Error> = std::result::Result<T, E>;
-
-/// A number as a message shows it: the shortest form that reads back, in exponent form
-/// when it is very large or very small.
-fn compact(x: f64) -> String {
-    if x != 0.0 && x.is_finite() && !(1e-6..1e15).contains(&x.abs()) {
-        format!("{x:e}")
-    } else {
-        format!("{x}")
-    }
-}

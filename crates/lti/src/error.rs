@@ -328,6 +328,17 @@ pub(crate) fn check_sample_time(ts: f64) -> Result<f64> {
     }
 }
 
+/// A number as a message shows it: the shortest form that reads back, in exponent form
+/// when it is very large or very small (`{}` of an f64 writes every digit of 2.2e-308 or
+/// 1e300 out in full).
+pub fn number_text(x: f64) -> String {
+    if x != 0.0 && x.is_finite() && !(1e-6..1e15).contains(&x.abs()) {
+        format!("{x:e}")
+    } else {
+        format!("{x}")
+    }
+}
+
 /// A spectral radius (or any pole modulus) as a message shows it: to three decimals, with
 /// its exact value when that rounds to 1 (0.9996 is not unstable), in exponent form when
 /// it is large or not a number, so that a runaway loop's message stays one short line.

@@ -74,7 +74,7 @@ mod tfm;
 
 pub use bounds::{MAX_DELAY_SAMPLES, MAX_DENSE_ORDER, MAX_ROOT_ORDER};
 pub use discretize::{Method, split_dead_time, zoh_matrices};
-pub use error::{Error, Result, radius_text};
+pub use error::{Error, Result, number_text, radius_text};
 pub use freq::{DcGainConditioning, SingularValueRange};
 pub use minreal::MINREAL_TOLERANCE;
 pub use nalgebra::{Complex, DMatrix};

@@ -276,3 +276,25 @@ fn mimo_where_siso_is_needed() {
         .unwrap();
     assert_eq!(y.shape(), (4, 1));
 }
+
+/// Numbers in messages: the shortest form that reads back, in exponent form when very
+/// large or very small, never every digit of a subnormal or of 1e300.
+#[test]
+fn numbers_in_messages_stay_short() {
+    use nomsens_lti::number_text;
+    let cases = [
+        (0.5, "0.5"),
+        (-11.0, "-11"),
+        (0.0, "0"),
+        (2.2250738585072014e-308, "2.2250738585072014e-308"),
+        (-2.3913945739228737e299, "-2.3913945739228737e299"),
+        (1e15, "1e15"),
+        (f64::INFINITY, "inf"),
+    ];
+    for (x, text) in cases {
+        assert_eq!(number_text(x), text);
+        if x.is_finite() {
+            assert_eq!(number_text(x).parse::<f64>().unwrap(), x);
+        }
+    }
+}

@@ -118,8 +118,8 @@ impl System {
                     format!(
                         "is above u_max for MV {} ({} > {}); each lower limit must be at most its upper limit",
                         j + 1,
-                        limits.u_min[j],
-                        limits.u_max[j]
+                        nomsens_lti::number_text(limits.u_min[j]),
+                        nomsens_lti::number_text(limits.u_max[j])
                     ),
                 ));
             }
