@@ -3,7 +3,9 @@
 //! The nominal loop is still the low-order one, stable in what the outputs see, and its
 //! S0 and T_r agree with the truncated law that runs.
 
-use nomsens_lti::ContinuousTf;
+mod common;
+
+use common::fopdt;
 use nomsens_mpc::{
     MimoDmc, MimoDmcConfig, MimoEstimator, ModelHorizon, REDUCED_LAW_MAX_ERROR, WeightConvention,
     kalman_bias_gain,
@@ -11,12 +13,6 @@ use nomsens_mpc::{
 
 /// The Wood–Berry column with a third MV (minutes, sampled every minute).
 fn wood_berry_with_a_third_mv() -> nomsens_lti::DiscreteTfm {
-    let fopdt = |k: f64, tau: f64, dead: f64| {
-        ContinuousTf::new(vec![k], vec![tau, 1.0])
-            .unwrap()
-            .with_dead_time(dead)
-            .unwrap()
-    };
     nomsens_lti::ContinuousTfm::new(vec![
         vec![
             fopdt(12.8, 16.7, 1.0),

@@ -104,14 +104,16 @@ pub fn reduction_bound(
         + nominal.setpoint_response_error() * impulse_l1(nominal.setpoint_response()) * max_setpoint
 }
 
+/// k·e^(−dead·s)/(tau·s + 1).
+pub fn fopdt(k: f64, tau: f64, dead: f64) -> ContinuousTf {
+    ContinuousTf::new(vec![k], vec![tau, 1.0])
+        .unwrap()
+        .with_dead_time(dead)
+        .unwrap()
+}
+
 /// The Wood–Berry column (minutes, sampled every minute).
 pub fn wood_berry() -> nomsens_lti::DiscreteTfm {
-    let fopdt = |k: f64, tau: f64, dead: f64| {
-        ContinuousTf::new(vec![k], vec![tau, 1.0])
-            .unwrap()
-            .with_dead_time(dead)
-            .unwrap()
-    };
     nomsens_lti::ContinuousTfm::new(vec![
         vec![fopdt(12.8, 16.7, 1.0), fopdt(-18.9, 21.0, 3.0)],
         vec![fopdt(6.6, 10.9, 7.0), fopdt(-19.4, 14.4, 3.0)],
