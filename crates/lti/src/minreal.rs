@@ -441,11 +441,17 @@ impl StateSpace<Discrete> {
 
 impl DiscreteTf {
     /// The transfer function with its near pole–zero cancellations removed (MATLAB's and
-    /// python-control's `minreal` on a transfer function): realised, reduced by
-    /// [`StateSpace::minreal`] with the same `tol`, and read back. A cancellation is judged
-    /// by its share of the response, not by the distance between the pole and the zero:
-    /// (z − 1.00000000001)(z + 1.0000000001)/(z² − 1) is 1 + r₁/(z − 1) + r₂/(z + 1) with
-    /// |r₂| ≈ 1.0000001e-10, so it reduces to 1 at tol = 1e-9 and is kept at 1e-10.
+    /// python-control's `minreal` on a transfer function), in two steps:
+    /// - **Roots.** A zero and a pole closer than √tol·max(1, |p|) cancel (√tol = 1e-5 at
+    ///   the default tolerance; python-control uses 1000·√ε ≈ 1.5e-5, MATLAB √ε). The
+    ///   square root is the accuracy of a multiple root: coefficients known to a relative
+    ///   δ place a double root only to √δ, so a pair that close cannot be told from an exact
+    ///   cancellation. A complex pair cancels with its conjugate; a zero pairs with the
+    ///   nearest pole not yet taken. (z − 1.00000000001)(z + 1.0000000001)/(z² − 1) is 1.
+    /// - **Residues.** What is left is realised, reduced by [`StateSpace::minreal`] with the
+    ///   same `tol` (a cancellation judged by its share of the response), and read back.
+    ///
+    /// `tol = 0` cancels only coincident roots in the first step.
     ///
     /// The delay stays a delay: only as many of its samples are realised as the numerator
     /// is shorter than the denominator (they add no state, and a zero of the numerator at
@@ -457,6 +463,120 @@ impl DiscreteTf {
     /// # Errors
     /// As [`StateSpace::minreal`]: [`Error::InvalidTolerance`], [`Error::OrderTooHigh`].
     pub fn minreal(&self, tol: f64) -> Result<DiscreteTf> {
+        if !(tol.is_finite() && (0.0..1.0).contains(&tol)) {
+            return Err(Error::InvalidTolerance {
+                field: "tol",
+                value: tol,
+            });
+        }
+        match self.cancel_close_roots(tol.sqrt())? {
+            Some(cancelled) => cancelled.minreal_residues(tol),
+            None => self.minreal_residues(tol),
+        }
+    }
+
+    /// The first step of [`DiscreteTf::minreal`]: zeros and poles within `distance`·max(1, |p|)
+    /// of each other removed, the gain (the numerator's leading coefficient) and the delay
+    /// kept; None when none cancel, or when the roots cannot be had (degree above
+    /// [`crate::MAX_ROOT_ORDER`], or an eigenvalue failure) — the second step still runs.
+    fn cancel_close_roots(&self, distance: f64) -> Result<Option<DiscreteTf>> {
+        use crate::poly;
+        use nalgebra::Complex;
+        // Both padded to one length L with trailing zeros (powers of z⁻¹), then read as
+        // descending powers of z: H = N(z)/D(z) with D of degree L − 1 (den[0] = 1), and
+        // the leading zeros of num lower N's degree (zeros at infinity: delay).
+        let len = self.num().len().max(self.den().len());
+        let mut num = self.num().to_vec();
+        let mut den = self.den().to_vec();
+        num.resize(len, 0.0);
+        den.resize(len, 0.0);
+        let lead = num.iter().take_while(|&&c| c == 0.0).count();
+        if lead + 1 >= len || len - 1 > crate::MAX_ROOT_ORDER {
+            return Ok(None);
+        }
+        let (Ok(zeros), Ok(poles)) = (poly::roots(&num, "num"), poly::roots(&den, "den")) else {
+            return Ok(None);
+        };
+        // Roots within the distance of the real axis count as real; of a complex pair the
+        // one above the axis is matched and its conjugate goes with it.
+        let near =
+            |z: Complex<f64>, p: Complex<f64>| (z - p).norm() <= distance * p.norm().max(1.0);
+        let real = |r: &Complex<f64>| r.im.abs() <= distance * r.norm().max(1.0);
+        let mut pole_taken = vec![false; poles.len()];
+        let mut zero_taken = vec![false; zeros.len()];
+        for (i, &z) in zeros.iter().enumerate() {
+            if !real(&z) && z.im < 0.0 {
+                continue;
+            }
+            let best = poles
+                .iter()
+                .enumerate()
+                .filter(|&(j, p)| !pole_taken[j] && real(p) == real(&z) && (real(p) || p.im > 0.0))
+                .filter(|&(_, &p)| near(z, p))
+                .min_by(|a, b| (z - a.1).norm().total_cmp(&(z - b.1).norm()));
+            let Some((j, _)) = best else { continue };
+            pole_taken[j] = true;
+            zero_taken[i] = true;
+            if !real(&z) {
+                // The conjugates, nearest to the conjugate of each.
+                let conj = |roots: &[Complex<f64>], taken: &[bool], of: Complex<f64>| {
+                    roots
+                        .iter()
+                        .enumerate()
+                        .filter(|&(k, r)| !taken[k] && r.im < 0.0 && !real(r))
+                        .min_by(|a, b| {
+                            (a.1 - of.conj())
+                                .norm()
+                                .total_cmp(&(b.1 - of.conj()).norm())
+                        })
+                        .map(|(k, _)| k)
+                };
+                match (
+                    conj(&zeros, &zero_taken, z),
+                    conj(&poles, &pole_taken, poles[j]),
+                ) {
+                    (Some(zk), Some(pk)) => {
+                        zero_taken[zk] = true;
+                        pole_taken[pk] = true;
+                    }
+                    // Roots not in conjugate pairs: leave the cancellation to the second step.
+                    _ => return Ok(None),
+                }
+            }
+        }
+        if !pole_taken.contains(&true) {
+            return Ok(None);
+        }
+        let kept = |roots: &[Complex<f64>], taken: &[bool]| -> Vec<Complex<f64>> {
+            roots
+                .iter()
+                .zip(taken)
+                .filter(|(_, t)| !**t)
+                .map(|(r, _)| if real(r) { Complex::new(r.re, 0.0) } else { *r })
+                .collect()
+        };
+        let mut new_num = vec![0.0; lead];
+        new_num.extend(
+            poly::from_roots(&kept(&zeros, &zero_taken))
+                .into_iter()
+                .map(|c| c * num[lead]),
+        );
+        // Trailing zeros of the numerator (powers of z⁻¹ with nothing in them) add no state.
+        new_num.truncate(poly::trim_trailing_zeros(&new_num).len());
+        let new_den = poly::from_roots(&kept(&poles, &pole_taken));
+        if new_num.iter().chain(&new_den).any(|c| !c.is_finite()) {
+            return Ok(None);
+        }
+        Ok(Some(DiscreteTf::from_parts(
+            new_num,
+            new_den,
+            self.delay(),
+            self.domain(),
+        )))
+    }
+
+    /// The second step of [`DiscreteTf::minreal`]: the state-space reduction.
+    fn minreal_residues(&self, tol: f64) -> Result<DiscreteTf> {
         let inner = self
             .delay()
             .min(self.den().len().saturating_sub(self.num().len()));

@@ -209,3 +209,107 @@ fn a_pole_next_to_the_unit_circle_is_kept_and_the_rest_reduced() {
     let gain = reduced.c()[(0, 0)] * reduced.b()[(0, 0)];
     assert!((gain - 1.0).abs() <= 1e-12, "residue {gain}");
 }
+
+/// A stable base transfer function (real poles and zeros in ±0.9, one to three of each,
+/// gain 0.1–10, delay 0–3) and a near pair: a pole p in ±0.95 (real, or a complex pair
+/// p, p̄ of modulus ≤ 0.95) with a zero δ·(cos θ, sin θ) from it, δ < 0.9·√tol.
+fn base_with_near_pair() -> impl Strategy<Value = (DiscreteTf, DiscreteTf, f64)> {
+    let roots = || proptest::collection::vec(-0.9..0.9f64, 1..=3);
+    (
+        roots(),
+        roots(),
+        0.1..10.0f64,
+        0usize..=3,
+        (-0.95..0.95f64, 0.0..0.6f64, any::<bool>()),
+        (0.0..0.9f64, 0.0..std::f64::consts::TAU),
+    )
+        .prop_map(
+            |(zeros, poles, gain, delay, (re, im, complex), (share, angle))| {
+                let delta = share * MINREAL_TOLERANCE.sqrt();
+                let poly = |roots: &[f64]| {
+                    roots.iter().fold(vec![1.0], |acc, &r| {
+                        let mut next = acc.clone();
+                        next.push(0.0);
+                        for (i, c) in acc.iter().enumerate() {
+                            next[i + 1] -= r * c;
+                        }
+                        next
+                    })
+                };
+                // Ascending powers of z⁻¹ are the descending powers of z of the same roots.
+                let times_pair = |p: Vec<f64>, re: f64, im: f64| -> Vec<f64> {
+                    let factor = if complex {
+                        vec![1.0, -2.0 * re, re * re + im * im]
+                    } else {
+                        vec![1.0, -re]
+                    };
+                    let mut out = vec![0.0; p.len() + factor.len() - 1];
+                    for (i, a) in p.iter().enumerate() {
+                        for (j, b) in factor.iter().enumerate() {
+                            out[i + j] += a * b;
+                        }
+                    }
+                    out
+                };
+                let num0: Vec<f64> = poly(&zeros).iter().map(|c| c * gain).collect();
+                let den0 = poly(&poles);
+                let scale = 0.95 / (re * re + im * im).sqrt().max(0.95);
+                let (pr, pi) = if complex {
+                    (re * scale, im * scale)
+                } else {
+                    (re, 0.0)
+                };
+                let (zr, zi) = if complex {
+                    (pr + delta * angle.cos(), pi + delta * angle.sin())
+                } else {
+                    (pr + delta * angle.cos().signum(), 0.0)
+                };
+                let base = DiscreteTf::new(num0.clone(), den0.clone(), 1.0)
+                    .unwrap()
+                    .with_delay(delay);
+                let with_pair =
+                    DiscreteTf::new(times_pair(num0, zr, zi), times_pair(den0, pr, pi), 1.0)
+                        .unwrap()
+                        .with_delay(delay);
+                let radius = (pr * pr + pi * pi).sqrt();
+                // Each factor (z − z₁)/(z − p) = 1 + (p − z₁)/(z − p) is within δ/(1 − |p|) of 1 in ℓ1.
+                let factor = 1.0 + delta / (1.0 - radius);
+                (
+                    base,
+                    with_pair,
+                    if complex {
+                        factor * factor - 1.0
+                    } else {
+                        factor - 1.0
+                    },
+                )
+            },
+        )
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig {
+        cases: 128,
+        rng_seed: RngSeed::Fixed(SEED),
+        failure_persistence: None,
+        ..ProptestConfig::default()
+    })]
+
+    /// A zero within √tol of a pole cancels (a complex pair with its conjugate): the order
+    /// drops by the pair's, and the impulse response moves by at most the pair's share of
+    /// the base's ℓ1 norm: δ/(1 − |p|) for a real pair (H·(z − p − δ)/(z − p) − H =
+    /// −δ·H/(z − p)), (1 + δ/(1 − |p|))² − 1 for a complex one; plus 1e-10 for the second
+    /// step.
+    #[test]
+    fn a_zero_within_root_distance_of_a_pole_cancels((base, with_pair, share) in base_with_near_pair()) {
+        let reduced = with_pair.minreal(MINREAL_TOLERANCE).unwrap();
+        let pair = with_pair.den().len() - base.den().len();
+        prop_assert!(reduced.order() + pair <= with_pair.order(), "order {} → {}", with_pair.order(), reduced.order());
+        // Poles in ±0.95 and base poles in ±0.9, up to double: decayed below 1e-16 by 1500.
+        let h = with_pair.impulse(1500);
+        let r = reduced.impulse(1500);
+        let norm: f64 = base.impulse(1500).iter().map(|v| v.abs()).sum();
+        let err: f64 = h.iter().zip(&r).map(|(a, b)| (a - b).abs()).sum();
+        prop_assert!(err <= share * norm * (1.0 + 1e-6) + 1e-10 * norm, "ℓ1 error {:e}, bound {:e}", err, share * norm);
+    }
+}

@@ -9,12 +9,13 @@
 //! file::Class::function in python-control's control/tests/.
 //!
 //! Where nomsens differs, by design:
-//! - `unit_circle_near_cancellation` (xferfcn_test.py::TestXferFcn::test_minreal_4): at
-//!   nomsens' default tolerance 1e-10 the system keeps its two states, because the residue
-//!   at z = −1 is 1.0000001e-10 of the direct term, above the tolerance; at 1e-9 it reduces
-//!   to 1 as python-control expects. python-control's transfer-function minreal cancels by
-//!   the distance between roots (√ε ≈ 1.5e-8), whatever the residue; its own state-space
-//!   minreal keeps both states of the same system.
+//! - `unit_circle_near_cancellation` (xferfcn_test.py::TestXferFcn::test_minreal_4):
+//!   nomsens agrees with python-control's transfer-function minreal (order 0, gain 1) by
+//!   the same mechanism, the distance between a zero and a pole (√tol = 1e-5 at the
+//!   default; python-control 1000·√ε); the residue at z = −1, 1.0000001e-10 of the direct
+//!   term, is just above the state-space reduction's tolerance, so
+//!   [`nomsens_lti::StateSpace::minreal`] keeps both states, as python-control's own
+//!   state-space minreal does.
 //! - No case is left out of the tests these come from, except
 //!   xferfcn_test.py::TestXferFcn::test_matrix_array_multiply: it checks the product of a
 //!   transfer matrix with a constant matrix, an operation nomsens does not have.
@@ -238,43 +239,47 @@ fn residue_at_minus_one(a: f64, b: f64) -> f64 {
 }
 
 /// xferfcn_test.py::TestXferFcn::test_minreal_4: (z − 1.00000000001)(z + 1.0000000001)
-/// /(z² − 1), T = 0.01, two near-cancellations on the unit circle. python-control expects
-/// 1; nomsens agrees once the tolerance admits the residues (module header).
+/// /(z² − 1), T = 0.01, two near-cancellations on the unit circle: python-control expects
+/// the static gain 1 from the transfer function's minreal, and its state-space minreal
+/// keeps both states. nomsens gives both answers, for the same reasons (module header).
 #[test]
-fn unit_circle_near_cancellation_goes_within_its_residue() {
+fn unit_circle_near_cancellation_goes_by_root_distance() {
     let c = case("unit_circle_near_cancellation");
     let what = what(&c);
     let ts = c["ts"].as_f64().unwrap();
     let h = discrete_tf(&c["tf"], ts);
+    let peer = discrete_tf(&c["peer_reduced"], ts);
+    let (peer_num, peer_den) = ascending_coefficients(&peer, 1);
+    for tol in [MINREAL_TOLERANCE, 1e-9] {
+        let reduced = h.minreal(tol).unwrap();
+        assert_eq!(reduced.order(), 0, "{what}: order at tol {tol:e}");
+        let (num, den) = ascending_coefficients(&reduced, 1);
+        // The gain is the numerator's leading coefficient, exactly.
+        assert!(
+            relative_error(&num, &peer_num) <= 1e-14,
+            "{what}: num {num:?} at tol {tol:e}"
+        );
+        assert_eq!(den, peer_den, "{what}: den at tol {tol:e}");
+    }
+    // tol = 0: only coincident roots cancel, and these are 1e-11 and 1e-10 apart.
+    assert_eq!(h.minreal(0.0).unwrap().order(), 2, "{what}: tol 0");
+    // By residues alone the one at −1 (1.0000001e-10) stays at the default tolerance and
+    // goes at 1e-9.
     let residue = residue_at_minus_one(1.00000000001, 1.0000000001);
     assert!(
         residue > MINREAL_TOLERANCE && residue < 1.1e-10,
         "{what}: residue {residue:e}"
     );
-    // At the default tolerance the residue at −1 is too large to drop, and dropping only
-    // the one at +1 by a balanced truncation moves the kept pole outside the unit circle
-    // (to −1.065), which is refused: the transfer function is returned unchanged.
-    let kept = h.minreal(MINREAL_TOLERANCE).unwrap();
-    assert_eq!(kept, h, "{what}: unchanged at tol 1e-10");
-    assert_eq!(kept.order(), 2, "{what}");
-    // At 1e-9 both go: exactly the static gain 1, python-control's answer.
-    let reduced = h.minreal(1e-9).unwrap();
-    let peer = discrete_tf(&c["peer_reduced"], ts);
-    assert_eq!(reduced.order(), 0, "{what}: order at tol 1e-9");
-    let (num, den) = ascending_coefficients(&reduced, 1);
-    let (peer_num, peer_den) = ascending_coefficients(&peer, 1);
-    // The direct term survives the reduction to rounding: 1e-14.
-    assert!(
-        relative_error(&num, &peer_num) <= 1e-14,
-        "{what}: num {num:?}"
-    );
-    assert_eq!(den, peer_den, "{what}: den");
-    // The state-space route agrees (the fix lives in StateSpace::minreal).
     let sys = h.to_ss().unwrap();
+    assert_eq!(
+        sys.minreal(MINREAL_TOLERANCE).unwrap().n_states(),
+        2,
+        "{what}: state space at tol 1e-10"
+    );
     assert_eq!(
         sys.minreal(1e-9).unwrap().n_states(),
         0,
-        "{what}: state space"
+        "{what}: state space at tol 1e-9"
     );
     assert_eq!(
         c["peer_ss_order"].as_u64(),
