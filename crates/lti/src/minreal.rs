@@ -138,10 +138,30 @@ fn gramian_factor(a: &DMatrix<f64>, b: &DMatrix<f64>, doublings: usize) -> Optio
             .view_mut((0, z.ncols()), (n, next.ncols()))
             .copy_from(&next);
         // Z Zᵀ = Rᵀ R for the QR factorisation Zᵀ = Q R: keep the n × min(2q, n) factor Rᵀ.
-        z = stacked.transpose().qr().r().transpose();
+        z = r_factor_transposed(&stacked);
         power = &power * &power;
     }
     None
+}
+
+/// Rᵀ for the QR factorisation Mᵀ = Q·R of an n × q matrix M: n × min(n, q), with
+/// M·Mᵀ = Rᵀ·R. faer's blocked Householder QR (nalgebra's is unblocked, several times
+/// slower on the hundreds of states of a DMC's truncated loop).
+fn r_factor_transposed(m: &DMatrix<f64>) -> DMatrix<f64> {
+    let (n, q) = m.shape();
+    let transposed = faer::Mat::<f64>::from_fn(q, n, |i, j| m[(j, i)]);
+    let qr = transposed.qr();
+    let r = qr.thin_R();
+    DMatrix::from_fn(n, r.nrows(), |i, j| r[(j, i)])
+}
+
+/// The first min(n, q) columns of Q in M = Q·R (n × q), by faer's QR: an orthonormal
+/// basis of M's columns when M has full column rank.
+fn orthonormal_columns(m: &DMatrix<f64>) -> DMatrix<f64> {
+    let (n, q) = m.shape();
+    let qr = faer::Mat::<f64>::from_fn(n, q, |i, j| m[(i, j)]).qr();
+    let basis = qr.compute_thin_Q();
+    DMatrix::from_fn(n, basis.ncols(), |i, j| basis[(i, j)])
 }
 
 /// Hankel singular values (descending) with the SVD factors of Z_oᵀ Z_c, from the
@@ -217,8 +237,8 @@ fn truncate(sys: &DiscreteSs, balanced: &Balancing, keep: usize) -> Option<Discr
     if keep > balanced.right.ncols().min(balanced.left.ncols()) {
         return None;
     }
-    let x = balanced.right.columns(0, keep).into_owned().qr().q();
-    let y = balanced.left.columns(0, keep).into_owned().qr().q();
+    let x = orthonormal_columns(&balanced.right.columns(0, keep).into_owned());
+    let y = orthonormal_columns(&balanced.left.columns(0, keep).into_owned());
     let yt = y.transpose();
     let lu = (&yt * &x).lu();
     let a = lu.solve(&(&yt * sys.a() * &x))?;
@@ -229,44 +249,97 @@ fn truncate(sys: &DiscreteSs, balanced: &Balancing, keep: usize) -> Option<Discr
 /// The multiply-adds spent on one comparison of impulse responses.
 const IMPULSE_WORK_BUDGET: usize = 200_000_000;
 
-/// Σ_k Σ_ij |h_k − ĥ_k| / Σ_k Σ_ij |h_k| over the Markov parameters h_k = C A^(k−1) B
-/// (h_0 = D) of two stable systems with the same inputs and outputs, run until both have
-/// decayed (32 samples in a row whose remaining ‖C‖·‖A^k B‖ is below 1e-17 of the ℓ1 norm
-/// so far); `None` when that takes more than [`IMPULSE_WORK_BUDGET`]. Buffers are
-/// allocated once.
-fn impulse_error(full: &DiscreteSs, reduced: &DiscreteSs) -> Option<f64> {
-    let (p, m) = (full.n_outputs(), full.n_inputs());
-    let (n, r) = (full.n_states(), reduced.n_states());
-    let per_sample = (n * n + r * r + p * (n + r)) * m + 1;
-    let max_samples = IMPULSE_WORK_BUDGET / per_sample;
-    let mut scale: f64 = full.d().iter().map(|v| v.abs()).sum();
-    let mut diff: f64 = (full.d() - reduced.d()).iter().map(|v| v.abs()).sum();
-    let (c_norm, cr_norm) = (full.c().norm(), reduced.c().norm());
-    let (mut x, mut xr) = (full.b().clone(), reduced.b().clone());
-    let (mut x_next, mut xr_next) = (x.clone(), xr.clone());
-    let (mut h, mut hr) = (DMatrix::zeros(p, m), DMatrix::zeros(p, m));
-    let mut quiet = 0;
-    for _ in 0..max_samples {
-        h.gemm(1.0, full.c(), &x, 0.0);
-        hr.gemm(1.0, reduced.c(), &xr, 0.0);
-        for (a, b) in h.iter().zip(hr.iter()) {
-            diff += (a - b).abs();
-            scale += a.abs();
-        }
-        if c_norm * x.norm() + cr_norm * xr.norm() <= 1e-17 * scale {
-            quiet += 1;
-            if quiet >= 32 {
-                return Some(if scale == 0.0 { diff } else { diff / scale });
+/// The Markov parameters h_k = C A^(k−1) B (h_0 = D) of a stable system, run until they
+/// have decayed (32 samples in a row whose remaining ‖C‖·‖A^k B‖ is below 1e-17 of the ℓ1
+/// norm so far), kept to compare reductions against: the full system is run once however
+/// many candidates a bisection tries.
+struct MarkovReference {
+    d: DMatrix<f64>,
+    /// h_1, h_2, … (p·m each, column-major).
+    values: Vec<f64>,
+    /// Σ_k Σ_ij |h_k|.
+    scale: f64,
+}
+
+/// The samples of a decay that count as "decayed": this many in a row below 1e-17.
+const QUIET_SAMPLES: usize = 32;
+
+impl MarkovReference {
+    /// `None` when the decay takes more than [`IMPULSE_WORK_BUDGET`] multiply-adds.
+    fn new(full: &DiscreteSs) -> Option<Self> {
+        let (p, m, n) = (full.n_outputs(), full.n_inputs(), full.n_states());
+        let max_samples = IMPULSE_WORK_BUDGET / ((n * n + p * n) * m + 1);
+        let mut scale: f64 = full.d().iter().map(|v| v.abs()).sum();
+        let c_norm = full.c().norm();
+        let mut x = full.b().clone();
+        let mut x_next = x.clone();
+        let mut h = DMatrix::zeros(p, m);
+        let mut values = Vec::new();
+        let mut quiet = 0;
+        for _ in 0..max_samples {
+            h.gemm(1.0, full.c(), &x, 0.0);
+            values.extend_from_slice(h.as_slice());
+            scale += h.iter().map(|v| v.abs()).sum::<f64>();
+            if c_norm * x.norm() <= 1e-17 * scale {
+                quiet += 1;
+                if quiet >= QUIET_SAMPLES {
+                    return Some(Self {
+                        d: full.d().clone(),
+                        values,
+                        scale,
+                    });
+                }
+            } else {
+                quiet = 0;
             }
-        } else {
-            quiet = 0;
+            x_next.gemm(1.0, full.a(), &x, 0.0);
+            std::mem::swap(&mut x, &mut x_next);
         }
-        x_next.gemm(1.0, full.a(), &x, 0.0);
-        xr_next.gemm(1.0, reduced.a(), &xr, 0.0);
-        std::mem::swap(&mut x, &mut x_next);
-        std::mem::swap(&mut xr, &mut xr_next);
+        None
     }
-    None
+
+    /// Σ_k Σ_ij |h_k − ĥ_k| / Σ_k Σ_ij |h_k| for a system with the same inputs and
+    /// outputs, run until it has decayed too; `None` when that takes more than
+    /// [`IMPULSE_WORK_BUDGET`]. Buffers are allocated once.
+    fn distance(&self, reduced: &DiscreteSs) -> Option<f64> {
+        let (p, m, r) = (reduced.n_outputs(), reduced.n_inputs(), reduced.n_states());
+        let max_samples = IMPULSE_WORK_BUDGET / ((r * r + p * r) * m + 1);
+        let mut diff: f64 = (&self.d - reduced.d()).iter().map(|v| v.abs()).sum();
+        let cr_norm = reduced.c().norm();
+        let mut xr = reduced.b().clone();
+        let mut xr_next = xr.clone();
+        let mut hr = DMatrix::zeros(p, m);
+        let mut reference = self.values.chunks_exact(p * m);
+        let mut quiet = 0;
+        for _ in 0..max_samples {
+            hr.gemm(1.0, reduced.c(), &xr, 0.0);
+            match reference.next() {
+                Some(h) => {
+                    diff += h
+                        .iter()
+                        .zip(hr.iter())
+                        .map(|(a, b)| (a - b).abs())
+                        .sum::<f64>()
+                }
+                None => diff += hr.iter().map(|v| v.abs()).sum::<f64>(),
+            }
+            if cr_norm * xr.norm() <= 1e-17 * self.scale {
+                quiet += 1;
+                if quiet >= QUIET_SAMPLES && reference.len() == 0 {
+                    return Some(if self.scale == 0.0 {
+                        diff
+                    } else {
+                        diff / self.scale
+                    });
+                }
+            } else {
+                quiet = 0;
+            }
+            xr_next.gemm(1.0, reduced.a(), &xr, 0.0);
+            std::mem::swap(&mut xr, &mut xr_next);
+        }
+        None
+    }
 }
 
 impl StateSpace<Discrete> {
@@ -301,9 +374,37 @@ impl StateSpace<Discrete> {
             });
         }
         check_order("a minimal realisation", self.n_states(), MAX_DENSE_ORDER)?;
+        let radius = self.spectral_radius().ok().filter(|r| r.is_finite());
+        self.minreal_given_radius(tol, radius)
+    }
+
+    /// [`StateSpace::minreal`] for a caller that already has the spectral radius of A (a
+    /// loop whose S0 and T_r share it): the same reduction without computing A's
+    /// eigenvalues again, O(n³) saved. `spectral_radius` must be A's (NaN or infinite:
+    /// not known, as when the eigenvalues fail); the result is then exactly
+    /// [`StateSpace::minreal`]'s.
+    ///
+    /// # Errors
+    /// As [`StateSpace::minreal`].
+    pub fn minreal_with_spectral_radius(
+        &self,
+        tol: f64,
+        spectral_radius: f64,
+    ) -> Result<DiscreteSs> {
+        if !(tol.is_finite() && (0.0..1.0).contains(&tol)) {
+            return Err(Error::InvalidTolerance {
+                field: "tol",
+                value: tol,
+            });
+        }
+        check_order("a minimal realisation", self.n_states(), MAX_DENSE_ORDER)?;
+        self.minreal_given_radius(tol, Some(spectral_radius).filter(|r| r.is_finite()))
+    }
+
+    /// The body of [`StateSpace::minreal`], with A's spectral radius when it is known.
+    fn minreal_given_radius(&self, tol: f64, radius: Option<f64>) -> Result<DiscreteSs> {
         // Stable when the spectral radius is below 1 − 10⁻⁸ (without eigenvalues: when the
         // Gramian series converge within 2³² terms); otherwise the image on |z| = ρ.
-        let radius = self.spectral_radius().ok().filter(|r| r.is_finite());
         let stable = match radius {
             Some(r) => r < 1.0 - STABLE_MARGIN,
             None => gramian_factor(self.a(), self.b(), STABLE_DOUBLINGS).is_some(),
@@ -368,11 +469,18 @@ impl StateSpace<Discrete> {
         admissible: &dyn Fn(&DiscreteSs) -> bool,
     ) -> Result<DiscreteSs> {
         let staircase = self.staircase(tol)?;
+        // The full system's Markov parameters, taken once for every candidate.
+        let reference = std::cell::OnceCell::new();
+        let impulse_error = |candidate: &DiscreteSs| {
+            reference
+                .get_or_init(|| MarkovReference::new(self))
+                .as_ref()?
+                .distance(candidate)
+        };
         // The staircase's cut is checked like the truncation's: a Krylov direction can be
         // short and still matter when it is strongly observable.
         let sys = if staircase.n_states() < self.n_states()
-            && !(impulse_error(self, &staircase).is_some_and(|err| err <= tol)
-                && admissible(&staircase))
+            && !(impulse_error(&staircase).is_some_and(|err| err <= tol) && admissible(&staircase))
         {
             self.clone()
         } else {
@@ -400,7 +508,7 @@ impl StateSpace<Discrete> {
         // A truncation is accepted when it is within tol; one that cannot be checked (the
         // decay is beyond the work budget) on the Hankel bound alone.
         let accept = |candidate: &DiscreteSs| {
-            impulse_error(self, candidate).is_none_or(|err| err <= tol) && admissible(candidate)
+            impulse_error(candidate).is_none_or(|err| err <= tol) && admissible(candidate)
         };
         if let Some(candidate) = truncate(&sys, &balanced, keep)
             && accept(&candidate)

@@ -30,7 +30,7 @@ pub enum Error {
         prediction_horizon: usize,
     },
     /// A weight is zero, negative or not finite.
-    #[error("{field} must be positive and finite, got {value}")]
+    #[error("{field} must be positive and finite, got {value_text}", value_text = nomsens_lti::number_text(*.value))]
     InvalidWeight {
         /// `"constraints.output_slack_weight"`; for [`crate::MimoDmc::siso`] also
         /// `"cv_weight"` or `"move_suppression"` (the per-channel weights of the general
@@ -40,7 +40,7 @@ pub enum Error {
         value: f64,
     },
     /// The settling tolerance is not a positive number below one.
-    #[error("settling_tolerance must lie in (0, 1), got {value}")]
+    #[error("settling_tolerance must lie in (0, 1), got {value_text}", value_text = nomsens_lti::number_text(*.value))]
     InvalidSettlingTolerance {
         /// The value given.
         value: f64,
@@ -121,8 +121,7 @@ pub enum Error {
     },
     /// The model settles so slowly that the model horizon would exceed the limit.
     #[error(
-        "the model needs a model horizon above {limit} samples to settle to within {tolerance}"
-    )]
+        "the model needs a model horizon above {limit} samples to settle to within {tolerance_text}", tolerance_text = nomsens_lti::number_text(*.tolerance))]
     ModelTooSlow {
         /// [`crate::MAX_MODEL_HORIZON`].
         limit: usize,
@@ -130,7 +129,7 @@ pub enum Error {
         tolerance: f64,
     },
     /// A bound pair is NaN or has min > max.
-    #[error("constraints.{field}: min = {min} and max = {max} are not a valid interval")]
+    #[error("constraints.{field}: min = {min_text} and max = {max_text} are not a valid interval", min_text = nomsens_lti::number_text(*.min), max_text = nomsens_lti::number_text(*.max))]
     InvalidBounds {
         /// `"input"`, `"rate"` or `"output"`.
         field: &'static str,
@@ -140,7 +139,7 @@ pub enum Error {
         max: f64,
     },
     /// One channel's bound pair of a multivariable controller is NaN or has min > max.
-    #[error("{field}[{index}]: min = {min} and max = {max} are not a valid interval")]
+    #[error("{field}[{index}]: min = {min_text} and max = {max_text} are not a valid interval", min_text = nomsens_lti::number_text(*.min), max_text = nomsens_lti::number_text(*.max))]
     InvalidChannelBounds {
         /// `"constraints.input"` or `"constraints.rate"`.
         field: &'static str,
@@ -152,13 +151,13 @@ pub enum Error {
         max: f64,
     },
     /// A noise standard deviation is negative or not finite.
-    #[error("standard_deviation must be non-negative and finite, got {value}")]
+    #[error("standard_deviation must be non-negative and finite, got {value_text}", value_text = nomsens_lti::number_text(*.value))]
     InvalidStandardDeviation {
         /// The value given.
         value: f64,
     },
     /// A signal sample is NaN or infinite.
-    #[error("{field}[{sample_idx}] is not finite ({value})")]
+    #[error("{field}[{sample_idx}] is not finite ({value_text})", value_text = nomsens_lti::number_text(*.value))]
     NonFiniteSample {
         /// The signal, for example `"setpoint"` or `"measured_output"`.
         field: &'static str,
@@ -178,7 +177,7 @@ pub enum Error {
         found: usize,
     },
     /// Plant and model run on different clocks.
-    #[error("the plant's sample time {plant} s differs from the model's {model} s")]
+    #[error("the plant's sample time {plant_text} s differs from the model's {model_text} s", plant_text = nomsens_lti::number_text(*.plant), model_text = nomsens_lti::number_text(*.model))]
     SampleTimeMismatch {
         /// The model's sample time.
         model: f64,
@@ -312,7 +311,7 @@ pub enum Error {
         prediction_horizon: usize,
     },
     /// A per-channel weight is zero, negative or not finite.
-    #[error("{field}[{index}] must be positive and finite, got {value}")]
+    #[error("{field}[{index}] must be positive and finite, got {value_text}", value_text = nomsens_lti::number_text(*.value))]
     InvalidChannelWeight {
         /// `"cv_weights"` or `"move_suppressions"`.
         field: &'static str,
@@ -322,7 +321,7 @@ pub enum Error {
         value: f64,
     },
     /// A filtered-bias gain of a multivariable DMC is outside (0, 1].
-    #[error("estimator.gains[{index}] must lie in (0, 1], got {value}")]
+    #[error("estimator.gains[{index}] must lie in (0, 1], got {value_text}", value_text = nomsens_lti::number_text(*.value))]
     InvalidChannelEstimatorGain {
         /// The CV, 0-based.
         index: usize,

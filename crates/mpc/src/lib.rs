@@ -131,5 +131,5 @@ pub use linear_controller::{
 pub use lq::{KalmanGain, LqMpc, LqMpcConfig, LqMpcState};
 pub use noise::gaussian_noise;
 pub use plant::Plant;
-pub use realisation::{REDUCED_LAW_MAX_ERROR, REDUCED_LAW_TOLERANCE_FACTOR};
+pub use realisation::REDUCED_LAW_MAX_ERROR;
 pub use replay::Replay;

@@ -363,9 +363,10 @@ impl LinearController {
         )?;
         let t_r = StateSpace::new(cl.a, cl.b_r, cl.c, DMatrix::zeros(p, nr), domain)?;
         let full_order = s0.n_states();
+        // S0 and T_r share A: its spectral radius is not computed again.
         let (s0, t_r) = (
-            s0.minreal(NOMINAL_LOOP_TOLERANCE)?,
-            t_r.minreal(NOMINAL_LOOP_TOLERANCE)?,
+            s0.minreal_with_spectral_radius(NOMINAL_LOOP_TOLERANCE, spectral_radius)?,
+            t_r.minreal_with_spectral_radius(NOMINAL_LOOP_TOLERANCE, spectral_radius)?,
         );
         let spectral_radius = if spectral_radius < 1.0 - MARGINAL_ROUNDING {
             spectral_radius
@@ -467,8 +468,7 @@ impl NominalLoop {
     /// responses. For [`LinearController::nominal_loop`] the reduction's tolerance
     /// [`NOMINAL_LOOP_TOLERANCE`] (lti's `minreal` accepts no cut beyond it); for a DMC the
     /// distance measured against its truncated law ([`crate::MimoDmc::nominal_loop`]), at
-    /// most [`crate::REDUCED_LAW_TOLERANCE_FACTOR`] settling tolerances and
-    /// [`crate::REDUCED_LAW_MAX_ERROR`], or [`NOMINAL_LOOP_TOLERANCE`] when its truncated
+    /// most [`crate::REDUCED_LAW_MAX_ERROR`], or [`NOMINAL_LOOP_TOLERANCE`] when its truncated
     /// realisation's loop was reduced instead. So y − S0·(y − ŷ) moves by at most
     /// bound·‖h‖₁·max|y − ŷ| from what the exact S0 gives, ‖h‖₁ the sum above.
     pub fn output_sensitivity_error(&self) -> f64 {

@@ -24,12 +24,16 @@
 //! itself: the impulse responses of S0 (an additive output disturbance in each CV) and of
 //! T_r (a set-point pulse in each CV) are taken by running the truncated law on the model
 //! until they have decayed, and the low-order S0 and T_r are accepted when each is within
-//! [`REDUCED_LAW_TOLERANCE_FACTOR`] settling tolerances (at most [`REDUCED_LAW_MAX_ERROR`])
-//! of them in ℓ1, relative
+//! [`REDUCED_LAW_MAX_ERROR`] = 1e-3 of them in ℓ1, relative
 //! (Σ_k Σ_ij |h − ĥ| ≤ tol·Σ_k Σ_ij |h|); the distances found are kept with the loop
-//! ([`NominalLoop::output_sensitivity_error`]). The low-order loop's own cuts are lti's
-//! `minreal` at [`crate::NOMINAL_LOOP_TOLERANCE`]: its order is the smallest that
-//! reproduces the low-order law's S0 to that tolerance.
+//! ([`NominalLoop::output_sensitivity_error`]) and bound what they do to y0 (below 1e-3 of
+//! ‖h‖₁·max|y − ŷ| per sample, far inside any interval of the matched index). The
+//! acceptance does not follow the settling tolerance ε: the tail the low-order law adds is
+//! within ε of the step response, but a loop can amplify it (by 50 for a 2 × 3 DMC at
+//! ε = 10⁻⁶), and the truncated realisation it would otherwise take has about nu·N states,
+//! whose reduction is cubic in them (seconds for N of a few hundred). The low-order
+//! loop's own cuts are lti's `minreal` at [`crate::NOMINAL_LOOP_TOLERANCE`]: its order is
+//! the smallest that reproduces the low-order law's S0 to that tolerance.
 //! Otherwise (a loop too sensitive to the tail, or one that did not decay) the truncated
 //! realisation's loop is reduced instead.
 //!
@@ -46,14 +50,10 @@ use nomsens_lti::DiscreteSs;
 use crate::dmc::MimoDmc;
 use crate::{Error, LinearController, NominalLoop, Result};
 
-/// The low-order S0 and T_r are accepted within this many settling tolerances of the
-/// truncated law's (relative ℓ1 over the impulse responses), and never beyond
-/// [`REDUCED_LAW_MAX_ERROR`].
-pub const REDUCED_LAW_TOLERANCE_FACTOR: f64 = 10.0;
-
-/// The largest distance (relative ℓ1) at which the low-order S0 and T_r are accepted,
-/// whatever the settling tolerance: a coarser DMC (whose short model horizon makes its
-/// truncated realisation small anyway) gets the truncated realisation's loop.
+/// The largest distance (relative ℓ1 over the impulse responses) from the truncated law's
+/// at which the low-order S0 and T_r are accepted, whatever the settling tolerance: a
+/// coarser DMC (whose short model horizon makes its truncated realisation small anyway)
+/// gets the truncated realisation's loop.
 pub const REDUCED_LAW_MAX_ERROR: f64 = 1e-3;
 
 /// The most multiply-adds spent running the truncated law to obtain its impulse
@@ -296,8 +296,7 @@ impl MimoDmc {
     /// The nominal loop: the unconstrained law around its own model, with S0 (p × p,
     /// D = I) and T_r (from w, the set-point as the realisations take it) of low order
     /// (module documentation: how they are formed and checked against the law that runs,
-    /// within [`REDUCED_LAW_TOLERANCE_FACTOR`] settling tolerances, at most
-    /// [`REDUCED_LAW_MAX_ERROR`];
+    /// within [`REDUCED_LAW_MAX_ERROR`];
     /// [`NominalLoop::output_sensitivity_error`] says how close they came). Its spectral radius is that of the low-order law's loop.
     ///
     /// # Errors
@@ -305,8 +304,7 @@ impl MimoDmc {
     /// its model, and errors of [`LinearController::nominal_loop`].
     pub fn nominal_loop(&self) -> Result<NominalLoop> {
         let model = self.model().to_ss()?;
-        let tolerance = (REDUCED_LAW_TOLERANCE_FACTOR * self.config().settling_tolerance)
-            .min(REDUCED_LAW_MAX_ERROR);
+        let tolerance = REDUCED_LAW_MAX_ERROR;
         match self.linear_controller()?.nominal_loop(&model) {
             Ok(reduced) => {
                 if let Some(law) = self.truncated_impulse_responses(&model)? {

@@ -10,7 +10,7 @@
 //! model, a unit output-disturbance pulse in each CV, or a set-point pulse), so they are
 //! the truncated law's to rounding (1e-15 of their size). The nominal loop states its
 //! distance e from them (relative ℓ1 over the impulse response) and accepts at most
-//! min(10·ε, 1e-3), ε the settling tolerance; the distance measured here must equal the
+//! 1e-3, whatever the settling tolerance; the distance measured here must equal the
 //! stated one to 1e-12 and lie within that acceptance.
 
 mod common;
@@ -20,7 +20,7 @@ use nalgebra::{DMatrix, DVector};
 use nomsens_lti::DiscreteSs;
 use nomsens_mpc::{
     Bounds, Constraints, DmcConfig, Estimator, MimoDmc, MimoDmcConfig, MimoEstimator, ModelHorizon,
-    NOMINAL_LOOP_TOLERANCE, REDUCED_LAW_MAX_ERROR, REDUCED_LAW_TOLERANCE_FACTOR, WeightConvention,
+    NOMINAL_LOOP_TOLERANCE, REDUCED_LAW_MAX_ERROR, WeightConvention,
 };
 
 const N_SAMPLES: usize = 4000;
@@ -82,8 +82,7 @@ fn relative_l1(system: &DiscreteSs, h: &[DMatrix<f64>]) -> f64 {
 /// The stated distances, checked against the simulation and the acceptance.
 fn check_distances(label: &str, dmc: &MimoDmc) -> nomsens_mpc::NominalLoop {
     let nominal = dmc.nominal_loop().unwrap();
-    let tolerance =
-        (REDUCED_LAW_TOLERANCE_FACTOR * dmc.config().settling_tolerance).min(REDUCED_LAW_MAX_ERROR);
+    let tolerance = REDUCED_LAW_MAX_ERROR;
     for (name, system, stated, disturbance) in [
         (
             "S0",
