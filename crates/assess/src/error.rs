@@ -20,7 +20,7 @@ pub enum Error {
         found: usize,
     },
     /// A sample is NaN or infinite.
-    #[error("{signal}[{sample}] is not finite ({value})")]
+    #[error("{signal}[{sample}] is not finite ({value_text})", value_text = nomsens_lti::number_text(*.value))]
     NonFinite {
         /// The signal, for example `"input"`.
         signal: &'static str,
@@ -30,7 +30,7 @@ pub enum Error {
         value: f64,
     },
     /// A sample of one channel of a multivariable signal is NaN or infinite.
-    #[error("{signal} {channel}[{sample}] is not finite ({value})")]
+    #[error("{signal} {channel}[{sample}] is not finite ({value_text})", value_text = nomsens_lti::number_text(*.value))]
     NonFiniteChannel {
         /// The signal, for example `"output"`.
         signal: &'static str,
@@ -110,7 +110,7 @@ pub enum Error {
         spectral_radius: f64,
     },
     /// Two systems or a system and a record that must share a sample time do not.
-    #[error("sample times differ: the {left} has {left_time} s, the {right} has {right_time} s")]
+    #[error("sample times differ: the {left} has {left_time_text} s, the {right} has {right_time_text} s", left_time_text = nomsens_lti::number_text(*.left_time), right_time_text = nomsens_lti::number_text(*.right_time))]
     SampleTimeMismatch {
         /// The first system.
         left: &'static str,
@@ -122,7 +122,7 @@ pub enum Error {
         right_time: f64,
     },
     /// A signal whose variance is a denominator is constant.
-    #[error("{signal} is constant (variance {variance}): {quantity} is undefined")]
+    #[error("{signal} is constant (variance {variance_text}): {quantity} is undefined", variance_text = nomsens_lti::number_text(*.variance))]
     ZeroVariance {
         /// The constant signal, for example `"y0 - r"`.
         signal: &'static str,
@@ -143,7 +143,7 @@ pub enum Error {
     },
     /// An index came out NaN or infinite (a ratio beyond the range of `f64`); it is never
     /// turned into a verdict.
-    #[error("{quantity} is not finite ({value}): no verdict can be drawn from it")]
+    #[error("{quantity} is not finite ({value_text}): no verdict can be drawn from it", value_text = nomsens_lti::number_text(*.value))]
     NonFiniteIndex {
         /// The index, for example `"Ivar"`.
         quantity: &'static str,
@@ -151,7 +151,7 @@ pub enum Error {
         value: f64,
     },
     /// A diagnosis or method setting is out of range.
-    #[error("setting {setting} = {value} is invalid: {requirement}")]
+    #[error("setting {setting} = {value_text} is invalid: {requirement}", value_text = nomsens_lti::number_text(*.value))]
     InvalidSetting {
         /// The setting, for example `"ivar_upper"`.
         setting: &'static str,

@@ -183,3 +183,66 @@ fn long_lists_are_cut_in_messages() {
     let message = assert_user_error(&run(&directory), &["model.num", "3000 rows", "more"]);
     assert!(message.len() < 500, "{} bytes: {message}", message.len());
 }
+
+/// A number out of range is quoted in exponent form, not digit by digit (−1e300 would be
+/// 301 characters): each message names its key and stays short.
+#[test]
+fn huge_and_tiny_numbers_are_quoted_in_exponent_form() {
+    for (name, from, to, key) in [
+        (
+            "dead_time",
+            "dead_time = 0.0",
+            "dead_time = -1e300",
+            "dead_time",
+        ),
+        (
+            "cv_weight",
+            "cv_weight = 550.0",
+            "cv_weight = -1e300",
+            "cv_weight",
+        ),
+        (
+            "move_suppression",
+            "move_suppression = 15778.794187655858",
+            "move_suppression = -1e300",
+            "move_suppression",
+        ),
+        (
+            "sample_time",
+            "sample_time = 15.0 ",
+            "sample_time = -1e300 ",
+            "sample_time",
+        ),
+        (
+            "confidence",
+            "[assess]",
+            "[assess]\nconfidence = 1e300",
+            "confidence",
+        ),
+        (
+            "ivar_lower",
+            "[assess]",
+            "[assess]\nivar_lower = -2.2e-308",
+            "ivar_lower",
+        ),
+        (
+            "settling_tolerance",
+            "estimator = \"bias\"",
+            "estimator = \"bias\"\nsettling_tolerance = 1e300",
+            "settling_tolerance",
+        ),
+    ] {
+        let directory = m2f_copy(&format!("huge_number_{name}"));
+        edit(&directory.join("m2f.toml"), from, to);
+        let message = assert_user_error(&run(&directory), &[key]);
+        assert!(
+            message.contains("e300") || message.contains("e-308"),
+            "{name}: {message}"
+        );
+        assert!(
+            message.len() < 300,
+            "{name}: {} bytes: {message}",
+            message.len()
+        );
+    }
+}

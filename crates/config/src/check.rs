@@ -59,7 +59,10 @@ impl<'a> Checker<'a> {
         if value.is_finite() && value > 0.0 {
             Ok(value)
         } else {
-            Err(self.invalid(field, format!("must be a positive number, got {value}")))
+            Err(self.invalid(
+                field,
+                format!("must be a positive number, got {}", crate::number(value)),
+            ))
         }
     }
 

@@ -203,7 +203,10 @@ fn check_dead_time(
     if !(dead_time.is_finite() && dead_time >= 0.0) {
         return Err(c.invalid(
             key,
-            format!("must be a non-negative time in time_unit ({unit}), got {dead_time}"),
+            format!(
+                "must be a non-negative time in time_unit ({unit}), got {}",
+                crate::number(dead_time)
+            ),
         ));
     }
     let samples = dead_time / sample_time;

@@ -130,7 +130,7 @@ fn check_dmc(
             if let Some(&gain) = gains.iter().find(|&&g| !(g > 0.0 && g <= 1.0)) {
                 return Err(c.invalid(
                     "nominal.dmc.bias_gain",
-                    format!("must be in (0, 1], got {gain}"),
+                    format!("must be in (0, 1], got {}", crate::number(gain)),
                 ));
             }
             DmcEstimator::FilteredBias { gains }
@@ -151,7 +151,7 @@ fn check_dmc(
     if let Some(&w) = cv_weights.iter().find(|&&w| w.is_nan() || w <= 0.0) {
         return Err(c.invalid(
             "nominal.dmc.cv_weight",
-            format!("must be a positive number, got {w}"),
+            format!("must be a positive number, got {}", crate::number(w)),
         ));
     }
     let move_suppressions = per_channel(
@@ -164,7 +164,7 @@ fn check_dmc(
     if let Some(&l) = move_suppressions.iter().find(|&&l| l.is_nan() || l < 0.0) {
         return Err(c.invalid(
             "nominal.dmc.move_suppression",
-            format!("must be a non-negative number, got {l}"),
+            format!("must be a non-negative number, got {}", crate::number(l)),
         ));
     }
     let spec = DmcSpec {

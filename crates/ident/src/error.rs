@@ -16,7 +16,7 @@ pub enum Error {
         y_len: usize,
     },
     /// A sample is NaN or infinite.
-    #[error("{signal}[{sample}] is not finite ({value})")]
+    #[error("{signal}[{sample}] is not finite ({value_text})", value_text = nomsens_lti::number_text(*.value))]
     NonFinite {
         /// The signal, `"u"` or `"y"`.
         signal: &'static str,
@@ -26,7 +26,7 @@ pub enum Error {
         value: f64,
     },
     /// The sample time is not a positive finite number.
-    #[error("sample time must be positive and finite, got {value}")]
+    #[error("sample time must be positive and finite, got {value_text}", value_text = nomsens_lti::number_text(*.value))]
     InvalidSampleTime {
         /// The value given.
         value: f64,
@@ -42,7 +42,7 @@ pub enum Error {
         reason: &'static str,
     },
     /// An option is outside its allowed range.
-    #[error("invalid option {field} = {value}: {reason}")]
+    #[error("invalid option {field} = {value_text}: {reason}", value_text = nomsens_lti::number_text(*.value))]
     InvalidOption {
         /// The option, for example `"tolerance"`.
         field: &'static str,
@@ -65,7 +65,7 @@ pub enum Error {
         n_parameters: usize,
     },
     /// The input is zero throughout, so it excites nothing.
-    #[error("the input u is constant ({value}) over all samples: it does not excite the model")]
+    #[error("the input u is constant ({value_text}) over all samples: it does not excite the model", value_text = nomsens_lti::number_text(*.value))]
     ConstantInput {
         /// The constant value.
         value: f64,

@@ -25,7 +25,7 @@ pub enum Error {
         field: &'static str,
     },
     /// A coefficient, matrix entry or signal sample is NaN or infinite.
-    #[error("{field}[{index}] is not finite ({value})")]
+    #[error("{field}[{index}] is not finite ({value_text})", value_text = crate::number_text(*.value))]
     NonFinite {
         /// The field, for example `"num"` or `"a"`.
         field: &'static str,
@@ -173,13 +173,13 @@ pub enum Error {
         field: &'static str,
     },
     /// Tustin's method needs `2/ts` not to be an eigenvalue of `A` (a pole at s = 2/ts).
-    #[error("Tustin discretisation is singular: the system has a pole at s = 2/ts = {pole}")]
+    #[error("Tustin discretisation is singular: the system has a pole at s = 2/ts = {pole_text}", pole_text = crate::number_text(*.pole))]
     SingularTustin {
         /// The offending value 2/ts.
         pole: f64,
     },
     /// A sample of a multichannel signal is NaN or infinite.
-    #[error("{field}: signal {signal} at sample {sample} is not finite ({value})")]
+    #[error("{field}: signal {signal} at sample {sample} is not finite ({value_text})", value_text = crate::number_text(*.value))]
     NonFiniteSample {
         /// The signal buffer, for example `"u"`.
         field: &'static str,
@@ -217,8 +217,7 @@ pub enum Error {
     /// A steady-state gain asked of a system with a pole at the DC point (z = 1 in discrete,
     /// s = 0 in continuous time): an integrator, whose DC gain is infinite.
     #[error(
-        "{operation}: pole at {pole} is the DC point {point} (an integrator): the DC gain is infinite"
-    )]
+        "{operation}: pole at {pole} is the DC point {point_text} (an integrator): the DC gain is infinite", point_text = crate::number_text(*.point))]
     IntegratingSystem {
         /// What was asked for.
         operation: &'static str,
@@ -228,7 +227,7 @@ pub enum Error {
         point: f64,
     },
     /// A frequency response evaluated on a pole: zI − A is singular there.
-    #[error("the frequency response at ω = {frequency} rad per time unit lies on a pole")]
+    #[error("the frequency response at ω = {frequency_text} rad per time unit lies on a pole", frequency_text = crate::number_text(*.frequency))]
     PoleAtFrequency {
         /// The frequency in rad per time unit.
         frequency: f64,
@@ -263,7 +262,7 @@ pub enum Error {
         source: Box<Error>,
     },
     /// A discrete system with no continuous equivalent under the inverse zero-order hold.
-    #[error("no continuous ZOH equivalent: {reason} (value {value})")]
+    #[error("no continuous ZOH equivalent: {reason} (value {value_text})", value_text = crate::number_text(*.value))]
     NoContinuousEquivalent {
         /// Why, for example "pole on the negative real axis or at zero".
         reason: &'static str,
@@ -271,7 +270,7 @@ pub enum Error {
         value: f64,
     },
     /// A tolerance that is not a finite number in [0, 1).
-    #[error("{field} must be finite and in [0, 1), got {value}")]
+    #[error("{field} must be finite and in [0, 1), got {value_text}", value_text = crate::number_text(*.value))]
     InvalidTolerance {
         /// The parameter, for example `"tol"`.
         field: &'static str,

@@ -82,8 +82,7 @@ pub enum Error {
     },
     /// A sample is NaN or infinite.
     #[error(
-        "{signal} has the non-finite value {value} at sample {sample} (counted from 0 in the record assessed)"
-    )]
+        "{signal} has the non-finite value {value_text} at sample {sample} (counted from 0 in the record assessed)", value_text = nomsens_lti::number_text(*.value))]
     NonFinite {
         /// The signal's name.
         signal: String,

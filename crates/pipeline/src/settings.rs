@@ -72,13 +72,19 @@ impl Settings {
         if !(spec.ivar_lower > 0.0 && spec.ivar_lower <= 1.0) {
             return Err(invalid(
                 field("ivar_lower"),
-                format!("must be in (0, 1], got {}", spec.ivar_lower),
+                format!(
+                    "must be in (0, 1], got {}",
+                    nomsens_lti::number_text(spec.ivar_lower)
+                ),
             ));
         }
         if !(spec.ivar_upper.is_finite() && spec.ivar_upper >= 1.0) {
             return Err(invalid(
                 field("ivar_upper"),
-                format!("must be at least 1, got {}", spec.ivar_upper),
+                format!(
+                    "must be at least 1, got {}",
+                    nomsens_lti::number_text(spec.ivar_upper)
+                ),
             ));
         }
         if let Some(length) = spec.model_error_length
@@ -102,7 +108,10 @@ impl Settings {
         if !(spec.confidence > 0.5 && spec.confidence < 1.0) {
             return Err(invalid(
                 field("confidence"),
-                format!("must lie in (0.5, 1), got {}", spec.confidence),
+                format!(
+                    "must lie in (0.5, 1), got {}",
+                    nomsens_lti::number_text(spec.confidence)
+                ),
             ));
         }
         Ok(Self { spec })

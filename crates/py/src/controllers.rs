@@ -35,7 +35,8 @@ fn limits(u_min: Option<Vec<f64>>, u_max: Option<Vec<f64>>, m: usize) -> PyResul
             {
                 return Err(value_error(format!(
                     "u_min[{j}] = {} is above u_max[{j}] = {}",
-                    u_min[j], u_max[j]
+                    nomsens_lti::number_text(u_min[j]),
+                    nomsens_lti::number_text(u_max[j])
                 )));
             }
             Ok(Some(Limits { u_min, u_max }))
@@ -170,7 +171,7 @@ Dmc {
         if let Some(gain) = gain
             && !(gain > 0.0 && gain <= 1.0)
         {
-            return Err(value_error(format!("bias_gain must be in (0, 1], got {gain}")));
+            return Err(value_error(format!("bias_gain must be in (0, 1], got {}", nomsens_lti::number_text(gain))));
         }
         let spec = DmcSpec {
             prediction_horizon,

@@ -35,8 +35,7 @@ pub enum Error {
     /// The calibration search found no move suppression with a stable loop for every
     /// scenario of the tuning.
     #[error(
-        "calibration of the {tuning} tuning found no stable move suppression in [{low}, {high}]"
-    )]
+        "calibration of the {tuning} tuning found no stable move suppression in [{low_text}, {high_text}]", low_text = nomsens_lti::number_text(*.low), high_text = nomsens_lti::number_text(*.high))]
     CalibrationFailed {
         /// The tuning's name.
         tuning: &'static str,
