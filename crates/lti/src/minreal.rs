@@ -70,39 +70,73 @@ const STABLE_MARGIN: f64 = 1e-8;
 const STABLE_DOUBLINGS: usize = 32;
 
 /// An orthonormal basis (n × r) of the span of B, AB, A²B, …, a direction kept when its
-/// part orthogonal to the basis exceeds `tol` of its length.
+/// part orthogonal to the basis exceeds `tol` of its length. Each candidate is
+/// orthogonalised twice against the whole basis at once (classical Gram–Schmidt twice,
+/// as accurate as the modified form), with faer's sequential matrix–vector products on a
+/// basis stored contiguously: the hundreds of states of a DMC's truncated loop made the
+/// vector-by-vector form memory-bound.
 fn krylov_basis(a: &DMatrix<f64>, b: &DMatrix<f64>, tol: f64) -> DMatrix<f64> {
+    use faer::linalg::matmul::matmul;
+    use faer::{Accum, Par};
     let n = a.nrows();
-    let mut basis: Vec<nalgebra::DVector<f64>> = Vec::with_capacity(n);
-    let add = |basis: &mut Vec<nalgebra::DVector<f64>>, mut v: nalgebra::DVector<f64>| {
-        let length = v.norm();
-        if length == 0.0 || basis.len() == n {
+    let a = faer::Mat::<f64>::from_fn(n, n, |i, j| a[(i, j)]);
+    let mut basis = faer::Mat::<f64>::zeros(n, n);
+    let mut found = 0;
+    let mut v = faer::Mat::<f64>::zeros(n, 1);
+    let mut projection = faer::Mat::<f64>::zeros(n, 1);
+    // Orthogonalises `v` against the basis and appends it when enough of it is new.
+    let add = |basis: &mut faer::Mat<f64>,
+               found: &mut usize,
+               v: &mut faer::Mat<f64>,
+               projection: &mut faer::Mat<f64>| {
+        let length = v.norm_l2();
+        if length == 0.0 || *found == n {
             return;
         }
-        for _ in 0..2 {
-            for q in basis.iter() {
-                let projection = q.dot(&v);
-                v.axpy(-projection, q, 1.0);
+        if *found > 0 {
+            for _ in 0..2 {
+                let q = basis.subcols(0, *found);
+                let mut h = projection.subrows_mut(0, *found);
+                matmul(
+                    h.as_mut(),
+                    Accum::Replace,
+                    q.transpose(),
+                    v.as_ref(),
+                    1.0,
+                    Par::Seq,
+                );
+                matmul(v.as_mut(), Accum::Add, q, h.as_ref(), -1.0, Par::Seq);
             }
         }
-        let rest = v.norm();
+        let rest = v.norm_l2();
         if rest > tol * length {
-            basis.push(v / rest);
+            let column = *found;
+            for i in 0..n {
+                basis[(i, column)] = v[(i, 0)] / rest;
+            }
+            *found += 1;
         }
     };
     for j in 0..b.ncols() {
-        add(&mut basis, b.column(j).into_owned());
+        for i in 0..n {
+            v[(i, 0)] = b[(i, j)];
+        }
+        add(&mut basis, &mut found, &mut v, &mut projection);
     }
     let mut next = 0;
-    while next < basis.len() && basis.len() < n {
-        let v = a * &basis[next];
-        add(&mut basis, v);
+    while next < found && found < n {
+        matmul(
+            v.as_mut(),
+            Accum::Replace,
+            a.as_ref(),
+            basis.subcols(next, 1),
+            1.0,
+            Par::Seq,
+        );
+        add(&mut basis, &mut found, &mut v, &mut projection);
         next += 1;
     }
-    if basis.is_empty() {
-        return DMatrix::zeros(n, 0);
-    }
-    DMatrix::from_columns(&basis)
+    DMatrix::from_fn(n, found, |i, j| basis[(i, j)])
 }
 
 /// The projection (QᵀAQ, QᵀB, CQ, D) onto the orthonormal columns of Q.
@@ -515,7 +549,22 @@ impl StateSpace<Discrete> {
         {
             return Ok(candidate);
         }
+        // The bisection's top: the truncation whose Hankel bound is at rounding (2·Σ of
+        // the cut σ within ε of the size), not the full order. The states beyond it are
+        // directions of rounding (a Krylov direction of an unobservable mode at 1, which
+        // the powers of A do not damp, adds a state but no Hankel singular value): kept,
+        // the result is the staircase's, with that mode in it.
+        let top = kept_states(&balanced.sigma, f64::EPSILON, size);
         let (mut best, mut hi) = (sys.clone(), n);
+        if keep < top && top < n {
+            match truncate(&sys, &balanced, top).filter(&accept) {
+                Some(candidate) => {
+                    best = candidate;
+                    hi = top;
+                }
+                None => return Ok(sys),
+            }
+        }
         while hi - keep > 1 {
             let mid = keep + (hi - keep) / 2;
             match truncate(&sys, &balanced, mid).filter(&accept) {
