@@ -13,7 +13,11 @@
 //! - no measured figures in doc comments (timings, throughputs, reports of a
 //!   measurement): they go to commit messages and the README's performance section;
 //! - every example config (`examples/**/*.toml`) parses: a loop's config through
-//!   `nomsens-config`, a batch manifest as one.
+//!   `nomsens-config`, a batch manifest as one;
+//! - no nalgebra SVD in the library crates but through lti's `singular_values` and `svd`
+//!   (nalgebra's sorts with a panic on NaN): no `.svd(` or `.singular_values()` outside
+//!   comments in their `src/` but in `crates/lti/src/singular.rs` and the files that call
+//!   faer's SVD (which returns a `Result`).
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
@@ -33,6 +37,14 @@ const LONG_FILES: [(&str, usize); 2] = [
 /// Doc comments allowed to carry a measured figure until they are rewritten.
 const FIGURES_ALLOWED: [&str; 1] = ["crates/assess/src/evidence.rs"];
 
+/// The files of library crates that may call an SVD themselves: lti's wrapper, and faer's
+/// SVD (a `Result`, no panic) in ident.
+const SVD_ALLOWED: [&str; 3] = [
+    "crates/lti/src/singular.rs",
+    "crates/ident/src/lstsq.rs",
+    "crates/ident/src/structured.rs",
+];
+
 /// The crates that may touch the file system and the terminal.
 const FRONT_ENDS: [&str; 5] = ["files", "cli", "py", "fuzz", "xtask"];
 
@@ -51,6 +63,9 @@ pub fn check(root: &Path) -> Result<Vec<String>> {
                 .with_context(|| format!("cannot read {relative}"))?;
             if !FRONT_ENDS.contains(&name.as_str()) {
                 problems.extend(io_uses(&relative, &text));
+                if !SVD_ALLOWED.contains(&relative.as_str()) {
+                    problems.extend(svd_uses(&relative, &text));
+                }
             }
             problems.extend(length(&relative, &text));
             if !FIGURES_ALLOWED.contains(&relative.as_str()) {
@@ -218,6 +233,21 @@ fn io_uses(file: &str, text: &str) -> Vec<String> {
         .collect()
 }
 
+/// nalgebra SVD calls in a library crate's file (lti's `singular_values` and `svd` instead).
+fn svd_uses(file: &str, text: &str) -> Vec<String> {
+    const FORBIDDEN: [&str; 2] = [".svd(", ".singular_values()"];
+    text.lines()
+        .enumerate()
+        .filter_map(|(i, line)| {
+            let code = code(line);
+            FORBIDDEN
+                .iter()
+                .find(|f| code.contains(*f))
+                .map(|f| format!("{file}:{}: `{f}` (nalgebra's SVD panics on NaN; use nomsens_lti::singular_values or svd)", i + 1))
+        })
+        .collect()
+}
+
 /// A file of logic over [`MAX_LINES`] (or over its listed length).
 fn length(file: &str, text: &str) -> Option<String> {
     let n = text.lines().count();
@@ -338,6 +368,12 @@ mod tests {
         );
         assert_eq!(io_uses("a.rs", "    println!(\"x\");").len(), 1);
         assert!(io_uses("a.rs", "/// reads no `std::fs`").is_empty());
+        assert_eq!(svd_uses("a.rs", "let sv = m.singular_values();").len(), 1);
+        assert_eq!(
+            svd_uses("a.rs", "let f = m.clone().svd(true, true);").len(),
+            1
+        );
+        assert!(svd_uses("a.rs", "let sv = nomsens_lti::singular_values(&m);").is_empty());
         let long = "x\n".repeat(MAX_LINES + 1);
         assert!(length("a.rs", &long).is_some());
         assert!(length("a.rs", &"x\n".repeat(MAX_LINES)).is_none());

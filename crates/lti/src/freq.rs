@@ -180,8 +180,9 @@ fn singular_value_ranges(
             let (max, min) = if g.is_empty() {
                 (0.0, 0.0)
             } else {
-                let sv = g.singular_values();
-                (sv.max(), sv.min())
+                // NaN for a response that is not finite.
+                crate::singular_values(&g)
+                    .map_or((f64::NAN, f64::NAN), |sv| (sv[0], sv[sv.len() - 1]))
             };
             SingularValueRange {
                 frequency,
@@ -228,9 +229,8 @@ fn conditioning(gain: &DMatrix<f64>) -> DcGainConditioning {
     let singular_values: Vec<f64> = if gain.is_empty() {
         Vec::new()
     } else {
-        let mut sv: Vec<f64> = gain.singular_values().iter().copied().collect();
-        sv.sort_by(|a, b| b.total_cmp(a));
-        sv
+        // NaN for a gain that is not finite: neither invertible nor conditioned.
+        crate::singular_values(gain).unwrap_or_else(|| vec![f64::NAN; p.min(m)])
     };
     let max = singular_values.first().copied().unwrap_or(0.0);
     let min = singular_values.last().copied().unwrap_or(0.0);

@@ -217,19 +217,17 @@ fn balancing(sys: &DiscreteSs) -> Result<Balancing> {
     let zo = gramian_factor(&sys.a().transpose(), &sys.c().transpose(), MAX_DOUBLINGS)
         .ok_or_else(not_stable)?;
     let product = zo.transpose() * &zc;
-    let svd = product.svd(true, true);
-    let (Some(u), Some(v_t)) = (svd.u, svd.v_t) else {
-        return Err(Error::EigenFailed {
-            field: "Gramian product (SVD)",
-        });
+    let failed = || Error::EigenFailed {
+        field: "Gramian product (SVD)",
     };
-    let mut order: Vec<usize> = (0..svd.singular_values.len()).collect();
-    order.sort_by(|&i, &j| svd.singular_values[j].total_cmp(&svd.singular_values[i]));
-    let sigma: Vec<f64> = order.iter().map(|&i| svd.singular_values[i]).collect();
-    let v = v_t.transpose();
-    let right =
-        &zc * DMatrix::from_columns(&order.iter().map(|&i| v.column(i)).collect::<Vec<_>>());
-    let left = &zo * DMatrix::from_columns(&order.iter().map(|&i| u.column(i)).collect::<Vec<_>>());
+    // Sorted descending by `crate::svd`.
+    let svd = crate::svd(&product, true, true).ok_or_else(failed)?;
+    let (Some(u), Some(v_t)) = (svd.u, svd.v_t) else {
+        return Err(failed());
+    };
+    let sigma: Vec<f64> = svd.singular_values.iter().copied().collect();
+    let right = &zc * v_t.transpose();
+    let left = &zo * u;
     Ok(Balancing { sigma, right, left })
 }
 

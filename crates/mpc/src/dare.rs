@@ -331,8 +331,9 @@ fn orthogonal_complement(block: &DMatrix<f64>) -> DMatrix<f64> {
 /// X = U₂·U₁⁻¹ (real part) after the checks of U₁'s condition and of U₁ᴴ·U₂'s symmetry.
 fn solution_from_subspace(u1: &DMatrix<c64>, u2: &DMatrix<c64>) -> Result<DMatrix<f64>> {
     let n = u1.nrows();
-    let sv = u1.singular_values();
-    let (max, min) = (sv.max(), sv.min());
+    let (max, min) = nomsens_lti::singular_values(u1)
+        .filter(|sv| !sv.is_empty())
+        .map_or((f64::NAN, f64::NAN), |sv| (sv[0], sv[sv.len() - 1]));
     if min.is_nan() || min <= f64::EPSILON * max {
         return Err(no_solution(&format!(
             "the stable subspace's U₁ is singular to working precision (reciprocal \
@@ -447,6 +448,14 @@ pub(crate) fn check_symmetric_psd(
     }
     let mut sym = m.clone();
     symmetrise(&mut sym);
+    if let Some(index) = sym.iter().position(|v| !v.is_finite()) {
+        return Err(Error::NonFiniteEntry {
+            field,
+            row: index % sym.nrows(),
+            col: index / sym.nrows(),
+            value: sym[index],
+        });
+    }
     let eig = sym.symmetric_eigenvalues();
     let min = eig.min();
     let bad = if definite {

@@ -289,6 +289,16 @@ pub enum Error {
         /// matrix that could not be inverted.
         rcond: f64,
     },
+    /// A matrix of the offset-free LQ's steady-state target has an entry that is not
+    /// finite: the model's steady-state gain overflows f64.
+    #[error(
+        "the steady-state target cannot be formed: {matrix} is not finite (the model's \
+         steady-state gain is beyond the range of f64)"
+    )]
+    TargetNotFinite {
+        /// The matrix, for example `"G·Rs⁻¹·Gᵀ"`.
+        matrix: &'static str,
+    },
     /// A channel (element) of a MIMO model is unusable; the inner error says why.
     #[error("model channel from input {input} to output {output}: {source}")]
     MimoChannel {

@@ -408,10 +408,13 @@ fn check_bounds(u_min: &[f64], u_max: &[f64], m: usize) -> Result<()> {
     Ok(())
 }
 
-/// The reciprocal condition number (smallest over largest singular value) of `t`.
+/// The reciprocal condition number (smallest over largest singular value) of `t`; NaN
+/// when an entry is not finite or the SVD fails (refused as singular).
 fn rcond(t: &DMatrix<f64>) -> f64 {
-    let sv = t.singular_values();
-    let (max, min) = (sv.max(), sv.min());
+    let Some(sv) = nomsens_lti::singular_values(t) else {
+        return f64::NAN;
+    };
+    let (max, min) = (sv[0], sv[sv.len() - 1]);
     if max > 0.0 { min / max } else { 0.0 }
 }
 
@@ -435,7 +438,10 @@ fn target_matrix(
         n_inputs: m,
         rcond,
     };
-    let invert = |t: DMatrix<f64>| -> Result<DMatrix<f64>> {
+    let invert = |t: DMatrix<f64>, matrix: &'static str| -> Result<DMatrix<f64>> {
+        if t.iter().any(|v| !v.is_finite()) {
+            return Err(Error::TargetNotFinite { matrix });
+        }
         let r = rcond(&t);
         if r.is_nan() || r <= 1e-13 {
             return Err(singular(r));
@@ -448,17 +454,17 @@ fn target_matrix(
         t.view_mut((0, 0), (n, n)).copy_from(&i_minus_a);
         t.view_mut((0, n), (n, m)).copy_from(&(-b));
         t.view_mut((n, 0), (p, n)).copy_from(c);
-        return invert(t);
+        return invert(t, "[I − A, −B; C, 0]");
     }
-    let ia_inv = invert(i_minus_a)?;
+    let ia_inv = invert(i_minus_a, "I − A")?;
     let gain = c * &ia_inv * b;
     let l = if p > m {
         let weighted = gain.transpose() * output_weight;
-        invert(&weighted * &gain)? * weighted
+        invert(&weighted * &gain, "Gᵀ·Qs·G")? * weighted
     } else {
-        let r_inv = invert(input_weight.clone())?;
+        let r_inv = invert(input_weight.clone(), "Rs")?;
         let spread = &r_inv * gain.transpose();
-        &spread * invert(&gain * &spread)?
+        &spread * invert(&gain * &spread, "G·Rs⁻¹·Gᵀ")?
     };
     let m21 = -(&l * c * &ia_inv);
     let ia_b = &ia_inv * b;

@@ -126,3 +126,20 @@ fn more_inputs_than_outputs_gives_the_minimum_norm_target() {
         assert!((&projection * &u).amax() > 1e-3 * u.amax());
     }
 }
+
+/// A gain beyond f64's range (an input column of 1e193 on a four-state model): G·Rs⁻¹·Gᵀ
+/// overflows. The target is refused with the matrix named, not an SVD of infinities (which
+/// panicked in nalgebra's sort: "Singular value was NaN").
+#[test]
+fn a_steady_state_gain_beyond_the_range_of_f64_is_refused_by_name() {
+    for (n_outputs, n_inputs, matrix) in [(2, 3, "G·Rs⁻¹·Gᵀ"), (3, 2, "Gᵀ·Qs·G")] {
+        let mut config = config(n_outputs, n_inputs);
+        config.b[(0, n_inputs - 1)] = 9.342170844539196e192;
+        match LqMpc::new(config) {
+            Err(nomsens_mpc::Error::TargetNotFinite { matrix: found }) => {
+                assert_eq!(found, matrix)
+            }
+            other => panic!("{n_outputs} × {n_inputs}: {other:?}"),
+        }
+    }
+}

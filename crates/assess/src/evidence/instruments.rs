@@ -11,10 +11,7 @@ use crate::error::{Error, Result};
 /// The pseudo-inverse of a square Gram, singular values below 1e-12 of the largest
 /// dropped; `None` when it is not finite.
 pub(super) fn inverse(m: &DMatrix<f64>) -> Option<DMatrix<f64>> {
-    if m.iter().any(|v| !v.is_finite()) {
-        return None;
-    }
-    let svd = m.clone().svd(true, true);
+    let svd = nomsens_lti::svd(m, true, true)?;
     let largest = svd.singular_values.max();
     svd.pseudo_inverse(1e-12 * largest).ok()
 }
@@ -279,6 +276,10 @@ pub(super) fn input_condition(a: &DMatrix<f64>, m: usize, l_g: usize, k_tail: us
         };
         let s = &left * c_oo.solve(&left.transpose());
         let s = (&s + s.transpose()) * 0.5;
+        // nalgebra's symmetric eigenvalue iteration does not end on NaN.
+        if s.iter().any(|v| !v.is_finite()) {
+            return f64::INFINITY;
+        }
         let rho2 = s
             .symmetric_eigenvalues()
             .iter()
