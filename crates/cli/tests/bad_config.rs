@@ -77,6 +77,22 @@ fn misspelled_choice_suggests_the_valid_one() {
     );
 }
 
+/// A choice whose text holds backticks and serde's own ", expected " (fuzz `config`: the
+/// valid names were read from the user's text, 618 characters of it): the valid names are
+/// still the five the field takes.
+#[test]
+fn a_choice_with_backticks_lists_only_the_valid_names() {
+    let directory = m2f_copy("bad-choice-backticks");
+    edit(
+        &directory.join("m2f.toml"),
+        "weight_convention = \"linear\"",
+        "weight_convention = \"li`ne`ar`, expected `fake`, `x`` ``\"",
+    );
+    let message = check(&directory, &["it must be one of \"linear\", \"squared\""]);
+    let (_, listed) = message.split_once("it must be one of ").unwrap();
+    assert_eq!(listed.trim_end(), "\"linear\", \"squared\"", "{message}");
+}
+
 #[test]
 fn missing_weight_convention_is_required() {
     let directory = m2f_copy("missing-convention");

@@ -80,6 +80,11 @@ fn csv_columns() {
 }
 
 #[test]
+fn config() {
+    check("config", harness::check_config);
+}
+
+#[test]
 fn discretize() {
     check("discretize", |_, data| harness::check_discretize(data));
 }

@@ -68,10 +68,15 @@ fn toml_error(path: &Path, text: &str, error: &toml::de::Error) -> Error {
 }
 
 /// From serde's "unknown field `x`, expected one of `a`, `b`" (or "expected `a` or `b`"),
-/// the name `x` and the valid names.
+/// the name `x` and the valid names. The name is the user's text and may itself hold
+/// backticks (or "`, expected "), the valid names never do: the name ends at the last
+/// "`, expected ".
 fn unknown_name(message: &str, prefix: &str) -> Option<(String, Vec<String>)> {
     let rest = &message[message.find(prefix)? + prefix.len()..];
-    let (name, rest) = rest.split_once('`')?;
+    let (name, rest) = match rest.rfind("`, expected ") {
+        Some(end) => (&rest[..end], &rest[end + 1..]),
+        None => rest.rsplit_once('`')?,
+    };
     let expected = rest
         .split('`')
         .skip(1)
