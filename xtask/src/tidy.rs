@@ -221,29 +221,35 @@ fn io_uses(file: &str, text: &str) -> Vec<String> {
         "print!(",
         "eprint!(",
     ];
-    text.lines()
-        .enumerate()
-        .filter_map(|(i, line)| {
-            let code = code(line);
-            FORBIDDEN
-                .iter()
-                .find(|f| code.contains(*f))
-                .map(|f| format!("{file}:{}: `{f}` in a library crate (only nomsens-files and the front ends touch files and the terminal)", i + 1))
-        })
-        .collect()
+    forbidden_uses(
+        file,
+        text,
+        &FORBIDDEN,
+        "in a library crate (only nomsens-files and the front ends touch files and the terminal)",
+    )
 }
 
 /// nalgebra SVD calls in a library crate's file (lti's `singular_values` and `svd` instead).
 fn svd_uses(file: &str, text: &str) -> Vec<String> {
     const FORBIDDEN: [&str; 2] = [".svd(", ".singular_values()"];
+    forbidden_uses(
+        file,
+        text,
+        &FORBIDDEN,
+        "(nalgebra's SVD panics on NaN; use nomsens_lti::singular_values or svd)",
+    )
+}
+
+/// One problem per line of `text` whose code (comments cut) holds one of `forbidden`.
+fn forbidden_uses(file: &str, text: &str, forbidden: &[&str], why: &str) -> Vec<String> {
     text.lines()
         .enumerate()
         .filter_map(|(i, line)| {
             let code = code(line);
-            FORBIDDEN
+            forbidden
                 .iter()
                 .find(|f| code.contains(*f))
-                .map(|f| format!("{file}:{}: `{f}` (nalgebra's SVD panics on NaN; use nomsens_lti::singular_values or svd)", i + 1))
+                .map(|f| format!("{file}:{}: `{f}` {why}", i + 1))
         })
         .collect()
 }
