@@ -134,8 +134,9 @@ pub enum Error {
     /// The set-point does not change over the record (regulation data): Ivar compares the
     /// responses to set-point changes and is not defined without any.
     #[error(
-        "the set-point does not change over the record (every sample is {value}): Ivar is not \
-         defined for regulation data"
+        "the set-point does not change over the record (every sample is {value_text}): Ivar is \
+         not defined for regulation data",
+        value_text = nomsens_lti::number_text(*.value)
     )]
     ConstantSetPoint {
         /// The set-point's one value.

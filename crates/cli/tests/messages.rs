@@ -231,6 +231,18 @@ fn huge_and_tiny_numbers_are_quoted_in_exponent_form() {
             "estimator = \"bias\"\nsettling_tolerance = 1e300",
             "settling_tolerance",
         ),
+        (
+            "effective_weights",
+            "cv_weight = 550.0\nmove_suppression = 15778.794187655858",
+            "cv_weight = 1e307\nmove_suppression = 2.2e-308",
+            "effective weights",
+        ),
+        (
+            "model_horizon_too_short",
+            "estimator = \"bias\"",
+            "estimator = \"bias\"\nmodel_horizon = 5\nsettling_tolerance = 2.2e-308",
+            "model_horizon",
+        ),
     ] {
         let directory = m2f_copy(&format!("huge_number_{name}"));
         edit(&directory.join("m2f.toml"), from, to);

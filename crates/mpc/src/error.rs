@@ -86,7 +86,8 @@ pub enum Error {
     /// The given model horizon N ends before the step response has settled.
     #[error(
         "model_horizon N = {model_horizon} is too short: the step response settles to within \
-         {tolerance} (relative) only from sample {required} on"
+         {tolerance_text} (relative) only from sample {required} on",
+        tolerance_text = nomsens_lti::number_text(*.tolerance)
     )]
     ModelHorizonTooShort {
         /// The N given.
@@ -99,9 +100,11 @@ pub enum Error {
     /// The weights, as the convention applies them, overflow or underflow in floating point
     /// so that the Hessian q·AᵀA + λI is not numerically positive definite.
     #[error(
-        "the effective weights q = {cv_weight_effective} and λ = {move_suppression_effective} \
-         (cv_weight and move_suppression under the weight convention) make q·AᵀA + λI \
-         singular or infinite in floating point: bring the weights closer to each other and to one"
+        "the effective weights q = {q_text} and λ = {lambda_text} (cv_weight and \
+         move_suppression under the weight convention) make q·AᵀA + λI singular or infinite \
+         in floating point: bring the weights closer to each other and to one",
+        q_text = nomsens_lti::number_text(*.cv_weight_effective),
+        lambda_text = nomsens_lti::number_text(*.move_suppression_effective)
     )]
     WeightsOutOfRange {
         /// q as applied.
@@ -198,8 +201,9 @@ pub enum Error {
     },
     /// A constrained closed-loop simulation grew without bound.
     #[error(
-        "the closed loop diverged at sample {sample_idx} (|y| or |u| = {magnitude}); the \
+        "the closed loop diverged at sample {sample_idx} (|y| or |u| = {}); the \
          unconstrained law's closed-loop spectral radius is {}",
+        nomsens_lti::number_text(*magnitude),
         nomsens_lti::radius_text(*unconstrained_spectral_radius)
     )]
     Diverged {
