@@ -290,9 +290,14 @@ impl ChunkContext<'_> {
             zoned: false,
         };
         if self.quoted {
+            // A record ends at a line feed only, as on the route without quotes and in the
+            // line count the columns are sized by: a lone CR inside a line (the csv crate
+            // ends records at one by default) stays in its cell, and a CR before the line
+            // feed is trimmed with the cell's blanks.
             let mut reader = csv::ReaderBuilder::new()
                 .has_headers(false)
                 .delimiter(self.dialect.delimiter)
+                .terminator(csv::Terminator::Any(b'\n'))
                 .flexible(true)
                 .from_reader(chunk);
             let mut record = csv::ByteRecord::new();
