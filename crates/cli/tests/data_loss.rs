@@ -178,6 +178,30 @@ fn files_named_like_the_staging_files_are_left_alone() {
     assert!(left.is_empty(), "{left:?}");
 }
 
+/// A file at the manifest's name that is only nearly nomsens' (the header without its line
+/// feed, or ended by CR LF) is the user's: the run leaves it as it was (fuzz
+/// `output_folder`: the header alone was taken for an empty manifest and rewritten).
+#[test]
+fn a_file_nearly_like_the_manifest_is_left_alone() {
+    let header = nomsens_files::write::MANIFEST_HEADER;
+    for (name, content) in [
+        ("bare", header.to_string()),
+        ("crlf", format!("{header}\r\nreport.json\t1\t1\r\n")),
+    ] {
+        let directory = m2f_copy(&format!("near_manifest_{name}"));
+        let out = directory.join("out");
+        std::fs::create_dir(&out).unwrap();
+        std::fs::write(out.join(".nomsens-files"), &content).unwrap();
+        let run = nomsens_in(&directory, &["assess", "m2f.toml", "--out", "out"]);
+        assert_eq!(run.status.code(), Some(0), "{name}: {}", stderr(&run));
+        assert_eq!(
+            std::fs::read_to_string(out.join(".nomsens-files")).unwrap(),
+            content,
+            "{name}"
+        );
+    }
+}
+
 #[test]
 fn a_report_edited_by_the_user_is_not_replaced() {
     let directory = m2f_copy("edited_report");

@@ -67,7 +67,8 @@ enum Manifest {
     /// Nothing: no nomsens run since manifests were kept wrote there.
     Absent,
     /// nomsens' manifest (a regular file, not a link, of at most [`MAX_MANIFEST_BYTES`],
-    /// starting with [`MANIFEST_HEADER`]): its entries, name, bytes and modification time.
+    /// starting with [`MANIFEST_HEADER`] and a line feed): its entries, name, bytes and
+    /// modification time.
     Ours(Vec<(String, u64, u128)>),
     /// Anything else (a directory, a link, a FIFO, a device, another file): never
     /// followed, trusted or replaced.
@@ -100,12 +101,17 @@ fn manifest(directory: &Path) -> Manifest {
     else {
         return Manifest::Foreign;
     };
-    let mut lines = text.lines();
-    if lines.next() != Some(MANIFEST_HEADER) {
+    // nomsens writes the header and a line feed: the header alone, or ended by CR LF, is
+    // someone else's file.
+    let Some(entries) = text
+        .strip_prefix(MANIFEST_HEADER)
+        .and_then(|rest| rest.strip_prefix('\n'))
+    else {
         return Manifest::Foreign;
-    }
+    };
     Manifest::Ours(
-        lines
+        entries
+            .lines()
             .filter_map(|line| {
                 let mut fields = line.split('\t');
                 let name = fields.next()?.to_string();
