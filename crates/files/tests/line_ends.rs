@@ -1,6 +1,6 @@
 //! Where a record ends: at a line feed only, with quotes in the file or without, so that
 //! a lone CR inside a line (mixed line ends, a stray byte) stays in its cell on both
-//! routes, and CR LF line ends read as LF. A file with quotes and more lone CRs than line
+//! routes, CR LF line ends read as LF, and a blank CR LF line is no record. A file with quotes and more lone CRs than line
 //! feeds once overran the columns, sized by the line feeds (fuzz `csv_columns`).
 
 use std::path::PathBuf;
@@ -33,8 +33,9 @@ fn read(name: &str, text: &[u8]) -> Result<Vec<Vec<f64>>, String> {
 
 #[test]
 fn quoted_and_plain_files_end_records_at_the_same_place() {
-    let cases: [(&str, &[u8]); 4] = [
+    let cases: [(&str, &[u8]); 5] = [
         ("crlf", b"r,u,y\r\n1,2,3\r\n4,5,6\r\n"),
+        ("crlf-blank-line", b"r,u,y\r\n1,2,3\r\n\r\n4,5,6\r\n"),
         ("lone-cr-in-a-cell", b"r,u,y\n1,2,3\r4\n5,6,7\n"),
         ("lone-crs-more-than-lines", b"r,u,y\n1,2,3\r\r\r\r\r\n"),
         ("lone-cr-between-cells", b"r,u,y\n1,2\r,3\n"),

@@ -311,6 +311,11 @@ impl ChunkContext<'_> {
                 if !more {
                     break;
                 }
+                // A line holding only its CR (a blank line of a CR LF file) is no record, as
+                // on the route without quotes.
+                if record.len() == 1 && record[0].iter().all(|&b| b == b'\r') {
+                    continue;
+                }
                 let position = record
                     .position()
                     .cloned()
