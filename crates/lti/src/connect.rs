@@ -182,8 +182,7 @@ fn feedback_parts<T: TimeDomain>(g: &StateSpace<T>, k: &StateSpace<T>) -> Result
     let loop_matrix = DMatrix::<f64>::identity(p, p) + dg * dk;
     if p > 0 {
         // Not finite (D·D overflowed): as ill-posed, since no loop gain can be formed.
-        let (max, min) = crate::singular_values(&loop_matrix)
-            .map_or((f64::NAN, f64::NAN), |sv| (sv[0], sv[p - 1]));
+        let (max, min) = crate::singular_value_extremes(&loop_matrix);
         let well_posed = min > (p as f64) * f64::EPSILON * max.max(1.0);
         if !well_posed {
             return Err(Error::IllPosedFeedback);

@@ -181,8 +181,7 @@ fn singular_value_ranges(
                 (0.0, 0.0)
             } else {
                 // NaN for a response that is not finite.
-                crate::singular_values(&g)
-                    .map_or((f64::NAN, f64::NAN), |sv| (sv[0], sv[sv.len() - 1]))
+                crate::singular_value_extremes(&g)
             };
             SingularValueRange {
                 frequency,

@@ -82,7 +82,7 @@ pub use nalgebra::{Complex, DMatrix};
 pub use sim::{
     BLOCKED_MIN_STATES, LiftedSiso, MIMO_FIXED_MAX_STATES, MimoKernel, MimoSimulator, TfSimulator,
 };
-pub use singular::{singular_values, svd};
+pub use singular::{singular_value_extremes, singular_values, svd};
 pub use ss::{Continuous, ContinuousSs, Discrete, DiscreteSs, StateSpace, TimeDomain};
 pub use tf::{Bode, ContinuousTf, DiscreteTf};
 pub use tfm::{ContinuousElement, ContinuousTfm, DiscreteElement, DiscreteTfm};

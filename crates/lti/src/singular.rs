@@ -78,6 +78,16 @@ pub fn svd<T: ComplexField<RealField = f64>>(
     Some(svd)
 }
 
+/// (σ_max, σ_min) of `m` (real or complex), as [`singular_values`] gives them; both NaN
+/// when `m` is empty, an entry is not finite or the iteration did not converge, so that a
+/// comparison with them fails (a conditioning check refuses the matrix).
+pub fn singular_value_extremes<T: ComplexField<RealField = f64>>(m: &DMatrix<T>) -> (f64, f64) {
+    match singular_values(m) {
+        Some(sv) if !sv.is_empty() => (sv[0], sv[sv.len() - 1]),
+        _ => (f64::NAN, f64::NAN),
+    }
+}
+
 /// The singular values of `m` (real or complex), descending; empty for an empty matrix;
 /// `None` when an entry is not finite or the iteration did not converge (module
 /// documentation). A value may be infinite when the matrix's norm exceeds `f64::MAX`.

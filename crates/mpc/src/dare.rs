@@ -331,9 +331,7 @@ fn orthogonal_complement(block: &DMatrix<f64>) -> DMatrix<f64> {
 /// X = U₂·U₁⁻¹ (real part) after the checks of U₁'s condition and of U₁ᴴ·U₂'s symmetry.
 fn solution_from_subspace(u1: &DMatrix<c64>, u2: &DMatrix<c64>) -> Result<DMatrix<f64>> {
     let n = u1.nrows();
-    let (max, min) = nomsens_lti::singular_values(u1)
-        .filter(|sv| !sv.is_empty())
-        .map_or((f64::NAN, f64::NAN), |sv| (sv[0], sv[sv.len() - 1]));
+    let (max, min) = nomsens_lti::singular_value_extremes(u1);
     if min.is_nan() || min <= f64::EPSILON * max {
         return Err(no_solution(&format!(
             "the stable subspace's U₁ is singular to working precision (reciprocal \

@@ -411,11 +411,14 @@ fn check_bounds(u_min: &[f64], u_max: &[f64], m: usize) -> Result<()> {
 /// The reciprocal condition number (smallest over largest singular value) of `t`; NaN
 /// when an entry is not finite or the SVD fails (refused as singular).
 fn rcond(t: &DMatrix<f64>) -> f64 {
-    let Some(sv) = nomsens_lti::singular_values(t) else {
-        return f64::NAN;
-    };
-    let (max, min) = (sv[0], sv[sv.len() - 1]);
-    if max > 0.0 { min / max } else { 0.0 }
+    let (max, min) = nomsens_lti::singular_value_extremes(t);
+    if max > 0.0 {
+        min / max
+    } else if max == 0.0 {
+        0.0
+    } else {
+        f64::NAN
+    }
 }
 
 /// The target's matrix M, [xs; us] = M·[Bd·d̂; r − Cd·d̂] ((n + m) × (n + p); module
