@@ -15,36 +15,15 @@ pub(crate) fn laguerre_forms(
     // One zeroed allocation per form: `vec![vec![0.0; n]; k]` would copy the first into
     // every other, a pass over fresh memory that the recursion writes again anyway.
     let mut forms: Vec<Vec<f64>> = (0..k_tail).map(|_| vec![0.0; n]).collect();
-    if k_tail == 0 {
-        return forms;
-    }
-    let gain = (1.0 - pole * pole).sqrt();
-    // Each form's state (its last sample) and its input's last sample, carried from chunk
-    // to chunk.
-    let mut last = vec![0.0; k_tail];
-    let mut input_last = vec![0.0; k_tail];
+    let mut stream = FormStream::new(pole, k_tail);
     let mut offset = 0;
     for &length in segment_lengths {
-        last.fill(0.0);
-        input_last.fill(0.0);
+        stream.reset();
         let mut chunk_start = offset;
         while chunk_start < offset + length {
-            let chunk = chunk_start..(chunk_start + FORM_CHUNK).min(offset + length);
-            // w_0 = a·w_0(t − 1) + g·x(t); w_k = a·w_k(t − 1) + w_(k−1)(t − 1) − a·w_(k−1)(t).
-            first_order(pole, &mut last[0], &mut forms[0][chunk.clone()], |i| {
-                gain * signal[chunk.start + i]
-            });
-            for k in 1..k_tail {
-                let (before, after) = forms.split_at_mut(k);
-                let input = &before[k - 1][chunk.clone()];
-                let previous = input_last[k];
-                input_last[k] = input[input.len() - 1];
-                first_order(pole, &mut last[k], &mut after[0][chunk.clone()], |i| {
-                    let earlier = if i == 0 { previous } else { input[i - 1] };
-                    earlier - pole * input[i]
-                });
-            }
-            chunk_start = chunk.end;
+            let chunk_end = (chunk_start + FORM_CHUNK).min(offset + length);
+            stream.extend(&signal[chunk_start..chunk_end], &mut forms, chunk_start);
+            chunk_start = chunk_end;
         }
         offset += length;
     }
@@ -52,7 +31,63 @@ pub(crate) fn laguerre_forms(
 }
 
 /// The samples of every form computed at a time, so that the form before stays in cache.
-const FORM_CHUNK: usize = 2048;
+pub(crate) const FORM_CHUNK: usize = 2048;
+
+/// The K Laguerre forms of one segment of a signal ([`laguerre_forms`]), computed a run
+/// of samples at a time into buffers of the caller's, so that a pass over the forms needs
+/// no vector of the record's length per form. Runs whose lengths are multiples of four
+/// (but the segment's last) give the forms of [`laguerre_forms`] bit for bit.
+pub(crate) struct FormStream {
+    pole: f64,
+    gain: f64,
+    /// Each form's last sample.
+    last: Vec<f64>,
+    /// Each form's input's last sample (form k − 1's).
+    input_last: Vec<f64>,
+}
+
+impl FormStream {
+    /// K forms of pole `pole`, at rest.
+    pub(crate) fn new(pole: f64, k_tail: usize) -> Self {
+        Self {
+            pole,
+            gain: (1.0 - pole * pole).sqrt(),
+            last: vec![0.0; k_tail],
+            input_last: vec![0.0; k_tail],
+        }
+    }
+
+    /// Back to rest, for a new segment.
+    pub(crate) fn reset(&mut self) {
+        self.last.fill(0.0);
+        self.input_last.fill(0.0);
+    }
+
+    /// The forms of the segment's next samples `signal` into
+    /// `forms[k][at..at + signal.len()]`.
+    pub(crate) fn extend(&mut self, signal: &[f64], forms: &mut [Vec<f64>], at: usize) {
+        let len = signal.len();
+        if len == 0 || self.last.is_empty() {
+            return;
+        }
+        let (pole, gain) = (self.pole, self.gain);
+        let span = at..at + len;
+        // w_0 = a·w_0(t − 1) + g·x(t); w_k = a·w_k(t − 1) + w_(k−1)(t − 1) − a·w_(k−1)(t).
+        first_order(pole, &mut self.last[0], &mut forms[0][span.clone()], |i| {
+            gain * signal[i]
+        });
+        for k in 1..self.last.len() {
+            let (before, after) = forms.split_at_mut(k);
+            let input = &before[k - 1][span.clone()];
+            let previous = self.input_last[k];
+            self.input_last[k] = input[len - 1];
+            first_order(pole, &mut self.last[k], &mut after[0][span.clone()], |i| {
+                let earlier = if i == 0 { previous } else { input[i - 1] };
+                earlier - pole * input[i]
+            });
+        }
+    }
+}
 
 /// y(t) = a·y(t − 1) + c(t) over `out` from the state `*y` (the sample before), which it
 /// leaves at the last sample: four samples at a time from the state four samples back, so

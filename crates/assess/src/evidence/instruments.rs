@@ -3,9 +3,10 @@
 
 use nalgebra::DMatrix;
 
+use super::basis::{FORM_CHUNK, FormStream};
 use super::design::{Design, Layout, SegmentRows, apply_within};
 use super::laguerre_products::first_stage_products;
-use super::{FIRST_STAGE_FOLDS, FIRST_STAGE_LAGS, FIRST_STAGE_TAILS, with_forms};
+use super::{FIRST_STAGE_FOLDS, FIRST_STAGE_LAGS, FIRST_STAGE_TAILS};
 use crate::error::{Error, Result};
 
 /// The pseudo-inverse of a square Gram, singular values below 1e-12 of the largest
@@ -37,25 +38,23 @@ pub(super) fn first_stage(
     inputs: &[Vec<f64>],
     set_points: Vec<Vec<f64>>,
     segments: &[SegmentRows],
-    segment_lengths: &[usize],
     pole: f64,
     parameters: usize,
 ) -> Result<Vec<Vec<f64>>> {
     let n = inputs[0].len();
     let p = set_points.len();
-    let largest = FIRST_STAGE_TAILS[FIRST_STAGE_TAILS.len() - 1];
     // The set-points' moves: each segment's set-points less their first value, so that
     // the forms start at rest with them (a level would give every form a start-up
     // transient that only the first block of a segment holds, and that no fit without
     // that block could follow); the constant takes the MVs' level.
-    let forms: Vec<Vec<Vec<f64>>> = set_points
+    let moves: Vec<Vec<f64>> = set_points
         .into_iter()
         .map(|mut r| {
             for (start, rows) in segments {
                 let first = r[*start];
                 r[*start..rows.end].iter_mut().for_each(|v| *v -= first);
             }
-            with_forms(r, segment_lengths, pole, largest)
+            r
         })
         .collect();
     let rows: usize = segments.iter().map(|(_, r)| r.len()).sum();
@@ -80,29 +79,34 @@ pub(super) fn first_stage(
         .map(|(_, tail)| tail)
         .collect();
     let largest_tail = candidates[candidates.len() - 1];
-    let signals_of = |tail: usize| -> Vec<&[f64]> {
-        forms
-            .iter()
-            .flat_map(|f| f[..=tail].iter().map(Vec::as_slice))
-            .collect()
-    };
     let layout_of = |tail: usize| Layout {
         sources: p,
         fir: FIRST_STAGE_LAGS,
         tail,
         first_lag: 0,
     };
-    let sources: Vec<Vec<&[f64]>> = forms
-        .iter()
-        .map(|f| f[..=largest_tail].iter().map(Vec::as_slice).collect())
-        .collect();
-    let input_refs: Vec<&[f64]> = inputs.iter().map(Vec::as_slice).collect();
-    let folds = deal_folds(segments, settling_samples(pole));
-    let (fold_grams, fold_crosses): (Vec<DMatrix<f64>>, Vec<Vec<nalgebra::DVector<f64>>>) = folds
-        .iter()
-        .map(|f| first_stage_products(&sources, &input_refs, f, FIRST_STAGE_LAGS, pole))
-        .unzip();
+    let blocks = deal_blocks(segments, settling_samples(pole));
     let columns = p * (FIRST_STAGE_LAGS + largest_tail) + 1;
+    let mut fold_grams = vec![DMatrix::zeros(columns, columns); FIRST_STAGE_FOLDS];
+    let mut fold_crosses =
+        vec![vec![nalgebra::DVector::zeros(columns); inputs.len()]; FIRST_STAGE_FOLDS];
+    let streamed = Streamed {
+        moves: &moves,
+        segments,
+        blocks: &blocks,
+        pole,
+    };
+    streamed.for_each_piece(largest_tail, |fold, sources, offset, piece| {
+        let local: Vec<&[f64]> = inputs
+            .iter()
+            .map(|u| &u[offset..offset + sources[0][0].len()])
+            .collect();
+        let (g, c) = first_stage_products(sources, &local, &[(0, piece)], FIRST_STAGE_LAGS, pole);
+        fold_grams[fold] += g;
+        for (sum, c) in fold_crosses[fold].iter_mut().zip(c) {
+            *sum += c;
+        }
+    });
     let full_gram = fold_grams
         .iter()
         .fold(DMatrix::zeros(columns, columns), |a, g| a + g);
@@ -146,27 +150,131 @@ pub(super) fn first_stage(
         return Ok(Vec::new());
     };
     let columns = columns_of(tail);
-    let signals = signals_of(tail);
-    let design = Design {
-        layout: layout_of(tail),
-        signals: &signals,
-        constant: None,
-    };
-    let mut fitted: Vec<Vec<f64>> = inputs.iter().map(|_| vec![0.0; n]).collect();
-    for ((fold, fold_gram), fold_cross) in folds.iter().zip(&fold_grams).zip(&fold_crosses) {
-        if fold.is_empty() {
-            continue;
-        }
+    // Each fold's fit, per MV: the full normal equations less the fold's own sums.
+    let mut thetas: Vec<Vec<Vec<f64>>> = Vec::with_capacity(FIRST_STAGE_FOLDS);
+    for (fold_gram, fold_cross) in fold_grams.iter().zip(&fold_crosses) {
         let without = (&full_gram - fold_gram)
             .select_rows(&columns)
             .select_columns(&columns);
         let factor = ridge_cholesky(&without).ok_or_else(no_factor)?;
-        for ((out, full_cross), own) in fitted.iter_mut().zip(&full_crosses).zip(fold_cross) {
-            let theta = factor.solve(&(full_cross - own).select_rows(&columns));
-            apply_within(&design, theta.as_slice(), fold, out);
+        thetas.push(
+            full_crosses
+                .iter()
+                .zip(fold_cross)
+                .map(|(full_cross, own)| {
+                    let theta = factor.solve(&(full_cross - own).select_rows(&columns));
+                    theta.iter().copied().collect()
+                })
+                .collect(),
+        );
+    }
+    let mut fitted: Vec<Vec<f64>> = inputs.iter().map(|_| vec![0.0; n]).collect();
+    streamed.for_each_piece(tail, |fold, sources, offset, piece| {
+        let signals: Vec<&[f64]> = sources.iter().flatten().copied().collect();
+        let design = Design {
+            layout: layout_of(tail),
+            signals: &signals,
+            constant: None,
+        };
+        let end = offset + sources[0][0].len();
+        for (out, theta) in fitted.iter_mut().zip(&thetas[fold]) {
+            apply_within(&design, theta, &[(0, piece.clone())], &mut out[offset..end]);
+        }
+    });
+    Ok(fitted)
+}
+
+/// The samples of the set-points' forms the first stage computes at a time (a multiple
+/// of four, and of [`FORM_CHUNK`], so that they are those of `laguerre_forms` bit for
+/// bit): every form of a run stays in cache while its sums are formed.
+const STREAM_CHUNK: usize = 2 * FORM_CHUNK;
+
+/// The samples before a run that the first stage's design reads: its lags and the
+/// state of the forms' all-pass section one sample earlier.
+const STREAM_HISTORY: usize = FIRST_STAGE_LAGS + 1;
+
+/// The first stage's design streamed over the record: the set-points' moves and their
+/// Laguerre forms, a run of samples at a time.
+struct Streamed<'a> {
+    moves: &'a [Vec<f64>],
+    segments: &'a [SegmentRows],
+    /// Every block's fold and rows, in the record's order.
+    blocks: &'a [(usize, SegmentRows)],
+    pole: f64,
+}
+
+impl Streamed<'_> {
+    /// Calls `visit(fold, sources, offset, rows)` for each piece of a block within a run:
+    /// `sources[i]` holds set-point i's moves and its `k` forms over the samples
+    /// `offset..offset + len` of one segment, indexed from `offset`, and `rows` are the
+    /// piece's rows in that indexing. A segment's first run starts at its start
+    /// (`offset`, read as zero before, as the whole record's design is); a later one
+    /// holds [`STREAM_HISTORY`] samples before its rows, all that the design reads there.
+    fn for_each_piece(
+        &self,
+        k: usize,
+        mut visit: impl FnMut(usize, &[Vec<&[f64]>], usize, std::ops::Range<usize>),
+    ) {
+        let p = self.moves.len();
+        let width = STREAM_HISTORY + STREAM_CHUNK;
+        let mut buffers: Vec<Vec<Vec<f64>>> = (0..p)
+            .map(|_| (0..k).map(|_| vec![0.0; width]).collect())
+            .collect();
+        let mut streams: Vec<FormStream> = (0..p).map(|_| FormStream::new(self.pole, k)).collect();
+        let mut next_block = 0;
+        for (start, rows) in self.segments {
+            streams.iter_mut().for_each(FormStream::reset);
+            let (mut first, mut history) = (*start, 0);
+            while first < rows.end {
+                let last = (first + STREAM_CHUNK).min(rows.end);
+                let offset = first - history;
+                for ((stream, forms), r) in streams.iter_mut().zip(&mut buffers).zip(self.moves) {
+                    stream.extend(&r[first..last], forms, history);
+                }
+                let sources: Vec<Vec<&[f64]>> = buffers
+                    .iter()
+                    .zip(self.moves)
+                    .map(|(forms, r)| {
+                        std::iter::once(&r[offset..last])
+                            .chain(forms.iter().map(|f| &f[..last - offset]))
+                            .collect()
+                    })
+                    .collect();
+                // The blocks that meet this run, from the first not yet done.
+                let mut b = next_block;
+                while let Some((fold, (block_start, block))) = self.blocks.get(b) {
+                    if *block_start != *start || block.start >= last {
+                        break;
+                    }
+                    let piece = block.start.max(first)..block.end.min(last);
+                    if !piece.is_empty() {
+                        visit(
+                            *fold,
+                            &sources,
+                            offset,
+                            piece.start - offset..piece.end - offset,
+                        );
+                    }
+                    if block.end <= last {
+                        next_block = b + 1;
+                    }
+                    b += 1;
+                }
+                drop(sources);
+                // The next run's history: this run's last samples.
+                let filled = history + (last - first);
+                if last < rows.end {
+                    for forms in &mut buffers {
+                        for f in forms.iter_mut() {
+                            f.copy_within(filled - STREAM_HISTORY..filled, 0);
+                        }
+                    }
+                }
+                history = STREAM_HISTORY;
+                first = last;
+            }
         }
     }
-    Ok(fitted)
 }
 
 /// The samples the nominal loop takes to settle to 1 % from its slowest mode of radius
@@ -190,27 +298,26 @@ fn settling_samples(pole: f64) -> usize {
 const MAX_BLOCKS_PER_FOLD: usize = 64;
 
 /// The rows of every segment cut into blocks of `block` samples (the last of a segment
-/// shorter), block b of the record dealt to fold b mod [`FIRST_STAGE_FOLDS`]; with fewer
-/// blocks than twice the folds the blocks shrink so that every fold holds at least two,
-/// and with more than [`MAX_BLOCKS_PER_FOLD`] per fold they grow.
-fn deal_folds(segments: &[SegmentRows], block: usize) -> Vec<Vec<SegmentRows>> {
+/// shorter), block b of the record dealt to fold b mod [`FIRST_STAGE_FOLDS`]: each block's
+/// fold and rows, in the record's order. With fewer blocks than twice the folds the
+/// blocks shrink so that every fold holds at least two, and with more than
+/// [`MAX_BLOCKS_PER_FOLD`] per fold they grow.
+fn deal_blocks(segments: &[SegmentRows], block: usize) -> Vec<(usize, SegmentRows)> {
     let rows: usize = segments.iter().map(|(_, r)| r.len()).sum();
     let block = block
         .max(rows.div_ceil(MAX_BLOCKS_PER_FOLD * FIRST_STAGE_FOLDS))
         .min(rows / (2 * FIRST_STAGE_FOLDS))
         .max(1);
-    let mut folds = vec![Vec::new(); FIRST_STAGE_FOLDS];
-    let mut b = 0;
+    let mut blocks = Vec::new();
     for (start, r) in segments {
         let mut first = r.start;
         while first < r.end {
             let end = (first + block).min(r.end);
-            folds[b % FIRST_STAGE_FOLDS].push((*start, first..end));
-            b += 1;
+            blocks.push((blocks.len() % FIRST_STAGE_FOLDS, (*start, first..end)));
             first = end;
         }
     }
-    folds
+    blocks
 }
 
 /// The Cholesky factor of G + λI, λ = 1e-12 of G's mean diagonal (collinear lags of a
@@ -290,5 +397,115 @@ pub(super) fn input_condition(a: &DMatrix<f64>, m: usize, l_g: usize, k_tail: us
         f64::INFINITY
     } else {
         1.0 / (1.0 - worst)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::evidence::basis::laguerre_forms;
+    use crate::evidence::design::apply_within;
+
+    fn signal(n: usize, seed: f64) -> Vec<f64> {
+        (0..n)
+            .map(|t| (t as f64 * seed).sin() + 0.4 * (t as f64 * seed * 3.1).cos())
+            .collect()
+    }
+
+    /// The streamed design's products per fold, and its products with coefficients, equal
+    /// those of the whole record's forms: on segments whose rows begin after their starts,
+    /// with blocks that cross the runs, for one set-point and for two.
+    #[test]
+    fn streamed_pieces_equal_the_whole_records_design() {
+        let lengths = [9000, 3 * STREAM_CHUNK + 17, 700];
+        let n: usize = lengths.iter().sum();
+        let segments: Vec<SegmentRows> = vec![
+            (0, 0..9000),
+            (9000, 9040..9000 + lengths[1]),
+            (n - 700, n - 700..n),
+        ];
+        let (pole, k, lags) = (0.9, 5, FIRST_STAGE_LAGS);
+        let u = signal(n, 0.17);
+        for p in [1, 2] {
+            let moves: Vec<Vec<f64>> = (0..p).map(|i| signal(n, 0.01 + 0.013 * i as f64)).collect();
+            let whole: Vec<Vec<Vec<f64>>> = moves
+                .iter()
+                .map(|r| {
+                    std::iter::once(r.clone())
+                        .chain(laguerre_forms(r, &lengths, pole, k))
+                        .collect()
+                })
+                .collect();
+            let sources: Vec<Vec<&[f64]>> = whole
+                .iter()
+                .map(|s| s.iter().map(Vec::as_slice).collect())
+                .collect();
+            let blocks = deal_blocks(&segments, 1500);
+            let streamed = Streamed {
+                moves: &moves,
+                segments: &segments,
+                blocks: &blocks,
+                pole,
+            };
+            let columns = p * (lags + k) + 1;
+            let mut grams = vec![DMatrix::zeros(columns, columns); FIRST_STAGE_FOLDS];
+            let theta: Vec<f64> = (0..columns).map(|c| (c as f64 * 0.7).cos()).collect();
+            let mut fitted = vec![0.0; n];
+            streamed.for_each_piece(k, |fold, local, offset, piece| {
+                let len = local[0][0].len();
+                let inputs = [&u[offset..offset + len]];
+                grams[fold] +=
+                    first_stage_products(local, &inputs, &[(0, piece.clone())], lags, pole).0;
+                let signals: Vec<&[f64]> = local.iter().flatten().copied().collect();
+                let design = Design {
+                    layout: Layout {
+                        sources: p,
+                        fir: lags,
+                        tail: k,
+                        first_lag: 0,
+                    },
+                    signals: &signals,
+                    constant: None,
+                };
+                apply_within(
+                    &design,
+                    &theta,
+                    &[(0, piece)],
+                    &mut fitted[offset..offset + len],
+                );
+            });
+            let signals: Vec<&[f64]> = sources.iter().flatten().copied().collect();
+            let design = Design {
+                layout: Layout {
+                    sources: p,
+                    fir: lags,
+                    tail: k,
+                    first_lag: 0,
+                },
+                signals: &signals,
+                constant: None,
+            };
+            let mut want_fitted = vec![0.0; n];
+            for fold in 0..FIRST_STAGE_FOLDS {
+                let rows: Vec<SegmentRows> = blocks
+                    .iter()
+                    .filter(|(f, _)| *f == fold)
+                    .map(|(_, r)| r.clone())
+                    .collect();
+                let want = first_stage_products(&sources, &[&u], &rows, lags, pole).0;
+                let scale = want.amax();
+                assert!(
+                    (&grams[fold] - &want).amax() <= 1e-12 * scale,
+                    "fold {fold}, {p} set-points"
+                );
+                apply_within(&design, &theta, &rows, &mut want_fitted);
+            }
+            for (t, (a, b)) in fitted.iter().zip(&want_fitted).enumerate() {
+                assert!(
+                    (a - b).abs() <= 1e-12 * (1.0 + b.abs()),
+                    "sample {t}: {a} against {b}"
+                );
+            }
+        }
     }
 }

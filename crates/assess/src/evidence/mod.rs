@@ -305,14 +305,7 @@ pub fn mismatch_evidence_channels(
     // The first stage's Laguerre pole follows the nominal loop's slowest mode.
     let first_pole = sensitivity.spectral_radius().clamp(0.0, 0.999);
     let r_scaled: Vec<Vec<f64>> = (0..p).map(|c| scaled(set_points[c], sy[c])).collect();
-    let u0 = first_stage(
-        &u,
-        r_scaled,
-        &segments,
-        segment_lengths,
-        first_pole,
-        parameters,
-    )?;
+    let u0 = first_stage(&u, r_scaled, &segments, first_pole, parameters)?;
     let z_signals: Vec<Vec<f64>> = u0
         .into_iter()
         .flat_map(|s| with_forms(s, segment_lengths, pole, k_tail))
