@@ -4,7 +4,7 @@
 //! subtraction; a replicate is the blocks' sums weighted by how often it drew each.
 
 use nalgebra::{DMatrix, DVector};
-use rand::{Rng, SeedableRng};
+use rand::{RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 /// The most sub-blocks of the grid: a replicate draws about this many divided by the
@@ -17,6 +17,9 @@ const GROUP: usize = 50;
 
 /// The most lags whose autocorrelation the block rule examines.
 const MAX_RULE_LAGS: usize = 2000;
+
+/// The autocovariances the block rule forms at a time, in one pass over the series.
+const RULE_LAG_BATCH: usize = 32;
 
 /// The block length that minimises the mean squared error of the circular (or moving)
 /// block bootstrap's variance of the mean of `s`: (2·G²/D)^(1/3)·n^(1/3) with
@@ -31,20 +34,34 @@ pub(crate) fn politis_white(s: &[f64]) -> f64 {
     let nf = n as f64;
     let mean = s.iter().sum::<f64>() / nf;
     let centred: Vec<f64> = s.iter().map(|x| x - mean).collect();
-    let autocovariance = |k: usize| super::lags::dot(&centred[..n - k], &centred[k..]) / nf;
-    let r0 = autocovariance(0);
+    // The autocovariances of lags `r.len()..=last` appended to `r`, every lag's sum formed
+    // in one pass over the series.
+    let extend = |r: &mut Vec<f64>, last: usize| {
+        let jobs: Vec<super::lags::Shifted<'_>> = (r.len()..=last)
+            .map(|k| (&centred[..], 0, &centred[..], k as isize))
+            .collect();
+        r.extend(
+            super::lags::shifted_dots(&jobs, 0, &(0..n))
+                .into_iter()
+                .map(|v| v / nf),
+        );
+    };
+    let mut r = Vec::new();
+    extend(&mut r, 0);
+    let r0 = r[0];
     if r0.is_nan() || r0 <= 0.0 {
         return 1.0;
     }
     let kn = 5usize.max(nf.log10().sqrt().ceil() as usize);
     let bound = 2.0 * (nf.log10() / nf).sqrt();
     let max_lag = MAX_RULE_LAGS.min(n / 4);
-    let mut r = vec![r0];
     // The first m with K_n insignificant autocorrelations after it.
     let mut run = 0;
     let mut m_hat = None;
     for k in 1..=max_lag {
-        r.push(autocovariance(k));
+        if r.len() <= k {
+            extend(&mut r, (k + RULE_LAG_BATCH - 1).min(max_lag));
+        }
         if (r[k] / r0).abs() < bound {
             run += 1;
             if run == kn {
@@ -57,8 +74,8 @@ pub(crate) fn politis_white(s: &[f64]) -> f64 {
     }
     let m_hat = m_hat.unwrap_or(max_lag / 2);
     let big_m = (2 * m_hat).clamp(1, max_lag);
-    while r.len() <= big_m {
-        r.push(autocovariance(r.len()));
+    if r.len() <= big_m {
+        extend(&mut r, big_m);
     }
     let lambda = |t: f64| {
         let t = t.abs();
@@ -98,6 +115,14 @@ fn prefix(sums: &DMatrix<f64>) -> DMatrix<f64> {
         out.column_mut(b + 1).copy_from(&next);
     }
     out
+}
+
+/// A start drawn uniformly from 0..`count` (`count` at most [`MAX_SUB_BLOCKS`] + 1) by
+/// Lemire's multiply-shift of one 32-bit word: each start's probability is within
+/// `count`/2³² (below 1e-6) of 1/`count`, with one word per draw and no rejection.
+fn uniform_below(rng: &mut ChaCha8Rng, count: usize) -> usize {
+    debug_assert!(count <= MAX_SUB_BLOCKS + 1);
+    ((u64::from(rng.next_u32()) * count as u64) >> 32) as usize
 }
 
 /// The moving-block bootstrap on the grid: each replicate draws blocks of `per_block`
@@ -156,7 +181,7 @@ impl BlockBootstrap {
             counts.fill(0.0);
             for column in counts.chunks_exact_mut(starts) {
                 for _ in 0..self.draws {
-                    column[self.rng.random_range(0..starts)] += 1.0;
+                    column[uniform_below(&mut self.rng, starts)] += 1.0;
                 }
             }
             let slice = &mut out.as_mut_slice()[first * rows..(first + group) * rows];
