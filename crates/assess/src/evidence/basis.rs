@@ -15,19 +15,29 @@ pub(crate) fn laguerre_forms(
     // One zeroed allocation per form: `vec![vec![0.0; n]; k]` would copy the first into
     // every other, a pass over fresh memory that the recursion writes again anyway.
     let mut forms: Vec<Vec<f64>> = (0..k_tail).map(|_| vec![0.0; n]).collect();
-    let mut stream = FormStream::new(pole, k_tail);
     let mut offset = 0;
     for &length in segment_lengths {
-        stream.reset();
-        let mut chunk_start = offset;
-        while chunk_start < offset + length {
-            let chunk_end = (chunk_start + FORM_CHUNK).min(offset + length);
-            stream.extend(&signal[chunk_start..chunk_end], &mut forms, chunk_start);
-            chunk_start = chunk_end;
-        }
+        laguerre_forms_into(signal, offset..offset + length, pole, &mut forms);
         offset += length;
     }
     forms
+}
+
+/// The Laguerre forms of pole `pole` of one segment of `signal` (its samples `segment`,
+/// from rest) into the same samples of each of `forms`, as [`laguerre_forms`] makes them.
+pub(crate) fn laguerre_forms_into(
+    signal: &[f64],
+    segment: std::ops::Range<usize>,
+    pole: f64,
+    forms: &mut [Vec<f64>],
+) {
+    let mut stream = FormStream::new(pole, forms.len());
+    let mut chunk_start = segment.start;
+    while chunk_start < segment.end {
+        let chunk_end = (chunk_start + FORM_CHUNK).min(segment.end);
+        stream.extend(&signal[chunk_start..chunk_end], forms, chunk_start);
+        chunk_start = chunk_end;
+    }
 }
 
 /// The samples of every form computed at a time, so that the form before stays in cache.
@@ -175,6 +185,55 @@ pub(crate) fn expand(
         let basis = &tail_impulses[k * tail_window..(k + 1) * tail_window];
         for (h, f) in impulse[fir..].iter_mut().zip(basis) {
             *h += theta * scale * f;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::evidence::design::prefilter_into;
+
+    /// The prefilter commutes with the Laguerre forms, each segment from rest (the filtered
+    /// equation's forms are those of the filtered source): to 1e-12 of the forms' size, on
+    /// segments of lengths that are and are not multiples of the chunk, for a filter with
+    /// a unit root.
+    #[test]
+    fn the_prefilter_commutes_with_the_forms() {
+        let lengths = [3 * FORM_CHUNK + 5, 700, 4];
+        let n: usize = lengths.iter().sum();
+        let x: Vec<f64> = (0..n)
+            .map(|t| (t as f64 * 0.013).sin() + 0.5 * (t as f64 * 0.31).cos())
+            .collect();
+        let segments: Vec<(usize, std::ops::Range<usize>)> = lengths
+            .iter()
+            .scan(0, |start, &length| {
+                let segment = (*start, *start..*start + length);
+                *start += length;
+                Some(segment)
+            })
+            .collect();
+        let (pole, k) = (0.87, 3);
+        let poly = [1.0, -1.6, 0.75, -0.15];
+        let mut filtered = vec![0.0; n];
+        prefilter_into(&x, &poly, &segments, &mut filtered);
+        let mut forms_of_filtered: Vec<Vec<f64>> = (0..k).map(|_| vec![0.0; n]).collect();
+        for (start, rows) in &segments {
+            laguerre_forms_into(&filtered, *start..rows.end, pole, &mut forms_of_filtered);
+        }
+        for (form, commuted) in laguerre_forms(&x, &lengths, pole, k)
+            .iter()
+            .zip(&forms_of_filtered)
+        {
+            let mut want = vec![0.0; n];
+            prefilter_into(form, &poly, &segments, &mut want);
+            let scale = want.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            for (t, (a, b)) in commuted.iter().zip(&want).enumerate() {
+                assert!(
+                    (a - b).abs() <= 1e-12 * scale,
+                    "sample {t}: {a} against {b}"
+                );
+            }
         }
     }
 }

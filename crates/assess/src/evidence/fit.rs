@@ -5,6 +5,7 @@ use std::borrow::Cow;
 
 use nalgebra::DMatrix;
 
+use super::basis::laguerre_forms_into;
 use super::design::{Design, Layout, SegmentRows, apply, cross, gram, prefilter_into};
 use super::instruments::inverse;
 use super::noise::noise_model;
@@ -75,11 +76,20 @@ pub(super) fn fit_cv<'a>(
             instruments: z_signals.iter().map(|_| vec![0.0; n]).collect(),
             target: vec![0.0; n],
         });
-        for (s, out) in u_signals.iter().zip(&mut f.regressors) {
-            prefilter_into(s, &poly, segments, out);
-        }
-        for (s, out) in z_signals.iter().zip(&mut f.instruments) {
-            prefilter_into(s, &poly, segments, out);
+        // A commutes with the Laguerre forms (both LTI, each segment from rest): each
+        // source is filtered, and the forms are those of the filtered source.
+        for (signals, out) in [
+            (u_signals, &mut f.regressors),
+            (z_signals, &mut f.instruments),
+        ] {
+            let group = 1 + layout.tail;
+            for (source, filtered) in signals.chunks(group).zip(out.chunks_mut(group)) {
+                let (head, forms) = filtered.split_at_mut(1);
+                prefilter_into(&source[0], &poly, segments, &mut head[0]);
+                for (start, rows) in segments {
+                    laguerre_forms_into(&head[0], *start..rows.end, settings.tail_pole, forms);
+                }
+            }
         }
         prefilter_into(e, &poly, segments, &mut f.target);
         let rows: Vec<SegmentRows> = segments

@@ -135,6 +135,22 @@ pub(crate) fn first_stage_products(
                 }
             }
         }
+        // Each form's section state at the rows' two ends, (ξ_k(lo), ξ_k(hi)).
+        let states: Vec<Vec<(f64, f64)>> = sources
+            .iter()
+            .map(|s| {
+                let w = &s[1..];
+                (0..k_tail)
+                    .map(|k| {
+                        if k == 0 {
+                            (0.0, 0.0)
+                        } else {
+                            (state(w, k, lo), state(w, k, hi))
+                        }
+                    })
+                    .collect()
+            })
+            .collect();
         for (i, si) in sources.iter().enumerate() {
             let w = &si[1..];
             for j in 0..p {
@@ -159,17 +175,16 @@ pub(crate) fn first_stage_products(
                 }
             }
             for j in 0..p {
-                let wj = &sources[j][1..];
                 let mut products = DMatrix::zeros(k_tail, k_tail);
                 for k in 0..k_tail {
                     products[(0, k)] = base[i][j][k];
                     products[(k, 0)] = base[j][i][k];
                 }
+                let (own, other) = (&states[i], &states[j]);
                 for k in 1..k_tail {
                     for m in 1..k_tail {
-                        products[(k, m)] = products[(k - 1, m - 1)]
-                            + state(w, k, lo) * state(wj, m, lo)
-                            - state(w, k, hi) * state(wj, m, hi);
+                        products[(k, m)] = products[(k - 1, m - 1)] + own[k].0 * other[m].0
+                            - own[k].1 * other[m].1;
                     }
                 }
                 for k in 0..k_tail {
