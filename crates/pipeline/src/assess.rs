@@ -427,8 +427,8 @@ impl<'s> Prepared<'s> {
         &self.quality
     }
 
-    /// The second half: the controller replay beside the matched Ivar, then the indices
-    /// and the innovations per CV. Each is deterministic, whatever the number of threads.
+    /// The second half: the controller replay and the innovations beside the matched Ivar,
+    /// then the indices per CV. Each is deterministic, whatever the number of threads.
     ///
     /// # Errors
     /// A quantity that cannot be computed (a non-finite index, a base case that does not
@@ -477,11 +477,34 @@ impl<'s> Prepared<'s> {
                 moving,
             )
         };
-        // The two are independent, and each is deterministic on its own.
-        let (replay, mismatch) = rayon::join(replay, estimate);
+        let spec = self.settings.spec();
+        let y_offsets: Vec<&[f64]> = self.offsets.iter().map(|(_, y)| y.as_slice()).collect();
+        let innovations = || {
+            let estimation = self
+                .system
+                .nominal
+                .controller()
+                .map_or(Estimation::Bias, |c| c.estimator());
+            crate::innovations::check(
+                &estimation,
+                self.system.nominal.innovation_filter(),
+                &InnovationInputs {
+                    outputs: &s.outputs,
+                    model_outputs: &s.model_outputs,
+                    input_deviations: &u_dev,
+                    y_offsets: &y_offsets,
+                    segment_lengths: lengths,
+                },
+                spec.acf_lags,
+                self.memory,
+            )
+        };
+        // The three are independent, and each is deterministic on its own; the diagnosis
+        // needs the matched Ivar.
+        let ((replay, innovations), mismatch) =
+            rayon::join(|| rayon::join(replay, innovations), estimate);
         let mismatch = mismatch?;
 
-        let spec = self.settings.spec();
         let diagnosis_settings = DiagnosisSettings {
             ivar_lower: spec.ivar_lower,
             ivar_upper: spec.ivar_upper,
@@ -512,29 +535,7 @@ impl<'s> Prepared<'s> {
                 })
                 .collect()
         };
-        let y_offsets: Vec<&[f64]> = self.offsets.iter().map(|(_, y)| y.as_slice()).collect();
-        let innovations = || {
-            let estimation = self
-                .system
-                .nominal
-                .controller()
-                .map_or(Estimation::Bias, |c| c.estimator());
-            crate::innovations::check(
-                &estimation,
-                self.system.nominal.innovation_filter(),
-                &InnovationInputs {
-                    outputs: &s.outputs,
-                    model_outputs: &s.model_outputs,
-                    input_deviations: &u_dev,
-                    y_offsets: &y_offsets,
-                    segment_lengths: lengths,
-                },
-                spec.acf_lags,
-                self.memory,
-            )
-        };
-        let (diagnoses, innovations) = rayon::join(diagnose, innovations);
-        let (diagnoses, innovations) = (diagnoses?, innovations?);
+        let (diagnoses, innovations) = (diagnose()?, innovations?);
         let variances = (0..p)
             .map(|i| {
                 let variance = |signal: &[f64]| {
