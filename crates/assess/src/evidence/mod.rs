@@ -439,55 +439,72 @@ pub fn mismatch_evidence_channels(
         signals: &instrument_refs[k],
         constant: None,
     };
-    let mut block = 1.0f64;
-    let mut weighted = vec![0.0; n];
-    // Each index's widening for the degrees of freedom of its spread (`dof.rs`), from its
-    // influence series' sums over blocks of its own block length.
-    let mut widening = vec![1.0f64; p];
-    for (i, index) in indices.iter().enumerate() {
-        if index.variance.is_nan() || index.variance <= 0.0 {
-            continue;
-        }
-        let scale = 2.0 * error_variance[i] / (index.variance * index.variance);
-        let mut influence = vec![0.0; n];
-        for (k, fit) in fits.iter().enumerate() {
-            let grad = index.gradient_part.rows(k * pg, pg) * scale;
-            let w = fit.gain.transpose() * grad;
-            apply(
-                &instrument_design(k),
-                w.as_slice(),
-                &fit.rows,
-                &mut weighted,
-            );
-            for (_, rows) in &fit.rows {
-                for t in rows.clone() {
-                    influence[t] += fit.residual[t] * weighted[t];
+    // Per CV: the rule's block length of its influence series, and its index's widening
+    // for the degrees of freedom of its spread (`dof.rs`), from the series' sums over
+    // blocks of that length.
+    let rules: Vec<Option<(f64, f64)>> = indices
+        .par_iter()
+        .enumerate()
+        .map(|(i, index)| {
+            if index.variance.is_nan() || index.variance <= 0.0 {
+                return None;
+            }
+            let scale = 2.0 * error_variance[i] / (index.variance * index.variance);
+            let mut influence = vec![0.0; n];
+            let mut weighted = vec![0.0; n];
+            for (k, fit) in fits.iter().enumerate() {
+                let grad = index.gradient_part.rows(k * pg, pg) * scale;
+                let w = fit.gain.transpose() * grad;
+                apply(
+                    &instrument_design(k),
+                    w.as_slice(),
+                    &fit.rows,
+                    &mut weighted,
+                );
+                for (_, rows) in &fit.rows {
+                    for t in rows.clone() {
+                        influence[t] += fit.residual[t] * weighted[t];
+                    }
                 }
             }
-        }
-        let own = politis_white(&influence);
+            let own = politis_white(&influence);
+            let length = (own.ceil() as usize).clamp(1, (n / 20).max(1));
+            let widening = effective_blocks(&influence, length)
+                .map_or(1.0, |dof| t_widening(dof, settings.confidence));
+            Some((own, widening))
+        })
+        .collect();
+    let mut block = 1.0f64;
+    let mut widening = vec![1.0f64; p];
+    for (i, &(own, w)) in rules
+        .iter()
+        .enumerate()
+        .filter_map(|(i, r)| Some((i, r.as_ref()?)))
+    {
         block = block.max(own);
-        let own = (own.ceil() as usize).clamp(1, (n / 20).max(1));
-        if let Some(dof) = effective_blocks(&influence, own) {
-            widening[i] = t_widening(dof, settings.confidence);
-        }
+        widening[i] = w;
     }
     let block = (block.ceil() as usize).clamp(1, (n / 20).max(1));
     let (sub, per_block) = grid(n, block);
     let n_sub = n.div_ceil(sub);
+    let fit_changes: Vec<DMatrix<f64>> = fits
+        .par_iter()
+        .enumerate()
+        .map(|(k, fit)| {
+            let mut scores = DMatrix::zeros(pg, n_sub);
+            block_sums(
+                &instrument_design(k),
+                &fit.residual,
+                &fit.rows,
+                sub,
+                &mut scores,
+            );
+            &fit.gain * scores
+        })
+        .collect();
     let mut changes = DMatrix::zeros(p * pg, n_sub);
-    for (k, fit) in fits.iter().enumerate() {
-        let mut scores = DMatrix::zeros(pg, n_sub);
-        block_sums(
-            &instrument_design(k),
-            &fit.residual,
-            &fit.rows,
-            sub,
-            &mut scores,
-        );
-        changes
-            .rows_mut(k * pg, pg)
-            .copy_from(&(&fit.gain * scores));
+    for (k, part) in fit_changes.iter().enumerate() {
+        changes.rows_mut(k * pg, pg).copy_from(part);
     }
     // Centred: the bootstrap resamples scores of mean zero.
     let mean_change = changes.column_mean();
