@@ -405,11 +405,20 @@ mod tests {
     use super::*;
     use crate::evidence::basis::laguerre_forms;
     use crate::evidence::design::apply_within;
+    use crate::evidence::test_signal as signal;
 
-    fn signal(n: usize, seed: f64) -> Vec<f64> {
-        (0..n)
-            .map(|t| (t as f64 * seed).sin() + 0.4 * (t as f64 * seed * 3.1).cos())
-            .collect()
+    /// The first stage's design of `p` set-points with `k` forms each.
+    fn design_of<'a>(signals: &'a [&'a [f64]], p: usize, k: usize) -> Design<'a> {
+        Design {
+            layout: Layout {
+                sources: p,
+                fir: FIRST_STAGE_LAGS,
+                tail: k,
+                first_lag: 0,
+            },
+            signals,
+            constant: None,
+        }
     }
 
     /// The streamed design's products per fold, and its products with coefficients, equal
@@ -457,34 +466,15 @@ mod tests {
                 grams[fold] +=
                     first_stage_products(local, &inputs, &[(0, piece.clone())], lags, pole).0;
                 let signals: Vec<&[f64]> = local.iter().flatten().copied().collect();
-                let design = Design {
-                    layout: Layout {
-                        sources: p,
-                        fir: lags,
-                        tail: k,
-                        first_lag: 0,
-                    },
-                    signals: &signals,
-                    constant: None,
-                };
                 apply_within(
-                    &design,
+                    &design_of(&signals, p, k),
                     &theta,
                     &[(0, piece)],
                     &mut fitted[offset..offset + len],
                 );
             });
             let signals: Vec<&[f64]> = sources.iter().flatten().copied().collect();
-            let design = Design {
-                layout: Layout {
-                    sources: p,
-                    fir: lags,
-                    tail: k,
-                    first_lag: 0,
-                },
-                signals: &signals,
-                constant: None,
-            };
+            let design = design_of(&signals, p, k);
             let mut want_fitted = vec![0.0; n];
             for fold in 0..FIRST_STAGE_FOLDS {
                 let rows: Vec<SegmentRows> = blocks

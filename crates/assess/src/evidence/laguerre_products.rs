@@ -202,12 +202,7 @@ pub(crate) fn first_stage_products(
 mod tests {
     use super::*;
     use crate::evidence::basis::laguerre_forms;
-
-    fn signal(n: usize, seed: f64) -> Vec<f64> {
-        (0..n)
-            .map(|t| (t as f64 * seed).sin() + 0.4 * (t as f64 * seed * 3.1).cos())
-            .collect()
-    }
+    use crate::evidence::test_signal as signal;
 
     /// The products equal those of the design itself, on segments whose rows begin at
     /// and after their starts, and on blocks of rows inside segments (the first stage's

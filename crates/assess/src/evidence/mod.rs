@@ -162,6 +162,14 @@ pub fn mismatch_evidence(
     })
 }
 
+/// A smooth test signal of two tones, sin(ω·t) + 0.4·cos(3.1·ω·t).
+#[cfg(test)]
+pub(crate) fn test_signal(n: usize, omega: f64) -> Vec<f64> {
+    (0..n)
+        .map(|t| (t as f64 * omega).sin() + 0.4 * (t as f64 * omega * 3.1).cos())
+        .collect()
+}
+
 /// A signal and its K Laguerre forms, as a design's source.
 fn with_forms(signal: Vec<f64>, segment_lengths: &[usize], pole: f64, k: usize) -> Vec<Vec<f64>> {
     let forms = laguerre_forms(&signal, segment_lengths, pole, k);
