@@ -1,8 +1,6 @@
 //! One CV's row of ΔG by instrumental variables and its refinements (the module
 //! documentation's stages 2 and 3), and what the interval needs of it.
 
-use std::borrow::Cow;
-
 use nalgebra::DMatrix;
 
 use super::basis::laguerre_forms_into;
@@ -15,15 +13,15 @@ use crate::error::{Error, Result};
 
 /// One CV's estimate: the parameters (the constant as a level), the map from the sums of
 /// its scores to their change, and the filtered problem its scores come from.
-pub(super) struct CvFit<'a> {
+pub(super) struct CvFit {
     /// ĝ in the record's scaled units, the constant as the level c.
     pub(super) theta: Vec<f64>,
     /// K: ĝ − g ≈ K·Σ z̃(t)·ε(t), the constant's row as the level's.
     pub(super) gain: DMatrix<f64>,
-    /// The filtered instruments and regressors (each MV and its forms; the unfiltered ones
-    /// borrowed when the equation error is white), the filtered residual ε̂ over the rows,
-    /// and the rows.
-    pub(super) instruments: Cow<'a, [Vec<f64>]>,
+    /// The filtered instruments (each MV's and its forms; `None` when the equation error
+    /// is white and the unfiltered instruments serve), the filtered residual ε̂ over the
+    /// rows, and the rows.
+    pub(super) instruments: Option<Vec<Vec<f64>>>,
     pub(super) residual: Vec<f64>,
     pub(super) rows: Vec<SegmentRows>,
 }
@@ -38,14 +36,14 @@ struct FilteredSignals {
 
 /// The instrumental-variable estimate of CV `i`'s row of ΔG with its refinements (module
 /// documentation, stages 2 and 3).
-pub(super) fn fit_cv<'a>(
+pub(super) fn fit_cv(
     e: &[f64],
-    (layout, u_signals, z_signals): (Layout, &[Vec<f64>], &'a [Vec<f64>]),
+    (layout, u_signals, z_signals): (Layout, &[Vec<f64>], &[Vec<f64>]),
     initial_gain: &DMatrix<f64>,
     segments: &[SegmentRows],
     settings: &EvidenceSettings,
     quantity: &'static str,
-) -> Result<CvFit<'a>> {
+) -> Result<CvFit> {
     let n = e.len();
     let (u_refs, z_refs) = (refs(u_signals), refs(z_signals));
     let (x, z) = (
@@ -144,12 +142,12 @@ pub(super) fn fit_cv<'a>(
                 }
             }
             drop(xf_refs);
-            (Cow::Owned(f.instruments), residual, rows)
+            (Some(f.instruments), residual, rows)
         }
         _ => {
             apply(&x, &theta, segments, &mut work);
             work.iter_mut().zip(e).for_each(|(f, e)| *f = e - *f);
-            (Cow::Borrowed(z_signals), work, segments.to_vec())
+            (None, work, segments.to_vec())
         }
     };
     Ok(CvFit {

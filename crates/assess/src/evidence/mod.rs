@@ -336,7 +336,7 @@ pub fn mismatch_evidence_channels(
     };
 
     // Stages 2 and 3, CV by CV.
-    let fits: Vec<CvFit<'_>> = (0..p)
+    let fits: Vec<CvFit> = (0..p)
         .into_par_iter()
         .map(|i| {
             fit_cv(
@@ -349,9 +349,14 @@ pub fn mismatch_evidence_channels(
             )
         })
         .collect::<Result<_>>()?;
-    // The regressors are done with: only the instruments of a white equation error stay,
-    // borrowed by the fits.
+    // The regressors and the residuals e are done with, and the unfiltered instruments
+    // unless a fit's equation error was white.
     drop(u_signals);
+    drop(e);
+    let unfiltered = fits
+        .iter()
+        .any(|f| f.instruments.is_none())
+        .then_some(z_signals);
     let stacked = DVector::from_iterator(p * pg, fits.iter().flat_map(|f| f.theta.iter().copied()));
     if let Some(&value) = stacked.iter().find(|v| !v.is_finite()) {
         return Err(Error::NonFiniteIndex {
@@ -441,7 +446,17 @@ pub fn mismatch_evidence_channels(
 
     // Stage 5: the block length from each index's influence series,
     // s_i(t) = Σ_k ε̂_k(t)·(Z̃_k·K_kᵀ·∇_k θ_i)(t), and the bootstrap.
-    let instrument_refs: Vec<Vec<&[f64]>> = fits.iter().map(|f| refs(&f.instruments)).collect();
+    let instrument_refs: Vec<Vec<&[f64]>> = fits
+        .iter()
+        .map(|f| {
+            refs(
+                f.instruments
+                    .as_deref()
+                    .or(unfiltered.as_deref())
+                    .expect("the unfiltered instruments are kept while a fit uses them"),
+            )
+        })
+        .collect();
     let instrument_design = |k: usize| Design {
         layout,
         signals: &instrument_refs[k],
