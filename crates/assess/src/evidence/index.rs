@@ -9,6 +9,9 @@ use crate::error::{Error, Result};
 /// Per input channel k: each MV's S0-filtered signal and its forms, and the filtered 1.
 pub(super) type IndexSignals = (Vec<Vec<Vec<f64>>>, Vec<Vec<f64>>);
 
+/// The samples S0's column filters run at a time.
+const FILTER_CHUNK: usize = 4096;
+
 /// S0's row `i` applied to each source (scaled to CV i's units), per input channel k:
 /// for each k, each MV's filtered signal and its K Laguerre forms, and the filtered 1.
 pub(super) fn index_signals(
@@ -20,26 +23,31 @@ pub(super) fn index_signals(
 ) -> Result<IndexSignals> {
     let p = filters.len();
     let n: usize = segment_lengths.iter().sum();
-    let longest = segment_lengths.iter().copied().max().unwrap_or(0);
-    let mut scratch = vec![0.0; longest * p];
-    let ones = vec![1.0; n];
-    let mut run = |filter: &mut crate::systems::ColumnFilter, source: &[f64], scale: f64| {
-        let mut out = vec![0.0; n];
-        let mut offset = 0;
-        for &length in segment_lengths {
-            filter.reset();
-            let chunk = &mut scratch[..length * p];
-            filter.run(&source[offset..offset + length], chunk)?;
-            for (o, sample) in out[offset..offset + length]
-                .iter_mut()
-                .zip(chunk.chunks_exact(p))
-            {
-                *o = sample[i] * scale;
+    // The filters run a chunk at a time from the state the chunk before left, so that
+    // their p outputs per sample need no buffer of the segment's length.
+    let mut scratch = vec![0.0; FILTER_CHUNK * p];
+    let ones = [1.0; FILTER_CHUNK];
+    let mut run =
+        |filter: &mut crate::systems::ColumnFilter, source: Option<&[f64]>, scale: f64| {
+            let mut out = vec![0.0; n];
+            let mut offset = 0;
+            for &length in segment_lengths {
+                filter.reset();
+                let mut first = offset;
+                while first < offset + length {
+                    let last = (first + FILTER_CHUNK).min(offset + length);
+                    let input = source.map_or(&ones[..last - first], |s| &s[first..last]);
+                    let chunk = &mut scratch[..(last - first) * p];
+                    filter.run(input, chunk)?;
+                    for (o, sample) in out[first..last].iter_mut().zip(chunk.chunks_exact(p)) {
+                        *o = sample[i] * scale;
+                    }
+                    first = last;
+                }
+                offset += length;
             }
-            offset += length;
-        }
-        Ok::<_, Error>(out)
-    };
+            Ok::<_, Error>(out)
+        };
     let mut blocks = Vec::with_capacity(p);
     let mut constants = Vec::with_capacity(p);
     for (k, filter) in filters.iter_mut().enumerate() {
@@ -47,14 +55,14 @@ pub(super) fn index_signals(
         let mut block = Vec::with_capacity(inputs.len() * (1 + k_tail));
         for u in inputs {
             block.extend(with_forms(
-                run(filter, u, scale)?,
+                run(filter, Some(u), scale)?,
                 segment_lengths,
                 pole,
                 k_tail,
             ));
         }
         blocks.push(block);
-        constants.push(run(filter, &ones, scale)?);
+        constants.push(run(filter, None, scale)?);
     }
     Ok((blocks, constants))
 }
