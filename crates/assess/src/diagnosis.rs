@@ -247,27 +247,17 @@ pub fn diagnose_segmented(
         Some(_) => None,
         None => Some(variance_index(set_point, output, nominal_output)?),
     };
-    let evidence = if not_defined.is_some() {
-        None
-    } else {
-        evidence
-    };
-    let effect = not_defined.is_none().then(|| {
-        evidence.map_or(MismatchEffect::Inconclusive, |e| {
-            e.effect(settings.ivar_lower, settings.ivar_upper)
-        })
-    });
     let measured_oscillation = measured_acf
         .as_ref()
         .and_then(|acf| oscillation(acf, settings.oscillation_depth));
     let nominal_oscillation = nominal_acf
         .as_ref()
         .and_then(|acf| oscillation(acf, settings.oscillation_depth));
-    let mut diagnosis = Diagnosis {
+    let diagnosis = Diagnosis {
         settings: *settings,
         variance_index,
-        evidence,
-        effect,
+        evidence: None,
+        effect: None,
         not_defined,
         measured_acf,
         nominal_acf,
@@ -275,11 +265,27 @@ pub fn diagnose_segmented(
         nominal_oscillation,
         sentences: Vec::new(),
     };
-    diagnosis.sentences = diagnosis.compose();
-    Ok(diagnosis)
+    Ok(diagnosis.with_evidence(evidence))
 }
 
 impl Diagnosis {
+    /// The diagnosis with the matched Ivar `evidence` (and its verdict and sentences) in
+    /// place of what it had: [`diagnose_segmented`] of the same record with that
+    /// evidence, so that the indices and ACFs can be formed while the evidence is
+    /// estimated. Where Ivar is not defined the evidence is left out, as there.
+    #[must_use]
+    pub fn with_evidence(mut self, evidence: Option<Evidence>) -> Self {
+        let defined = self.not_defined.is_none();
+        self.evidence = if defined { evidence } else { None };
+        self.effect = defined.then(|| {
+            self.evidence.map_or(MismatchEffect::Inconclusive, |e| {
+                e.effect(self.settings.ivar_lower, self.settings.ivar_upper)
+            })
+        });
+        self.sentences = self.compose();
+        self
+    }
+
     /// Ivar (eq. 14); `None` when it is not defined (the set-point does not change over
     /// the record).
     pub fn variance_index(&self) -> Option<f64> {

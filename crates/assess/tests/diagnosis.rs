@@ -221,3 +221,22 @@ fn a_constant_control_error_is_not_defined() {
     assert_eq!(d.not_defined(), None);
     assert_eq!(d.effect(), Some(MismatchEffect::Inconclusive));
 }
+
+/// The matched Ivar joined to a diagnosis formed without it gives the diagnosis formed
+/// with it, field by field and sentence by sentence: on a degraded loop, without any
+/// evidence, and on regulation data (where the evidence is left out).
+#[test]
+fn evidence_joined_later_gives_the_same_diagnosis() {
+    let r = square_set_point();
+    let run = integral_loop(&r, 0.5, 2.5, 0.02, 2);
+    let (_, y, _, y0, _) = &run;
+    let found = evidence(&r, &run);
+    let flat = vec![1.0; N];
+    for (r, evidence) in [(&r, found), (&r, None), (&flat, found)] {
+        let together = diagnose(r, y, y0, evidence, &settings()).unwrap();
+        let later = diagnose(r, y, y0, None, &settings())
+            .unwrap()
+            .with_evidence(evidence);
+        assert_eq!(together, later);
+    }
+}

@@ -427,8 +427,8 @@ impl<'s> Prepared<'s> {
         &self.quality
     }
 
-    /// The second half: the controller replay and the innovations beside the matched Ivar,
-    /// then the indices per CV. Each is deterministic, whatever the number of threads.
+    /// The second half: the controller replay, the innovations and the indices per CV
+    /// beside the matched Ivar, which then joins the indices. Each is deterministic, whatever the number of threads.
     ///
     /// # Errors
     /// A quantity that cannot be computed (a non-finite index, a base case that does not
@@ -499,12 +499,6 @@ impl<'s> Prepared<'s> {
                 self.memory,
             )
         };
-        // The three are independent, and each is deterministic on its own; the diagnosis
-        // needs the matched Ivar.
-        let ((replay, innovations), mismatch) =
-            rayon::join(|| rayon::join(replay, innovations), estimate);
-        let mismatch = mismatch?;
-
         let diagnosis_settings = DiagnosisSettings {
             ivar_lower: spec.ivar_lower,
             ivar_upper: spec.ivar_upper,
@@ -512,17 +506,17 @@ impl<'s> Prepared<'s> {
             ..DiagnosisSettings::default()
         };
         let p = s.outputs.len();
+        // The indices and ACFs per CV; the matched Ivar joins them once estimated.
         let diagnose = || -> Result<Vec<Diagnosis>> {
             (0..p)
                 .into_par_iter()
                 .map(|i| {
-                    let evidence = mismatch.evidence.as_ref().and_then(|e| e.evidence()[i]);
                     nomsens_assess::diagnose_segmented(
                         &s.set_points[i],
                         &s.outputs[i],
                         &s.nominal_outputs[i],
                         lengths,
-                        evidence,
+                        None,
                         &diagnosis_settings,
                     )
                     .map_err(assess_error(
@@ -535,7 +529,20 @@ impl<'s> Prepared<'s> {
                 })
                 .collect()
         };
-        let (diagnoses, innovations) = (diagnose()?, innovations?);
+        // The four are independent, and each is deterministic on its own.
+        let (((replay, innovations), diagnoses), mismatch) = rayon::join(
+            || rayon::join(|| rayon::join(replay, innovations), diagnose),
+            estimate,
+        );
+        let mismatch = mismatch?;
+        let diagnoses: Vec<Diagnosis> = diagnoses?
+            .into_iter()
+            .enumerate()
+            .map(|(i, diagnosis)| {
+                diagnosis.with_evidence(mismatch.evidence.as_ref().and_then(|e| e.evidence()[i]))
+            })
+            .collect();
+        let innovations = innovations?;
         let variances = (0..p)
             .map(|i| {
                 let variance = |signal: &[f64]| {
