@@ -499,13 +499,11 @@ pub fn mismatch_evidence_channels(
         .collect();
     let mut block = 1.0f64;
     let mut widening = vec![1.0f64; p];
-    for (i, &(own, w)) in rules
-        .iter()
-        .enumerate()
-        .filter_map(|(i, r)| Some((i, r.as_ref()?)))
-    {
-        block = block.max(own);
-        widening[i] = w;
+    for (i, rule) in rules.iter().enumerate() {
+        if let Some((own, w)) = *rule {
+            block = block.max(own);
+            widening[i] = w;
+        }
     }
     let block = (block.ceil() as usize).clamp(1, (n / 20).max(1));
     let (sub, per_block) = grid(n, block);
