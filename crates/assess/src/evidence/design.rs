@@ -290,25 +290,29 @@ fn apply_over(
 }
 
 /// For each sub-block of `sub` samples (sub-block b holds samples b·sub ..), the sums over
-/// its samples within the rows of A's columns times w: column-major, `A.columns()` per
-/// sub-block, added into `out`. Sub-block by sub-block, each sum one [`super::lags::dot`].
+/// its samples within the rows of A's columns times w, added into `out`'s column b from
+/// its row `first_row` on (`A.columns()` rows). The signals may be a run of the record's:
+/// their sample 0 is the record's sample `origin`. Sub-block by sub-block, each sum one
+/// [`super::lags::dot`].
 pub(crate) fn block_sums(
     a: &Design<'_>,
     w: &[f64],
     segments: &[SegmentRows],
     sub: usize,
     out: &mut DMatrix<f64>,
+    (origin, first_row): (usize, usize),
 ) {
-    let c = a.layout.constant();
+    let c = first_row + a.layout.constant();
     for (start, rows) in segments {
         let mut block_start = rows.start;
         while block_start < rows.end {
-            let b = block_start / sub;
-            let block_end = ((b + 1) * sub).min(rows.end);
+            let b = (block_start + origin) / sub;
+            let block_end = ((b + 1) * sub - origin).min(rows.end);
             let rows_out = out.nrows();
             for s in 0..a.layout.sources {
                 for (f, lags, col) in a.parts(s) {
-                    let sums = &mut out.as_mut_slice()[b * rows_out + col..][..lags.len()];
+                    let sums =
+                        &mut out.as_mut_slice()[b * rows_out + first_row + col..][..lags.len()];
                     // Lag by lag, the samples at which it reads within the segment.
                     for (sum, lag) in sums.iter_mut().zip(lags.clone()) {
                         let first = (*start + lag).max(block_start);
@@ -450,7 +454,7 @@ mod tests {
         }
         let sub = 7;
         let mut sums = DMatrix::zeros(a.layout.columns(), n.div_ceil(sub));
-        block_sums(&a, &e, &segments, sub, &mut sums);
+        block_sums(&a, &e, &segments, sub, &mut sums, (0, 0));
         for block in 0..n.div_ceil(sub) {
             for col in 0..a.layout.columns() {
                 let want: f64 = (block * sub..((block + 1) * sub).min(n))
@@ -458,6 +462,58 @@ mod tests {
                     .sum();
                 assert!((sums[(col, block)] - want).abs() <= 1e-12 * (1.0 + want.abs()));
             }
+        }
+    }
+
+    /// A run of the record's samples from `origin` (a segment of its own) adds its sums
+    /// into the record's sub-blocks, from the row asked.
+    #[test]
+    fn block_sums_of_a_run_land_in_the_records_sub_blocks() {
+        let n = 500;
+        let raw: Vec<Vec<f64>> = (0..3).map(|k| signal(n, 0.02 * (k + 1) as f64)).collect();
+        let origin = 123;
+        let run: Vec<&[f64]> = raw.iter().map(|s| &s[origin..]).collect();
+        let a = Design::with_ones(
+            Layout {
+                sources: 1,
+                fir: 3,
+                tail: 2,
+                first_lag: 1,
+            },
+            &run,
+        );
+        let e = signal(n, 0.9);
+        let segments: Vec<SegmentRows> = vec![(0, 5..n - origin)];
+        let (sub, first_row) = (10, 2);
+        let columns = a.layout.columns();
+        let mut sums = DMatrix::zeros(first_row + columns, n.div_ceil(sub));
+        block_sums(
+            &a,
+            &e[origin..],
+            &segments,
+            sub,
+            &mut sums,
+            (origin, first_row),
+        );
+        let x = explicit(&a, &segments, n - origin);
+        for block in 0..n.div_ceil(sub) {
+            for col in 0..columns {
+                let want: f64 = (block * sub..((block + 1) * sub).min(n))
+                    .filter(|&t| t >= origin)
+                    .map(|t| x[(t - origin, col)] * e[t])
+                    .sum();
+                let got = sums[(first_row + col, block)];
+                assert!(
+                    (got - want).abs() <= 1e-12 * (1.0 + want.abs()),
+                    "{block} {col}"
+                );
+            }
+            assert!(
+                sums.column(block)
+                    .rows(0, first_row)
+                    .iter()
+                    .all(|&v| v == 0.0)
+            );
         }
     }
 

@@ -108,10 +108,10 @@ use crate::record::RecordedLoop;
 use crate::systems::NominalSensitivity;
 use basis::{expand, laguerre_forms, laguerre_impulses};
 use bootstrap::{BlockBootstrap, grid, politis_white};
-use design::{Design, Layout, SegmentRows, apply, block_sums, cross, gram};
+use design::{Design, Layout, SegmentRows, apply, apply_within, block_sums, cross, gram};
 use dof::{effective_blocks, t_widening, widened_replicates};
 use fit::{CvFit, fit_cv};
-use index::{IndexForm, index_signals};
+use index::{IndexForm, IndexStream};
 use instruments::{first_stage, input_condition, inverse};
 pub use outcome::{ChannelEvidence, Evidence, ModelErrorEstimate};
 use settings::MIN_MODEL_ERROR_LENGTH;
@@ -365,47 +365,58 @@ pub fn mismatch_evidence_channels(
         });
     }
 
-    // Stage 4: each CV's index as a quadratic form, its nominal control error and the
-    // gradient of its index.
+    // Stage 4: each CV's index as a quadratic form and the gradient of its index, its
+    // design streamed (`index.rs`).
     let filters = sensitivity.column_filters()?;
+    let stream_of = |i: usize| IndexStream {
+        filters: &filters,
+        cv: i,
+        inputs: &u,
+        sy: &sy,
+        segments: &segments,
+        pole,
+        k_tail,
+        history: layout.first_lag + layout.fir,
+    };
     struct CvIndex {
-        blocks: Vec<Vec<Vec<f64>>>,
-        constants: Vec<Vec<f64>>,
         form: IndexForm,
         variance: f64,
-        /// The centred nominal control error â − mean.
-        nominal_error: Vec<f64>,
+        /// The nominal control error's mean, (Σa − sᵀĝ)/n.
+        mean: f64,
         /// ĉ = Φᵀ(â − mean)/n.
         gradient_part: DVector<f64>,
     }
-    let ones = vec![1.0; n];
     let indices: Vec<CvIndex> = (0..p)
         .into_par_iter()
         .map(|i| {
-            let mut filters = filters.clone();
-            let (blocks, constants) =
-                index_signals(&mut filters, i, (&u, &sy), segment_lengths, (pole, k_tail))?;
-            let block_refs: Vec<Vec<&[f64]>> = blocks.iter().map(|b| refs(b)).collect();
-            let design = |k: usize| Design {
-                layout,
-                signals: &block_refs[k],
-                constant: Some(&constants[k]),
-            };
             let mut h = DMatrix::zeros(p * pg, p * pg);
             let (mut b, mut s) = (DVector::zeros(p * pg), DVector::zeros(p * pg));
-            for k in 0..p {
-                for l in k..p {
-                    let g = gram(&design(k), &design(l), &segments);
-                    h.view_mut((k * pg, l * pg), (pg, pg)).copy_from(&g);
-                    if l != k {
-                        h.view_mut((l * pg, k * pg), (pg, pg))
-                            .copy_from(&g.transpose());
+            stream_of(i).for_each_run(|run, rows| {
+                let design = |k: usize| Design {
+                    layout,
+                    signals: &run.signals[k],
+                    constant: Some(run.constants[k]),
+                };
+                let piece = [(0, rows.clone())];
+                let len = rows.end;
+                for k in 0..p {
+                    for l in k..p {
+                        let g = gram(&design(k), &design(l), &piece);
+                        let mut block = h.view_mut((k * pg, l * pg), (pg, pg));
+                        block += g;
                     }
+                    let at = run.origin;
+                    let mut part = b.rows_mut(k * pg, pg);
+                    part += cross(&design(k), &a[i][at..at + len], &piece);
+                    let mut part = s.rows_mut(k * pg, pg);
+                    part += cross(&design(k), run.ones, &piece);
                 }
-                b.rows_mut(k * pg, pg)
-                    .copy_from(&cross(&design(k), &a[i], &segments));
-                s.rows_mut(k * pg, pg)
-                    .copy_from(&cross(&design(k), &ones, &segments));
+            })?;
+            for k in 0..p {
+                for l in k + 1..p {
+                    let upper = h.view((k * pg, l * pg), (pg, pg)).transpose();
+                    h.view_mut((l * pg, k * pg), (pg, pg)).copy_from(&upper);
+                }
             }
             let form = IndexForm {
                 h,
@@ -416,29 +427,13 @@ pub fn mismatch_evidence_channels(
                 n: n as f64,
             };
             let variance = form.variance(&stacked);
-            let mut nominal_error = a[i].clone();
-            let mut effect = vec![0.0; n];
-            for (k, fit) in fits.iter().enumerate() {
-                apply(&design(k), &fit.theta, &segments, &mut effect);
-                nominal_error
-                    .iter_mut()
-                    .zip(&effect)
-                    .for_each(|(x, f)| *x -= f);
-            }
-            let mean = nominal_error.iter().sum::<f64>() / n as f64;
-            nominal_error.iter_mut().for_each(|x| *x -= mean);
-            let mut gradient_part = DVector::zeros(p * pg);
-            for k in 0..p {
-                let c = cross(&design(k), &nominal_error, &segments) / n as f64;
-                gradient_part.rows_mut(k * pg, pg).copy_from(&c);
-            }
-            drop(block_refs);
+            // Φᵀ(a − Φĝ − mean) = b − Hĝ − mean·s, with the mean (Σa − sᵀĝ)/n.
+            let mean = (form.a_sum - form.s.dot(&stacked)) / n as f64;
+            let gradient_part = (&form.b - &form.h * &stacked - &form.s * mean) / n as f64;
             Ok(CvIndex {
-                blocks,
-                constants,
                 form,
                 variance,
-                nominal_error,
+                mean,
                 gradient_part,
             })
         })
@@ -519,6 +514,7 @@ pub fn mismatch_evidence_channels(
                 &fit.rows,
                 sub,
                 &mut scores,
+                (0, 0),
             );
             &fit.gain * scores
         })
@@ -532,24 +528,47 @@ pub fn mismatch_evidence_channels(
     for mut column in changes.column_iter_mut() {
         column -= &mean_change;
     }
+    // Each CV's index scores per sub-block, Σ Φ(t)·(â(t) − mean), its design streamed
+    // again with the nominal control error formed run by run.
     let index_scores: Vec<DMatrix<f64>> = indices
         .par_iter()
-        .map(|index| {
-            let block_refs: Vec<Vec<&[f64]>> = index.blocks.iter().map(|b| refs(b)).collect();
+        .enumerate()
+        .map(|(i, index)| {
             let mut sums = DMatrix::zeros(p * pg, n_sub);
-            for k in 0..p {
-                let design = Design {
+            let mut nominal_error = Vec::new();
+            let mut effect = Vec::new();
+            stream_of(i).for_each_run(|run, rows| {
+                let design = |k: usize| Design {
                     layout,
-                    signals: &block_refs[k],
-                    constant: Some(&index.constants[k]),
+                    signals: &run.signals[k],
+                    constant: Some(run.constants[k]),
                 };
-                let mut part = DMatrix::zeros(pg, n_sub);
-                block_sums(&design, &index.nominal_error, &segments, sub, &mut part);
-                sums.rows_mut(k * pg, pg).copy_from(&part);
-            }
-            sums
+                let piece = [(0, rows.clone())];
+                let at = run.origin;
+                nominal_error.clear();
+                nominal_error.extend(a[i][at..at + rows.end].iter().map(|x| x - index.mean));
+                effect.resize(rows.end, 0.0);
+                for (k, fit) in fits.iter().enumerate() {
+                    apply_within(&design(k), &fit.theta, &piece, &mut effect);
+                    nominal_error[rows.clone()]
+                        .iter_mut()
+                        .zip(&effect[rows.clone()])
+                        .for_each(|(x, f)| *x -= f);
+                }
+                for k in 0..p {
+                    block_sums(
+                        &design(k),
+                        &nominal_error,
+                        &piece,
+                        sub,
+                        &mut sums,
+                        (at, k * pg),
+                    );
+                }
+            })?;
+            Ok(sums)
         })
-        .collect();
+        .collect::<Result<_>>()?;
     let centred: Vec<DMatrix<f64>> = indices.iter().map(|x| x.form.centred()).collect();
     let mut series: Vec<&DMatrix<f64>> = vec![&changes];
     series.extend(index_scores.iter());
