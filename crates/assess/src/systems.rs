@@ -634,6 +634,14 @@ impl ColumnFilter {
         Ok(())
     }
 
+    /// The outputs per sample.
+    pub(crate) fn n_outputs(&self) -> usize {
+        match self {
+            Self::Transfer(_) => 1,
+            Self::Realised { simulator, .. } => simulator.n_outputs(),
+        }
+    }
+
     /// Sets the state to zero.
     pub(crate) fn reset(&mut self) {
         match self {

@@ -192,7 +192,7 @@ pub(crate) fn expand(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::evidence::design::prefilter_into;
+    use crate::evidence::direct_prefilter;
 
     /// The prefilter commutes with the Laguerre forms, each segment from rest (the filtered
     /// equation's forms are those of the filtered source): to 1e-12 of the forms' size, on
@@ -205,28 +205,15 @@ mod tests {
         let x: Vec<f64> = (0..n)
             .map(|t| (t as f64 * 0.013).sin() + 0.5 * (t as f64 * 0.31).cos())
             .collect();
-        let segments: Vec<(usize, std::ops::Range<usize>)> = lengths
-            .iter()
-            .scan(0, |start, &length| {
-                let segment = (*start, *start..*start + length);
-                *start += length;
-                Some(segment)
-            })
-            .collect();
         let (pole, k) = (0.87, 3);
         let poly = [1.0, -1.6, 0.75, -0.15];
-        let mut filtered = vec![0.0; n];
-        prefilter_into(&x, &poly, &segments, &mut filtered);
-        let mut forms_of_filtered: Vec<Vec<f64>> = (0..k).map(|_| vec![0.0; n]).collect();
-        for (start, rows) in &segments {
-            laguerre_forms_into(&filtered, *start..rows.end, pole, &mut forms_of_filtered);
-        }
+        let filtered = direct_prefilter(&x, &poly, &lengths);
+        let forms_of_filtered = laguerre_forms(&filtered, &lengths, pole, k);
         for (form, commuted) in laguerre_forms(&x, &lengths, pole, k)
             .iter()
             .zip(&forms_of_filtered)
         {
-            let mut want = vec![0.0; n];
-            prefilter_into(form, &poly, &segments, &mut want);
+            let want = direct_prefilter(form, &poly, &lengths);
             let scale = want.iter().fold(0.0f64, |m, v| m.max(v.abs()));
             for (t, (a, b)) in commuted.iter().zip(&want).enumerate() {
                 assert!(

@@ -221,37 +221,17 @@ pub(crate) fn cross(a: &Design<'_>, e: &[f64], segments: &[SegmentRows]) -> DVec
 /// slice stays in cache while every column's term is added.
 const CHUNK: usize = 4096;
 
-/// A·θ at every sample of every segment (not only its rows) into `out`: each sample's
-/// terms added in the order of the columns, the samples chunk by chunk.
-pub(crate) fn apply(a: &Design<'_>, theta: &[f64], segments: &[SegmentRows], out: &mut [f64]) {
-    apply_over(a, theta, segments, out, false);
-}
-
-/// A·θ at the rows of every segment only into `out` (the other samples untouched), as
-/// [`apply`] forms them.
+/// A·θ at the rows of every segment into `out` (the other samples untouched): each
+/// sample's terms added in the order of the columns, the samples chunk by chunk.
 pub(crate) fn apply_within(
     a: &Design<'_>,
     theta: &[f64],
     segments: &[SegmentRows],
     out: &mut [f64],
 ) {
-    apply_over(a, theta, segments, out, true);
-}
-
-fn apply_over(
-    a: &Design<'_>,
-    theta: &[f64],
-    segments: &[SegmentRows],
-    out: &mut [f64],
-    rows_only: bool,
-) {
     let c = a.layout.constant();
     for (start, rows) in segments {
-        let span = if rows_only {
-            rows.clone()
-        } else {
-            *start..rows.end
-        };
+        let span = rows.clone();
         match a.constant {
             None => out[span.clone()].fill(theta[c]),
             Some(k) => {
@@ -335,47 +315,6 @@ pub(crate) fn block_sums(
     }
 }
 
-/// `signal` filtered by the polynomial `poly` (poly[0] = 1, in powers of q⁻¹), each segment
-/// from rest, into `out` (every sample of every segment written). Past a segment's
-/// first `poly.len() − 1` samples it runs term by term over chunks of samples, each
-/// sample's terms added in the order of the powers as a sample-by-sample sum would,
-/// so that the loops vectorise and the sums are the same.
-pub(crate) fn prefilter_into(
-    signal: &[f64],
-    poly: &[f64],
-    segments: &[SegmentRows],
-    out: &mut [f64],
-) {
-    let order = poly.len() - 1;
-    for (start, rows) in segments {
-        let (start, end) = (*start, rows.end);
-        let head = (start + order).min(end);
-        for t in start..head {
-            let reach = t - start;
-            let mut v = signal[t];
-            for (k, a) in poly.iter().enumerate().take(reach + 1).skip(1) {
-                v += a * signal[t - k];
-            }
-            out[t] = v;
-        }
-        let mut chunk_start = head;
-        while chunk_start < end {
-            let chunk_end = (chunk_start + CHUNK).min(end);
-            let target = &mut out[chunk_start..chunk_end];
-            target.copy_from_slice(&signal[chunk_start..chunk_end]);
-            for (k, &a) in poly.iter().enumerate().skip(1) {
-                for (y, x) in target
-                    .iter_mut()
-                    .zip(&signal[chunk_start - k..chunk_end - k])
-                {
-                    *y += a * x;
-                }
-            }
-            chunk_start = chunk_end;
-        }
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -445,7 +384,7 @@ mod tests {
         assert!((&c - &want).amax() <= 1e-10 * want.amax(), "cross");
         let theta: Vec<f64> = (0..a.layout.columns()).map(|k| (k as f64).sin()).collect();
         let mut fitted = vec![0.0; n];
-        apply(&a, &theta, &segments, &mut fitted);
+        apply_within(&a, &theta, &segments, &mut fitted);
         let want = &xa * DVector::from_column_slice(&theta);
         for (_, rows) in &segments {
             for t in rows.clone() {
@@ -515,13 +454,5 @@ mod tests {
                     .all(|&v| v == 0.0)
             );
         }
-    }
-
-    #[test]
-    fn prefilter_runs_each_segment_from_rest() {
-        let x = vec![1.0, 2.0, 3.0, 4.0, 5.0];
-        let mut y = vec![0.0; 5];
-        prefilter_into(&x, &[1.0, -0.5], &[(0, 0..2), (2, 2..5)], &mut y);
-        assert_eq!(y, vec![1.0, 1.5, 3.0, 2.5, 3.0]);
     }
 }

@@ -1,14 +1,13 @@
 //! One CV's row of ΔG by instrumental variables and its refinements (the module
 //! documentation's stages 2 and 3), and what the interval needs of it.
 
-use nalgebra::DMatrix;
+use nalgebra::{DMatrix, DVector};
 
-use super::basis::laguerre_forms_into;
-use super::design::{Design, Layout, SegmentRows, apply, cross, gram, prefilter_into};
+use super::design::{Design, Layout, SegmentRows, apply_within, cross, gram};
 use super::instruments::inverse;
 use super::noise::noise_model;
-use super::refs;
 use super::settings::EvidenceSettings;
+use super::stream::{Run, RunFilter, Runs, Source};
 use crate::error::{Error, Result};
 
 /// One CV's estimate: the parameters (the constant as a level), the map from the sums of
@@ -18,78 +17,106 @@ pub(super) struct CvFit {
     pub(super) theta: Vec<f64>,
     /// K: ĝ − g ≈ K·Σ z̃(t)·ε(t), the constant's row as the level's.
     pub(super) gain: DMatrix<f64>,
-    /// The filtered instruments (each MV's and its forms; `None` when the equation error
-    /// is white and the unfiltered instruments serve), the filtered residual ε̂ over the
-    /// rows, and the rows.
-    pub(super) instruments: Option<Vec<Vec<f64>>>,
+    /// The noise model A that filtered the equation the estimate solves (`[1]`: the
+    /// unfiltered one, its equation error white); the instruments z̃ are A applied to the
+    /// MVs' set-point-driven parts, and their forms.
+    pub(super) prefilter: Vec<f64>,
+    /// The filtered residual ε̂ over the rows (zero elsewhere), and the rows.
     pub(super) residual: Vec<f64>,
     pub(super) rows: Vec<SegmentRows>,
 }
 
-/// The prefiltered equation's signals: regressors, instruments and target, each one
-/// vector over the record, written again by every refinement.
-struct FilteredSignals {
-    regressors: Vec<Vec<f64>>,
-    instruments: Vec<Vec<f64>>,
-    target: Vec<f64>,
+/// Each of `signals` (the MVs, or their set-point-driven parts) filtered by `poly` and
+/// followed by its `k_tail` forms, as streamed sources.
+pub(super) fn filtered_sources<'a>(
+    signals: &'a [Vec<f64>],
+    poly: &[f64],
+    k_tail: usize,
+) -> impl Iterator<Item = Source<'a>> + 'a {
+    let filter = if poly.len() == 1 {
+        RunFilter::Identity
+    } else {
+        RunFilter::polynomial(poly)
+    };
+    signals.iter().map(move |s| Source {
+        signal: Some(s),
+        filter: filter.clone(),
+        forms: k_tail,
+    })
+}
+
+/// The design of `layout` (a constant column of ones) over the run's signals from
+/// `first` on.
+pub(super) fn design_in<'b>(layout: Layout, run: &Run<'b>, first: usize) -> Design<'b> {
+    let width = layout.sources * (1 + layout.tail);
+    Design::with_ones(layout, &run.signals[first..first + width])
+}
+
+/// `target − X·θ` at the rows of every segment into `out` (the other samples untouched),
+/// with X the design of `layout` over the first streamed sources, and the target
+/// `target`, or when `None` the source streamed after them.
+fn residual_into(
+    runs: &mut Runs<'_>,
+    layout: Layout,
+    theta: &[f64],
+    target: Option<&[f64]>,
+    out: &mut [f64],
+) -> Result<()> {
+    let width = layout.sources * (1 + layout.tail);
+    let mut fitted = Vec::new();
+    runs.for_each_run(|run, rows| {
+        let x = design_in(layout, run, 0);
+        fitted.resize(rows.end, 0.0);
+        apply_within(&x, theta, &[(0, rows.clone())], &mut fitted);
+        let at = run.origin;
+        let target = match target {
+            Some(e) => &e[at..at + rows.end],
+            None => run.signals[width],
+        };
+        for t in rows {
+            out[at + t] = target[t] - fitted[t];
+        }
+    })
 }
 
 /// The instrumental-variable estimate of CV `i`'s row of ΔG with its refinements (module
-/// documentation, stages 2 and 3).
+/// documentation, stages 2 and 3), from the unfiltered equation's estimate `theta` and
+/// the inverse of its normal equations `gain`. The regressors are the MVs `u` and the
+/// instruments their set-point-driven parts `u0`, each with its forms, streamed.
 pub(super) fn fit_cv(
     e: &[f64],
-    (layout, u_signals, z_signals): (Layout, &[Vec<f64>], &[Vec<f64>]),
-    initial_gain: &DMatrix<f64>,
+    (layout, u, u0): (Layout, &[Vec<f64>], &[Vec<f64>]),
+    (mut gain, mut theta): (DMatrix<f64>, Vec<f64>),
     segments: &[SegmentRows],
     settings: &EvidenceSettings,
     quantity: &'static str,
 ) -> Result<CvFit> {
     let n = e.len();
-    let (u_refs, z_refs) = (refs(u_signals), refs(z_signals));
-    let (x, z) = (
-        Design::with_ones(layout, &u_refs),
-        Design::with_ones(layout, &z_refs),
-    );
-    let mut gain = initial_gain.clone();
-    let mut theta: Vec<f64> = (&gain * cross(&z, e, segments)).iter().copied().collect();
-    // The fitted values, then in place the residual e − fitted.
+    let (pole, k_tail) = (settings.tail_pole, layout.tail);
+    let history = layout.first_lag + layout.fir;
+    let width = layout.sources * (1 + k_tail);
+    // The residual e − X·θ, later the scores' residual ε̂.
     let mut work = vec![0.0; n];
-    let mut buffers: Option<FilteredSignals> = None;
-    // The rows of the filtered equation the estimate solves; `None` for the unfiltered one.
-    let mut filtered_rows: Option<Vec<SegmentRows>> = None;
+    // The noise model and the rows of the filtered equation the estimate solves; `None`
+    // for the unfiltered one.
+    let mut filtered: Option<(Vec<f64>, Vec<SegmentRows>)> = None;
     let mut equation_theta = theta.clone();
     let c = layout.constant();
     for _ in 0..settings.refinements {
-        apply(&x, &theta, segments, &mut work);
-        work.iter_mut().zip(e).for_each(|(f, e)| *f = e - *f);
+        let mut unfiltered = Runs {
+            sources: filtered_sources(u, &[1.0], k_tail).collect(),
+            segments,
+            pole,
+            history,
+        };
+        residual_into(&mut unfiltered, layout, &theta, Some(e), &mut work)?;
         let poly = noise_model(&work, segments, settings.noise_order);
         if poly.len() == 1 {
             // White: the unfiltered equation is the filtered one.
-            filtered_rows = None;
+            filtered = None;
             break;
         }
         let order = poly.len() - 1;
-        let f = buffers.get_or_insert_with(|| FilteredSignals {
-            regressors: u_signals.iter().map(|_| vec![0.0; n]).collect(),
-            instruments: z_signals.iter().map(|_| vec![0.0; n]).collect(),
-            target: vec![0.0; n],
-        });
-        // A commutes with the Laguerre forms (both LTI, each segment from rest): each
-        // source is filtered, and the forms are those of the filtered source.
-        for (signals, out) in [
-            (u_signals, &mut f.regressors),
-            (z_signals, &mut f.instruments),
-        ] {
-            let group = 1 + layout.tail;
-            for (source, filtered) in signals.chunks(group).zip(out.chunks_mut(group)) {
-                let (head, forms) = filtered.split_at_mut(1);
-                prefilter_into(&source[0], &poly, segments, &mut head[0]);
-                for (start, rows) in segments {
-                    laguerre_forms_into(&head[0], *start..rows.end, settings.tail_pole, forms);
-                }
-            }
-        }
-        prefilter_into(e, &poly, segments, &mut f.target);
         let rows: Vec<SegmentRows> = segments
             .iter()
             .filter_map(|(start, r)| {
@@ -97,64 +124,80 @@ pub(super) fn fit_cv(
                 (first < r.end).then_some((*start, first..r.end))
             })
             .collect();
-        let (xf_refs, zf_refs) = (refs(&f.regressors), refs(&f.instruments));
-        let xd = Design {
-            layout,
-            signals: &xf_refs,
-            constant: None,
+        // A commutes with the Laguerre forms (both LTI, each segment from rest): each
+        // source is filtered, and the forms are those of the filtered source.
+        let mut sources: Vec<Source<'_>> = filtered_sources(u, &poly, k_tail)
+            .chain(filtered_sources(u0, &poly, k_tail))
+            .collect();
+        sources.push(Source {
+            signal: Some(e),
+            filter: RunFilter::polynomial(&poly),
+            forms: 0,
+        });
+        let mut runs = Runs {
+            sources,
+            segments: &rows,
+            pole,
+            history,
         };
-        let zd = Design {
-            layout,
-            signals: &zf_refs,
-            constant: None,
-        };
+        let columns = layout.columns();
+        let mut normal = DMatrix::zeros(columns, columns);
+        let mut right = DVector::zeros(columns);
+        runs.for_each_run(|run, piece| {
+            let (xd, zd) = (design_in(layout, run, 0), design_in(layout, run, width));
+            let piece = [(0, piece)];
+            normal += gram(&zd, &xd, &piece);
+            right += cross(&zd, run.signals[2 * width], &piece);
+        })?;
         let no_factor = || Error::NonFiniteIndex {
             quantity,
             value: f64::NAN,
         };
-        gain = inverse(&gram(&zd, &xd, &rows)).ok_or_else(no_factor)?;
-        equation_theta = (&gain * cross(&zd, &f.target, &rows))
-            .iter()
-            .copied()
-            .collect();
+        gain = inverse(&normal).ok_or_else(no_factor)?;
+        equation_theta = (&gain * right).iter().copied().collect();
         // The filtered equation's constant is A(1)·c.
         let dc: f64 = poly.iter().sum();
         let to_level = if dc.abs() >= 0.1 { 1.0 / dc } else { 0.0 };
         theta = equation_theta.clone();
         theta[c] *= to_level;
         gain.row_mut(c).scale_mut(to_level);
-        filtered_rows = Some(rows);
+        filtered = Some((poly, rows));
     }
     // The scores' residual ε̂ over the rows of the equation the estimate solves.
-    let (instruments, residual, rows) = match (filtered_rows, buffers) {
-        (Some(rows), Some(f)) => {
-            let xf_refs = refs(&f.regressors);
-            let xd = Design {
-                layout,
-                signals: &xf_refs,
-                constant: None,
+    let (prefilter, rows) = match filtered {
+        Some((poly, rows)) => {
+            let mut sources: Vec<Source<'_>> = filtered_sources(u, &poly, k_tail).collect();
+            sources.push(Source {
+                signal: Some(e),
+                filter: RunFilter::polynomial(&poly),
+                forms: 0,
+            });
+            let mut runs = Runs {
+                sources,
+                segments: &rows,
+                pole,
+                history,
             };
-            apply(&xd, &equation_theta, &rows, &mut work);
-            let mut residual = vec![0.0; n];
-            for (_, r) in &rows {
-                for t in r.clone() {
-                    residual[t] = f.target[t] - work[t];
-                }
-            }
-            drop(xf_refs);
-            (Some(f.instruments), residual, rows)
+            work.fill(0.0);
+            residual_into(&mut runs, layout, &equation_theta, None, &mut work)?;
+            (poly, rows)
         }
-        _ => {
-            apply(&x, &theta, segments, &mut work);
-            work.iter_mut().zip(e).for_each(|(f, e)| *f = e - *f);
-            (None, work, segments.to_vec())
+        None => {
+            let mut runs = Runs {
+                sources: filtered_sources(u, &[1.0], k_tail).collect(),
+                segments,
+                pole,
+                history,
+            };
+            residual_into(&mut runs, layout, &theta, Some(e), &mut work)?;
+            (vec![1.0], segments.to_vec())
         }
     };
     Ok(CvFit {
         theta,
         gain,
-        instruments,
-        residual,
+        prefilter,
+        residual: work,
         rows,
     })
 }

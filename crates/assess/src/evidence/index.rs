@@ -3,135 +3,50 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use super::basis::FormStream;
-use super::design::SegmentRows;
-use crate::error::Result;
+use super::stream::{Run, RunFilter, Source};
 use crate::systems::ColumnFilter;
 
-/// The samples of the index design streamed at a time (at least the design's history).
-const STREAM_CHUNK: usize = 8192;
-
-/// CV i's index design streamed over the record a run of samples at a time: per input
-/// channel k of S0, each MV's S0_ik-filtered signal (scaled to CV i's units) and its K
-/// Laguerre forms, and the filtered 1, with no vector of the record's length. S0's column
-/// filters and the forms run from rest at each segment's start and continue from run to
-/// run; each run holds the `history` samples before it that the design's lags read.
-pub(super) struct IndexStream<'a> {
-    pub(super) filters: &'a [ColumnFilter],
-    pub(super) cv: usize,
-    pub(super) inputs: &'a [Vec<f64>],
-    pub(super) sy: &'a [f64],
-    pub(super) segments: &'a [SegmentRows],
-    pub(super) pole: f64,
-    pub(super) k_tail: usize,
-    /// The design's longest lag.
-    pub(super) history: usize,
-}
-
-/// One run of the index design: per input channel k, its signals (each MV's filtered
-/// signal, then its forms) and its constant's signal, over the record's samples
-/// `origin..origin + len`, indexed from `origin`.
-pub(super) struct IndexRun<'b> {
-    pub(super) signals: &'b [Vec<&'b [f64]>],
-    pub(super) constants: &'b [&'b [f64]],
-    /// Ones, as many as the run's samples.
-    pub(super) ones: &'b [f64],
-    pub(super) origin: usize,
-}
-
-impl IndexStream<'_> {
-    /// Calls `visit(run, rows)` for each run, `rows` being the run's rows (those of the
-    /// segments' rows it holds) in the run's indexing. A segment's first run starts at its
-    /// start, a later one [`IndexStream::history`] samples before its rows.
-    pub(super) fn for_each_run(
-        &self,
-        mut visit: impl FnMut(&IndexRun<'_>, std::ops::Range<usize>),
-    ) -> Result<()> {
-        let p = self.filters.len();
-        let group = 1 + self.k_tail;
-        let per_channel = self.inputs.len() * group;
-        let chunk = STREAM_CHUNK.max(self.history);
-        let width = self.history + chunk;
-        // One filter per channel and source (each MV, then the 1), each with its state.
-        let sources = self.inputs.len() + 1;
-        let mut filters: Vec<ColumnFilter> = self
-            .filters
-            .iter()
-            .flat_map(|f| std::iter::repeat_n(f, sources).cloned())
-            .collect();
-        let mut buffers: Vec<Vec<Vec<f64>>> = (0..p)
-            .map(|_| (0..per_channel).map(|_| vec![0.0; width]).collect())
-            .collect();
-        let mut constants: Vec<Vec<f64>> = (0..p).map(|_| vec![0.0; width]).collect();
-        let mut streams: Vec<FormStream> = (0..p * self.inputs.len())
-            .map(|_| FormStream::new(self.pole, self.k_tail))
-            .collect();
-        let mut scratch = vec![0.0; chunk * p];
-        let ones = vec![1.0; width];
-        let i = self.cv;
-        for (start, rows) in self.segments {
-            filters.iter_mut().for_each(ColumnFilter::reset);
-            streams.iter_mut().for_each(FormStream::reset);
-            let (mut first, mut history) = (*start, 0);
-            while first < rows.end {
-                let last = (first + chunk).min(rows.end);
-                let len = last - first;
-                let span = history..history + len;
-                for (k, channel) in filters.chunks_mut(sources).enumerate() {
-                    let scale = self.sy[i] / self.sy[k];
-                    let scratch = &mut scratch[..len * p];
-                    let mut run = |filter: &mut ColumnFilter, input: &[f64], out: &mut [f64]| {
-                        filter.run(input, scratch)?;
-                        for (o, sample) in out.iter_mut().zip(scratch.chunks_exact(p)) {
-                            *o = sample[i] * scale;
-                        }
-                        Ok::<_, crate::error::Error>(())
-                    };
-                    let (unit, per_input) = channel.split_last_mut().expect("the 1's filter");
-                    for (j, (u, filter)) in self.inputs.iter().zip(per_input).enumerate() {
-                        let block = &mut buffers[k][j * group..(j + 1) * group];
-                        let (head, forms) = block.split_at_mut(1);
-                        run(filter, &u[first..last], &mut head[0][span.clone()])?;
-                        streams[k * self.inputs.len() + j].extend(
-                            &head[0][span.clone()],
-                            forms,
-                            history,
-                        );
-                    }
-                    run(unit, &ones[..len], &mut constants[k][span.clone()])?;
-                }
-                let origin = first - history;
-                let filled = history + len;
-                let signals: Vec<Vec<&[f64]>> = buffers
-                    .iter()
-                    .map(|b| b.iter().map(|s| &s[..filled]).collect())
-                    .collect();
-                let constant_refs: Vec<&[f64]> = constants.iter().map(|c| &c[..filled]).collect();
-                let from = rows.start.max(first);
-                if from < last {
-                    visit(
-                        &IndexRun {
-                            signals: &signals,
-                            constants: &constant_refs,
-                            ones: &ones[..filled],
-                            origin,
-                        },
-                        from - origin..last - origin,
-                    );
-                }
-                drop((signals, constant_refs));
-                // The next run's history: this run's last samples.
-                if last < rows.end {
-                    for signal in buffers.iter_mut().flatten().chain(constants.iter_mut()) {
-                        signal.copy_within(filled - self.history..filled, 0);
-                    }
-                }
-                history = self.history;
-                first = last;
-            }
+/// CV i's index design as streamed sources ([`Runs`]): per input channel k of S0, each
+/// MV's S0_ik-filtered signal (scaled to CV i's units) and its K Laguerre forms, then the
+/// filtered 1.
+pub(super) fn index_sources<'a>(
+    filters: &[ColumnFilter],
+    cv: usize,
+    (inputs, sy): (&'a [Vec<f64>], &[f64]),
+    k_tail: usize,
+) -> Vec<Source<'a>> {
+    let mut sources = Vec::with_capacity(filters.len() * (inputs.len() + 1));
+    for (k, filter) in filters.iter().enumerate() {
+        let scale = sy[cv] / sy[k];
+        for u in inputs {
+            sources.push(Source {
+                signal: Some(u),
+                filter: RunFilter::row(filter, cv, scale),
+                forms: k_tail,
+            });
         }
-        Ok(())
+        sources.push(Source {
+            signal: None,
+            filter: RunFilter::row(filter, cv, scale),
+            forms: 0,
+        });
     }
+    sources
+}
+
+/// Input channel k's signals (each MV's and its forms) and constant within a run of
+/// [`index_sources`] of `m` MVs.
+pub(super) fn channel<'b>(
+    run: &Run<'b>,
+    k: usize,
+    (m, k_tail): (usize, usize),
+) -> (&'b [&'b [f64]], &'b [f64]) {
+    let width = m * (1 + k_tail);
+    let first = k * (width + 1);
+    (
+        &run.signals[first..first + width],
+        run.signals[first + width],
+    )
 }
 
 /// CV i's index as a quadratic form in the stacked parameters G of every CV:
@@ -161,6 +76,7 @@ impl IndexForm {
 mod tests {
     use super::*;
     use crate::evidence::basis::laguerre_forms;
+    use crate::evidence::stream::{Runs, STREAM_CHUNK};
     use crate::evidence::test_signal;
     use crate::systems::NominalSensitivity;
     use nomsens_lti::{Discrete, StateSpace};
@@ -227,39 +143,35 @@ mod tests {
                 want.push(signals);
                 want_constants.push(column(&vec![1.0; n]));
             }
-            let stream = IndexStream {
-                filters: &filters,
-                cv,
-                inputs: &inputs,
-                sy: &sy,
+            let mut runs = Runs {
+                sources: index_sources(&filters, cv, (&inputs, &sy), k_tail),
                 segments: &segments,
                 pole,
-                k_tail,
                 history,
             };
             let mut covered = vec![0usize; n];
             let mut worst = 0.0f64;
-            stream
-                .for_each_run(|run, rows| {
-                    for t in rows.clone() {
-                        covered[run.origin + t] += 1;
-                    }
-                    // Its history: the samples before its rows, within the segment.
-                    let span = rows.start.saturating_sub(history)..rows.end;
-                    for k in 0..2 {
-                        for (got, want) in run.signals[k].iter().zip(&want[k]) {
-                            for t in span.clone() {
-                                worst = worst.max((got[t] - want[run.origin + t]).abs());
-                            }
-                        }
+            runs.for_each_run(|run, rows| {
+                for t in rows.clone() {
+                    covered[run.origin + t] += 1;
+                }
+                // Its history: the samples before its rows, within the segment.
+                let span = rows.start.saturating_sub(history)..rows.end;
+                for k in 0..2 {
+                    let (signals, constant) = channel(run, k, (2, k_tail));
+                    for (got, want) in signals.iter().zip(&want[k]) {
                         for t in span.clone() {
-                            let diff = run.constants[k][t] - want_constants[k][run.origin + t];
-                            worst = worst.max(diff.abs());
+                            worst = worst.max((got[t] - want[run.origin + t]).abs());
                         }
                     }
-                    assert!(run.ones[..rows.end].iter().all(|&v| v == 1.0));
-                })
-                .unwrap();
+                    for t in span.clone() {
+                        let diff = constant[t] - want_constants[k][run.origin + t];
+                        worst = worst.max(diff.abs());
+                    }
+                }
+                assert!(run.ones[..rows.end].iter().all(|&v| v == 1.0));
+            })
+            .unwrap();
             assert!(worst <= 1e-12, "CV {cv}: off by {worst}");
             for (start, rows) in &segments {
                 for t in *start..rows.end {

@@ -85,7 +85,10 @@
 //! (`lags.rs`), every sum of a Gram in one pass over the rows (chunk by chunk, so that each
 //! signal is read from memory once), and their products with coefficients are FIR filters.
 //! The sums are added in a fixed order, so the result does not depend on the number of
-//! threads.
+//! threads. No design's signals are held over the record: the regressors, the
+//! instruments, the filtered equation and S0's rows of the design are formed a run of
+//! samples at a time, each pass over them again (`stream.rs`), and what stays is a few
+//! vectors per CV (its residuals and its influence series).
 
 mod basis;
 mod bootstrap;
@@ -99,6 +102,7 @@ mod laguerre_products;
 mod noise;
 mod outcome;
 mod settings;
+mod stream;
 
 use nalgebra::{DMatrix, DVector};
 
@@ -106,12 +110,12 @@ use crate::error::{Error, Result, check_len};
 use crate::indices::{population_variance_of, require_changing_set_point};
 use crate::record::RecordedLoop;
 use crate::systems::NominalSensitivity;
-use basis::{expand, laguerre_forms, laguerre_impulses};
+use basis::{expand, laguerre_impulses};
 use bootstrap::{BlockBootstrap, grid, politis_white};
-use design::{Design, Layout, SegmentRows, apply, apply_within, block_sums, cross, gram};
+use design::{Design, Layout, SegmentRows, apply_within, block_sums, cross, gram};
 use dof::{effective_blocks, t_widening, widened_replicates};
-use fit::{CvFit, fit_cv};
-use index::{IndexForm, IndexStream};
+use fit::{CvFit, design_in, filtered_sources, fit_cv};
+use index::{IndexForm, channel, index_sources};
 use instruments::{first_stage, input_condition, inverse};
 pub use outcome::{ChannelEvidence, Evidence, ModelErrorEstimate};
 use settings::MIN_MODEL_ERROR_LENGTH;
@@ -120,6 +124,7 @@ pub use settings::{
     EvidenceSettings, FIR_BEYOND_DELAY, FIRST_STAGE_FOLDS, FIRST_STAGE_LAGS, FIRST_STAGE_TAILS,
     MAX_NOISE_ORDER, MAX_TAIL_FUNCTIONS, MEMORY_HORIZON, MIN_REPLICATES, SAMPLES_PER_PARAMETER,
 };
+use stream::Runs;
 
 /// The matched Ivar of a SISO record (r, u, y, ŷ, y0) under the nominal sensitivity S0,
 /// and its bootstrap interval (see the module documentation for the method and its
@@ -170,15 +175,23 @@ pub(crate) fn test_signal(n: usize, omega: f64) -> Vec<f64> {
         .collect()
 }
 
-/// A signal and its K Laguerre forms, as a design's source.
-fn with_forms(signal: Vec<f64>, segment_lengths: &[usize], pole: f64, k: usize) -> Vec<Vec<f64>> {
-    let forms = laguerre_forms(&signal, segment_lengths, pole, k);
-    std::iter::once(signal).chain(forms).collect()
-}
-
-/// Borrowed slices of `signals`.
-fn refs(signals: &[Vec<f64>]) -> Vec<&[f64]> {
-    signals.iter().map(Vec::as_slice).collect()
+/// `signal` filtered by the polynomial `poly` in q⁻¹ sample by sample, each segment of
+/// `lengths` from rest: the reference of the streamed prefilter.
+#[cfg(test)]
+pub(crate) fn direct_prefilter(signal: &[f64], poly: &[f64], lengths: &[usize]) -> Vec<f64> {
+    let mut out = vec![0.0; signal.len()];
+    let mut start = 0;
+    for &length in lengths {
+        for t in start..start + length {
+            let mut v = signal[t];
+            for (k, a) in poly.iter().enumerate().skip(1).take(t - start) {
+                v += a * signal[t - k];
+            }
+            out[t] = v;
+        }
+        start += length;
+    }
+    out
 }
 
 /// The matched Ivar of each CV of a record of any shape (p CVs, m MVs; SISO is the 1 × 1
@@ -304,33 +317,48 @@ pub fn mismatch_evidence_channels(
         .collect();
     let pole = settings.tail_pole;
     let u: Vec<Vec<f64>> = (0..m).map(|j| scaled(record.inputs()[j], su[j])).collect();
-    let u_signals: Vec<Vec<f64>> = u
-        .iter()
-        .flat_map(|u| with_forms(u.clone(), segment_lengths, pole, k_tail))
-        .collect();
 
     // Stage 1: the instruments, the MVs' set-point-driven parts.
     // The first stage's Laguerre pole follows the nominal loop's slowest mode.
     let first_pole = sensitivity.spectral_radius().clamp(0.0, 0.999);
     let r_scaled: Vec<Vec<f64>> = (0..p).map(|c| scaled(set_points[c], sy[c])).collect();
     let u0 = first_stage(&u, r_scaled, &segments, first_pole, parameters)?;
-    let z_signals: Vec<Vec<f64>> = u0
-        .into_iter()
-        .flat_map(|s| with_forms(s, segment_lengths, pole, k_tail))
-        .collect();
-    let (u_refs, z_refs) = (refs(&u_signals), refs(&z_signals));
-    let (x, z) = (
-        Design::with_ones(layout, &u_refs),
-        Design::with_ones(layout, &z_refs),
-    );
+    // The unfiltered equation's normal equations, the instruments' Gram and each CV's
+    // cross products, the regressors (the MVs and their forms) and the instruments
+    // streamed.
+    let history = layout.first_lag + layout.fir;
+    let width = m * (1 + k_tail);
+    let mut unfiltered = Runs {
+        sources: filtered_sources(&u, &[1.0], k_tail)
+            .chain(filtered_sources(&u0, &[1.0], k_tail))
+            .collect(),
+        segments: &segments,
+        pole,
+        history,
+    };
+    let mut normal = DMatrix::zeros(pg, pg);
+    let mut instruments_gram = DMatrix::zeros(pg, pg);
+    let mut crosses = vec![DVector::zeros(pg); p];
+    unfiltered.for_each_run(|run, rows| {
+        let (x, z) = (design_in(layout, run, 0), design_in(layout, run, width));
+        let piece = [(0, rows.clone())];
+        normal += gram(&z, &x, &piece);
+        if m > 1 {
+            instruments_gram += gram(&z, &z, &piece);
+        }
+        for (sum, e) in crosses.iter_mut().zip(&e) {
+            *sum += cross(&z, &e[run.origin..run.origin + rows.end], &piece);
+        }
+    })?;
+    drop(unfiltered);
     let quantity = "the model-error estimate (its normal equations)";
-    let initial_gain = inverse(&gram(&z, &x, &segments)).ok_or(Error::NonFiniteIndex {
+    let initial_gain = inverse(&normal).ok_or(Error::NonFiniteIndex {
         quantity,
         value: f64::NAN,
     })?;
     // The MVs' separation (one MV is separated from none).
     let condition = if m > 1 {
-        input_condition(&gram(&z, &z, &segments), m, l_g, k_tail)
+        input_condition(&instruments_gram, m, l_g, k_tail)
     } else {
         1.0
     };
@@ -339,24 +367,19 @@ pub fn mismatch_evidence_channels(
     let fits: Vec<CvFit> = (0..p)
         .into_par_iter()
         .map(|i| {
+            let theta = (&initial_gain * &crosses[i]).iter().copied().collect();
             fit_cv(
                 &e[i],
-                (layout, &u_signals, &z_signals),
-                &initial_gain,
+                (layout, &u, &u0),
+                (initial_gain.clone(), theta),
                 &segments,
                 settings,
                 quantity,
             )
         })
         .collect::<Result<_>>()?;
-    // The regressors and the residuals e are done with, and the unfiltered instruments
-    // unless a fit's equation error was white.
-    drop(u_signals);
+    // The residuals e are done with.
     drop(e);
-    let unfiltered = fits
-        .iter()
-        .any(|f| f.instruments.is_none())
-        .then_some(z_signals);
     let stacked = DVector::from_iterator(p * pg, fits.iter().flat_map(|f| f.theta.iter().copied()));
     if let Some(&value) = stacked.iter().find(|v| !v.is_finite()) {
         return Err(Error::NonFiniteIndex {
@@ -368,14 +391,10 @@ pub fn mismatch_evidence_channels(
     // Stage 4: each CV's index as a quadratic form and the gradient of its index, its
     // design streamed (`index.rs`).
     let filters = sensitivity.column_filters()?;
-    let stream_of = |i: usize| IndexStream {
-        filters: &filters,
-        cv: i,
-        inputs: &u,
-        sy: &sy,
+    let stream_of = |i: usize| Runs {
+        sources: index_sources(&filters, i, (&u, &sy), k_tail),
         segments: &segments,
         pole,
-        k_tail,
         history: layout.first_lag + layout.fir,
     };
     struct CvIndex {
@@ -392,10 +411,13 @@ pub fn mismatch_evidence_channels(
             let mut h = DMatrix::zeros(p * pg, p * pg);
             let (mut b, mut s) = (DVector::zeros(p * pg), DVector::zeros(p * pg));
             stream_of(i).for_each_run(|run, rows| {
-                let design = |k: usize| Design {
-                    layout,
-                    signals: &run.signals[k],
-                    constant: Some(run.constants[k]),
+                let design = |k: usize| {
+                    let (signals, constant) = channel(run, k, (m, k_tail));
+                    Design {
+                        layout,
+                        signals,
+                        constant: Some(constant),
+                    }
                 };
                 let piece = [(0, rows.clone())];
                 let len = rows.end;
@@ -441,21 +463,13 @@ pub fn mismatch_evidence_channels(
 
     // Stage 5: the block length from each index's influence series,
     // s_i(t) = Σ_k ε̂_k(t)·(Z̃_k·K_kᵀ·∇_k θ_i)(t), and the bootstrap.
-    let instrument_refs: Vec<Vec<&[f64]>> = fits
-        .iter()
-        .map(|f| {
-            refs(
-                f.instruments
-                    .as_deref()
-                    .or(unfiltered.as_deref())
-                    .expect("the unfiltered instruments are kept while a fit uses them"),
-            )
-        })
-        .collect();
-    let instrument_design = |k: usize| Design {
-        layout,
-        signals: &instrument_refs[k],
-        constant: None,
+    // Each fit's instruments z̃ (its prefilter applied to the set-point-driven parts, and
+    // their forms), streamed over its rows.
+    let instrument_runs = |k: usize| Runs {
+        sources: filtered_sources(&u0, &fits[k].prefilter, k_tail).collect(),
+        segments: &fits[k].rows,
+        pole,
+        history,
     };
     // Per CV: the rule's block length of its influence series, and its index's widening
     // for the degrees of freedom of its spread (`dof.rs`), from the series' sums over
@@ -465,33 +479,31 @@ pub fn mismatch_evidence_channels(
         .enumerate()
         .map(|(i, index)| {
             if index.variance.is_nan() || index.variance <= 0.0 {
-                return None;
+                return Ok(None);
             }
             let scale = 2.0 * error_variance[i] / (index.variance * index.variance);
             let mut influence = vec![0.0; n];
-            let mut weighted = vec![0.0; n];
+            let mut weighted = Vec::new();
             for (k, fit) in fits.iter().enumerate() {
                 let grad = index.gradient_part.rows(k * pg, pg) * scale;
                 let w = fit.gain.transpose() * grad;
-                apply(
-                    &instrument_design(k),
-                    w.as_slice(),
-                    &fit.rows,
-                    &mut weighted,
-                );
-                for (_, rows) in &fit.rows {
-                    for t in rows.clone() {
-                        influence[t] += fit.residual[t] * weighted[t];
+                instrument_runs(k).for_each_run(|run, rows| {
+                    weighted.resize(rows.end, 0.0);
+                    let z = design_in(layout, run, 0);
+                    apply_within(&z, w.as_slice(), &[(0, rows.clone())], &mut weighted);
+                    let at = run.origin;
+                    for t in rows {
+                        influence[at + t] += fit.residual[at + t] * weighted[t];
                     }
-                }
+                })?;
             }
             let own = politis_white(&influence);
             let length = (own.ceil() as usize).clamp(1, (n / 20).max(1));
             let widening = effective_blocks(&influence, length)
                 .map_or(1.0, |dof| t_widening(dof, settings.confidence));
-            Some((own, widening))
+            Ok(Some((own, widening)))
         })
-        .collect();
+        .collect::<Result<_>>()?;
     let mut block = 1.0f64;
     let mut widening = vec![1.0f64; p];
     for (i, rule) in rules.iter().enumerate() {
@@ -508,17 +520,15 @@ pub fn mismatch_evidence_channels(
         .enumerate()
         .map(|(k, fit)| {
             let mut scores = DMatrix::zeros(pg, n_sub);
-            block_sums(
-                &instrument_design(k),
-                &fit.residual,
-                &fit.rows,
-                sub,
-                &mut scores,
-                (0, 0),
-            );
-            &fit.gain * scores
+            instrument_runs(k).for_each_run(|run, rows| {
+                let z = design_in(layout, run, 0);
+                let at = run.origin;
+                let residual = &fit.residual[at..at + rows.end];
+                block_sums(&z, residual, &[(0, rows)], sub, &mut scores, (at, 0));
+            })?;
+            Ok(&fit.gain * scores)
         })
-        .collect();
+        .collect::<Result<_>>()?;
     let mut changes = DMatrix::zeros(p * pg, n_sub);
     for (k, part) in fit_changes.iter().enumerate() {
         changes.rows_mut(k * pg, pg).copy_from(part);
@@ -538,10 +548,13 @@ pub fn mismatch_evidence_channels(
             let mut nominal_error = Vec::new();
             let mut effect = Vec::new();
             stream_of(i).for_each_run(|run, rows| {
-                let design = |k: usize| Design {
-                    layout,
-                    signals: &run.signals[k],
-                    constant: Some(run.constants[k]),
+                let design = |k: usize| {
+                    let (signals, constant) = channel(run, k, (m, k_tail));
+                    Design {
+                        layout,
+                        signals,
+                        constant: Some(constant),
+                    }
                 };
                 let piece = [(0, rows.clone())];
                 let at = run.origin;
