@@ -3,9 +3,9 @@
 
 use nalgebra::DMatrix;
 
-use super::basis::{FORM_CHUNK, FormStream};
 use super::design::{Design, Layout, SegmentRows, apply_within};
 use super::laguerre_products::first_stage_products;
+use super::stream::{RunFilter, Runs, Source};
 use super::{FIRST_STAGE_FOLDS, FIRST_STAGE_LAGS, FIRST_STAGE_TAILS};
 use crate::error::{Error, Result};
 
@@ -106,7 +106,7 @@ pub(super) fn first_stage(
         for (sum, c) in fold_crosses[fold].iter_mut().zip(c) {
             *sum += c;
         }
-    });
+    })?;
     let full_gram = fold_grams
         .iter()
         .fold(DMatrix::zeros(columns, columns), |a, g| a + g);
@@ -180,21 +180,16 @@ pub(super) fn first_stage(
         for (out, theta) in fitted.iter_mut().zip(&thetas[fold]) {
             apply_within(&design, theta, &[(0, piece.clone())], &mut out[offset..end]);
         }
-    });
+    })?;
     Ok(fitted)
 }
-
-/// The samples of the set-points' forms the first stage computes at a time (a multiple
-/// of four, and of [`FORM_CHUNK`], so that they are those of `laguerre_forms` bit for
-/// bit): every form of a run stays in cache while its sums are formed.
-const STREAM_CHUNK: usize = 2 * FORM_CHUNK;
 
 /// The samples before a run that the first stage's design reads: its lags and the
 /// state of the forms' all-pass section one sample earlier.
 const STREAM_HISTORY: usize = FIRST_STAGE_LAGS + 1;
 
-/// The first stage's design streamed over the record: the set-points' moves and their
-/// Laguerre forms, a run of samples at a time.
+/// The first stage's design streamed over the record ([`Runs`]): the set-points' moves
+/// and their Laguerre forms, a run of samples at a time, dealt to the blocks' folds.
 struct Streamed<'a> {
     moves: &'a [Vec<f64>],
     segments: &'a [SegmentRows],
@@ -206,74 +201,55 @@ struct Streamed<'a> {
 impl Streamed<'_> {
     /// Calls `visit(fold, sources, offset, rows)` for each piece of a block within a run:
     /// `sources[i]` holds set-point i's moves and its `k` forms over the samples
-    /// `offset..offset + len` of one segment, indexed from `offset`, and `rows` are the
-    /// piece's rows in that indexing. A segment's first run starts at its start
-    /// (`offset`, read as zero before, as the whole record's design is); a later one
-    /// holds [`STREAM_HISTORY`] samples before its rows, all that the design reads there.
+    /// `offset..` of one segment, indexed from `offset`, and `rows` are the piece's rows
+    /// in that indexing (a run holds [`STREAM_HISTORY`] samples before its rows, all
+    /// that the design reads there, but a segment's first).
     fn for_each_piece(
         &self,
         k: usize,
         mut visit: impl FnMut(usize, &[Vec<&[f64]>], usize, std::ops::Range<usize>),
-    ) {
-        let p = self.moves.len();
-        let width = STREAM_HISTORY + STREAM_CHUNK;
-        let mut buffers: Vec<Vec<Vec<f64>>> = (0..p)
-            .map(|_| (0..k).map(|_| vec![0.0; width]).collect())
-            .collect();
-        let mut streams: Vec<FormStream> = (0..p).map(|_| FormStream::new(self.pole, k)).collect();
+    ) -> Result<()> {
+        let mut runs = Runs {
+            sources: self
+                .moves
+                .iter()
+                .map(|r| Source {
+                    signal: Some(r),
+                    filter: RunFilter::Identity,
+                    forms: k,
+                })
+                .collect(),
+            segments: self.segments,
+            pole: self.pole,
+            history: STREAM_HISTORY,
+        };
         let mut next_block = 0;
-        for (start, rows) in self.segments {
-            streams.iter_mut().for_each(FormStream::reset);
-            let (mut first, mut history) = (*start, 0);
-            while first < rows.end {
-                let last = (first + STREAM_CHUNK).min(rows.end);
-                let offset = first - history;
-                for ((stream, forms), r) in streams.iter_mut().zip(&mut buffers).zip(self.moves) {
-                    stream.extend(&r[first..last], forms, history);
+        runs.for_each_run(|run, rows| {
+            let offset = run.origin;
+            let sources: Vec<Vec<&[f64]>> =
+                run.signals.chunks(1 + k).map(<[&[f64]]>::to_vec).collect();
+            let (first, last) = (offset + rows.start, offset + rows.end);
+            // The blocks that meet this run, from the first not yet done.
+            let mut b = next_block;
+            while let Some((fold, (_, block))) = self.blocks.get(b) {
+                if block.start >= last {
+                    break;
                 }
-                let sources: Vec<Vec<&[f64]>> = buffers
-                    .iter()
-                    .zip(self.moves)
-                    .map(|(forms, r)| {
-                        std::iter::once(&r[offset..last])
-                            .chain(forms.iter().map(|f| &f[..last - offset]))
-                            .collect()
-                    })
-                    .collect();
-                // The blocks that meet this run, from the first not yet done.
-                let mut b = next_block;
-                while let Some((fold, (block_start, block))) = self.blocks.get(b) {
-                    if *block_start != *start || block.start >= last {
-                        break;
-                    }
-                    let piece = block.start.max(first)..block.end.min(last);
-                    if !piece.is_empty() {
-                        visit(
-                            *fold,
-                            &sources,
-                            offset,
-                            piece.start - offset..piece.end - offset,
-                        );
-                    }
-                    if block.end <= last {
-                        next_block = b + 1;
-                    }
-                    b += 1;
+                let piece = block.start.max(first)..block.end.min(last);
+                if !piece.is_empty() {
+                    visit(
+                        *fold,
+                        &sources,
+                        offset,
+                        piece.start - offset..piece.end - offset,
+                    );
                 }
-                drop(sources);
-                // The next run's history: this run's last samples.
-                let filled = history + (last - first);
-                if last < rows.end {
-                    for forms in &mut buffers {
-                        for f in forms.iter_mut() {
-                            f.copy_within(filled - STREAM_HISTORY..filled, 0);
-                        }
-                    }
+                if block.end <= last {
+                    next_block = b + 1;
                 }
-                history = STREAM_HISTORY;
-                first = last;
+                b += 1;
             }
-        }
+        })
     }
 }
 
@@ -426,7 +402,7 @@ mod tests {
     /// with blocks that cross the runs, for one set-point and for two.
     #[test]
     fn streamed_pieces_equal_the_whole_records_design() {
-        let lengths = [9000, 3 * STREAM_CHUNK + 17, 700];
+        let lengths = [9000, 3 * crate::evidence::stream::STREAM_CHUNK + 17, 700];
         let n: usize = lengths.iter().sum();
         let segments: Vec<SegmentRows> = vec![
             (0, 0..9000),
@@ -460,19 +436,21 @@ mod tests {
             let mut grams = vec![DMatrix::zeros(columns, columns); FIRST_STAGE_FOLDS];
             let theta: Vec<f64> = (0..columns).map(|c| (c as f64 * 0.7).cos()).collect();
             let mut fitted = vec![0.0; n];
-            streamed.for_each_piece(k, |fold, local, offset, piece| {
-                let len = local[0][0].len();
-                let inputs = [&u[offset..offset + len]];
-                grams[fold] +=
-                    first_stage_products(local, &inputs, &[(0, piece.clone())], lags, pole).0;
-                let signals: Vec<&[f64]> = local.iter().flatten().copied().collect();
-                apply_within(
-                    &design_of(&signals, p, k),
-                    &theta,
-                    &[(0, piece)],
-                    &mut fitted[offset..offset + len],
-                );
-            });
+            streamed
+                .for_each_piece(k, |fold, local, offset, piece| {
+                    let len = local[0][0].len();
+                    let inputs = [&u[offset..offset + len]];
+                    grams[fold] +=
+                        first_stage_products(local, &inputs, &[(0, piece.clone())], lags, pole).0;
+                    let signals: Vec<&[f64]> = local.iter().flatten().copied().collect();
+                    apply_within(
+                        &design_of(&signals, p, k),
+                        &theta,
+                        &[(0, piece)],
+                        &mut fitted[offset..offset + len],
+                    );
+                })
+                .unwrap();
             let signals: Vec<&[f64]> = sources.iter().flatten().copied().collect();
             let design = design_of(&signals, p, k);
             let mut want_fitted = vec![0.0; n];
