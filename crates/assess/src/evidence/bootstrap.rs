@@ -21,6 +21,56 @@ const MAX_RULE_LAGS: usize = 2000;
 /// The autocovariances the block rule forms at a time, in one pass over the series.
 const RULE_LAG_BATCH: usize = 32;
 
+/// The lags whose autocovariances the block rule forms by direct sums; beyond them it
+/// forms every lag up to [`FFT_RULE_LAGS`], then up to its last, by FFT.
+const DIRECT_RULE_LAGS: usize = 2 * RULE_LAG_BATCH;
+
+/// The lags of the block rule's first FFT stage.
+const FFT_RULE_LAGS: usize = 512;
+
+/// The sums Σ_t x(t)·x(t + k) for k = 0..=last (the series zero beyond its end), by FFT
+/// over blocks of B ≥ last samples: block j's transform A_j of length 2B (the block, then
+/// zeros) against that of the block with its successor, A_j + (−1)^f·A_(j+1), summed over
+/// the blocks in the frequency domain, then one inverse transform. O(n·log B) with O(B)
+/// memory; its sums differ from the direct ones by rounding (about 1e-15·log₂(2B) of
+/// Σx²).
+pub(crate) fn lagged_sums_fft(x: &[f64], last: usize) -> Vec<f64> {
+    use rustfft::FftPlanner;
+    use rustfft::num_complex::Complex;
+    let b = (last + 1).next_power_of_two().max(16);
+    let size = 2 * b;
+    let mut planner = FftPlanner::<f64>::new();
+    let forward = planner.plan_fft_forward(size);
+    let inverse = planner.plan_fft_inverse(size);
+    let mut scratch = vec![Complex::default(); forward.get_inplace_scratch_len()];
+    let zero = Complex::default();
+    let mut transform = |j: usize, out: &mut Vec<Complex<f64>>| {
+        out.clear();
+        let block = x.get(j * b..((j + 1) * b).min(x.len())).unwrap_or(&[]);
+        out.extend(block.iter().map(|&v| Complex::new(v, 0.0)));
+        out.resize(size, zero);
+        forward.process_with_scratch(out, &mut scratch);
+    };
+    let blocks = x.len().div_ceil(b);
+    let (mut current, mut next) = (Vec::with_capacity(size), Vec::with_capacity(size));
+    let mut sum = vec![zero; size];
+    transform(0, &mut current);
+    for j in 0..blocks {
+        transform(j + 1, &mut next);
+        for (f, ((s, a), a_next)) in sum.iter_mut().zip(&current).zip(&next).enumerate() {
+            let with_next = if f % 2 == 0 { a + a_next } else { a - a_next };
+            *s += a.conj() * with_next;
+        }
+        std::mem::swap(&mut current, &mut next);
+    }
+    let mut scratch = vec![zero; inverse.get_inplace_scratch_len()];
+    inverse.process_with_scratch(&mut sum, &mut scratch);
+    sum[..=last.min(size - 1)]
+        .iter()
+        .map(|c| c.re / size as f64)
+        .collect()
+}
+
 /// The block length that minimises the mean squared error of the circular (or moving)
 /// block bootstrap's variance of the mean of `s`: (2·G²/D)^(1/3)·n^(1/3) with
 /// G = Σ λ(k/M)·|k|·R(k), D = (4/3)·(Σ λ(k/M)·R(k))², λ the flat-top window and M twice
@@ -34,17 +84,29 @@ pub(crate) fn politis_white(s: &[f64]) -> f64 {
     let nf = n as f64;
     let mean = s.iter().sum::<f64>() / nf;
     let centred: Vec<f64> = s.iter().map(|x| x - mean).collect();
-    // The autocovariances of lags `r.len()..=last` appended to `r`, every lag's sum formed
-    // in one pass over the series.
+    // The autocovariances of lags `r.len()..=last` appended to `r`: up to
+    // DIRECT_RULE_LAGS every lag's sum formed in one pass over the series, beyond them
+    // every lag up to FFT_RULE_LAGS (or to the last lag the rule may ask, once past them)
+    // by FFT, so that a series of long memory costs O(n·log) rather than O(n) per lag.
     let extend = |r: &mut Vec<f64>, last: usize| {
-        let jobs: Vec<super::lags::Shifted<'_>> = (r.len()..=last)
-            .map(|k| (&centred[..], 0, &centred[..], k as isize))
-            .collect();
-        r.extend(
-            super::lags::shifted_dots(&jobs, 0, &(0..n))
-                .into_iter()
-                .map(|v| v / nf),
-        );
+        if last <= DIRECT_RULE_LAGS {
+            let jobs: Vec<super::lags::Shifted<'_>> = (r.len()..=last)
+                .map(|k| (&centred[..], 0, &centred[..], k as isize))
+                .collect();
+            r.extend(
+                super::lags::shifted_dots(&jobs, 0, &(0..n))
+                    .into_iter()
+                    .map(|v| v / nf),
+            );
+        } else {
+            let reach = if last <= FFT_RULE_LAGS {
+                FFT_RULE_LAGS
+            } else {
+                MAX_RULE_LAGS
+            };
+            let sums = lagged_sums_fft(&centred, reach.min(n / 4).max(last));
+            r.extend(sums[r.len()..].iter().map(|v| v / nf));
+        }
     };
     let mut r = Vec::new();
     extend(&mut r, 0);
@@ -224,6 +286,25 @@ mod tests {
                 x
             })
             .collect()
+    }
+
+    /// The FFT's lagged sums equal the direct sums to 1e-12 of Σx², for series shorter
+    /// than a block, of a whole number of blocks and not, and lags up to the block.
+    #[test]
+    fn fft_lagged_sums_equal_the_direct_sums() {
+        for (n, last) in [(10, 3), (100, 40), (4096, 511), (5000, 512), (30_017, 2000)] {
+            let x = ar1(n, 0.95, n as u64);
+            let fft = lagged_sums_fft(&x, last);
+            assert_eq!(fft.len(), last + 1);
+            let scale: f64 = x.iter().map(|v| v * v).sum();
+            for (k, got) in fft.iter().enumerate() {
+                let want: f64 = (0..n.saturating_sub(k)).map(|t| x[t] * x[t + k]).sum();
+                assert!(
+                    (got - want).abs() <= 1e-12 * scale,
+                    "n {n}, lag {k}: {got} against {want}"
+                );
+            }
+        }
     }
 
     /// White noise gets short blocks. For an AR(1) of pole a, G/Σ λ·R = 2a/(1 − a²), so the
