@@ -729,13 +729,55 @@ fn assert_report_finite(a: &Report) {
 
 /// The scratch directory of this process under a fuzzer: `/dev/shm/nomsens-fuzz-<pid>`
 /// (tmpfs, so the files each input is written to never reach a disk), else in the
-/// system's temporary directory.
+/// system's temporary directory. A fuzzer ends its processes without letting them clean
+/// up, so the first call of a process removes the scratch directories of processes that
+/// have ended (on Linux, where `/proc` tells): only those that hold [`SCRATCH_MARKER`],
+/// which this function writes into each directory it makes.
 pub fn scratch_dir() -> std::path::PathBuf {
+    static SWEPT: std::sync::Once = std::sync::Once::new();
     let base = Path::new("/dev/shm");
     let base = if base.is_dir() {
         base.to_path_buf()
     } else {
         std::env::temp_dir()
     };
-    base.join(format!("nomsens-fuzz-{}", std::process::id()))
+    SWEPT.call_once(|| sweep_scratch(&base));
+    let dir = base.join(format!("{SCRATCH_PREFIX}{}", std::process::id()));
+    if !dir.join(SCRATCH_MARKER).is_file() {
+        std::fs::create_dir_all(&dir).expect("create the scratch directory");
+        std::fs::write(dir.join(SCRATCH_MARKER), b"").expect("mark the scratch directory");
+    }
+    dir
+}
+
+/// The name of a fuzz process's scratch directory, before its process id.
+const SCRATCH_PREFIX: &str = "nomsens-fuzz-";
+
+/// The file that marks a scratch directory as made by [`scratch_dir`].
+pub const SCRATCH_MARKER: &str = ".nomsens-fuzz-scratch";
+
+/// Removes the marked scratch directories under `base` whose process has ended.
+pub fn sweep_scratch(base: &Path) {
+    if !Path::new("/proc/self").is_dir() {
+        return;
+    }
+    let Ok(entries) = std::fs::read_dir(base) else {
+        return;
+    };
+    for entry in entries.flatten() {
+        let name = entry.file_name();
+        let Some(pid) = name
+            .to_str()
+            .and_then(|n| n.strip_prefix(SCRATCH_PREFIX))
+            .and_then(|p| p.parse::<u32>().ok())
+        else {
+            continue;
+        };
+        let path = entry.path();
+        let ended = !Path::new(&format!("/proc/{pid}")).exists();
+        if ended && path.join(SCRATCH_MARKER).is_file() {
+            // Another process may sweep it at the same time; either removal will do.
+            let _ = std::fs::remove_dir_all(&path);
+        }
+    }
 }

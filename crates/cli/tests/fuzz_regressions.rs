@@ -103,3 +103,44 @@ fn assess_mimo() {
 fn output_folder() {
     check_with_seeds("output_folder", harness::check_output_folder);
 }
+
+/// The sweep of the fuzzers' scratch directories removes those it marked whose process
+/// has ended, and nothing else: not an unmarked one, not a live process's, not another
+/// name.
+#[test]
+fn the_scratch_sweep_removes_only_its_own_ended_directories() {
+    let base = std::env::temp_dir().join(format!("nomsens-sweep-test-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&base);
+    // No process has an id this large (Linux's pid_max is at most 2^22).
+    let ended = u32::MAX;
+    let make = |name: String, marked: bool| {
+        let dir = base.join(name);
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(dir.join("data.csv"), b"t,y\n").unwrap();
+        if marked {
+            std::fs::write(dir.join(harness::SCRATCH_MARKER), b"").unwrap();
+        }
+        dir
+    };
+    let swept = make(format!("nomsens-fuzz-{ended}"), true);
+    let unmarked = make(format!("nomsens-fuzz-{}", ended - 1), false);
+    let live = make(format!("nomsens-fuzz-{}", std::process::id()), true);
+    let other = make(format!("user-{ended}"), true);
+    harness::sweep_scratch(&base);
+    let on_linux = Path::new("/proc/self").is_dir();
+    assert_eq!(
+        swept.exists(),
+        !on_linux,
+        "an ended process's marked directory"
+    );
+    assert!(
+        unmarked.join("data.csv").is_file(),
+        "an unmarked directory is kept"
+    );
+    assert!(
+        live.join("data.csv").is_file(),
+        "a live process's directory is kept"
+    );
+    assert!(other.join("data.csv").is_file(), "another name is kept");
+    std::fs::remove_dir_all(&base).unwrap();
+}
