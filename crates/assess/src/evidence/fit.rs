@@ -45,6 +45,39 @@ pub(super) fn filtered_sources<'a>(
     })
 }
 
+/// The MVs, their set-point-driven parts when the instruments are asked for, and the
+/// residual: the signals of the filtered equation.
+type FilteredSignals<'a> = (&'a [Vec<f64>], Option<&'a [Vec<f64>]>, &'a [f64]);
+
+/// The filtered equation streamed over `rows`: the MVs `u` filtered by `poly` with their
+/// forms, then (when given) their set-point-driven parts `u0` the same way, then `e`
+/// filtered.
+fn filtered_equation<'a>(
+    (u, u0, e): FilteredSignals<'a>,
+    poly: &[f64],
+    rows: &'a [SegmentRows],
+    (pole, k_tail): (f64, usize),
+    history: usize,
+) -> Runs<'a> {
+    let mut sources: Vec<Source<'a>> = filtered_sources(u, poly, k_tail)
+        .chain(
+            u0.into_iter()
+                .flat_map(|u0| filtered_sources(u0, poly, k_tail)),
+        )
+        .collect();
+    sources.push(Source {
+        signal: Some(e),
+        filter: RunFilter::polynomial(poly),
+        forms: 0,
+    });
+    Runs {
+        sources,
+        segments: rows,
+        pole,
+        history,
+    }
+}
+
 /// The design of `layout` (a constant column of ones) over the run's signals from
 /// `first` on.
 pub(super) fn design_in<'b>(layout: Layout, run: &Run<'b>, first: usize) -> Design<'b> {
@@ -126,20 +159,7 @@ pub(super) fn fit_cv(
             .collect();
         // A commutes with the Laguerre forms (both LTI, each segment from rest): each
         // source is filtered, and the forms are those of the filtered source.
-        let mut sources: Vec<Source<'_>> = filtered_sources(u, &poly, k_tail)
-            .chain(filtered_sources(u0, &poly, k_tail))
-            .collect();
-        sources.push(Source {
-            signal: Some(e),
-            filter: RunFilter::polynomial(&poly),
-            forms: 0,
-        });
-        let mut runs = Runs {
-            sources,
-            segments: &rows,
-            pole,
-            history,
-        };
+        let mut runs = filtered_equation((u, Some(u0), e), &poly, &rows, (pole, k_tail), history);
         let columns = layout.columns();
         let mut normal = DMatrix::zeros(columns, columns);
         let mut right = DVector::zeros(columns);
@@ -166,18 +186,7 @@ pub(super) fn fit_cv(
     // The scores' residual ε̂ over the rows of the equation the estimate solves.
     let (prefilter, rows) = match filtered {
         Some((poly, rows)) => {
-            let mut sources: Vec<Source<'_>> = filtered_sources(u, &poly, k_tail).collect();
-            sources.push(Source {
-                signal: Some(e),
-                filter: RunFilter::polynomial(&poly),
-                forms: 0,
-            });
-            let mut runs = Runs {
-                sources,
-                segments: &rows,
-                pole,
-                history,
-            };
+            let mut runs = filtered_equation((u, None, e), &poly, &rows, (pole, k_tail), history);
             work.fill(0.0);
             residual_into(&mut runs, layout, &equation_theta, None, &mut work)?;
             (poly, rows)

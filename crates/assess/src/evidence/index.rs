@@ -3,6 +3,7 @@
 
 use nalgebra::{DMatrix, DVector};
 
+use super::design::{Design, Layout};
 use super::stream::{Run, RunFilter, Source};
 use crate::systems::ColumnFilter;
 
@@ -47,6 +48,17 @@ pub(super) fn channel<'b>(
         &run.signals[first..first + width],
         run.signals[first + width],
     )
+}
+
+/// Input channel k's design in `layout` within a run of [`index_sources`], its constant
+/// column the filtered 1.
+pub(super) fn channel_design<'b>(layout: Layout, run: &Run<'b>, k: usize) -> Design<'b> {
+    let (signals, constant) = channel(run, k, (layout.sources, layout.tail));
+    Design {
+        layout,
+        signals,
+        constant: Some(constant),
+    }
 }
 
 /// CV i's index as a quadratic form in the stacked parameters G of every CV:

@@ -112,10 +112,10 @@ use crate::record::RecordedLoop;
 use crate::systems::NominalSensitivity;
 use basis::{expand, laguerre_impulses};
 use bootstrap::{BlockBootstrap, grid, politis_white};
-use design::{Design, Layout, SegmentRows, apply_within, block_sums, cross, gram};
+use design::{Layout, SegmentRows, apply_within, block_sums, cross, gram};
 use dof::{effective_blocks, t_widening, widened_replicates};
 use fit::{CvFit, design_in, filtered_sources, fit_cv};
-use index::{IndexForm, channel, index_sources};
+use index::{IndexForm, channel_design, index_sources};
 use instruments::{first_stage, input_condition, inverse};
 pub use outcome::{ChannelEvidence, Evidence, ModelErrorEstimate};
 use settings::MIN_MODEL_ERROR_LENGTH;
@@ -411,14 +411,7 @@ pub fn mismatch_evidence_channels(
             let mut h = DMatrix::zeros(p * pg, p * pg);
             let (mut b, mut s) = (DVector::zeros(p * pg), DVector::zeros(p * pg));
             stream_of(i).for_each_run(|run, rows| {
-                let design = |k: usize| {
-                    let (signals, constant) = channel(run, k, (m, k_tail));
-                    Design {
-                        layout,
-                        signals,
-                        constant: Some(constant),
-                    }
-                };
+                let design = |k: usize| channel_design(layout, run, k);
                 let piece = [(0, rows.clone())];
                 let len = rows.end;
                 for k in 0..p {
@@ -548,14 +541,7 @@ pub fn mismatch_evidence_channels(
             let mut nominal_error = Vec::new();
             let mut effect = Vec::new();
             stream_of(i).for_each_run(|run, rows| {
-                let design = |k: usize| {
-                    let (signals, constant) = channel(run, k, (m, k_tail));
-                    Design {
-                        layout,
-                        signals,
-                        constant: Some(constant),
-                    }
-                };
+                let design = |k: usize| channel_design(layout, run, k);
                 let piece = [(0, rows.clone())];
                 let at = run.origin;
                 nominal_error.clear();
