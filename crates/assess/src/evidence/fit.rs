@@ -135,14 +135,18 @@ pub(super) fn fit_cv(
     let mut filtered: Option<(Vec<f64>, Vec<SegmentRows>)> = None;
     let mut equation_theta = theta.clone();
     let c = layout.constant();
-    for _ in 0..settings.refinements {
-        let mut unfiltered = Runs {
+    // e − X·θ at every sample, the regressors (the MVs and their forms) streamed.
+    let unfiltered_residual = |theta: &[f64], out: &mut [f64]| {
+        let mut runs = Runs {
             sources: filtered_sources(u, &[1.0], k_tail).collect(),
             segments,
             pole,
             history,
         };
-        residual_into(&mut unfiltered, layout, &theta, Some(e), &mut work)?;
+        residual_into(&mut runs, layout, theta, Some(e), out)
+    };
+    for _ in 0..settings.refinements {
+        unfiltered_residual(&theta, &mut work)?;
         let poly = noise_model(&work, segments, settings.noise_order);
         if poly.len() == 1 {
             // White: the unfiltered equation is the filtered one.
@@ -192,13 +196,7 @@ pub(super) fn fit_cv(
             (poly, rows)
         }
         None => {
-            let mut runs = Runs {
-                sources: filtered_sources(u, &[1.0], k_tail).collect(),
-                segments,
-                pole,
-                history,
-            };
-            residual_into(&mut runs, layout, &theta, Some(e), &mut work)?;
+            unfiltered_residual(&theta, &mut work)?;
             (vec![1.0], segments.to_vec())
         }
     };
