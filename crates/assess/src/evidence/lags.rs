@@ -49,8 +49,9 @@ fn at(f: &[f64], start: usize, t: isize) -> f64 {
 }
 
 /// The chunk loop of [`shifted_dots`], compiled through `pulp`'s runtime dispatch for the
-/// widest instruction set the processor has: the same additions in the same order whatever
-/// it is (sixteen lanes of [`dot`], multiplies and adds never fused).
+/// widest instruction set the processor has, in its vectors ([`simd_dot`]): the same
+/// additions in the same order whatever it is (sixteen lanes of [`dot`], multiplies and
+/// adds never fused).
 struct Dots<'a, 'b> {
     jobs: &'b [Shifted<'a>],
     /// Per job: where its reads of f and g begin, and its row count.
@@ -62,7 +63,7 @@ impl pulp::WithSimd for Dots<'_, '_> {
     type Output = ();
 
     #[inline(always)]
-    fn with_simd<S: pulp::Simd>(self, _simd: S) {
+    fn with_simd<S: pulp::Simd>(self, simd: S) {
         let longest = self.spans.iter().map(|s| s.2).max().unwrap_or(0);
         let mut done = 0;
         while done < longest {
@@ -71,7 +72,8 @@ impl pulp::WithSimd for Dots<'_, '_> {
             {
                 if done < count {
                     let len = CHUNK.min(count - done);
-                    *total += dot(
+                    *total += simd_dot(
+                        simd,
                         &f[fs + done..fs + done + len],
                         &g[gs + done..gs + done + len],
                     );
@@ -80,6 +82,41 @@ impl pulp::WithSimd for Dots<'_, '_> {
             done += CHUNK;
         }
     }
+}
+
+/// [`dot`] in `S`'s vectors: its sixteen sums as 16 / lanes vector accumulators (lane i of
+/// accumulator j is sum j·lanes + i), so that the additions and their order are
+/// [`dot`]'s, bit for bit, whatever the instruction set.
+#[inline(always)]
+fn simd_dot<S: pulp::Simd>(simd: S, a: &[f64], b: &[f64]) -> f64 {
+    const SUMS: usize = 16;
+    let lanes = std::mem::size_of::<S::f64s>() / std::mem::size_of::<f64>();
+    if lanes == 0 || lanes > SUMS || SUMS % lanes != 0 {
+        return dot(a, b);
+    }
+    debug_assert_eq!(a.len(), b.len());
+    let main = a.len() / SUMS * SUMS;
+    let (xs, _) = S::as_simd_f64s(&a[..main]);
+    let (ys, _) = S::as_simd_f64s(&b[..main]);
+    let per = SUMS / lanes;
+    let zero = simd.splat_f64s(0.0);
+    let mut acc = [zero; SUMS];
+    for (x, y) in xs.chunks_exact(per).zip(ys.chunks_exact(per)) {
+        for j in 0..per {
+            acc[j] = simd.add_f64s(acc[j], simd.mul_f64s(x[j], y[j]));
+        }
+    }
+    let flat: &[f64] = pulp::bytemuck::cast_slice(&acc[..per]);
+    let mut half = [0.0; 8];
+    for k in 0..8 {
+        half[k] = flat[k] + flat[k + 8];
+    }
+    let mut total =
+        ((half[0] + half[1]) + (half[2] + half[3])) + ((half[4] + half[5]) + (half[6] + half[7]));
+    for (x, y) in a[main..].iter().zip(&b[main..]) {
+        total += x * y;
+    }
+    total
 }
 
 /// One sum of products of shifted signals, Σ_(t ∈ rows) f(t − shift_f)·g(t − shift_g):
@@ -344,6 +381,31 @@ mod tests {
                     }
                 }
             }
+        }
+    }
+
+    /// The vector kernel adds what [`dot`] adds in its order, bit for bit, on lengths
+    /// below, at and between multiples of its sixteen sums.
+    #[test]
+    fn the_vector_dot_is_the_scalar_dot_bit_for_bit() {
+        struct Both<'a>(&'a [f64], &'a [f64]);
+        impl pulp::WithSimd for Both<'_> {
+            type Output = f64;
+            fn with_simd<S: pulp::Simd>(self, simd: S) -> f64 {
+                simd_dot(simd, self.0, self.1)
+            }
+        }
+        let (f, g) = (signal(300, 0.37), signal(300, 0.011));
+        for len in [0, 1, 15, 16, 17, 31, 32, 100, 255, 300] {
+            let got = pulp::Arch::new().dispatch(Both(&f[..len], &g[..len]));
+            let want = dot(&f[..len], &g[..len]);
+            assert_eq!(
+                got.to_bits(),
+                want.to_bits(),
+                "length {len}: {got} against {want}"
+            );
+            let scalar = simd_dot(pulp::Scalar::new(), &f[..len], &g[..len]);
+            assert_eq!(scalar.to_bits(), want.to_bits(), "scalar, length {len}");
         }
     }
 
