@@ -223,8 +223,8 @@ const CHUNK: usize = 4096;
 
 /// A·θ at the rows of every segment into `out` (the other samples untouched): each
 /// sample's terms added in the order of the columns, the samples chunk by chunk.
-pub(crate) fn apply_within(
-    a: &Design<'_>,
+pub(crate) fn apply_within<'a>(
+    a: &Design<'a>,
     theta: &[f64],
     segments: &[SegmentRows],
     out: &mut [f64],
@@ -240,32 +240,58 @@ pub(crate) fn apply_within(
                 }
             }
         }
+        // Every lagged column's signal, lag and coefficient, in the order of the columns.
+        let terms: Vec<(&[f64], usize, f64)> = (0..a.layout.sources)
+            .flat_map(|s| a.parts(s))
+            .flat_map(|(f, lags, col)| lags.enumerate().map(move |(i, lag)| (f, lag, col + i)))
+            .filter_map(|(f, lag, col)| (theta[col] != 0.0).then_some((f, lag, theta[col])))
+            .collect();
+        // The rows from which every term reads its signal (a lag longer than the segment
+        // so far reads nothing before it).
+        let longest = terms.iter().map(|t| t.1).max().unwrap_or(0);
         let mut chunk_start = span.start;
         while chunk_start < span.end {
             let chunk_end = (chunk_start + CHUNK).min(span.end);
-            for s in 0..a.layout.sources {
-                for (f, lags, col) in a.parts(s) {
-                    for (i, lag) in lags.enumerate() {
-                        let w = theta[col + i];
-                        if w == 0.0 {
-                            continue;
-                        }
-                        // A lag longer than the segment so far reads nothing here.
-                        let first = (*start + lag).max(chunk_start);
-                        if first >= chunk_end {
-                            continue;
-                        }
-                        for (y, x) in out[first..chunk_end]
-                            .iter_mut()
-                            .zip(&f[first - lag..chunk_end - lag])
-                        {
-                            *y += w * x;
-                        }
+            let full = (*start + longest).clamp(chunk_start, chunk_end);
+            for &(f, lag, w) in &terms {
+                let first = (*start + lag).max(chunk_start);
+                if first < full {
+                    for (y, x) in out[first..full].iter_mut().zip(&f[first - lag..full - lag]) {
+                        *y += w * x;
                     }
                 }
             }
+            // Four terms at a time from there: each sample's additions in the same order.
+            let out = &mut out[full..chunk_end];
+            let read = |t: &(&'a [f64], usize, f64)| &t.0[full - t.1..chunk_end - t.1];
+            let mut groups = terms.chunks_exact(4);
+            for g in groups.by_ref() {
+                add_terms(
+                    out,
+                    [read(&g[0]), read(&g[1]), read(&g[2]), read(&g[3])],
+                    [g[0].2, g[1].2, g[2].2, g[3].2],
+                );
+            }
+            for t in groups.remainder() {
+                add_terms(out, [read(t)], [t.2]);
+            }
             chunk_start = chunk_end;
         }
+    }
+}
+
+/// out(t) += w_0·x_0(t), then w_1·x_1(t) and so on, each sample's additions in that
+/// order, all N terms in one pass over `out`.
+#[inline(always)]
+fn add_terms<const N: usize>(out: &mut [f64], xs: [&[f64]; N], ws: [f64; N]) {
+    let len = out.len();
+    let xs = xs.map(|x| &x[..len]);
+    for (t, y) in out.iter_mut().enumerate() {
+        let mut acc = *y;
+        for k in 0..N {
+            acc += ws[k] * xs[k][t];
+        }
+        *y = acc;
     }
 }
 
