@@ -274,6 +274,59 @@ impl DiscreteTfm {
         })
     }
 
+    /// A compact realisation: each nonzero element realised ([`DiscreteTfm::to_ss`] of it
+    /// alone) and reduced ([`StateSpace::minreal`] at `tol` / 2), each row's reduced
+    /// elements side by side and reduced again at `tol` / 2, and the rows' states side by
+    /// side (C block-diagonal by rows). Element by element, so that no realisation holds
+    /// more than one element's states: an FIR element of N coefficients (a DMC's
+    /// step-response model) has N of its own, which [`DiscreteTfm::to_ss`] would hold
+    /// for every element of a row. The impulse response of each row stays within about
+    /// `tol` (ℓ1, relative) of the row's.
+    ///
+    /// # Errors
+    /// As [`StateSpace::minreal`] per element and per row ([`Error::InvalidTolerance`],
+    /// [`Error::OrderTooHigh`] for an element above [`MAX_DENSE_ORDER`] states).
+    pub fn compact_ss(&self, tol: f64) -> Result<DiscreteSs> {
+        let (p, m) = self.shape();
+        let half = tol / 2.0;
+        // The states of one-output `parts` side by side, over `inputs` inputs and `outputs`
+        // outputs: each part's inputs the columns listed, its output the row given.
+        let stack = |parts: &[(DiscreteSs, Vec<usize>, usize)], inputs: usize, outputs: usize| {
+            let n: usize = parts.iter().map(|(ss, _, _)| ss.n_states()).sum();
+            let (mut a, mut b, mut c) = (
+                DMatrix::zeros(n, n),
+                DMatrix::zeros(n, inputs),
+                DMatrix::zeros(outputs, n),
+            );
+            let mut at = 0;
+            for (ss, columns, row) in parts {
+                let k = ss.n_states();
+                a.view_mut((at, at), (k, k)).copy_from(ss.a());
+                for (from, &to) in columns.iter().enumerate() {
+                    b.view_mut((at, to), (k, 1)).copy_from(&ss.b().column(from));
+                }
+                c.view_mut((*row, at), (1, k)).copy_from(&ss.c().row(0));
+                at += k;
+            }
+            StateSpace::new(a, b, c, DMatrix::zeros(outputs, inputs), self.domain)
+        };
+        let mut rows = Vec::with_capacity(p);
+        for i in 0..p {
+            let mut elements = Vec::with_capacity(m);
+            for j in 0..m {
+                let g = self.element(i, j);
+                if g.num().iter().all(|&v| v == 0.0) {
+                    continue;
+                }
+                let element = Self::new(vec![vec![g.clone()]])?.to_ss()?.minreal(half)?;
+                elements.push((element, vec![j], 0));
+            }
+            let row = stack(&elements, m, 1)?.minreal(half)?;
+            rows.push((row, (0..m).collect::<Vec<usize>>(), i));
+        }
+        stack(&rows, m, p)
+    }
+
     /// A transfer matrix from raw parts: element (i, j) is `(num, den, delay)`, ascending
     /// powers of z⁻¹, delay in samples, all at `sample_time` seconds.
     ///

@@ -490,3 +490,75 @@ proptest! {
         }
     }
 }
+
+/// `compact_ss` of an FIR transfer matrix (the impulse responses of first-order-plus-
+/// dead-time elements over 300 samples, as a DMC's step-response table holds them): each
+/// row's impulse response within the tolerance (ℓ1, relative, summed over the row's
+/// inputs) of the FIRs'. With time constants up to 12 samples the FIRs have settled to
+/// 1e-10 by their end, and a few states per element remain, not the 300 of each FIR; with
+/// one of 30 samples (the FIR cut where the response is still 4e-5 of its size) the cut
+/// itself needs its states, and they are kept.
+#[test]
+fn the_compact_realisation_of_an_fir_matrix_keeps_its_impulse_responses() {
+    let fopdt = |k: f64, tau: f64, dead: f64| {
+        ContinuousTf::new(vec![k], vec![tau, 1.0])
+            .unwrap()
+            .with_dead_time(dead)
+            .unwrap()
+            .zoh(1.0)
+            .unwrap()
+    };
+    let n = 300;
+    let fir = |g: DiscreteTf| {
+        let h = g.impulse(n + 1);
+        DiscreteTf::new(h[1..].to_vec(), vec![1.0], 1.0)
+            .unwrap()
+            .with_delay(1)
+    };
+    let tol = 1e-9;
+    for (slowest, most_states) in [(12.0, 40), (30.0, 900)] {
+        let elements = [
+            [
+                fopdt(2.0, 12.0, 1.0),
+                fopdt(-1.5, slowest, 4.0),
+                fopdt(0.7, 5.0, 0.0),
+            ],
+            [
+                fopdt(0.4, 8.0, 2.0),
+                fopdt(1.1, 10.0, 0.0),
+                fopdt(0.0, 1.0, 0.0),
+            ],
+        ];
+        let rows: Vec<Vec<DiscreteTf>> = elements
+            .iter()
+            .map(|row| row.iter().cloned().map(fir).collect())
+            .collect();
+        let tfm = DiscreteTfm::new(rows).unwrap();
+        let compact = tfm.compact_ss(tol).unwrap();
+        assert!(
+            compact.n_states() <= most_states,
+            "τ {slowest}: {} states",
+            compact.n_states()
+        );
+        let length = 2 * n;
+        for i in 0..2 {
+            let (mut error, mut size) = (0.0, 0.0);
+            for j in 0..3 {
+                let mut pulse = DMatrix::zeros(length, 3);
+                pulse[(0, j)] = 1.0;
+                let got = compact
+                    .simulate_mimo(&pulse, &vec![0.0; compact.n_states()])
+                    .unwrap();
+                let want = tfm.element(i, j).impulse(length);
+                for k in 0..length {
+                    error += (got[(k, i)] - want[k]).abs();
+                    size += want[k].abs();
+                }
+            }
+            assert!(
+                error <= 1.01 * tol * size,
+                "τ {slowest}, row {i}: ℓ1 error {error} of {size}"
+            );
+        }
+    }
+}

@@ -56,6 +56,13 @@ use crate::{Error, LinearController, NominalLoop, Result};
 /// gets the truncated realisation's loop.
 pub const REDUCED_LAW_MAX_ERROR: f64 = 1e-3;
 
+/// The states above which the model's realisation is the compact one
+/// ([`MimoDmc::model_realisation`]).
+const COMPACT_ABOVE: usize = 400;
+
+/// The tolerance of the compact realisation (ℓ1 of each row's impulse response, relative).
+const COMPACT_TOLERANCE: f64 = 1e-9;
+
 /// The most multiply-adds spent running the truncated law to obtain its impulse
 /// responses; a loop that has not decayed within that budget is reduced from its
 /// truncated realisation instead.
@@ -94,7 +101,7 @@ impl MimoDmc {
     /// # Errors
     /// [`Error::Lti`] when the model has no realisation (above lti's largest dense order).
     pub fn linear_controller(&self) -> Result<LinearController> {
-        let model = self.model().to_ss()?;
+        let model = self.model_realisation()?;
         let (a, b, c) = (model.a(), model.b(), model.c());
         let (ny, nu) = (self.n_outputs(), self.n_inputs());
         let n = a.nrows();
@@ -303,7 +310,7 @@ impl MimoDmc {
     /// [`Error::UnstableLoop`] with the spectral radius when the law does not stabilise
     /// its model, and errors of [`LinearController::nominal_loop`].
     pub fn nominal_loop(&self) -> Result<NominalLoop> {
-        let model = self.model().to_ss()?;
+        let model = self.model_realisation()?;
         let tolerance = REDUCED_LAW_MAX_ERROR;
         match self.linear_controller()?.nominal_loop(&model) {
             Ok(reduced) => {
@@ -322,6 +329,21 @@ impl MimoDmc {
             Err(other) => return Err(other),
         }
         self.truncated_linear_controller()?.nominal_loop(&model)
+    }
+
+    /// The model's realisation the low-order law and the nominal loop are formed in: lti's
+    /// `to_ss` (exact), or when that holds more than [`COMPACT_ABOVE`] states (an FIR
+    /// model, a DMC's step-response table, has one per coefficient and element) its
+    /// compact realisation (`compact_ss` at [`COMPACT_TOLERANCE`]), which the check
+    /// against the truncated law then covers as it covers the tail beyond N.
+    fn model_realisation(&self) -> Result<DiscreteSs> {
+        match self.model().to_ss() {
+            Ok(model) if model.n_states() <= COMPACT_ABOVE => Ok(model),
+            Ok(_) | Err(nomsens_lti::Error::OrderTooHigh { .. }) => {
+                Ok(self.model().compact_ss(COMPACT_TOLERANCE)?)
+            }
+            Err(other) => Err(other.into()),
+        }
     }
 
     /// The impulse responses of S0 and T_r of the truncated law around `model`, by
