@@ -22,7 +22,7 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use nomsens_config::{Config, NominalConfig, TimePoint};
+use nomsens_config::{Config, ModelSource, NominalConfig, TimePoint};
 use nomsens_files::Error;
 use nomsens_files::data::{
     BadValues, ColumnKind, ColumnRequest, CsvOptions, TimeCheck, read_columns_with,
@@ -266,7 +266,7 @@ fn assert_config_finite(config: &Config) {
         assert_finite("model offsets", offsets);
     }
     match &config.model {
-        ModelSpec::StateSpace { a, b, c, d } => {
+        ModelSource::Given(ModelSpec::StateSpace { a, b, c, d }) => {
             for (name, m) in [
                 ("model.a", a),
                 ("model.b", b),
@@ -276,13 +276,20 @@ fn assert_config_finite(config: &Config) {
                 assert_finite(name, m.as_slice());
             }
         }
-        ModelSpec::Transfer { elements, .. } => {
+        ModelSource::Given(ModelSpec::Transfer { elements, .. }) => {
             for element in elements.iter().flatten() {
                 assert_finite("model.num", &element.num);
                 assert_finite("model.den", &element.den);
                 assert_finite("model.dead_time", &[element.dead_time]);
             }
         }
+        // The numbers are the table's, read and checked by the front end.
+        ModelSource::Given(ModelSpec::StepResponse { steps }) => {
+            for s in steps.iter().flatten() {
+                assert_finite("model.step_response", s);
+            }
+        }
+        ModelSource::StepResponse(_) => {}
     }
     if let NominalConfig::Given(given) = &config.nominal {
         assert_finite("nominal.given.num", &given.num);

@@ -76,7 +76,7 @@ pub use nominal::MAX_IDENTIFY_ORDER;
 pub use nomsens_lti::number_text as number;
 pub use spec::{
     BadValues, BaseSpec, ColumnNames, Config, CsvOptions, DataSpec, IdentifyFile, ModeSelection,
-    NominalConfig, Selection, TimePoint,
+    ModelSource, NominalConfig, Selection, StepResponseFile, TimePoint,
 };
 
 use check::{Checker, check_assess, check_data};

@@ -8,10 +8,11 @@ use nomsens_pipeline::{Domain, ModelSpec, TimeUnit, TransferElement};
 use crate::check::{Checker, bounded_states, matrix, per_channel, rows_of};
 use crate::error::{Result, listed};
 use crate::raw::{DeadTimes, DomainName, Polynomials, RawModel};
+use crate::spec::{ModelSource, StepResponseFile};
 
 /// The `[model]` table checked: G0 and the operating point, when given.
 pub(crate) struct ModelTable {
-    pub(crate) spec: ModelSpec,
+    pub(crate) spec: ModelSource,
     pub(crate) u_offset: Option<Vec<f64>>,
     pub(crate) y_offset: Option<Vec<f64>>,
 }
@@ -49,11 +50,33 @@ pub(crate) fn check_model(
             )
         })
         .transpose()?;
-    let domain = match model.domain {
+    let domain = match model.domain.unwrap_or_default() {
         DomainName::Continuous => Domain::Continuous,
         DomainName::Discrete => Domain::Discrete,
     };
     let state_space = model.a.is_some() || model.b.is_some() || model.c.is_some();
+    let transfer = model.num.is_some() || model.den.is_some() || model.dead_time.is_some();
+    if let Some(file) = &model.step_response {
+        if state_space || transfer || model.d.is_some() {
+            return Err(c.invalid(
+                "model",
+                "has both a step-response table (step_response) and a transfer matrix or state space (num, den, dead_time, a, b, c, d); give one",
+            ));
+        }
+        if model.domain == Some(DomainName::Continuous) {
+            return Err(c.invalid(
+                "model.domain",
+                "is \"continuous\", but a step-response table holds the response at the sample time; leave domain out",
+            ));
+        }
+        return Ok(ModelTable {
+            spec: ModelSource::StepResponse(StepResponseFile {
+                path: c.resolve(file),
+            }),
+            u_offset,
+            y_offset,
+        });
+    }
     let spec = if state_space {
         if model.num.is_some() || model.den.is_some() || model.dead_time.is_some() {
             return Err(c.invalid(
@@ -95,7 +118,7 @@ pub(crate) fn check_model(
             None => DMatrix::zeros(p, m),
             Some(rows) => matrix(c, "model.d", rows, (p, m), "p × m: CVs × MVs")?,
         };
-        ModelSpec::StateSpace { a, b, c: cc, d }
+        ModelSource::Given(ModelSpec::StateSpace { a, b, c: cc, d })
     } else {
         if model.d.is_some() {
             return Err(c.invalid(
@@ -180,7 +203,7 @@ pub(crate) fn check_model(
                     .collect()
             })
             .collect();
-        ModelSpec::Transfer { elements, domain }
+        ModelSource::Given(ModelSpec::Transfer { elements, domain })
     };
     Ok(ModelTable {
         spec,

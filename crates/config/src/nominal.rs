@@ -15,7 +15,7 @@ use crate::raw::{
     EstimatorName, KindName, RawController, RawDmc, RawGiven, RawIdentify, RawNominal,
     RawOffsetFreeLq, Source, StructureName,
 };
-use crate::spec::{IdentifyFile, NominalConfig};
+use crate::spec::{IdentifyFile, ModelSource, NominalConfig};
 
 /// The largest order tried by automatic order selection of an identified T0.
 pub const MAX_IDENTIFY_ORDER: usize = 30;
@@ -24,7 +24,7 @@ pub const MAX_IDENTIFY_ORDER: usize = 30;
 pub(crate) fn check_nominal(
     c: &Checker<'_>,
     nominal: RawNominal,
-    model: &ModelSpec,
+    model: &ModelSource,
     (p, m): (usize, usize),
 ) -> Result<(NominalConfig, Option<Limits>)> {
     let hint = "\"dmc\", \"offset_free_lq\", \"controller\", \"identify\" or \"given\"";
@@ -42,7 +42,7 @@ pub(crate) fn check_nominal(
     Ok(match source {
         Source::Dmc => {
             let raw = c.required(nominal.dmc, "nominal", "dmc", "a [nominal.dmc] table")?;
-            if matches!(model, ModelSpec::StateSpace { .. }) {
+            if matches!(model, ModelSource::Given(ModelSpec::StateSpace { .. })) {
                 return Err(c.invalid(
                     "nominal.source",
                     "= \"dmc\" needs the model as a transfer matrix (num, den, dead_time): DMC's step-response model comes from it",
@@ -189,11 +189,11 @@ fn check_dmc(
 fn check_lq(
     c: &Checker<'_>,
     lq: RawOffsetFreeLq,
-    model: &ModelSpec,
+    model: &ModelSource,
     (p, m): (usize, usize),
 ) -> Result<(NominalConfig, Option<Limits>)> {
     const T: &str = "nominal.offset_free_lq";
-    let ModelSpec::StateSpace { a, .. } = model else {
+    let ModelSource::Given(ModelSpec::StateSpace { a, .. }) = model else {
         return Err(c.invalid(
             "nominal.source",
             "= \"offset_free_lq\" needs the model in state space (model.a, b, c, domain = \"discrete\")",

@@ -146,12 +146,12 @@ pub(super) struct RawModel {
     pub(super) num: Option<Polynomials>,
     pub(super) den: Option<Polynomials>,
     pub(super) dead_time: Option<DeadTimes>,
-    #[serde(default)]
-    pub(super) domain: DomainName,
+    pub(super) domain: Option<DomainName>,
     pub(super) a: Option<Vec<Vec<f64>>>,
     pub(super) b: Option<Vec<Vec<f64>>>,
     pub(super) c: Option<Vec<Vec<f64>>>,
     pub(super) d: Option<Vec<Vec<f64>>>,
+    pub(super) step_response: Option<String>,
     pub(super) u_offset: Option<Values>,
     pub(super) y_offset: Option<Values>,
 }

@@ -146,6 +146,26 @@ impl NominalConfig {
     }
 }
 
+/// The controller's model G0 as a config gives it.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ModelSource {
+    /// Described in the config itself (a transfer matrix or a state space).
+    Given(ModelSpec),
+    /// A DMC's step-response table in a CSV (`[model] step_response`), read by the front
+    /// end into [`ModelSpec::StepResponse`].
+    StepResponse(StepResponseFile),
+}
+
+/// `[model] step_response`: a CSV with one column per channel, headed `CV:MV` with the
+/// CV's and the MV's headers in the data, and optionally one index column; the rows are
+/// the step response at samples 1, 2, … (or 0, 1, … when the index starts at 0, whose
+/// row must then be zero).
+#[derive(Debug, Clone, PartialEq)]
+pub struct StepResponseFile {
+    /// The table, resolved against the config's directory.
+    pub path: PathBuf,
+}
+
 /// A checked assessment configuration; paths are resolved.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Config {
@@ -158,7 +178,7 @@ pub struct Config {
     /// The loop's data.
     pub data: DataSpec,
     /// The controller's model G0.
-    pub model: ModelSpec,
+    pub model: ModelSource,
     /// The MVs' operating point, when given.
     pub u_offset: Option<Vec<f64>>,
     /// The CVs' operating point, when given.
@@ -174,10 +194,13 @@ pub struct Config {
 }
 
 impl Config {
-    /// Every file the assessment reads: the config, the data, the nominal simulation and
-    /// the base case.
+    /// Every file the assessment reads: the config, the data, the step-response table,
+    /// the nominal simulation and the base case.
     pub fn inputs(&self) -> Vec<&std::path::Path> {
         let mut inputs = vec![self.path.as_path(), self.data.path.as_path()];
+        if let ModelSource::StepResponse(file) = &self.model {
+            inputs.push(&file.path);
+        }
         if let NominalConfig::Identify(identify) = &self.nominal {
             inputs.push(&identify.path);
         }

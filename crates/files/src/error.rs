@@ -215,6 +215,14 @@ pub enum Error {
         /// The time unit (`s`, `min`, `h`).
         unit: String,
     },
+    /// A step-response table (`[model] step_response`) that cannot be read as one.
+    #[error("{}: {what}", path.display())]
+    StepTable {
+        /// The table.
+        path: PathBuf,
+        /// What is wrong and where (column, line).
+        what: String,
+    },
     /// The data selection (`mode`, `start`, `end`, bad values) leaves nothing to assess.
     #[error("{}: {what}", path.display())]
     NothingSelected {

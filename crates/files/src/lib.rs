@@ -33,6 +33,7 @@ mod error;
 pub mod init;
 pub mod load;
 pub mod select;
+pub mod steps;
 pub mod write;
 
 pub use error::{Error, Result, bounded, quoted};

@@ -4,7 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
-use nomsens_config::{Config, NominalConfig, TimePoint};
+use nomsens_config::{Config, ModelSource, NominalConfig, TimePoint};
 use nomsens_pipeline::{
     BaseCase, Dropped, IdentifySpec, LoopSpec, Names, NominalSpec, Place, Provenance, Record,
     TimeRange, TimeStamp,
@@ -69,8 +69,16 @@ pub fn loop_spec(config: &Config) -> Result<LoopSpec> {
             })
         }
     };
+    let model = match &config.model {
+        ModelSource::Given(spec) => spec.clone(),
+        ModelSource::StepResponse(file) => crate::steps::read_step_response(
+            &file.path,
+            &config.data.columns.outputs,
+            &config.data.columns.inputs,
+        )?,
+    };
     Ok(LoopSpec {
-        model: config.model.clone(),
+        model,
         u_offset: config.u_offset.clone(),
         y_offset: config.y_offset.clone(),
         limits: config.limits.clone(),

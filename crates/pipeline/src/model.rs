@@ -1,6 +1,15 @@
 //! The controller's model G0: built from its description (a transfer matrix, continuous
-//! or discrete, or a discrete state space; a transfer function is the 1 × 1 matrix),
-//! checked to be usable for ŷ = G0·u, and reported.
+//! or discrete, a discrete state space, or a DMC's step-response table; a transfer
+//! function is the 1 × 1 matrix), checked to be usable for ŷ = G0·u, and reported.
+//!
+//! A step-response table s_ij(1..=N) is the model a DMC-type controller holds: the FIR
+//! ŷ_i(t) = Σ_j Σ_(k=1..N) (s_ij(k) − s_ij(k − 1))·u_j(t − k), s_ij(0) = 0, whose step
+//! response is the table up to N and holds s_ij(N) beyond, as the controller's own
+//! prediction does. The DMC is built on that transfer matrix, so its step coefficients are
+//! the table's; ŷ of a multivariable table is simulated through a compact realisation
+//! (`nomsens_lti::DiscreteTfm::compact_ss` at [`STEP_RESPONSE_TOLERANCE`]), since the
+//! FIR's own realisation has a state per coefficient (a SISO table's ŷ is the FIR's
+//! convolution itself).
 
 use nalgebra::DMatrix;
 use nomsens_assess::NominalModel;
@@ -56,7 +65,27 @@ pub enum ModelSpec {
         /// p × m (must be zero: G0 is strictly proper).
         d: DMatrix<f64>,
     },
+    /// A DMC's step-response model at the sample time: `steps[i][j]` holds s_ij(1..=N),
+    /// the response of CV i to a unit step of MV j (applied at sample 0) at samples 1 to
+    /// N; an empty list is a channel without effect.
+    StepResponse {
+        /// The coefficients, rows CVs, columns MVs.
+        steps: Vec<Vec<Vec<f64>>>,
+    },
 }
+
+/// The tolerance of the compact realisation through which a step-response model's ŷ is
+/// simulated: each CV's row keeps the states whose impulse response stays within 1e-9
+/// (ℓ1, relative) of the table's FIR ([`nomsens_lti::StateSpace::minreal`]).
+pub const STEP_RESPONSE_TOLERANCE: f64 = 1e-9;
+
+/// The share of a channel's coefficients at its end over which its step response must
+/// have settled (within [`STEP_SETTLED`] of its largest |s|) for no warning to be given.
+const STEP_TAIL: f64 = 0.1;
+
+/// How far (relative to the channel's largest |s|) a step response may still move over
+/// its last [`STEP_TAIL`] of coefficients and count as settled.
+const STEP_SETTLED: f64 = 0.01;
 
 /// A discrete transfer function as reported: z^(−delay)·num(z⁻¹)/den(z⁻¹).
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -129,6 +158,8 @@ pub struct Model {
     transfer: Option<DiscreteTfm>,
     system: Option<DiscreteSs>,
     report: ModelReport,
+    /// What the description's own checks found (a step response that has not settled).
+    notes: Vec<String>,
 }
 
 impl Model {
@@ -166,7 +197,117 @@ impl Model {
                     .map_err(lti_error(Place::Config, MODEL))?;
                 Self::from_ss(ss)
             }
+            ModelSpec::StepResponse { steps } => Self::from_steps(steps, sample_time),
         }
+    }
+
+    /// G0 from a step-response table (`steps[i][j]` = s_ij(1..=N) at `sample_time`): the
+    /// FIR transfer matrix whose step responses are the table (module documentation),
+    /// simulated through each row's balanced truncation.
+    ///
+    /// Fails when the table is empty or ragged in its CVs and MVs, when a coefficient is
+    /// not finite, or when no channel has an effect.
+    pub fn from_steps(steps: &[Vec<Vec<f64>>], sample_time: f64) -> Result<Self> {
+        const KEY: &str = "model.step_response";
+        let (p, m) = (steps.len(), steps.first().map_or(0, Vec::len));
+        if p == 0 || m == 0 || steps.iter().any(|row| row.len() != m) {
+            return Err(invalid(
+                KEY,
+                "must give the step responses of a p × m model (rows CVs, columns MVs, each row as long)",
+            ));
+        }
+        let mut notes = Vec::new();
+        let mut rows = Vec::with_capacity(p);
+        for (i, row) in steps.iter().enumerate() {
+            let mut elements = Vec::with_capacity(m);
+            for (j, s) in row.iter().enumerate() {
+                let channel = || {
+                    if (p, m) == (1, 1) {
+                        "the step response".to_string()
+                    } else {
+                        format!("CV {}'s step response to MV {}", i + 1, j + 1)
+                    }
+                };
+                if let Some(k) = s.iter().position(|v| !v.is_finite()) {
+                    return Err(invalid(
+                        KEY,
+                        format!(
+                            "{}: coefficient {} is {}, not a number",
+                            channel(),
+                            k + 1,
+                            s[k]
+                        ),
+                    ));
+                }
+                if let Some(note) = unsettled(s) {
+                    notes.push(format!("{} {note}", channel()));
+                }
+                // The impulse response h(k) = s(k) − s(k − 1), without its settled end.
+                let mut impulse: Vec<f64> = s
+                    .iter()
+                    .scan(0.0, |before, &v| {
+                        let h = v - *before;
+                        *before = v;
+                        Some(h)
+                    })
+                    .collect();
+                let kept = impulse.iter().rposition(|&h| h != 0.0).map_or(1, |k| k + 1);
+                impulse.truncate(kept);
+                impulse.resize(kept.max(1), 0.0);
+                elements.push(
+                    DiscreteTf::new(impulse, vec![1.0], sample_time)
+                        .map_err(lti_error(Place::Config, MODEL))?
+                        .with_delay(1),
+                );
+            }
+            rows.push(elements);
+        }
+        let tfm = DiscreteTfm::new(rows).map_err(lti_error(Place::Config, MODEL))?;
+        if steps.iter().flatten().all(|s| s.iter().all(|&v| v == 0.0)) {
+            return Err(invalid(
+                KEY,
+                "has no channel with an effect: every coefficient is zero",
+            ));
+        }
+        let (nominal, order) = if (p, m) == (1, 1) {
+            let g = tfm.element(0, 0);
+            let nominal =
+                NominalModel::from_tf(g).map_err(|source| crate::error::Error::Assess {
+                    place: Place::Config,
+                    what: MODEL.to_string(),
+                    source,
+                })?;
+            (nominal, g.order() + g.delay())
+        } else {
+            let system = tfm
+                .compact_ss(STEP_RESPONSE_TOLERANCE)
+                .map_err(lti_error(Place::Config, MODEL))?;
+            let order = system.n_states();
+            let nominal =
+                NominalModel::from_ss(system).map_err(|source| crate::error::Error::Assess {
+                    place: Place::Config,
+                    what: MODEL.to_string(),
+                    source,
+                })?;
+            (nominal, order)
+        };
+        let elements = (0..p)
+            .map(|i| {
+                (0..m)
+                    .map(|j| TfReport::from_tf(tfm.element(i, j)))
+                    .collect()
+            })
+            .collect();
+        Ok(Self {
+            nominal,
+            system: None,
+            report: ModelReport {
+                order,
+                elements: Some(elements),
+            },
+            transfer: Some(tfm),
+            notes,
+        })
     }
 
     /// G0 from a discrete transfer matrix, checked element by element.
@@ -204,6 +345,7 @@ impl Model {
                 elements: Some(elements),
             },
             transfer: Some(tfm),
+            notes: Vec::new(),
         })
     }
 
@@ -240,6 +382,7 @@ impl Model {
                 elements: None,
             },
             system: Some(ss),
+            notes: Vec::new(),
         })
     }
 
@@ -255,7 +398,7 @@ impl Model {
                 .map(|z| z.re)
         };
         let advice = "a mode that changes sign every sample, which a sampled process rarely has; if the coefficients are in s (continuous time), set domain = \"continuous\" in [model]";
-        let mut out = Vec::new();
+        let mut out = self.notes.clone();
         if let Some(tfm) = &self.transfer {
             let (p, m) = tfm.shape();
             for i in 0..p {
@@ -345,6 +488,31 @@ fn element_key(key: &str, (i, j): (usize, usize), (p, m): (usize, usize)) -> Str
     } else {
         format!("{key}[{}][{}]", i + 1, j + 1)
     }
+}
+
+/// Why a step response `s` has not settled, when it has not: it still moves by more than
+/// [`STEP_SETTLED`] of its largest |s| over its last [`STEP_TAIL`] of coefficients (at
+/// least two).
+fn unsettled(s: &[f64]) -> Option<String> {
+    let largest = s.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    let tail = ((s.len() as f64 * STEP_TAIL).ceil() as usize).max(2);
+    if largest == 0.0 || s.len() < tail {
+        return None;
+    }
+    let end = &s[s.len() - tail..];
+    let (low, high) = end
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &v| {
+            (l.min(v), h.max(v))
+        });
+    let moved = (high - low) / largest;
+    (moved > STEP_SETTLED).then(|| {
+        format!(
+            "still moves by {:.1} % of its largest value over its last {tail} of {} coefficients: the controller holds it at s(N) beyond the table, and so does G0 here, so a ramping (integrating) CV is modelled as one that stops at N; nomsens does not yet assess integrating CVs.",
+            100.0 * moved,
+            s.len()
+        )
+    })
 }
 
 /// One element of a transfer matrix, discrete at `sample_time`.

@@ -1,0 +1,161 @@
+//! A DMC's step-response table (`[model] step_response`) read into
+//! [`ModelSpec::StepResponse`]: one column per channel headed `CV:MV` (the CV's and the
+//! MV's headers in the data, `:` between them), at most one other column, an index of the
+//! coefficients; the rows are the response at samples 1, 2, … (or 0, 1, … when the index
+//! starts at 0, whose row must then be zero). A channel without a column has no effect.
+
+use std::path::Path;
+
+use nomsens_pipeline::ModelSpec;
+
+use crate::data::{ColumnRequest, csv_reader, detect_dialect, header_row, read_columns, read_file};
+use crate::error::{Error, Result, listed, quoted};
+
+/// The most bytes a step-response table may have: 1000 coefficients of 1000 channels.
+pub const MAX_STEP_TABLE_BYTES: u64 = 64 << 20;
+
+/// The step-response table at `path` for a loop of CVs `cvs` and MVs `mvs` (their headers
+/// in the data).
+///
+/// # Errors
+/// A header that is neither `CV:MV` of the loop's names nor the one index column, a
+/// channel given twice, a cell that is not a number (line and column named), an index that
+/// does not count 0, 1, … or 1, 2, …, a nonzero row 0, or no rows.
+pub fn read_step_response(path: &Path, cvs: &[String], mvs: &[String]) -> Result<ModelSpec> {
+    let bytes = read_file(path, Some(MAX_STEP_TABLE_BYTES))?;
+    let dialect = detect_dialect(&bytes, &Default::default());
+    let headers = header_row(&mut csv_reader(&bytes, dialect.delimiter), path)?;
+    let bad = |what: String| Error::StepTable {
+        path: path.to_path_buf(),
+        what,
+    };
+    let names = || {
+        format!(
+            "CVs {}, MVs {}",
+            listed(cvs.iter().map(|c| format!("\"{}\"", quoted(c)))),
+            listed(mvs.iter().map(|m| format!("\"{}\"", quoted(m))))
+        )
+    };
+    let mut channels: Vec<(usize, usize, usize)> = Vec::new();
+    let mut index: Option<usize> = None;
+    for (column, header) in headers.iter().enumerate() {
+        match header.split_once(':') {
+            Some((cv, mv)) => {
+                let (cv, mv) = (cv.trim(), mv.trim());
+                let i = cvs.iter().position(|c| c == cv).ok_or_else(|| {
+                    bad(format!(
+                        "column \"{}\": no CV \"{}\" in [data] y ({})",
+                        quoted(header),
+                        quoted(cv),
+                        names()
+                    ))
+                })?;
+                let j = mvs.iter().position(|m| m == mv).ok_or_else(|| {
+                    bad(format!(
+                        "column \"{}\": no MV \"{}\" in [data] u ({})",
+                        quoted(header),
+                        quoted(mv),
+                        names()
+                    ))
+                })?;
+                if let Some(&(_, _, first)) = channels.iter().find(|&&(a, b, _)| (a, b) == (i, j)) {
+                    return Err(bad(format!(
+                        "columns {} and {} are both the channel {cv}:{mv}; give it once",
+                        first + 1,
+                        column + 1
+                    )));
+                }
+                channels.push((i, j, column));
+            }
+            None => match index {
+                None => index = Some(column),
+                Some(first) => {
+                    return Err(bad(format!(
+                        "columns \"{}\" and \"{}\" are not channels (a channel's header is CV:MV, for example \"{}:{}\"); only one index column is allowed",
+                        quoted(&headers[first]),
+                        quoted(header),
+                        quoted(&cvs[0]),
+                        quoted(&mvs[0])
+                    )));
+                }
+            },
+        }
+    }
+    if channels.is_empty() {
+        return Err(bad(format!(
+            "has no channel column: head each with CV:MV, for example \"{}:{}\" ({})",
+            quoted(&cvs[0]),
+            quoted(&mvs[0]),
+            names()
+        )));
+    }
+    let mut requests: Vec<ColumnRequest> = channels
+        .iter()
+        .map(|&(_, _, column)| {
+            ColumnRequest::required(
+                &headers[column],
+                "a step-response channel",
+                "[model] step_response",
+            )
+        })
+        .collect();
+    if let Some(column) = index {
+        requests.push(ColumnRequest::required(
+            &headers[column],
+            "the coefficients' index",
+            "[model] step_response",
+        ));
+    }
+    let mut table = read_columns(path, &requests, None, false)?;
+    if table.n_rows == 0 {
+        return Err(bad("has a header but no coefficients".to_string()));
+    }
+    // Row 0 of the table is s(1), or s(0) when the index starts at 0.
+    let mut skip = 0;
+    if let Some(column) = index {
+        let values = table.values(channels.len()).unwrap_or_default();
+        let first = values[0];
+        if first != 0.0 && first != 1.0 {
+            return Err(bad(format!(
+                "index column \"{}\" starts at {first}; it counts the samples after the step, from 0 or 1",
+                quoted(&headers[column])
+            )));
+        }
+        if let Some(row) = (1..values.len()).find(|&r| values[r] != values[r - 1] + 1.0) {
+            return Err(bad(format!(
+                "index column \"{}\", line {}: {} after {}; the index counts samples one by one",
+                quoted(&headers[column]),
+                row + 2,
+                values[row],
+                values[row - 1]
+            )));
+        }
+        skip = usize::from(first == 0.0);
+    }
+    let (p, m) = (cvs.len(), mvs.len());
+    let mut steps = vec![vec![Vec::new(); m]; p];
+    for (k, &(i, j, column)) in channels.iter().enumerate() {
+        let (_, values) = table.take(k).expect("a required column");
+        if skip == 1 && values[0] != 0.0 {
+            return Err(bad(format!(
+                "column \"{}\", line 2 (sample 0): {}; the response at the step's own sample must be 0 (a controller's model is strictly proper)",
+                quoted(&headers[column]),
+                values[0]
+            )));
+        }
+        steps[i][j] = values[skip..].to_vec();
+    }
+    if steps.iter().flatten().all(|s| s.iter().all(|&v| v == 0.0)) {
+        return Err(bad(
+            "has no coefficient other than zero: the model would have no effect".to_string(),
+        ));
+    }
+    // A channel without a column: no effect, as long as the others.
+    let length = table.n_rows - skip;
+    for s in steps.iter_mut().flatten() {
+        if s.is_empty() {
+            s.resize(length, 0.0);
+        }
+    }
+    Ok(ModelSpec::StepResponse { steps })
+}
