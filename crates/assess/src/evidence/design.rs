@@ -261,6 +261,10 @@ pub(crate) fn apply_within<'a>(
                     }
                 }
             }
+            if full == chunk_end {
+                chunk_start = chunk_end;
+                continue;
+            }
             // Four terms at a time from there: each sample's additions in the same order.
             let out = &mut out[full..chunk_end];
             let read = |t: &(&'a [f64], usize, f64)| &t.0[full - t.1..chunk_end - t.1];
@@ -426,6 +430,38 @@ mod tests {
                     .map(|t| xa[(t, col)] * e[t])
                     .sum();
                 assert!((sums[(col, block)] - want).abs() <= 1e-12 * (1.0 + want.abs()));
+            }
+        }
+    }
+
+    /// A segment shorter than the design's longest lag (whose rows some lags never
+    /// reach) and one just longer: A·θ is still the explicit design's product.
+    #[test]
+    fn apply_within_segments_shorter_than_the_lags() {
+        let n = 30;
+        let sources: Vec<Vec<f64>> = (0..3).map(|k| signal(n, 0.3 + k as f64)).collect();
+        let refs: Vec<&[f64]> = sources.iter().map(Vec::as_slice).collect();
+        let a = Design {
+            layout: Layout {
+                sources: 1,
+                fir: 9,
+                tail: 2,
+                first_lag: 1,
+            },
+            signals: &refs,
+            constant: None,
+        };
+        let segments: Vec<SegmentRows> = vec![(0, 0..5), (5, 6..17), (17, 17..n)];
+        let theta: Vec<f64> = (0..a.layout.columns()).map(|k| (k as f64).cos()).collect();
+        let mut fitted = vec![0.0; n];
+        apply_within(&a, &theta, &segments, &mut fitted);
+        let want = explicit(&a, &segments, n) * DVector::from_column_slice(&theta);
+        for (_, rows) in &segments {
+            for t in rows.clone() {
+                assert!(
+                    (fitted[t] - want[t]).abs() <= 1e-12 * want.amax(),
+                    "sample {t}"
+                );
             }
         }
     }
