@@ -84,6 +84,9 @@ pub struct NominalOutputFilter {
     shape: (usize, usize),
     /// The multivariable kernel: the combined realisation, simulated by `nomsens-lti`.
     multivariable: Option<DiscreteSs>,
+    /// A model simulated element by element ([`NominalModel::from_elements`]): ŷ is formed
+    /// first, and `multivariable` then takes (ŷ, y) with a unit-gain model.
+    elements: Option<NominalModel>,
     system: Option<DiscreteSs>,
     cascade: Option<Cascade>,
     rational: Option<Rational>,
@@ -110,17 +113,32 @@ impl NominalOutputFilter {
             });
         }
         if (p, m) != (1, 1) {
-            let (Some(s), Some(g)) = (sensitivity.state_space(), model.state_space()) else {
-                // Multivariable systems are always realisations.
+            // A model without a realisation runs element by element, before S0.
+            let unit;
+            let (g, elements) = match model.state_space() {
+                Some(g) => (g, None),
+                None => {
+                    unit = NominalModel::unit(p, model.sample_time())?;
+                    let g = unit.state_space().ok_or(Error::NotSiso {
+                        system: "nominal model",
+                        n_inputs: m,
+                        n_outputs: p,
+                    })?;
+                    (g, Some(model.clone()))
+                }
+            };
+            let Some(s) = sensitivity.state_space() else {
+                // Multivariable sensitivities are always realisations.
                 return Err(Error::NotSiso {
-                    system: "nominal model",
-                    n_inputs: m,
+                    system: "nominal sensitivity",
+                    n_inputs: p,
                     n_outputs: p,
                 });
             };
             return Ok(Self {
                 shape: (p, m),
                 multivariable: Some(combined_realisation(s, g)?),
+                elements,
                 system: None,
                 cascade: None,
                 rational: None,
@@ -128,6 +146,7 @@ impl NominalOutputFilter {
                 stages: None,
             });
         }
+        let elements = None;
         let cascade = match (model.transfer_function(), sensitivity.transfer_function()) {
             (Some(g), Some(s)) => Cascade::new(g, s),
             _ => None,
@@ -172,6 +191,7 @@ impl NominalOutputFilter {
         Ok(Self {
             shape: (1, 1),
             multivariable: None,
+            elements,
             system,
             cascade,
             rational,
@@ -231,6 +251,14 @@ impl NominalOutputFilter {
         let Some(system) = &self.multivariable else {
             return Ok(vec![self.nominal_output(inputs[0], outputs[0])?]);
         };
+        let model_outputs = match &self.elements {
+            Some(model) => Some(model.simulate_channels(inputs)?),
+            None => None,
+        };
+        let inputs: Vec<&[f64]> = match &model_outputs {
+            Some(y_hat) => y_hat.iter().map(Vec::as_slice).collect(),
+            None => inputs.to_vec(),
+        };
         let signals: Vec<&[f64]> = inputs.iter().chain(outputs).copied().collect();
         let mut nominal = vec![vec![0.0; n]; p];
         let mut simulator = nomsens_lti::MimoSimulator::new(system);
@@ -247,7 +275,12 @@ impl NominalOutputFilter {
                 channel,
                 sample,
                 value,
-            }) => Err(crate::channels::name_channel(channel, m, sample, value)),
+            }) => Err(crate::channels::name_channel(
+                channel,
+                inputs.len(),
+                sample,
+                value,
+            )),
             other => other.map(|()| nominal),
         }
     }

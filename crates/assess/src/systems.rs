@@ -135,6 +135,14 @@ pub(crate) enum Form {
     Siso(Siso),
     /// Several inputs or outputs, in state space.
     Mimo(DiscreteSs),
+    /// Several inputs or outputs, element by element: each output the sum of its row's
+    /// SISO transfer functions (an FIR per channel for a DMC's step-response model, which
+    /// a realisation would hold as a state per coefficient), `elements[i·m + j]` from
+    /// input j to output i.
+    Elements {
+        elements: Vec<Siso>,
+        shape: (usize, usize),
+    },
 }
 
 impl Form {
@@ -149,7 +157,7 @@ impl Form {
     fn siso(&self) -> Option<&Siso> {
         match self {
             Self::Siso(siso) => Some(siso),
-            Self::Mimo(_) => None,
+            Self::Mimo(_) | Self::Elements { .. } => None,
         }
     }
 
@@ -161,6 +169,7 @@ impl Form {
         match self {
             Self::Siso(siso) => siso.system(),
             Self::Mimo(ss) => Some(ss),
+            Self::Elements { .. } => None,
         }
     }
 
@@ -168,6 +177,7 @@ impl Form {
         match self {
             Self::Siso(siso) => siso.sample_time(),
             Self::Mimo(ss) => ss.sample_time(),
+            Self::Elements { elements, .. } => elements[0].sample_time(),
         }
     }
 
@@ -175,6 +185,7 @@ impl Form {
         match self {
             Self::Siso(_) => (1, 1),
             Self::Mimo(ss) => (ss.n_outputs(), ss.n_inputs()),
+            Self::Elements { shape, .. } => *shape,
         }
     }
 
@@ -190,25 +201,17 @@ impl Form {
     /// The largest memory over the input channels: each input's impulse response, all
     /// outputs together (see [`Siso::memory`]).
     fn memory(&self, fraction: f64, horizon: usize) -> Result<usize> {
-        let ss = match self {
-            Self::Siso(siso) => return siso.memory(fraction, horizon),
-            Self::Mimo(ss) => ss,
-        };
-        let (p, m) = (ss.n_outputs(), ss.n_inputs());
+        if let Self::Siso(siso) = self {
+            return siso.memory(fraction, horizon);
+        }
+        let m = self.shape().1;
         let horizon = horizon.max(1);
         let mut longest = 0;
         for j in 0..m {
             let mut pulse = vec![vec![0.0; horizon]; m];
             pulse[j][0] = 1.0;
             let inputs: Vec<&[f64]> = pulse.iter().map(Vec::as_slice).collect();
-            let mut response = vec![vec![0.0; horizon]; p];
-            crate::channels::run_channels(
-                &mut MimoSimulator::new(ss),
-                &inputs,
-                &mut response,
-                "impulse",
-                "impulse response",
-            )?;
+            let response = self.simulate_channels(&inputs, "impulse", "impulse response")?;
             let magnitude: Vec<f64> = (0..horizon)
                 .map(|k| response.iter().map(|r| r[k].abs()).sum())
                 .collect();
@@ -247,6 +250,16 @@ impl Form {
                 input_name,
                 output_name,
             )?,
+            Self::Elements { elements, .. } => {
+                crate::channels::check_finite_channels(input_name, inputs)?;
+                let mut part = vec![0.0; n];
+                for (i, output) in outputs.iter_mut().enumerate() {
+                    for (j, input) in inputs.iter().enumerate() {
+                        elements[i * m + j].simulate_into(input, &mut part)?;
+                        output.iter_mut().zip(&part).for_each(|(y, v)| *y += v);
+                    }
+                }
+            }
         }
         Ok(outputs)
     }
@@ -273,7 +286,8 @@ fn require_siso(system: &'static str, ss: &DiscreteSs) -> Result<()> {
 /// line (O(d) memory, no time per sample), so that any delay up to
 /// [`nomsens_lti::MAX_DELAY_SAMPLES`] runs. A multivariable model is a realisation (a
 /// transfer matrix through [`DiscreteTfm::to_ss`], whose delays are shift registers per
-/// input), simulated by `nomsens-lti`'s [`MimoSimulator`]; a SISO model is its 1 × 1 case.
+/// input), simulated by `nomsens-lti`'s [`MimoSimulator`], or element by element
+/// ([`NominalModel::from_elements`], for FIR models); a SISO model is its 1 × 1 case.
 #[derive(Debug, Clone, PartialEq)]
 pub struct NominalModel {
     inner: Form,
@@ -293,6 +307,30 @@ impl NominalModel {
     pub fn from_tf(model: &DiscreteTf) -> Result<Self> {
         Ok(Self {
             inner: Form::Siso(Siso::from_tf(model)?),
+        })
+    }
+
+    /// A nominal model from a discrete transfer matrix simulated element by element: each
+    /// output the sum of its row's transfer functions, each run in direct form with its
+    /// delay line ([`nomsens_lti::TfSimulator`]); the 1 × 1 case is
+    /// [`NominalModel::from_tf`]. For a matrix of FIRs (a DMC's step-response model: one
+    /// coefficient per sample of each channel), which a realisation would hold as a state
+    /// per coefficient and a dense simulation would pay for squared; such a model has no
+    /// [`NominalModel::state_space`].
+    pub fn from_elements(model: &DiscreteTfm) -> Result<Self> {
+        let (p, m) = model.shape();
+        if (p, m) == (1, 1) {
+            return Self::from_tf(model.element(0, 0));
+        }
+        let elements = (0..p)
+            .flat_map(|i| (0..m).map(move |j| (i, j)))
+            .map(|(i, j)| Siso::from_tf(model.element(i, j)))
+            .collect::<Result<Vec<_>>>()?;
+        Ok(Self {
+            inner: Form::Elements {
+                elements,
+                shape: (p, m),
+            },
         })
     }
 
@@ -569,6 +607,11 @@ impl NominalSensitivity {
                 nomsens_lti::TfSimulator::new(tf)?,
             )]),
             Form::Siso(Siso::Realised { ss, .. }) => Ok(vec![ColumnFilter::realised(ss)]),
+            Form::Elements { shape, .. } => Err(Error::NotSiso {
+                system: "nominal sensitivity given element by element (S0 is a realisation)",
+                n_inputs: shape.1,
+                n_outputs: shape.0,
+            }),
             Form::Mimo(ss) => (0..ss.n_inputs())
                 .map(|k| {
                     let column = StateSpace::new(

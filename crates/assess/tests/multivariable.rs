@@ -201,6 +201,65 @@ fn nominal_output_is_the_nominal_set_point_response() {
 
 /// The channel evidence (L_g = 40, the model's delay as lead) and its localisation, both
 /// set-points counted as moving.
+/// The model simulated element by element (`NominalModel::from_elements`, the route of a
+/// step-response table) gives the realisation's ŷ and, through the filter, its y0: the
+/// same transfer functions, in direct form rather than in state space (to 1e-12 of the
+/// signals' scale).
+#[test]
+fn a_model_element_by_element_is_its_realisation() {
+    let run = run((1, 0), 1.6, 0.01, true);
+    let elements = NominalModel::from_elements(&wood_berry((0, 0), 1.0)).unwrap();
+    assert!(elements.state_space().is_none());
+    let (u, y) = (refs(&run.u), refs(&run.y));
+    let scale = run.y.iter().flatten().fold(1.0f64, |m, v| m.max(v.abs()));
+    let y_hat = run.model.simulate_channels(&u).unwrap();
+    let by_elements = elements.simulate_channels(&u).unwrap();
+    let y0 = NominalOutputFilter::new(&run.s0, &run.model)
+        .unwrap()
+        .nominal_output_channels(&u, &y)
+        .unwrap();
+    let y0_elements = NominalOutputFilter::new(&run.s0, &elements)
+        .unwrap()
+        .nominal_output_channels(&u, &y)
+        .unwrap();
+    for i in 0..2 {
+        for k in 0..N {
+            assert!(
+                (y_hat[i][k] - by_elements[i][k]).abs() < 1e-12 * scale,
+                "ŷ {i} {k}"
+            );
+            assert!(
+                (y0[i][k] - y0_elements[i][k]).abs() < 1e-12 * scale,
+                "y0 {i} {k}"
+            );
+        }
+    }
+    // Its memory and delays are the realisation's.
+    assert_eq!(
+        elements.memory(0.01, 2000).unwrap(),
+        run.model.memory(0.01, 2000).unwrap()
+    );
+    assert_eq!(
+        elements.largest_delay(2000).unwrap(),
+        run.model.largest_delay(2000).unwrap()
+    );
+    // A sample that is not finite is named as the realisation names it.
+    let mut bad = run.u.clone();
+    bad[1][7] = f64::NAN;
+    let error = elements.simulate_channels(&refs(&bad)).unwrap_err();
+    assert!(
+        matches!(
+            error,
+            Error::NonFiniteChannel {
+                channel: 1,
+                sample: 7,
+                ..
+            }
+        ),
+        "{error}"
+    );
+}
+
 fn localise(run: &Run) -> (ChannelEvidence, Localisation) {
     let record =
         RecordedLoop::multivariable(&refs(&run.r), &refs(&run.u), &refs(&run.y), &run.model)
