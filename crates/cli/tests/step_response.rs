@@ -238,9 +238,10 @@ fn a_multivariable_table_gives_the_transfer_matrixs_report() {
     same_assessment(&directory.join("transfer"), &directory.join("table"));
     let json = report(&directory.join("table"));
     assert_eq!(json["verdict"]["effect"], "degrades", "{}", json["verdict"]);
-    // The compact realisation ŷ is simulated through, not a state per coefficient.
-    let order = json["g0"]["order"].as_u64().unwrap();
-    assert!(order < 40, "G0's realisation has {order} states");
+    // S0 of the DMC on the table is of the transfer matrix's low order (the compact
+    // realisation), not a state per coefficient.
+    let order = json["nominal"]["s0_order"].as_u64().unwrap();
+    assert!(order < 40, "S0 has {order} states");
 
     // Cut at 20 minutes: the slow channels have not settled, which the report says.
     write_table(&directory.join("steps.csv"), &model, names, 20, 0);

@@ -6,10 +6,9 @@
 //! ŷ_i(t) = Σ_j Σ_(k=1..N) (s_ij(k) − s_ij(k − 1))·u_j(t − k), s_ij(0) = 0, whose step
 //! response is the table up to N and holds s_ij(N) beyond, as the controller's own
 //! prediction does. The DMC is built on that transfer matrix, so its step coefficients are
-//! the table's; ŷ of a multivariable table is simulated through a compact realisation
-//! (`nomsens_lti::DiscreteTfm::compact_ss` at [`STEP_RESPONSE_TOLERANCE`]), since the
-//! FIR's own realisation has a state per coefficient (a SISO table's ŷ is the FIR's
-//! convolution itself).
+//! the table's; ŷ is simulated element by element, each channel's FIR in direct form
+//! (`nomsens_assess::NominalModel::from_elements`), since a realisation would hold a
+//! state per coefficient.
 
 use nalgebra::DMatrix;
 use nomsens_assess::NominalModel;
@@ -73,11 +72,6 @@ pub enum ModelSpec {
         steps: Vec<Vec<Vec<f64>>>,
     },
 }
-
-/// The tolerance of the compact realisation through which a step-response model's ŷ is
-/// simulated: each CV's row keeps the states whose impulse response stays within 1e-9
-/// (ℓ1, relative) of the table's FIR ([`nomsens_lti::StateSpace::minreal`]).
-pub const STEP_RESPONSE_TOLERANCE: f64 = 1e-9;
 
 /// The share of a channel's coefficients at its end over which its step response must
 /// have settled (within [`STEP_SETTLED`] of its largest |s|) for no warning to be given.
@@ -269,28 +263,15 @@ impl Model {
                 "has no channel with an effect: every coefficient is zero",
             ));
         }
-        let (nominal, order) = if (p, m) == (1, 1) {
-            let g = tfm.element(0, 0);
-            let nominal =
-                NominalModel::from_tf(g).map_err(|source| crate::error::Error::Assess {
-                    place: Place::Config,
-                    what: MODEL.to_string(),
-                    source,
-                })?;
-            (nominal, g.order() + g.delay())
-        } else {
-            let system = tfm
-                .compact_ss(STEP_RESPONSE_TOLERANCE)
-                .map_err(lti_error(Place::Config, MODEL))?;
-            let order = system.n_states();
-            let nominal =
-                NominalModel::from_ss(system).map_err(|source| crate::error::Error::Assess {
-                    place: Place::Config,
-                    what: MODEL.to_string(),
-                    source,
-                })?;
-            (nominal, order)
-        };
+        // ŷ element by element, each FIR in direct form: a realisation would hold a state
+        // per coefficient of every channel.
+        let nominal =
+            NominalModel::from_elements(&tfm).map_err(|source| crate::error::Error::Assess {
+                place: Place::Config,
+                what: MODEL.to_string(),
+                source,
+            })?;
+        let order = tfm.elements().iter().map(|g| g.order() + g.delay()).sum();
         let elements = (0..p)
             .map(|i| {
                 (0..m)
