@@ -80,6 +80,11 @@ fn csv_columns() {
 }
 
 #[test]
+fn step_table() {
+    check_with_seeds("step_table", harness::check_step_table);
+}
+
+#[test]
 fn config() {
     check("config", harness::check_config);
 }

@@ -6,7 +6,7 @@
 
 use std::path::Path;
 
-use nomsens_pipeline::ModelSpec;
+use nomsens_pipeline::{MAX_STEP_COEFFICIENTS, ModelSpec};
 
 use crate::data::{ColumnRequest, csv_reader, detect_dialect, header_row, read_columns, read_file};
 use crate::error::{Error, Result, listed, quoted};
@@ -109,6 +109,12 @@ pub fn read_step_response(path: &Path, cvs: &[String], mvs: &[String]) -> Result
     let mut table = read_columns(path, &requests, None, false)?;
     if table.n_rows == 0 {
         return Err(bad("has a header but no coefficients".to_string()));
+    }
+    if table.n_rows > MAX_STEP_COEFFICIENTS + 1 {
+        return Err(bad(format!(
+            "has {} rows; a DMC's model horizon, and so a table, has at most {MAX_STEP_COEFFICIENTS} coefficients",
+            table.n_rows
+        )));
     }
     // Row 0 of the table is s(1), or s(0) when the index starts at 0.
     let mut skip = 0;

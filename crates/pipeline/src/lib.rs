@@ -135,8 +135,8 @@ pub use controller::{
 pub use error::{Error, Place, Result};
 pub use innovations::WHITENESS_LEVEL;
 pub use model::{
-    Discretized, Domain, Model, ModelReport, ModelSpec, NEGLIGIBLE_COEFFICIENT, TfReport,
-    TransferElement, discretize,
+    Discretized, Domain, MAX_STEP_COEFFICIENTS, Model, ModelReport, ModelSpec,
+    NEGLIGIBLE_COEFFICIENT, TfReport, TransferElement, discretize,
 };
 pub use nominal::{
     GivenKind, GivenSpec, IdentifySpec, IdentifyStructure, Nominal, NominalReport, NominalSpec,

@@ -73,6 +73,10 @@ pub enum ModelSpec {
     },
 }
 
+/// The most coefficients a step-response table may have per channel: the DMC's largest
+/// model horizon.
+pub const MAX_STEP_COEFFICIENTS: usize = nomsens_mpc::MAX_MODEL_HORIZON;
+
 /// The share of a channel's coefficients at its end over which its step response must
 /// have settled (within [`STEP_SETTLED`] of its largest |s|) for no warning to be given.
 const STEP_TAIL: f64 = 0.1;
@@ -208,6 +212,20 @@ impl Model {
             return Err(invalid(
                 KEY,
                 "must give the step responses of a p × m model (rows CVs, columns MVs, each row as long)",
+            ));
+        }
+        if let Some(longest) = steps
+            .iter()
+            .flatten()
+            .map(Vec::len)
+            .max()
+            .filter(|&l| l > MAX_STEP_COEFFICIENTS)
+        {
+            return Err(invalid(
+                KEY,
+                format!(
+                    "has {longest} coefficients in a channel; a DMC's model horizon, and so a table, has at most {MAX_STEP_COEFFICIENTS}"
+                ),
             ));
         }
         let mut notes = Vec::new();
