@@ -1,5 +1,5 @@
 //! The input contract of the fuzz targets as a short property test in `cargo test`: for
-//! CSV files, config files, `discretize` arguments, small records assessed end to end and
+//! CSV files, config files, step-response tables, `discretize` arguments, small records assessed end to end and
 //! output folders with whatever they held before, every input gives an `Err` with one
 //! bounded line or an `Ok` with finite numbers (and keeps what nomsens did not write), and
 //! never a panic. The checks are those of the fuzzers (`fuzz/src/lib.rs`); the inputs are
@@ -94,6 +94,36 @@ fn csv_file() -> impl Strategy<Value = Vec<u8>> {
             let mut bytes = vec![flags];
             bytes.extend_from_slice(header.as_bytes());
             bytes.extend(pieces.concat().into_bytes());
+            bytes
+        })
+}
+
+/// A step-response table: byte 0 the loop's names for the harness, then a header of
+/// channels (valid, unknown, duplicate, an index) and rows of CSV pieces.
+fn step_table_file() -> impl Strategy<Value = Vec<u8>> {
+    (
+        any::<u8>(),
+        vec(
+            prop::sample::select(vec![
+                "y:u", "y1:u1", "y2:u2", "y1:u2", "y:u1", "y:u2", "k", "t", "x:u", "y:", ":u",
+                "y:u:z",
+            ]),
+            0..5,
+        ),
+        prop::sample::select(vec![",", ";", "\t"]),
+        vec(
+            prop::sample::select(vec![
+                "0", "1", "2", "0.5", "-0.25", "1,5", "1e308", "inf", "NaN", "", "a", ",", ";",
+                "\n", "\n",
+            ]),
+            0..60,
+        ),
+    )
+        .prop_map(|(shape, header, delimiter, cells)| {
+            let mut bytes = vec![shape];
+            bytes.extend(header.join(delimiter).into_bytes());
+            bytes.push(b'\n');
+            bytes.extend(cells.concat().into_bytes());
             bytes
         })
 }
@@ -202,6 +232,13 @@ proptest! {
         let dir = scratch("config");
         let _cleanup = Cleanup(dir.clone());
         harness::check_config(&dir, &file);
+    }
+
+    #[test]
+    fn step_tables_give_a_finite_model_or_a_bounded_error(file in step_table_file()) {
+        let dir = scratch("step-table");
+        let _cleanup = Cleanup(dir.clone());
+        harness::check_step_table(&dir, &file);
     }
 
     #[test]
