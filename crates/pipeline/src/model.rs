@@ -290,6 +290,18 @@ impl Model {
                 source,
             })?;
         let order = tfm.elements().iter().map(|g| g.order() + g.delay()).sum();
+        Ok(Self::with_transfer(tfm, nominal, order, notes))
+    }
+
+    /// G0 of the transfer matrix `tfm`, simulated as `nominal`, its realisation of
+    /// `order` states, with the description's `notes`.
+    fn with_transfer(
+        tfm: DiscreteTfm,
+        nominal: NominalModel,
+        order: usize,
+        notes: Vec<String>,
+    ) -> Self {
+        let (p, m) = tfm.shape();
         let elements = (0..p)
             .map(|i| {
                 (0..m)
@@ -297,7 +309,7 @@ impl Model {
                     .collect()
             })
             .collect();
-        Ok(Self {
+        Self {
             nominal,
             system: None,
             report: ModelReport {
@@ -306,7 +318,7 @@ impl Model {
             },
             transfer: Some(tfm),
             notes,
-        })
+        }
     }
 
     /// G0 from a discrete transfer matrix, checked element by element.
@@ -323,29 +335,13 @@ impl Model {
                 what: MODEL.to_string(),
                 source,
             })?;
-        let elements = (0..p)
-            .map(|i| {
-                (0..m)
-                    .map(|j| TfReport::from_tf(tfm.element(i, j)))
-                    .collect()
-            })
-            .collect();
         let order = if (p, m) == (1, 1) {
             let g = tfm.element(0, 0);
             g.order() + g.delay()
         } else {
             nominal.state_space().map_or(0, DiscreteSs::n_states)
         };
-        Ok(Self {
-            nominal,
-            system: None,
-            report: ModelReport {
-                order,
-                elements: Some(elements),
-            },
-            transfer: Some(tfm),
-            notes: Vec::new(),
-        })
+        Ok(Self::with_transfer(tfm, nominal, order, Vec::new()))
     }
 
     /// G0 from a discrete state space (D must be zero), checked to be stable.
