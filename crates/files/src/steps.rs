@@ -10,6 +10,7 @@ use nomsens_pipeline::{MAX_STEP_COEFFICIENTS, ModelSpec};
 
 use crate::data::{ColumnRequest, csv_reader, detect_dialect, header_row, read_columns, read_file};
 use crate::error::{Error, Result, listed, quoted};
+use nomsens_config::number;
 
 /// The most bytes a step-response table may have: 1000 coefficients of 1000 channels.
 pub const MAX_STEP_TABLE_BYTES: u64 = 64 << 20;
@@ -123,8 +124,9 @@ pub fn read_step_response(path: &Path, cvs: &[String], mvs: &[String]) -> Result
         let first = values[0];
         if first != 0.0 && first != 1.0 {
             return Err(bad(format!(
-                "index column \"{}\" starts at {first}; it counts the samples after the step, from 0 or 1",
-                quoted(&headers[column])
+                "index column \"{}\" starts at {}; it counts the samples after the step, from 0 or 1",
+                quoted(&headers[column]),
+                number(first)
             )));
         }
         if let Some(row) = (1..values.len()).find(|&r| values[r] != values[r - 1] + 1.0) {
@@ -132,8 +134,8 @@ pub fn read_step_response(path: &Path, cvs: &[String], mvs: &[String]) -> Result
                 "index column \"{}\", line {}: {} after {}; the index counts samples one by one",
                 quoted(&headers[column]),
                 row + 2,
-                values[row],
-                values[row - 1]
+                number(values[row]),
+                number(values[row - 1])
             )));
         }
         skip = usize::from(first == 0.0);
@@ -146,7 +148,7 @@ pub fn read_step_response(path: &Path, cvs: &[String], mvs: &[String]) -> Result
             return Err(bad(format!(
                 "column \"{}\", line 2 (sample 0): {}; the response at the step's own sample must be 0 (a controller's model is strictly proper)",
                 quoted(&headers[column]),
-                values[0]
+                number(values[0])
             )));
         }
         steps[i][j] = values[skip..].to_vec();
