@@ -249,7 +249,7 @@ fn a_multivariable_table_gives_the_transfer_matrixs_report() {
     assert!(run.status.success(), "{}", stderr(&run));
     let warnings = report(&directory.join("short"))["warnings"].to_string();
     assert!(
-        warnings.contains("CV 1's step response to MV 2 still moves by"),
+        warnings.contains("The step response of G0's channel y1 ← u2 still moves by"),
         "{warnings}"
     );
 }
@@ -314,4 +314,36 @@ fn bad_tables_are_named_with_their_column_or_line() {
     std::fs::remove_file(directory.join("steps.csv")).unwrap();
     let run = nomsens_in(&directory, &["assess", "table.toml", "-o", "out"]);
     assert_user_error(&run, &["steps.csv"]);
+}
+
+/// The shipped column example (`examples/column/`, written by `cargo run -p nomsens-cli
+/// --example column_data -- examples/column`): a 3 × 3 DMC on its step-response table,
+/// headed by the CVs' and MVs' tags (`TI205` for the data's `TI205.PV`), with a channel
+/// left out. The plant's gain in TI205 ← FC102 is 2.5 times the table's: that CV degrades,
+/// the channel is named first, and the CV without a mismatch in its row is negligible.
+#[test]
+fn the_column_example_names_its_mismatched_channel() {
+    let directory = scratch("step-response-column");
+    for name in ["column.toml", "model.csv", "run.csv"] {
+        std::fs::copy(
+            examples_dir().join("column").join(name),
+            directory.join(name),
+        )
+        .unwrap();
+    }
+    let table = std::fs::read_to_string(directory.join("model.csv")).unwrap();
+    assert!(table.starts_with("k,AI301:FC101,AI301:FC102,AI301:TC104,TI205:FC101,"));
+    assert!(!table.lines().next().unwrap().contains("PDI110:FC101"));
+    let run = nomsens_in(&directory, &["assess", "column.toml", "-o", "out"]);
+    assert!(run.status.success(), "{}", stderr(&run));
+    let json = report(&directory.join("out"));
+    let effect = |cv: usize| json["cvs"][cv]["effect"].as_str().unwrap().to_string();
+    assert_eq!(effect(0), "negligible");
+    assert_eq!(effect(1), "degrades");
+    let first = &json["channels"][0];
+    assert_eq!(
+        (first["cv"].as_str(), first["mv"].as_str()),
+        (Some("TI205.PV"), Some("FC102.OP"))
+    );
+    assert_eq!(json["n_samples"], 10_080);
 }

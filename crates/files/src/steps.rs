@@ -1,6 +1,7 @@
 //! A DMC's step-response table (`[model] step_response`) read into
 //! [`ModelSpec::StepResponse`]: one column per channel headed `CV:MV` (the CV's and the
-//! MV's headers in the data, `:` between them), at most one other column, an index of the
+//! MV's headers in the data, `:` between them, or their tags without a historian's
+//! suffix: `TI205` for `TI205.PV`), at most one other column, an index of the
 //! coefficients; the rows are the response at samples 1, 2, … (or 0, 1, … when the index
 //! starts at 0, whose row must then be zero). A channel without a column has no effect.
 
@@ -43,7 +44,7 @@ pub fn read_step_response(path: &Path, cvs: &[String], mvs: &[String]) -> Result
         match header.split_once(':') {
             Some((cv, mv)) => {
                 let (cv, mv) = (cv.trim(), mv.trim());
-                let i = cvs.iter().position(|c| c == cv).ok_or_else(|| {
+                let i = find(cvs, cv).ok_or_else(|| {
                     bad(format!(
                         "column \"{}\": no CV \"{}\" in [data] y ({})",
                         quoted(header),
@@ -51,7 +52,7 @@ pub fn read_step_response(path: &Path, cvs: &[String], mvs: &[String]) -> Result
                         names()
                     ))
                 })?;
-                let j = mvs.iter().position(|m| m == mv).ok_or_else(|| {
+                let j = find(mvs, mv).ok_or_else(|| {
                     bad(format!(
                         "column \"{}\": no MV \"{}\" in [data] u ({})",
                         quoted(header),
@@ -166,4 +167,21 @@ pub fn read_step_response(path: &Path, cvs: &[String], mvs: &[String]) -> Result
         }
     }
     Ok(ModelSpec::StepResponse { steps })
+}
+
+/// The channel of `headers` a table's `name` is: the header itself, or else the one header
+/// that is `name` followed by a `.` and a suffix (a historian's `TI205.PV` for a
+/// controller's `TI205`), when exactly one is.
+fn find(headers: &[String], name: &str) -> Option<usize> {
+    if let Some(i) = headers.iter().position(|h| h == name) {
+        return Some(i);
+    }
+    let mut tagged = headers.iter().enumerate().filter(|(_, h)| {
+        h.strip_prefix(name)
+            .is_some_and(|rest| rest.starts_with('.') && rest.len() > 1)
+    });
+    match (tagged.next(), tagged.next()) {
+        (Some((i, _)), None) => Some(i),
+        _ => None,
+    }
 }

@@ -208,7 +208,11 @@ impl<'s> Prepared<'s> {
         record.retain_segments(&starts.kept());
         let start_withheld = !starts.at_rest();
         let mut warnings = provenance.warnings.clone();
-        warnings.extend(system.model.warnings());
+        warnings.extend(
+            system
+                .model
+                .warnings(Some((&record.names.cvs, &record.names.mvs))),
+        );
         warnings.extend(starts.warnings.iter().cloned());
 
         let mut prepared = Self::measure(record, system, settings, provenance, &starts, memory)?;

@@ -156,8 +156,9 @@ pub struct Model {
     transfer: Option<DiscreteTfm>,
     system: Option<DiscreteSs>,
     report: ModelReport,
-    /// What the description's own checks found (a step response that has not settled).
-    notes: Vec<String>,
+    /// What the description's own checks found, per channel (CV, MV): a step response that
+    /// has not settled.
+    notes: Vec<((usize, usize), String)>,
 }
 
 impl Model {
@@ -252,7 +253,7 @@ impl Model {
                     ));
                 }
                 if let Some(note) = unsettled(s) {
-                    notes.push(format!("{} {note}", channel()));
+                    notes.push(((i, j), note));
                 }
                 // The impulse response h(k) = s(k) − s(k − 1), without its settled end.
                 let mut impulse: Vec<f64> = s
@@ -299,7 +300,7 @@ impl Model {
         tfm: DiscreteTfm,
         nominal: NominalModel,
         order: usize,
-        notes: Vec<String>,
+        notes: Vec<((usize, usize), String)>,
     ) -> Self {
         let (p, m) = tfm.shape();
         let elements = (0..p)
@@ -385,7 +386,16 @@ impl Model {
     /// −0.001) is a mode that changes sign every sample, which a sampled process rarely
     /// has, and is what continuous-time coefficients read as discrete ones give
     /// (den = [τ, 1] in z⁻¹ has its pole at −1/τ).
-    pub fn warnings(&self) -> Vec<String> {
+    ///
+    /// Channels are named by `cvs` and `mvs` (the record's names) when given, else by
+    /// their numbers.
+    pub fn warnings(&self, names: Option<(&[String], &[String])>) -> Vec<String> {
+        let (p, m) = (self.n_outputs(), self.n_inputs());
+        let channel = |(i, j): (usize, usize)| match names {
+            _ if (p, m) == (1, 1) => "G0".to_string(),
+            Some((cvs, mvs)) => format!("G0's channel {} ← {}", cvs[i], mvs[j]),
+            None => format!("G0's element from MV {} to CV {}", j + 1, i + 1),
+        };
         let alternating = |poles: &[nomsens_lti::Complex<f64>]| {
             poles
                 .iter()
@@ -393,7 +403,11 @@ impl Model {
                 .map(|z| z.re)
         };
         let advice = "a mode that changes sign every sample, which a sampled process rarely has; if the coefficients are in s (continuous time), set domain = \"continuous\" in [model]";
-        let mut out = self.notes.clone();
+        let mut out: Vec<String> = self
+            .notes
+            .iter()
+            .map(|&(at, ref note)| format!("The step response of {} {note}", channel(at)))
+            .collect();
         if let Some(tfm) = &self.transfer {
             let (p, m) = tfm.shape();
             for i in 0..p {
@@ -402,12 +416,10 @@ impl Model {
                     else {
                         continue;
                     };
-                    let which = if (p, m) == (1, 1) {
-                        "G0".to_string()
-                    } else {
-                        format!("G0's element from MV {} to CV {}", j + 1, i + 1)
-                    };
-                    out.push(format!("{which} has a pole at z = {pole:.4}: {advice}."));
+                    out.push(format!(
+                        "{} has a pole at z = {pole:.4}: {advice}.",
+                        channel((i, j))
+                    ));
                 }
             }
         } else if let Some(pole) = self

@@ -87,6 +87,6 @@ fn a_three_by_four_table_of_ninety_coefficients() {
         }
         assert!(worst <= 1e-12, "CV {i}: ŷ off by {worst}");
     }
-    let warnings = system.model().warnings().join(" ");
+    let warnings = system.model().warnings(None).join(" ");
     assert!(warnings.contains("still moves by"), "{warnings}");
 }
