@@ -2,12 +2,15 @@
 //! with time constants up to 30 min (so cut at N while still 5 % short of their gain, as
 //! tables whose N was chosen for the faster channels are): the loop is built (the DMC on
 //! the table, S0 from its nominal loop, of low order), ŷ is the table's FIR to rounding,
-//! and the cut channels are warned about.
+//! and the cut channels are warned about. A table of a model's own step response is that
+//! model up to its cut (a proptest).
 
 use nomsens_lti::{ContinuousTf, ContinuousTfm};
 use nomsens_pipeline::{
     ControllerSpec, DmcEstimator, DmcSpec, LoopSpec, ModelSpec, NominalSpec, System,
 };
+use proptest::prelude::*;
+use proptest::test_runner::RngSeed;
 
 #[test]
 fn a_three_by_four_table_of_ninety_coefficients() {
@@ -89,4 +92,48 @@ fn a_three_by_four_table_of_ninety_coefficients() {
     }
     let warnings = system.model().warnings(None).join(" ");
     assert!(warnings.contains("still moves by"), "{warnings}");
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig {
+        cases: 48,
+        rng_seed: RngSeed::Fixed(0x7374_6570),
+        failure_persistence: None,
+        ..ProptestConfig::default()
+    })]
+
+    /// A table of a first-order-plus-dead-time model's own step response over N samples is
+    /// that model up to its cut: ŷ from the table and ŷ from the transfer function differ
+    /// by at most what the response has left to do after N, |K − s(N)|·max|u| (the
+    /// response is monotone), plus rounding; and the DMC built on the table steps as the
+    /// table does.
+    #[test]
+    fn a_table_is_its_model_up_to_its_cut(
+        gain in prop_oneof![-5.0..-0.1f64, 0.1..5.0f64],
+        tau in 0.5..40.0f64,
+        dead in 0..6usize,
+        n in 10..150usize,
+    ) {
+        let g = ContinuousTf::new(vec![gain], vec![tau, 1.0])
+            .unwrap()
+            .with_dead_time(dead as f64)
+            .unwrap()
+            .zoh(1.0)
+            .unwrap();
+        let s = g.step(n + 1);
+        let table = ModelSpec::StepResponse { steps: vec![vec![s[1..].to_vec()]] };
+        let from_table = nomsens_pipeline::Model::new(&table, 1.0).unwrap();
+        let u: Vec<f64> = (0..400).map(|t| ((t / 37) % 3) as f64 - 1.0).collect();
+        let y_table = from_table.nominal().simulate(&u).unwrap();
+        let y_tf = g.filter(&u);
+        let bound = (gain - s[n]).abs() * 1.0 + 1e-12 * gain.abs();
+        for (t, (a, b)) in y_table.iter().zip(&y_tf).enumerate() {
+            prop_assert!((a - b).abs() <= bound, "sample {t}: {a} against {b}, bound {bound}");
+        }
+        let tfm = from_table.transfer().unwrap();
+        let step = tfm.element(0, 0).step(n + 1);
+        for k in 0..=n {
+            prop_assert!((step[k] - s[k]).abs() <= 1e-13 * gain.abs() * (k as f64 + 1.0), "s({k})");
+        }
+    }
 }
