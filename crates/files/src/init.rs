@@ -429,6 +429,7 @@ impl InitGuess {
              # den = [63.1, 1.0]\n\
              # dead_time = 0.0                  # in time_unit\n\
              # domain = \"discrete\"              # then num/den in z^-1, dead_time still in time_unit, a multiple of sample_time\n\
+             # (or a DMC's step-response table: step_response = \"model.csv\", one column headed y:u)\n\
              \n[nominal]                          # FILL IN: where the nominal sensitivity S0 comes from\n\
              # source = \"dmc\"                   # \"dmc\", \"identify\" or \"given\"\n\
              \n# [nominal.dmc]                    # S0 exact from the DMC tuning\n\
@@ -464,6 +465,7 @@ fn multivariable_placeholders(p: usize, m: usize) -> String {
          # u_offset = {}                    # the MVs' operating point (else found from a settled start)\n\
          # y_offset = {}                    # the CVs' operating point\n\
          # (or a discrete state space: a, b, c with domain = \"discrete\")\n\
+         # (or a DMC's step-response table: step_response = \"model.csv\", one column per CV:MV)\n\
          \n[nominal]                          # FILL IN: the controller that made the data\n\
          # source = \"dmc\"                   # \"dmc\", \"offset_free_lq\" or \"controller\"\n\
          \n# [nominal.dmc]                    # S0 exact from the DMC tuning\n\
