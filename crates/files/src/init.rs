@@ -429,7 +429,7 @@ impl InitGuess {
              # den = [63.1, 1.0]\n\
              # dead_time = 0.0                  # in time_unit\n\
              # domain = \"discrete\"              # then num/den in z^-1, dead_time still in time_unit, a multiple of sample_time\n\
-             # (or a DMC's step-response table: step_response = \"model.csv\", one column headed y:u)\n\
+             # (or a DMC's step-response table: step_response = \"model.csv\", one column headed CV:MV, the y and u headers)\n\
              \n[nominal]                          # FILL IN: where the nominal sensitivity S0 comes from\n\
              # source = \"dmc\"                   # \"dmc\", \"identify\" or \"given\"\n\
              \n# [nominal.dmc]                    # S0 exact from the DMC tuning\n\
