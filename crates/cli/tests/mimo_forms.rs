@@ -175,19 +175,7 @@ fn transfer_matrix_and_given_controller() {
 fn mimo_dmc_with_lists() {
     let directory = scratch("mimo-dmc");
     let model = wood_berry((0, 0), 1.0).zoh(1.0).unwrap();
-    let config = nomsens_mpc::MimoDmcConfig {
-        prediction_horizon: 30,
-        control_horizon: 5,
-        model_horizon: nomsens_mpc::ModelHorizon::Settled,
-        settling_tolerance: 1e-3,
-        cv_weights: vec![1.0, 2.0],
-        move_suppressions: vec![2.0, 3.0],
-        weight_convention: nomsens_mpc::WeightConvention::Linear,
-        estimator: nomsens_mpc::MimoEstimator::Bias,
-        preview: false,
-        constraints: None,
-    };
-    let dmc = nomsens_mpc::MimoDmc::new(config, &model).unwrap();
+    let dmc = nomsens_mpc::MimoDmc::new(wood_berry_dmc_config(), &model).unwrap();
     let plant = wood_berry((0, 1), 0.6).zoh(1.0).unwrap().to_ss().unwrap();
     let r = set_points();
     let record =

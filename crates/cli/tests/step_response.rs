@@ -185,22 +185,7 @@ fn a_multivariable_table_gives_the_transfer_matrixs_report() {
         .unwrap()
     };
     let model = wood_berry(1.0);
-    let dmc = nomsens_mpc::MimoDmc::new(
-        nomsens_mpc::MimoDmcConfig {
-            prediction_horizon: 30,
-            control_horizon: 5,
-            model_horizon: nomsens_mpc::ModelHorizon::Settled,
-            settling_tolerance: 1e-3,
-            cv_weights: vec![1.0, 2.0],
-            move_suppressions: vec![2.0, 3.0],
-            weight_convention: nomsens_mpc::WeightConvention::Linear,
-            estimator: nomsens_mpc::MimoEstimator::Bias,
-            preview: false,
-            constraints: None,
-        },
-        &model,
-    )
-    .unwrap();
+    let dmc = nomsens_mpc::MimoDmc::new(wood_berry_dmc_config(), &model).unwrap();
     let n = 3000;
     let r = nalgebra::DMatrix::from_fn(n, 2, |k, c| match c {
         0 => [0.0, 1.0, -0.5, 0.5, -1.0, 0.2, 0.8, -0.3][(k / 375).min(7)],

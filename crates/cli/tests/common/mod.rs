@@ -360,3 +360,21 @@ pub fn dmc_s0_bound(
     let l1: f64 = s0.impulse(20_000).unwrap().iter().map(|v| v.abs()).sum();
     nominal.output_sensitivity_error() * l1 * max_residual
 }
+
+/// The Wood–Berry tests' multivariable DMC tuning: P = 30, M = 5, N settled to 1e-3, CV
+/// weights 1 and 2, move suppressions 2 and 3 (linear), the plain bias, unconstrained; the
+/// config `[nominal.dmc]` that the tests write spells the same.
+pub fn wood_berry_dmc_config() -> nomsens_mpc::MimoDmcConfig {
+    nomsens_mpc::MimoDmcConfig {
+        prediction_horizon: 30,
+        control_horizon: 5,
+        model_horizon: nomsens_mpc::ModelHorizon::Settled,
+        settling_tolerance: 1e-3,
+        cv_weights: vec![1.0, 2.0],
+        move_suppressions: vec![2.0, 3.0],
+        weight_convention: nomsens_mpc::WeightConvention::Linear,
+        estimator: nomsens_mpc::MimoEstimator::Bias,
+        preview: false,
+        constraints: None,
+    }
+}
