@@ -15,7 +15,7 @@ use nomsens_assess::NominalModel;
 use nomsens_lti::{ContinuousTf, Discrete, DiscreteSs, DiscreteTf, DiscreteTfm, StateSpace};
 use serde::Serialize;
 
-use crate::error::{Place, Result, invalid, lti_error};
+use crate::error::{Place, Result, assess_error, invalid, lti_error};
 
 /// What the messages call the model.
 pub(crate) const MODEL: &str = "[model] (the controller's model G0)";
@@ -285,11 +285,7 @@ impl Model {
         // ŷ element by element, each FIR in direct form: a realisation would hold a state
         // per coefficient of every channel.
         let nominal =
-            NominalModel::from_elements(&tfm).map_err(|source| crate::error::Error::Assess {
-                place: Place::Config,
-                what: MODEL.to_string(),
-                source,
-            })?;
+            NominalModel::from_elements(&tfm).map_err(assess_error(Place::Config, MODEL))?;
         let order = tfm.elements().iter().map(|g| g.order() + g.delay()).sum();
         Ok(Self::with_transfer(tfm, nominal, order, notes))
     }
@@ -330,12 +326,7 @@ impl Model {
                 check_element(tfm.element(i, j), &element_key("model", (i, j), (p, m)))?;
             }
         }
-        let nominal =
-            NominalModel::from_tfm(&tfm).map_err(|source| crate::error::Error::Assess {
-                place: Place::Config,
-                what: MODEL.to_string(),
-                source,
-            })?;
+        let nominal = NominalModel::from_tfm(&tfm).map_err(assess_error(Place::Config, MODEL))?;
         let order = if (p, m) == (1, 1) {
             let g = tfm.element(0, 0);
             g.order() + g.delay()
@@ -365,11 +356,7 @@ impl Model {
             ));
         }
         let nominal =
-            NominalModel::from_ss(ss.clone()).map_err(|source| crate::error::Error::Assess {
-                place: Place::Config,
-                what: MODEL.to_string(),
-                source,
-            })?;
+            NominalModel::from_ss(ss.clone()).map_err(assess_error(Place::Config, MODEL))?;
         Ok(Self {
             nominal,
             transfer: None,
