@@ -146,7 +146,6 @@ impl NominalOutputFilter {
                 stages: None,
             });
         }
-        let elements = None;
         let cascade = match (model.transfer_function(), sensitivity.transfer_function()) {
             (Some(g), Some(s)) => Cascade::new(g, s),
             _ => None,
@@ -191,7 +190,7 @@ impl NominalOutputFilter {
         Ok(Self {
             shape: (1, 1),
             multivariable: None,
-            elements,
+            elements: None,
             system,
             cascade,
             rational,
