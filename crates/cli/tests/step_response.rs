@@ -223,6 +223,22 @@ fn a_multivariable_table_gives_the_transfer_matrixs_report() {
     same_assessment(&directory.join("transfer"), &directory.join("table"));
     let json = report(&directory.join("table"));
     assert_eq!(json["verdict"]["effect"], "degrades", "{}", json["verdict"]);
+    // The table's channels as reported: 600 coefficients, s(N) the gain, the response
+    // moving after the dead time (y1 ← u2: 3 min, so s(1..=3) = 0).
+    let step = &json["g0"]["step_response"][0][1];
+    assert_eq!(step["coefficients"], 600);
+    assert_eq!(step["dead_time"], 3);
+    assert!(
+        (step["gain"].as_f64().unwrap() + 18.9).abs() < 1e-9,
+        "{step}"
+    );
+    let markdown = std::fs::read_to_string(directory.join("table/report.md")).unwrap();
+    assert!(
+        markdown.contains(
+            "G0 y1 ← u2 (controller's model): step-response table of 600 coefficients, s(N) = -18.9"
+        ),
+        "{markdown}"
+    );
     // S0 of the DMC on the table is of the transfer matrix's low order (the compact
     // realisation), not a state per coefficient.
     let order = json["nominal"]["s0_order"].as_u64().unwrap();

@@ -136,7 +136,7 @@ pub use error::{Error, Place, Result};
 pub use innovations::WHITENESS_LEVEL;
 pub use model::{
     Discretized, Domain, MAX_STEP_COEFFICIENTS, Model, ModelReport, ModelSpec,
-    NEGLIGIBLE_COEFFICIENT, TfReport, TransferElement, discretize,
+    NEGLIGIBLE_COEFFICIENT, StepReport, TfReport, TransferElement, discretize,
 };
 pub use nominal::{
     GivenKind, GivenSpec, IdentifySpec, IdentifyStructure, Nominal, NominalReport, NominalSpec,

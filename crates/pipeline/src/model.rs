@@ -144,9 +144,26 @@ pub struct ModelReport {
     /// The states of G0's realisation (its delays included).
     pub order: usize,
     /// The discrete elements, rows CVs and columns MVs, when G0 was given as a transfer
-    /// matrix (or function); `None` for a state space.
+    /// matrix (or function) or a step-response table (its FIRs); `None` for a state space.
     pub elements: Option<Vec<Vec<TfReport>>>,
+    /// Per channel (rows CVs, columns MVs), the step-response table's summary, when G0
+    /// was given as one; `None` otherwise.
+    pub step_response: Option<Vec<Vec<StepReport>>>,
 }
+
+/// One channel of a step-response table as reported.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct StepReport {
+    /// The coefficients s(1..=N).
+    pub coefficients: usize,
+    /// s(N), the gain the controller holds beyond the table.
+    pub gain: f64,
+    /// The samples before the response first moves (N when it never does).
+    pub dead_time: usize,
+}
+
+/// Notes on G0's channels, each with its (CV, MV).
+type Notes = Vec<((usize, usize), String)>;
 
 /// The controller's model G0, discrete, checked: stable, strictly proper, not
 /// integrating.
@@ -156,9 +173,9 @@ pub struct Model {
     transfer: Option<DiscreteTfm>,
     system: Option<DiscreteSs>,
     report: ModelReport,
-    /// What the description's own checks found, per channel (CV, MV): a step response that
-    /// has not settled.
-    notes: Vec<((usize, usize), String)>,
+    /// What the description's own checks found, per channel: a step response that has not
+    /// settled.
+    notes: Notes,
 }
 
 impl Model {
@@ -267,10 +284,15 @@ impl Model {
                 let kept = impulse.iter().rposition(|&h| h != 0.0).map_or(1, |k| k + 1);
                 impulse.truncate(kept);
                 impulse.resize(kept.max(1), 0.0);
+                // The samples before the response moves are the element's delay.
+                let dead = impulse[..impulse.len() - 1]
+                    .iter()
+                    .position(|&h| h != 0.0)
+                    .unwrap_or(impulse.len() - 1);
                 elements.push(
-                    DiscreteTf::new(impulse, vec![1.0], sample_time)
+                    DiscreteTf::new(impulse.split_off(dead), vec![1.0], sample_time)
                         .map_err(lti_error(Place::Config, MODEL))?
-                        .with_delay(1),
+                        .with_delay(1 + dead),
                 );
             }
             rows.push(elements);
@@ -287,7 +309,24 @@ impl Model {
         let nominal =
             NominalModel::from_elements(&tfm).map_err(assess_error(Place::Config, MODEL))?;
         let order = tfm.elements().iter().map(|g| g.order() + g.delay()).sum();
-        Ok(Self::with_transfer(tfm, nominal, order, notes))
+        let summaries = steps
+            .iter()
+            .map(|row| {
+                row.iter()
+                    .map(|s| StepReport {
+                        coefficients: s.len(),
+                        gain: s.last().copied().unwrap_or(0.0),
+                        dead_time: s.iter().position(|&v| v != 0.0).unwrap_or(s.len()),
+                    })
+                    .collect()
+            })
+            .collect();
+        Ok(Self::with_transfer(
+            tfm,
+            nominal,
+            order,
+            (notes, Some(summaries)),
+        ))
     }
 
     /// G0 of the transfer matrix `tfm`, simulated as `nominal`, its realisation of
@@ -296,7 +335,7 @@ impl Model {
         tfm: DiscreteTfm,
         nominal: NominalModel,
         order: usize,
-        notes: Vec<((usize, usize), String)>,
+        (notes, step_response): (Notes, Option<Vec<Vec<StepReport>>>),
     ) -> Self {
         let (p, m) = tfm.shape();
         let elements = (0..p)
@@ -312,6 +351,7 @@ impl Model {
             report: ModelReport {
                 order,
                 elements: Some(elements),
+                step_response,
             },
             transfer: Some(tfm),
             notes,
@@ -333,7 +373,7 @@ impl Model {
         } else {
             nominal.state_space().map_or(0, DiscreteSs::n_states)
         };
-        Ok(Self::with_transfer(tfm, nominal, order, Vec::new()))
+        Ok(Self::with_transfer(tfm, nominal, order, (Vec::new(), None)))
     }
 
     /// G0 from a discrete state space (D must be zero), checked to be stable.
@@ -363,6 +403,7 @@ impl Model {
             report: ModelReport {
                 order: ss.n_states(),
                 elements: None,
+                step_response: None,
             },
             system: Some(ss),
             notes: Vec::new(),

@@ -12,8 +12,8 @@ use crate::plot::{
     Line, MODEL_COLOUR, NOMINAL_COLOUR, OUTPUT_COLOUR, SET_POINT_COLOUR, line_plot, time_unit,
 };
 use crate::text::{
-    coefficients, effect_words, escape, estimator_name, headline, matched_text, number,
-    quality_rows, samples, tf_text, time_range_text,
+    coefficients, effect_words, escape, estimator_name, headline, matched_text, model_channels,
+    number, quality_rows, samples, time_range_text,
 };
 
 /// A heat map of the channel scores as inline SVG: one cell per (CV, MV), darker for a
@@ -254,29 +254,25 @@ fn sqr_rows(a: &Report) -> Option<String> {
 /// The models' section: G0 and S0.
 fn models(a: &Report) -> String {
     let mut t = String::from("<h2>Models</h2>\n<table>\n");
-    let g0 = match &a.g0.elements {
-        Some(rows) if rows.len() * rows[0].len() <= 9 => {
-            let mut cells = Vec::new();
-            for (i, row) in rows.iter().enumerate() {
-                for (j, tf) in row.iter().enumerate() {
-                    let label = if rows.len() * row.len() == 1 {
-                        String::new()
-                    } else {
-                        format!("{} ← {}: ", a.cvs[i].name, a.mvs[j].name)
-                    };
-                    cells.push(format!(
-                        "<code>{}{}</code>",
-                        escape(&label),
-                        escape(&tf_text(tf))
-                    ));
-                }
-            }
-            cells.join("<br>")
+    let (p, m) = (a.cvs.len(), a.mvs.len());
+    let g0 = match model_channels(a) {
+        Some(channels) if channels.len() <= 9 => channels
+            .iter()
+            .map(|(label, text)| {
+                let label = if label.is_empty() {
+                    String::new()
+                } else {
+                    format!("{label}: ")
+                };
+                format!("<code>{}{}</code>", escape(&label), escape(text))
+            })
+            .collect::<Vec<_>>()
+            .join("<br>"),
+        Some(_) if a.g0.step_response.is_some() => {
+            format!("a {p} × {m} step-response table (every channel in report.json)")
         }
-        Some(rows) => format!(
-            "a {} × {} transfer matrix, {} states (every element in report.json)",
-            rows.len(),
-            rows[0].len(),
+        Some(_) => format!(
+            "a {p} × {m} transfer matrix, {} states (every element in report.json)",
             a.g0.order
         ),
         None => format!("a state space of {} states", a.g0.order),

@@ -5,8 +5,8 @@ use std::fmt::Write as _;
 use nomsens_pipeline::Report;
 
 use crate::text::{
-    effect_words, estimator_name, headline, matched_text, number, quality_rows, tf_text,
-    time_range_text,
+    effect_words, estimator_name, headline, matched_text, model_channels, number, quality_rows,
+    tf_text, time_range_text,
 };
 
 /// `report.md` of `a`.
@@ -127,17 +127,15 @@ pub(crate) fn render(a: &Report) -> String {
         let _ = writeln!(md, "\n\\* outside the band.");
     }
     let _ = writeln!(md, "\n## Models\n");
-    match &a.g0.elements {
-        Some(rows) => {
-            for (i, row) in rows.iter().enumerate() {
-                for (j, tf) in row.iter().enumerate() {
-                    let label = if p * m == 1 {
-                        String::new()
-                    } else {
-                        format!(" {} ← {}", a.cvs[i].name, a.mvs[j].name)
-                    };
-                    let _ = writeln!(md, "- G0{label} (controller's model): {}", tf_text(tf));
-                }
+    match model_channels(a) {
+        Some(channels) => {
+            for (label, text) in channels {
+                let label = if label.is_empty() {
+                    label
+                } else {
+                    format!(" {label}")
+                };
+                let _ = writeln!(md, "- G0{label} (controller's model): {text}");
             }
         }
         None => {

@@ -2,7 +2,8 @@
 //! quality rows, coefficients, and the lines `nomsens assess` prints.
 
 use nomsens_pipeline::{
-    CvReport, Effect, Estimator, OperatingPointSource, Report, SaturationSource, Start, TfReport,
+    CvReport, Effect, Estimator, OperatingPointSource, Report, SaturationSource, Start, StepReport,
+    TfReport,
 };
 
 /// Coefficient vectors longer than this are elided in the pages (all are in report.json).
@@ -68,6 +69,56 @@ pub(crate) fn tf_text(tf: &TfReport) -> String {
         coefficients(&tf.den),
         samples(tf.delay)
     )
+}
+
+/// One channel of a step-response table: its coefficients, s(N) and where it moves.
+pub(crate) fn step_text(step: &StepReport) -> String {
+    if step.dead_time >= step.coefficients {
+        return format!(
+            "step-response table of {} coefficients, no effect",
+            step.coefficients
+        );
+    }
+    format!(
+        "step-response table of {} coefficients, s(N) = {}, moving after {}",
+        step.coefficients,
+        coefficient(step.gain),
+        samples(step.dead_time)
+    )
+}
+
+/// G0's channels as the pages list them, one text per (CV, MV) in row order with its
+/// label `CV ← MV` (none for a 1 × 1 model): a step-response table's summaries, or the
+/// transfer functions; `None` for a state space.
+pub(crate) fn model_channels(a: &Report) -> Option<Vec<(String, String)>> {
+    let label = |i: usize, j: usize| {
+        if a.cvs.len() * a.mvs.len() == 1 {
+            String::new()
+        } else {
+            format!("{} ← {}", a.cvs[i].name, a.mvs[j].name)
+        }
+    };
+    let cells = |rows: &[Vec<String>]| {
+        rows.iter()
+            .enumerate()
+            .flat_map(|(i, row)| row.iter().enumerate().map(move |(j, t)| (i, j, t.clone())))
+            .map(|(i, j, t)| (label(i, j), t))
+            .collect()
+    };
+    if let Some(rows) = &a.g0.step_response {
+        let texts: Vec<Vec<String>> = rows
+            .iter()
+            .map(|row| row.iter().map(step_text).collect())
+            .collect();
+        return Some(cells(&texts));
+    }
+    a.g0.elements.as_ref().map(|rows| {
+        let texts: Vec<Vec<String>> = rows
+            .iter()
+            .map(|row| row.iter().map(tf_text).collect())
+            .collect();
+        cells(&texts)
+    })
 }
 
 /// The headline of an effect and its CSS class. Only a judged verdict of every CV opens
