@@ -348,3 +348,35 @@ fn the_column_example_names_its_mismatched_channel() {
     );
     assert_eq!(json["n_samples"], 10_080);
 }
+
+/// Tags that hold a `:` themselves (`AREA1:TI101`): the channel's header is split where
+/// both sides are the loop's names.
+#[test]
+fn tags_with_colons_are_split_where_both_sides_are_names() {
+    let directory = m2f_copy("step-response-colons");
+    edit(
+        &directory.join("data.csv"),
+        "t,r,u,y",
+        "t,r,AREA1:FC101,AREA1:TI101",
+    );
+    let config = std::fs::read_to_string(directory.join("m2f.toml")).unwrap();
+    let config = with_table(&config).replace(
+        "path = \"data.csv\"",
+        "path = \"data.csv\"\nu = \"AREA1:FC101\"\ny = \"AREA1:TI101\"",
+    );
+    std::fs::write(directory.join("table.toml"), config).unwrap();
+    let model = DiscreteTfm::from(
+        ContinuousTf::new(vec![3.04], vec![63.1, 1.0])
+            .unwrap()
+            .zoh(15.0)
+            .unwrap(),
+    );
+    let names: (&[&str], &[&str]) = (&["AREA1:TI101"], &["AREA1:FC101"]);
+    write_table(&directory.join("steps.csv"), &model, names, 200, 0);
+    let run = nomsens_in(&directory, &["assess", "table.toml", "-o", "out"]);
+    assert!(run.status.success(), "{}", stderr(&run));
+    assert_eq!(
+        report(&directory.join("out"))["verdict"]["effect"],
+        "degrades"
+    );
+}

@@ -41,9 +41,18 @@ pub fn read_step_response(path: &Path, cvs: &[String], mvs: &[String]) -> Result
     let mut channels: Vec<(usize, usize, usize)> = Vec::new();
     let mut index: Option<usize> = None;
     for (column, header) in headers.iter().enumerate() {
-        match header.split_once(':') {
+        // The split at a `:` whose two sides are a CV and an MV (tags may hold a `:`),
+        // else the first, for the message.
+        let splits = || {
+            header
+                .match_indices(':')
+                .map(|(at, _)| (header[..at].trim(), header[at + 1..].trim()))
+        };
+        let split = splits()
+            .find(|&(cv, mv)| find(cvs, cv).is_some() && find(mvs, mv).is_some())
+            .or_else(|| splits().next());
+        match split {
             Some((cv, mv)) => {
-                let (cv, mv) = (cv.trim(), mv.trim());
                 let i = find(cvs, cv).ok_or_else(|| {
                     bad(format!(
                         "column \"{}\": no CV \"{}\" in [data] y ({})",
