@@ -76,10 +76,22 @@ impl FormStream {
     /// The forms of the segment's next samples `signal` into
     /// `forms[k][at..at + signal.len()]`.
     pub(crate) fn extend(&mut self, signal: &[f64], forms: &mut [Vec<f64>], at: usize) {
-        let len = signal.len();
-        if len == 0 || self.last.is_empty() {
+        if signal.is_empty() || self.last.is_empty() {
             return;
         }
+        pulp::Arch::new().dispatch(Extend {
+            stream: self,
+            signal,
+            forms,
+            at,
+        });
+    }
+
+    /// [`FormStream::extend`]'s recursions, compiled for the instruction set `pulp`
+    /// dispatches to (the same operations in the same order whatever it is).
+    #[inline(always)]
+    fn extend_here(&mut self, signal: &[f64], forms: &mut [Vec<f64>], at: usize) {
+        let len = signal.len();
         let (pole, gain) = (self.pole, self.gain);
         let span = at..at + len;
         // w_0 = a·w_0(t − 1) + g·x(t); w_k = a·w_k(t − 1) + w_(k−1)(t − 1) − a·w_(k−1)(t).
@@ -96,6 +108,23 @@ impl FormStream {
                 earlier - pole * input[i]
             });
         }
+    }
+}
+
+/// [`FormStream::extend`] through `pulp`'s runtime dispatch.
+struct Extend<'s, 'b> {
+    stream: &'s mut FormStream,
+    signal: &'b [f64],
+    forms: &'b mut [Vec<f64>],
+    at: usize,
+}
+
+impl pulp::WithSimd for Extend<'_, '_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) {
+        self.stream.extend_here(self.signal, self.forms, self.at);
     }
 }
 
