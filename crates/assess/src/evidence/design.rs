@@ -223,12 +223,41 @@ const CHUNK: usize = 4096;
 
 /// A·θ at the rows of every segment into `out` (the other samples untouched): each
 /// sample's terms added in the order of the columns, the samples chunk by chunk.
-pub(crate) fn apply_within<'a>(
-    a: &Design<'a>,
+pub(crate) fn apply_within(
+    a: &Design<'_>,
     theta: &[f64],
     segments: &[SegmentRows],
     out: &mut [f64],
 ) {
+    pulp::Arch::new().dispatch(ApplyWithin {
+        a,
+        theta,
+        segments,
+        out,
+    });
+}
+
+/// [`apply_within`] through `pulp`'s runtime dispatch: its loops vectorised for the
+/// widest instruction set, the same additions in the same order.
+struct ApplyWithin<'d, 'a> {
+    a: &'d Design<'a>,
+    theta: &'d [f64],
+    segments: &'d [SegmentRows],
+    out: &'d mut [f64],
+}
+
+impl pulp::WithSimd for ApplyWithin<'_, '_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) {
+        apply_within_here(self.a, self.theta, self.segments, self.out);
+    }
+}
+
+/// The body of [`apply_within`].
+#[inline(always)]
+fn apply_within_here<'a>(a: &Design<'a>, theta: &[f64], segments: &[SegmentRows], out: &mut [f64]) {
     let c = a.layout.constant();
     for (start, rows) in segments {
         let span = rows.clone();
