@@ -339,6 +339,55 @@ pub(crate) fn block_sums(
     segments: &[SegmentRows],
     sub: usize,
     out: &mut DMatrix<f64>,
+    at: (usize, usize),
+) {
+    pulp::Arch::new().dispatch(BlockSums {
+        a,
+        w,
+        segments,
+        sub,
+        out,
+        at,
+    });
+}
+
+/// [`block_sums`] through `pulp`'s runtime dispatch: its dot products vectorised for the
+/// widest instruction set, the same sums in the same order.
+struct BlockSums<'d, 'a> {
+    a: &'d Design<'a>,
+    w: &'d [f64],
+    segments: &'d [SegmentRows],
+    sub: usize,
+    out: &'d mut DMatrix<f64>,
+    at: (usize, usize),
+}
+
+impl pulp::WithSimd for BlockSums<'_, '_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, simd: S) {
+        let Self {
+            a,
+            w,
+            segments,
+            sub,
+            out,
+            at,
+        } = self;
+        block_sums_here(simd, a, w, segments, sub, out, at);
+    }
+}
+
+/// The body of [`block_sums`], its dot products [`super::lags::simd_dot`] in `S`'s vectors.
+#[inline(always)]
+fn block_sums_here<S: pulp::Simd>(
+    simd: S,
+    a: &Design<'_>,
+    w: &[f64],
+    segments: &[SegmentRows],
+    sub: usize,
+    out: &mut DMatrix<f64>,
     (origin, first_row): (usize, usize),
 ) {
     let c = first_row + a.layout.constant();
@@ -357,7 +406,7 @@ pub(crate) fn block_sums(
                         let first = (*start + lag).max(block_start);
                         if first < block_end {
                             let (x, y) = (&f[first - lag..block_end - lag], &w[first..block_end]);
-                            *sum += super::lags::dot(x, y);
+                            *sum += super::lags::simd_dot(simd, x, y);
                         }
                     }
                 }
@@ -366,7 +415,7 @@ pub(crate) fn block_sums(
             let span = block_start..block_end;
             sum += match a.constant {
                 None => super::lags::sum(&w[span.clone()]),
-                Some(k) => super::lags::dot(&k[span.clone()], &w[span]),
+                Some(k) => super::lags::simd_dot(simd, &k[span.clone()], &w[span]),
             };
             out[(c, b)] = sum;
             block_start = block_end;

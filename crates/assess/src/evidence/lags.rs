@@ -88,7 +88,7 @@ impl pulp::WithSimd for Dots<'_, '_> {
 /// accumulator j is sum j·lanes + i), so that the additions and their order are
 /// [`dot`]'s, bit for bit, whatever the instruction set.
 #[inline(always)]
-fn simd_dot<S: pulp::Simd>(simd: S, a: &[f64], b: &[f64]) -> f64 {
+pub(crate) fn simd_dot<S: pulp::Simd>(simd: S, a: &[f64], b: &[f64]) -> f64 {
     const SUMS: usize = 16;
     let lanes = std::mem::size_of::<S::f64s>() / std::mem::size_of::<f64>();
     if lanes == 0 || lanes > SUMS || SUMS % lanes != 0 {
