@@ -43,6 +43,7 @@ use crate::dmc_checks::{
     check_measurement, effective_weights, first_moves_gain, is_zero, model_horizon, validate,
 };
 use crate::dmc_state::MimoDmcState;
+use crate::feedforward::Feedforward;
 use crate::qp::{QpProblem, QpSpec, add_free_response};
 use crate::window_products::{CoefficientRows, ProductsAhead, Windows};
 use crate::{Error, Result};
@@ -139,6 +140,11 @@ pub struct MimoDmc {
     preview_gain: Vec<f64>,
     /// The instruction set the per-step products run on, detected once.
     arch: Arch,
+    /// The measured disturbances' channels and feedforward (module `feedforward`);
+    /// `None` without DVs.
+    feedforward: Option<Feedforward>,
+    /// The DV channels of the model (ny × nd); `None` without DVs.
+    disturbance_model: Option<DiscreteTfm>,
 }
 
 impl MimoDmc {
@@ -156,9 +162,58 @@ impl MimoDmc {
     /// strictly proper, integrates, is unstable or does not settle within a fixed N,
     /// [`Error::InputWithoutEffect`], [`Error::ModelTooSlow`], [`Error::WeightsOutOfRange`].
     pub fn new(config: MimoDmcConfig, model: &DiscreteTfm) -> Result<Self> {
+        Self::build(config, model, None)
+    }
+
+    /// A DMC with measured disturbances (DVs, feedforward): `model` holds the MV channels
+    /// (ny × nu) and `disturbance_model` the DV channels (ny × nd, the same checks on every
+    /// element; a DV need not act within the prediction horizon). The DVs' measured moves
+    /// enter the prediction as the MVs' past moves do (module `feedforward`), so the law
+    /// is u(k) = C(r, y, d); its feedback part, and with it the nominal loop, is that of
+    /// [`MimoDmc::new`] on `model`. Step it with [`MimoDmc::step_measured`]. With the model
+    /// horizon [`crate::ModelHorizon::Settled`], N is the longest settling over both.
+    ///
+    /// # Errors
+    /// As [`MimoDmc::new`]; [`Error::ShapeMismatch`] (`"disturbance_model"`) when its
+    /// outputs are not the model's or it has no column, and [`Error::MimoChannel`] with the
+    /// DV's column counted after the MVs' for a DV element that fails a check.
+    pub fn with_measured_disturbances(
+        config: MimoDmcConfig,
+        model: &DiscreteTfm,
+        disturbance_model: &DiscreteTfm,
+    ) -> Result<Self> {
+        let (ny, nd) = disturbance_model.shape();
+        if ny != model.shape().0 || nd == 0 {
+            return Err(Error::ShapeMismatch {
+                field: "disturbance_model",
+                expected: (model.shape().0, nd.max(1)),
+                found: (ny, nd),
+            });
+        }
+        Self::build(config, model, Some(disturbance_model))
+    }
+
+    fn build(
+        config: MimoDmcConfig,
+        model: &DiscreteTfm,
+        disturbance_model: Option<&DiscreteTfm>,
+    ) -> Result<Self> {
         let (ny, nu) = model.shape();
         validate(&config, ny, nu)?;
-        let n = model_horizon(&config, model)?;
+        let n = match disturbance_model {
+            None => model_horizon(&config, model, nu)?,
+            Some(dv) => {
+                let columns: Vec<Vec<DiscreteTf>> = (0..ny)
+                    .map(|i| {
+                        (0..nu)
+                            .map(|j| model.element(i, j).clone())
+                            .chain((0..dv.shape().1).map(|v| dv.element(i, v).clone()))
+                            .collect()
+                    })
+                    .collect();
+                model_horizon(&config, &DiscreteTfm::new(columns)?, nu)?
+            }
+        };
         let p = config.prediction_horizon;
         let m = config.control_horizon;
         let mut step_response = vec![0.0; ny * nu * (n + 1)];
@@ -230,6 +285,9 @@ impl MimoDmc {
             } else {
                 Vec::new()
             },
+            feedforward: disturbance_model
+                .map(|dv| Feedforward::new(dv, n, config.prediction_horizon, &gain)),
+            disturbance_model: disturbance_model.cloned(),
             gain,
             arch: Arch::new(),
             config,
@@ -392,6 +450,12 @@ impl MimoDmc {
             stacked,
             reference,
         )
+        .with_disturbances(
+            self.feedforward
+                .as_ref()
+                .map(Feedforward::new_memory)
+                .unwrap_or_default(),
+        )
     }
 
     /// One control step: y(k) (`measured_output`, ny values) has been measured and
@@ -422,14 +486,65 @@ impl MimoDmc {
         measured_output: &[f64],
         setpoint: &[f64],
     ) -> Result<&'s [f64]> {
+        self.step_measured(state, measured_output, &[], setpoint)
+    }
+
+    /// As [`MimoDmc::step`], with the measured disturbances d(k) (`measured_disturbance`,
+    /// one per DV of [`MimoDmc::with_measured_disturbances`], in deviation variables; empty
+    /// for a DMC without DVs), which enter the prediction as feedforward.
+    ///
+    /// # Errors
+    /// As [`MimoDmc::step`]; [`Error::LengthMismatch`] (`"measured_disturbance"`) when
+    /// there is not one value per DV, [`Error::NonFiniteSample`] for a value that is not
+    /// finite.
+    pub fn step_measured<'s>(
+        &self,
+        state: &'s mut MimoDmcState,
+        measured_output: &[f64],
+        measured_disturbance: &[f64],
+        setpoint: &[f64],
+    ) -> Result<&'s [f64]> {
+        self.check_disturbance(measured_disturbance, state.step_idx)?;
         self.step_with(
             state,
-            measured_output,
+            (measured_output, Some(measured_disturbance)),
             setpoint,
             Law::Configured {
                 always_solve: false,
             },
         )
+    }
+
+    /// The number of measured disturbances (DVs; 0 for a DMC built by [`MimoDmc::new`]).
+    pub fn n_disturbances(&self) -> usize {
+        self.feedforward
+            .as_ref()
+            .map_or(0, Feedforward::n_disturbances)
+    }
+
+    /// The DV channels of the model (ny × nd), when the DMC has DVs.
+    pub fn disturbance_model(&self) -> Option<&DiscreteTfm> {
+        self.disturbance_model.as_ref()
+    }
+
+    /// One value per DV, each finite.
+    fn check_disturbance(&self, disturbance: &[f64], step_idx: usize) -> Result<()> {
+        let nd = self.n_disturbances();
+        if disturbance.len() != nd {
+            return Err(Error::LengthMismatch {
+                field: "measured_disturbance",
+                expected: nd,
+                found: disturbance.len(),
+            });
+        }
+        match disturbance.iter().find(|v| !v.is_finite()) {
+            Some(&value) => Err(Error::NonFiniteSample {
+                field: "measured_disturbance",
+                sample_idx: step_idx,
+                value,
+            }),
+            None => Ok(()),
+        }
     }
 
     /// As [`MimoDmc::step`], but a constrained controller always solves the QP with
@@ -445,9 +560,10 @@ impl MimoDmc {
         measured_output: &[f64],
         setpoint: &[f64],
     ) -> Result<&'s [f64]> {
+        self.check_disturbance(&[], state.step_idx)?;
         self.step_with(
             state,
-            measured_output,
+            (measured_output, None),
             setpoint,
             Law::Configured { always_solve: true },
         )
@@ -455,21 +571,23 @@ impl MimoDmc {
 
     /// One step of the unconstrained closed-form law whatever the configuration, on a state
     /// from [`MimoDmc::new_unconstrained_state`]: the law a constrained controller follows
-    /// while no bound is active, which its nominal loop is made of.
+    /// while no bound is active, which its nominal loop is made of (the DVs, if any, held
+    /// at zero: they are not in the feedback loop).
     pub(crate) fn step_unconstrained<'s>(
         &self,
         state: &'s mut MimoDmcState,
         measured_output: &[f64],
         setpoint: &[f64],
     ) -> Result<&'s [f64]> {
-        self.step_with(state, measured_output, setpoint, Law::Unconstrained)
+        self.step_with(state, (measured_output, None), setpoint, Law::Unconstrained)
     }
 
     #[inline]
+    /// A step on y(k) and, with DVs, d(k) (`None`: every DV at zero).
     fn step_with<'s>(
         &self,
         state: &'s mut MimoDmcState,
-        measured_output: &[f64],
+        (measured_output, measured_disturbance): (&[f64], Option<&[f64]>),
         setpoint: &[f64],
         law: Law,
     ) -> Result<&'s [f64]> {
@@ -495,6 +613,18 @@ impl MimoDmc {
         self.check_setpoint(setpoint, step_idx)?;
         if self.config.preview {
             self.fill_reference(&mut state.reference, setpoint);
+        }
+        if let Some(feedforward) = &self.feedforward {
+            if state.dv.current.len() != feedforward.n_disturbances() {
+                return Err(Error::ForeignState {
+                    expected: n_past,
+                    found: state.n_past,
+                });
+            }
+            match measured_disturbance {
+                Some(d) if !d.is_empty() => feedforward.measure(&mut state.dv, d),
+                _ => feedforward.measure_zero(&mut state.dv),
+            }
         }
         // The unconstrained law with the plain bias reads y(k) itself as its level.
         if constrained || self.filter_gains.is_some() {
@@ -552,6 +682,9 @@ impl MimoDmc {
                     }
                     *input_move = feedback - past;
                 }
+            }
+            if let Some(feedforward) = &self.feedforward {
+                feedforward.subtract_from_moves(&state.dv, &mut state.input_move);
             }
         }
         if self.filter_gains.is_some() {
@@ -632,6 +765,9 @@ impl MimoDmc {
                 *model_output += settled * input;
             }
         }
+        if let Some(feedforward) = &self.feedforward {
+            feedforward.add_to_model_output(&state.dv, &mut state.model_output);
+        }
     }
 
     /// The level each prediction starts from, into `state.level`: y_i(k) for the plain
@@ -691,6 +827,9 @@ impl MimoDmc {
                 let window = &state.past_moves[window_start..window_start + state.n_past];
                 add_free_response(step_response, window, &mut state.free_response[i..], ny);
             }
+        }
+        if let Some(feedforward) = &self.feedforward {
+            feedforward.add_to_free_response(&state.dv, &mut state.free_response);
         }
         let Some(qp) = state.qp.as_mut() else {
             return Ok(());

@@ -131,8 +131,14 @@ pub(crate) fn validate(config: &MimoDmcConfig, ny: usize, nu: usize) -> Result<(
 }
 
 /// The model horizon over all channels, after checking every element; the checks on
-/// dead time and integrators come before any settling computation is sized.
-pub(crate) fn model_horizon(config: &MimoDmcConfig, model: &DiscreteTfm) -> Result<usize> {
+/// dead time and integrators come before any settling computation is sized. The first
+/// `manipulated` inputs are MVs, each of which must act within the prediction horizon;
+/// the others are measured disturbances.
+pub(crate) fn model_horizon(
+    config: &MimoDmcConfig,
+    model: &DiscreteTfm,
+    manipulated: usize,
+) -> Result<usize> {
     let (ny, nu) = model.shape();
     let p = config.prediction_horizon;
     let tolerance = config.settling_tolerance;
@@ -160,7 +166,7 @@ pub(crate) fn model_horizon(config: &MimoDmcConfig, model: &DiscreteTfm) -> Resu
             }
         }
     }
-    if let Some(input) = reaches.iter().position(|&r| !r) {
+    if let Some(input) = reaches.iter().take(manipulated).position(|&r| !r) {
         return Err(Error::InputWithoutEffect {
             input,
             prediction_horizon: p,

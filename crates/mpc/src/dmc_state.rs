@@ -1,5 +1,6 @@
 //! The mutable part of a running DMC, [`MimoDmcState`].
 
+use crate::feedforward::DvMemory;
 use crate::qp::QpProblem;
 use crate::window_products::ProductsAhead;
 
@@ -35,6 +36,8 @@ pub struct MimoDmcState {
     pub(crate) target: Vec<f64>,
     /// With preview, r(k+1..k+P) (P·ny, sample by sample); empty without.
     pub(crate) reference: Vec<f64>,
+    /// The measured disturbances' memory (empty without DVs).
+    pub(crate) dv: DvMemory,
 }
 
 impl MimoDmcState {
@@ -67,7 +70,14 @@ impl MimoDmcState {
             free_response: vec![0.0; stacked],
             target: vec![0.0; stacked],
             reference: vec![0.0; reference],
+            dv: DvMemory::default(),
         }
+    }
+
+    /// The state with the DVs' memory `dv`.
+    pub(crate) fn with_disturbances(mut self, dv: DvMemory) -> Self {
+        self.dv = dv;
+        self
     }
 
     /// Whether this state has the sizes of a controller with `n_past` past moves, `nu`

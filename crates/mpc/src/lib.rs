@@ -13,6 +13,11 @@
 //!   proper [`nomsens_lti::DiscreteTfm`], dead times included), takes the step
 //!   coefficients and computes the gains once; [`MimoDmc::siso`] does the same from the
 //!   scalar [`DmcConfig`] and a [`nomsens_lti::DiscreteTf`].
+//! - [`MimoDmc::with_measured_disturbances`] adds measured disturbances (DVs): their
+//!   channels of the model enter the prediction as feedforward, [`MimoDmc::step_measured`]
+//!   takes d(k) with y(k), [`MimoDmc::replay_measured`] replays with the recorded d. The
+//!   feedforward has no path from y, so the nominal loop (S0, T_r) is the DMC's without
+//!   DVs.
 //! - [`MimoDmc::new_state`] makes the mutable [`MimoDmcState`]; [`MimoDmc::step`] takes y(k)
 //!   and the set-point and returns u(k). The unconstrained step is a closed form that
 //!   allocates nothing; a constrained one takes the unconstrained plan when it is
@@ -99,6 +104,7 @@ mod dmc;
 mod dmc_checks;
 mod dmc_state;
 mod error;
+mod feedforward;
 mod linear_controller;
 mod lq;
 mod noise;

@@ -102,7 +102,26 @@ impl Replay for MimoDmc {
         output: &DMatrix<f64>,
         input: &DMatrix<f64>,
     ) -> Result<DMatrix<f64>> {
-        let (ny, nu) = (self.n_outputs(), self.n_inputs());
+        let none = DMatrix::zeros(setpoint.nrows(), 0);
+        self.replay_measured(setpoint, output, input, &none)
+    }
+}
+
+impl MimoDmc {
+    /// [`Replay::replay`] of a DMC with measured disturbances: `disturbance` holds d
+    /// (n_samples × nd, one column per DV, in deviation variables; no column for a DMC
+    /// without DVs), which the controller reads at every step as it did when it ran.
+    ///
+    /// # Errors
+    /// As [`Replay::replay`], and [`Error::ShapeMismatch`] naming `"disturbance"`.
+    pub fn replay_measured(
+        &self,
+        setpoint: &DMatrix<f64>,
+        output: &DMatrix<f64>,
+        input: &DMatrix<f64>,
+        disturbance: &DMatrix<f64>,
+    ) -> Result<DMatrix<f64>> {
+        let (ny, nu, nd) = (self.n_outputs(), self.n_inputs(), self.n_disturbances());
         let channels = Channels {
             setpoints: ny,
             outputs: ny,
@@ -110,17 +129,25 @@ impl Replay for MimoDmc {
         };
         check_record(channels, setpoint, output, input)?;
         let n = setpoint.nrows();
+        if disturbance.shape() != (n, nd) {
+            return Err(Error::ShapeMismatch {
+                field: "disturbance",
+                expected: (n, nd),
+                found: disturbance.shape(),
+            });
+        }
         // Sample-major, so that the step sees r(k), r(k+1), … as one slice.
         let r: Vec<f64> = (0..n * ny)
             .map(|idx| setpoint[(idx / ny, idx % ny)])
             .collect();
         let mut state = self.new_state()?;
         let mut replayed = DMatrix::zeros(n, nu);
-        let mut y = vec![0.0; ny];
+        let (mut y, mut d) = (vec![0.0; ny], vec![0.0; nd]);
         let (mut recorded, mut recorded_previous) = (vec![0.0; nu], vec![0.0; nu]);
         for k in 0..n {
             row_into(output, k, &mut y);
-            let computed = self.step(&mut state, &y, &r[k * ny..])?;
+            row_into(disturbance, k, &mut d);
+            let computed = self.step_measured(&mut state, &y, &d, &r[k * ny..])?;
             for (j, &u) in computed.iter().enumerate() {
                 replayed[(k, j)] = u;
             }
