@@ -78,7 +78,7 @@ pub const SEPARABILITY_LIMIT: f64 = 1e4;
 pub struct ChannelScore {
     /// The CV (output) index, from 0.
     pub output: usize,
-    /// The MV (input) index, from 0.
+    /// The input index, from 0: the MVs, then the DVs (measured disturbances), if any.
     pub input: usize,
     /// √max(0, ‖Δŝ_ij‖₂² − tr Cov(Δŝ_ij)) over the floored ‖s0_ij‖₂ (module
     /// documentation).
@@ -214,7 +214,8 @@ pub fn localise_mismatch(
         channels,
         input_condition: estimate.input_condition(),
         moving_set_points,
-        n_inputs: m,
+        // The DVs excite their own channels; the MVs need the set-points'.
+        n_inputs: m - estimate.n_disturbances(),
     })
 }
 

@@ -24,6 +24,8 @@ pub struct RecordedLoop<'a> {
     inputs: Vec<&'a [f64]>,
     outputs: Vec<&'a [f64]>,
     model_outputs: Vec<Cow<'a, [f64]>>,
+    /// The measured disturbances d (DVs), one per DV; none by default.
+    disturbances: Vec<&'a [f64]>,
 }
 
 impl<'a> RecordedLoop<'a> {
@@ -45,6 +47,7 @@ impl<'a> RecordedLoop<'a> {
             inputs: vec![input],
             outputs: vec![output],
             model_outputs: vec![Cow::Borrowed(model_output)],
+            disturbances: Vec::new(),
         })
     }
 
@@ -86,6 +89,7 @@ impl<'a> RecordedLoop<'a> {
             inputs: inputs.to_vec(),
             outputs: outputs.to_vec(),
             model_outputs: simulated.into_iter().map(Cow::Owned).collect(),
+            disturbances: Vec::new(),
         })
     }
 
@@ -117,7 +121,69 @@ impl<'a> RecordedLoop<'a> {
             inputs: inputs.to_vec(),
             outputs: outputs.to_vec(),
             model_outputs: model_outputs.iter().map(|c| Cow::Borrowed(*c)).collect(),
+            disturbances: Vec::new(),
         })
+    }
+
+    /// A record of any shape with measured disturbances (DVs, one signal per DV), whose
+    /// model outputs are simulated as ŷ = G0·u + G0d·d from zero initial state: `model` has
+    /// the MVs' inputs first and then the DVs' (p × (m + q)).
+    ///
+    /// Fails as [`RecordedLoop::multivariable`] does, and when a DV's length differs or a
+    /// sample is not finite (named `disturbance` with its channel and sample).
+    pub fn multivariable_with_disturbances(
+        set_points: &[&'a [f64]],
+        inputs: &[&'a [f64]],
+        disturbances: &[&'a [f64]],
+        outputs: &[&'a [f64]],
+        model: &NominalModel,
+    ) -> Result<Self> {
+        let q = disturbances.len();
+        let m = model
+            .n_inputs()
+            .checked_sub(q)
+            .filter(|&m| m > 0)
+            .ok_or(Error::ChannelCount {
+                what: "model inputs",
+                expected: inputs.len() + q,
+                found: model.n_inputs(),
+                reason: "one per MV and one per DV",
+            })?;
+        Self::validate_measured(set_points, inputs, outputs, (model.n_outputs(), m))?;
+        let n = set_points[0].len();
+        check_channels("disturbances", disturbances, q, "the model's DV inputs", n)?;
+        check_finite_channels("disturbance", disturbances)?;
+        let all: Vec<&[f64]> = inputs.iter().chain(disturbances).copied().collect();
+        let simulated = model.simulate_channels(&all)?;
+        let views: Vec<&[f64]> = simulated.iter().map(Vec::as_slice).collect();
+        check_finite_channels("model_output", &views)?;
+        Ok(Self {
+            set_points: set_points.to_vec(),
+            inputs: inputs.to_vec(),
+            outputs: outputs.to_vec(),
+            model_outputs: simulated.into_iter().map(Cow::Owned).collect(),
+            disturbances: disturbances.to_vec(),
+        })
+    }
+
+    /// The record with the measured disturbances `disturbances` (DVs, one signal per DV)
+    /// beside its inputs: the model outputs given must then hold their effect,
+    /// ŷ = G0·u + G0d·d. The model error's estimate takes each DV as a regressor and as its
+    /// own instrument (docs/method.md §2).
+    ///
+    /// Fails when a DV's length is not the record's or a sample is not finite.
+    pub fn with_disturbances(mut self, disturbances: &[&'a [f64]]) -> Result<Self> {
+        let n = self.n_samples();
+        check_channels(
+            "disturbances",
+            disturbances,
+            disturbances.len(),
+            "the record's samples",
+            n,
+        )?;
+        check_finite_channels("disturbance", disturbances)?;
+        self.disturbances = disturbances.to_vec();
+        Ok(self)
     }
 
     fn validate_model_outputs(model_outputs: &[&[f64]], n: usize) -> Result<()> {
@@ -206,6 +272,14 @@ impl<'a> RecordedLoop<'a> {
     /// The model outputs ŷ, one per CV.
     pub fn model_outputs(&self) -> Vec<&[f64]> {
         self.model_outputs.iter().map(|c| c.as_ref()).collect()
+    }
+    /// The measured disturbances d, one per DV (none unless given).
+    pub fn disturbances(&self) -> &[&'a [f64]] {
+        &self.disturbances
+    }
+    /// The number of DVs q.
+    pub fn n_disturbances(&self) -> usize {
+        self.disturbances.len()
     }
     /// The number of CVs p.
     pub fn n_outputs(&self) -> usize {

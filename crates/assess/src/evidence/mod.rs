@@ -29,6 +29,16 @@
 //! the model. Few parameters matter: on the calibration study an FIR of 60 lags per
 //! channel gave the matched Ivar five to twenty times the spread of this form.
 //!
+//! # Measured disturbances
+//! A record with measured disturbances d (DVs, [`RecordedLoop::with_disturbances`]) has
+//! ŷ = G0·u + G0d·d, so e = ΔG·u + ΔGd·d + v and y_nom = y − S0·(ΔG·u + ΔGd·d): each DV
+//! is one more source of the model error, with its own FIR-and-tail channel per CV. A
+//! measured DV is external to the loop (not computed from y; assumed independent of the
+//! unmeasured disturbance v), so it is its own instrument, and it joins the set-points in
+//! the first stage: the MVs' instruments are their parts driven by r and d. A DV that
+//! holds still in every segment is a constant there, which the constant takes; its
+//! channels are reported as no error.
+//!
 //! # The estimator, stage by stage
 //! 1. **Instruments.** The set-point is external to the loop, so any function of it alone
 //!    is uncorrelated with v. The best such instrument of u(t − l) is u's set-point-driven
@@ -201,6 +211,8 @@ pub(crate) fn direct_prefilter(signal: &[f64], poly: &[f64], lengths: &[usize]) 
 /// keep the CVs' joint errors.
 ///
 /// `nominal_outputs` holds y0 per CV, as [`RecordedLoop::nominal_outputs`] gives it.
+/// The record's measured disturbances, if any, are sources of the model error beside the
+/// MVs (module documentation): ΔĜ then has m + q inputs, the DVs last.
 /// Fails as [`mismatch_evidence`] does, and when no set-point changes at all.
 pub fn mismatch_evidence_channels(
     record: &RecordedLoop<'_>,
@@ -212,8 +224,29 @@ pub fn mismatch_evidence_channels(
     use rayon::prelude::*;
 
     settings.validate()?;
-    let (p, m) = (record.n_outputs(), record.n_inputs());
+    let (p, n_mvs) = (record.n_outputs(), record.n_inputs());
     let n = record.n_samples();
+    // The DVs that move within a segment are regressors and their own instruments; a DV
+    // that holds still in every segment is a constant there, which the constant takes (its
+    // channels are not identified: reported as no error).
+    let moving_disturbances: Vec<usize> = record
+        .disturbances()
+        .iter()
+        .enumerate()
+        .filter(|(_, d)| {
+            segment_lengths
+                .iter()
+                .scan(0usize, |start, &length| {
+                    let segment = &d[*start..*start + length];
+                    *start += length;
+                    Some(segment.iter().any(|v| *v != segment[0]))
+                })
+                .any(|moves| moves)
+        })
+        .map(|(v, _)| v)
+        .collect();
+    // The sources of ΔG: the MVs, then the moving DVs.
+    let m = n_mvs + moving_disturbances.len();
     crate::channels::check_channels(
         "nominal_output",
         nominal_outputs,
@@ -244,7 +277,8 @@ pub fn mismatch_evidence_channels(
     // of the first stage.
     let k_tail = settings.tail_functions;
     let parameters = n / SAMPLES_PER_PARAMETER;
-    let first_stage_parameters = p * (FIRST_STAGE_LAGS + FIRST_STAGE_TAILS[0]);
+    let first_stage_parameters =
+        (p + moving_disturbances.len()) * (FIRST_STAGE_LAGS + FIRST_STAGE_TAILS[0]);
     let l_g = settings
         .model_error_length
         .min((parameters.saturating_sub(1) / m).saturating_sub(k_tail));
@@ -282,11 +316,17 @@ pub fn mismatch_evidence_channels(
             )
         })
         .collect();
-    let su: Vec<f64> = record
+    let sources: Vec<&[f64]> = record
         .inputs()
         .iter()
-        .map(|u| reciprocal(largest(u)))
+        .copied()
+        .chain(
+            moving_disturbances
+                .iter()
+                .map(|&v| record.disturbances()[v]),
+        )
         .collect();
+    let su: Vec<f64> = sources.iter().map(|u| reciprocal(largest(u))).collect();
     let scaled = |v: &[f64], s: f64| -> Vec<f64> { v.iter().map(|x| x * s).collect() };
     let difference = |x: &[f64], y: &[f64], s: f64| -> Vec<f64> {
         x.iter().zip(y).map(|(x, y)| (x - y) * s).collect()
@@ -316,13 +356,18 @@ pub fn mismatch_evidence_channels(
         })
         .collect();
     let pole = settings.tail_pole;
-    let u: Vec<Vec<f64>> = (0..m).map(|j| scaled(record.inputs()[j], su[j])).collect();
+    let u: Vec<Vec<f64>> = (0..m).map(|j| scaled(sources[j], su[j])).collect();
 
-    // Stage 1: the instruments, the MVs' set-point-driven parts.
+    // Stage 1: the instruments, the MVs' parts driven by the set-points and the DVs
+    // (external both), and each DV itself.
     // The first stage's Laguerre pole follows the nominal loop's slowest mode.
     let first_pole = sensitivity.spectral_radius().clamp(0.0, 0.999);
-    let r_scaled: Vec<Vec<f64>> = (0..p).map(|c| scaled(set_points[c], sy[c])).collect();
-    let u0 = first_stage(&u, r_scaled, &segments, first_pole, parameters)?;
+    let exogenous: Vec<Vec<f64>> = (0..p)
+        .map(|c| scaled(set_points[c], sy[c]))
+        .chain(u[n_mvs..].iter().cloned())
+        .collect();
+    let mut u0 = first_stage(&u[..n_mvs], exogenous, &segments, first_pole, parameters)?;
+    u0.extend(u[n_mvs..].iter().cloned());
     // The unfiltered equation's normal equations, the instruments' Gram and each CV's
     // cross products, the regressors (the MVs and their forms) and the instruments
     // streamed.
@@ -649,6 +694,21 @@ pub fn mismatch_evidence_channels(
     // Each channel's harm: the matched Ivar its estimated error alone would give, on the
     // CV it moves most (in the sense of |ln|), V_i(ĝ − ĝ_kj)/V_i(ĝ): the nominal control
     // error with that channel's error put back.
+    // Per channel of the record's inputs (the MVs, then every DV): the estimated source
+    // of each, `None` for a DV that held still.
+    let n_all = n_mvs + record.n_disturbances();
+    let source_of: Vec<Option<usize>> = (0..n_all)
+        .map(|j| {
+            if j < n_mvs {
+                Some(j)
+            } else {
+                moving_disturbances
+                    .iter()
+                    .position(|&v| v == j - n_mvs)
+                    .map(|position| n_mvs + position)
+            }
+        })
+        .collect();
     let mut harm = vec![1.0; p * m];
     for k in 0..p {
         for j in 0..m {
@@ -672,15 +732,19 @@ pub fn mismatch_evidence_channels(
     let (tail_impulses, tail_window) = laguerre_impulses(pole, k_tail);
     let window = l_g + tail_window;
     let basis = (l_g, tail_impulses.as_slice(), tail_window);
-    let mut fir = vec![0.0; p * m * window];
+    let mut fir = vec![0.0; p * n_all * window];
     let mut constant = vec![0.0; p];
-    let mut step_noise = vec![0.0; p * m];
+    let mut step_noise = vec![0.0; p * n_all];
+    let mut channel_harm = vec![1.0; p * n_all];
     let mut steps = DMatrix::zeros(window, nb);
     let mut impulse = vec![0.0; window];
     for (i, fit) in fits.iter().enumerate() {
-        for j in 0..m {
+        for (column, &source) in source_of.iter().enumerate() {
+            let Some(j) = source else { continue };
+            let channel = i * n_all + column;
+            channel_harm[channel] = harm[i * m + j];
             let scale = su[j] / sy[i];
-            let target = &mut fir[(i * m + j) * window..(i * m + j + 1) * window];
+            let target = &mut fir[channel * window..(channel + 1) * window];
             expand(&fit.theta[j * nb..(j + 1) * nb], basis, scale, target);
             // Each parameter's step response, then tr(S·C·Sᵀ).
             for q in 0..nb {
@@ -694,7 +758,7 @@ pub fn mismatch_evidence_channels(
                 }
             }
             let cov = &channel_cov[i * m + j] / replicates as f64;
-            step_noise[i * m + j] = (&steps * cov * steps.transpose()).trace().max(0.0);
+            step_noise[channel] = (&steps * cov * steps.transpose()).trace().max(0.0);
         }
         constant[i] = fit.theta[layout.constant()] / sy[i];
     }
@@ -708,14 +772,15 @@ pub fn mismatch_evidence_channels(
     }
     let model_error = ModelErrorEstimate {
         n_outputs: p,
-        n_inputs: m,
+        n_inputs: n_all,
+        n_disturbances: record.n_disturbances(),
         length: window,
         fir_length: l_g,
         tail_functions: k_tail,
         fir,
         constant,
         step_noise,
-        harm,
+        harm: channel_harm,
         input_condition: condition,
     };
     Ok(ChannelEvidence {

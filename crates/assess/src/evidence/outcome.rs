@@ -68,12 +68,16 @@ impl Evidence {
 }
 
 /// The model error ΔG = G − G0 estimated by [`crate::mismatch_evidence_channels`]: an FIR of
-/// `length` coefficients per channel (CV i, MV j), lags 1..=length, in the record's
-/// units, plus a constant per CV (an operating-point error).
+/// `length` coefficients per channel (CV i, input j), lags 1..=length, in the record's
+/// units, plus a constant per CV (an operating-point error). The inputs are the MVs and
+/// then the record's measured disturbances (DVs), if any; a DV that held still over
+/// every segment has no estimate (zero error, harm one).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ModelErrorEstimate {
     pub(super) n_outputs: usize,
+    /// The MVs and DVs.
     pub(super) n_inputs: usize,
+    pub(super) n_disturbances: usize,
     /// The score window W: L_g, and the tail's window when there is a tail.
     pub(super) length: usize,
     pub(super) fir_length: usize,
@@ -93,9 +97,13 @@ impl ModelErrorEstimate {
     pub fn n_outputs(&self) -> usize {
         self.n_outputs
     }
-    /// The number of MVs m.
+    /// The number of inputs of the model: the MVs m and the DVs q, m + q.
     pub fn n_inputs(&self) -> usize {
         self.n_inputs
+    }
+    /// The number of DVs q, the last inputs.
+    pub fn n_disturbances(&self) -> usize {
+        self.n_disturbances
     }
     /// W, the window of [`ModelErrorEstimate::impulse`] in samples: L_g for an FIR
     /// alone; with a tail, L_g plus the samples that hold all but 1e-4 of every tail
