@@ -181,7 +181,7 @@ pub(crate) fn check_data(c: &Checker<'_>, data: RawData) -> Result<DataSpec> {
             "= \",\" cannot go with delimiter = \",\"; set delimiter to the file's (usually \";\")",
         ));
     }
-    let columns = check_names(c, data.r, data.u, data.y)?;
+    let columns = check_names(c, data.r, data.u, data.y, data.d)?;
     Ok(DataSpec {
         path: c.resolve(&c.required(data.path, "data", "path", "the loop's CSV")?),
         columns: ColumnNames {
@@ -209,10 +209,17 @@ pub(crate) fn check_data(c: &Checker<'_>, data: RawData) -> Result<DataSpec> {
     })
 }
 
-/// The column lists: non-empty, within the channel limit, as many set-points as outputs,
-/// no header used twice.
-fn check_names(c: &Checker<'_>, r: Names, u: Names, y: Names) -> Result<ColumnNames> {
+/// The column lists: non-empty (the DVs may be none), within the channel limit, as many
+/// set-points as outputs, no header used twice.
+fn check_names(
+    c: &Checker<'_>,
+    r: Names,
+    u: Names,
+    y: Names,
+    d: Option<Names>,
+) -> Result<ColumnNames> {
     let (r, u, y) = (r.into_vec(), u.into_vec(), y.into_vec());
+    let d = d.map(Names::into_vec).unwrap_or_default();
     for (key, names) in [("data.r", &r), ("data.u", &u), ("data.y", &y)] {
         if names.is_empty() {
             return Err(c.invalid(
@@ -220,11 +227,18 @@ fn check_names(c: &Checker<'_>, r: Names, u: Names, y: Names) -> Result<ColumnNa
                 "is an empty list; name one column per CV (r, y) or MV (u)",
             ));
         }
+    }
+    for (key, names) in [
+        ("data.r", &r),
+        ("data.u", &u),
+        ("data.y", &y),
+        ("data.d", &d),
+    ] {
         if names.len() > MAX_MIMO_CHANNELS {
             return Err(c.invalid(
                 key,
                 format!(
-                    "lists {} columns; at most {MAX_MIMO_CHANNELS} CVs and {MAX_MIMO_CHANNELS} MVs are supported",
+                    "lists {} columns; at most {MAX_MIMO_CHANNELS} CVs, {MAX_MIMO_CHANNELS} MVs and {MAX_MIMO_CHANNELS} DVs are supported",
                     names.len()
                 ),
             ));
@@ -245,13 +259,14 @@ fn check_names(c: &Checker<'_>, r: Names, u: Names, y: Names) -> Result<ColumnNa
         .map(|n| ("data.r", n))
         .chain(u.iter().map(|n| ("data.u", n)))
         .chain(y.iter().map(|n| ("data.y", n)))
+        .chain(d.iter().map(|n| ("data.d", n)))
         .collect();
     for (index, (key, name)) in all.iter().enumerate() {
         if let Some((other, _)) = all[..index].iter().find(|(_, n)| n == name) {
             return Err(c.invalid(
                 key,
                 format!(
-                    "names the column \"{}\" that {other} names too; each set-point, MV and CV is a column of its own",
+                    "names the column \"{}\" that {other} names too; each set-point, MV, CV and DV is a column of its own",
                     quoted(name)
                 ),
             ));
@@ -261,6 +276,7 @@ fn check_names(c: &Checker<'_>, r: Names, u: Names, y: Names) -> Result<ColumnNa
         set_points: r,
         inputs: u,
         outputs: y,
+        disturbances: d,
         time: ("t".to_string(), false),
     })
 }

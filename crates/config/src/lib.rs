@@ -118,12 +118,34 @@ impl Config {
         };
         let data = check_data(&c, data)?;
         let shape = (data.columns.outputs.len(), data.columns.inputs.len());
+        let n_disturbances = data.columns.disturbances.len();
         let model::ModelTable {
             spec: model,
             u_offset,
             y_offset,
-        } = model::check_model(&c, model, shape, sample_time, time_unit)?;
+            d_offset,
+        } = model::check_model(
+            &c,
+            model,
+            (shape.0, shape.1, n_disturbances),
+            sample_time,
+            time_unit,
+        )?;
         let (nominal, limits) = nominal::check_nominal(&c, nominal, &model, shape)?;
+        if n_disturbances > 0
+            && let NominalConfig::Controller(
+                spec @ (nomsens_pipeline::ControllerSpec::OffsetFreeLq(_)
+                | nomsens_pipeline::ControllerSpec::Linear(_)),
+            ) = &nominal
+        {
+            return Err(c.invalid(
+                "data.d",
+                format!(
+                    "lists {n_disturbances} measured disturbances, but source = \"{}\" has no feedforward from them yet; use source = \"dmc\" (its prediction takes the DV channels of G0), \"identify\" or \"given\", or leave data.d out",
+                    spec.name()
+                ),
+            ));
+        }
         let (settings, base) = check_assess(&c, raw.assess, &data.columns.outputs)?;
         Ok(Self {
             path: path.to_path_buf(),
@@ -133,6 +155,7 @@ impl Config {
             model,
             u_offset,
             y_offset,
+            d_offset,
             limits,
             nominal,
             settings,

@@ -15,17 +15,46 @@ pub(crate) struct ModelTable {
     pub(crate) spec: ModelSource,
     pub(crate) u_offset: Option<Vec<f64>>,
     pub(crate) y_offset: Option<Vec<f64>>,
+    pub(crate) d_offset: Option<Vec<f64>>,
 }
 
-/// G0 and its operating point (u_offset, y_offset), checked against the loop's shape
-/// (p CVs, m MVs).
+/// G0 and its operating point (u_offset, y_offset, d_offset), checked against the loop's
+/// shape (p CVs, m MVs, q DVs): G0 is p × (m + q), the MVs' columns first.
 pub(crate) fn check_model(
     c: &Checker<'_>,
     model: RawModel,
-    (p, m): (usize, usize),
+    (p, n_mvs, q): (usize, usize, usize),
     sample_time: f64,
     unit: TimeUnit,
 ) -> Result<ModelTable> {
+    let m = n_mvs + q;
+    // What G0's columns are, for the messages.
+    let (columns, column_sources) = if q == 0 {
+        ("MVs", "MVs from data.u".to_string())
+    } else {
+        (
+            "MVs then DVs",
+            format!("{n_mvs} MVs from data.u, then {q} DVs from data.d"),
+        )
+    };
+    let d_offset = model
+        .d_offset
+        .map(|v| {
+            per_channel(
+                c,
+                "model.d_offset",
+                v,
+                q,
+                "one per DV, in the order of data.d",
+            )
+        })
+        .transpose()?;
+    if q == 0 && d_offset.is_some() {
+        return Err(c.invalid(
+            "model.d_offset",
+            "is given, but data.d names no measured disturbance; list the DV columns in data.d or leave d_offset out",
+        ));
+    }
     let u_offset = model
         .u_offset
         .map(|v| {
@@ -33,7 +62,7 @@ pub(crate) fn check_model(
                 c,
                 "model.u_offset",
                 v,
-                m,
+                n_mvs,
                 "one per MV, in the order of data.u",
             )
         })
@@ -75,6 +104,7 @@ pub(crate) fn check_model(
             }),
             u_offset,
             y_offset,
+            d_offset,
         });
     }
     let spec = if state_space {
@@ -92,7 +122,7 @@ pub(crate) fn check_model(
         }
         let n = rows_of(c, "model", "a", &model.a, "the n × n state matrix, as rows")?;
         let n = bounded_states(c, "model.a", n)?;
-        let what = format!("n × m: n = {n} states from model.a, m = {m} MVs from data.u");
+        let what = format!("n × m: n = {n} states from model.a, m = {m}: {column_sources}");
         let a = matrix(
             c,
             "model.a",
@@ -116,7 +146,13 @@ pub(crate) fn check_model(
         )?;
         let d = match model.d {
             None => DMatrix::zeros(p, m),
-            Some(rows) => matrix(c, "model.d", rows, (p, m), "p × m: CVs × MVs")?,
+            Some(rows) => matrix(
+                c,
+                "model.d",
+                rows,
+                (p, m),
+                &format!("p × m: CVs × {columns}"),
+            )?,
         };
         ModelSource::Given(ModelSpec::StateSpace { a, b, c: cc, d })
     } else {
@@ -135,7 +171,7 @@ pub(crate) fn check_model(
                 Polynomials::One(coefficients) if (p, m) == (1, 1) => Ok(vec![vec![coefficients]]),
                 Polynomials::One(_) => Err(c.invalid(
                     &format!("model.{key}"),
-                    format!("is one polynomial, but the loop is {p} × {m}; give a matrix [[[…], …], …], rows CVs, columns MVs"),
+                    format!("is one polynomial, but the loop is {p} × {m}; give a matrix [[[…], …], …], rows CVs, columns {columns}"),
                 )),
             }
         };
@@ -146,7 +182,7 @@ pub(crate) fn check_model(
                 return Err(c.invalid(
                     key,
                     format!(
-                        "must be {p} × {m} (rows: CVs from data.y, columns: MVs from data.u), got {} rows of [{}] entries",
+                        "must be {p} × {m} (rows: CVs from data.y, columns: {column_sources}), got {} rows of [{}] entries",
                         rows.len(),
                         listed(rows.iter().map(|row| row.len().to_string()))
                     ),
@@ -159,7 +195,7 @@ pub(crate) fn check_model(
             Some(DeadTimes::Scalar(_)) => {
                 return Err(c.invalid(
                     "model.dead_time",
-                    format!("is one number, but num is {p} × {m}; give a {p} × {m} matrix (rows CVs, columns MVs)"),
+                    format!("is one number, but num is {p} × {m}; give a {p} × {m} matrix (rows CVs, columns {columns})"),
                 ));
             }
             Some(DeadTimes::Matrix(rows)) => {
@@ -209,6 +245,7 @@ pub(crate) fn check_model(
         spec,
         u_offset,
         y_offset,
+        d_offset,
     })
 }
 

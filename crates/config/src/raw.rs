@@ -50,6 +50,8 @@ pub(super) struct RawData {
     pub(super) u: Names,
     #[serde(default = "default_y_names")]
     pub(super) y: Names,
+    /// The measured disturbances' (DVs') headers, none by default.
+    pub(super) d: Option<Names>,
     pub(super) time: Option<String>,
     pub(super) delimiter: Option<DelimiterName>,
     pub(super) decimal: Option<DecimalName>,
@@ -154,6 +156,7 @@ pub(super) struct RawModel {
     pub(super) step_response: Option<String>,
     pub(super) u_offset: Option<Values>,
     pub(super) y_offset: Option<Values>,
+    pub(super) d_offset: Option<Values>,
 }
 
 /// `num` or `den`: one polynomial (a 1 × 1 loop), or a p × m matrix of them.

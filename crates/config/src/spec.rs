@@ -20,6 +20,9 @@ pub struct ColumnNames {
     /// Headers of the measured output (controlled variable) columns, one per CV (default
     /// `y`).
     pub outputs: Vec<String>,
+    /// Headers of the measured disturbance (DV, feedforward) columns, one per DV (none by
+    /// default). G0's columns are the MVs' and then the DVs'.
+    pub disturbances: Vec<String>,
     /// Header of the time column, and whether the user named it: a default `t` is used
     /// only when present, a named one must exist.
     pub time: (String, bool),
@@ -183,6 +186,8 @@ pub struct Config {
     pub u_offset: Option<Vec<f64>>,
     /// The CVs' operating point, when given.
     pub y_offset: Option<Vec<f64>>,
+    /// The DVs' operating point, when given.
+    pub d_offset: Option<Vec<f64>>,
     /// The MV limits, when given.
     pub limits: Option<Limits>,
     /// Where S0 comes from.

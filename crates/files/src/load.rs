@@ -6,8 +6,8 @@ use std::path::{Path, PathBuf};
 
 use nomsens_config::{Config, ModelSource, NominalConfig, TimePoint};
 use nomsens_pipeline::{
-    BaseCase, Dropped, IdentifySpec, LoopSpec, Names, NominalSpec, Place, Provenance, Record,
-    TimeRange, TimeStamp,
+    BaseCase, Disturbances, Dropped, IdentifySpec, LoopSpec, Names, NominalSpec, Place, Provenance,
+    Record, TimeRange, TimeStamp,
 };
 
 use crate::data::{
@@ -71,16 +71,25 @@ pub fn loop_spec(config: &Config) -> Result<LoopSpec> {
     };
     let model = match &config.model {
         ModelSource::Given(spec) => spec.clone(),
-        ModelSource::StepResponse(file) => crate::steps::read_step_response(
-            &file.path,
-            &config.data.columns.outputs,
-            &config.data.columns.inputs,
-        )?,
+        ModelSource::StepResponse(file) => {
+            // G0's inputs: the MVs, then the measured disturbances.
+            let inputs: Vec<String> = config
+                .data
+                .columns
+                .inputs
+                .iter()
+                .chain(&config.data.columns.disturbances)
+                .cloned()
+                .collect();
+            crate::steps::read_step_response(&file.path, &config.data.columns.outputs, &inputs)?
+        }
     };
     Ok(LoopSpec {
         model,
+        n_disturbances: config.data.columns.disturbances.len(),
         u_offset: config.u_offset.clone(),
         y_offset: config.y_offset.clone(),
+        d_offset: config.d_offset.clone(),
         limits: config.limits.clone(),
         nominal,
     })
@@ -113,6 +122,11 @@ pub fn load(config: &Config) -> Result<Loaded> {
         (&columns.set_points, "the set-point r", "[data] r"),
         (&columns.inputs, "the controller output u", "[data] u"),
         (&columns.outputs, "the measured output y", "[data] y"),
+        (
+            &columns.disturbances,
+            "the measured disturbance d",
+            "[data] d",
+        ),
     ] {
         for name in names {
             requests.push(ColumnRequest::required(name, role, key));
@@ -258,7 +272,8 @@ pub fn load(config: &Config) -> Result<Loaded> {
     };
     let set_points: Vec<Vec<f64>> = (0..p).map(&mut take).collect();
     let inputs: Vec<Vec<f64>> = (p..p + m).map(&mut take).collect();
-    let outputs: Vec<Vec<f64>> = (p + m..n_signals).map(&mut take).collect();
+    let outputs: Vec<Vec<f64>> = (p + m..2 * p + m).map(&mut take).collect();
+    let disturbances: Vec<Vec<f64>> = (2 * p + m..n_signals).map(&mut take).collect();
     let names = Names {
         cvs: columns.outputs.clone(),
         mvs: columns.inputs.clone(),
@@ -272,6 +287,12 @@ pub fn load(config: &Config) -> Result<Loaded> {
         outputs,
         segments.lengths(),
     )
+    .and_then(|record| {
+        record.with_disturbances(Disturbances {
+            names: columns.disturbances.clone(),
+            values: disturbances,
+        })
+    })
     .map_err(pipeline_error(config))?
     .with_dropped(Dropped {
         segments: segments.dropped,

@@ -6,9 +6,7 @@
 
 use std::borrow::Cow;
 
-use nomsens_assess::{
-    ACF_BAND_QUANTILE, Diagnosis, DiagnosisSettings, MEMORY_HORIZON, RecordedLoop,
-};
+use nomsens_assess::{Diagnosis, DiagnosisSettings, MEMORY_HORIZON, RecordedLoop};
 use rayon::prelude::*;
 
 use crate::controller::Estimation;
@@ -16,15 +14,13 @@ use crate::error::{Error, Place, Result, assess_error};
 use crate::innovations::InnovationInputs;
 use crate::mismatch::{EstimatorInput, Mismatch};
 use crate::operating_point::Starts;
-use crate::record::{BaseCase, Dropped, Names, Provenance, Record, ranges};
-use crate::replay::{REPLAY_VERDICT_FIT, Replayed, Segment as ReplaySegment};
-use crate::report::{
-    CvReport, DataQuality, Innovations, Localisation, MatchedIvar, MvReport, Oscillation, Report,
-    SaturationSource, Signals, Sqr, Unjudged,
-};
+use crate::record::{BaseCase, Disturbances, Dropped, Names, Provenance, Record, ranges};
+use crate::replay::{Replayed, Segment as ReplaySegment};
+use crate::report::{DataQuality, Innovations, Report, SaturationSource, Signals, Sqr};
 use crate::settings::Settings;
 use crate::system::System;
-use crate::verdict::{CvEvidence, judge_cv, loop_verdict, ranked_channels};
+
+mod finish;
 
 /// The share of saturated samples above which a warning is given.
 const SATURATION_WARNING: f64 = nomsens_assess::SATURATION_WARNING;
@@ -55,9 +51,14 @@ pub struct Prepared<'s> {
     names: Names,
     base: Option<BaseCase>,
     signals: Signals,
-    /// Per segment assessed, the operating point (u_offset, y_offset).
+    /// The measured disturbances (DVs) of the segments kept, in absolute units.
+    disturbances: Disturbances,
+    /// Per DV, whether it moves within a segment kept.
+    dv_moving: Vec<bool>,
+    /// Per segment assessed, the operating point (u_offset then d_offset, y_offset).
     offsets: Vec<Offsets>,
-    /// u − u_offset per MV, when some offset is not zero (else u itself).
+    /// G0's inputs less their operating point, the MVs' then the DVs', when some offset
+    /// is not zero (else the inputs themselves).
     input_deviations: Option<Vec<Vec<f64>>>,
     /// y0 − y_offset per CV, when some offset is not zero (else y0 itself).
     nominal_deviations: Option<Vec<Vec<f64>>>,
@@ -83,7 +84,7 @@ pub struct Findings {
     sqr: Option<Vec<Sqr>>,
 }
 
-/// A segment's operating point: (u_offset, y_offset).
+/// A segment's operating point: (G0's inputs' (u_offset, then d_offset), y_offset).
 type Offsets = (Vec<f64>, Vec<f64>);
 
 /// Channel views of whole signals.
@@ -151,7 +152,21 @@ impl<'s> Prepared<'s> {
         settings: &'s Settings,
         provenance: Provenance,
     ) -> Result<Self> {
-        let (p, m) = (system.n_outputs(), system.n_inputs());
+        let (p, m, q) = (
+            system.n_outputs(),
+            system.n_inputs(),
+            system.n_disturbances(),
+        );
+        if record.disturbances.names.len() != q {
+            return Err(Error::Shape {
+                place: Place::Data,
+                signal: "the record".to_string(),
+                requirement: format!(
+                    "names {} measured disturbances (DVs); the model G0 has {q} DV columns after its {m} MVs",
+                    record.disturbances.names.len()
+                ),
+            });
+        }
         if (record.names.cvs.len(), record.names.mvs.len()) != (p, m) {
             return Err(Error::Shape {
                 place: Place::Data,
@@ -201,17 +216,28 @@ impl<'s> Prepared<'s> {
             .map_err(assess_error(Place::Config, "the memory of S0"))?;
         let starts = crate::operating_point::judge(
             &record,
-            (system.u_offset.as_deref(), system.y_offset.as_deref()),
+            (
+                system.u_offset.as_deref(),
+                system.y_offset.as_deref(),
+                system.d_offset.as_deref(),
+            ),
             memory,
         )?;
         let n_before_withholding = record.n_samples();
         record.retain_segments(&starts.kept());
         let start_withheld = !starts.at_rest();
         let mut warnings = provenance.warnings.clone();
+        let input_names: Vec<String> = record
+            .names
+            .mvs
+            .iter()
+            .chain(&record.disturbances.names)
+            .cloned()
+            .collect();
         warnings.extend(
             system
                 .model
-                .warnings(Some((&record.names.cvs, &record.names.mvs))),
+                .warnings(Some((&record.names.cvs, &input_names))),
         );
         warnings.extend(starts.warnings.iter().cloned());
 
@@ -249,6 +275,13 @@ impl<'s> Prepared<'s> {
                 }
             }
         }
+        for (name, &moving) in prepared.disturbances.names.iter().zip(&prepared.dv_moving) {
+            if !moving {
+                warnings.push(format!(
+                    "The measured disturbance {name} does not move within any segment assessed: its channels of G0 are not identified by this record (its constant effect is taken as an offset), and they are left out of the channel ranking."
+                ));
+            }
+        }
         if dropped.segments > 0 {
             warnings.push(format!(
                 "{} of {} selected segments were shorter than {minimum} samples (what acf_lags = {} needs) and were dropped; {} of {} selected samples were assessed.",
@@ -281,6 +314,7 @@ impl<'s> Prepared<'s> {
             segment_lengths,
             dropped: _,
             base,
+            disturbances,
         } = record;
         let (p, m) = (outputs.len(), inputs.len());
         let n = time.len();
@@ -288,14 +322,45 @@ impl<'s> Prepared<'s> {
             .segments
             .iter()
             .filter(|s| !s.withheld)
-            .map(|s| (s.u_offset.clone(), s.y_offset.clone()))
+            .map(|s| {
+                let inputs = s.u_offset.iter().chain(&s.d_offset).copied().collect();
+                (inputs, s.y_offset.clone())
+            })
             .collect();
         let at_origin = offsets
             .iter()
             .all(|(u, y)| u.iter().chain(y).all(|&v| v == 0.0));
-        let input_deviations =
-            (!at_origin).then(|| deviations(&inputs, &segment_lengths, &offsets, |o| &o.0));
-        let u_dev: Vec<&[f64]> = views(input_deviations.as_deref().unwrap_or(&inputs));
+        // G0's inputs: the MVs, then the DVs.
+        let model_inputs: Vec<&[f64]> = views(&inputs)
+            .into_iter()
+            .chain(views(&disturbances.values))
+            .collect();
+        let input_deviations = (!at_origin).then(|| {
+            model_inputs
+                .iter()
+                .enumerate()
+                .map(|(c, values)| {
+                    let mut out = Vec::with_capacity(values.len());
+                    for (range, o) in ranges(&segment_lengths).into_iter().zip(&offsets) {
+                        out.extend(values[range].iter().map(|v| v - o.0[c]));
+                    }
+                    out
+                })
+                .collect::<Vec<_>>()
+        });
+        let u_dev: Vec<&[f64]> = match &input_deviations {
+            Some(deviations) => views(deviations),
+            None => model_inputs,
+        };
+        let dv_moving: Vec<bool> = disturbances
+            .values
+            .iter()
+            .map(|d| {
+                ranges(&segment_lengths)
+                    .into_iter()
+                    .any(|range| d[range.clone()].iter().any(|v| *v != d[range.start]))
+            })
+            .collect();
 
         // Each segment from its own start: ŷ = G0·(u − u_offset) + y_offset and S0 from
         // zero state, as if it were a record of its own.
@@ -369,10 +434,11 @@ impl<'s> Prepared<'s> {
                 if moves > 0 { total / moves as f64 } else { 0.0 }
             })
             .collect();
+        let q = disturbances.names.len();
         let first = offsets
             .first()
             .cloned()
-            .unwrap_or((vec![0.0; m], vec![0.0; p]));
+            .unwrap_or((vec![0.0; m + q], vec![0.0; p]));
         let quality = DataQuality {
             samples_used: n,
             segments: segment_lengths.len(),
@@ -382,8 +448,9 @@ impl<'s> Prepared<'s> {
             segment_starts: starts.segments.clone(),
             starts_at_rest: starts.at_rest(),
             operating_point: starts.source,
-            u_offset: first.0,
+            u_offset: first.0[..m].to_vec(),
             y_offset: first.1,
+            d_offset: first.0[m..].to_vec(),
             saturated_fraction,
             saturation_source,
         };
@@ -402,6 +469,8 @@ impl<'s> Prepared<'s> {
                 nominal_outputs,
                 segment_lengths,
             },
+            disturbances,
+            dv_moving,
             offsets,
             input_deviations,
             nominal_deviations,
@@ -440,7 +509,15 @@ impl<'s> Prepared<'s> {
     pub fn examine(&self) -> Result<Findings> {
         let s = &self.signals;
         let lengths = &s.segment_lengths;
-        let u_dev = views(self.input_deviations.as_deref().unwrap_or(&s.inputs));
+        let m = s.inputs.len();
+        // G0's inputs less their operating point: the MVs', then the DVs'.
+        let u_dev: Vec<&[f64]> = match &self.input_deviations {
+            Some(deviations) => views(deviations),
+            None => views(&s.inputs)
+                .into_iter()
+                .chain(views(&self.disturbances.values))
+                .collect(),
+        };
         let y0_dev = views(
             self.nominal_deviations
                 .as_deref()
@@ -458,7 +535,8 @@ impl<'s> Prepared<'s> {
                         [
                             shifted(&s.set_points, y_off, &range),
                             shifted(&s.outputs, y_off, &range),
-                            shifted(&s.inputs, u_off, &range),
+                            shifted(&s.inputs, &u_off[..m], &range),
+                            shifted(&self.disturbances.values, &u_off[m..], &range),
                         ]
                     },
                 );
@@ -469,7 +547,8 @@ impl<'s> Prepared<'s> {
             crate::mismatch::estimate(
                 &EstimatorInput {
                     set_points: views(&s.set_points),
-                    input_deviations: u_dev.clone(),
+                    input_deviations: u_dev[..m].to_vec(),
+                    disturbance_deviations: u_dev[m..].to_vec(),
                     outputs: views(&s.outputs),
                     model_outputs: views(&s.model_outputs),
                     nominal_deviations: y0_dev.clone(),
@@ -495,7 +574,7 @@ impl<'s> Prepared<'s> {
                 &InnovationInputs {
                     outputs: &s.outputs,
                     model_outputs: &s.model_outputs,
-                    input_deviations: &u_dev,
+                    input_deviations: &u_dev[..m],
                     y_offsets: &y_offsets,
                     segment_lengths: lengths,
                 },
@@ -593,155 +672,6 @@ impl<'s> Prepared<'s> {
             variances,
             sqr,
         })
-    }
-
-    /// The report: the withholding rules, each CV's verdict and the loop's.
-    pub fn finish(self, findings: Findings) -> Report {
-        let Findings {
-            mismatch,
-            replay,
-            diagnoses,
-            innovations,
-            variances,
-            sqr,
-        } = findings;
-        let mut warnings = self.warnings;
-        let names = &self.names;
-        let (p, m) = (names.cvs.len(), names.mvs.len());
-        let spec = self.settings.spec();
-        // The replay's warning; on a record that does not start at rest its low fit says
-        // nothing about the controller.
-        let mut replay_withholds = false;
-        let controller_replay = replay.and_then(|replayed| {
-            if let Some(warning) = replayed.warning {
-                if self.start_withheld {
-                    warnings.push(
-                        "The controller replay starts at rest, as ŷ does; on a record that does not, its low fit says nothing about the controller."
-                            .to_string(),
-                    );
-                } else {
-                    warnings.push(warning);
-                }
-            }
-            replay_withholds = replayed.withholds && !self.start_withheld;
-            replayed.report
-        });
-        warnings.extend(mismatch.warnings.iter().cloned());
-        let withheld = if self.start_withheld {
-            Some((
-                Unjudged::StartsInTransient,
-                "the record does not start at rest at the operating point, so the indices carry a start-up transient".to_string(),
-            ))
-        } else if replay_withholds {
-            Some((
-                Unjudged::ControllerMismatch,
-                format!(
-                    "the configured controller does not reproduce the recorded moves (its replay fit is below {REPLAY_VERDICT_FIT} %), so S0 is not this loop's"
-                ),
-            ))
-        } else {
-            None
-        };
-        // The model's sample time is in the record's time unit.
-        let days = self.signals.time.len() as f64
-            * self.system.model.sample_time()
-            * self.provenance.time_unit.seconds()
-            / 86_400.0;
-        let cvs: Vec<CvReport> = (0..p)
-            .map(|i| {
-                let d = &diagnoses[i];
-                let verdict = judge_cv(&CvEvidence {
-                    name: &names.cvs[i],
-                    set_point: &names.set_points[i],
-                    named: p > 1,
-                    diagnosis: d,
-                    failure: mismatch.failure.as_deref(),
-                    withheld: withheld
-                        .as_ref()
-                        .map(|(reason, why)| (*reason, why.as_str())),
-                    innovations: &innovations[i],
-                    moves: (self.set_point_moves[i], self.step_sizes[i]),
-                    days,
-                    thresholds: (spec.ivar_lower, spec.ivar_upper),
-                });
-                CvReport {
-                    name: names.cvs[i].clone(),
-                    set_point: names.set_points[i].clone(),
-                    set_point_moves: self.set_point_moves[i],
-                    ivar: d.variance_index(),
-                    matched_ivar: d.evidence().map(MatchedIvar::from),
-                    var_control_error: variances[i].0,
-                    var_nominal_control_error: variances[i].1,
-                    acf_band: ACF_BAND_QUANTILE
-                        / (self.signals.segment_lengths.iter().sum::<usize>() as f64).sqrt(),
-                    acf_y: d.measured_acf().map(|a| a.values().to_vec()),
-                    acf_y0: d.nominal_acf().map(|a| a.values().to_vec()),
-                    oscillation_y: d.measured_oscillation().map(Oscillation::from),
-                    oscillation_y0: d.nominal_oscillation().map(Oscillation::from),
-                    effect: verdict.effect,
-                    unjudged: verdict.unjudged,
-                    innovations: innovations[i],
-                    advice: verdict.advice,
-                    sqr: sqr.as_ref().map(|s| s[i].clone()),
-                    sentences: verdict.sentences,
-                }
-            })
-            .collect();
-        let mvs: Vec<MvReport> = (0..m)
-            .map(|j| MvReport {
-                name: names.mvs[j].clone(),
-                saturated_fraction: self.saturation[j],
-            })
-            .collect();
-        let localisation = mismatch.localisation.as_ref();
-        let (channels, mut extra) = localisation.map_or((Vec::new(), Vec::new()), |l| {
-            ranked_channels(l, names, &diagnoses, &mut warnings)
-        });
-        if self.quality.saturated_fraction > 0.0
-            && self.quality.saturation_source == SaturationSource::Limits
-        {
-            extra.push(format!(
-                "MVs at their limits on {:.1} % of the samples: there u is not the unconstrained law that S0 describes, and y0 = T_r·r + S0·G0·δ with δ the clipping (applied minus unclipped input), so y0 carries the nominal loop's response to the clipping. Saturation alone does not fake a mismatch (with a perfect model y0 = y still), but with one it biases the verdict, the more the longer the MVs sit at their limits.",
-                100.0 * self.quality.saturated_fraction
-            ));
-        }
-        let verdict = loop_verdict(&cvs, extra);
-        let localisation = localisation.map(|l| Localisation {
-            input_condition: l
-                .input_condition()
-                .is_finite()
-                .then_some(l.input_condition()),
-            moving_set_points: l.moving_set_points(),
-            separable: l.separable(),
-            model_error_length: mismatch
-                .evidence
-                .as_ref()
-                .map_or(0, |e| e.model_error().length()),
-        });
-        Report {
-            nomsens_version: env!("CARGO_PKG_VERSION").to_string(),
-            config: self.provenance.config,
-            data: self.provenance.data,
-            n_samples: self.signals.time.len(),
-            sample_time: self.system.model.sample_time(),
-            time_unit: self.provenance.time_unit,
-            time_range: self.provenance.time_range,
-            acf_lags: spec.acf_lags,
-            ivar_lower: spec.ivar_lower,
-            ivar_upper: spec.ivar_upper,
-            verdict,
-            cvs,
-            mvs,
-            channels,
-            localisation,
-            data_quality: self.quality,
-            controller_replay,
-            g0: self.system.model.report().clone(),
-            nominal: self.system.nominal.report().clone(),
-            warnings,
-            notes: notes(),
-            signals: self.signals,
-        }
     }
 }
 

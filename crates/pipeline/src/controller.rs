@@ -145,7 +145,20 @@ impl Controller {
         offsets: (Option<&[f64]>, Option<&[f64]>),
         limits: Option<&Limits>,
     ) -> Result<Self> {
-        let (p, m) = (model.n_outputs(), model.n_inputs());
+        let (p, m, q) = (
+            model.n_outputs(),
+            model.n_manipulated(),
+            model.n_disturbances(),
+        );
+        if q > 0 && !matches!(spec, ControllerSpec::Dmc(_)) {
+            return Err(invalid(
+                "data.d",
+                format!(
+                    "lists {q} measured disturbances, but source = \"{}\" has no feedforward from them yet; use source = \"dmc\", \"identify\" or \"given\", or leave data.d out",
+                    spec.name()
+                ),
+            ));
+        }
         let what = format!("[nominal.{}]", spec.name());
         let mpc = |source| mpc_error(spec.name(), &what, source);
         let law = match spec {
@@ -158,7 +171,14 @@ impl Controller {
                 };
                 check_dmc_lengths(dmc, p, m)?;
                 // The 1 × 1 spelling reports its errors as the SISO DMC's (scalar keys).
-                let dmc = if (p, m) == (1, 1) {
+                let dmc = if q > 0 {
+                    let columns = |range| model.transfer_columns(range).expect("a transfer matrix");
+                    MimoDmc::with_measured_disturbances(
+                        mimo_dmc_config(dmc),
+                        &columns(0..m),
+                        &columns(m..m + q),
+                    )
+                } else if (p, m) == (1, 1) {
                     MimoDmc::siso(siso_dmc_config(dmc), tfm.element(0, 0))
                 } else {
                     MimoDmc::new(mimo_dmc_config(dmc), tfm)
@@ -327,18 +347,23 @@ impl Controller {
         set_points: &[&[f64]],
         outputs: &[&[f64]],
         inputs: &[&[f64]],
+        disturbances: &[&[f64]],
     ) -> std::result::Result<Vec<Vec<f64>>, nomsens_mpc::Error> {
-        let matrix = |channels: &[&[f64]]| {
-            let n = channels.first().map_or(0, |c| c.len());
-            DMatrix::from_fn(n, channels.len(), |k, j| channels[j][k])
-        };
+        let n = set_points.first().map_or(0, |c| c.len());
+        let matrix =
+            |channels: &[&[f64]]| DMatrix::from_fn(n, channels.len(), |k, j| channels[j][k]);
         let columns = |matrix: DMatrix<f64>| {
             (0..matrix.ncols())
                 .map(|j| matrix.column(j).iter().copied().collect())
                 .collect()
         };
         let replayed = match &self.law {
-            Law::Dmc(dmc) => dmc.replay(&matrix(set_points), &matrix(outputs), &matrix(inputs)),
+            Law::Dmc(dmc) => dmc.replay_measured(
+                &matrix(set_points),
+                &matrix(outputs),
+                &matrix(inputs),
+                &matrix(disturbances),
+            ),
             Law::Linear(law, _) => {
                 law.replay(&matrix(set_points), &matrix(outputs), &matrix(inputs))
             }

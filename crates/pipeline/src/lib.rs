@@ -54,8 +54,10 @@
 //! };
 //! let spec = LoopSpec {
 //!     model: ModelSpec::Transfer { elements: vec![vec![element]], domain: Domain::Continuous },
+//!     n_disturbances: 0,
 //!     u_offset: None,
 //!     y_offset: None,
+//!     d_offset: None,
 //!     limits: None,
 //!     nominal: NominalSpec::Controller(ControllerSpec::Dmc(tuning)),
 //! };
@@ -142,13 +144,14 @@ pub use nominal::{
     GivenKind, GivenSpec, IdentifySpec, IdentifyStructure, Nominal, NominalReport, NominalSpec,
 };
 pub use record::{
-    BaseCase, Dropped, MAX_MAGNITUDE, Names, Provenance, Record, TimeRange, TimeStamp, TimeUnit,
+    BaseCase, Disturbances, Dropped, MAX_MAGNITUDE, Names, Provenance, Record, TimeRange,
+    TimeStamp, TimeUnit,
 };
 pub use replay::{MIN_REPLAY_FIT_PERCENT, REPLAY_VERDICT_FIT};
 pub use report::{
-    Advice, Channel, ControllerReplay, CvReport, DataQuality, Effect, Estimator, Innovations,
-    Localisation, LoopVerdict, MatchedIvar, MvReport, OperatingPointSource, Oscillation, Report,
-    SaturationSource, Segment, Signals, Sqr, Start, Unjudged, UnjudgedCv,
+    Advice, Channel, ControllerReplay, CvReport, DataQuality, DvReport, Effect, Estimator,
+    Innovations, InputKind, Localisation, LoopVerdict, MatchedIvar, MvReport, OperatingPointSource,
+    Oscillation, Report, SaturationSource, Segment, Signals, Sqr, Start, Unjudged, UnjudgedCv,
 };
 pub use settings::{MAX_ACF_LAGS, MAX_MODEL_ERROR_LENGTH, MAX_REPLICATES, Settings, SettingsSpec};
 pub use system::{LoopSpec, System};

@@ -27,6 +27,8 @@ pub(crate) struct Mismatch {
 pub(crate) struct EstimatorInput<'a> {
     pub(crate) set_points: Vec<&'a [f64]>,
     pub(crate) input_deviations: Vec<&'a [f64]>,
+    /// d − d_offset per DV (none without DVs).
+    pub(crate) disturbance_deviations: Vec<&'a [f64]>,
     pub(crate) outputs: Vec<&'a [f64]>,
     pub(crate) model_outputs: Vec<&'a [f64]>,
     pub(crate) nominal_deviations: Vec<&'a [f64]>,
@@ -75,6 +77,7 @@ pub(crate) fn estimate(
         &input.outputs,
         &input.model_outputs,
     )
+    .and_then(|record| record.with_disturbances(&input.disturbance_deviations))
     .map_err(assess_error(Place::Data, "the record"))?;
     let mut mismatch = Mismatch::default();
     match nomsens_assess::mismatch_evidence_channels(

@@ -176,6 +176,8 @@ pub struct Model {
     /// What the description's own checks found, per channel: a step response that has not
     /// settled.
     notes: Notes,
+    /// How many of G0's inputs, the last ones, are measured disturbances (DVs).
+    n_disturbances: usize,
 }
 
 impl Model {
@@ -355,6 +357,7 @@ impl Model {
             },
             transfer: Some(tfm),
             notes,
+            n_disturbances: 0,
         }
     }
 
@@ -407,6 +410,7 @@ impl Model {
             },
             system: Some(ss),
             notes: Vec::new(),
+            n_disturbances: 0,
         })
     }
 
@@ -495,9 +499,47 @@ impl Model {
         self.nominal.n_outputs()
     }
 
-    /// The number of MVs m.
+    /// The number of G0's inputs: the MVs and the DVs, m + q.
     pub fn n_inputs(&self) -> usize {
         self.nominal.n_inputs()
+    }
+
+    /// The number of MVs m, G0's first inputs.
+    pub fn n_manipulated(&self) -> usize {
+        self.n_inputs() - self.n_disturbances
+    }
+
+    /// The number of measured disturbances (DVs) q, G0's last inputs.
+    pub fn n_disturbances(&self) -> usize {
+        self.n_disturbances
+    }
+
+    /// The model whose last `n_disturbances` inputs are measured disturbances (DVs): ŷ =
+    /// G0·u + G0d·d, the DMC's feedforward comes from those columns.
+    ///
+    /// Fails when that leaves no MV.
+    pub fn with_disturbances(mut self, n_disturbances: usize) -> Result<Self> {
+        let total = self.n_inputs();
+        if n_disturbances >= total {
+            return Err(invalid(
+                "data.d",
+                format!(
+                    "lists {n_disturbances} measured disturbances, but G0 has {total} inputs: its columns are the MVs of data.u and then one per DV, with at least one MV"
+                ),
+            ));
+        }
+        self.n_disturbances = n_disturbances;
+        Ok(self)
+    }
+
+    /// The transfer matrix's columns `columns` (the MVs' or the DVs'), when G0 was given
+    /// as one.
+    pub(crate) fn transfer_columns(&self, columns: std::ops::Range<usize>) -> Option<DiscreteTfm> {
+        let tfm = self.transfer.as_ref()?;
+        let rows = (0..tfm.shape().0)
+            .map(|i| columns.clone().map(|j| tfm.element(i, j).clone()).collect())
+            .collect();
+        DiscreteTfm::new(rows).ok()
     }
 
     /// The sample time in seconds.

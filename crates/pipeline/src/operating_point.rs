@@ -59,12 +59,17 @@ fn levels(names: &[String], values: &[f64]) -> String {
         .join(", ")
 }
 
+/// The operating point a config gives, each part optional: (u_offset, y_offset,
+/// d_offset).
+pub(crate) type GivenOffsets<'a> = (Option<&'a [f64]>, Option<&'a [f64]>, Option<&'a [f64]>);
+
 /// Judges the start of every segment of `record`, over S0's `memory` (at least
 /// [`START_WINDOW_MIN`] samples, at most a tenth of the segment), from the `given`
-/// operating point (zero where not given).
+/// operating point (u_offset, y_offset, d_offset; zero where not given). The DVs are
+/// judged as G0's inputs, as the MVs are.
 pub(crate) fn judge(
     record: &Record,
-    given: (Option<&[f64]>, Option<&[f64]>),
+    given: GivenOffsets<'_>,
     memory: usize,
 ) -> Result<Starts> {
     let Names {
@@ -72,10 +77,30 @@ pub(crate) fn judge(
         mvs,
         set_points: _,
     } = &record.names;
-    let (p, m) = (cvs.len(), mvs.len());
-    let given_any = given.0.is_some() || given.1.is_some();
+    let dvs = &record.disturbances.names;
+    let (p, m, q) = (cvs.len(), mvs.len(), dvs.len());
+    // The inputs of G0: the MVs, then the DVs, judged alike (their operating point is
+    // what G0 sees as zero).
+    let all_inputs: Vec<&Vec<f64>> = record
+        .inputs
+        .iter()
+        .chain(&record.disturbances.values)
+        .collect();
+    let offset_keys = if q == 0 {
+        "u_offset and y_offset"
+    } else {
+        "u_offset, y_offset and d_offset"
+    };
+    let input_names: Vec<String> = mvs.iter().chain(dvs).cloned().collect();
+    let mvs = &input_names;
+    let given_any = given.0.is_some() || given.1.is_some() || given.2.is_some();
     let mut offsets = (
-        given.0.map_or_else(|| vec![0.0; m], <[f64]>::to_vec),
+        given
+            .0
+            .map_or_else(|| vec![0.0; m], <[f64]>::to_vec)
+            .into_iter()
+            .chain(given.2.map_or_else(|| vec![0.0; q], <[f64]>::to_vec))
+            .collect::<Vec<f64>>(),
         given.1.map_or_else(|| vec![0.0; p], <[f64]>::to_vec),
     );
     let mut source = if given_any {
@@ -95,7 +120,10 @@ pub(crate) fn judge(
         let window = memory.clamp(START_WINDOW_MIN, (length / 10).max(START_WINDOW_MIN));
         let quality = nomsens_assess::record_quality(
             &slices(&record.set_points, range),
-            &slices(&record.inputs, range),
+            &all_inputs
+                .iter()
+                .map(|c| &c[range.clone()])
+                .collect::<Vec<_>>(),
             &slices(&record.outputs, range),
             window,
             (&offsets.0, &offsets.1),
@@ -106,6 +134,7 @@ pub(crate) fn judge(
             quality
                 .saturation_fraction
                 .iter()
+                .take(m)
                 .map(|share| share * length as f64)
                 .collect(),
         ));
@@ -137,9 +166,9 @@ pub(crate) fn judge(
                         format!(", away from {}, {}", levels(mvs, &offsets.0), levels(cvs, &offsets.1))
                     },
                     if first_unknown {
-                        "; state it as [model] u_offset and y_offset if it is known"
+                        format!("; state it as [model] {offset_keys} if it is known")
                     } else {
-                        ""
+                        String::new()
                     }
                 ));
                 offsets = (inputs, outputs);
@@ -157,8 +186,9 @@ pub(crate) fn judge(
             samples: length,
             start,
             withheld: false,
-            u_offset: offsets.0.clone(),
+            u_offset: offsets.0[..m].to_vec(),
             y_offset: offsets.1.clone(),
+            d_offset: offsets.0[m..].to_vec(),
         });
     }
     // A segment that starts in a transient is withheld while others remain; when every
@@ -180,9 +210,15 @@ pub(crate) fn judge(
             )
         };
         let at = if given_any || index > 0 {
+            let inputs: Vec<f64> = segment
+                .u_offset
+                .iter()
+                .chain(&segment.d_offset)
+                .copied()
+                .collect();
             format!(
                 " at the operating point {}, {}",
-                levels(mvs, &segment.u_offset),
+                levels(mvs, &inputs),
                 levels(cvs, &segment.y_offset)
             )
         } else {
@@ -196,7 +232,9 @@ pub(crate) fn judge(
         let what_to_do = if given_any {
             "Start the record (or the window) where the loop is settled, before a set-point move."
         } else {
-            "Start the record (or the window) where the loop is settled, or give [model] u_offset and y_offset."
+            &format!(
+                "Start the record (or the window) where the loop is settled, or give [model] {offset_keys}."
+            )
         };
         warnings.push(format!(
             "{which} does not start at rest{at}: ŷ = G0·u from zero state then carries a start-up transient that the indices would mistake for mismatch, so {consequence}. {what_to_do}"

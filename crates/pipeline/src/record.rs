@@ -143,6 +143,19 @@ pub struct Record {
     pub(crate) segment_lengths: Vec<usize>,
     pub(crate) dropped: Dropped,
     pub(crate) base: Option<BaseCase>,
+    /// The measured disturbances (DVs): their names and signals, one per DV (none by
+    /// default).
+    pub(crate) disturbances: Disturbances,
+}
+
+/// A record's measured disturbances (DVs, feedforward signals): one signal per DV, in
+/// absolute units, as long as the record.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Disturbances {
+    /// The DVs' names, in the order of G0's last columns.
+    pub names: Vec<String>,
+    /// Per DV, its samples.
+    pub values: Vec<Vec<f64>>,
 }
 
 /// A base case for SQR (the paper's Table 5): one output per CV over the same samples.
@@ -240,7 +253,59 @@ impl Record {
             segment_lengths,
             dropped: Dropped::default(),
             base: None,
+            disturbances: Disturbances::default(),
         })
+    }
+
+    /// The record with its measured disturbances (DVs): one signal per DV, as long as the
+    /// record, in the order of G0's last columns.
+    ///
+    /// Fails when the names and the signals differ in number, a signal's length is not the
+    /// record's, or a sample is not finite or too large (named by its DV and index).
+    pub fn with_disturbances(mut self, disturbances: Disturbances) -> Result<Self> {
+        let n = self.n_samples();
+        if disturbances.names.len() != disturbances.values.len() {
+            return Err(Error::Shape {
+                place: Place::Data,
+                signal: "d".to_string(),
+                requirement: format!(
+                    "names {} DVs but holds {} signals",
+                    disturbances.names.len(),
+                    disturbances.values.len()
+                ),
+            });
+        }
+        for (name, channel) in disturbances.names.iter().zip(&disturbances.values) {
+            let signal = || format!("d ({name})");
+            if channel.len() != n {
+                return Err(Error::Shape {
+                    place: Place::Data,
+                    signal: signal(),
+                    requirement: format!("has {} samples; the segments hold {n}", channel.len()),
+                });
+            }
+            if let Some(sample) = channel.iter().position(|v| !v.is_finite()) {
+                return Err(Error::NonFinite {
+                    signal: signal(),
+                    sample,
+                    value: channel[sample],
+                });
+            }
+            if let Some(sample) = channel.iter().position(|v| v.abs() > MAX_MAGNITUDE) {
+                return Err(Error::TooLarge {
+                    signal: signal(),
+                    sample,
+                    value: channel[sample],
+                });
+            }
+        }
+        self.disturbances = disturbances;
+        Ok(self)
+    }
+
+    /// The measured disturbances (DVs).
+    pub fn disturbances(&self) -> &Disturbances {
+        &self.disturbances
     }
 
     /// The record with the segments its front end left out (too short) stated, for the
@@ -319,6 +384,7 @@ impl Record {
             .iter_mut()
             .chain(&mut self.inputs)
             .chain(&mut self.outputs)
+            .chain(&mut self.disturbances.values)
         {
             gather(channel);
         }

@@ -24,9 +24,10 @@ pub const MIN_REPLAY_FIT_PERCENT: f64 = 90.0;
 /// one that made the data, and no verdict is given.
 pub const REPLAY_VERDICT_FIT: f64 = 50.0;
 
-/// One segment in deviation variables: (r − y_offset, y − y_offset, u − u_offset), one
-/// slice per channel (borrowed where the offset is zero).
-pub(crate) type Segment<'a> = [Vec<Cow<'a, [f64]>>; 3];
+/// One segment in deviation variables: (r − y_offset, y − y_offset, u − u_offset,
+/// d − d_offset), one slice per channel (borrowed where the offset is zero; no DV
+/// channel without DVs).
+pub(crate) type Segment<'a> = [Vec<Cow<'a, [f64]>>; 4];
 
 /// The replay's finding: the report, a warning, and whether it withholds the verdict.
 #[derive(Debug)]
@@ -48,8 +49,8 @@ pub(crate) fn replay<'a>(
     let m = mvs.len();
     let mut recorded_moves = vec![Vec::with_capacity(samples); m];
     let mut replayed_moves = vec![Vec::with_capacity(samples); m];
-    for [r, y, u] in segments {
-        let replayed = match controller.replay(&view(&r), &view(&y), &view(&u)) {
+    for [r, y, u, d] in segments {
+        let replayed = match controller.replay(&view(&r), &view(&y), &view(&u), &view(&d)) {
             Err(error) => return failed(name, m, samples, &error),
             Ok(replayed) => replayed,
         };

@@ -266,13 +266,35 @@ pub struct MvReport {
     pub saturated_fraction: f64,
 }
 
+/// One measured disturbance (DV, a feedforward input of G0).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct DvReport {
+    /// The DV (its d column).
+    pub name: String,
+    /// Whether it moves within a segment assessed: a DV that holds still identifies none
+    /// of its channels, which are then left out of `channels`.
+    pub moving: bool,
+}
+
+/// What drives a channel of G0: an MV or a measured disturbance.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum InputKind {
+    /// A manipulated variable (data.u).
+    Mv,
+    /// A measured disturbance (data.d).
+    Dv,
+}
+
 /// One channel of the localisation.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Channel {
     /// The CV.
     pub cv: String,
-    /// The MV.
+    /// The input: an MV, or a DV when `kind` says so.
     pub mv: String,
+    /// Whether the input is an MV or a DV.
+    pub kind: InputKind,
     /// The matched Ivar this channel's estimated error alone would give, on the CV it
     /// moves most: what ranks the channels.
     pub harm: f64,
@@ -344,6 +366,8 @@ pub struct Segment {
     pub u_offset: Vec<f64>,
     /// The CVs' operating point subtracted in it.
     pub y_offset: Vec<f64>,
+    /// The DVs' operating point subtracted in it (empty without DVs).
+    pub d_offset: Vec<f64>,
 }
 
 /// Where saturation is judged from.
@@ -380,6 +404,8 @@ pub struct DataQuality {
     pub u_offset: Vec<f64>,
     /// The CVs' operating point of the first segment assessed.
     pub y_offset: Vec<f64>,
+    /// The DVs' operating point of the first segment assessed (empty without DVs).
+    pub d_offset: Vec<f64>,
     /// The share of samples at which any MV sits at a limit.
     pub saturated_fraction: f64,
     /// Where saturation is judged from.
@@ -448,6 +474,8 @@ pub struct Report {
     pub cvs: Vec<CvReport>,
     /// Per MV, in order.
     pub mvs: Vec<MvReport>,
+    /// Per measured disturbance (DV), in order (empty without DVs).
+    pub dvs: Vec<DvReport>,
     /// The channels ranked by harm, the most harmful first (empty when the model error could not
     /// be estimated).
     pub channels: Vec<Channel>,

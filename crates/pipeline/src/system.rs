@@ -9,13 +9,18 @@ use crate::nominal::{Nominal, NominalSpec};
 /// A loop as described (a config's `[model]` and `[nominal]` tables).
 #[derive(Debug, Clone, PartialEq)]
 pub struct LoopSpec {
-    /// The controller's model G0.
+    /// The controller's model G0: p × (m + q), the MVs' columns first, then the measured
+    /// disturbances' (DVs').
     pub model: ModelSpec,
+    /// The number of measured disturbances (DVs) q, G0's last inputs (0 without DVs).
+    pub n_disturbances: usize,
     /// The MVs' operating point (m values), when known: the model sees u − u_offset.
     pub u_offset: Option<Vec<f64>>,
     /// The CVs' operating point (p values), when known: the model sees y − y_offset and
     /// r − y_offset.
     pub y_offset: Option<Vec<f64>>,
+    /// The DVs' operating point (q values), when known: the model sees d − d_offset.
+    pub d_offset: Option<Vec<f64>>,
     /// The MV limits, when known (the saturation check; the LQ MPC clips to them).
     pub limits: Option<Limits>,
     /// Where S0 comes from.
@@ -29,6 +34,7 @@ pub struct System {
     pub(crate) nominal: Nominal,
     pub(crate) u_offset: Option<Vec<f64>>,
     pub(crate) y_offset: Option<Vec<f64>>,
+    pub(crate) d_offset: Option<Vec<f64>>,
     pub(crate) limits: Option<Limits>,
 }
 
@@ -38,7 +44,7 @@ impl System {
     ///
     /// Fails as [`Model::new`], [`Nominal::new`] and [`System::from_parts`] do.
     pub fn new(spec: &LoopSpec, sample_time: f64) -> Result<Self> {
-        let model = Model::new(&spec.model, sample_time)?;
+        let model = Model::new(&spec.model, sample_time)?.with_disturbances(spec.n_disturbances)?;
         let nominal = Nominal::new(
             &spec.nominal,
             &model,
@@ -51,7 +57,31 @@ impl System {
             spec.u_offset.clone(),
             spec.y_offset.clone(),
             spec.limits.clone(),
-        )
+        )?
+        .with_disturbance_offset(spec.d_offset.clone())
+    }
+
+    /// The loop with the DVs' operating point `d_offset` (one finite value per DV).
+    ///
+    /// Fails when the list does not have one finite value per DV.
+    pub fn with_disturbance_offset(mut self, d_offset: Option<Vec<f64>>) -> Result<Self> {
+        let q = self.model.n_disturbances();
+        if let Some(values) = &d_offset {
+            if values.len() != q {
+                return Err(invalid(
+                    "model.d_offset",
+                    format!("must list {q} values (one per DV), got {}", values.len()),
+                ));
+            }
+            if let Some(index) = values.iter().position(|v| !v.is_finite()) {
+                return Err(invalid(
+                    "model.d_offset",
+                    format!("has a non-finite value at position {}", index + 1),
+                ));
+            }
+        }
+        self.d_offset = d_offset;
+        Ok(self)
     }
 
     /// A loop from a built model and nominal loop.
@@ -65,7 +95,7 @@ impl System {
         y_offset: Option<Vec<f64>>,
         limits: Option<Limits>,
     ) -> Result<Self> {
-        let (p, m) = (model.n_outputs(), model.n_inputs());
+        let (p, m) = (model.n_outputs(), model.n_manipulated());
         if nominal.n_outputs() != p {
             let q = nominal.n_outputs();
             return Err(invalid(
@@ -129,6 +159,7 @@ impl System {
             nominal,
             u_offset,
             y_offset,
+            d_offset: None,
             limits,
         })
     }
@@ -150,6 +181,11 @@ impl System {
 
     /// The number of MVs m.
     pub fn n_inputs(&self) -> usize {
-        self.model.n_inputs()
+        self.model.n_manipulated()
+    }
+
+    /// The number of measured disturbances (DVs) q.
+    pub fn n_disturbances(&self) -> usize {
+        self.model.n_disturbances()
     }
 }

@@ -19,7 +19,8 @@ use nomsens_assess::{Diagnosis, MismatchEffect, NotDefined};
 
 use crate::record::Names;
 use crate::report::{
-    Advice, Channel, CvReport, Effect, Estimator, Innovations, LoopVerdict, Unjudged, UnjudgedCv,
+    Advice, Channel, CvReport, Effect, Estimator, Innovations, InputKind, LoopVerdict, Unjudged,
+    UnjudgedCv,
 };
 
 /// Moves beyond this many times the record's are not advised: no practical record would
@@ -357,7 +358,7 @@ pub(crate) fn loop_verdict(cvs: &[CvReport], extra: Vec<String>) -> LoopVerdict 
 /// channels' effect on control: they are not ranked.
 pub(crate) fn ranked_channels(
     l: &nomsens_assess::Localisation,
-    names: &Names,
+    (names, dvs, dv_moving): (&Names, &[String], &[bool]),
     diagnoses: &[Diagnosis],
     warnings: &mut Vec<String>,
 ) -> (Vec<Channel>, Vec<String>) {
@@ -371,9 +372,20 @@ pub(crate) fn ranked_channels(
                 None | Some(NotDefined::RegulationData)
             )
         })
+        // A DV that holds still identifies none of its channels.
+        .filter(|c| c.input < m || dv_moving[c.input - m])
         .map(|c| Channel {
             cv: names.cvs[c.output].clone(),
-            mv: names.mvs[c.input].clone(),
+            mv: if c.input < m {
+                names.mvs[c.input].clone()
+            } else {
+                dvs[c.input - m].clone()
+            },
+            kind: if c.input < m {
+                InputKind::Mv
+            } else {
+                InputKind::Dv
+            },
             harm: c.harm,
             score: c.score,
             mismatch_norm: c.mismatch_norm,
@@ -382,15 +394,16 @@ pub(crate) fn ranked_channels(
         })
         .collect();
     let mut extra = Vec::new();
-    if names.cvs.len() * m <= 1 || channels.is_empty() {
+    if names.cvs.len() * (m + dvs.len()) <= 1 || channels.is_empty() {
         return (channels, extra);
     }
     let ranked: Vec<String> = channels
         .iter()
         .take(3)
         .map(|c| {
+            let dv = if c.kind == InputKind::Dv { " (DV)" } else { "" };
             format!(
-                "{} ← {} (its error alone: matched Ivar {:.3}; score {:.3})",
+                "{} ← {}{dv} (its error alone: matched Ivar {:.3}; score {:.3})",
                 c.cv, c.mv, c.harm, c.score
             )
         })

@@ -28,8 +28,10 @@ fn spec(lambda: f64) -> LoopSpec {
             }]],
             domain: Domain::Continuous,
         },
+        n_disturbances: 0,
         u_offset: None,
         y_offset: None,
+        d_offset: None,
         limits: None,
         nominal: NominalSpec::Controller(ControllerSpec::Dmc(DmcSpec {
             prediction_horizon: 32,

@@ -43,8 +43,10 @@ fn a_three_by_four_table_of_ninety_coefficients() {
         model: ModelSpec::StepResponse {
             steps: steps.clone(),
         },
+        n_disturbances: 0,
         u_offset: None,
         y_offset: None,
+        d_offset: None,
         limits: None,
         nominal: NominalSpec::Controller(ControllerSpec::Dmc(DmcSpec {
             prediction_horizon: 30,

@@ -6,24 +6,27 @@
 
 use std::fmt::Write as _;
 
-use nomsens_pipeline::Report;
+use nomsens_pipeline::{InputKind, Report};
 
 use crate::plot::{
     Line, MODEL_COLOUR, NOMINAL_COLOUR, OUTPUT_COLOUR, SET_POINT_COLOUR, line_plot, time_unit,
 };
 use crate::text::{
-    coefficients, effect_words, escape, estimator_name, headline, matched_text, model_channels,
-    number, quality_rows, samples, time_range_text,
+    coefficients, effect_words, escape, estimator_name, headline, inputs, matched_text,
+    model_channels, number, quality_rows, samples, time_range_text,
 };
 
 /// A heat map of the channel scores as inline SVG: one cell per (CV, MV), darker for a
 /// larger score, the score written in it.
 fn channel_map(a: &Report) -> String {
-    let (p, m) = (a.cvs.len(), a.mvs.len());
+    let inputs = inputs(a);
+    let (p, m) = (a.cvs.len(), inputs.len());
     let mut scores = vec![vec![0.0f64; m]; p];
     for channel in &a.channels {
         let i = a.cvs.iter().position(|c| c.name == channel.cv);
-        let j = a.mvs.iter().position(|c| c.name == channel.mv);
+        let j = inputs
+            .iter()
+            .position(|(name, kind)| *name == channel.mv && *kind == channel.kind);
         if let (Some(i), Some(j)) = (i, j) {
             scores[i][j] = channel.score;
         }
@@ -35,13 +38,17 @@ fn channel_map(a: &Report) -> String {
     let mut svg = format!(
         "<svg xmlns=\"http://www.w3.org/2000/svg\" viewBox=\"0 0 {width} {height}\" width=\"{width}\" height=\"{height}\" font-family=\"sans-serif\" font-size=\"14\">"
     );
-    for (j, mv) in a.mvs.iter().enumerate() {
+    for (j, (name, kind)) in inputs.iter().enumerate() {
         let x = left + cell_w * (j as f64 + 0.5);
+        let role = match kind {
+            InputKind::Mv => "MV",
+            InputKind::Dv => "DV",
+        };
         let _ = write!(
             svg,
-            "<text x=\"{x}\" y=\"{}\" text-anchor=\"middle\">MV {}</text>",
+            "<text x=\"{x}\" y=\"{}\" text-anchor=\"middle\">{role} {}</text>",
             top - 12.0,
-            escape(&mv.name)
+            escape(name)
         );
     }
     for (i, cv) in a.cvs.iter().enumerate() {
@@ -254,7 +261,7 @@ fn sqr_rows(a: &Report) -> Option<String> {
 /// The models' section: G0 and S0.
 fn models(a: &Report) -> String {
     let mut t = String::from("<h2>Models</h2>\n<table>\n");
-    let (p, m) = (a.cvs.len(), a.mvs.len());
+    let (p, m) = (a.cvs.len(), a.mvs.len() + a.dvs.len());
     let g0 = match model_channels(a) {
         Some(channels) if channels.len() <= 9 => channels
             .iter()
@@ -389,7 +396,7 @@ code {{ font-size: 0.9em; word-break: break-all; }}
     }
     page.push_str("</ul>\n</div>\n<h2>Indices</h2>\n");
     page.push_str(&indices_table(a));
-    if p * m > 1 {
+    if p * (m + a.dvs.len()) > 1 {
         page.push_str("<h2>Channel map</h2>\n");
         if a.channels.is_empty() {
             page.push_str("<p>The model error could not be estimated (see the warnings).</p>\n");

@@ -23,8 +23,10 @@
 //! let m = |v: f64| DMatrix::from_element(1, 1, v);
 //! let spec = LoopSpec {
 //!     model: ModelSpec::StateSpace { a: m(a), b: m(b), c: m(1.0), d: m(0.0) },
+//!     n_disturbances: 0,
 //!     u_offset: None,
 //!     y_offset: None,
+//!     d_offset: None,
 //!     limits: None,
 //!     // u(k) = u(k−1) + ki·(r(k) − y(k)): xc the summed error, u = ki·(xc + r − y).
 //!     nominal: NominalSpec::Controller(ControllerSpec::Linear(LinearSpec {

@@ -5,8 +5,8 @@ use std::fmt::Write as _;
 use nomsens_pipeline::Report;
 
 use crate::text::{
-    effect_words, estimator_name, headline, matched_text, model_channels, number, quality_rows,
-    tf_text, time_range_text,
+    effect_words, estimator_name, headline, input_label, matched_text, model_channels, number,
+    quality_rows, tf_text, time_range_text,
 };
 
 /// `report.md` of `a`.
@@ -86,16 +86,19 @@ pub(crate) fn render(a: &Report) -> String {
         "\nThresholds: below {} helps, above {} degrades.",
         a.ivar_lower, a.ivar_upper
     );
-    if p * m > 1 && !a.channels.is_empty() {
+    if p * (m + a.dvs.len()) > 1 && !a.channels.is_empty() {
         let _ = writeln!(
             md,
-            "\n## Channels (most harmful first)\n\n| CV | MV | its error alone: matched Ivar | score |\n|---|---|---|---|"
+            "\n## Channels (most harmful first)\n\n| CV | MV or DV | its error alone: matched Ivar | score |\n|---|---|---|---|"
         );
         for c in &a.channels {
             let _ = writeln!(
                 md,
                 "| {} | {} | {:.4} | {:.4} |",
-                c.cv, c.mv, c.harm, c.score
+                c.cv,
+                input_label(&c.mv, c.kind),
+                c.harm,
+                c.score
             );
         }
     }

@@ -2,8 +2,8 @@
 //! quality rows, coefficients, and the lines `nomsens assess` prints.
 
 use nomsens_pipeline::{
-    CvReport, Effect, Estimator, OperatingPointSource, Report, SaturationSource, Start, StepReport,
-    TfReport,
+    CvReport, Effect, Estimator, InputKind, OperatingPointSource, Report, SaturationSource, Start,
+    StepReport, TfReport,
 };
 
 /// Coefficient vectors longer than this are elided in the pages (all are in report.json).
@@ -87,15 +87,35 @@ pub(crate) fn step_text(step: &StepReport) -> String {
     )
 }
 
+/// G0's inputs as the pages name them: the MVs, then the measured disturbances, each
+/// with its kind.
+pub(crate) fn inputs(a: &Report) -> Vec<(String, InputKind)> {
+    a.mvs
+        .iter()
+        .map(|m| (m.name.clone(), InputKind::Mv))
+        .chain(a.dvs.iter().map(|d| (d.name.clone(), InputKind::Dv)))
+        .collect()
+}
+
+/// An input's name as a channel's label gives it: a DV marked `(DV)`.
+pub(crate) fn input_label(name: &str, kind: InputKind) -> String {
+    match kind {
+        InputKind::Mv => name.to_string(),
+        InputKind::Dv => format!("{name} (DV)"),
+    }
+}
+
 /// G0's channels as the pages list them, one text per (CV, MV) in row order with its
 /// label `CV ← MV` (none for a 1 × 1 model): a step-response table's summaries, or the
 /// transfer functions; `None` for a state space.
 pub(crate) fn model_channels(a: &Report) -> Option<Vec<(String, String)>> {
+    let inputs = inputs(a);
     let label = |i: usize, j: usize| {
-        if a.cvs.len() * a.mvs.len() == 1 {
+        if a.cvs.len() * inputs.len() == 1 {
             String::new()
         } else {
-            format!("{} ← {}", a.cvs[i].name, a.mvs[j].name)
+            let (name, kind) = &inputs[j];
+            format!("{} ← {}", a.cvs[i].name, input_label(name, *kind))
         }
     };
     let cells = |rows: &[Vec<String>]| {
@@ -292,8 +312,9 @@ pub(crate) fn quality_rows(a: &Report) -> Vec<(String, String)> {
                 a.mvs
                     .iter()
                     .map(|m| m.name.clone())
+                    .chain(a.dvs.iter().map(|d| d.name.clone()))
                     .chain(a.cvs.iter().map(|c| c.name.clone())),
-                q.u_offset.iter().chain(&q.y_offset),
+                q.u_offset.iter().chain(&q.d_offset).chain(&q.y_offset),
                 |v| format!("{v:.6}"),
             )
         ),

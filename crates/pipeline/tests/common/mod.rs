@@ -63,8 +63,10 @@ pub fn model_spec(table: [[(f64, f64, f64); 2]; 2]) -> ModelSpec {
 pub fn wood_berry(lambda: [f64; 2], offsets: Option<([f64; 2], [f64; 2])>) -> LoopSpec {
     LoopSpec {
         model: model_spec(WOOD_BERRY),
+        n_disturbances: 0,
         u_offset: offsets.map(|o| o.0.to_vec()),
         y_offset: offsets.map(|o| o.1.to_vec()),
+        d_offset: None,
         limits: None,
         nominal: NominalSpec::Controller(ControllerSpec::Dmc(tuning(lambda))),
     }

@@ -1,0 +1,416 @@
+//! The DMC's control step on its state: the unconstrained closed form, the constrained
+//! QP, the estimators' levels and the feedforward of measured disturbances (the parent
+//! module documents the law).
+
+use nomsens_lti::DiscreteTfm;
+
+use crate::dmc_checks::check_measurement;
+use crate::dmc_state::MimoDmcState;
+use crate::feedforward::Feedforward;
+use crate::qp::add_free_response;
+use crate::window_products::Windows;
+use crate::{Error, Result};
+
+use super::MimoDmc;
+
+impl MimoDmc {
+    /// One control step: y(k) (`measured_output`, ny values) has been measured and
+    /// u(k) = u(k−1) + Δu(k) is computed, kept in the state and returned (nu values). The
+    /// unconstrained step is the closed form and allocates nothing.
+    ///
+    /// `setpoint` holds r(k), r(k+1), … sample after sample (ny values each, a whole number
+    /// of samples): without preview only r(k), the first ny values, is used and held over
+    /// the horizon; with preview r(k+t), t = 1..P, is sample t, the last given sample held
+    /// when the slice is shorter. In a record stored sample-major (`r[k·ny + i]`) that is
+    /// `&r[k·ny..]`.
+    ///
+    /// A constrained controller first forms the unconstrained plan over all M moves of
+    /// every input; when it satisfies every bound it is the QP's solution and is applied
+    /// without a solve (the law equals the unconstrained one where no bound is active).
+    /// Otherwise the previous step's active set is tried (accepted only with a KKT proof of
+    /// optimality), and clarabel solves the QP when that fails, its status checked.
+    ///
+    /// # Errors
+    /// [`Error::ForeignState`], [`Error::LengthMismatch`] (a `setpoint` that is empty or not
+    /// a whole number of samples), [`Error::NonFiniteSample`] (a measurement, or a
+    /// set-point the law uses), and for a constrained controller [`Error::QpFailed`] (for
+    /// example an infeasible QP: the held inputs outside their bounds by more than one move
+    /// can reach) or [`Error::QpSetup`].
+    pub fn step<'s>(
+        &self,
+        state: &'s mut MimoDmcState,
+        measured_output: &[f64],
+        setpoint: &[f64],
+    ) -> Result<&'s [f64]> {
+        self.step_measured(state, measured_output, &[], setpoint)
+    }
+
+    /// As [`MimoDmc::step`], with the measured disturbances d(k) (`measured_disturbance`,
+    /// one per DV of [`MimoDmc::with_measured_disturbances`], in deviation variables; empty
+    /// for a DMC without DVs), which enter the prediction as feedforward.
+    ///
+    /// # Errors
+    /// As [`MimoDmc::step`]; [`Error::LengthMismatch`] (`"measured_disturbance"`) when
+    /// there is not one value per DV, [`Error::NonFiniteSample`] for a value that is not
+    /// finite.
+    pub fn step_measured<'s>(
+        &self,
+        state: &'s mut MimoDmcState,
+        measured_output: &[f64],
+        measured_disturbance: &[f64],
+        setpoint: &[f64],
+    ) -> Result<&'s [f64]> {
+        self.check_disturbance(measured_disturbance, state.step_idx)?;
+        self.step_with(
+            state,
+            (measured_output, Some(measured_disturbance)),
+            setpoint,
+            Law::Configured {
+                always_solve: false,
+            },
+        )
+    }
+
+    /// The number of measured disturbances (DVs; 0 for a DMC built by [`MimoDmc::new`]).
+    pub fn n_disturbances(&self) -> usize {
+        self.feedforward
+            .as_ref()
+            .map_or(0, Feedforward::n_disturbances)
+    }
+
+    /// The DV channels of the model (ny × nd), when the DMC has DVs.
+    pub fn disturbance_model(&self) -> Option<&DiscreteTfm> {
+        self.disturbance_model.as_ref()
+    }
+
+    /// One value per DV, each finite.
+    fn check_disturbance(&self, disturbance: &[f64], step_idx: usize) -> Result<()> {
+        let nd = self.n_disturbances();
+        if disturbance.len() != nd {
+            return Err(Error::LengthMismatch {
+                field: "measured_disturbance",
+                expected: nd,
+                found: disturbance.len(),
+            });
+        }
+        match disturbance.iter().find(|v| !v.is_finite()) {
+            Some(&value) => Err(Error::NonFiniteSample {
+                field: "measured_disturbance",
+                sample_idx: step_idx,
+                value,
+            }),
+            None => Ok(()),
+        }
+    }
+
+    /// As [`MimoDmc::step`], but a constrained controller always solves the QP with
+    /// clarabel, even when the unconstrained plan or the last active set would do: for
+    /// checking the QP against the closed form and the certificate, and for timing solves.
+    /// For an unconstrained controller it is [`MimoDmc::step`].
+    ///
+    /// # Errors
+    /// As [`MimoDmc::step`].
+    pub fn step_solving_qp<'s>(
+        &self,
+        state: &'s mut MimoDmcState,
+        measured_output: &[f64],
+        setpoint: &[f64],
+    ) -> Result<&'s [f64]> {
+        self.check_disturbance(&[], state.step_idx)?;
+        self.step_with(
+            state,
+            (measured_output, None),
+            setpoint,
+            Law::Configured { always_solve: true },
+        )
+    }
+
+    /// One step of the unconstrained closed-form law whatever the configuration, on a state
+    /// from [`MimoDmc::new_unconstrained_state`]: the law a constrained controller follows
+    /// while no bound is active, which its nominal loop is made of (the DVs, if any, held
+    /// at zero: they are not in the feedback loop).
+    pub(crate) fn step_unconstrained<'s>(
+        &self,
+        state: &'s mut MimoDmcState,
+        measured_output: &[f64],
+        setpoint: &[f64],
+    ) -> Result<&'s [f64]> {
+        self.step_with(state, (measured_output, None), setpoint, Law::Unconstrained)
+    }
+
+    #[inline]
+    /// A step on y(k) and, with DVs, d(k) (`None`: every DV at zero).
+    fn step_with<'s>(
+        &self,
+        state: &'s mut MimoDmcState,
+        (measured_output, measured_disturbance): (&[f64], Option<&[f64]>),
+        setpoint: &[f64],
+        law: Law,
+    ) -> Result<&'s [f64]> {
+        let (ny, nu) = (self.n_outputs, self.n_inputs);
+        let n_past = self.model_horizon - 1;
+        let (constrained, always_solve) = match law {
+            Law::Configured { always_solve } => (self.config.constraints.is_some(), always_solve),
+            Law::Unconstrained => (false, false),
+        };
+        let reference = if self.config.preview {
+            self.config.prediction_horizon * ny
+        } else {
+            0
+        };
+        if !state.fits(n_past, nu, ny, reference, constrained) {
+            return Err(Error::ForeignState {
+                expected: n_past,
+                found: state.n_past,
+            });
+        }
+        let step_idx = state.step_idx;
+        check_measurement("measured_output", measured_output, ny, step_idx)?;
+        self.check_setpoint(setpoint, step_idx)?;
+        if self.config.preview {
+            self.fill_reference(&mut state.reference, setpoint);
+        }
+        if let Some(feedforward) = &self.feedforward {
+            if state.dv.current.len() != feedforward.n_disturbances() {
+                return Err(Error::ForeignState {
+                    expected: n_past,
+                    found: state.n_past,
+                });
+            }
+            match measured_disturbance {
+                Some(d) if !d.is_empty() => feedforward.measure(&mut state.dv, d),
+                _ => feedforward.measure_zero(&mut state.dv),
+            }
+        }
+        // The unconstrained law with the plain bias reads y(k) itself as its level.
+        if constrained || self.filter_gains.is_some() {
+            self.estimate(state, measured_output);
+        }
+        if constrained {
+            self.constrained_moves(state, setpoint, always_solve)?;
+        } else {
+            // Σ_j Σ_n g_j(n)·Δu_j(k−n) for every output move in one pass over the windows
+            // (every other step from the part the step before computed ahead, adding only
+            // the newest moves: module `window_products`), then Δu(k) = K_r·(r − level)
+            // (with preview Σ_t K_t·r(k+t) − K_r·level) minus it, each in a register.
+            state.past_term_ahead.products(
+                self.arch,
+                &self.past_move_gain,
+                Windows::doubled_ring(&state.past_moves, nu, n_past, state.head),
+                step_idx,
+                &mut state.past_term,
+            );
+            // The plain bias's level is y(k) itself.
+            let level = match self.filter_gains {
+                None => measured_output,
+                Some(_) => &state.level,
+            };
+            if self.config.preview {
+                let width = self.config.prediction_horizon * ny;
+                for (a, (input_move, &past)) in state
+                    .input_move
+                    .iter_mut()
+                    .zip(&state.past_term)
+                    .enumerate()
+                {
+                    let row = &self.preview_gain[a * width..(a + 1) * width];
+                    let mut reference = 0.0;
+                    for (&k, &r) in row.iter().zip(&state.reference) {
+                        reference += k * r;
+                    }
+                    let mut correction = 0.0;
+                    for (&k, &level) in self.error_gain[a * ny..(a + 1) * ny].iter().zip(level) {
+                        correction += k * level;
+                    }
+                    *input_move = (reference - correction) - past;
+                }
+            } else {
+                for (a, (input_move, &past)) in state
+                    .input_move
+                    .iter_mut()
+                    .zip(&state.past_term)
+                    .enumerate()
+                {
+                    let error_gain = &self.error_gain[a * ny..(a + 1) * ny];
+                    let mut feedback = 0.0;
+                    for ((&k, &r), &level) in error_gain.iter().zip(setpoint).zip(level) {
+                        feedback += k * (r - level);
+                    }
+                    *input_move = feedback - past;
+                }
+            }
+            if let Some(feedforward) = &self.feedforward {
+                feedforward.subtract_from_moves(&state.dv, &mut state.input_move);
+            }
+        }
+        if self.filter_gains.is_some() {
+            // d(k) = level − ŷ(k), kept only once the step has succeeded; ŷ(k) is the one
+            // the estimate used (the past moves and held inputs have not changed since).
+            for i in 0..ny {
+                state.disturbance[i] = state.level[i] - state.model_output[i];
+            }
+        }
+        state.push_moves();
+        state.step_idx += 1;
+        Ok(&state.input)
+    }
+
+    /// A `setpoint` slice is a whole, non-zero number of samples, and every value the law
+    /// reads from it is finite: r(k) without preview, r(k+1..k+P) (the last sample held)
+    /// with it.
+    #[inline]
+    fn check_setpoint(&self, setpoint: &[f64], step_idx: usize) -> Result<()> {
+        let ny = self.n_outputs;
+        // One sample, the usual slice without preview, needs no division.
+        if setpoint.len() != ny && (setpoint.len() < ny || setpoint.len() % ny != 0) {
+            return Err(Error::LengthMismatch {
+                field: "setpoint",
+                expected: ny,
+                found: setpoint.len(),
+            });
+        }
+        let used = if self.config.preview {
+            let p = self.config.prediction_horizon;
+            let last = (setpoint.len() / ny - 1).min(p);
+            // Sample 0 is r(k), which preview does not read, unless it is the only one.
+            &setpoint[ny.min(last * ny)..(last + 1) * ny]
+        } else {
+            &setpoint[..ny]
+        };
+        match used.iter().find(|v| !v.is_finite()) {
+            Some(&value) => Err(Error::NonFiniteSample {
+                field: "setpoint",
+                sample_idx: step_idx,
+                value,
+            }),
+            None => Ok(()),
+        }
+    }
+
+    /// r(k+t), t = 1..P, into `reference` (P·ny, sample by sample): sample t of
+    /// `setpoint`, the last one held.
+    #[inline]
+    fn fill_reference(&self, reference: &mut [f64], setpoint: &[f64]) {
+        let ny = self.n_outputs;
+        let last = setpoint.len() / ny - 1;
+        for (t, target) in reference.chunks_exact_mut(ny).enumerate() {
+            let sample = (t + 1).min(last);
+            target.copy_from_slice(&setpoint[sample * ny..(sample + 1) * ny]);
+        }
+    }
+
+    /// ŷ_i(k) = Σ_j s_ij(N)·u_j(k−1) + Σ_j Σ_{n=1}^{N−1} (s_ij(n) − s_ij(N))·Δu_j(k−n) for
+    /// every output into `state.model_output`: the truncated step-response model's output,
+    /// which the filtered bias uses.
+    fn model_outputs(&self, state: &mut MimoDmcState) {
+        let Some(model_output_gain) = &self.model_output_gain else {
+            return;
+        };
+        let nu = self.n_inputs;
+        let len = self.model_horizon + 1;
+        state.model_output_ahead.products(
+            self.arch,
+            model_output_gain,
+            Windows::doubled_ring(&state.past_moves, nu, state.n_past, state.head),
+            state.step_idx,
+            &mut state.model_output,
+        );
+        for (i, model_output) in state.model_output.iter_mut().enumerate() {
+            for (j, &input) in state.input.iter().enumerate() {
+                let settled = self.step_response[(i * nu + j) * len + self.model_horizon];
+                *model_output += settled * input;
+            }
+        }
+        if let Some(feedforward) = &self.feedforward {
+            feedforward.add_to_model_output(&state.dv, &mut state.model_output);
+        }
+    }
+
+    /// The level each prediction starts from, into `state.level`: y_i(k) for the plain
+    /// bias, ŷ_i(k) + d_i(k) with d_i(k) = d_i(k−1) + L_i·(y_i − ŷ_i − d_i(k−1)) for the
+    /// filtered one.
+    fn estimate(&self, state: &mut MimoDmcState, measured_output: &[f64]) {
+        match &self.filter_gains {
+            None => {
+                // Element by element: for a few values cheaper than a call to copy memory.
+                for (level, &y) in state.level.iter_mut().zip(measured_output) {
+                    *level = y;
+                }
+            }
+            Some(gains) => {
+                self.model_outputs(state);
+                for (i, &gain) in gains.iter().enumerate() {
+                    let model_output = state.model_output[i];
+                    let previous = state.disturbance[i];
+                    let disturbance =
+                        previous + gain * (measured_output[i] - model_output - previous);
+                    state.level[i] = model_output + disturbance;
+                }
+            }
+        }
+    }
+
+    /// The constrained step's moves into `state.input_move`: the free response over the
+    /// horizon (from the estimator's level), the target (r(k) held, or the preview), then
+    /// the QP (module `qp`).
+    fn constrained_moves(
+        &self,
+        state: &mut MimoDmcState,
+        setpoint: &[f64],
+        always_solve: bool,
+    ) -> Result<()> {
+        let (ny, nu) = (self.n_outputs, self.n_inputs);
+        let len = self.model_horizon + 1;
+        let preview = self.config.preview;
+        for (row, (free, target)) in state
+            .free_response
+            .iter_mut()
+            .zip(state.target.iter_mut())
+            .enumerate()
+        {
+            *free = state.level[row % ny];
+            *target = if preview {
+                state.reference[row]
+            } else {
+                setpoint[row % ny]
+            };
+        }
+        for i in 0..ny {
+            for j in 0..nu {
+                let start = (i * nu + j) * len;
+                let step_response = &self.step_response[start..start + len];
+                let window_start = j * 2 * state.n_past + state.head;
+                let window = &state.past_moves[window_start..window_start + state.n_past];
+                add_free_response(step_response, window, &mut state.free_response[i..], ny);
+            }
+        }
+        if let Some(feedforward) = &self.feedforward {
+            feedforward.add_to_free_response(&state.dv, &mut state.free_response);
+        }
+        let Some(qp) = state.qp.as_mut() else {
+            return Ok(());
+        };
+        let shortcut = !always_solve
+            && qp.feasible_unconstrained_move(&state.target, &state.free_response, &state.input);
+        if !shortcut {
+            qp.solve(
+                &state.target,
+                &state.free_response,
+                &state.input,
+                state.step_idx,
+                !always_solve,
+            )?;
+        }
+        state.input_move.copy_from_slice(qp.first_moves());
+        Ok(())
+    }
+}
+
+/// Which law a step runs.
+#[derive(Debug, Clone, Copy)]
+enum Law {
+    /// The configured one: the QP when constrained (`always_solve` skips the shortcuts).
+    Configured { always_solve: bool },
+    /// The unconstrained closed form, on a state without a QP.
+    Unconstrained,
+}
