@@ -4,8 +4,8 @@
 //! --check`), as its counts are small: about 24 perfect-model CVs and 30 mismatched ones.
 
 use nomsens_scenarios::calibration_study::{
-    CalibrationSettings, DisturbanceClass, StudyLoop, calibration_cases, calibration_rows,
-    class_rows, run_calibration, summarise,
+    CalibrationSettings, DisturbanceClass, Mismatch, StudyLoop, calibration_cases,
+    calibration_rows, class_rows, run_calibration, summarise,
 };
 
 #[test]
@@ -71,4 +71,34 @@ fn a_case_gives_the_same_outcome_alone_and_in_parallel() {
         .unwrap()
         .install(|| run_calibration(&settings).unwrap());
     assert_eq!(parallel, one);
+}
+
+/// The measured-disturbance class (`dv`) on the SISO and the 2 × 2 DMC with feedforward:
+/// loose targets as for the quick form, at least one case with the DV's channel
+/// mismatched, and no case on a loop without a DMC.
+#[test]
+fn the_measured_disturbance_class_meets_loose_targets() {
+    let settings = CalibrationSettings {
+        classes: vec![DisturbanceClass::Measured],
+        ..CalibrationSettings::quick()
+    };
+    let cases = calibration_cases(&settings);
+    assert!(
+        cases
+            .iter()
+            .any(|c| c.channel.1 == c.study_loop.shape().1 && c.mismatch != Mismatch::None),
+        "a DV channel is mismatched"
+    );
+    let outcomes = run_calibration(&settings).unwrap();
+    assert!(outcomes.iter().all(|o| o.failure.is_none()));
+    let all = summarise("dv".into(), "all".into(), outcomes.iter());
+    assert!(all.coverage.unwrap() >= 0.85, "coverage {:?}", all.coverage);
+    assert!(all.false_verdict_rate.unwrap() <= 0.1);
+    assert_eq!(all.wrong_direction_rate, Some(0.0));
+    let lq_only = CalibrationSettings {
+        loops: vec![StudyLoop::WoodBerryLq, StudyLoop::SisoPi],
+        ..settings
+    };
+    assert!(calibration_cases(&lq_only).is_empty());
+    assert!(calibration_rows(&lq_only, &[]).is_empty());
 }

@@ -37,11 +37,17 @@ pub enum DisturbanceClass {
     /// Occasional load steps per CV (on average eight a week, sizes of standard deviation
     /// 1.5·[`DISTURBANCE_SIZE`]) through a lag of the plant's slowest time constant.
     Steps,
+    /// A measured disturbance (a DV: [`measured_disturbance`]) through the plant's
+    /// disturbance path ([`StudyLoop::disturbance_path`]), which the DMC's model holds and
+    /// its prediction uses (feedforward); beside it an unmeasured first-order
+    /// autoregressive output disturbance per CV of [`DISTURBANCE_SIZE`] / 2 and a
+    /// correlation time of three settling times. Only the DMC loops run it.
+    Measured,
 }
 
 impl DisturbanceClass {
     /// Every class, in table order.
-    pub const ALL: [Self; 7] = [
+    pub const ALL: [Self; 8] = [
         Self::White,
         Self::Ar1(1),
         Self::Ar1(3),
@@ -49,6 +55,7 @@ impl DisturbanceClass {
         Self::ThroughGd,
         Self::Drift,
         Self::Steps,
+        Self::Measured,
     ];
 
     /// The name in tables and in `calibration.json`.
@@ -59,7 +66,18 @@ impl DisturbanceClass {
             Self::ThroughGd => "gd".to_string(),
             Self::Drift => "drift".to_string(),
             Self::Steps => "steps".to_string(),
+            Self::Measured => "dv".to_string(),
         }
+    }
+
+    /// Whether the class runs on `study_loop`: a measured disturbance needs a controller
+    /// with feedforward, which the DMC loops have.
+    pub fn runs_on(self, study_loop: StudyLoop) -> bool {
+        self != Self::Measured
+            || matches!(
+                study_loop,
+                StudyLoop::SisoDmc | StudyLoop::WoodBerryDmc | StudyLoop::ShellDmc
+            )
     }
 
     /// The class named `name` ([`DisturbanceClass::name`]).
@@ -116,6 +134,12 @@ pub fn disturbance(
         DisturbanceClass::White => {
             let normal = Normal::new(0.0, DISTURBANCE_SIZE / 2.0).expect("a finite size");
             v.iter_mut().for_each(|x| *x = normal.sample(&mut rng));
+        }
+        DisturbanceClass::Measured => {
+            for i in 0..p {
+                let d = ar1(&mut rng, n, 3.0 * settling, DISTURBANCE_SIZE / 2.0);
+                v.column_mut(i).copy_from_slice(&d);
+            }
         }
         DisturbanceClass::Ar1(multiple) => {
             for i in 0..p {
@@ -187,4 +211,53 @@ pub fn disturbance(
     let noise = Normal::new(0.0, MEASUREMENT_NOISE).expect("a finite size");
     v.iter_mut().for_each(|x| *x += noise.sample(&mut rng));
     Ok(v)
+}
+
+/// The measured disturbance d of the class [`DisturbanceClass::Measured`] over `n`
+/// samples, from `seed`: load steps (on average eight a week, sizes of unit standard
+/// deviation) on a slow wander (first-order autoregressive, correlation time three
+/// settling times, standard deviation 0.3), from zero at the first sample, scaled so that its largest open-loop effect
+/// through the plant's disturbance path has a standard deviation of 3·[`DISTURBANCE_SIZE`]:
+/// a feed that moves the CVs more than the unmeasured disturbance does, as the feeds that
+/// plants measure do.
+pub fn measured_disturbance(
+    study_loop: StudyLoop,
+    n: usize,
+    settling: usize,
+    seed: u64,
+) -> Vec<f64> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let settling = settling.max(1) as f64;
+    let rate = 8.0 / study_loop.week() as f64;
+    let size = Normal::new(0.0, 1.0).expect("a unit size");
+    let wander = ar1(&mut rng, n, 3.0 * settling, 0.3);
+    let mut level = 0.0;
+    let mut d: Vec<f64> = wander
+        .iter()
+        .map(|w| {
+            if rng.random_bool(rate.min(1.0)) {
+                level += size.sample(&mut rng);
+            }
+            level + w
+        })
+        .collect();
+    let ts = study_loop.sample_time();
+    let spread = |x: &[f64]| {
+        let mean = x.iter().sum::<f64>() / x.len() as f64;
+        (x.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / x.len() as f64).sqrt()
+    };
+    let largest = study_loop
+        .disturbance_path()
+        .iter()
+        .map(|&path| spread(&lag(&d, path, ts)))
+        .fold(0.0, f64::max);
+    // From rest, as the controller and the model start.
+    let first = d.first().copied().unwrap_or(0.0);
+    let scale = if largest > 0.0 {
+        3.0 * DISTURBANCE_SIZE / largest
+    } else {
+        0.0
+    };
+    d.iter_mut().for_each(|x| *x = scale * (*x - first));
+    d
 }

@@ -178,6 +178,47 @@ pub fn plant(
     Ok(ContinuousTfm::new(rows)?.zoh(ts)?)
 }
 
+/// The loop's disturbance path as a p × 1 transfer matrix (the channels of a measured
+/// disturbance), with `mismatch` in CV `channel`'s element (`None`: as it is), sampled.
+pub fn disturbance_model(
+    study_loop: StudyLoop,
+    channel: Option<usize>,
+    mismatch: Mismatch,
+) -> Result<DiscreteTfm> {
+    let ts = study_loop.sample_time();
+    let rows = study_loop
+        .disturbance_path()
+        .iter()
+        .enumerate()
+        .map(|(i, &element)| {
+            let (k, tau, dead) = if Some(i) == channel {
+                mismatch.apply(element, ts)
+            } else {
+                element
+            };
+            Ok(vec![
+                ContinuousTf::new(vec![k], vec![tau, 1.0])?.with_dead_time(dead)?,
+            ])
+        })
+        .collect::<Result<Vec<_>>>()?;
+    Ok(ContinuousTfm::new(rows)?.zoh(ts)?)
+}
+
+/// G0 and its DV channels side by side, p × (m + 1), the MVs' columns first.
+pub fn joint(model: &DiscreteTfm, disturbance: &DiscreteTfm) -> Result<DiscreteTfm> {
+    let (p, m) = model.shape();
+    Ok(DiscreteTfm::new(
+        (0..p)
+            .map(|i| {
+                (0..m)
+                    .map(|j| model.element(i, j).clone())
+                    .chain(std::iter::once(disturbance.element(i, 0).clone()))
+                    .collect()
+            })
+            .collect(),
+    )?)
+}
+
 /// The controller's model G0: the plant without mismatch.
 pub fn model(study_loop: StudyLoop) -> Result<DiscreteTfm> {
     plant(study_loop, (0, 0), Mismatch::None)
@@ -197,6 +238,22 @@ pub enum Controller {
 impl Controller {
     /// The loop's controller, built on its model.
     pub fn build(study_loop: StudyLoop) -> Result<Self> {
+        Self::build_with(study_loop, false)
+    }
+
+    /// The loop's DMC with a measured disturbance through the loop's disturbance path,
+    /// which its model holds (feedforward); `None` for a loop without a DMC.
+    pub fn build_feedforward(study_loop: StudyLoop) -> Result<Option<Self>> {
+        matches!(
+            study_loop,
+            StudyLoop::SisoDmc | StudyLoop::WoodBerryDmc | StudyLoop::ShellDmc
+        )
+        .then(|| Self::build_with(study_loop, true))
+        .transpose()
+    }
+
+
+    fn build_with(study_loop: StudyLoop, feedforward: bool) -> Result<Self> {
         let model = model(study_loop)?;
         let (p, m) = model.shape();
         Ok(match study_loop {
@@ -206,21 +263,24 @@ impl Controller {
                     StudyLoop::WoodBerryDmc => ((30, 5), 1.0, 2.0),
                     _ => ((30, 5), 1.0, 1.0),
                 };
-                let dmc = MimoDmc::new(
-                    MimoDmcConfig {
-                        prediction_horizon: horizons.0,
-                        control_horizon: horizons.1,
-                        model_horizon: ModelHorizon::Settled,
-                        settling_tolerance: 1e-3,
-                        cv_weights: vec![weight; p],
-                        move_suppressions: vec![lambda; m],
-                        weight_convention: WeightConvention::Linear,
-                        estimator: MimoEstimator::Bias,
-                        preview: false,
-                        constraints: None,
-                    },
-                    &model,
-                )?;
+                let config = MimoDmcConfig {
+                    prediction_horizon: horizons.0,
+                    control_horizon: horizons.1,
+                    model_horizon: ModelHorizon::Settled,
+                    settling_tolerance: 1e-3,
+                    cv_weights: vec![weight; p],
+                    move_suppressions: vec![lambda; m],
+                    weight_convention: WeightConvention::Linear,
+                    estimator: MimoEstimator::Bias,
+                    preview: false,
+                    constraints: None,
+                };
+                let dmc = if feedforward {
+                    let path = disturbance_model(study_loop, None, Mismatch::None)?;
+                    MimoDmc::with_measured_disturbances(config, &model, &path)?
+                } else {
+                    MimoDmc::new(config, &model)?
+                };
                 Self::Dmc(Box::new(dmc))
             }
             StudyLoop::WoodBerryLq => {
@@ -318,6 +378,73 @@ impl Controller {
             Self::Lq(mpc) => simulate_lq(mpc, plant, r, v),
             Self::Linear(law) => simulate_linear(law, plant, r, v),
         }
+    }
+}
+
+impl Controller {
+    /// The closed loop of a DMC with a measured disturbance on `plant` (p × (m + 1), the
+    /// DV's channels last) from rest: set-points `r`, the DV `d` (measured, fed to the
+    /// controller), the additive output disturbance `v` measured with y: (u, y).
+    ///
+    /// # Errors
+    /// `nomsens_mpc::Error::UnstableLoop` (wrapped) when the feedback loop on the plant's
+    /// MV part is unstable (checked first); a controller without DVs is refused by its
+    /// step.
+    pub fn simulate_measured(
+        &self,
+        plant: &DiscreteSs,
+        r: &DMatrix<f64>,
+        d: &[f64],
+        v: &DMatrix<f64>,
+    ) -> Result<(DMatrix<f64>, DMatrix<f64>)> {
+        let Self::Dmc(dmc) = self else {
+            return Err(nomsens_mpc::Error::LengthMismatch {
+                field: "measured_disturbance",
+                expected: 0,
+                found: 1,
+            }
+            .into());
+        };
+        let (n, p, m) = (r.nrows(), plant.n_outputs(), dmc.n_inputs());
+        let mut inputs_only = DMatrix::zeros(plant.n_states(), m);
+        inputs_only.copy_from(&plant.b().columns(0, m));
+        let feedback = DiscreteSs::new(
+            plant.a().clone(),
+            inputs_only,
+            plant.c().clone(),
+            DMatrix::zeros(p, m),
+            plant.domain(),
+        )?;
+        let spectral_radius = dmc
+            .linear_controller()?
+            .nominal_spectral_radius(&feedback)?;
+        if spectral_radius.is_nan() || spectral_radius >= 1.0 {
+            return Err(nomsens_mpc::Error::UnstableLoop { spectral_radius }.into());
+        }
+        let mut state = dmc.new_state()?;
+        let mut x = DVector::zeros(plant.n_states());
+        let mut next = DVector::zeros(plant.n_states());
+        let (mut u, mut y) = (DMatrix::zeros(n, m), DMatrix::zeros(n, p));
+        let (mut yk, mut rk) = (vec![0.0; p], vec![0.0; p]);
+        let mut inputs = DVector::zeros(m + 1);
+        for k in 0..n {
+            let measured = plant.c() * &x;
+            for i in 0..p {
+                yk[i] = measured[i] + v[(k, i)];
+                rk[i] = r[(k, i)];
+                y[(k, i)] = yk[i];
+            }
+            let uk = dmc.step_measured(&mut state, &yk, &[d[k]], &rk)?;
+            for (j, &value) in uk.iter().enumerate() {
+                u[(k, j)] = value;
+                inputs[j] = value;
+            }
+            inputs[m] = d[k];
+            next.gemv(1.0, plant.a(), &x, 0.0);
+            next.gemv(1.0, plant.b(), &inputs, 1.0);
+            std::mem::swap(&mut x, &mut next);
+        }
+        Ok((u, y))
     }
 }
 

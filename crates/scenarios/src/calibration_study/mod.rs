@@ -21,6 +21,12 @@
 //!   [`POWER_THRESHOLD`] with the mismatched channel ranked first;
 //! - **inconclusive**: CVs called `inconclusive` (or given no interval), of all.
 //!
+//! The class `dv` ([`DisturbanceClass::Measured`]) runs the DMC loops with a measured
+//! disturbance through the plant's disturbance path: the DMC's model holds that path and
+//! predicts with it (feedforward), the twin faces the same measured disturbance, the record
+//! carries it, and its channels are mismatched too (the case's input equal to the number
+//! of MVs).
+//!
 //! Every random quantity comes from the settings' seed and the case, so the same commit
 //! gives the same table on any number of cores.
 
@@ -38,8 +44,10 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
-pub use disturbance::{DISTURBANCE_SIZE, DisturbanceClass, MEASUREMENT_NOISE, disturbance};
-pub use loops::{Controller, Mismatch, StudyLoop, model, plant};
+pub use disturbance::{
+    DISTURBANCE_SIZE, DisturbanceClass, MEASUREMENT_NOISE, disturbance, measured_disturbance,
+};
+pub use loops::{Controller, Mismatch, StudyLoop, disturbance_model, joint, model, plant};
 
 use crate::error::Result;
 
@@ -101,7 +109,9 @@ pub struct CalibrationCase {
     pub study_loop: StudyLoop,
     /// The mismatch.
     pub mismatch: Mismatch,
-    /// The mismatched channel (CV, MV); (0, 0) for a perfect model.
+    /// The mismatched channel (CV, input); (0, 0) for a perfect model. The input is an
+    /// MV, or with a measured disturbance ([`DisturbanceClass::Measured`]) the DV when it
+    /// equals the number of MVs.
     pub channel: (usize, usize),
     /// The case's seed.
     pub seed: u64,
@@ -149,11 +159,20 @@ pub fn calibration_cases(settings: &CalibrationSettings) -> Vec<CalibrationCase>
             .position(|&k| k == class)
             .unwrap_or(0);
         for &study_loop in &settings.loops {
+            if !class.runs_on(study_loop) {
+                continue;
+            }
             let l = StudyLoop::ALL
                 .iter()
                 .position(|&k| k == study_loop)
                 .unwrap_or(0);
             let (p, m) = study_loop.shape();
+            // With a measured disturbance its channels are mismatched too (input m).
+            let inputs = if class == DisturbanceClass::Measured {
+                m + 1
+            } else {
+                m
+            };
             let mut push = |mismatch, channel, run: usize, kind: usize| {
                 let mut rng = ChaCha8Rng::seed_from_u64(
                     settings.seed
@@ -173,8 +192,8 @@ pub fn calibration_cases(settings: &CalibrationSettings) -> Vec<CalibrationCase>
             }
             for (kind, &mismatch) in Mismatch::GRID.iter().enumerate() {
                 for run in 0..settings.mismatch_runs {
-                    let index = (run + kind) % (p * m);
-                    push(mismatch, (index / m, index % m), run, kind + 1);
+                    let index = (run + kind) % (p * inputs);
+                    push(mismatch, (index / inputs, index % inputs), run, kind + 1);
                 }
             }
         }
@@ -242,6 +261,8 @@ fn population_variance(x: impl Iterator<Item = f64> + Clone) -> f64 {
 /// What a loop needs for every case: its controller, model, nominal loop and settling.
 struct Prepared {
     controller: Controller,
+    /// The DMC with the measured disturbance's feedforward (DMC loops only).
+    feedforward: Option<Controller>,
     model: nomsens_lti::DiscreteTfm,
     s0: nomsens_lti::DiscreteSs,
     settling: usize,
@@ -255,10 +276,108 @@ fn prepare(study_loop: StudyLoop) -> Result<Prepared> {
     let settling = settling_time(&nominal, study_loop.week().min(20_000))?;
     Ok(Prepared {
         controller,
+        feedforward: Controller::build_feedforward(study_loop)?,
         model,
         s0,
         settling,
     })
+}
+
+/// One case's record beside its truth: r, u, y (rows samples), the measured
+/// disturbance (none for the other classes), and the true matched Ivar per CV; `Err` with
+/// the spectral radius when the real loop is unstable.
+struct Simulated {
+    r: DMatrix<f64>,
+    u: DMatrix<f64>,
+    y: DMatrix<f64>,
+    d: Option<Vec<f64>>,
+    truth: Vec<f64>,
+}
+
+/// The true matched Ivar per CV: var(y − r)/var(y_nom − r).
+fn truth_of(r: &DMatrix<f64>, y: &DMatrix<f64>, y_nominal: &DMatrix<f64>) -> Vec<f64> {
+    let n = r.nrows();
+    (0..r.ncols())
+        .map(|i| {
+            let error = (0..n).map(|k| y[(k, i)] - r[(k, i)]);
+            let nominal = (0..n).map(|k| y_nominal[(k, i)] - r[(k, i)]);
+            population_variance(error) / population_variance(nominal)
+        })
+        .collect()
+}
+
+/// Simulates one case: the real loop and its nominal twin under the same set-points,
+/// disturbances and noise.
+fn simulate(
+    case: &CalibrationCase,
+    prepared: &Prepared,
+) -> Result<std::result::Result<Simulated, f64>> {
+    let study_loop = case.study_loop;
+    let n = study_loop.week();
+    let (p, m) = study_loop.shape();
+    let mut rng = ChaCha8Rng::seed_from_u64(case.seed);
+    let r = set_points(n, p, n, &mut rng);
+    let v = disturbance(case.class, study_loop, n, prepared.settling, rng.random())?;
+    let unstable = |result: Result<(DMatrix<f64>, DMatrix<f64>)>| match result {
+        Ok(run) => Ok(Ok(run)),
+        Err(crate::Error::Mpc(nomsens_mpc::Error::UnstableLoop { spectral_radius })) => {
+            Ok(Err(spectral_radius))
+        }
+        Err(error) => Err(error),
+    };
+    if case.class == DisturbanceClass::Measured {
+        let controller = prepared
+            .feedforward
+            .as_ref()
+            .expect("the class runs on DMC loops only");
+        let d = measured_disturbance(study_loop, n, prepared.settling, rng.random());
+        // The mismatch is in an MV's channel, or in the DV's (input m).
+        let (mv_channel, dv_channel) = if case.channel.1 < m {
+            (case.channel, None)
+        } else {
+            ((usize::MAX, usize::MAX), Some(case.channel.0))
+        };
+        let real = joint(
+            &plant(study_loop, mv_channel, case.mismatch)?,
+            &disturbance_model(study_loop, dv_channel, case.mismatch)?,
+        )?
+        .to_ss()?;
+        let (u, y) = match unstable(controller.simulate_measured(&real, &r, &d, &v))? {
+            Ok(run) => run,
+            Err(radius) => return Ok(Err(radius)),
+        };
+        let model = joint(
+            &prepared.model,
+            &disturbance_model(study_loop, None, Mismatch::None)?,
+        )?
+        .to_ss()?;
+        let (_, y_nominal) = controller.simulate_measured(&model, &r, &d, &v)?;
+        let truth = truth_of(&r, &y, &y_nominal);
+        return Ok(Ok(Simulated {
+            r,
+            u,
+            y,
+            d: Some(d),
+            truth,
+        }));
+    }
+    let real = plant(study_loop, case.channel, case.mismatch)?.to_ss()?;
+    // An unstable real loop is reported, not simulated.
+    let (u, y) = match unstable(prepared.controller.simulate(&real, &r, &v))? {
+        Ok(run) => run,
+        Err(radius) => return Ok(Err(radius)),
+    };
+    let (_, y_nominal) = prepared
+        .controller
+        .simulate(&prepared.model.to_ss()?, &r, &v)?;
+    let truth = truth_of(&r, &y, &y_nominal);
+    Ok(Ok(Simulated {
+        r,
+        u,
+        y,
+        d: None,
+        truth,
+    }))
 }
 
 /// Runs one case.
@@ -266,10 +385,6 @@ fn run_case(case: &CalibrationCase, prepared: &Prepared) -> Result<CaseOutcome> 
     let study_loop = case.study_loop;
     let n = study_loop.week();
     let (p, _) = study_loop.shape();
-    let mut rng = ChaCha8Rng::seed_from_u64(case.seed);
-    let r = set_points(n, p, n, &mut rng);
-    let v = disturbance(case.class, study_loop, n, prepared.settling, rng.random())?;
-    let real = plant(study_loop, case.channel, case.mismatch)?.to_ss()?;
     let mut outcome = CaseOutcome {
         case: *case,
         unstable: None,
@@ -277,28 +392,34 @@ fn run_case(case: &CalibrationCase, prepared: &Prepared) -> Result<CaseOutcome> 
         first_channel: None,
         failure: None,
     };
-    // An unstable real loop is reported, not simulated.
-    let (u, y) = match prepared.controller.simulate(&real, &r, &v) {
-        Ok(run) => run,
-        Err(crate::Error::Mpc(nomsens_mpc::Error::UnstableLoop { spectral_radius })) => {
+    let Simulated { r, u, y, d, truth } = match simulate(case, prepared)? {
+        Ok(simulated) => simulated,
+        Err(spectral_radius) => {
             outcome.unstable = Some(spectral_radius);
             return Ok(outcome);
         }
-        Err(error) => return Err(error),
     };
-    let model_ss = prepared.model.to_ss()?;
-    let (_, y_nominal) = prepared.controller.simulate(&model_ss, &r, &v)?;
-    let truth: Vec<f64> = (0..p)
-        .map(|i| {
-            let error = (0..n).map(|k| y[(k, i)] - r[(k, i)]);
-            let nominal = (0..n).map(|k| y_nominal[(k, i)] - r[(k, i)]);
-            population_variance(error) / population_variance(nominal)
-        })
-        .collect();
     let (rc, uc, yc) = (columns(&r), columns(&u), columns(&y));
-    let nominal_model = NominalModel::from_ss(model_ss)?;
     let s0 = NominalSensitivity::from_ss(prepared.s0.clone())?;
-    let record = RecordedLoop::multivariable(&refs(&rc), &refs(&uc), &refs(&yc), &nominal_model)?;
+    let (record, nominal_model) = match &d {
+        None => {
+            let model = NominalModel::from_ss(prepared.model.to_ss()?)?;
+            let record = RecordedLoop::multivariable(&refs(&rc), &refs(&uc), &refs(&yc), &model)?;
+            (record, model)
+        }
+        Some(d) => {
+            let path = disturbance_model(study_loop, None, Mismatch::None)?;
+            let model = NominalModel::from_ss(joint(&prepared.model, &path)?.to_ss()?)?;
+            let record = RecordedLoop::multivariable_with_disturbances(
+                &refs(&rc),
+                &refs(&uc),
+                &[d],
+                &refs(&yc),
+                &model,
+            )?;
+            (record, model)
+        }
+    };
     let y0 = record.nominal_outputs(&s0)?;
     let evidence_settings = EvidenceSettings {
         seed: case.seed,
@@ -455,7 +576,8 @@ pub fn summarise<'a>(
     }
 }
 
-/// The rows of a study: per class and loop, in the settings' order.
+/// The rows of a study: per class and loop, in the settings' order (a class that does not
+/// run on a loop has no row for it).
 pub fn calibration_rows(
     settings: &CalibrationSettings,
     outcomes: &[CaseOutcome],
@@ -463,6 +585,9 @@ pub fn calibration_rows(
     let mut rows = Vec::new();
     for &class in &settings.classes {
         for &study_loop in &settings.loops {
+            if !class.runs_on(study_loop) {
+                continue;
+            }
             let group = outcomes
                 .iter()
                 .filter(|o| o.case.class == class && o.case.study_loop == study_loop);
