@@ -8,21 +8,26 @@ use nomsens_pipeline::ModelSpec;
 use super::{assert_bounded, assert_finite, write_scratch};
 
 /// Target `step_table`: byte 0 chooses the loop's names (`y` and `u`; `y1`, `y2` and `u1`,
-/// `u2`; or `y` and `u1`, `u2`), the rest is the step-response table. An `Ok` holds p × m
-/// channels of one length with finite coefficients, and the model built from it either
+/// `u2`; `y` and `u1`, `u2`; or `y1`, `y2`, `u` and the measured disturbance `d`), the rest
+/// is the step-response table. An `Ok` holds p × (m + q) channels of one length with finite coefficients, and the model built from it either
 /// simulates ŷ finitely on a step test or fails with a bounded message.
 pub fn check_step_table(scratch: &Path, data: &[u8]) {
     let (shape, table) = data
         .split_first()
         .map_or((0, &[][..]), |(b, rest)| (*b, rest));
-    let (cvs, mvs): (&[&str], &[&str]) = match shape % 3 {
-        0 => (&["y"], &["u"]),
-        1 => (&["y1", "y2"], &["u1", "u2"]),
-        _ => (&["y"], &["u1", "u2"]),
+    let (cvs, mvs, dvs): (&[&str], &[&str], &[&str]) = match shape % 4 {
+        0 => (&["y"], &["u"], &[]),
+        1 => (&["y1", "y2"], &["u1", "u2"], &[]),
+        2 => (&["y"], &["u1", "u2"], &[]),
+        _ => (&["y1", "y2"], &["u"], &["d"]),
     };
     let names = |n: &[&str]| -> Vec<String> { n.iter().map(|s| s.to_string()).collect() };
     let path = write_scratch(scratch, "steps.csv", table);
-    let spec = match nomsens_files::steps::read_step_response(&path, &names(cvs), &names(mvs)) {
+    let spec = match nomsens_files::steps::read_step_response(
+        &path,
+        &names(cvs),
+        (&names(mvs), &names(dvs)),
+    ) {
         Ok(spec) => spec,
         Err(error) => return assert_bounded(&error),
     };
@@ -32,7 +37,7 @@ pub fn check_step_table(scratch: &Path, data: &[u8]) {
     assert_eq!(steps.len(), cvs.len(), "rows of CVs");
     let length = steps[0][0].len();
     for row in steps {
-        assert_eq!(row.len(), mvs.len(), "columns of MVs");
+        assert_eq!(row.len(), mvs.len() + dvs.len(), "columns of MVs and DVs");
         for s in row {
             assert_eq!(s.len(), length, "channels of one length");
             assert_finite("a step-response coefficient", s);
@@ -40,7 +45,7 @@ pub fn check_step_table(scratch: &Path, data: &[u8]) {
     }
     match nomsens_pipeline::Model::new(&spec, 1.0) {
         Ok(model) => {
-            let u: Vec<Vec<f64>> = (0..mvs.len())
+            let u: Vec<Vec<f64>> = (0..mvs.len() + dvs.len())
                 .map(|j| {
                     (0..64)
                         .map(|k| f64::from(u8::from(k >= 4 * (j + 1))))

@@ -71,18 +71,14 @@ pub fn loop_spec(config: &Config) -> Result<LoopSpec> {
     };
     let model = match &config.model {
         ModelSource::Given(spec) => spec.clone(),
-        ModelSource::StepResponse(file) => {
-            // G0's inputs: the MVs, then the measured disturbances.
-            let inputs: Vec<String> = config
-                .data
-                .columns
-                .inputs
-                .iter()
-                .chain(&config.data.columns.disturbances)
-                .cloned()
-                .collect();
-            crate::steps::read_step_response(&file.path, &config.data.columns.outputs, &inputs)?
-        }
+        ModelSource::StepResponse(file) => crate::steps::read_step_response(
+            &file.path,
+            &config.data.columns.outputs,
+            (
+                &config.data.columns.inputs,
+                &config.data.columns.disturbances,
+            ),
+        )?,
     };
     Ok(LoopSpec {
         model,

@@ -16,27 +16,41 @@ use nomsens_config::number;
 /// The most bytes a step-response table may have: 1000 coefficients of 1000 channels.
 pub const MAX_STEP_TABLE_BYTES: u64 = 64 << 20;
 
-/// The step-response table at `path` for a loop of CVs `cvs` and MVs `mvs` (their headers
-/// in the data).
+/// The step-response table at `path` for a loop of CVs `cvs`, MVs `mvs` and measured
+/// disturbances `dvs` (their headers in the data): G0's columns are the MVs', then the
+/// DVs'.
 ///
 /// # Errors
 /// A header that is neither `CV:MV` of the loop's names nor the one index column, a
 /// channel given twice, a cell that is not a number (line and column named), an index that
 /// does not count 0, 1, … or 1, 2, …, a nonzero row 0, or no rows.
-pub fn read_step_response(path: &Path, cvs: &[String], mvs: &[String]) -> Result<ModelSpec> {
+pub fn read_step_response(
+    path: &Path,
+    cvs: &[String],
+    (mvs, dvs): (&[String], &[String]),
+) -> Result<ModelSpec> {
+    let inputs: Vec<String> = mvs.iter().chain(dvs).cloned().collect();
+    let names_of = |names: &[String]| listed(names.iter().map(|m| format!("\"{}\"", quoted(m))));
+    let names = || {
+        let cvs_and_mvs = format!("CVs {}, MVs {}", names_of(cvs), names_of(mvs));
+        if dvs.is_empty() {
+            cvs_and_mvs
+        } else {
+            format!("{cvs_and_mvs}, DVs {}", names_of(dvs))
+        }
+    };
+    let (input_kind, input_key) = if dvs.is_empty() {
+        ("MV", "[data] u")
+    } else {
+        ("MV or DV", "[data] u or d")
+    };
+    let mvs = inputs.as_slice();
     let bytes = read_file(path, Some(MAX_STEP_TABLE_BYTES))?;
     let dialect = detect_dialect(&bytes, &Default::default());
     let headers = header_row(&mut csv_reader(&bytes, dialect.delimiter), path)?;
     let bad = |what: String| Error::StepTable {
         path: path.to_path_buf(),
         what,
-    };
-    let names = || {
-        format!(
-            "CVs {}, MVs {}",
-            listed(cvs.iter().map(|c| format!("\"{}\"", quoted(c)))),
-            listed(mvs.iter().map(|m| format!("\"{}\"", quoted(m))))
-        )
     };
     let mut channels: Vec<(usize, usize, usize)> = Vec::new();
     let mut index: Option<usize> = None;
@@ -63,7 +77,7 @@ pub fn read_step_response(path: &Path, cvs: &[String], mvs: &[String]) -> Result
                 })?;
                 let j = find(mvs, mv).ok_or_else(|| {
                     bad(format!(
-                        "column \"{}\": no MV \"{}\" in [data] u ({})",
+                        "column \"{}\": no {input_kind} \"{}\" in {input_key} ({})",
                         quoted(header),
                         quoted(mv),
                         names()

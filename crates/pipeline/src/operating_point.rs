@@ -67,11 +67,7 @@ pub(crate) type GivenOffsets<'a> = (Option<&'a [f64]>, Option<&'a [f64]>, Option
 /// [`START_WINDOW_MIN`] samples, at most a tenth of the segment), from the `given`
 /// operating point (u_offset, y_offset, d_offset; zero where not given). The DVs are
 /// judged as G0's inputs, as the MVs are.
-pub(crate) fn judge(
-    record: &Record,
-    given: GivenOffsets<'_>,
-    memory: usize,
-) -> Result<Starts> {
+pub(crate) fn judge(record: &Record, given: GivenOffsets<'_>, memory: usize) -> Result<Starts> {
     let Names {
         cvs,
         mvs,

@@ -252,7 +252,6 @@ impl Controller {
         .transpose()
     }
 
-
     fn build_with(study_loop: StudyLoop, feedforward: bool) -> Result<Self> {
         let model = model(study_loop)?;
         let (p, m) = model.shape();
