@@ -128,6 +128,7 @@ use fit::{CvFit, design_in, filtered_sources, fit_cv};
 use index::{IndexForm, channel_design, index_sources};
 use instruments::{first_stage, input_condition, inverse};
 pub use outcome::{ChannelEvidence, Evidence, ModelErrorEstimate};
+use outcome::{IntervalSettings, TwinReplicates};
 use settings::MIN_MODEL_ERROR_LENGTH;
 pub use settings::{
     DEFAULT_MODEL_ERROR_LENGTH, DEFAULT_NOISE_ORDER, DEFAULT_SEED, DEFAULT_TAIL_FUNCTIONS,
@@ -643,52 +644,37 @@ pub fn mismatch_evidence_channels(
     for (i, d) in changes_of_variance.iter().enumerate() {
         thetas[i] = widened_replicates(d, widening[i], error_variance[i], indices[i].variance);
     }
-    let alpha = 1.0 - settings.confidence;
+    let interval = IntervalSettings {
+        model_error_length: l_g,
+        block_length: sub * per_block,
+        replicates,
+        confidence: settings.confidence,
+    };
     let mut evidence = Vec::with_capacity(p);
-    for (i, mut th) in thetas.into_iter().enumerate() {
+    for (i, th) in thetas.into_iter().enumerate() {
         if !moving[i] || error_variance[i].is_nan() || error_variance[i] <= 0.0 {
             evidence.push(None);
             continue;
         }
         let raw_index = error_variance[i] / indices[i].variance;
-        if !raw_index.is_finite() || raw_index < 0.0 || th.iter().any(|t| t.is_nan()) {
-            return Err(Error::NonFiniteIndex {
-                quantity: "the matched Ivar",
-                value: raw_index,
-            });
-        }
-        th.sort_by(f64::total_cmp);
-        let quantile = |q: f64| {
-            let position = q * (replicates - 1) as f64;
-            let (lo, frac) = (position.floor() as usize, position.fract());
-            let hi = (lo + 1).min(replicates - 1);
-            if frac == 0.0 {
-                th[lo]
-            } else {
-                th[lo] * (1.0 - frac) + th[hi] * frac
-            }
-        };
-        // More than half the replicates without a positive nominal variance (an estimate
-        // mostly noise) leave no median: the plug-in index stands, the interval unbounded.
-        let median = quantile(0.5);
-        // When even the interval's lower end is unbounded, the replicates say nothing about
-        // the matched Ivar: the interval is everything, [0, ∞].
-        let lower = quantile(alpha / 2.0);
-        evidence.push(Some(Evidence {
-            index: if median.is_finite() {
-                median
-            } else {
-                raw_index
-            },
-            lower: if lower.is_finite() { lower } else { 0.0 },
-            upper: quantile(1.0 - alpha / 2.0),
-            raw_index,
-            model_error_length: l_g,
-            block_length: sub * per_block,
-            replicates,
-            confidence: settings.confidence,
-        }));
+        evidence.push(Some(interval.evidence(th, raw_index)?));
     }
+    // What an interval about another nominal variance needs (the replay twin's): per CV,
+    // D*'s replicates and widening, in the record's units.
+    let replicate_changes: Vec<TwinReplicates> = (0..p)
+        .map(|i| {
+            let to_record = 1.0 / (sy[i] * sy[i]);
+            TwinReplicates {
+                changes: changes_of_variance[i]
+                    .iter()
+                    .map(|d| d * to_record)
+                    .collect(),
+                widening: widening[i],
+                error_variance: error_variance[i] * to_record,
+                defined: evidence[i].is_some(),
+            }
+        })
+        .collect();
 
     // ΔĜ in the record's units: g_ij = ĝ_ij·su_j/sy_i, and the noise of its step response.
     // Each channel's harm: the matched Ivar its estimated error alone would give, on the
@@ -733,6 +719,7 @@ pub fn mismatch_evidence_channels(
     let window = l_g + tail_window;
     let basis = (l_g, tail_impulses.as_slice(), tail_window);
     let mut fir = vec![0.0; p * n_all * window];
+    let mut parameters = vec![0.0; p * n_all * nb];
     let mut constant = vec![0.0; p];
     let mut step_noise = vec![0.0; p * n_all];
     let mut channel_harm = vec![1.0; p * n_all];
@@ -744,6 +731,12 @@ pub fn mismatch_evidence_channels(
             let channel = i * n_all + column;
             channel_harm[channel] = harm[i * m + j];
             let scale = su[j] / sy[i];
+            for (target, theta) in parameters[channel * nb..(channel + 1) * nb]
+                .iter_mut()
+                .zip(&fit.theta[j * nb..(j + 1) * nb])
+            {
+                *target = theta * scale;
+            }
             let target = &mut fir[channel * window..(channel + 1) * window];
             expand(&fit.theta[j * nb..(j + 1) * nb], basis, scale, target);
             // Each parameter's step response, then tr(S·C·Sᵀ).
@@ -781,10 +774,14 @@ pub fn mismatch_evidence_channels(
         constant,
         step_noise,
         harm: channel_harm,
+        parameters,
+        tail_pole: pole,
         input_condition: condition,
     };
     Ok(ChannelEvidence {
         evidence,
         model_error,
+        twin: replicate_changes,
+        interval,
     })
 }

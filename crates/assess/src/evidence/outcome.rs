@@ -1,7 +1,10 @@
 //! What the evidence gives: the matched Ivar with its interval per CV, and the model
 //! error it rests on.
 
+use super::basis::laguerre_forms;
+use super::dof::widened_replicates;
 use crate::diagnosis::MismatchEffect;
+use crate::error::{Error, Result};
 /// The matched Ivar with its interval (see the module documentation).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Evidence {
@@ -90,6 +93,12 @@ pub struct ModelErrorEstimate {
     /// The harm of channel (i, j) at `i·m + j` (see [`ModelErrorEstimate::harm`]).
     pub(super) harm: Vec<f64>,
     pub(super) input_condition: f64,
+    /// Channel (i, j)'s parameters in the record's units at `(i·m + j)·(L_g + K) ..`: the
+    /// FIR's L_g coefficients of lags 1..=L_g, then the K tail functions' (zero for a DV
+    /// that held still).
+    pub(super) parameters: Vec<f64>,
+    /// The tail's Laguerre pole.
+    pub(super) tail_pole: f64,
 }
 
 impl ModelErrorEstimate {
@@ -155,6 +164,132 @@ impl ModelErrorEstimate {
     pub fn input_condition(&self) -> f64 {
         self.input_condition
     }
+
+    /// ΔĜ·u + ĉ per CV: the estimated model error's effect on each CV's residual, for the
+    /// record's `inputs` (the MVs, then the DVs, in the units the estimate was made in)
+    /// cut into segments of `segment_lengths`, each from rest as the estimate's design is.
+    /// The tail is applied through its Laguerre recursion, exactly (not through the
+    /// truncated impulse response of [`ModelErrorEstimate::impulse`]). With the residual
+    /// e = y − ŷ, e − ΔĜ·u − ĉ is the disturbance the data show with the estimated model
+    /// error removed, which the replay twin is run under (`docs/method.md` §9).
+    ///
+    /// Fails when there is not one input per model input or their lengths are not the
+    /// segments' total.
+    pub fn effect(&self, inputs: &[&[f64]], segment_lengths: &[usize]) -> Result<Vec<Vec<f64>>> {
+        let n: usize = segment_lengths.iter().sum();
+        crate::channels::check_channels(
+            "inputs",
+            inputs,
+            self.n_inputs,
+            "the model-error estimate's inputs",
+            n,
+        )?;
+        let (fir, tail) = (self.fir_length, self.tail_functions);
+        let nb = fir + tail;
+        let mut out: Vec<Vec<f64>> = self.constant.iter().map(|&c| vec![c; n]).collect();
+        for (j, u) in inputs.iter().enumerate() {
+            let forms = laguerre_forms(u, segment_lengths, self.tail_pole, tail);
+            for (i, effect) in out.iter_mut().enumerate() {
+                let theta = &self.parameters[(i * self.n_inputs + j) * nb..][..nb];
+                if theta.iter().all(|&t| t == 0.0) {
+                    continue;
+                }
+                let mut start = 0;
+                for &length in segment_lengths {
+                    for t in 0..length {
+                        let at = start + t;
+                        let mut sum = 0.0;
+                        for (l, g) in theta[..fir].iter().enumerate() {
+                            let lag = l + 1;
+                            if t >= lag {
+                                sum += g * u[at - lag];
+                            }
+                        }
+                        if t > fir {
+                            for (k, c) in theta[fir..].iter().enumerate() {
+                                sum += c * forms[k][at - fir - 1];
+                            }
+                        }
+                        effect[at] += sum;
+                    }
+                    start += length;
+                }
+            }
+        }
+        if let Some(value) = out.iter().flatten().copied().find(|v| !v.is_finite()) {
+            return Err(Error::NonFiniteIndex {
+                quantity: "the model error's effect",
+                value,
+            });
+        }
+        Ok(out)
+    }
+}
+
+/// How the interval of [`crate::mismatch_evidence_channels`] was formed, for every CV.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct IntervalSettings {
+    pub(super) model_error_length: usize,
+    pub(super) block_length: usize,
+    pub(super) replicates: usize,
+    pub(super) confidence: f64,
+}
+
+impl IntervalSettings {
+    /// The evidence of the replicates' indices `th` (θ* = var(a)/(V − D*), widened) and
+    /// the plug-in index `raw_index`: the median and the percentile interval.
+    pub(super) fn evidence(&self, mut th: Vec<f64>, raw_index: f64) -> Result<Evidence> {
+        if !raw_index.is_finite() || raw_index < 0.0 || th.iter().any(|t| t.is_nan()) {
+            return Err(Error::NonFiniteIndex {
+                quantity: "the matched Ivar",
+                value: raw_index,
+            });
+        }
+        let replicates = self.replicates;
+        let alpha = 1.0 - self.confidence;
+        th.sort_by(f64::total_cmp);
+        let quantile = |q: f64| {
+            let position = q * (replicates - 1) as f64;
+            let (lo, frac) = (position.floor() as usize, position.fract());
+            let hi = (lo + 1).min(replicates - 1);
+            if frac == 0.0 {
+                th[lo]
+            } else {
+                th[lo] * (1.0 - frac) + th[hi] * frac
+            }
+        };
+        // More than half the replicates without a positive nominal variance (an estimate
+        // mostly noise) leave no median: the plug-in index stands, the interval unbounded.
+        let median = quantile(0.5);
+        // When even the interval's lower end is unbounded, the replicates say nothing about
+        // the matched Ivar: the interval is everything, [0, ∞].
+        let lower = quantile(alpha / 2.0);
+        Ok(Evidence {
+            index: if median.is_finite() {
+                median
+            } else {
+                raw_index
+            },
+            lower: if lower.is_finite() { lower } else { 0.0 },
+            upper: quantile(1.0 - alpha / 2.0),
+            raw_index,
+            model_error_length: self.model_error_length,
+            block_length: self.block_length,
+            replicates,
+            confidence: self.confidence,
+        })
+    }
+}
+
+/// One CV's bootstrap of the estimate's effect on the nominal variance, in the record's
+/// units: D*'s replicates, their widening, and var(y − r).
+#[derive(Debug, Clone, PartialEq)]
+pub(super) struct TwinReplicates {
+    pub(super) changes: Vec<f64>,
+    pub(super) widening: f64,
+    pub(super) error_variance: f64,
+    /// Whether the CV has evidence at all.
+    pub(super) defined: bool,
 }
 
 /// The matched Ivar of every CV of a record, and the model-error estimate it rests on.
@@ -162,6 +297,8 @@ impl ModelErrorEstimate {
 pub struct ChannelEvidence {
     pub(super) evidence: Vec<Option<Evidence>>,
     pub(super) model_error: ModelErrorEstimate,
+    pub(super) twin: Vec<TwinReplicates>,
+    pub(super) interval: IntervalSettings,
 }
 
 impl ChannelEvidence {
@@ -173,5 +310,34 @@ impl ChannelEvidence {
     /// The estimated model error ΔG, for localisation.
     pub fn model_error(&self) -> &ModelErrorEstimate {
         &self.model_error
+    }
+
+    /// The matched Ivar of CV `cv` against another nominal twin than the linear one:
+    /// `twin_variance` is var(y_twin − r) in the record's units, y_twin the configured
+    /// controller run on G0 under the disturbance the data show with the estimated model
+    /// error removed (the replay twin of a constrained loop, `docs/method.md` §9). The
+    /// index is var(y − r)/var(y_twin − r); its interval takes the bootstrap's changes D*
+    /// of the nominal variance that the estimate's error makes, widened as for the linear
+    /// twin: θ* = var(y − r)/(V_twin − D*). For a linear controller V_twin is the linear
+    /// twin's V(ĝ) and this is [`ChannelEvidence::evidence`]'s.
+    ///
+    /// `None` for a CV without evidence or a twin variance that is not positive and
+    /// finite; fails as the evidence does for an index that is not finite.
+    pub fn twin_evidence(&self, cv: usize, twin_variance: f64) -> Result<Option<Evidence>> {
+        let Some(twin) = self.twin.get(cv).filter(|t| t.defined) else {
+            return Ok(None);
+        };
+        if !(twin_variance.is_finite() && twin_variance > 0.0) {
+            return Ok(None);
+        }
+        let th = widened_replicates(
+            &twin.changes,
+            twin.widening,
+            twin.error_variance,
+            twin_variance,
+        );
+        self.interval
+            .evidence(th, twin.error_variance / twin_variance)
+            .map(Some)
     }
 }
