@@ -38,7 +38,7 @@ use nalgebra::DMatrix;
 use nomsens_lti::{DiscreteTf, DiscreteTfm};
 use pulp::Arch;
 
-use crate::config::{DmcConfig, MimoDmcConfig, MimoEstimator};
+use crate::config::{DmcConfig, MimoConstraints, MimoDmcConfig, MimoEstimator};
 use crate::dmc_checks::{effective_weights, first_moves_gain, is_zero, model_horizon, validate};
 use crate::dmc_state::MimoDmcState;
 use crate::feedforward::Feedforward;
@@ -359,6 +359,23 @@ impl MimoDmc {
     /// The unconstrained gain K (nu × P·ny): the first nu rows of (AᵀQA + Λ)⁻¹AᵀQ.
     pub fn gain(&self) -> &DMatrix<f64> {
         &self.gain
+    }
+
+    /// The same controller with `constraints` instead of its own (`None`: unconstrained),
+    /// for example its MV bounds moved to another operating point: the law is unchanged,
+    /// only the QP's bounds are.
+    ///
+    /// # Errors
+    /// As [`MimoDmc::new`] for the constraints: [`Error::ShapeMismatch`] when there is not
+    /// one pair per MV or CV, [`Error::InvalidChannelBounds`], [`Error::InvalidChannelWeight`].
+    pub fn with_constraints(&self, constraints: Option<MimoConstraints>) -> Result<Self> {
+        let mut config = self.config.clone();
+        config.constraints = constraints;
+        validate(&config, self.n_outputs, self.n_inputs)?;
+        Ok(Self {
+            config,
+            ..self.clone()
+        })
     }
 
     /// True when constraints are configured (a step then goes through the QP).

@@ -76,6 +76,9 @@ pub struct Prepared<'s> {
 /// The second half's findings.
 #[derive(Debug)]
 pub struct Findings {
+    /// Whether the matched Ivar compares the loop with its replay twin (a controller that
+    /// holds limits of its own) rather than the linear twin.
+    twin: bool,
     mismatch: Mismatch,
     replay: Option<Replayed>,
     diagnoses: Vec<Diagnosis>,
@@ -247,7 +250,16 @@ impl<'s> Prepared<'s> {
         prepared.quality.samples_dropped = dropped.samples;
         // The record's own warnings: saturation, regulation data, dropped segments.
         let q = &prepared.quality;
-        if q.saturated_fraction > SATURATION_WARNING {
+        let holds_limits = system
+            .nominal
+            .controller()
+            .is_some_and(|c| c.is_constrained());
+        if q.saturated_fraction > SATURATION_WARNING && holds_limits {
+            warnings.push(format!(
+                "An MV sits at or beyond a limit on {:.1} % of the samples: there the loop runs open in that MV, not the unconstrained law that S0 describes. The configured controller holds these limits (its QP), so the matched Ivar and the verdict compare the loop with its replay twin, the controller itself run on G0 (docs/method.md §9); y0, Ivar (eq. 14) and the ACFs remain the unconstrained law's and mix mismatch with saturation.",
+                100.0 * q.saturated_fraction
+            ));
+        } else if q.saturated_fraction > SATURATION_WARNING {
             warnings.push(match q.saturation_source {
                 SaturationSource::Limits => format!(
                     "An MV sits at or beyond a limit on {:.1} % of the samples: the loop then runs open in that MV, not the unconstrained linear law that S0 describes, so y0 and the indices mix mismatch with saturation there; assess a window without saturation where you can.",
@@ -531,13 +543,16 @@ impl<'s> Prepared<'s> {
         let replay = || {
             self.system.nominal.controller().map(|controller| {
                 let segments = ranges(lengths).into_iter().zip(&self.offsets).map(
-                    |(range, (u_off, y_off))| -> ReplaySegment<'_> {
-                        [
-                            shifted(&s.set_points, y_off, &range),
-                            shifted(&s.outputs, y_off, &range),
-                            shifted(&s.inputs, &u_off[..m], &range),
-                            shifted(&self.disturbances.values, &u_off[m..], &range),
-                        ]
+                    |(range, (u_off, y_off))| -> (ReplaySegment<'_>, &[f64]) {
+                        (
+                            [
+                                shifted(&s.set_points, y_off, &range),
+                                shifted(&s.outputs, y_off, &range),
+                                shifted(&s.inputs, &u_off[..m], &range),
+                                shifted(&self.disturbances.values, &u_off[m..], &range),
+                            ],
+                            &u_off[..m],
+                        )
                     },
                 );
                 crate::replay::replay(controller, &self.names.mvs, s.time.len(), segments)
@@ -557,7 +572,13 @@ impl<'s> Prepared<'s> {
                 self.system.model.nominal(),
                 self.system.nominal.sensitivity(),
                 self.settings,
-                moving,
+                (
+                    moving,
+                    self.system
+                        .nominal
+                        .controller()
+                        .is_some_and(|c| c.is_constrained()),
+                ),
             )
         };
         let spec = self.settings.spec();
@@ -617,12 +638,57 @@ impl<'s> Prepared<'s> {
             || rayon::join(|| rayon::join(replay, innovations), diagnose),
             estimate,
         );
-        let mismatch = mismatch?;
+        let mut mismatch = mismatch?;
+        // A controller that holds limits of its own is compared with its replay twin.
+        let twin = match (self.system.nominal.controller(), &mismatch.evidence) {
+            (Some(controller), Some(evidence)) if controller.is_constrained() => {
+                let set_points: Vec<Vec<f64>> = (0..p)
+                    .map(|i| {
+                        let mut out = Vec::with_capacity(s.time.len());
+                        for (range, (_, y_off)) in ranges(lengths).into_iter().zip(&self.offsets) {
+                            out.extend(s.set_points[i][range].iter().map(|r| r - y_off[i]));
+                        }
+                        out
+                    })
+                    .collect();
+                let residuals: Vec<Vec<f64>> = (0..p)
+                    .map(|i| {
+                        s.outputs[i]
+                            .iter()
+                            .zip(&s.model_outputs[i])
+                            .map(|(y, y_hat)| y - y_hat)
+                            .collect()
+                    })
+                    .collect();
+                let inputs = crate::twin::TwinInputs {
+                    set_points,
+                    residuals,
+                    inputs: &u_dev,
+                    u_offsets: self.offsets.iter().map(|(u, _)| &u[..m]).collect(),
+                    segment_lengths: lengths,
+                };
+                let model = self.system.model.state_space()?;
+                match crate::twin::twin_evidence(controller, &model, evidence, &inputs) {
+                    Ok(twin) => twin,
+                    Err(error) => {
+                        mismatch.warnings.push(format!(
+                            "The replay twin could not be run ({error}): the matched Ivar compares the loop with S0's unconstrained twin instead, which mixes mismatch with saturation where a limit binds."
+                        ));
+                        None
+                    }
+                }
+            }
+            _ => None,
+        };
         let diagnoses: Vec<Diagnosis> = diagnoses?
             .into_iter()
             .enumerate()
             .map(|(i, diagnosis)| {
-                diagnosis.with_evidence(mismatch.evidence.as_ref().and_then(|e| e.evidence()[i]))
+                let evidence = match &twin {
+                    Some(twin) => twin[i],
+                    None => mismatch.evidence.as_ref().and_then(|e| e.evidence()[i]),
+                };
+                diagnosis.with_evidence(evidence)
             })
             .collect();
         let innovations = innovations?;
@@ -665,6 +731,7 @@ impl<'s> Prepared<'s> {
             ),
         };
         Ok(Findings {
+            twin: twin.is_some(),
             mismatch,
             replay,
             diagnoses,

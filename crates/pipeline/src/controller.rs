@@ -7,13 +7,16 @@ use nalgebra::DMatrix;
 use nomsens_assess::NominalSensitivity;
 use nomsens_lti::DiscreteSs;
 use nomsens_mpc::{
-    DmcConfig, Estimator, KalmanGain, LinearController, LqMpc, LqMpcConfig, MimoDmc, MimoDmcConfig,
-    MimoEstimator, ModelHorizon, Replay, WeightConvention,
+    Bounds, DmcConfig, Estimator, KalmanGain, LinearController, LqMpc, LqMpcConfig,
+    MimoConstraints, MimoDmc, MimoDmcConfig, MimoEstimator, ModelHorizon, Replay, WeightConvention,
 };
 
 use crate::error::{Error, Place, Result, invalid};
 use crate::model::{Model, TfReport};
 use crate::nominal::{Nominal, NominalReport};
+
+/// Signals one slice per channel.
+type Channels<'a> = &'a [&'a [f64]];
 
 /// MV limits in absolute units (±∞ for none).
 #[derive(Debug, Clone, PartialEq)]
@@ -123,8 +126,9 @@ pub struct Controller {
 
 #[derive(Debug, Clone)]
 enum Law {
-    /// A DMC of any shape as configured (preview included).
-    Dmc(Box<MimoDmc>),
+    /// A DMC of any shape as configured (preview included), and the MV limits in absolute
+    /// units that its QP holds (`None`: unconstrained).
+    Dmc(Box<MimoDmc>, Option<Box<Limits>>),
     /// The offset-free LQ MPC, which runs in absolute units, and its operating point
     /// (u_offset, y_offset) for the replay of deviation variables.
     Lq(Box<LqMpc>, Box<(Vec<f64>, Vec<f64>)>),
@@ -183,7 +187,18 @@ impl Controller {
                 } else {
                     MimoDmc::new(mimo_dmc_config(dmc), tfm)
                 };
-                Law::Dmc(Box::new(dmc.map_err(mpc)?))
+                let dmc = dmc.map_err(mpc)?;
+                // MV limits make the DMC's QP hold them, at the loop's operating point.
+                match limits {
+                    None => Law::Dmc(Box::new(dmc), None),
+                    Some(limits) => {
+                        let u_offset = offsets.0.map_or_else(|| vec![0.0; m], <[f64]>::to_vec);
+                        let dmc = dmc
+                            .with_constraints(Some(input_bounds(limits, &u_offset, p)))
+                            .map_err(mpc)?;
+                        Law::Dmc(Box::new(dmc), Some(Box::new(limits.clone())))
+                    }
+                }
             }
             ControllerSpec::OffsetFreeLq(lq) => {
                 let ss = model.state_space()?;
@@ -238,7 +253,7 @@ impl Controller {
     /// The source's name: `dmc`, `offset_free_lq` or `controller`.
     pub fn name(&self) -> &'static str {
         match self.law {
-            Law::Dmc(_) => "dmc",
+            Law::Dmc(..) => "dmc",
             Law::Lq(..) => "offset_free_lq",
             Law::Linear(..) => "controller",
         }
@@ -248,7 +263,7 @@ impl Controller {
     /// controllers.
     pub fn model_horizon(&self) -> Option<usize> {
         match &self.law {
-            Law::Dmc(dmc) => Some(dmc.model_horizon()),
+            Law::Dmc(dmc, _) => Some(dmc.model_horizon()),
             Law::Lq(..) | Law::Linear(..) => None,
         }
     }
@@ -268,7 +283,7 @@ impl Controller {
             source,
         };
         let (sensitivity, tf, realisations, report, innovation_filter) = match &self.law {
-            Law::Dmc(dmc) => {
+            Law::Dmc(dmc, _) => {
                 // S0 = (I + G0·C_y)⁻¹ depends only on how u responds to y; preview changes
                 // only how future set-points enter (C_r), so the loop without preview has
                 // the same S0, and a smaller realisation (without the P future set-points).
@@ -276,8 +291,11 @@ impl Controller {
                 // realisation takes it, advanced by P samples).
                 let preview = dmc.config().preview;
                 let nominal = if preview {
+                    // The same N (a DMC with DVs settles N over their channels too).
                     let config = MimoDmcConfig {
                         preview: false,
+                        model_horizon: ModelHorizon::Fixed(dmc.model_horizon()),
+                        constraints: None,
                         ..dmc.config().clone()
                     };
                     MimoDmc::new(config, dmc.model())
@@ -339,15 +357,66 @@ impl Controller {
         })
     }
 
-    /// The moves this controller would have made on a record in deviation variables (the
-    /// recorded r, y and u, one slice per channel, the controller at rest at the start;
-    /// see [`nomsens_mpc::Replay`]).
-    pub(crate) fn replay(
+    /// Whether the controller's law holds MV limits of its own (a DMC with limits: its
+    /// QP), so that it is not the linear law S0 describes while a limit binds.
+    pub fn is_constrained(&self) -> bool {
+        matches!(self.law, Law::Dmc(_, Some(_)))
+    }
+
+    /// The DMC with its limits moved to the operating point `u_offset` (deviation
+    /// variables there); `None` for another controller or an unconstrained DMC.
+    fn dmc_at(&self, u_offset: &[f64]) -> Option<std::result::Result<MimoDmc, nomsens_mpc::Error>> {
+        match &self.law {
+            Law::Dmc(dmc, Some(limits)) => {
+                Some(dmc.with_constraints(Some(input_bounds(limits, u_offset, dmc.n_outputs()))))
+            }
+            _ => None,
+        }
+    }
+
+    /// The moves this controller would have made on a segment in deviation variables (the
+    /// recorded r, y, u and d, one slice per channel, the controller at rest at the start;
+    /// see [`nomsens_mpc::Replay`]) whose MVs' operating point is `u_offset`: a constrained
+    /// DMC's bounds are moved there.
+    pub(crate) fn replay_at(
         &self,
-        set_points: &[&[f64]],
-        outputs: &[&[f64]],
-        inputs: &[&[f64]],
-        disturbances: &[&[f64]],
+        u_offset: &[f64],
+        signals: (Channels<'_>, Channels<'_>, Channels<'_>, Channels<'_>),
+    ) -> std::result::Result<Vec<Vec<f64>>, nomsens_mpc::Error> {
+        match self.dmc_at(u_offset) {
+            Some(dmc) => self.replay_in(Some(&dmc?), signals),
+            None => self.replay_in(None, signals),
+        }
+    }
+
+    /// The nominal twin's outputs of a segment: the configured controller (a constrained
+    /// DMC, its bounds at the segment's operating point `u_offset`) in closed loop on G0
+    /// (`model`, in state space: the MVs' columns, then the DVs') from rest, under the
+    /// set-points `set_points`, the DVs `disturbances` and the output disturbance `shown`
+    /// (all in deviation variables, one slice per channel). `None` for a controller that is
+    /// not a constrained DMC.
+    pub(crate) fn twin_at(
+        &self,
+        u_offset: &[f64],
+        model: &DiscreteSs,
+        (set_points, disturbances, shown): (Channels<'_>, Channels<'_>, Channels<'_>),
+    ) -> Option<std::result::Result<Vec<Vec<f64>>, nomsens_mpc::Error>> {
+        let dmc = match self.dmc_at(u_offset)? {
+            Ok(dmc) => dmc,
+            Err(error) => return Some(Err(error)),
+        };
+        Some(twin_run(&dmc, model, (set_points, disturbances, shown)))
+    }
+
+    fn replay_in(
+        &self,
+        moved: Option<&MimoDmc>,
+        (set_points, outputs, inputs, disturbances): (
+            Channels<'_>,
+            Channels<'_>,
+            Channels<'_>,
+            Channels<'_>,
+        ),
     ) -> std::result::Result<Vec<Vec<f64>>, nomsens_mpc::Error> {
         let n = set_points.first().map_or(0, |c| c.len());
         let matrix =
@@ -358,7 +427,7 @@ impl Controller {
                 .collect()
         };
         let replayed = match &self.law {
-            Law::Dmc(dmc) => dmc.replay_measured(
+            Law::Dmc(dmc, _) => moved.unwrap_or(dmc).replay_measured(
                 &matrix(set_points),
                 &matrix(outputs),
                 &matrix(inputs),
@@ -398,7 +467,7 @@ impl Controller {
     /// it.
     pub(crate) fn estimator(&self) -> Estimation {
         match &self.law {
-            Law::Dmc(dmc) => match &dmc.config().estimator {
+            Law::Dmc(dmc, _) => match &dmc.config().estimator {
                 MimoEstimator::FilteredBias { gains } => Estimation::FilteredBias(gains.clone()),
                 _ => Estimation::Bias,
             },
@@ -471,6 +540,61 @@ fn siso_dmc_config(dmc: &DmcSpec) -> DmcConfig {
         preview: dmc.preview,
         constraints: None,
     }
+}
+
+/// The QP's input bounds of `limits` at the operating point `u_offset` (deviation
+/// variables), no bound on the moves or the outputs.
+fn input_bounds(limits: &Limits, u_offset: &[f64], p: usize) -> MimoConstraints {
+    let m = u_offset.len();
+    MimoConstraints {
+        input: (0..m)
+            .map(|j| Bounds {
+                min: limits.u_min[j] - u_offset[j],
+                max: limits.u_max[j] - u_offset[j],
+            })
+            .collect(),
+        rate: vec![Bounds::UNBOUNDED; m],
+        output: vec![Bounds::UNBOUNDED; p],
+        output_slack_weight: 1e3,
+    }
+}
+
+/// The twin's closed loop: `dmc` stepped on y = C·x + shown, x(k+1) = A·x + B·[u; d].
+fn twin_run(
+    dmc: &MimoDmc,
+    model: &DiscreteSs,
+    (set_points, disturbances, shown): (Channels<'_>, Channels<'_>, Channels<'_>),
+) -> std::result::Result<Vec<Vec<f64>>, nomsens_mpc::Error> {
+    let n = set_points.first().map_or(0, |c| c.len());
+    let (p, m, q) = (dmc.n_outputs(), dmc.n_inputs(), dmc.n_disturbances());
+    let mut state = dmc.new_state()?;
+    let mut x = nalgebra::DVector::zeros(model.n_states());
+    let mut next = nalgebra::DVector::zeros(model.n_states());
+    let mut inputs = nalgebra::DVector::zeros(m + q);
+    let (mut y, mut r, mut d) = (vec![0.0; p], vec![0.0; p], vec![0.0; q]);
+    let mut out = vec![vec![0.0; n]; p];
+    for k in 0..n {
+        let measured = model.c() * &x;
+        for i in 0..p {
+            y[i] = measured[i] + shown[i][k];
+            r[i] = set_points[i][k];
+            out[i][k] = y[i];
+        }
+        for (v, d) in d.iter_mut().enumerate() {
+            *d = disturbances[v][k];
+        }
+        let u = dmc.step_measured(&mut state, &y, &d, &r)?;
+        for (j, &u) in u.iter().enumerate() {
+            inputs[j] = u;
+        }
+        for (v, &d) in d.iter().enumerate() {
+            inputs[m + v] = d;
+        }
+        next.gemv(1.0, model.a(), &x, 0.0);
+        next.gemv(1.0, model.b(), &inputs, 1.0);
+        std::mem::swap(&mut x, &mut next);
+    }
+    Ok(out)
 }
 
 /// The p × m DMC's configuration.

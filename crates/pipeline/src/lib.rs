@@ -128,6 +128,7 @@ mod replay;
 mod report;
 mod settings;
 mod system;
+mod twin;
 mod verdict;
 
 pub use assess::{Findings, Prepared, assess, notes};

@@ -56,21 +56,27 @@ pub(crate) fn evidence_settings(
     })
 }
 
+/// The replicates a replay twin is re-simulated under (at most the bootstrap's).
+pub(crate) const TWIN_REPLICATES: usize = 200;
+
 /// Estimates the model error, the matched Ivar of every CV and the localisation, when a
-/// set-point moves (`moving_set_points` > 0). An estimate that cannot be formed is a
-/// warning, not an error: the CVs are then inconclusive.
+/// set-point moves (`moving_set_points` > 0); with `twin`, the replicates' changes of the
+/// estimate that a replay twin is re-simulated under are kept.
 pub(crate) fn estimate(
     input: &EstimatorInput<'_>,
     model: &NominalModel,
     sensitivity: &NominalSensitivity,
     settings: &Settings,
-    moving_set_points: usize,
+    (moving_set_points, twin): (usize, bool),
 ) -> Result<Mismatch> {
     if moving_set_points == 0 {
         return Ok(Mismatch::default());
     }
     let n = input.set_points.first().map_or(0, |r| r.len());
-    let evidence_settings = evidence_settings(model, n, settings)?;
+    let mut evidence_settings = evidence_settings(model, n, settings)?;
+    if twin {
+        evidence_settings.kept_replicates = TWIN_REPLICATES.min(evidence_settings.replicates);
+    }
     let record = RecordedLoop::multivariable_with_outputs(
         &input.set_points,
         &input.input_deviations,

@@ -38,19 +38,21 @@ pub(crate) struct Replayed {
 }
 
 /// Replays `controller` on the `segments` (`samples` in all; one at a time, so that at
-/// most one segment's deviation copies exist), `mvs` naming the MVs.
-pub(crate) fn replay<'a>(
+/// most one segment's deviation copies exist), each with its MVs' operating point (where a
+/// constrained DMC's bounds are moved), `mvs` naming the MVs.
+pub(crate) fn replay<'a, 'o>(
     controller: &Controller,
     mvs: &[String],
     samples: usize,
-    segments: impl Iterator<Item = Segment<'a>>,
+    segments: impl Iterator<Item = (Segment<'a>, &'o [f64])>,
 ) -> Replayed {
     let name = controller.name();
     let m = mvs.len();
     let mut recorded_moves = vec![Vec::with_capacity(samples); m];
     let mut replayed_moves = vec![Vec::with_capacity(samples); m];
-    for [r, y, u, d] in segments {
-        let replayed = match controller.replay(&view(&r), &view(&y), &view(&u), &view(&d)) {
+    for ([r, y, u, d], u_offset) in segments {
+        let signals = (&*view(&r), &*view(&y), &*view(&u), &*view(&d));
+        let replayed = match controller.replay_at(u_offset, signals) {
             Err(error) => return failed(name, m, samples, &error),
             Ok(replayed) => replayed,
         };

@@ -94,11 +94,22 @@ pub struct LoopVerdict {
     pub sentences: Vec<String>,
 }
 
+/// Which nominal twin the matched Ivar compares the loop with.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Twin {
+    /// The linear twin y − S0·(ΔĜ·u + ĉ): the controller's unconstrained law.
+    Linear,
+    /// The replay twin: the configured controller itself, its limits included, run on G0
+    /// under the disturbance the data show with the estimated model error removed.
+    Replay,
+}
+
 /// The matched Ivar with its bootstrap interval: the index the verdict rests on.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct MatchedIvar {
-    /// var(y − r)/var(y_nom − r), y_nom = y − S0·(ΔG·u) the nominal loop under the same
-    /// disturbances, ΔG estimated with y0 as instrument; bias-corrected.
+    /// var(y − r)/var(y_nom − r), y_nom the nominal twin under the same disturbances
+    /// (`twin`), ΔG estimated by instrumental variables.
     pub index: f64,
     /// The interval's lower end.
     pub lower: f64,
@@ -112,11 +123,14 @@ pub struct MatchedIvar {
     pub block_length: usize,
     /// The bootstrap replicates run.
     pub replicates: usize,
+    /// The twin: `linear`, or `replay` for a controller that holds limits of its own.
+    pub twin: Twin,
 }
 
 impl From<&nomsens_assess::Evidence> for MatchedIvar {
     fn from(e: &nomsens_assess::Evidence) -> Self {
         Self {
+            twin: Twin::Linear,
             index: e.index(),
             lower: e.lower(),
             upper: e.upper(),

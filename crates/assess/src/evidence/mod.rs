@@ -113,6 +113,10 @@ mod noise;
 mod outcome;
 mod settings;
 mod stream;
+#[cfg(test)]
+mod test_support;
+#[cfg(test)]
+pub(crate) use test_support::{direct_prefilter, test_signal};
 
 use nalgebra::{DMatrix, DVector};
 
@@ -176,33 +180,6 @@ pub fn mismatch_evidence(
         quantity: "the matched Ivar",
         variance: 0.0,
     })
-}
-
-/// A smooth test signal of two tones, sin(ω·t) + 0.4·cos(3.1·ω·t).
-#[cfg(test)]
-pub(crate) fn test_signal(n: usize, omega: f64) -> Vec<f64> {
-    (0..n)
-        .map(|t| (t as f64 * omega).sin() + 0.4 * (t as f64 * omega * 3.1).cos())
-        .collect()
-}
-
-/// `signal` filtered by the polynomial `poly` in q⁻¹ sample by sample, each segment of
-/// `lengths` from rest: the reference of the streamed prefilter.
-#[cfg(test)]
-pub(crate) fn direct_prefilter(signal: &[f64], poly: &[f64], lengths: &[usize]) -> Vec<f64> {
-    let mut out = vec![0.0; signal.len()];
-    let mut start = 0;
-    for &length in lengths {
-        for t in start..start + length {
-            let mut v = signal[t];
-            for (k, a) in poly.iter().enumerate().skip(1).take(t - start) {
-                v += a * signal[t - k];
-            }
-            out[t] = v;
-        }
-        start += length;
-    }
-    out
 }
 
 /// The matched Ivar of each CV of a record of any shape (p CVs, m MVs; SISO is the 1 × 1
@@ -625,9 +602,14 @@ pub fn mismatch_evidence_channels(
     let nf = n as f64;
     let replicate_sums = bootstrap.replicates(replicates);
     let mut changes_of_variance: Vec<Vec<f64>> = vec![Vec::with_capacity(replicates); p];
+    // The first replicates' δ* (the stacked scaled parameters), for a twin that re-simulates.
+    let mut kept_deltas: Vec<DVector<f64>> = Vec::with_capacity(settings.kept_replicates);
     for sums in replicate_sums.column_iter() {
         bootstrap.split(sums.as_slice(), &mut draws);
         let (delta, index_draws) = draws.split_first().expect("the changes come first");
+        if kept_deltas.len() < settings.kept_replicates {
+            kept_deltas.push(delta.clone());
+        }
         for (i, q) in index_draws.iter().enumerate() {
             changes_of_variance[i]
                 .push(-2.0 * delta.dot(q) / nf + delta.dot(&(&centred[i] * delta)));
@@ -664,7 +646,16 @@ pub fn mismatch_evidence_channels(
     let replicate_changes: Vec<TwinReplicates> = (0..p)
         .map(|i| {
             let to_record = 1.0 / (sy[i] * sy[i]);
+            // The linear twin's own change of V under each kept replicate, V(ĝ + δ*) − V(ĝ).
+            let linear_changes = kept_deltas
+                .iter()
+                .map(|delta| {
+                    (indices[i].form.variance(&(&stacked + delta)) - indices[i].variance)
+                        * to_record
+                })
+                .collect();
             TwinReplicates {
+                linear_changes,
                 changes: changes_of_variance[i]
                     .iter()
                     .map(|d| d * to_record)
@@ -763,7 +754,27 @@ pub fn mismatch_evidence_channels(
             value,
         });
     }
+    // The kept δ* in the record's units, laid out as `parameters` and then the constants.
+    let replicate_parameters: Vec<Vec<f64>> = kept_deltas
+        .iter()
+        .map(|delta| {
+            let mut out = vec![0.0; p * n_all * nb + p];
+            for i in 0..p {
+                for (column, &source) in source_of.iter().enumerate() {
+                    let Some(j) = source else { continue };
+                    let scale = su[j] / sy[i];
+                    let channel = i * n_all + column;
+                    for q in 0..nb {
+                        out[channel * nb + q] = delta[i * pg + j * nb + q] * scale;
+                    }
+                }
+                out[p * n_all * nb + i] = delta[i * pg + layout.constant()] / sy[i];
+            }
+            out
+        })
+        .collect();
     let model_error = ModelErrorEstimate {
+        replicate_parameters,
         n_outputs: p,
         n_inputs: n_all,
         n_disturbances: record.n_disturbances(),

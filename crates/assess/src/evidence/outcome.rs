@@ -99,6 +99,9 @@ pub struct ModelErrorEstimate {
     pub(super) parameters: Vec<f64>,
     /// The tail's Laguerre pole.
     pub(super) tail_pole: f64,
+    /// The kept replicates' δ* in the record's units, each laid out as `parameters` and
+    /// then one constant per CV ([`crate::EvidenceSettings::kept_replicates`]).
+    pub(super) replicate_parameters: Vec<Vec<f64>>,
 }
 
 impl ModelErrorEstimate {
@@ -176,6 +179,57 @@ impl ModelErrorEstimate {
     /// Fails when there is not one input per model input or their lengths are not the
     /// segments' total.
     pub fn effect(&self, inputs: &[&[f64]], segment_lengths: &[usize]) -> Result<Vec<Vec<f64>>> {
+        self.effect_of(&self.parameters, &self.constant, inputs, segment_lengths)
+    }
+
+    /// The replicates whose change δ* of the estimate is kept
+    /// ([`crate::EvidenceSettings::kept_replicates`]).
+    pub fn kept_replicates(&self) -> usize {
+        self.replicate_parameters.len()
+    }
+
+    /// [`ModelErrorEstimate::effect`] of the bootstrap's replicate `replicate` of the
+    /// estimate, ĝ + δ*: what a twin that re-simulates the loop runs under for that
+    /// replicate. Fails as [`ModelErrorEstimate::effect`] does, and for a replicate that is
+    /// not kept.
+    pub fn replicate_effect(
+        &self,
+        replicate: usize,
+        inputs: &[&[f64]],
+        segment_lengths: &[usize],
+    ) -> Result<Vec<Vec<f64>>> {
+        let Some(delta) = self.replicate_parameters.get(replicate) else {
+            return Err(Error::InvalidSetting {
+                setting: "replicate",
+                value: replicate as f64,
+                requirement: "must be one of the kept replicates",
+            });
+        };
+        let split = self.parameters.len();
+        let parameters: Vec<f64> = self
+            .parameters
+            .iter()
+            .zip(&delta[..split])
+            .map(|(a, b)| a + b)
+            .collect();
+        let constant: Vec<f64> = self
+            .constant
+            .iter()
+            .zip(&delta[split..])
+            .map(|(a, b)| a + b)
+            .collect();
+        self.effect_of(&parameters, &constant, inputs, segment_lengths)
+    }
+
+    /// ΔG·u + c for the parameters `parameters` (laid out as the estimate's) and constants
+    /// `constant`.
+    fn effect_of(
+        &self,
+        parameters: &[f64],
+        constant: &[f64],
+        inputs: &[&[f64]],
+        segment_lengths: &[usize],
+    ) -> Result<Vec<Vec<f64>>> {
         let n: usize = segment_lengths.iter().sum();
         crate::channels::check_channels(
             "inputs",
@@ -186,11 +240,11 @@ impl ModelErrorEstimate {
         )?;
         let (fir, tail) = (self.fir_length, self.tail_functions);
         let nb = fir + tail;
-        let mut out: Vec<Vec<f64>> = self.constant.iter().map(|&c| vec![c; n]).collect();
+        let mut out: Vec<Vec<f64>> = constant.iter().map(|&c| vec![c; n]).collect();
         for (j, u) in inputs.iter().enumerate() {
             let forms = laguerre_forms(u, segment_lengths, self.tail_pole, tail);
             for (i, effect) in out.iter_mut().enumerate() {
-                let theta = &self.parameters[(i * self.n_inputs + j) * nb..][..nb];
+                let theta = &parameters[(i * self.n_inputs + j) * nb..][..nb];
                 if theta.iter().all(|&t| t == 0.0) {
                     continue;
                 }
@@ -286,6 +340,9 @@ impl IntervalSettings {
 #[derive(Debug, Clone, PartialEq)]
 pub(super) struct TwinReplicates {
     pub(super) changes: Vec<f64>,
+    /// For the kept replicates, the linear twin's V(ĝ + δ*) − V(ĝ) alone (without the
+    /// index's own resampling).
+    pub(super) linear_changes: Vec<f64>,
     pub(super) widening: f64,
     pub(super) error_variance: f64,
     /// Whether the CV has evidence at all.
@@ -324,19 +381,56 @@ impl ChannelEvidence {
     /// `None` for a CV without evidence or a twin variance that is not positive and
     /// finite; fails as the evidence does for an index that is not finite.
     pub fn twin_evidence(&self, cv: usize, twin_variance: f64) -> Result<Option<Evidence>> {
+        self.twin_evidence_resampled(cv, twin_variance, None)
+    }
+
+    /// [`ChannelEvidence::twin_evidence`] with the twin re-simulated under each kept
+    /// replicate of the estimate: `replicate_variances[b]` is the twin's nominal variance
+    /// under ĝ + δ*_b ([`ModelErrorEstimate::replicate_effect`]). The replicate's change
+    /// is the linear bootstrap's D*_b with its linear twin's own part V(ĝ + δ*_b) − V(ĝ)
+    /// replaced by the twin's V_twin(ĝ + δ*_b) − V_twin(ĝ): it keeps the joint resampling
+    /// of the estimate's error and the index's scores, and takes the twin's sensitivity to
+    /// the estimate's error (where a limit binds, the loop passes a model error at low
+    /// frequencies that S0 would attenuate). For a linear controller the two parts are
+    /// equal and this is the linear twin's interval over those replicates. The interval is
+    /// formed from the kept replicates, widened as the linear twin's. `None` as
+    /// [`ChannelEvidence::twin_evidence`], and when fewer than [`crate::MIN_REPLICATES`]
+    /// variances, or more than were kept, are given.
+    pub fn twin_evidence_resampled(
+        &self,
+        cv: usize,
+        twin_variance: f64,
+        replicate_variances: Option<&[f64]>,
+    ) -> Result<Option<Evidence>> {
         let Some(twin) = self.twin.get(cv).filter(|t| t.defined) else {
             return Ok(None);
         };
         if !(twin_variance.is_finite() && twin_variance > 0.0) {
             return Ok(None);
         }
-        let th = widened_replicates(
-            &twin.changes,
-            twin.widening,
-            twin.error_variance,
-            twin_variance,
-        );
-        self.interval
+        let (changes, interval) = match replicate_variances {
+            None => (twin.changes.clone(), self.interval),
+            Some(variances) => {
+                if variances.len() < super::MIN_REPLICATES
+                    || variances.len() > twin.linear_changes.len()
+                {
+                    return Ok(None);
+                }
+                let changes: Vec<f64> = variances
+                    .iter()
+                    .zip(&twin.linear_changes)
+                    .zip(&twin.changes)
+                    .map(|((v, linear), d)| d - linear + (v - twin_variance))
+                    .collect();
+                let interval = IntervalSettings {
+                    replicates: changes.len(),
+                    ..self.interval
+                };
+                (changes, interval)
+            }
+        };
+        let th = widened_replicates(&changes, twin.widening, twin.error_variance, twin_variance);
+        interval
             .evidence(th, twin.error_variance / twin_variance)
             .map(Some)
     }

@@ -73,6 +73,10 @@ pub struct EvidenceSettings {
     pub confidence: f64,
     /// The generator's seed (default [`DEFAULT_SEED`]).
     pub seed: u64,
+    /// How many of the replicates keep their change of the model-error estimate, δ*, for
+    /// a twin that re-simulates the loop under each ([`crate::ModelErrorEstimate::replicate_effect`];
+    /// default 0, at most `replicates`).
+    pub kept_replicates: usize,
 }
 
 impl Default for EvidenceSettings {
@@ -86,6 +90,7 @@ impl Default for EvidenceSettings {
             replicates: 500,
             confidence: 0.95,
             seed: DEFAULT_SEED,
+            kept_replicates: 0,
         }
     }
 }
@@ -128,6 +133,13 @@ impl EvidenceSettings {
         };
         if self.replicates < MIN_REPLICATES {
             return invalid("replicates", self.replicates as f64, "must be at least 40");
+        }
+        if self.kept_replicates > self.replicates {
+            return invalid(
+                "kept_replicates",
+                self.kept_replicates as f64,
+                "must be at most the replicates",
+            );
         }
         if !(self.confidence > 0.5 && self.confidence < 1.0) {
             return invalid("confidence", self.confidence, "must lie in (0.5, 1)");

@@ -6,7 +6,7 @@ use nomsens_assess::ACF_BAND_QUANTILE;
 use crate::replay::REPLAY_VERDICT_FIT;
 use crate::report::{
     CvReport, DvReport, Localisation, MatchedIvar, MvReport, Oscillation, Report, SaturationSource,
-    Unjudged,
+    Twin, Unjudged,
 };
 use crate::verdict::{CvEvidence, judge_cv, loop_verdict, ranked_channels};
 
@@ -16,6 +16,7 @@ impl Prepared<'_> {
     /// The report: the withholding rules, each CV's verdict and the loop's.
     pub fn finish(self, findings: Findings) -> Report {
         let Findings {
+            twin,
             mismatch,
             replay,
             diagnoses,
@@ -87,7 +88,10 @@ impl Prepared<'_> {
                     set_point: names.set_points[i].clone(),
                     set_point_moves: self.set_point_moves[i],
                     ivar: d.variance_index(),
-                    matched_ivar: d.evidence().map(MatchedIvar::from),
+                    matched_ivar: d.evidence().map(|e| MatchedIvar {
+                        twin: if twin { Twin::Replay } else { Twin::Linear },
+                        ..MatchedIvar::from(e)
+                    }),
                     var_control_error: variances[i].0,
                     var_nominal_control_error: variances[i].1,
                     acf_band: ACF_BAND_QUANTILE
@@ -130,7 +134,12 @@ impl Prepared<'_> {
                 moving,
             })
             .collect();
-        if self.quality.saturated_fraction > 0.0
+        if twin && self.quality.saturated_fraction > 0.0 {
+            extra.push(format!(
+                "MVs at their limits on {:.1} % of the samples: the configured controller holds them, so the matched Ivar compares the loop with its replay twin (the controller itself, its limits included, run on G0 under the disturbance the data show with the estimated model error removed) rather than with S0's unconstrained loop; y0 and Ivar (eq. 14) remain the unconstrained law's.",
+                100.0 * self.quality.saturated_fraction
+            ));
+        } else if self.quality.saturated_fraction > 0.0
             && self.quality.saturation_source == SaturationSource::Limits
         {
             extra.push(format!(
