@@ -281,3 +281,64 @@ fn bad_dv_configs_name_the_key() {
         assert_no_output(&directory.join(&out));
     }
 }
+
+/// Hostile DV inputs: each is one line naming what is wrong, or a whole assessment;
+/// never a crash, and nothing written on an error.
+#[test]
+fn hostile_dv_inputs_get_one_line_or_an_assessment() {
+    let directory = scratch("dv-hostile");
+    write_data(&directory.join("run.csv"), 1.0, (0.0, 0.0, 0.0), false, 11);
+    let text = std::fs::read_to_string(directory.join("run.csv")).unwrap();
+    // The DV's column with a text cell, with a huge value, and constant at 1e300.
+    let edit_dv = |row: usize, value: &str| -> String {
+        text.lines()
+            .enumerate()
+            .map(|(k, line)| {
+                if k == row {
+                    let mut cells: Vec<&str> = line.split(',').collect();
+                    cells[4] = value;
+                    cells.join(",") + "\n"
+                } else {
+                    format!("{line}\n")
+                }
+            })
+            .collect()
+    };
+    std::fs::write(directory.join("text.csv"), edit_dv(300, "open")).unwrap();
+    std::fs::write(directory.join("huge.csv"), edit_dv(300, "1e200")).unwrap();
+    let cases: Vec<(String, &[&str])> = vec![
+        (config("text.csv", true, ""), &["FI200", "301"]),
+        (config("huge.csv", true, ""), &["FI200"]),
+        (
+            config("run.csv", true, "").replace("d = \"FI200\"", "d = []"),
+            &["model.num"],
+        ),
+        (
+            config("run.csv", true, "d_offset = nan\n"),
+            &["model.d_offset"],
+        ),
+        (
+            config("run.csv", true, "d_offset = \"high\"\n"),
+            &["d_offset"],
+        ),
+        (
+            config("run.csv", true, "").replace("d = \"FI200\"", "d = \"TI100\""),
+            &["data.d", "TI100"],
+        ),
+        (
+            config("run.csv", true, "").replace("d = \"FI200\"", "d = 5"),
+            &["data"],
+        ),
+    ];
+    for (index, (text, fragments)) in cases.iter().enumerate() {
+        let name = format!("hostile{index}.toml");
+        std::fs::write(directory.join(&name), text).unwrap();
+        let out = format!("out{index}");
+        let run = nomsens_guarded(&directory, &["assess", &name, "-o", &out], 60);
+        let code = assert_contract(&run, Some(&directory.join(&out)));
+        if code != 0 {
+            assert_user_error(&run, fragments);
+            assert_no_output(&directory.join(&out));
+        }
+    }
+}

@@ -57,6 +57,29 @@ fn toml_error(path: &Path, text: &str, error: &toml::de::Error) -> Error {
             ),
         };
     }
+    // A value of the wrong shape for a key that takes one of several (`Values`, `Names`, …):
+    // say what it takes rather than the serde type's name.
+    if let Some(name) = message
+        .split("did not match any variant of untagged enum ")
+        .nth(1)
+        .map(str::trim)
+    {
+        let takes = match name {
+            "Values" => "a number or a list of numbers",
+            "Names" => "a column header (a string) or a list of them",
+            "Polynomials" => "a polynomial (a list of numbers) or a matrix of them",
+            "DeadTimes" => "a number or a matrix of numbers",
+            _ => "a value of another shape",
+        };
+        return Error::ConfigSyntax {
+            path: path.to_path_buf(),
+            line,
+            message: format!(
+                "{}must be {takes}",
+                start.map_or_else(String::new, |offset| key_at(text, offset))
+            ),
+        };
+    }
     Error::ConfigSyntax {
         path: path.to_path_buf(),
         line,

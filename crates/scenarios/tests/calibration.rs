@@ -102,3 +102,29 @@ fn the_measured_disturbance_class_meets_loose_targets() {
     assert!(calibration_cases(&lq_only).is_empty());
     assert!(calibration_rows(&lq_only, &[]).is_empty());
 }
+
+/// The constrained class (`constrained`): the 2 × 2 DMC holding an upper limit on each MV
+/// that its own MVs exceed a fifth of a pilot week, the matched Ivar against the replay
+/// twin. Loose targets on its few CVs; no case on a loop without a DMC.
+#[test]
+fn the_constrained_class_meets_loose_targets() {
+    let settings = CalibrationSettings {
+        classes: vec![DisturbanceClass::Constrained],
+        loops: vec![StudyLoop::WoodBerryDmc],
+        perfect_runs: 2,
+        mismatch_runs: 1,
+        ..CalibrationSettings::quick()
+    };
+    let outcomes = run_calibration(&settings).unwrap();
+    assert!(outcomes.iter().all(|o| o.failure.is_none()));
+    let all = summarise("constrained".into(), "all".into(), outcomes.iter());
+    assert!(all.coverage.unwrap() >= 0.75, "coverage {:?}", all.coverage);
+    assert!(all.false_verdict_rate.unwrap() <= 0.2);
+    assert_eq!(all.wrong_direction_rate, Some(0.0));
+    assert!(all.power.unwrap() >= 0.75, "power {:?}", all.power);
+    let pi = CalibrationSettings {
+        loops: vec![StudyLoop::SisoPi],
+        ..settings
+    };
+    assert!(calibration_cases(&pi).is_empty());
+}

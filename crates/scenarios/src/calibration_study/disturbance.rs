@@ -43,11 +43,18 @@ pub enum DisturbanceClass {
     /// autoregressive output disturbance per CV of [`DISTURBANCE_SIZE`] / 2 and a
     /// correlation time of three settling times. Only the DMC loops run it.
     Measured,
+    /// The DMC holding MV limits in its QP ([`crate::calibration_study::Controller::constrained`]),
+    /// set where the loop's own MVs sit at a limit for about a fifth of the week, under an
+    /// unmeasured first-order autoregressive output disturbance per CV of
+    /// [`DISTURBANCE_SIZE`] and a correlation time of three settling times. The matched
+    /// Ivar is the replay twin's (the constrained DMC run on G0). Only the DMC loops run
+    /// it.
+    Constrained,
 }
 
 impl DisturbanceClass {
     /// Every class, in table order.
-    pub const ALL: [Self; 8] = [
+    pub const ALL: [Self; 9] = [
         Self::White,
         Self::Ar1(1),
         Self::Ar1(3),
@@ -56,6 +63,7 @@ impl DisturbanceClass {
         Self::Drift,
         Self::Steps,
         Self::Measured,
+        Self::Constrained,
     ];
 
     /// The name in tables and in `calibration.json`.
@@ -67,13 +75,14 @@ impl DisturbanceClass {
             Self::Drift => "drift".to_string(),
             Self::Steps => "steps".to_string(),
             Self::Measured => "dv".to_string(),
+            Self::Constrained => "constrained".to_string(),
         }
     }
 
     /// Whether the class runs on `study_loop`: a measured disturbance needs a controller
-    /// with feedforward, which the DMC loops have.
+    /// with feedforward, and MV limits one that holds them in its law: the DMC loops.
     pub fn runs_on(self, study_loop: StudyLoop) -> bool {
-        self != Self::Measured
+        !matches!(self, Self::Measured | Self::Constrained)
             || matches!(
                 study_loop,
                 StudyLoop::SisoDmc | StudyLoop::WoodBerryDmc | StudyLoop::ShellDmc
@@ -134,6 +143,12 @@ pub fn disturbance(
         DisturbanceClass::White => {
             let normal = Normal::new(0.0, DISTURBANCE_SIZE / 2.0).expect("a finite size");
             v.iter_mut().for_each(|x| *x = normal.sample(&mut rng));
+        }
+        DisturbanceClass::Constrained => {
+            for i in 0..p {
+                let d = ar1(&mut rng, n, 3.0 * settling, DISTURBANCE_SIZE);
+                v.column_mut(i).copy_from_slice(&d);
+            }
         }
         DisturbanceClass::Measured => {
             for i in 0..p {

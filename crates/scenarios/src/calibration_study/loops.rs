@@ -252,6 +252,27 @@ impl Controller {
         .transpose()
     }
 
+    /// The loop's DMC holding the MV bounds `bounds` in its QP (no bound on the moves or
+    /// the outputs); `None` for a loop without a DMC.
+    pub fn constrained(
+        study_loop: StudyLoop,
+        bounds: Vec<nomsens_mpc::Bounds>,
+    ) -> Result<Option<Self>> {
+        let Self::Dmc(dmc) = Self::build(study_loop)? else {
+            return Ok(None);
+        };
+        let (p, m) = (dmc.n_outputs(), dmc.n_inputs());
+        let constraints = nomsens_mpc::MimoConstraints {
+            input: bounds,
+            rate: vec![nomsens_mpc::Bounds::UNBOUNDED; m],
+            output: vec![nomsens_mpc::Bounds::UNBOUNDED; p],
+            output_slack_weight: 1e3,
+        };
+        Ok(Some(Self::Dmc(Box::new(
+            dmc.with_constraints(Some(constraints))?,
+        ))))
+    }
+
     fn build_with(study_loop: StudyLoop, feedforward: bool) -> Result<Self> {
         let model = model(study_loop)?;
         let (p, m) = model.shape();

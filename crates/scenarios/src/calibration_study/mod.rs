@@ -37,8 +37,8 @@ pub(crate) use loops::simulate_lq;
 
 use nalgebra::DMatrix;
 use nomsens_assess::{
-    DiagnosisSettings, EvidenceSettings, MismatchEffect, NominalModel, NominalSensitivity,
-    RecordedLoop, localise_mismatch, mismatch_evidence_channels,
+    DiagnosisSettings, Evidence, EvidenceSettings, MismatchEffect, NominalModel,
+    NominalSensitivity, RecordedLoop, localise_mismatch, mismatch_evidence_channels,
 };
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -263,6 +263,9 @@ struct Prepared {
     controller: Controller,
     /// The DMC with the measured disturbance's feedforward (DMC loops only).
     feedforward: Option<Controller>,
+    /// The DMC holding MV limits where the loop's own MVs sit at them for about a fifth
+    /// of a week (DMC loops only).
+    constrained: Option<Controller>,
     model: nomsens_lti::DiscreteTfm,
     s0: nomsens_lti::DiscreteSs,
     settling: usize,
@@ -274,8 +277,10 @@ fn prepare(study_loop: StudyLoop) -> Result<Prepared> {
     let nominal = controller.nominal_loop(&model)?;
     let s0 = nominal.output_sensitivity().clone();
     let settling = settling_time(&nominal, study_loop.week().min(20_000))?;
+    let constrained = constrained_controller(study_loop, &controller, &model, settling)?;
     Ok(Prepared {
         controller,
+        constrained,
         feedforward: Controller::build_feedforward(study_loop)?,
         model,
         s0,
@@ -361,15 +366,20 @@ fn simulate(
             truth,
         }));
     }
+    let controller = match case.class {
+        DisturbanceClass::Constrained => prepared
+            .constrained
+            .as_ref()
+            .expect("the class runs on DMC loops only"),
+        _ => &prepared.controller,
+    };
     let real = plant(study_loop, case.channel, case.mismatch)?.to_ss()?;
     // An unstable real loop is reported, not simulated.
-    let (u, y) = match unstable(prepared.controller.simulate(&real, &r, &v))? {
+    let (u, y) = match unstable(controller.simulate(&real, &r, &v))? {
         Ok(run) => run,
         Err(radius) => return Ok(Err(radius)),
     };
-    let (_, y_nominal) = prepared
-        .controller
-        .simulate(&prepared.model.to_ss()?, &r, &v)?;
+    let (_, y_nominal) = controller.simulate(&prepared.model.to_ss()?, &r, &v)?;
     let truth = truth_of(&r, &y, &y_nominal);
     Ok(Ok(Simulated {
         r,
@@ -378,6 +388,47 @@ fn simulate(
         d: None,
         truth,
     }))
+}
+
+/// The share of a week at which the constrained class's MVs sit at their upper limits.
+const AT_LIMIT: f64 = 0.2;
+
+/// The loop's DMC with an upper limit on each MV at the level its own MV exceeds for
+/// [`AT_LIMIT`] of a pilot week (the model's plant, set-points and the constrained
+/// class's disturbance from a fixed seed); `None` for a loop without a DMC.
+fn constrained_controller(
+    study_loop: StudyLoop,
+    controller: &Controller,
+    model: &nomsens_lti::DiscreteTfm,
+    settling: usize,
+) -> Result<Option<Controller>> {
+    if !DisturbanceClass::Constrained.runs_on(study_loop) {
+        return Ok(None);
+    }
+    let n = study_loop.week();
+    let (p, m) = study_loop.shape();
+    let mut rng = ChaCha8Rng::seed_from_u64(0x11_517);
+    let r = set_points(n, p, n, &mut rng);
+    let v = disturbance(
+        DisturbanceClass::Constrained,
+        study_loop,
+        n,
+        settling,
+        rng.random(),
+    )?;
+    let (u, _) = controller.simulate(&model.to_ss()?, &r, &v)?;
+    let bounds = (0..m)
+        .map(|j| {
+            let mut column: Vec<f64> = u.column(j).iter().copied().collect();
+            column.sort_by(f64::total_cmp);
+            let at = ((1.0 - AT_LIMIT) * (n - 1) as f64).round() as usize;
+            nomsens_mpc::Bounds {
+                min: f64::NEG_INFINITY,
+                max: column[at],
+            }
+        })
+        .collect();
+    Controller::constrained(study_loop, bounds)
 }
 
 /// Runs one case.
@@ -421,19 +472,32 @@ fn run_case(case: &CalibrationCase, prepared: &Prepared) -> Result<CaseOutcome> 
         }
     };
     let y0 = record.nominal_outputs(&s0)?;
+    let constrained = case.class == DisturbanceClass::Constrained;
     let evidence_settings = EvidenceSettings {
         seed: case.seed,
+        kept_replicates: if constrained { TWIN_REPLICATES } else { 0 },
         ..EvidenceSettings::for_model(&nominal_model, n)?
     };
     let diagnosis = DiagnosisSettings::default();
     let result = mismatch_evidence_channels(&record, &refs(&y0), &[n], &s0, &evidence_settings);
     match result {
         Ok(evidence) => {
+            let per_cv: Vec<Option<Evidence>> = if constrained {
+                let controller = prepared.constrained.as_ref().expect("a DMC loop");
+                replay_twin(
+                    controller,
+                    prepared,
+                    &evidence,
+                    (&r, &u, &y),
+                    record.model_outputs(),
+                )?
+            } else {
+                evidence.evidence().to_vec()
+            };
             let localisation = localise_mismatch(evidence.model_error(), &nominal_model, p)?;
             let first = localisation.first();
             outcome.first_channel = Some((first.output, first.input));
-            outcome.cvs = evidence
-                .evidence()
+            outcome.cvs = per_cv
                 .iter()
                 .zip(&truth)
                 .map(|(e, &truth)| CvOutcome {
@@ -462,6 +526,43 @@ fn run_case(case: &CalibrationCase, prepared: &Prepared) -> Result<CaseOutcome> 
         }
     }
     Ok(outcome)
+}
+
+/// The replicates the constrained class's replay twin is re-simulated under.
+const TWIN_REPLICATES: usize = 200;
+
+/// The matched Ivar of every CV against the replay twin: `controller` (the constrained
+/// DMC) run on G0 under y − ŷ − ΔĜ·u − ĉ, and under each kept replicate of the estimate,
+/// as the product does (`nomsens-pipeline`'s twin).
+fn replay_twin(
+    controller: &Controller,
+    prepared: &Prepared,
+    evidence: &nomsens_assess::ChannelEvidence,
+    (r, u, y): (&DMatrix<f64>, &DMatrix<f64>, &DMatrix<f64>),
+    model_outputs: Vec<&[f64]>,
+) -> Result<Vec<Option<Evidence>>> {
+    let (n, p) = r.shape();
+    let model = prepared.model.to_ss()?;
+    let uc = columns(u);
+    let inputs = refs(&uc);
+    let variances = |effect: Vec<Vec<f64>>| -> Result<Vec<f64>> {
+        let shown = DMatrix::from_fn(n, p, |k, i| y[(k, i)] - model_outputs[i][k] - effect[i][k]);
+        let (_, twin) = controller.simulate(&model, r, &shown)?;
+        Ok((0..p)
+            .map(|i| population_variance((0..n).map(|k| twin[(k, i)] - r[(k, i)])))
+            .collect())
+    };
+    let estimate = evidence.model_error();
+    let at_estimate = variances(estimate.effect(&inputs, &[n])?)?;
+    let replicates: Vec<Vec<f64>> = (0..estimate.kept_replicates())
+        .map(|b| variances(estimate.replicate_effect(b, &inputs, &[n])?))
+        .collect::<Result<_>>()?;
+    (0..p)
+        .map(|i| {
+            let resampled: Vec<f64> = replicates.iter().map(|v| v[i]).collect();
+            Ok(evidence.twin_evidence_resampled(i, at_estimate[i], Some(&resampled))?)
+        })
+        .collect()
 }
 
 /// Runs every case of `settings` (in parallel; the outcomes in the cases' order).
