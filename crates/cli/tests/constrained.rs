@@ -31,6 +31,11 @@ fn plant_tf(gain: f64) -> nomsens_lti::DiscreteTf {
 
 /// The DMC of the config below, with input bounds [`lo`, `hi`] in deviation variables.
 fn dmc(lo: f64, hi: f64) -> MimoDmc {
+    dmc_with_rate(lo, hi, f64::INFINITY)
+}
+
+/// As [`dmc`], with moves of at most `rate` per sample.
+fn dmc_with_rate(lo: f64, hi: f64, rate: f64) -> MimoDmc {
     let model = DiscreteTfm::new(vec![vec![plant_tf(2.0)]]).unwrap();
     MimoDmc::new(
         MimoDmcConfig {
@@ -45,7 +50,10 @@ fn dmc(lo: f64, hi: f64) -> MimoDmc {
             preview: false,
             constraints: Some(MimoConstraints {
                 input: vec![Bounds { min: lo, max: hi }],
-                rate: vec![Bounds::UNBOUNDED],
+                rate: vec![Bounds {
+                    min: -rate,
+                    max: rate,
+                }],
                 output: vec![Bounds::UNBOUNDED],
                 output_slack_weight: 1e3,
             }),
@@ -107,7 +115,16 @@ fn variance(x: impl Iterator<Item = f64> + Clone) -> f64 {
 /// and the true matched Ivar: the same DMC on the model's plant under the same set-points
 /// and disturbance.
 fn write_run(directory: &Path, gain: f64, hi: f64, seed: u64) -> (f64, f64) {
-    let controller = dmc(-10.0, hi);
+    write_run_with(directory, &dmc(-10.0, hi), (gain, hi), seed)
+}
+
+/// [`write_run`] of `controller`.
+fn write_run_with(
+    directory: &Path,
+    controller: &MimoDmc,
+    (gain, hi): (f64, f64),
+    seed: u64,
+) -> (f64, f64) {
     let white = nomsens_mpc::gaussian_noise(N, 1.0, seed).unwrap();
     let levels = nomsens_mpc::gaussian_noise(N / 150 + 1, 0.6, seed + 1).unwrap();
     let pole = (-1.0f64 / 30.0).exp();
@@ -118,8 +135,8 @@ fn write_run(directory: &Path, gain: f64, hi: f64, seed: u64) -> (f64, f64) {
             slow + 0.01 * white[(k * 13 + 5) % N]
         })
         .collect();
-    let (r, u, y) = simulate(&controller, gain, &levels, &v);
-    let (_, _, y_nominal) = simulate(&controller, 2.0, &levels, &v);
+    let (r, u, y) = simulate(controller, gain, &levels, &v);
+    let (_, _, y_nominal) = simulate(controller, 2.0, &levels, &v);
     let truth =
         variance((0..N).map(|k| y[k] - r[k])) / variance((0..N).map(|k| y_nominal[k] - r[k]));
     let at_limit = u.iter().filter(|&&u| u >= hi - 1e-9).count();
@@ -239,4 +256,46 @@ fn limits_that_never_bind_give_the_linear_twin() {
     for (x, y) in [(a.0, b.0), (a.1, b.1), (a.2, b.2)] {
         assert!((x - y).abs() <= 1e-4 * y.abs(), "{x} against {y}");
     }
+}
+
+/// A DMC whose moves are limited (`du_max`, 0.02 per minute: every set-point step is
+/// ramped): the configured move limit is held by the QP, the controller replays its own
+/// data, the matched Ivar is the replay twin's, and a perfect model's interval holds one.
+#[test]
+fn a_move_limit_is_held_and_replayed() {
+    let directory = scratch("constrained-rate");
+    let controller = dmc_with_rate(f64::NEG_INFINITY, f64::INFINITY, 0.02);
+    write_run_with(&directory, &controller, (2.0, f64::INFINITY), 9);
+    let text = config(false).replace(
+        "weight_convention = \"linear\"\n",
+        "weight_convention = \"linear\"\ndu_max = 0.02\n",
+    );
+    std::fs::write(directory.join("rate.toml"), text).unwrap();
+    let run = nomsens_in(&directory, &["assess", "rate.toml", "-o", "rate"]);
+    assert!(run.status.success(), "{}", stderr(&run));
+    let report = report_json(&directory.join("rate"));
+    let fit = report["controller_replay"]["fit_percent"][0]
+        .as_f64()
+        .unwrap();
+    assert!(fit > 99.9, "{fit}");
+    let (index, lower, upper, kind) = matched(&report);
+    assert_eq!(kind, "replay");
+    assert!(
+        lower <= 1.0 && 1.0 <= upper,
+        "[{lower}, {upper}] around {index}"
+    );
+    // Without the move limit the configured DMC does not make these moves.
+    let plain = assess(&directory, false, "plain");
+    let fit = plain["controller_replay"]["fit_percent"][0]
+        .as_f64()
+        .unwrap();
+    assert!(fit < 90.0, "{fit}");
+    // A move limit that is not positive is refused, naming the key.
+    let bad = config(false).replace(
+        "weight_convention = \"linear\"\n",
+        "weight_convention = \"linear\"\ndu_max = -1.0\n",
+    );
+    std::fs::write(directory.join("bad.toml"), bad).unwrap();
+    let run = nomsens_in(&directory, &["assess", "bad.toml", "-o", "bad"]);
+    assert_user_error(&run, &["nominal.dmc.du_max", "positive"]);
 }

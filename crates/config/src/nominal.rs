@@ -167,6 +167,27 @@ fn check_dmc(
             format!("must be a non-negative number, got {}", crate::number(l)),
         ));
     }
+    let du_max = dmc
+        .du_max
+        .map(|v| {
+            per_channel(
+                c,
+                "nominal.dmc.du_max",
+                v,
+                m,
+                "one per MV, in the order of data.u",
+            )
+        })
+        .transpose()?;
+    if let Some(&limit) = du_max.iter().flatten().find(|&&v| v.is_nan() || v <= 0.0) {
+        return Err(c.invalid(
+            "nominal.dmc.du_max",
+            format!(
+                "must be a positive move per sample (inf for none), got {}",
+                crate::number(limit)
+            ),
+        ));
+    }
     let spec = DmcSpec {
         prediction_horizon,
         control_horizon,
@@ -179,6 +200,7 @@ fn check_dmc(
         weight_convention,
         estimator,
         preview: dmc.preview,
+        du_max,
     };
     Ok((
         NominalConfig::Controller(ControllerSpec::Dmc(spec)),

@@ -267,6 +267,7 @@ pub(super) struct RawDmc {
     pub(super) move_suppression: Option<Values>,
     pub(super) u_min: Option<Values>,
     pub(super) u_max: Option<Values>,
+    pub(super) du_max: Option<Values>,
     #[serde(default, deserialize_with = "weight_convention")]
     pub(super) weight_convention: Option<WeightConvention>,
     #[serde(default)]

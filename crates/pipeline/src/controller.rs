@@ -60,6 +60,9 @@ pub struct DmcSpec {
     pub estimator: DmcEstimator,
     /// Whether the controller sees the future set-points.
     pub preview: bool,
+    /// The largest move |Δu| per sample of each MV that the DMC's QP allows (`None`:
+    /// unbounded).
+    pub du_max: Option<Vec<f64>>,
 }
 
 /// The offset-free LQ MPC (Kalman predictor on the disturbance-augmented model,
@@ -127,8 +130,8 @@ pub struct Controller {
 #[derive(Debug, Clone)]
 enum Law {
     /// A DMC of any shape as configured (preview included), and the MV limits in absolute
-    /// units that its QP holds (`None`: unconstrained).
-    Dmc(Box<MimoDmc>, Option<Box<Limits>>),
+    /// units and move limits that its QP holds (`None`: unconstrained).
+    Dmc(Box<MimoDmc>, Option<Box<Held>>),
     /// The offset-free LQ MPC, which runs in absolute units, and its operating point
     /// (u_offset, y_offset) for the replay of deviation variables.
     Lq(Box<LqMpc>, Box<(Vec<f64>, Vec<f64>)>),
@@ -167,6 +170,7 @@ impl Controller {
         let mpc = |source| mpc_error(spec.name(), &what, source);
         let law = match spec {
             ControllerSpec::Dmc(dmc) => {
+                let spec_rate = &dmc.du_max;
                 let Some(tfm) = model.transfer() else {
                     return Err(invalid(
                         "nominal.source",
@@ -187,17 +191,24 @@ impl Controller {
                 } else {
                     MimoDmc::new(mimo_dmc_config(dmc), tfm)
                 };
+                let rate = spec_rate.clone();
                 let dmc = dmc.map_err(mpc)?;
-                // MV limits make the DMC's QP hold them, at the loop's operating point.
-                match limits {
-                    None => Law::Dmc(Box::new(dmc), None),
-                    Some(limits) => {
-                        let u_offset = offsets.0.map_or_else(|| vec![0.0; m], <[f64]>::to_vec);
-                        let dmc = dmc
-                            .with_constraints(Some(input_bounds(limits, &u_offset, p)))
-                            .map_err(mpc)?;
-                        Law::Dmc(Box::new(dmc), Some(Box::new(limits.clone())))
-                    }
+                // MV limits and move limits make the DMC's QP hold them, at the loop's
+                // operating point.
+                if limits.is_none() && rate.is_none() {
+                    Law::Dmc(Box::new(dmc), None)
+                } else {
+                    let limits = Limits {
+                        u_min: limits
+                            .map_or_else(|| vec![f64::NEG_INFINITY; m], |l| l.u_min.clone()),
+                        u_max: limits.map_or_else(|| vec![f64::INFINITY; m], |l| l.u_max.clone()),
+                    };
+                    let held = Held { limits, rate };
+                    let u_offset = offsets.0.map_or_else(|| vec![0.0; m], <[f64]>::to_vec);
+                    let dmc = dmc
+                        .with_constraints(Some(held.bounds(&u_offset, p)))
+                        .map_err(mpc)?;
+                    Law::Dmc(Box::new(dmc), Some(Box::new(held)))
                 }
             }
             ControllerSpec::OffsetFreeLq(lq) => {
@@ -367,8 +378,8 @@ impl Controller {
     /// variables there); `None` for another controller or an unconstrained DMC.
     fn dmc_at(&self, u_offset: &[f64]) -> Option<std::result::Result<MimoDmc, nomsens_mpc::Error>> {
         match &self.law {
-            Law::Dmc(dmc, Some(limits)) => {
-                Some(dmc.with_constraints(Some(input_bounds(limits, u_offset, dmc.n_outputs()))))
+            Law::Dmc(dmc, Some(held)) => {
+                Some(dmc.with_constraints(Some(held.bounds(u_offset, dmc.n_outputs()))))
             }
             _ => None,
         }
@@ -512,6 +523,23 @@ fn check_dmc_lengths(dmc: &DmcSpec, p: usize, m: usize) -> Result<()> {
             ));
         }
     }
+    if let Some(rate) = &dmc.du_max {
+        if rate.len() != m {
+            return Err(invalid(
+                "nominal.dmc.du_max",
+                format!("must list {m} values (one per MV), got {}", rate.len()),
+            ));
+        }
+        if let Some(&v) = rate.iter().find(|&&v| v.is_nan() || v <= 0.0) {
+            return Err(invalid(
+                "nominal.dmc.du_max",
+                format!(
+                    "must be a positive move per sample (inf for none), got {}",
+                    nomsens_lti::number_text(v)
+                ),
+            ));
+        }
+    }
     if let DmcEstimator::FilteredBias { gains } = &dmc.estimator
         && gains.len() != p
     {
@@ -542,20 +570,38 @@ fn siso_dmc_config(dmc: &DmcSpec) -> DmcConfig {
     }
 }
 
-/// The QP's input bounds of `limits` at the operating point `u_offset` (deviation
-/// variables), no bound on the moves or the outputs.
-fn input_bounds(limits: &Limits, u_offset: &[f64], p: usize) -> MimoConstraints {
-    let m = u_offset.len();
-    MimoConstraints {
-        input: (0..m)
-            .map(|j| Bounds {
-                min: limits.u_min[j] - u_offset[j],
-                max: limits.u_max[j] - u_offset[j],
-            })
-            .collect(),
-        rate: vec![Bounds::UNBOUNDED; m],
-        output: vec![Bounds::UNBOUNDED; p],
-        output_slack_weight: 1e3,
+/// What a DMC's QP holds: MV limits in absolute units (±∞ for none) and, when given, the
+/// largest move per sample of each MV.
+#[derive(Debug, Clone)]
+struct Held {
+    limits: Limits,
+    rate: Option<Vec<f64>>,
+}
+
+impl Held {
+    /// The QP's bounds at the operating point `u_offset` (deviation variables), no bound
+    /// on the outputs of a DMC of `p` CVs.
+    fn bounds(&self, u_offset: &[f64], p: usize) -> MimoConstraints {
+        let m = u_offset.len();
+        MimoConstraints {
+            input: (0..m)
+                .map(|j| Bounds {
+                    min: self.limits.u_min[j] - u_offset[j],
+                    max: self.limits.u_max[j] - u_offset[j],
+                })
+                .collect(),
+            rate: (0..m)
+                .map(|j| match &self.rate {
+                    Some(rate) => Bounds {
+                        min: -rate[j],
+                        max: rate[j],
+                    },
+                    None => Bounds::UNBOUNDED,
+                })
+                .collect(),
+            output: vec![Bounds::UNBOUNDED; p],
+            output_slack_weight: 1e3,
+        }
     }
 }
 

@@ -51,6 +51,7 @@
 //!     weight_convention: WeightConvention::Linear,
 //!     estimator: DmcEstimator::Bias,
 //!     preview: false,
+//!     du_max: None,
 //! };
 //! let spec = LoopSpec {
 //!     model: ModelSpec::Transfer { elements: vec![vec![element]], domain: Domain::Continuous },

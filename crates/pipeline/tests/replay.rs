@@ -43,6 +43,7 @@ fn spec(lambda: f64) -> LoopSpec {
             weight_convention: WeightConvention::Linear,
             estimator: DmcEstimator::Bias,
             preview: false,
+            du_max: None,
         })),
     }
 }

@@ -58,6 +58,7 @@ fn a_three_by_four_table_of_ninety_coefficients() {
             weight_convention: nomsens_mpc::WeightConvention::Linear,
             estimator: DmcEstimator::Bias,
             preview: false,
+            du_max: None,
         })),
     };
     let system = System::new(&spec, 1.0).unwrap();

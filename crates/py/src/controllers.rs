@@ -183,6 +183,7 @@ Dmc {
             weight_convention,
             estimator: gain.map_or(DmcEstimator::Bias, |gain| DmcEstimator::FilteredBias { gains: vec![gain] }),
             preview,
+            du_max: None,
         };
         let g0 = Model::from_tfm(DiscreteTfm::from(model.tf.clone())).map_err(value_error)?;
         let limits = limits(u_min.map(|v| vec![v]), u_max.map(|v| vec![v]), 1)?;
@@ -267,6 +268,7 @@ MultivariableDmc {
             weight_convention: convention(weight_convention)?,
             estimator: bias_gain.map_or(DmcEstimator::Bias, |gains| DmcEstimator::FilteredBias { gains }),
             preview: false,
+            du_max: None,
         };
         let g0 = Model::from_tfm(model.tfm.clone()).map_err(value_error)?;
         let nominal = nominal_of(&ControllerSpec::Dmc(spec.clone()), &g0, None, limits)?;

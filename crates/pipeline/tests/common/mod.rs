@@ -37,6 +37,7 @@ pub fn tuning(lambda: [f64; 2]) -> DmcSpec {
         weight_convention: WeightConvention::Linear,
         estimator: DmcEstimator::Bias,
         preview: false,
+        du_max: None,
     }
 }
 
