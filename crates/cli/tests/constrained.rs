@@ -299,3 +299,50 @@ fn a_move_limit_is_held_and_replayed() {
     let run = nomsens_in(&directory, &["assess", "bad.toml", "-o", "bad"]);
     assert_user_error(&run, &["nominal.dmc.du_max", "positive"]);
 }
+
+/// The offset-free LQ MPC clips u to its limits: the TCLab run `sp_cons_ml1` (heaters at
+/// 0 or 100 % on 5 % of the samples) is assessed against its replay twin, the LQ MPC itself
+/// run on G0, clipping included. The limits are the controller's: with them it replays its
+/// moves to 99.99 %; without them (or with limits it never reaches) it does not make the
+/// recorded moves of the heater that sat at 100 %, and the linear twin's matched Ivar of
+/// T2 differs from the replay twin's.
+#[test]
+fn the_lq_mpc_is_compared_with_its_replay_twin() {
+    let directory = scratch("constrained-lq");
+    let source = examples_dir().join("tclab");
+    std::fs::create_dir_all(directory.join("runs")).unwrap();
+    std::fs::copy(
+        source.join("runs/sp_cons_ml1.csv"),
+        directory.join("runs/sp_cons_ml1.csv"),
+    )
+    .unwrap();
+    let config = std::fs::read_to_string(source.join("sp_cons_ml1.toml")).unwrap();
+    let wide = config
+        .replace("u_min = [0.0, 0.0]", "u_min = [-1e6, -1e6]")
+        .replace("u_max = [100.0, 100.0]", "u_max = [1e6, 1e6]");
+    let plain = config
+        .replace("u_min = [0.0, 0.0]\n", "")
+        .replace("u_max = [100.0, 100.0]\n", "");
+    let mut reports = Vec::new();
+    for (name, text) in [("limits", &config), ("wide", &wide), ("plain", &plain)] {
+        std::fs::write(directory.join(format!("{name}.toml")), text).unwrap();
+        let run = nomsens_in(&directory, &["assess", &format!("{name}.toml"), "-o", name]);
+        assert!(run.status.success(), "{name}: {}", stderr(&run));
+        reports.push(report_json(&directory.join(name)));
+    }
+    let twins: Vec<&str> = reports
+        .iter()
+        .map(|r| r["cvs"][0]["matched_ivar"]["twin"].as_str().unwrap())
+        .collect();
+    assert_eq!(twins, ["replay", "replay", "linear"]);
+    let fit = |r: &Value, j: usize| r["controller_replay"]["fit_percent"][j].as_f64().unwrap();
+    assert!(fit(&reports[0], 0) > 99.9 && fit(&reports[0], 1) > 99.9);
+    assert!(fit(&reports[1], 1) < 50.0 && fit(&reports[2], 1) < 50.0);
+    let index = |r: &Value| r["cvs"][1]["matched_ivar"]["index"].as_f64().unwrap();
+    let (replay, linear) = (index(&reports[0]), index(&reports[2]));
+    assert!(
+        (replay - linear).abs() > 0.01 * linear,
+        "{replay} against {linear}"
+    );
+    assert_eq!(reports[0]["verdict"]["effect"], "degrades");
+}

@@ -132,9 +132,10 @@ enum Law {
     /// A DMC of any shape as configured (preview included), and the MV limits in absolute
     /// units and move limits that its QP holds (`None`: unconstrained).
     Dmc(Box<MimoDmc>, Option<Box<Held>>),
-    /// The offset-free LQ MPC, which runs in absolute units, and its operating point
-    /// (u_offset, y_offset) for the replay of deviation variables.
-    Lq(Box<LqMpc>, Box<(Vec<f64>, Vec<f64>)>),
+    /// The offset-free LQ MPC, which runs in absolute units, its operating point
+    /// (u_offset, y_offset) for the replay of deviation variables, and whether it clips u
+    /// to a finite limit.
+    Lq(Box<LqMpc>, Box<(Vec<f64>, Vec<f64>)>, bool),
     /// A given linear controller, and the model it is closed around.
     Linear(Box<LinearController>, Box<DiscreteSs>),
 }
@@ -223,6 +224,7 @@ impl Controller {
                     Some(l) => (l.u_min.clone(), l.u_max.clone()),
                     None => (vec![f64::NEG_INFINITY; m], vec![f64::INFINITY; m]),
                 };
+                let clipped = u_min.iter().chain(&u_max).any(|v| v.is_finite());
                 let u_offset = offsets.0.map_or_else(|| vec![0.0; m], <[f64]>::to_vec);
                 let y_offset = offsets.1.map_or_else(|| vec![0.0; p], <[f64]>::to_vec);
                 let config = LqMpcConfig {
@@ -243,6 +245,7 @@ impl Controller {
                 Law::Lq(
                     Box::new(LqMpc::new(config).map_err(mpc)?),
                     Box::new((u_offset, y_offset)),
+                    clipped,
                 )
             }
             ControllerSpec::Linear(law) => {
@@ -336,7 +339,7 @@ impl Controller {
                 }
                 (s, tf, realisations, r, None)
             }
-            Law::Lq(lq, _) => {
+            Law::Lq(lq, ..) => {
                 let nominal = lq.nominal_loop().map_err(mpc)?;
                 let description = "offset_free_lq: exact, from the controller's linear realisation (Kalman predictor, target and LQR gain)".to_string();
                 let (s, tf, r) = loop_sensitivity(name, description, &nominal, s0_error)?;
@@ -371,7 +374,7 @@ impl Controller {
     /// Whether the controller's law holds MV limits of its own (a DMC with limits: its
     /// QP), so that it is not the linear law S0 describes while a limit binds.
     pub fn is_constrained(&self) -> bool {
-        matches!(self.law, Law::Dmc(_, Some(_)))
+        matches!(self.law, Law::Dmc(_, Some(_)) | Law::Lq(_, _, true))
     }
 
     /// The DMC with its limits moved to the operating point `u_offset` (deviation
@@ -412,6 +415,9 @@ impl Controller {
         model: &DiscreteSs,
         (set_points, disturbances, shown): (Channels<'_>, Channels<'_>, Channels<'_>),
     ) -> Option<std::result::Result<Vec<Vec<f64>>, nomsens_mpc::Error>> {
+        if let Law::Lq(lq, offsets, true) = &self.law {
+            return Some(lq_twin_run(lq, offsets, model, (set_points, shown)));
+        }
         let dmc = match self.dmc_at(u_offset)? {
             Ok(dmc) => dmc,
             Err(error) => return Some(Err(error)),
@@ -447,7 +453,7 @@ impl Controller {
             Law::Linear(law, _) => {
                 law.replay(&matrix(set_points), &matrix(outputs), &matrix(inputs))
             }
-            Law::Lq(lq, offsets) => {
+            Law::Lq(lq, offsets, _) => {
                 // The LQ MPC runs in absolute units: the deviation record is shifted back
                 // by the operating point, and its inputs into deviations again.
                 let (u_offset, y_offset) = offsets.as_ref();
@@ -603,6 +609,42 @@ impl Held {
             output_slack_weight: 1e3,
         }
     }
+}
+
+/// The LQ MPC's twin: `lq` (in absolute units, its operating point `offsets`, its
+/// clipping included) on y = C·x + shown, x(k+1) = A·x + B·(u − u_offset), from rest.
+fn lq_twin_run(
+    lq: &LqMpc,
+    offsets: &(Vec<f64>, Vec<f64>),
+    model: &DiscreteSs,
+    (set_points, shown): (Channels<'_>, Channels<'_>),
+) -> std::result::Result<Vec<Vec<f64>>, nomsens_mpc::Error> {
+    let (u_offset, y_offset) = offsets;
+    let n = set_points.first().map_or(0, |c| c.len());
+    let (p, m) = (y_offset.len(), u_offset.len());
+    let mut state = lq.new_state();
+    let mut x = nalgebra::DVector::zeros(model.n_states());
+    let mut next = nalgebra::DVector::zeros(model.n_states());
+    let mut inputs = nalgebra::DVector::zeros(m);
+    let (mut y, mut r, mut u) = (vec![0.0; p], vec![0.0; p], vec![0.0; m]);
+    let mut out = vec![vec![0.0; n]; p];
+    for k in 0..n {
+        let measured = model.c() * &x;
+        for i in 0..p {
+            out[i][k] = measured[i] + shown[i][k];
+            y[i] = out[i][k] + y_offset[i];
+            r[i] = set_points[i][k] + y_offset[i];
+        }
+        lq.step(&state, &r, &mut u)?;
+        lq.update(&mut state, &u, &y)?;
+        for j in 0..m {
+            inputs[j] = u[j] - u_offset[j];
+        }
+        next.gemv(1.0, model.a(), &x, 0.0);
+        next.gemv(1.0, model.b(), &inputs, 1.0);
+        std::mem::swap(&mut x, &mut next);
+    }
+    Ok(out)
 }
 
 /// The twin's closed loop: `dmc` stepped on y = C·x + shown, x(k+1) = A·x + B·[u; d].

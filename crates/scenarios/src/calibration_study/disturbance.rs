@@ -43,12 +43,12 @@ pub enum DisturbanceClass {
     /// autoregressive output disturbance per CV of [`DISTURBANCE_SIZE`] / 2 and a
     /// correlation time of three settling times. Only the DMC loops run it.
     Measured,
-    /// The DMC holding MV limits in its QP ([`crate::calibration_study::Controller::constrained`]),
-    /// set where the loop's own MVs sit at a limit for about a fifth of the week, under an
-    /// unmeasured first-order autoregressive output disturbance per CV of
-    /// [`DISTURBANCE_SIZE`] and a correlation time of three settling times. The matched
-    /// Ivar is the replay twin's (the constrained DMC run on G0). Only the DMC loops run
-    /// it.
+    /// The controller holding MV limits ([`crate::calibration_study::Controller::constrained`]:
+    /// the DMC's QP, the LQ MPC's clipping), set where the loop's own MVs sit at a limit for
+    /// about a fifth of the week, under an unmeasured first-order autoregressive output
+    /// disturbance per CV of [`DISTURBANCE_SIZE`] and a correlation time of three settling
+    /// times. The matched Ivar is the replay twin's (the controller run on G0). The DMC
+    /// loops and the LQ MPC's run it.
     Constrained,
 }
 
@@ -80,13 +80,17 @@ impl DisturbanceClass {
     }
 
     /// Whether the class runs on `study_loop`: a measured disturbance needs a controller
-    /// with feedforward, and MV limits one that holds them in its law: the DMC loops.
+    /// with feedforward (the DMC loops), MV limits one that holds them in its law (the DMC
+    /// loops' QP, the LQ MPC's clipping).
     pub fn runs_on(self, study_loop: StudyLoop) -> bool {
-        !matches!(self, Self::Measured | Self::Constrained)
-            || matches!(
+        match self {
+            Self::Measured => matches!(
                 study_loop,
                 StudyLoop::SisoDmc | StudyLoop::WoodBerryDmc | StudyLoop::ShellDmc
-            )
+            ),
+            Self::Constrained => study_loop != StudyLoop::SisoPi,
+            _ => true,
+        }
     }
 
     /// The class named `name` ([`DisturbanceClass::name`]).

@@ -238,7 +238,7 @@ pub enum Controller {
 impl Controller {
     /// The loop's controller, built on its model.
     pub fn build(study_loop: StudyLoop) -> Result<Self> {
-        Self::build_with(study_loop, false)
+        Self::build_with(study_loop, false, None)
     }
 
     /// The loop's DMC with a measured disturbance through the loop's disturbance path,
@@ -248,18 +248,21 @@ impl Controller {
             study_loop,
             StudyLoop::SisoDmc | StudyLoop::WoodBerryDmc | StudyLoop::ShellDmc
         )
-        .then(|| Self::build_with(study_loop, true))
+        .then(|| Self::build_with(study_loop, true, None))
         .transpose()
     }
 
     /// The loop's DMC holding the MV bounds `bounds` in its QP (no bound on the moves or
-    /// the outputs); `None` for a loop without a DMC.
+    /// the outputs), or its offset-free LQ MPC clipping u to them; `None` for the loop
+    /// under a given linear controller.
     pub fn constrained(
         study_loop: StudyLoop,
         bounds: Vec<nomsens_mpc::Bounds>,
     ) -> Result<Option<Self>> {
-        let Self::Dmc(dmc) = Self::build(study_loop)? else {
-            return Ok(None);
+        let dmc = match Self::build(study_loop)? {
+            Self::Dmc(dmc) => dmc,
+            Self::Lq(_) => return Self::build_with(study_loop, false, Some(&bounds)).map(Some),
+            Self::Linear(_) => return Ok(None),
         };
         let (p, m) = (dmc.n_outputs(), dmc.n_inputs());
         let constraints = nomsens_mpc::MimoConstraints {
@@ -273,7 +276,11 @@ impl Controller {
         ))))
     }
 
-    fn build_with(study_loop: StudyLoop, feedforward: bool) -> Result<Self> {
+    fn build_with(
+        study_loop: StudyLoop,
+        feedforward: bool,
+        bounds: Option<&[nomsens_mpc::Bounds]>,
+    ) -> Result<Self> {
         let model = model(study_loop)?;
         let (p, m) = model.shape();
         Ok(match study_loop {
@@ -327,8 +334,14 @@ impl Controller {
                     input_weight: DMatrix::identity(m, m),
                     u_offset: vec![0.0; m],
                     y_offset: vec![0.0; p],
-                    u_min: vec![f64::NEG_INFINITY; m],
-                    u_max: vec![f64::INFINITY; m],
+                    u_min: bounds.map_or_else(
+                        || vec![f64::NEG_INFINITY; m],
+                        |b| b.iter().map(|b| b.min).collect(),
+                    ),
+                    u_max: bounds.map_or_else(
+                        || vec![f64::INFINITY; m],
+                        |b| b.iter().map(|b| b.max).collect(),
+                    ),
                     sample_time: study_loop.sample_time(),
                 })?))
             }

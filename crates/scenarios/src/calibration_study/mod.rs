@@ -263,8 +263,8 @@ struct Prepared {
     controller: Controller,
     /// The DMC with the measured disturbance's feedforward (DMC loops only).
     feedforward: Option<Controller>,
-    /// The DMC holding MV limits where the loop's own MVs sit at them for about a fifth
-    /// of a week (DMC loops only).
+    /// The controller holding MV limits where the loop's own MVs sit at them for about a
+    /// fifth of a week (the DMC loops and the LQ MPC's).
     constrained: Option<Controller>,
     model: nomsens_lti::DiscreteTfm,
     s0: nomsens_lti::DiscreteSs,
@@ -370,7 +370,7 @@ fn simulate(
         DisturbanceClass::Constrained => prepared
             .constrained
             .as_ref()
-            .expect("the class runs on DMC loops only"),
+            .expect("the class runs on loops with limits only"),
         _ => &prepared.controller,
     };
     let real = plant(study_loop, case.channel, case.mismatch)?.to_ss()?;
@@ -393,9 +393,10 @@ fn simulate(
 /// The share of a week at which the constrained class's MVs sit at their upper limits.
 const AT_LIMIT: f64 = 0.2;
 
-/// The loop's DMC with an upper limit on each MV at the level its own MV exceeds for
+/// The loop's controller with an upper limit on each MV at the level its own MV exceeds for
 /// [`AT_LIMIT`] of a pilot week (the model's plant, set-points and the constrained
-/// class's disturbance from a fixed seed); `None` for a loop without a DMC.
+/// class's disturbance from a fixed seed); `None` for the loop under a given linear
+/// controller.
 fn constrained_controller(
     study_loop: StudyLoop,
     controller: &Controller,
@@ -483,7 +484,7 @@ fn run_case(case: &CalibrationCase, prepared: &Prepared) -> Result<CaseOutcome> 
     match result {
         Ok(evidence) => {
             let per_cv: Vec<Option<Evidence>> = if constrained {
-                let controller = prepared.constrained.as_ref().expect("a DMC loop");
+                let controller = prepared.constrained.as_ref().expect("a loop with limits");
                 replay_twin(
                     controller,
                     prepared,
