@@ -74,13 +74,29 @@ impl<'a> RecordedLoop<'a> {
         outputs: &[&'a [f64]],
         model: &NominalModel,
     ) -> Result<Self> {
+        Self::simulated(set_points, (inputs, &[]), outputs, model)
+    }
+
+    /// The record whose model outputs G0·[u; d] are simulated from zero state, G0 with
+    /// one input per MV and then per DV.
+    fn simulated(
+        set_points: &[&'a [f64]],
+        (inputs, disturbances): (&[&'a [f64]], &[&'a [f64]]),
+        outputs: &[&'a [f64]],
+        model: &NominalModel,
+    ) -> Result<Self> {
+        let q = disturbances.len();
         Self::validate_measured(
             set_points,
             inputs,
             outputs,
-            (model.n_outputs(), model.n_inputs()),
+            (model.n_outputs(), model.n_inputs().saturating_sub(q)),
         )?;
-        let simulated = model.simulate_channels(inputs)?;
+        let n = set_points[0].len();
+        check_channels("disturbances", disturbances, q, "the model's DV inputs", n)?;
+        check_finite_channels("disturbance", disturbances)?;
+        let all: Vec<&[f64]> = inputs.iter().chain(disturbances).copied().collect();
+        let simulated = model.simulate_channels(&all)?;
         // An unstable or badly scaled model can overflow even on finite input.
         let views: Vec<&[f64]> = simulated.iter().map(Vec::as_slice).collect();
         check_finite_channels("model_output", &views)?;
@@ -89,7 +105,7 @@ impl<'a> RecordedLoop<'a> {
             inputs: inputs.to_vec(),
             outputs: outputs.to_vec(),
             model_outputs: simulated.into_iter().map(Cow::Owned).collect(),
-            disturbances: Vec::new(),
+            disturbances: disturbances.to_vec(),
         })
     }
 
@@ -139,31 +155,15 @@ impl<'a> RecordedLoop<'a> {
         model: &NominalModel,
     ) -> Result<Self> {
         let q = disturbances.len();
-        let m = model
-            .n_inputs()
-            .checked_sub(q)
-            .filter(|&m| m > 0)
-            .ok_or(Error::ChannelCount {
+        if model.n_inputs() <= q {
+            return Err(Error::ChannelCount {
                 what: "model inputs",
                 expected: inputs.len() + q,
                 found: model.n_inputs(),
                 reason: "one per MV and one per DV",
-            })?;
-        Self::validate_measured(set_points, inputs, outputs, (model.n_outputs(), m))?;
-        let n = set_points[0].len();
-        check_channels("disturbances", disturbances, q, "the model's DV inputs", n)?;
-        check_finite_channels("disturbance", disturbances)?;
-        let all: Vec<&[f64]> = inputs.iter().chain(disturbances).copied().collect();
-        let simulated = model.simulate_channels(&all)?;
-        let views: Vec<&[f64]> = simulated.iter().map(Vec::as_slice).collect();
-        check_finite_channels("model_output", &views)?;
-        Ok(Self {
-            set_points: set_points.to_vec(),
-            inputs: inputs.to_vec(),
-            outputs: outputs.to_vec(),
-            model_outputs: simulated.into_iter().map(Cow::Owned).collect(),
-            disturbances: disturbances.to_vec(),
-        })
+            });
+        }
+        Self::simulated(set_points, (inputs, disturbances), outputs, model)
     }
 
     /// The record with the measured disturbances `disturbances` (DVs, one signal per DV)

@@ -39,7 +39,7 @@ use nomsens_lti::{DiscreteTf, DiscreteTfm};
 use pulp::Arch;
 
 use crate::config::{DmcConfig, MimoConstraints, MimoDmcConfig, MimoEstimator};
-use crate::dmc_checks::{effective_weights, first_moves_gain, is_zero, model_horizon, validate};
+use crate::dmc_checks::{effective_weights, first_moves_gain, model_horizon, step_table, validate};
 use crate::dmc_state::MimoDmcState;
 use crate::feedforward::Feedforward;
 use crate::qp::{QpProblem, QpSpec};
@@ -216,17 +216,7 @@ impl MimoDmc {
         };
         let p = config.prediction_horizon;
         let m = config.control_horizon;
-        let mut step_response = vec![0.0; ny * nu * (n + 1)];
-        for i in 0..ny {
-            for j in 0..nu {
-                let element = model.element(i, j);
-                if !is_zero(element) {
-                    let step = element.step(n + 1);
-                    step_response[(i * nu + j) * (n + 1)..(i * nu + j + 1) * (n + 1)]
-                        .copy_from_slice(&step);
-                }
-            }
-        }
+        let step_response = step_table(model, n);
         let s = |i: usize, j: usize, idx: usize| step_response[(i * nu + j) * (n + 1) + idx.min(n)];
         let dynamic_matrix = DMatrix::from_fn(p * ny, m * nu, |row, col| {
             let (t, i) = (row / ny + 1, row % ny);

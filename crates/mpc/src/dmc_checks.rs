@@ -386,3 +386,20 @@ pub(crate) fn settling_horizon(
     };
     Ok(required.max(1))
 }
+
+/// The step coefficients s_ij(0..=N) of every channel of `model` (N = `n`), channel
+/// (i, j) at `(i·nu + j)·(N + 1) ..`; zero for a channel without effect.
+pub(crate) fn step_table(model: &DiscreteTfm, n: usize) -> Vec<f64> {
+    let (ny, nu) = model.shape();
+    let mut table = vec![0.0; ny * nu * (n + 1)];
+    for i in 0..ny {
+        for j in 0..nu {
+            let element = model.element(i, j);
+            if !is_zero(element) {
+                let start = (i * nu + j) * (n + 1);
+                table[start..start + n + 1].copy_from_slice(&element.step(n + 1));
+            }
+        }
+    }
+    table
+}

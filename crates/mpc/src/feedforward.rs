@@ -24,7 +24,7 @@
 use nalgebra::DMatrix;
 use nomsens_lti::DiscreteTfm;
 
-use crate::dmc_checks::is_zero;
+use crate::dmc_checks::step_table;
 
 /// The DV channels' step coefficients and the law's feedforward gains.
 #[derive(Debug, Clone)]
@@ -53,17 +53,7 @@ impl Feedforward {
         let (ny, nd) = model.shape();
         let nu = gain.nrows();
         let n = model_horizon;
-        let mut steps = vec![0.0; ny * nd * (n + 1)];
-        for i in 0..ny {
-            for v in 0..nd {
-                let element = model.element(i, v);
-                if !is_zero(element) {
-                    let step = element.step(n + 1);
-                    steps[(i * nd + v) * (n + 1)..(i * nd + v + 1) * (n + 1)]
-                        .copy_from_slice(&step);
-                }
-            }
-        }
+        let steps = step_table(model, n);
         let s = |i: usize, v: usize, idx: usize| steps[(i * nd + v) * (n + 1) + idx.min(n)];
         let mut law = vec![0.0; nu * nd * n];
         for a in 0..nu {
