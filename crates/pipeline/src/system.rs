@@ -21,7 +21,8 @@ pub struct LoopSpec {
     pub y_offset: Option<Vec<f64>>,
     /// The DVs' operating point (q values), when known: the model sees d − d_offset.
     pub d_offset: Option<Vec<f64>>,
-    /// The MV limits, when known (the saturation check; the LQ MPC clips to them).
+    /// The MV limits, when known: the saturation check, and the limits a DMC's QP holds
+    /// and the LQ MPC clips to (the replay twin then gives the matched Ivar).
     pub limits: Option<Limits>,
     /// Where S0 comes from.
     pub nominal: NominalSpec,
