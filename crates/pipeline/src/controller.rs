@@ -625,11 +625,13 @@ fn lq_twin_run(
     let mut state = lq.new_state();
     let mut x = nalgebra::DVector::zeros(model.n_states());
     let mut next = nalgebra::DVector::zeros(model.n_states());
+    // Preallocated: the twin's steps allocate nothing.
+    let mut measured = nalgebra::DVector::zeros(model.n_outputs());
     let mut inputs = nalgebra::DVector::zeros(m);
     let (mut y, mut r, mut u) = (vec![0.0; p], vec![0.0; p], vec![0.0; m]);
     let mut out = vec![vec![0.0; n]; p];
     for k in 0..n {
-        let measured = model.c() * &x;
+        measured.gemv(1.0, model.c(), &x, 0.0);
         for i in 0..p {
             out[i][k] = measured[i] + shown[i][k];
             y[i] = out[i][k] + y_offset[i];
@@ -658,11 +660,13 @@ fn twin_run(
     let mut state = dmc.new_state()?;
     let mut x = nalgebra::DVector::zeros(model.n_states());
     let mut next = nalgebra::DVector::zeros(model.n_states());
+    // Preallocated: the twin's steps allocate nothing.
+    let mut measured = nalgebra::DVector::zeros(model.n_outputs());
     let mut inputs = nalgebra::DVector::zeros(m + q);
     let (mut y, mut r, mut d) = (vec![0.0; p], vec![0.0; p], vec![0.0; q]);
     let mut out = vec![vec![0.0; n]; p];
     for k in 0..n {
-        let measured = model.c() * &x;
+        measured.gemv(1.0, model.c(), &x, 0.0);
         for i in 0..p {
             y[i] = measured[i] + shown[i][k];
             r[i] = set_points[i][k];

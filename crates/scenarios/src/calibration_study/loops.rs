@@ -460,8 +460,9 @@ impl Controller {
         let (mut u, mut y) = (DMatrix::zeros(n, m), DMatrix::zeros(n, p));
         let (mut yk, mut rk) = (vec![0.0; p], vec![0.0; p]);
         let mut inputs = DVector::zeros(m + 1);
+        let mut measured = DVector::zeros(p);
         for k in 0..n {
-            let measured = plant.c() * &x;
+            measured.gemv(1.0, plant.c(), &x, 0.0);
             for i in 0..p {
                 yk[i] = measured[i] + v[(k, i)];
                 rk[i] = r[(k, i)];
