@@ -342,3 +342,29 @@ fn hostile_dv_inputs_get_one_line_or_an_assessment() {
         }
     }
 }
+
+/// A DMC with preview and a DV: S0 is taken from the DMC without preview at the same N
+/// (the longest settling over the MV's and the DV's channels), so the nominal loop's S0
+/// is the one of the DMC without preview (its order and spectral radius), and the replay
+/// of the previewing DMC runs on the data.
+#[test]
+fn preview_with_a_dv_keeps_the_nominal_loop() {
+    let directory = scratch("dv-preview");
+    write_data(&directory.join("run.csv"), 1.0, (0.0, 0.0, 0.0), false, 13);
+    let plain = config("run.csv", true, "");
+    let preview = plain.replace(
+        "weight_convention = \"linear\"\n",
+        "weight_convention = \"linear\"\npreview = true\n",
+    );
+    std::fs::write(directory.join("plain.toml"), &plain).unwrap();
+    std::fs::write(directory.join("preview.toml"), &preview).unwrap();
+    let a = assess(&directory, "plain.toml", "plain");
+    let b = assess(&directory, "preview.toml", "preview");
+    assert_eq!(a["nominal"]["s0_order"], b["nominal"]["s0_order"]);
+    let (ra, rb) = (
+        a["nominal"]["spectral_radius"].as_f64().unwrap(),
+        b["nominal"]["spectral_radius"].as_f64().unwrap(),
+    );
+    assert!((ra - rb).abs() <= 1e-9, "{ra} against {rb}");
+    assert!(b["controller_replay"]["fit_percent"][0].is_number());
+}
