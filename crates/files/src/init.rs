@@ -326,6 +326,11 @@ impl InitGuess {
         role(&mut t, "r", &self.set_points, "the set-point", p);
         role(&mut t, "u", &self.inputs, "the controller output (MV)", m);
         role(&mut t, "y", &self.outputs, "the measured output (CV)", p);
+        line(
+            &mut t,
+            "# d = []",
+            "the measured disturbances (DVs, feedforward), if any: their headers; G0 then has a column per DV after the MVs'",
+        );
         match &self.time {
             Some(header) => line(
                 &mut t,
@@ -474,6 +479,8 @@ fn multivariable_placeholders(p: usize, m: usize) -> String {
          # cv_weight = {}                   # one per CV\n\
          # move_suppression = {}            # one per MV\n\
          # weight_convention = \"linear\"     # \"linear\" (textbook DMC) or \"squared\" (MATLAB)\n\
+         # u_min = {}                       # MV limits its QP holds (and du_max, moves per sample): the verdict then uses the replay twin\n\
+         # u_max = {}\n\
          \n[assess]\n\
          # acf_lags = 30                    # each segment needs at least 4 x acf_lags samples\n",
         matrix("[1.0]"),
@@ -483,6 +490,8 @@ fn multivariable_placeholders(p: usize, m: usize) -> String {
         list("0.0", p),
         list("1.0", p),
         list("10.0", m),
+        list("0.0", m),
+        list("100.0", m),
     )
 }
 
