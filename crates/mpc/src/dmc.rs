@@ -441,7 +441,8 @@ impl MimoDmc {
     fn state_with(&self, qp: Option<QpProblem>) -> MimoDmcState {
         let (ny, nu) = (self.n_outputs, self.n_inputs);
         let p = self.config.prediction_horizon;
-        let stacked = if qp.is_some() { p * ny } else { 0 };
+        // The free response and target: the QP's, and a zone step's.
+        let stacked = p * ny;
         let reference = if self.config.preview { p * ny } else { 0 };
         MimoDmcState::new(
             nu,

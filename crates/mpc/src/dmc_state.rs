@@ -30,8 +30,8 @@ pub struct MimoDmcState {
     pub(crate) past_term_ahead: ProductsAhead,
     pub(crate) model_output_ahead: ProductsAhead,
     pub(crate) qp: Option<QpProblem>,
-    /// The free response and the target over the horizon (P·ny, output index fastest);
-    /// empty for an unconstrained controller.
+    /// The free response and the target over the horizon (P·ny, output index fastest),
+    /// of a constrained step or a zone step.
     pub(crate) free_response: Vec<f64>,
     pub(crate) target: Vec<f64>,
     /// With preview, r(k+1..k+P) (P·ny, sample by sample); empty without.

@@ -141,6 +141,24 @@ pub enum Error {
         /// The upper bound.
         max: f64,
     },
+    /// A CV's zone at a control step is not an interval: an end is NaN, low > high, or
+    /// low = +∞ or high = −∞.
+    #[error("the zone of CV {output} at control step {step_idx} is [{low_text}, {high_text}], not an interval", low_text = nomsens_lti::number_text(*.low), high_text = nomsens_lti::number_text(*.high))]
+    InvalidZone {
+        /// The CV (output index).
+        output: usize,
+        /// The control step (sample) index.
+        step_idx: usize,
+        /// The zone's low limit.
+        low: f64,
+        /// The zone's high limit.
+        high: f64,
+    },
+    /// Zone control was asked of a DMC with preview: a zone has no future set-points.
+    #[error(
+        "zone control needs a DMC without preview (a zone has no future set-points to preview)"
+    )]
+    ZonesWithPreview,
     /// One channel's bound pair of a multivariable controller is NaN or has min > max.
     #[error("{field}[{index}]: min = {min_text} and max = {max_text} are not a valid interval", min_text = nomsens_lti::number_text(*.min), max_text = nomsens_lti::number_text(*.max))]
     InvalidChannelBounds {

@@ -27,7 +27,7 @@
 
 use nalgebra::DMatrix;
 
-use crate::{Error, LinearController, LqMpc, MimoDmc, Result};
+use crate::{Bounds, Error, LinearController, LqMpc, MimoDmc, Result};
 
 /// A controller that can be replayed on a recorded loop (module documentation).
 pub trait Replay {
@@ -121,6 +121,82 @@ impl MimoDmc {
         input: &DMatrix<f64>,
         disturbance: &DMatrix<f64>,
     ) -> Result<DMatrix<f64>> {
+        let ny = self.n_outputs();
+        // Sample-major, so that the step sees r(k), r(k+1), … as one slice.
+        let n = setpoint.nrows();
+        let r: Vec<f64> = if setpoint.shape() == (n, ny) {
+            (0..n * ny)
+                .map(|idx| setpoint[(idx / ny, idx % ny)])
+                .collect()
+        } else {
+            Vec::new()
+        };
+        self.replay_with(
+            setpoint,
+            (output, input, disturbance),
+            |dmc, state, y, d, k| dmc.step_measured(state, y, d, &r[k * ny..]),
+        )
+    }
+
+    /// [`MimoDmc::replay_measured`] of a zone-controlled DMC ([`MimoDmc::step_in_zones`]):
+    /// each CV's zone at each sample is `[low, high]` (n_samples × ny each, in deviation
+    /// variables; a set-point CV's low and high both its set-point, ±∞ for an open side).
+    ///
+    /// # Errors
+    /// As [`MimoDmc::replay_measured`], with `"low"` or `"high"` named for a shape or a
+    /// NaN, and those of [`MimoDmc::step_in_zones`].
+    pub fn replay_in_zones(
+        &self,
+        (low, high): (&DMatrix<f64>, &DMatrix<f64>),
+        output: &DMatrix<f64>,
+        input: &DMatrix<f64>,
+        disturbance: &DMatrix<f64>,
+    ) -> Result<DMatrix<f64>> {
+        let (n, ny) = (output.nrows(), self.n_outputs());
+        for (field, limit) in [("low", low), ("high", high)] {
+            if limit.shape() != (n, ny) {
+                return Err(Error::ShapeMismatch {
+                    field,
+                    expected: (n, ny),
+                    found: limit.shape(),
+                });
+            }
+            if let Some(idx) = limit.iter().position(|v| v.is_nan()) {
+                return Err(Error::NonFiniteSample {
+                    field,
+                    sample_idx: idx % n.max(1),
+                    value: limit[idx],
+                });
+            }
+        }
+        let mut zones = vec![Bounds::UNBOUNDED; ny];
+        self.replay_with(
+            output,
+            (output, input, disturbance),
+            |dmc, state, y, d, k| {
+                for (i, zone) in zones.iter_mut().enumerate() {
+                    *zone = Bounds::new(low[(k, i)], high[(k, i)]);
+                }
+                dmc.step_in_zones(state, y, d, &zones)
+            },
+        )
+    }
+
+    /// The DMC's replay loop: `step` computes û(k) on the state, y(k), d(k) and k; the
+    /// recorded u(k) then feeds the memory. `setpoint` is checked as the record's
+    /// set-points (a zone replay passes the outputs, which it does not read).
+    fn replay_with(
+        &self,
+        setpoint: &DMatrix<f64>,
+        (output, input, disturbance): (&DMatrix<f64>, &DMatrix<f64>, &DMatrix<f64>),
+        mut step: impl for<'s> FnMut(
+            &MimoDmc,
+            &'s mut crate::MimoDmcState,
+            &[f64],
+            &[f64],
+            usize,
+        ) -> Result<&'s [f64]>,
+    ) -> Result<DMatrix<f64>> {
         let (ny, nu, nd) = (self.n_outputs(), self.n_inputs(), self.n_disturbances());
         let channels = Channels {
             setpoints: ny,
@@ -136,10 +212,6 @@ impl MimoDmc {
                 found: disturbance.shape(),
             });
         }
-        // Sample-major, so that the step sees r(k), r(k+1), … as one slice.
-        let r: Vec<f64> = (0..n * ny)
-            .map(|idx| setpoint[(idx / ny, idx % ny)])
-            .collect();
         let mut state = self.new_state()?;
         let mut replayed = DMatrix::zeros(n, nu);
         let (mut y, mut d) = (vec![0.0; ny], vec![0.0; nd]);
@@ -147,7 +219,7 @@ impl MimoDmc {
         for k in 0..n {
             row_into(output, k, &mut y);
             row_into(disturbance, k, &mut d);
-            let computed = self.step_measured(&mut state, &y, &d, &r[k * ny..])?;
+            let computed = step(self, &mut state, &y, &d, k)?;
             for (j, &u) in computed.iter().enumerate() {
                 replayed[(k, j)] = u;
             }

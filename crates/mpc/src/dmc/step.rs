@@ -4,6 +4,7 @@
 
 use nomsens_lti::DiscreteTfm;
 
+use crate::config::Bounds;
 use crate::dmc_checks::check_measurement;
 use crate::dmc_state::MimoDmcState;
 use crate::feedforward::Feedforward;
@@ -64,7 +65,46 @@ impl MimoDmc {
         self.step_with(
             state,
             (measured_output, Some(measured_disturbance)),
-            setpoint,
+            Target::SetPoint(setpoint),
+            Law::Configured {
+                always_solve: false,
+            },
+        )
+    }
+
+    /// Zone (range) control: as [`MimoDmc::step_measured`], but each CV is kept within its
+    /// zone `zones[i]` (one per CV, in deviation variables) rather than at a set-point.
+    /// The error the cost weighs at each sample t of the horizon is the prediction's
+    /// distance outside the zone: the target is the free response clamped to the zone,
+    /// target_i(k+t) = min(max(f_i(k+t), low_i), high_i), so a CV predicted inside its zone
+    /// costs nothing and one predicted outside is driven to the nearer limit (the
+    /// zone-control formulation of DMC-type products; docs/method.md §9). A zone of zero
+    /// width [r, r] is the set-point r, and the step is then the set-point step (the same
+    /// law, formed from the free response; equal to rounding). An infinite end leaves that
+    /// side open; a zone (−∞, ∞) leaves the CV uncontrolled. The controller's QP, when it
+    /// has constraints, holds its limits as in a set-point step; without constraints the
+    /// moves are the unconstrained plan's first moves, K·(target − f).
+    ///
+    /// # Errors
+    /// As [`MimoDmc::step_measured`]; [`Error::LengthMismatch`] (`"zones"`) without one
+    /// zone per CV, [`Error::InvalidZone`] for a zone that is not an interval, and
+    /// [`Error::ZonesWithPreview`] for a DMC with preview.
+    pub fn step_in_zones<'s>(
+        &self,
+        state: &'s mut MimoDmcState,
+        measured_output: &[f64],
+        measured_disturbance: &[f64],
+        zones: &[Bounds],
+    ) -> Result<&'s [f64]> {
+        if self.config.preview {
+            return Err(Error::ZonesWithPreview);
+        }
+        self.check_disturbance(measured_disturbance, state.step_idx)?;
+        check_zones(zones, self.n_outputs, state.step_idx)?;
+        self.step_with(
+            state,
+            (measured_output, Some(measured_disturbance)),
+            Target::Zones(zones),
             Law::Configured {
                 always_solve: false,
             },
@@ -120,7 +160,7 @@ impl MimoDmc {
         self.step_with(
             state,
             (measured_output, None),
-            setpoint,
+            Target::SetPoint(setpoint),
             Law::Configured { always_solve: true },
         )
     }
@@ -135,7 +175,12 @@ impl MimoDmc {
         measured_output: &[f64],
         setpoint: &[f64],
     ) -> Result<&'s [f64]> {
-        self.step_with(state, (measured_output, None), setpoint, Law::Unconstrained)
+        self.step_with(
+            state,
+            (measured_output, None),
+            Target::SetPoint(setpoint),
+            Law::Unconstrained,
+        )
     }
 
     #[inline]
@@ -144,7 +189,7 @@ impl MimoDmc {
         &self,
         state: &'s mut MimoDmcState,
         (measured_output, measured_disturbance): (&[f64], Option<&[f64]>),
-        setpoint: &[f64],
+        target: Target<'_>,
         law: Law,
     ) -> Result<&'s [f64]> {
         let (ny, nu) = (self.n_outputs, self.n_inputs);
@@ -166,9 +211,16 @@ impl MimoDmc {
         }
         let step_idx = state.step_idx;
         check_measurement("measured_output", measured_output, ny, step_idx)?;
-        self.check_setpoint(setpoint, step_idx)?;
-        if self.config.preview {
-            self.fill_reference(&mut state.reference, setpoint);
+        // A zone step forms the free response (and clamps it) whether or not a QP follows.
+        let (setpoint, explicit) = match target {
+            Target::SetPoint(setpoint) => (setpoint, constrained),
+            Target::Zones(_) => (&[][..], true),
+        };
+        if let Target::SetPoint(setpoint) = target {
+            self.check_setpoint(setpoint, step_idx)?;
+            if self.config.preview {
+                self.fill_reference(&mut state.reference, setpoint);
+            }
         }
         if let Some(feedforward) = &self.feedforward {
             if state.dv.current.len() != feedforward.n_disturbances() {
@@ -183,11 +235,11 @@ impl MimoDmc {
             }
         }
         // The unconstrained law with the plain bias reads y(k) itself as its level.
-        if constrained || self.filter_gains.is_some() {
+        if explicit || self.filter_gains.is_some() {
             self.estimate(state, measured_output);
         }
-        if constrained {
-            self.constrained_moves(state, setpoint, always_solve)?;
+        if explicit {
+            self.explicit_moves(state, target, always_solve)?;
         } else {
             // Σ_j Σ_n g_j(n)·Δu_j(k−n) for every output move in one pass over the windows
             // (every other step from the part the step before computed ahead, adding only
@@ -350,30 +402,21 @@ impl MimoDmc {
         }
     }
 
-    /// The constrained step's moves into `state.input_move`: the free response over the
-    /// horizon (from the estimator's level), the target (r(k) held, or the preview), then
-    /// the QP (module `qp`).
-    fn constrained_moves(
+    /// The moves of a constrained or zone step into `state.input_move`: the free response
+    /// over the horizon (from the estimator's level), the target (r(k) held, the preview,
+    /// or the free response clamped to the zones), then the QP (module `qp`), or without
+    /// one the unconstrained plan's first moves K·(target − f).
+    fn explicit_moves(
         &self,
         state: &mut MimoDmcState,
-        setpoint: &[f64],
+        target: Target<'_>,
         always_solve: bool,
     ) -> Result<()> {
         let (ny, nu) = (self.n_outputs, self.n_inputs);
         let len = self.model_horizon + 1;
         let preview = self.config.preview;
-        for (row, (free, target)) in state
-            .free_response
-            .iter_mut()
-            .zip(state.target.iter_mut())
-            .enumerate()
-        {
+        for (row, free) in state.free_response.iter_mut().enumerate() {
             *free = state.level[row % ny];
-            *target = if preview {
-                state.reference[row]
-            } else {
-                setpoint[row % ny]
-            };
         }
         for i in 0..ny {
             for j in 0..nu {
@@ -387,7 +430,30 @@ impl MimoDmc {
         if let Some(feedforward) = &self.feedforward {
             feedforward.add_to_free_response(&state.dv, &mut state.free_response);
         }
+        for (row, (goal, &free)) in state
+            .target
+            .iter_mut()
+            .zip(&state.free_response)
+            .enumerate()
+        {
+            *goal = match target {
+                Target::SetPoint(_) if preview => state.reference[row],
+                Target::SetPoint(setpoint) => setpoint[row % ny],
+                // Validated: low ≤ high, neither NaN.
+                Target::Zones(zones) => free.clamp(zones[row % ny].min, zones[row % ny].max),
+            };
+        }
         let Some(qp) = state.qp.as_mut() else {
+            // The unconstrained plan's first moves.
+            for (a, input_move) in state.input_move.iter_mut().enumerate() {
+                let mut acc = 0.0;
+                for (row, (&goal, &free)) in
+                    state.target.iter().zip(&state.free_response).enumerate()
+                {
+                    acc += self.gain[(a, row)] * (goal - free);
+                }
+                *input_move = acc;
+            }
             return Ok(());
         };
         let shortcut = !always_solve
@@ -404,6 +470,42 @@ impl MimoDmc {
         state.input_move.copy_from_slice(qp.first_moves());
         Ok(())
     }
+}
+
+/// What a step drives the CVs to.
+#[derive(Debug, Clone, Copy)]
+enum Target<'a> {
+    /// The set-points r(k) (and with preview r(k+1..k+P)), sample-major.
+    SetPoint(&'a [f64]),
+    /// A zone per CV.
+    Zones(&'a [Bounds]),
+}
+
+/// One zone per CV, each an interval.
+fn check_zones(zones: &[Bounds], ny: usize, step_idx: usize) -> Result<()> {
+    if zones.len() != ny {
+        return Err(Error::LengthMismatch {
+            field: "zones",
+            expected: ny,
+            found: zones.len(),
+        });
+    }
+    for (output, zone) in zones.iter().enumerate() {
+        let valid = !zone.min.is_nan()
+            && !zone.max.is_nan()
+            && zone.min <= zone.max
+            && zone.min != f64::INFINITY
+            && zone.max != f64::NEG_INFINITY;
+        if !valid {
+            return Err(Error::InvalidZone {
+                output,
+                step_idx,
+                low: zone.min,
+                high: zone.max,
+            });
+        }
+    }
+    Ok(())
 }
 
 /// Which law a step runs.
