@@ -9,9 +9,12 @@ use nomsens_mpc::MAX_MIMO_CHANNELS;
 use nomsens_pipeline::{Limits, Settings, SettingsSpec};
 
 use crate::error::{Error, Result, quoted};
-use crate::raw::{BadValuesName, DecimalName, DelimiterName, Names, RawAssess, RawData, Values};
+use crate::raw::{
+    BadValuesName, DecimalName, DelimiterName, Names, RawAssess, RawData, RawLimit, RawZone, Values,
+};
 use crate::spec::{
     BadValues, BaseSpec, ColumnNames, CsvOptions, DataSpec, ModeSelection, Selection, TimePoint,
+    ZoneLimit, ZoneSpec,
 };
 use crate::time::parse_iso;
 use crate::toml_error::table_name;
@@ -73,7 +76,11 @@ impl<'a> Checker<'a> {
 
 /// The `[data]` table: the file, the columns (one per channel), the dialect and the
 /// selection.
-pub(crate) fn check_data(c: &Checker<'_>, data: RawData) -> Result<DataSpec> {
+pub(crate) fn check_data(
+    c: &Checker<'_>,
+    data: RawData,
+    zones: Option<std::collections::BTreeMap<String, RawZone>>,
+) -> Result<DataSpec> {
     let time_point = |value: Option<toml::Value>, key: &str| -> Result<Option<TimePoint>> {
         let field = format!("data.{key}");
         let date_time = |d: crate::time::DateTime| TimePoint::DateTime {
@@ -181,7 +188,7 @@ pub(crate) fn check_data(c: &Checker<'_>, data: RawData) -> Result<DataSpec> {
             "= \",\" cannot go with delimiter = \",\"; set delimiter to the file's (usually \";\")",
         ));
     }
-    let columns = check_names(c, data.r, data.u, data.y, data.d)?;
+    let columns = check_names(c, data.r, data.u, data.y, data.d, zones)?;
     Ok(DataSpec {
         path: c.resolve(&c.required(data.path, "data", "path", "the loop's CSV")?),
         columns: ColumnNames {
@@ -209,24 +216,39 @@ pub(crate) fn check_data(c: &Checker<'_>, data: RawData) -> Result<DataSpec> {
     })
 }
 
-/// The column lists: non-empty (the DVs may be none), within the channel limit, as many
-/// set-points as outputs, no header used twice.
+/// The column lists: non-empty (the DVs may be none, the set-points too when every CV has
+/// a zone), within the channel limit, one set-point per CV without a zone, no header used
+/// twice; and the zones, each keyed by a CV's header.
 fn check_names(
     c: &Checker<'_>,
-    r: Names,
+    r: Option<Names>,
     u: Names,
     y: Names,
     d: Option<Names>,
+    zones: Option<std::collections::BTreeMap<String, RawZone>>,
 ) -> Result<ColumnNames> {
-    let (r, u, y) = (r.into_vec(), u.into_vec(), y.into_vec());
+    let (u, y) = (u.into_vec(), y.into_vec());
     let d = d.map(Names::into_vec).unwrap_or_default();
-    for (key, names) in [("data.r", &r), ("data.u", &u), ("data.y", &y)] {
+    for (key, names) in [("data.u", &u), ("data.y", &y)] {
         if names.is_empty() {
             return Err(c.invalid(
                 key,
-                "is an empty list; name one column per CV (r, y) or MV (u)",
+                "is an empty list; name one column per CV (y) or MV (u)",
             ));
         }
+    }
+    let zones = check_zones(c, zones.unwrap_or_default(), &y)?;
+    let n_zoned = zones.iter().filter(|z| z.is_some()).count();
+    let r = match r {
+        Some(r) => r.into_vec(),
+        None if n_zoned == y.len() => Vec::new(),
+        None => vec![crate::raw::default_r()],
+    };
+    if r.is_empty() && n_zoned < y.len() {
+        return Err(c.invalid(
+            "data.r",
+            "is an empty list; name one set-point column per CV without a zone",
+        ));
     }
     for (key, names) in [
         ("data.r", &r),
@@ -244,29 +266,48 @@ fn check_names(
             ));
         }
     }
-    if r.len() != y.len() {
+    if r.len() != y.len() - n_zoned {
         return Err(c.invalid(
             "data.r",
-            format!(
-                "lists {} set-point columns but data.y lists {} outputs; give one set-point per CV, in the order of data.y",
-                r.len(),
-                y.len()
-            ),
+            if n_zoned == 0 {
+                format!(
+                    "lists {} set-point columns but data.y lists {} outputs; give one set-point per CV, in the order of data.y",
+                    r.len(),
+                    y.len()
+                )
+            } else {
+                format!(
+                    "lists {} set-point columns but {} of the {} CVs of data.y have no zone; give one set-point per CV without a zone, in the order of data.y (a CV with a zone has none)",
+                    r.len(),
+                    y.len() - n_zoned,
+                    y.len()
+                )
+            },
         ));
     }
-    let all: Vec<(&str, &String)> = r
+    let mut zone_columns: Vec<(String, &String)> = Vec::new();
+    for (zone, cv) in zones.iter().zip(&y) {
+        let Some(zone) = zone else { continue };
+        for (limit, end) in [(&zone.low, "low"), (&zone.high, "high")] {
+            if let ZoneLimit::Column(name) = limit {
+                zone_columns.push((format!("zones.\"{}\".{end}", quoted(cv)), name));
+            }
+        }
+    }
+    let all: Vec<(String, &String)> = r
         .iter()
-        .map(|n| ("data.r", n))
-        .chain(u.iter().map(|n| ("data.u", n)))
-        .chain(y.iter().map(|n| ("data.y", n)))
-        .chain(d.iter().map(|n| ("data.d", n)))
+        .map(|n| ("data.r".to_string(), n))
+        .chain(u.iter().map(|n| ("data.u".to_string(), n)))
+        .chain(y.iter().map(|n| ("data.y".to_string(), n)))
+        .chain(d.iter().map(|n| ("data.d".to_string(), n)))
+        .chain(zone_columns)
         .collect();
     for (index, (key, name)) in all.iter().enumerate() {
         if let Some((other, _)) = all[..index].iter().find(|(_, n)| n == name) {
             return Err(c.invalid(
                 key,
                 format!(
-                    "names the column \"{}\" that {other} names too; each set-point, MV, CV and DV is a column of its own",
+                    "names the column \"{}\" that {other} names too; each set-point, MV, CV, DV and zone limit is a column of its own",
                     quoted(name)
                 ),
             ));
@@ -274,11 +315,74 @@ fn check_names(
     }
     Ok(ColumnNames {
         set_points: r,
+        zones,
         inputs: u,
         outputs: y,
         disturbances: d,
         time: ("t".to_string(), false),
     })
+}
+
+/// The `[zones]` tables: each keyed by a CV's header of `data.y`, with at least one
+/// limit; constants not NaN, and low ≤ high where both are constants.
+fn check_zones(
+    c: &Checker<'_>,
+    zones: std::collections::BTreeMap<String, RawZone>,
+    y: &[String],
+) -> Result<Vec<Option<ZoneSpec>>> {
+    let mut out = vec![None; y.len()];
+    for (cv, zone) in zones {
+        let key = format!("zones.\"{}\"", quoted(&cv));
+        let Some(index) = y.iter().position(|name| *name == cv) else {
+            let hint = crate::suggest::closest(&cv, y.iter().map(String::as_str))
+                .map_or_else(String::new, |name| {
+                    format!(" (did you mean \"{}\"?)", quoted(name))
+                });
+            return Err(c.invalid(
+                &key,
+                format!("is not a CV: a zone is keyed by a header of data.y{hint}"),
+            ));
+        };
+        let limit = |value: Option<RawLimit>, end: &str, open: f64| -> Result<ZoneLimit> {
+            match value {
+                None => Ok(ZoneLimit::Constant(open)),
+                Some(RawLimit::Column(name)) if name.trim().is_empty() => Err(c.invalid(
+                    &format!("{key}.{end}"),
+                    "is an empty header; give a column's header or a number",
+                )),
+                Some(RawLimit::Column(name)) => Ok(ZoneLimit::Column(name)),
+                Some(RawLimit::Constant(v)) if v.is_nan() => Err(c.invalid(
+                    &format!("{key}.{end}"),
+                    "is NaN; give a number (inf for an open end) or a column's header",
+                )),
+                Some(RawLimit::Constant(v)) => Ok(ZoneLimit::Constant(v)),
+            }
+        };
+        if zone.low.is_none() && zone.high.is_none() {
+            return Err(c.invalid(
+                &key,
+                "has neither low nor high; a zone needs at least one limit (a CV with neither is not controlled)",
+            ));
+        }
+        let spec = ZoneSpec {
+            low: limit(zone.low, "low", f64::NEG_INFINITY)?,
+            high: limit(zone.high, "high", f64::INFINITY)?,
+        };
+        if let (ZoneLimit::Constant(low), ZoneLimit::Constant(high)) = (&spec.low, &spec.high)
+            && !(low <= high && *low != f64::INFINITY && *high != f64::NEG_INFINITY)
+        {
+            return Err(c.invalid(
+                &key,
+                format!(
+                    "has low = {} above high = {}; a zone is an interval, low ≤ high",
+                    nomsens_lti::number_text(*low),
+                    nomsens_lti::number_text(*high)
+                ),
+            ));
+        }
+        out[index] = Some(spec);
+    }
+    Ok(out)
 }
 
 /// The `[assess]` table: the settings (validated by the pipeline) and the base case.

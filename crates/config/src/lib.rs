@@ -76,7 +76,7 @@ pub use nominal::MAX_IDENTIFY_ORDER;
 pub use nomsens_lti::number_text as number;
 pub use spec::{
     BadValues, BaseSpec, ColumnNames, Config, CsvOptions, DataSpec, IdentifyFile, ModeSelection,
-    ModelSource, NominalConfig, Selection, StepResponseFile, TimePoint,
+    ModelSource, NominalConfig, Selection, StepResponseFile, TimePoint, ZoneLimit, ZoneSpec,
 };
 
 use check::{Checker, check_assess, check_data};
@@ -116,7 +116,7 @@ impl Config {
             TimeUnitName::Minutes => TimeUnit::Minutes,
             TimeUnitName::Hours => TimeUnit::Hours,
         };
-        let data = check_data(&c, data)?;
+        let data = check_data(&c, data, raw.zones)?;
         let shape = (data.columns.outputs.len(), data.columns.inputs.len());
         let n_disturbances = data.columns.disturbances.len();
         let model::ModelTable {
@@ -145,6 +145,32 @@ impl Config {
                     spec.name()
                 ),
             ));
+        }
+        if let Some(cv) = data
+            .columns
+            .zones
+            .iter()
+            .zip(&data.columns.outputs)
+            .find_map(|(zone, cv)| zone.as_ref().map(|_| cv))
+        {
+            let key = format!("zones.\"{}\"", error::quoted(cv));
+            match &nominal {
+                NominalConfig::Controller(nomsens_pipeline::ControllerSpec::Dmc(dmc))
+                    if dmc.preview =>
+                {
+                    return Err(c.invalid(
+                        &key,
+                        "needs a DMC without preview: a zone has no future set-points; set nominal.dmc.preview = false",
+                    ));
+                }
+                NominalConfig::Controller(nomsens_pipeline::ControllerSpec::Dmc(_)) => {}
+                _ => {
+                    return Err(c.invalid(
+                        &key,
+                        "needs [nominal] source = \"dmc\": zone control is assessed by replaying the DMC's zone law on G0, and the other sources have no zones",
+                    ));
+                }
+            }
         }
         let (settings, base) = check_assess(&c, raw.assess, &data.columns.outputs)?;
         Ok(Self {

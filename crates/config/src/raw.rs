@@ -17,6 +17,25 @@ pub(super) struct RawConfig {
     pub(super) nominal: Option<RawNominal>,
     #[serde(default)]
     pub(super) assess: RawAssess,
+    /// Zone-controlled CVs, keyed by their header of `data.y` (none by default).
+    pub(super) zones: Option<std::collections::BTreeMap<String, RawZone>>,
+}
+
+/// One `[zones.CV]` table: the CV's low and high limits, each a column's header or a
+/// constant (an end not given is open).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawZone {
+    pub(super) low: Option<RawLimit>,
+    pub(super) high: Option<RawLimit>,
+}
+
+/// A zone limit as written: a constant, or the header of a column.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(untagged)]
+pub(super) enum RawLimit {
+    Constant(f64),
+    Column(String),
 }
 
 /// `time_unit` as written.
@@ -44,8 +63,8 @@ pub(super) enum DomainName {
 #[serde(deny_unknown_fields)]
 pub(super) struct RawData {
     pub(super) path: Option<String>,
-    #[serde(default = "default_r_names")]
-    pub(super) r: Names,
+    /// The set-points' headers: by default `r`, or none when every CV has a zone.
+    pub(super) r: Option<Names>,
     #[serde(default = "default_u_names")]
     pub(super) u: Names,
     #[serde(default = "default_y_names")]
@@ -122,9 +141,6 @@ impl Names {
     }
 }
 
-fn default_r_names() -> Names {
-    Names::One(default_r())
-}
 fn default_u_names() -> Names {
     Names::One(default_u())
 }
@@ -132,7 +148,7 @@ fn default_y_names() -> Names {
     Names::One(default_y())
 }
 
-fn default_r() -> String {
+pub(super) fn default_r() -> String {
     "r".to_string()
 }
 fn default_u() -> String {

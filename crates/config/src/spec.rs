@@ -9,11 +9,33 @@ use nomsens_pipeline::{
     ControllerSpec, GivenSpec, IdentifyStructure, Limits, ModelSpec, Settings, TimeUnit,
 };
 
+/// A zone limit: the header of a column, or a constant (±∞ for an open end).
+#[derive(Debug, Clone, PartialEq)]
+pub enum ZoneLimit {
+    /// A column of the data, read as the CVs are.
+    Column(String),
+    /// The same value at every sample.
+    Constant(f64),
+}
+
+/// A zone-controlled CV's zone (`[zones.CV]`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ZoneSpec {
+    /// The low limit (−∞ when not given).
+    pub low: ZoneLimit,
+    /// The high limit (+∞ when not given).
+    pub high: ZoneLimit,
+}
+
 /// Where the columns of a loop's CSV are.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ColumnNames {
-    /// Headers of the set-point columns, one per CV in CV order (default `r`).
+    /// Headers of the set-point columns, one per CV without a zone, in CV order (default
+    /// `r`; none when every CV has a zone).
     pub set_points: Vec<String>,
+    /// Per CV (in CV order), its zone when it is zone-controlled (`[zones]`); such a CV has
+    /// no set-point column.
+    pub zones: Vec<Option<ZoneSpec>>,
     /// Headers of the controller output (manipulated variable) columns, one per MV
     /// (default `u`).
     pub inputs: Vec<String>,

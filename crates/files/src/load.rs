@@ -4,10 +4,10 @@
 
 use std::path::{Path, PathBuf};
 
-use nomsens_config::{Config, ModelSource, NominalConfig, TimePoint};
+use nomsens_config::{Config, ModelSource, NominalConfig, TimePoint, ZoneLimit};
 use nomsens_pipeline::{
     BaseCase, Disturbances, Dropped, IdentifySpec, LoopSpec, Names, NominalSpec, Place, Provenance,
-    Record, TimeRange, TimeStamp,
+    Record, TimeRange, TimeStamp, Zone,
 };
 
 use crate::data::{
@@ -126,6 +126,22 @@ pub fn load(config: &Config) -> Result<Loaded> {
     ] {
         for name in names {
             requests.push(ColumnRequest::required(name, role, key));
+        }
+    }
+    // The zones' limit columns, after the signals: (CV, is high) per column read.
+    let mut zone_columns = Vec::new();
+    for (i, zone) in columns.zones.iter().enumerate() {
+        let Some(zone) = zone else { continue };
+        for (high, limit) in [(false, &zone.low), (true, &zone.high)] {
+            if let ZoneLimit::Column(name) = limit {
+                let end = if high { "high" } else { "low" };
+                requests.push(ColumnRequest::required(
+                    name,
+                    &format!("the {end} limit of {}'s zone", columns.outputs[i]),
+                    &format!("[zones.\"{}\"] {end}", columns.outputs[i]),
+                ));
+                zone_columns.push((i, high));
+            }
         }
     }
     let n_signals = requests.len();
@@ -266,14 +282,58 @@ pub fn load(config: &Config) -> Result<Loaded> {
             .map(|(_, values)| segments.gather(values))
             .unwrap_or_default()
     };
-    let set_points: Vec<Vec<f64>> = (0..p).map(&mut take).collect();
-    let inputs: Vec<Vec<f64>> = (p..p + m).map(&mut take).collect();
-    let outputs: Vec<Vec<f64>> = (p + m..2 * p + m).map(&mut take).collect();
-    let disturbances: Vec<Vec<f64>> = (2 * p + m..n_signals).map(&mut take).collect();
+    // The set-point columns are those of the CVs without a zone.
+    let n_r = columns.set_points.len();
+    let q = columns.disturbances.len();
+    let mut read_set_points = (0..n_r).map(&mut take).collect::<Vec<_>>().into_iter();
+    let inputs: Vec<Vec<f64>> = (n_r..n_r + m).map(&mut take).collect();
+    let outputs: Vec<Vec<f64>> = (n_r + m..n_r + m + p).map(&mut take).collect();
+    let disturbances: Vec<Vec<f64>> = (n_r + m + p..n_r + m + p + q).map(&mut take).collect();
+    let mut limit_columns = (n_r + m + p + q..n_signals).map(&mut take);
+    let n_kept = time_axis.len();
+    let mut zones: Vec<Option<Zone>> = columns
+        .zones
+        .iter()
+        .map(|zone| {
+            zone.as_ref().map(|zone| {
+                let (low, low_name) = limit_of(&zone.low, n_kept);
+                let (high, high_name) = limit_of(&zone.high, n_kept);
+                Zone {
+                    low_name,
+                    high_name,
+                    low,
+                    high,
+                }
+            })
+        })
+        .collect();
+    for &(i, high) in &zone_columns {
+        let values = limit_columns.next().unwrap_or_default();
+        if let Some(zone) = zones[i].as_mut() {
+            if high {
+                zone.high = values;
+            } else {
+                zone.low = values;
+            }
+        }
+    }
+    let mut set_point_names = columns.set_points.iter();
+    let (set_points, set_point_names): (Vec<Vec<f64>>, Vec<String>) = zones
+        .iter()
+        .map(|zone| match zone {
+            // Replaced by the zone's centre (`Record::with_zones`).
+            Some(_) => (vec![0.0; n_kept], String::new()),
+            None => (
+                read_set_points.next().unwrap_or_default(),
+                set_point_names.next().cloned().unwrap_or_default(),
+            ),
+        })
+        .unzip();
+    let zoned = zones.iter().any(Option::is_some);
     let names = Names {
         cvs: columns.outputs.clone(),
         mvs: columns.inputs.clone(),
-        set_points: columns.set_points.clone(),
+        set_points: set_point_names,
     };
     let record = Record::new(
         names,
@@ -288,6 +348,10 @@ pub fn load(config: &Config) -> Result<Loaded> {
             names: columns.disturbances.clone(),
             values: disturbances,
         })
+    })
+    .and_then(|record| match zoned {
+        true => record.with_zones(zones),
+        false => Ok(record),
     })
     .map_err(pipeline_error(config))?
     .with_dropped(Dropped {
@@ -465,4 +529,13 @@ fn read_text(path: &Path) -> Result<String> {
         path: path.to_path_buf(),
         source: std::io::Error::new(std::io::ErrorKind::InvalidData, error),
     })
+}
+
+/// A zone limit's values over `n` samples and its name: a column's are read later (an
+/// empty vector here, its header as the name), a constant's repeated.
+fn limit_of(limit: &ZoneLimit, n: usize) -> (Vec<f64>, String) {
+    match limit {
+        ZoneLimit::Column(name) => (Vec::new(), name.clone()),
+        ZoneLimit::Constant(value) => (vec![*value; n], value.to_string()),
+    }
 }

@@ -9,13 +9,13 @@ use std::borrow::Cow;
 use nomsens_assess::{Diagnosis, DiagnosisSettings, MEMORY_HORIZON, RecordedLoop};
 use rayon::prelude::*;
 
-use crate::controller::Estimation;
-use crate::error::{Error, Place, Result, assess_error};
+use crate::controller::{Controller, Estimation};
+use crate::error::{Error, Place, Result, assess_error, invalid};
 use crate::innovations::InnovationInputs;
 use crate::mismatch::{EstimatorInput, Mismatch};
 use crate::operating_point::Starts;
-use crate::record::{BaseCase, Disturbances, Dropped, Names, Provenance, Record, ranges};
-use crate::replay::{Replayed, Segment as ReplaySegment};
+use crate::record::{BaseCase, Disturbances, Dropped, Names, Provenance, Record, Zone, ranges};
+use crate::replay::{Replayed, Segment as ReplaySegment, SegmentZones};
 use crate::report::{DataQuality, Innovations, Report, SaturationSource, Signals, Sqr};
 use crate::settings::Settings;
 use crate::system::System;
@@ -55,6 +55,8 @@ pub struct Prepared<'s> {
     disturbances: Disturbances,
     /// Per DV, whether it moves within a segment kept.
     dv_moving: Vec<bool>,
+    /// Per CV, its zone (absolute units) when it is zone-controlled.
+    zones: Vec<Option<Zone>>,
     /// Per segment assessed, the operating point (u_offset then d_offset, y_offset).
     offsets: Vec<Offsets>,
     /// G0's inputs less their operating point, the MVs' then the DVs', when some offset
@@ -79,6 +81,8 @@ pub struct Findings {
     /// Whether the matched Ivar compares the loop with its replay twin (a controller that
     /// holds limits of its own) rather than the linear twin.
     twin: bool,
+    /// Per zone-controlled CV, its measures against the replay twin.
+    zones: Vec<Option<crate::twin::ZoneMeasures>>,
     mismatch: Mismatch,
     replay: Option<Replayed>,
     diagnoses: Vec<Diagnosis>,
@@ -180,6 +184,17 @@ impl<'s> Prepared<'s> {
                     record.names.mvs.len()
                 ),
             });
+        }
+        if record.is_zoned()
+            && !system
+                .nominal
+                .controller()
+                .is_some_and(Controller::takes_zones)
+        {
+            return Err(invalid(
+                "zones",
+                "zone control needs [nominal] source = \"dmc\" without preview: the DMC's zone law is the one nomsens replays (the other sources have no zones)",
+            ));
         }
         // Segments too short for the ACFs are dropped and counted.
         let minimum = settings.minimum_segment_length();
@@ -327,6 +342,7 @@ impl<'s> Prepared<'s> {
             dropped: _,
             base,
             disturbances,
+            zones,
         } = record;
         let (p, m) = (outputs.len(), inputs.len());
         let n = time.len();
@@ -483,6 +499,7 @@ impl<'s> Prepared<'s> {
             },
             disturbances,
             dv_moving,
+            zones,
             offsets,
             input_deviations,
             nominal_deviations,
@@ -494,6 +511,37 @@ impl<'s> Prepared<'s> {
             memory,
             warnings: Vec::new(),
         })
+    }
+
+    /// Each CV's zone over `range` less its `y_offset` (low, high), a set-point CV's both
+    /// its r − y_offset.
+    fn zone_deviations<'a>(
+        &'a self,
+        y_offset: &[f64],
+        range: &std::ops::Range<usize>,
+    ) -> SegmentZones<'a> {
+        let s = &self.signals;
+        let shift = |values: &'a [f64], offset: f64| -> Cow<'a, [f64]> {
+            let part = &values[range.clone()];
+            if offset == 0.0 {
+                Cow::Borrowed(part)
+            } else {
+                Cow::Owned(part.iter().map(|v| v - offset).collect())
+            }
+        };
+        let (low, high) = (0..s.outputs.len())
+            .map(|i| match &self.zones[i] {
+                Some(zone) => (
+                    shift(&zone.low, y_offset[i]),
+                    shift(&zone.high, y_offset[i]),
+                ),
+                None => (
+                    shift(&s.set_points[i], y_offset[i]),
+                    shift(&s.set_points[i], y_offset[i]),
+                ),
+            })
+            .unzip();
+        [low, high]
     }
 
     /// The signals of the record assessed, with ŷ and y0.
@@ -540,10 +588,12 @@ impl<'s> Prepared<'s> {
             .iter()
             .filter(|&&moves| moves > 0)
             .count();
+        let zoned = self.zones.iter().any(Option::is_some);
         let replay = || {
             self.system.nominal.controller().map(|controller| {
                 let segments = ranges(lengths).into_iter().zip(&self.offsets).map(
-                    |(range, (u_off, y_off))| -> (ReplaySegment<'_>, &[f64]) {
+                    |(range, (u_off, y_off))| -> (ReplaySegment<'_>, Option<SegmentZones<'_>>, &[f64]) {
+                        let zones = zoned.then(|| self.zone_deviations(y_off, &range));
                         (
                             [
                                 shifted(&s.set_points, y_off, &range),
@@ -551,6 +601,7 @@ impl<'s> Prepared<'s> {
                                 shifted(&s.inputs, &u_off[..m], &range),
                                 shifted(&self.disturbances.values, &u_off[m..], &range),
                             ],
+                            zones,
                             &u_off[..m],
                         )
                     },
@@ -574,10 +625,12 @@ impl<'s> Prepared<'s> {
                 self.settings,
                 (
                     moving,
-                    self.system
-                        .nominal
-                        .controller()
-                        .is_some_and(|c| c.is_constrained()),
+                    zoned
+                        || self
+                            .system
+                            .nominal
+                            .controller()
+                            .is_some_and(|c| c.is_constrained()),
                 ),
             )
         };
@@ -639,37 +692,58 @@ impl<'s> Prepared<'s> {
             estimate,
         );
         let mut mismatch = mismatch?;
-        // A controller that holds limits of its own is compared with its replay twin.
-        let twin = match (self.system.nominal.controller(), &mismatch.evidence) {
-            (Some(controller), Some(evidence)) if controller.is_constrained() => {
-                let set_points: Vec<Vec<f64>> = (0..p)
-                    .map(|i| {
-                        let mut out = Vec::with_capacity(s.time.len());
-                        for (range, (_, y_off)) in ranges(lengths).into_iter().zip(&self.offsets) {
-                            out.extend(s.set_points[i][range].iter().map(|r| r - y_off[i]));
-                        }
-                        out
-                    })
-                    .collect();
-                let residuals: Vec<Vec<f64>> = (0..p)
-                    .map(|i| {
-                        s.outputs[i]
-                            .iter()
-                            .zip(&s.model_outputs[i])
-                            .map(|(y, y_hat)| y - y_hat)
-                            .collect()
+        // A controller that holds limits of its own, or keeps CVs in zones, is compared
+        // with its replay twin.
+        let twin = match self.system.nominal.controller() {
+            Some(controller) if controller.is_constrained() || zoned => {
+                // A channel of CV i less that CV's operating point, segment by segment.
+                let deviation = |values: &[f64], i: usize| -> Vec<f64> {
+                    let mut out = Vec::with_capacity(s.time.len());
+                    for (range, (_, y_off)) in ranges(lengths).into_iter().zip(&self.offsets) {
+                        out.extend(values[range].iter().map(|v| v - y_off[i]));
+                    }
+                    out
+                };
+                let zones: Vec<Option<(Vec<f64>, Vec<f64>)>> = self
+                    .zones
+                    .iter()
+                    .enumerate()
+                    .map(|(i, zone)| {
+                        zone.as_ref()
+                            .map(|zone| (deviation(&zone.low, i), deviation(&zone.high, i)))
                     })
                     .collect();
                 let inputs = crate::twin::TwinInputs {
-                    set_points,
-                    residuals,
+                    set_points: (0..p).map(|i| deviation(&s.set_points[i], i)).collect(),
+                    zones,
+                    residuals: (0..p)
+                        .map(|i| {
+                            s.outputs[i]
+                                .iter()
+                                .zip(&s.model_outputs[i])
+                                .map(|(y, y_hat)| y - y_hat)
+                                .collect()
+                        })
+                        .collect(),
+                    outputs: (0..p).map(|i| deviation(&s.outputs[i], i)).collect(),
                     inputs: &u_dev,
                     u_offsets: self.offsets.iter().map(|(u, _)| &u[..m]).collect(),
                     segment_lengths: lengths,
                 };
                 let model = self.system.model.state_space()?;
-                match crate::twin::twin_evidence(controller, &model, evidence, &inputs) {
+                match crate::twin::twin_evidence(
+                    controller,
+                    &model,
+                    mismatch.evidence.as_ref(),
+                    &inputs,
+                ) {
                     Ok(twin) => twin,
+                    Err(error) if zoned => {
+                        mismatch.warnings.push(format!(
+                            "The replay twin could not be run ({error}): the zone-controlled CVs are not judged, and the matched Ivar of the others compares the loop with S0's unconstrained twin, which does not know the zones."
+                        ));
+                        None
+                    }
                     Err(error) => {
                         mismatch.warnings.push(format!(
                             "The replay twin could not be run ({error}): the matched Ivar compares the loop with S0's unconstrained twin instead, which mixes mismatch with saturation where a limit binds."
@@ -684,13 +758,47 @@ impl<'s> Prepared<'s> {
             .into_iter()
             .enumerate()
             .map(|(i, diagnosis)| {
-                let evidence = match &twin {
-                    Some(twin) => twin[i],
-                    None => mismatch.evidence.as_ref().and_then(|e| e.evidence()[i]),
+                let Some(zone) = &self.zones[i] else {
+                    let evidence = match &twin {
+                        Some(twin) => twin.evidence[i],
+                        None => mismatch.evidence.as_ref().and_then(|e| e.evidence()[i]),
+                    };
+                    return Ok(diagnosis.with_evidence(evidence));
                 };
-                diagnosis.with_evidence(evidence)
+                // A zone CV's indices are those of its violation against the replay
+                // twin's: the centre stands in for r, so that y − r is the violation.
+                let measures = twin.as_ref().and_then(|t| t.zones[i].as_ref());
+                let n = s.time.len();
+                let centre: Vec<f64> = (0..n).map(|k| zone.centre(k)).collect();
+                let (measured, nominal): (Vec<f64>, Vec<f64>) = match measures {
+                    Some(z) => (0..n)
+                        .map(|k| {
+                            (
+                                centre[k] + z.loop_violation[k],
+                                centre[k] + z.twin_violation[k],
+                            )
+                        })
+                        .unzip(),
+                    // No twin: nothing to compare with, so no index (as a CV whose
+                    // nominal error is constant).
+                    None => (0..n)
+                        .map(|k| (centre[k] + zone.violation(k, s.outputs[i][k]), centre[k]))
+                        .unzip(),
+                };
+                nomsens_assess::diagnose_segmented(
+                    &centre,
+                    &measured,
+                    &nominal,
+                    lengths,
+                    twin.as_ref().and_then(|t| t.evidence[i]),
+                    &diagnosis_settings,
+                )
+                .map_err(assess_error(
+                    Place::Data,
+                    &format!("CV {}'s zone violation in the diagnosis", self.names.cvs[i]),
+                ))
             })
-            .collect();
+            .collect::<Result<_>>()?;
         let innovations = innovations?;
         let variances = (0..p)
             .map(|i| {
@@ -707,6 +815,19 @@ impl<'s> Prepared<'s> {
                         })
                         .map_err(assess_error(Place::Data, "the control-error variance"))
                 };
+                if let Some(zone) = &self.zones[i] {
+                    // The zone violation's, the twin's NaN (null) when it could not run.
+                    let measures = twin.as_ref().and_then(|t| t.zones[i].as_ref());
+                    return Ok(match measures {
+                        Some(z) => (z.loop_variance, z.twin_variance),
+                        None => {
+                            let violation: Vec<f64> = (0..s.time.len())
+                                .map(|k| zone.violation(k, s.outputs[i][k]))
+                                .collect();
+                            (crate::twin::population_variance(&violation), f64::NAN)
+                        }
+                    });
+                }
                 Ok((variance(&s.outputs[i])?, variance(&s.nominal_outputs[i])?))
             })
             .collect::<Result<Vec<_>>>()?;
@@ -730,8 +851,12 @@ impl<'s> Prepared<'s> {
                     .collect::<Result<Vec<_>>>()?,
             ),
         };
+        let zones = twin
+            .as_ref()
+            .map_or_else(|| vec![None; p], |t| t.zones.clone());
         Ok(Findings {
             twin: twin.is_some(),
+            zones,
             mismatch,
             replay,
             diagnoses,

@@ -3,6 +3,8 @@
 //! which gives the nominal loop (S0, T_r, its spectral radius and orders), the
 //! innovations filter of its estimator, and its replay on a record.
 
+use std::borrow::Cow;
+
 use nalgebra::DMatrix;
 use nomsens_assess::NominalSensitivity;
 use nomsens_lti::DiscreteSs;
@@ -371,6 +373,11 @@ impl Controller {
         })
     }
 
+    /// Whether the controller can keep CVs in zones: a DMC without preview.
+    pub fn takes_zones(&self) -> bool {
+        matches!(&self.law, Law::Dmc(dmc, _) if !dmc.config().preview)
+    }
+
     /// Whether the controller's law holds MV limits of its own (a DMC with limits: its
     /// QP), so that it is not the linear law S0 describes while a limit binds.
     pub fn is_constrained(&self) -> bool {
@@ -395,39 +402,56 @@ impl Controller {
     pub(crate) fn replay_at(
         &self,
         u_offset: &[f64],
+        zones: Option<(Channels<'_>, Channels<'_>)>,
         signals: (Channels<'_>, Channels<'_>, Channels<'_>, Channels<'_>),
     ) -> std::result::Result<Vec<Vec<f64>>, nomsens_mpc::Error> {
         match self.dmc_at(u_offset) {
-            Some(dmc) => self.replay_in(Some(&dmc?), signals),
-            None => self.replay_in(None, signals),
+            Some(dmc) => self.replay_in(Some(&dmc?), zones, signals),
+            None => self.replay_in(None, zones, signals),
         }
     }
 
     /// The nominal twin's outputs of a segment: the configured controller (a constrained
-    /// DMC, its bounds at the segment's operating point `u_offset`) in closed loop on G0
-    /// (`model`, in state space: the MVs' columns, then the DVs') from rest, under the
-    /// set-points `set_points`, the DVs `disturbances` and the output disturbance `shown`
-    /// (all in deviation variables, one slice per channel). `None` for a controller that is
-    /// not a constrained DMC.
+    /// DMC, its bounds at the segment's operating point `u_offset`; a zone-controlled DMC
+    /// with or without bounds; the clipping LQ MPC) in closed loop on G0 (`model`, in
+    /// state space: the MVs' columns, then the DVs') from rest, under the set-points
+    /// `set_points` or, with `zones`, each CV's zone (low, high; a set-point CV's both its
+    /// set-point), the DVs `disturbances` and the output disturbance `shown` (all in
+    /// deviation variables, one slice per channel). `None` for a controller without a
+    /// twin (one that holds no limits, without zones).
     pub(crate) fn twin_at(
         &self,
         u_offset: &[f64],
         model: &DiscreteSs,
-        (set_points, disturbances, shown): (Channels<'_>, Channels<'_>, Channels<'_>),
+        (set_points, zones, disturbances, shown): (
+            Channels<'_>,
+            Option<(Channels<'_>, Channels<'_>)>,
+            Channels<'_>,
+            Channels<'_>,
+        ),
     ) -> Option<std::result::Result<Vec<Vec<f64>>, nomsens_mpc::Error>> {
-        if let Law::Lq(lq, offsets, true) = &self.law {
+        if let Law::Lq(lq, offsets, true) = &self.law
+            && zones.is_none()
+        {
             return Some(lq_twin_run(lq, offsets, model, (set_points, shown)));
         }
-        let dmc = match self.dmc_at(u_offset)? {
-            Ok(dmc) => dmc,
-            Err(error) => return Some(Err(error)),
+        let dmc = match (self.dmc_at(u_offset), &self.law) {
+            (Some(Ok(dmc)), _) => Cow::Owned(dmc),
+            (Some(Err(error)), _) => return Some(Err(error)),
+            (None, Law::Dmc(dmc, None)) if zones.is_some() => Cow::Borrowed(dmc.as_ref()),
+            (None, _) => return None,
         };
-        Some(twin_run(&dmc, model, (set_points, disturbances, shown)))
+        Some(twin_run(
+            &dmc,
+            model,
+            (set_points, zones, disturbances, shown),
+        ))
     }
 
     fn replay_in(
         &self,
         moved: Option<&MimoDmc>,
+        zones: Option<(Channels<'_>, Channels<'_>)>,
         (set_points, outputs, inputs, disturbances): (
             Channels<'_>,
             Channels<'_>,
@@ -444,12 +468,20 @@ impl Controller {
                 .collect()
         };
         let replayed = match &self.law {
-            Law::Dmc(dmc, _) => moved.unwrap_or(dmc).replay_measured(
-                &matrix(set_points),
-                &matrix(outputs),
-                &matrix(inputs),
-                &matrix(disturbances),
-            ),
+            Law::Dmc(dmc, _) => match zones {
+                Some((low, high)) => moved.unwrap_or(dmc).replay_in_zones(
+                    (&matrix(low), &matrix(high)),
+                    &matrix(outputs),
+                    &matrix(inputs),
+                    &matrix(disturbances),
+                ),
+                None => moved.unwrap_or(dmc).replay_measured(
+                    &matrix(set_points),
+                    &matrix(outputs),
+                    &matrix(inputs),
+                    &matrix(disturbances),
+                ),
+            },
             Law::Linear(law, _) => {
                 law.replay(&matrix(set_points), &matrix(outputs), &matrix(inputs))
             }
@@ -649,11 +681,17 @@ fn lq_twin_run(
     Ok(out)
 }
 
-/// The twin's closed loop: `dmc` stepped on y = C·x + shown, x(k+1) = A·x + B·[u; d].
+/// The twin's closed loop: `dmc` stepped on y = C·x + shown, x(k+1) = A·x + B·[u; d], at
+/// the set-points or, with `zones`, in each CV's zone.
 fn twin_run(
     dmc: &MimoDmc,
     model: &DiscreteSs,
-    (set_points, disturbances, shown): (Channels<'_>, Channels<'_>, Channels<'_>),
+    (set_points, zones, disturbances, shown): (
+        Channels<'_>,
+        Option<(Channels<'_>, Channels<'_>)>,
+        Channels<'_>,
+        Channels<'_>,
+    ),
 ) -> std::result::Result<Vec<Vec<f64>>, nomsens_mpc::Error> {
     let n = set_points.first().map_or(0, |c| c.len());
     let (p, m, q) = (dmc.n_outputs(), dmc.n_inputs(), dmc.n_disturbances());
@@ -664,6 +702,7 @@ fn twin_run(
     let mut measured = nalgebra::DVector::zeros(model.n_outputs());
     let mut inputs = nalgebra::DVector::zeros(m + q);
     let (mut y, mut r, mut d) = (vec![0.0; p], vec![0.0; p], vec![0.0; q]);
+    let mut bounds = vec![Bounds::UNBOUNDED; p];
     let mut out = vec![vec![0.0; n]; p];
     for k in 0..n {
         measured.gemv(1.0, model.c(), &x, 0.0);
@@ -675,7 +714,15 @@ fn twin_run(
         for (v, d) in d.iter_mut().enumerate() {
             *d = disturbances[v][k];
         }
-        let u = dmc.step_measured(&mut state, &y, &d, &r)?;
+        let u = match zones {
+            Some((low, high)) => {
+                for (i, zone) in bounds.iter_mut().enumerate() {
+                    *zone = Bounds::new(low[i][k], high[i][k]);
+                }
+                dmc.step_in_zones(&mut state, &y, &d, &bounds)?
+            }
+            None => dmc.step_measured(&mut state, &y, &d, &r)?,
+        };
         for (j, &u) in u.iter().enumerate() {
             inputs[j] = u;
         }

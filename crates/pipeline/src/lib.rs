@@ -147,13 +147,14 @@ pub use nominal::{
 };
 pub use record::{
     BaseCase, Disturbances, Dropped, MAX_MAGNITUDE, Names, Provenance, Record, TimeRange,
-    TimeStamp, TimeUnit,
+    TimeStamp, TimeUnit, Zone,
 };
 pub use replay::{MIN_REPLAY_FIT_PERCENT, REPLAY_VERDICT_FIT};
 pub use report::{
     Advice, Channel, ControllerReplay, CvReport, DataQuality, DvReport, Effect, Estimator,
     Innovations, InputKind, Localisation, LoopVerdict, MatchedIvar, MvReport, OperatingPointSource,
     Oscillation, Report, SaturationSource, Segment, Signals, Sqr, Start, Unjudged, UnjudgedCv,
+    ZoneReport,
 };
 pub use settings::{MAX_ACF_LAGS, MAX_MODEL_ERROR_LENGTH, MAX_REPLICATES, Settings, SettingsSpec};
 pub use system::{LoopSpec, System};

@@ -114,8 +114,21 @@ pub(crate) fn judge(record: &Record, given: GivenOffsets<'_>, memory: usize) -> 
     for (index, range) in ranges.iter().enumerate() {
         let length = range.len();
         let window = memory.clamp(START_WINDOW_MIN, (length / 10).max(START_WINDOW_MIN));
+        // A zone-controlled CV has no set-point to rest at: the start is judged as if its
+        // set-point sat at the operating point, moving only as its zone's centre moves.
+        let judged: Vec<std::borrow::Cow<'_, [f64]>> = (0..p)
+            .map(|i| match &record.zones[i] {
+                None => std::borrow::Cow::Borrowed(&record.set_points[i][range.clone()]),
+                Some(_) => {
+                    let r = &record.set_points[i][range.clone()];
+                    let first = r.first().copied().unwrap_or(0.0);
+                    std::borrow::Cow::Owned(r.iter().map(|c| offsets.1[i] + c - first).collect())
+                }
+            })
+            .collect();
+        let judged: Vec<&[f64]> = judged.iter().map(|c| c.as_ref()).collect();
         let quality = nomsens_assess::record_quality(
-            &slices(&record.set_points, range),
+            &judged,
             &all_inputs
                 .iter()
                 .map(|c| &c[range.clone()])

@@ -146,6 +146,45 @@ pub struct Record {
     /// The measured disturbances (DVs): their names and signals, one per DV (none by
     /// default).
     pub(crate) disturbances: Disturbances,
+    /// Per CV, its zone when it is zone-controlled (none by default: every CV at its
+    /// set-point).
+    pub(crate) zones: Vec<Option<Zone>>,
+}
+
+/// A zone-controlled CV's zone (range): its low and high limits at every sample, in
+/// absolute units, an infinite value leaving that side open. The controller keeps the CV
+/// within them and acts only when it is predicted outside (`docs/method.md` §9).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Zone {
+    /// The low limit's source as the report names it: a column's header, or the constant.
+    pub low_name: String,
+    /// The high limit's source.
+    pub high_name: String,
+    /// The low limit per sample (−∞ for none).
+    pub low: Vec<f64>,
+    /// The high limit per sample (+∞ for none).
+    pub high: Vec<f64>,
+}
+
+impl Zone {
+    /// The zone's centre at sample k: the middle when both ends are finite, else the
+    /// finite end, else zero. It stands in for the set-point where one is needed (the
+    /// estimator's instruments, the set-point moves, the start's judgement).
+    pub fn centre(&self, k: usize) -> f64 {
+        let (low, high) = (self.low[k], self.high[k]);
+        match (low.is_finite(), high.is_finite()) {
+            (true, true) => 0.5 * (low + high),
+            (true, false) => low,
+            (false, true) => high,
+            (false, false) => 0.0,
+        }
+    }
+
+    /// y − clamp(y, low, high) at sample k: how far `y` lies outside the zone (zero
+    /// inside it).
+    pub fn violation(&self, k: usize, y: f64) -> f64 {
+        y - y.clamp(self.low[k], self.high[k])
+    }
 }
 
 /// A record's measured disturbances (DVs, feedforward signals): one signal per DV, in
@@ -254,7 +293,83 @@ impl Record {
             dropped: Dropped::default(),
             base: None,
             disturbances: Disturbances::default(),
+            zones: vec![None; p],
         })
+    }
+
+    /// The record with zones: `zones[i]` is CV i's zone when it is zone-controlled (its
+    /// set-point, as given, is then replaced by the zone's centre, [`Zone::centre`], and
+    /// its name by the zone's), `None` for a CV at its set-point.
+    ///
+    /// Fails when there is not one entry per CV, a limit's length is not the record's, or
+    /// a sample is NaN or a zone not an interval (low > high, low = +∞ or high = −∞;
+    /// named by its CV, limit and sample).
+    pub fn with_zones(mut self, zones: Vec<Option<Zone>>) -> Result<Self> {
+        let (n, p) = (self.n_samples(), self.names.cvs.len());
+        if zones.len() != p {
+            return Err(Error::Shape {
+                place: Place::Data,
+                signal: "the zones".to_string(),
+                requirement: format!("has {} entries; the loop has {p} CVs", zones.len()),
+            });
+        }
+        for (i, zone) in zones.iter().enumerate() {
+            let Some(zone) = zone else { continue };
+            let cv = &self.names.cvs[i];
+            for (role, name, limit) in [
+                ("low", &zone.low_name, &zone.low),
+                ("high", &zone.high_name, &zone.high),
+            ] {
+                let signal = || format!("the {role} limit {name} of {cv}'s zone");
+                if limit.len() != n {
+                    return Err(Error::Shape {
+                        place: Place::Data,
+                        signal: signal(),
+                        requirement: format!("has {} samples; the segments hold {n}", limit.len()),
+                    });
+                }
+                if let Some(sample) = limit
+                    .iter()
+                    .position(|v| v.is_nan() || (v.is_finite() && v.abs() > MAX_MAGNITUDE))
+                {
+                    return Err(Error::NonFinite {
+                        signal: signal(),
+                        sample,
+                        value: limit[sample],
+                    });
+                }
+            }
+            if let Some(sample) = (0..n).find(|&k| {
+                let (low, high) = (zone.low[k], zone.high[k]);
+                low > high || low == f64::INFINITY || high == f64::NEG_INFINITY
+            }) {
+                return Err(Error::Shape {
+                    place: Place::Data,
+                    signal: format!("{cv}'s zone"),
+                    requirement: format!(
+                        "must have low ≤ high; at sample {sample} it is [{}, {}] ({} and {})",
+                        nomsens_lti::number_text(zone.low[sample]),
+                        nomsens_lti::number_text(zone.high[sample]),
+                        zone.low_name,
+                        zone.high_name
+                    ),
+                });
+            }
+            self.set_points[i] = (0..n).map(|k| zone.centre(k)).collect();
+            self.names.set_points[i] = format!("zone [{}, {}]", zone.low_name, zone.high_name);
+        }
+        self.zones = zones;
+        Ok(self)
+    }
+
+    /// Per CV, its zone when it is zone-controlled.
+    pub fn zones(&self) -> &[Option<Zone>] {
+        &self.zones
+    }
+
+    /// Whether any CV is zone-controlled.
+    pub fn is_zoned(&self) -> bool {
+        self.zones.iter().any(Option::is_some)
     }
 
     /// The record with its measured disturbances (DVs): one signal per DV, as long as the
@@ -387,6 +502,10 @@ impl Record {
             .chain(&mut self.disturbances.values)
         {
             gather(channel);
+        }
+        for zone in self.zones.iter_mut().flatten() {
+            gather(&mut zone.low);
+            gather(&mut zone.high);
         }
         gather(&mut self.time);
         if let Some(base) = &mut self.base {

@@ -29,6 +29,10 @@ pub const REPLAY_VERDICT_FIT: f64 = 50.0;
 /// channel without DVs).
 pub(crate) type Segment<'a> = [Vec<Cow<'a, [f64]>>; 4];
 
+/// A zone-controlled loop's zones over one segment in deviation variables: each CV's low
+/// and high limits (a set-point CV's both its r − y_offset).
+pub(crate) type SegmentZones<'a> = [Vec<Cow<'a, [f64]>>; 2];
+
 /// The replay's finding: the report, a warning, and whether it withholds the verdict.
 #[derive(Debug)]
 pub(crate) struct Replayed {
@@ -38,21 +42,26 @@ pub(crate) struct Replayed {
 }
 
 /// Replays `controller` on the `segments` (`samples` in all; one at a time, so that at
-/// most one segment's deviation copies exist), each with its MVs' operating point (where a
-/// constrained DMC's bounds are moved), `mvs` naming the MVs.
+/// most one segment's deviation copies exist), each with its zones when the loop is
+/// zone-controlled and its MVs' operating point (where a constrained DMC's bounds are
+/// moved), `mvs` naming the MVs.
 pub(crate) fn replay<'a, 'o>(
     controller: &Controller,
     mvs: &[String],
     samples: usize,
-    segments: impl Iterator<Item = (Segment<'a>, &'o [f64])>,
+    segments: impl Iterator<Item = (Segment<'a>, Option<SegmentZones<'a>>, &'o [f64])>,
 ) -> Replayed {
     let name = controller.name();
     let m = mvs.len();
     let mut recorded_moves = vec![Vec::with_capacity(samples); m];
     let mut replayed_moves = vec![Vec::with_capacity(samples); m];
-    for ([r, y, u, d], u_offset) in segments {
+    for ([r, y, u, d], zones, u_offset) in segments {
         let signals = (&*view(&r), &*view(&y), &*view(&u), &*view(&d));
-        let replayed = match controller.replay_at(u_offset, signals) {
+        let zone_views = zones.as_ref().map(|[low, high]| (view(low), view(high)));
+        let zones = zone_views
+            .as_ref()
+            .map(|(low, high)| (low.as_slice(), high.as_slice()));
+        let replayed = match controller.replay_at(u_offset, zones, signals) {
             Err(error) => return failed(name, m, samples, &error),
             Ok(replayed) => replayed,
         };

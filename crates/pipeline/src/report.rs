@@ -239,7 +239,9 @@ pub struct CvReport {
     pub set_point: String,
     /// Samples at which the set-point changes.
     pub set_point_moves: usize,
-    /// Ivar = var(y − r)/var(y0 − r) (eq. 14); null when the set-point never moves.
+    /// Ivar = var(y − r)/var(y0 − r) (eq. 14); null when the set-point never moves. For a
+    /// zone-controlled CV the variance ratio of its zone violation against the replay
+    /// twin's (`zone`).
     pub ivar: Option<f64>,
     /// The matched Ivar and its interval; null where not defined or not estimable.
     pub matched_ivar: Option<MatchedIvar>,
@@ -257,6 +259,8 @@ pub struct CvReport {
     pub oscillation_y: Option<Oscillation>,
     /// Oscillation in y0 − r, if any.
     pub oscillation_y0: Option<Oscillation>,
+    /// The zone of a zone-controlled CV (null for a CV at its set-point).
+    pub zone: Option<ZoneReport>,
     /// The verdict for this CV (after the withholding rules).
     pub effect: Effect,
     /// Why it could not be judged, when it could not.
@@ -269,6 +273,25 @@ pub struct CvReport {
     pub sqr: Option<Sqr>,
     /// Sentences an engineer can act on.
     pub sentences: Vec<String>,
+}
+
+/// A zone-controlled CV's zone, and how the loop and its replay twin keep to it. Its
+/// indices (`ivar`, `matched_ivar`, the ACFs, the variances) are those of the zone
+/// violation y − clamp(y, low, high) against the twin's (docs/method.md §9).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ZoneReport {
+    /// The low limit: a column's header, or the constant (`-inf` for none).
+    pub low: String,
+    /// The high limit (`inf` for none).
+    pub high: String,
+    /// The share of samples (0–1) the loop spends outside its zone.
+    pub time_outside: f64,
+    /// The share the replay twin spends outside (null when it could not be run).
+    pub twin_time_outside: Option<f64>,
+    /// The variance of the loop's zone violation.
+    pub violation_variance: f64,
+    /// The variance of the twin's zone violation (null when it could not be run).
+    pub twin_violation_variance: Option<f64>,
 }
 
 /// One MV's findings.

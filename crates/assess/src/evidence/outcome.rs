@@ -434,4 +434,54 @@ impl ChannelEvidence {
             .evidence(th, twin.error_variance / twin_variance)
             .map(Some)
     }
+
+    /// The zone index of a zone-controlled CV `cv` against its replay twin:
+    /// `loop_variance` is the variance of the loop's zone violation y − clamp(y, low,
+    /// high), `twin_variance` that of the twin's (the configured controller, its zones
+    /// included, run on G0 under the disturbance the data show with the estimated model
+    /// error removed), both in the record's units, and `replicate_variances[b]` the
+    /// twin's under the kept replicate b of the estimate
+    /// ([`ModelErrorEstimate::replicate_effect`]). The index is
+    /// loop_variance/twin_variance; its interval takes the replicates' changes
+    /// D*_b = V_b − V_twin, widened about their median as the set-point index's
+    /// (θ*_b = loop_variance/(V_twin − D*_b)). Unlike [`ChannelEvidence::twin_evidence_resampled`]
+    /// it carries no linearised score term: a violation is not the linear index's control
+    /// error, so its spread comes from the re-simulated twins alone (`docs/method.md` §9).
+    ///
+    /// `None` for a CV without evidence (its zone never moves, or no set-point moves
+    /// excite it), a twin or loop variance that is not positive and finite, or fewer
+    /// replicates than [`crate::MIN_REPLICATES`] (or more than were kept).
+    ///
+    /// # Errors
+    /// As [`ChannelEvidence::twin_evidence`].
+    pub fn zone_evidence(
+        &self,
+        cv: usize,
+        loop_variance: f64,
+        twin_variance: f64,
+        replicate_variances: &[f64],
+    ) -> Result<Option<Evidence>> {
+        let Some(twin) = self.twin.get(cv).filter(|t| t.defined) else {
+            return Ok(None);
+        };
+        let positive = |v: f64| v.is_finite() && v > 0.0;
+        if !(positive(twin_variance) && positive(loop_variance))
+            || replicate_variances.len() < super::MIN_REPLICATES
+            || replicate_variances.len() > twin.linear_changes.len()
+        {
+            return Ok(None);
+        }
+        let changes: Vec<f64> = replicate_variances
+            .iter()
+            .map(|v| v - twin_variance)
+            .collect();
+        let interval = IntervalSettings {
+            replicates: changes.len(),
+            ..self.interval
+        };
+        let th = widened_replicates(&changes, twin.widening, loop_variance, twin_variance);
+        interval
+            .evidence(th, loop_variance / twin_variance)
+            .map(Some)
+    }
 }

@@ -6,7 +6,7 @@ use nomsens_assess::ACF_BAND_QUANTILE;
 use crate::replay::REPLAY_VERDICT_FIT;
 use crate::report::{
     CvReport, DvReport, Localisation, MatchedIvar, MvReport, Oscillation, Report, SaturationSource,
-    Twin, Unjudged,
+    Twin, Unjudged, ZoneReport,
 };
 use crate::verdict::{CvEvidence, judge_cv, loop_verdict, ranked_channels};
 
@@ -17,6 +17,7 @@ impl Prepared<'_> {
     pub fn finish(self, findings: Findings) -> Report {
         let Findings {
             twin,
+            zones,
             mismatch,
             replay,
             diagnoses,
@@ -83,6 +84,25 @@ impl Prepared<'_> {
                     days,
                     thresholds: (spec.ivar_lower, spec.ivar_upper),
                 });
+                let zone = self.zones[i].as_ref().map(|zone| {
+                    let measures = zones[i].as_ref();
+                    let n = self.signals.time.len();
+                    let outside = (0..n)
+                        .filter(|&k| zone.violation(k, self.signals.outputs[i][k]) != 0.0)
+                        .count();
+                    ZoneReport {
+                        low: zone.low_name.clone(),
+                        high: zone.high_name.clone(),
+                        time_outside: outside as f64 / n.max(1) as f64,
+                        twin_time_outside: measures.map(|z| z.twin_outside),
+                        violation_variance: variances[i].0,
+                        twin_violation_variance: measures.map(|z| z.twin_variance),
+                    }
+                });
+                let mut sentences = verdict.sentences;
+                if let Some(z) = &zone {
+                    sentences.insert(sentences.len().min(1), zone_sentence(&names.cvs[i], z));
+                }
                 CvReport {
                     name: names.cvs[i].clone(),
                     set_point: names.set_points[i].clone(),
@@ -100,12 +120,13 @@ impl Prepared<'_> {
                     acf_y0: d.nominal_acf().map(|a| a.values().to_vec()),
                     oscillation_y: d.measured_oscillation().map(Oscillation::from),
                     oscillation_y0: d.nominal_oscillation().map(Oscillation::from),
+                    zone: zone.clone(),
                     effect: verdict.effect,
                     unjudged: verdict.unjudged,
                     innovations: innovations[i],
                     advice: verdict.advice,
                     sqr: sqr.as_ref().map(|s| s[i].clone()),
-                    sentences: verdict.sentences,
+                    sentences,
                 }
             })
             .collect();
@@ -186,4 +207,22 @@ impl Prepared<'_> {
             signals: self.signals,
         }
     }
+}
+
+/// What a zone-controlled CV's record shows of its zone, beside its replay twin.
+fn zone_sentence(cv: &str, zone: &ZoneReport) -> String {
+    let twin = match (zone.twin_time_outside, zone.twin_violation_variance) {
+        (Some(outside), Some(variance)) => format!(
+            " (its replay twin, the DMC's zone law on G0 under the same disturbances: {:.1} % and {variance:.3e})",
+            100.0 * outside
+        ),
+        _ => " (no replay twin could be run)".to_string(),
+    };
+    format!(
+        "{cv} is zone-controlled within [{}, {}]: outside its zone on {:.1} % of the samples, the variance of its zone violation {:.3e}{twin}; its indices are those of the violation.",
+        zone.low,
+        zone.high,
+        100.0 * zone.time_outside,
+        zone.violation_variance
+    )
 }

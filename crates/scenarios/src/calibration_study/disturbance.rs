@@ -50,11 +50,23 @@ pub enum DisturbanceClass {
     /// times. The matched Ivar is the replay twin's (the controller run on G0). The DMC
     /// loops and the LQ MPC's run it.
     Constrained,
+    /// Zone control: the DMC keeps its first ⌈p/2⌉ CVs within zones ([`ZONE_HALF_WIDTH`]
+    /// either side of a centre that steps as the set-points do, about 30 times a week) and
+    /// the others at their set-points, under an unmeasured first-order autoregressive
+    /// output disturbance per CV of [`DISTURBANCE_SIZE`] and a correlation time of three
+    /// settling times. A zone CV's true index is the variance of its zone violation over
+    /// the nominal twin's (the same zone controller on the model's plant under the same
+    /// disturbance); the assessment's is the replay twin's. Only the DMC loops run it.
+    Zone,
 }
+
+/// Half the width of a zone of the class [`DisturbanceClass::Zone`]: about the
+/// disturbance's own size, so that a zone CV spends part of the week outside its zone.
+pub const ZONE_HALF_WIDTH: f64 = 0.5 * DISTURBANCE_SIZE;
 
 impl DisturbanceClass {
     /// Every class, in table order.
-    pub const ALL: [Self; 9] = [
+    pub const ALL: [Self; 10] = [
         Self::White,
         Self::Ar1(1),
         Self::Ar1(3),
@@ -64,6 +76,7 @@ impl DisturbanceClass {
         Self::Steps,
         Self::Measured,
         Self::Constrained,
+        Self::Zone,
     ];
 
     /// The name in tables and in `calibration.json`.
@@ -76,6 +89,7 @@ impl DisturbanceClass {
             Self::Steps => "steps".to_string(),
             Self::Measured => "dv".to_string(),
             Self::Constrained => "constrained".to_string(),
+            Self::Zone => "zone".to_string(),
         }
     }
 
@@ -84,7 +98,7 @@ impl DisturbanceClass {
     /// loops' QP, the LQ MPC's clipping).
     pub fn runs_on(self, study_loop: StudyLoop) -> bool {
         match self {
-            Self::Measured => matches!(
+            Self::Measured | Self::Zone => matches!(
                 study_loop,
                 StudyLoop::SisoDmc | StudyLoop::WoodBerryDmc | StudyLoop::ShellDmc
             ),
@@ -148,7 +162,7 @@ pub fn disturbance(
             let normal = Normal::new(0.0, DISTURBANCE_SIZE / 2.0).expect("a finite size");
             v.iter_mut().for_each(|x| *x = normal.sample(&mut rng));
         }
-        DisturbanceClass::Constrained => {
+        DisturbanceClass::Constrained | DisturbanceClass::Zone => {
             for i in 0..p {
                 let d = ar1(&mut rng, n, 3.0 * settling, DISTURBANCE_SIZE);
                 v.column_mut(i).copy_from_slice(&d);

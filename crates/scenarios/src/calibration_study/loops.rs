@@ -482,6 +482,57 @@ impl Controller {
     }
 }
 
+impl Controller {
+    /// The closed loop of a DMC in zone control on `plant` from rest: each CV kept within
+    /// [low, high] (samples × CVs; a set-point CV's both its set-point), the additive
+    /// output disturbance `v` measured with y: (u, y).
+    ///
+    /// # Errors
+    /// `nomsens_mpc::Error::UnstableLoop` (wrapped) when the unconstrained loop on `plant`
+    /// is unstable (checked first: a zone CV at a limit is that loop); a controller other
+    /// than a DMC is refused.
+    pub fn simulate_in_zones(
+        &self,
+        plant: &DiscreteSs,
+        (low, high): (&DMatrix<f64>, &DMatrix<f64>),
+        v: &DMatrix<f64>,
+    ) -> Result<(DMatrix<f64>, DMatrix<f64>)> {
+        let Self::Dmc(dmc) = self else {
+            return Err(nomsens_mpc::Error::ZonesWithPreview.into());
+        };
+        let spectral_radius = dmc.linear_controller()?.nominal_spectral_radius(plant)?;
+        if spectral_radius.is_nan() || spectral_radius >= 1.0 {
+            return Err(nomsens_mpc::Error::UnstableLoop { spectral_radius }.into());
+        }
+        let (n, p, m) = (v.nrows(), plant.n_outputs(), dmc.n_inputs());
+        let mut state = dmc.new_state()?;
+        let mut x = DVector::zeros(plant.n_states());
+        let mut next = DVector::zeros(plant.n_states());
+        let (mut u, mut y) = (DMatrix::zeros(n, m), DMatrix::zeros(n, p));
+        let mut yk = vec![0.0; p];
+        let mut zones = vec![nomsens_mpc::Bounds::UNBOUNDED; p];
+        let mut inputs = DVector::zeros(m);
+        let mut measured = DVector::zeros(p);
+        for k in 0..n {
+            measured.gemv(1.0, plant.c(), &x, 0.0);
+            for i in 0..p {
+                yk[i] = measured[i] + v[(k, i)];
+                y[(k, i)] = yk[i];
+                zones[i] = nomsens_mpc::Bounds::new(low[(k, i)], high[(k, i)]);
+            }
+            let uk = dmc.step_in_zones(&mut state, &yk, &[], &zones)?;
+            for (j, &value) in uk.iter().enumerate() {
+                u[(k, j)] = value;
+                inputs[j] = value;
+            }
+            next.gemv(1.0, plant.a(), &x, 0.0);
+            next.gemv(1.0, plant.b(), &inputs, 1.0);
+            std::mem::swap(&mut x, &mut next);
+        }
+        Ok((u, y))
+    }
+}
+
 /// The LQ MPC's closed loop on `plant` from rest (its own step and update), measurement
 /// noise `v` added to y: (u, y), one row per sample.
 pub(crate) fn simulate_lq(

@@ -45,7 +45,8 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
 pub use disturbance::{
-    DISTURBANCE_SIZE, DisturbanceClass, MEASUREMENT_NOISE, disturbance, measured_disturbance,
+    DISTURBANCE_SIZE, DisturbanceClass, MEASUREMENT_NOISE, ZONE_HALF_WIDTH, disturbance,
+    measured_disturbance,
 };
 pub use loops::{Controller, Mismatch, StudyLoop, disturbance_model, joint, model, plant};
 
@@ -296,7 +297,48 @@ struct Simulated {
     u: DMatrix<f64>,
     y: DMatrix<f64>,
     d: Option<Vec<f64>>,
+    /// The zones (low, high; a set-point CV's both r) and which CVs are zoned, for the
+    /// class [`DisturbanceClass::Zone`].
+    zones: Option<Zones>,
     truth: Vec<f64>,
+}
+
+/// A zone loop's zones: (low, high) per sample and CV, and which CVs have a zone.
+#[derive(Clone)]
+struct Zones {
+    low: DMatrix<f64>,
+    high: DMatrix<f64>,
+    zoned: Vec<bool>,
+}
+
+impl Zones {
+    /// The first ⌈p/2⌉ CVs in zones [r − w, r + w], w = [`ZONE_HALF_WIDTH`], the others
+    /// at r.
+    fn around(r: &DMatrix<f64>) -> Self {
+        let (n, p) = r.shape();
+        let zoned: Vec<bool> = (0..p).map(|i| i < p.div_ceil(2)).collect();
+        let width = |i: usize| if zoned[i] { ZONE_HALF_WIDTH } else { 0.0 };
+        Self {
+            low: DMatrix::from_fn(n, p, |k, i| r[(k, i)] - width(i)),
+            high: DMatrix::from_fn(n, p, |k, i| r[(k, i)] + width(i)),
+            zoned,
+        }
+    }
+
+    /// CV i's error at sample k of `y`: its violation y − clamp(y, low, high) (a
+    /// set-point CV's y − r).
+    fn error(&self, y: &DMatrix<f64>, k: usize, i: usize) -> f64 {
+        let value = y[(k, i)];
+        value - value.clamp(self.low[(k, i)], self.high[(k, i)])
+    }
+
+    /// Per CV, the variance of its error over `y`.
+    fn variances(&self, y: &DMatrix<f64>) -> Vec<f64> {
+        let n = y.nrows();
+        (0..y.ncols())
+            .map(|i| population_variance((0..n).map(|k| self.error(y, k, i))))
+            .collect()
+    }
 }
 
 /// The true matched Ivar per CV: var(y − r)/var(y_nom − r).
@@ -363,6 +405,34 @@ fn simulate(
             u,
             y,
             d: Some(d),
+            zones: None,
+            truth,
+        }));
+    }
+    if case.class == DisturbanceClass::Zone {
+        let zones = Zones::around(&r);
+        let real = plant(study_loop, case.channel, case.mismatch)?.to_ss()?;
+        let limits = (&zones.low, &zones.high);
+        let (u, y) = match unstable(prepared.controller.simulate_in_zones(&real, limits, &v))? {
+            Ok(run) => run,
+            Err(radius) => return Ok(Err(radius)),
+        };
+        let (_, y_nominal) =
+            prepared
+                .controller
+                .simulate_in_zones(&prepared.model.to_ss()?, limits, &v)?;
+        let truth = zones
+            .variances(&y)
+            .iter()
+            .zip(zones.variances(&y_nominal))
+            .map(|(real, nominal)| real / nominal)
+            .collect();
+        return Ok(Ok(Simulated {
+            r,
+            u,
+            y,
+            d: None,
+            zones: Some(zones),
             truth,
         }));
     }
@@ -386,6 +456,7 @@ fn simulate(
         u,
         y,
         d: None,
+        zones: None,
         truth,
     }))
 }
@@ -444,7 +515,14 @@ fn run_case(case: &CalibrationCase, prepared: &Prepared) -> Result<CaseOutcome> 
         first_channel: None,
         failure: None,
     };
-    let Simulated { r, u, y, d, truth } = match simulate(case, prepared)? {
+    let Simulated {
+        r,
+        u,
+        y,
+        d,
+        zones,
+        truth,
+    } = match simulate(case, prepared)? {
         Ok(simulated) => simulated,
         Err(spectral_radius) => {
             outcome.unstable = Some(spectral_radius);
@@ -476,14 +554,26 @@ fn run_case(case: &CalibrationCase, prepared: &Prepared) -> Result<CaseOutcome> 
     let constrained = case.class == DisturbanceClass::Constrained;
     let evidence_settings = EvidenceSettings {
         seed: case.seed,
-        kept_replicates: if constrained { TWIN_REPLICATES } else { 0 },
+        kept_replicates: if constrained || zones.is_some() {
+            TWIN_REPLICATES
+        } else {
+            0
+        },
         ..EvidenceSettings::for_model(&nominal_model, n)?
     };
     let diagnosis = DiagnosisSettings::default();
     let result = mismatch_evidence_channels(&record, &refs(&y0), &[n], &s0, &evidence_settings);
     match result {
         Ok(evidence) => {
-            let per_cv: Vec<Option<Evidence>> = if constrained {
+            let per_cv: Vec<Option<Evidence>> = if let Some(zones) = &zones {
+                zone_twin(
+                    &prepared.controller,
+                    prepared,
+                    &evidence,
+                    (zones, &u, &y),
+                    record.model_outputs(),
+                )?
+            } else if constrained {
                 let controller = prepared.constrained.as_ref().expect("a loop with limits");
                 replay_twin(
                     controller,
@@ -562,6 +652,45 @@ fn replay_twin(
         .map(|i| {
             let resampled: Vec<f64> = replicates.iter().map(|v| v[i]).collect();
             Ok(evidence.twin_evidence_resampled(i, at_estimate[i], Some(&resampled))?)
+        })
+        .collect()
+}
+
+/// The index of every CV against the zone loop's replay twin: `controller` (the DMC in
+/// zone control) run on G0 under y − ŷ − ΔĜ·u − ĉ and under each kept replicate of the
+/// estimate, as the product does: a zone CV's the variance ratio of its violation
+/// ([`nomsens_assess::ChannelEvidence::zone_evidence`]), a set-point CV's the replay
+/// twin's matched Ivar.
+fn zone_twin(
+    controller: &Controller,
+    prepared: &Prepared,
+    evidence: &nomsens_assess::ChannelEvidence,
+    (zones, u, y): (&Zones, &DMatrix<f64>, &DMatrix<f64>),
+    model_outputs: Vec<&[f64]>,
+) -> Result<Vec<Option<Evidence>>> {
+    let (n, p) = y.shape();
+    let model = prepared.model.to_ss()?;
+    let uc = columns(u);
+    let inputs = refs(&uc);
+    let variances = |effect: Vec<Vec<f64>>| -> Result<Vec<f64>> {
+        let shown = DMatrix::from_fn(n, p, |k, i| y[(k, i)] - model_outputs[i][k] - effect[i][k]);
+        let (_, twin) = controller.simulate_in_zones(&model, (&zones.low, &zones.high), &shown)?;
+        Ok(zones.variances(&twin))
+    };
+    let estimate = evidence.model_error();
+    let at_estimate = variances(estimate.effect(&inputs, &[n])?)?;
+    let replicates: Vec<Vec<f64>> = (0..estimate.kept_replicates())
+        .map(|b| variances(estimate.replicate_effect(b, &inputs, &[n])?))
+        .collect::<Result<_>>()?;
+    let loop_variances = zones.variances(y);
+    (0..p)
+        .map(|i| {
+            let resampled: Vec<f64> = replicates.iter().map(|v| v[i]).collect();
+            Ok(if zones.zoned[i] {
+                evidence.zone_evidence(i, loop_variances[i], at_estimate[i], &resampled)?
+            } else {
+                evidence.twin_evidence_resampled(i, at_estimate[i], Some(&resampled))?
+            })
         })
         .collect()
 }
