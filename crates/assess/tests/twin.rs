@@ -2,7 +2,8 @@
 //! column under an unconstrained DMC (a gain error in one channel, an AR(1) disturbance and
 //! white noise), the DMC run on G0 under e − ΔĜ·u − ĉ (`ModelErrorEstimate::effect`) gives
 //! the nominal variance of the linear twin, y − S0·(ΔĜ·u + ĉ), and `twin_evidence` the
-//! evidence of `mismatch_evidence_channels`.
+//! evidence of `mismatch_evidence_channels`; and a zone of zero width (`zone_evidence` on
+//! y − r) is the set-point twin's evidence.
 //!
 //! Tolerance: the two routes differ by S0's reduced realisation (the DMC's nominal loop
 //! states its distance from the law, below 1e-9 here) and rounding over a few thousand
@@ -95,7 +96,10 @@ fn the_replay_twin_of_a_linear_controller_is_the_linear_twin() {
     let record =
         RecordedLoop::multivariable(&refs(&rc), &refs(&uc), &refs(&yc), &nominal_model).unwrap();
     let y0 = record.nominal_outputs(&s0).unwrap();
-    let settings = EvidenceSettings::for_model(&nominal_model, N).unwrap();
+    let settings = EvidenceSettings {
+        kept_replicates: 60,
+        ..EvidenceSettings::for_model(&nominal_model, N).unwrap()
+    };
     let evidence = mismatch_evidence_channels(&record, &refs(&y0), &[N], &s0, &settings).unwrap();
 
     // The disturbance the data show, the estimated model error removed.
@@ -129,6 +133,60 @@ fn the_replay_twin_of_a_linear_controller_is_the_linear_twin() {
             );
         }
     }
+    // A zone of zero width is the set-point: with the linear twin's variances under the
+    // kept replicates (y − S0·(ΔĜ_b·u + ĉ_b)), the zone index and its interval are the
+    // set-point twin's.
+    let linear_variance = |effect: &[Vec<f64>], i: usize| -> f64 {
+        let s0_effect = s0.filter_channels(&refs(effect)).unwrap();
+        let error: Vec<f64> = (0..N)
+            .map(|k| yc[i][k] - s0_effect[i][k] - r[(k, i)])
+            .collect();
+        variance(&error)
+    };
+    let replicates: Vec<Vec<Vec<f64>>> = (0..evidence.model_error().kept_replicates())
+        .map(|b| {
+            evidence
+                .model_error()
+                .replicate_effect(b, &refs(&uc), &[N])
+                .unwrap()
+        })
+        .collect();
+    for i in 0..2 {
+        let at = linear_variance(&effect, i);
+        let resampled: Vec<f64> = replicates.iter().map(|e| linear_variance(e, i)).collect();
+        let loop_error: Vec<f64> = (0..N).map(|k| yc[i][k] - r[(k, i)]).collect();
+        let set_point = evidence
+            .twin_evidence_resampled(i, at, Some(&resampled))
+            .unwrap()
+            .unwrap();
+        let zone = evidence
+            .zone_evidence(i, variance(&loop_error), at, &resampled)
+            .unwrap()
+            .unwrap();
+        for (a, b, what) in [
+            (zone.raw_index(), set_point.raw_index(), "raw index"),
+            (zone.lower(), set_point.lower(), "lower"),
+            (zone.upper(), set_point.upper(), "upper"),
+        ] {
+            assert!(
+                (a - b).abs() <= 1e-6 * b.abs(),
+                "CV {i} {what}: zone {a} against set-point {b}"
+            );
+        }
+    }
+    assert!(
+        evidence
+            .zone_evidence(0, 0.0, 1.0, &[1.0; 60])
+            .unwrap()
+            .is_none()
+    );
+    assert!(
+        evidence
+            .zone_evidence(0, 1.0, 1.0, &[1.0; 3])
+            .unwrap()
+            .is_none()
+    );
+
     // The channel with the gain error degrades; its interval excludes one.
     assert!(evidence.evidence()[0].unwrap().lower() > 1.05);
     // One input per model input, as long as the segments.

@@ -730,7 +730,10 @@ impl<'s> Prepared<'s> {
                     u_offsets: self.offsets.iter().map(|(u, _)| &u[..m]).collect(),
                     segment_lengths: lengths,
                 };
-                let model = self.system.model.state_space()?;
+                let model =
+                    crate::twin_plant::TwinPlant::new(self.system.model.transfer(), || {
+                        self.system.model.state_space()
+                    })?;
                 match crate::twin::twin_evidence(
                     controller,
                     &model,

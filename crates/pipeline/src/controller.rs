@@ -16,6 +16,7 @@ use nomsens_mpc::{
 use crate::error::{Error, Place, Result, invalid};
 use crate::model::{Model, TfReport};
 use crate::nominal::{Nominal, NominalReport};
+use crate::twin_plant::TwinPlant;
 
 /// Signals one slice per channel.
 type Channels<'a> = &'a [&'a [f64]];
@@ -422,7 +423,7 @@ impl Controller {
     pub(crate) fn twin_at(
         &self,
         u_offset: &[f64],
-        model: &DiscreteSs,
+        plant: &TwinPlant,
         (set_points, zones, disturbances, shown): (
             Channels<'_>,
             Option<(Channels<'_>, Channels<'_>)>,
@@ -433,7 +434,7 @@ impl Controller {
         if let Law::Lq(lq, offsets, true) = &self.law
             && zones.is_none()
         {
-            return Some(lq_twin_run(lq, offsets, model, (set_points, shown)));
+            return Some(lq_twin_run(lq, offsets, plant, (set_points, shown)));
         }
         let dmc = match (self.dmc_at(u_offset), &self.law) {
             (Some(Ok(dmc)), _) => Cow::Owned(dmc),
@@ -443,7 +444,7 @@ impl Controller {
         };
         Some(twin_run(
             &dmc,
-            model,
+            plant,
             (set_points, zones, disturbances, shown),
         ))
     }
@@ -648,22 +649,21 @@ impl Held {
 fn lq_twin_run(
     lq: &LqMpc,
     offsets: &(Vec<f64>, Vec<f64>),
-    model: &DiscreteSs,
+    plant: &TwinPlant,
     (set_points, shown): (Channels<'_>, Channels<'_>),
 ) -> std::result::Result<Vec<Vec<f64>>, nomsens_mpc::Error> {
     let (u_offset, y_offset) = offsets;
     let n = set_points.first().map_or(0, |c| c.len());
     let (p, m) = (y_offset.len(), u_offset.len());
     let mut state = lq.new_state();
-    let mut x = nalgebra::DVector::zeros(model.n_states());
-    let mut next = nalgebra::DVector::zeros(model.n_states());
+    let mut run = plant.start().map_err(twin_plant_error)?;
     // Preallocated: the twin's steps allocate nothing.
-    let mut measured = nalgebra::DVector::zeros(model.n_outputs());
-    let mut inputs = nalgebra::DVector::zeros(m);
+    let mut measured = vec![0.0; p];
+    let mut inputs = vec![0.0; m];
     let (mut y, mut r, mut u) = (vec![0.0; p], vec![0.0; p], vec![0.0; m]);
     let mut out = vec![vec![0.0; n]; p];
     for k in 0..n {
-        measured.gemv(1.0, model.c(), &x, 0.0);
+        run.output(&mut measured);
         for i in 0..p {
             out[i][k] = measured[i] + shown[i][k];
             y[i] = out[i][k] + y_offset[i];
@@ -674,18 +674,27 @@ fn lq_twin_run(
         for j in 0..m {
             inputs[j] = u[j] - u_offset[j];
         }
-        next.gemv(1.0, model.a(), &x, 0.0);
-        next.gemv(1.0, model.b(), &inputs, 1.0);
-        std::mem::swap(&mut x, &mut next);
+        run.advance(&inputs);
     }
     Ok(out)
 }
 
-/// The twin's closed loop: `dmc` stepped on y = C·x + shown, x(k+1) = A·x + B·[u; d], at
-/// the set-points or, with `zones`, in each CV's zone.
+/// The twin's plant could not be started: a delay beyond the simulator's limit, which a
+/// checked G0 does not have.
+fn twin_plant_error(error: Error) -> nomsens_mpc::Error {
+    match error {
+        Error::Lti { source, .. } => nomsens_mpc::Error::Lti(source),
+        other => nomsens_mpc::Error::QpSetup {
+            message: other.to_string(),
+        },
+    }
+}
+
+/// The twin's closed loop: `dmc` stepped on y = G0·[u; d] + shown, at the set-points or,
+/// with `zones`, in each CV's zone.
 fn twin_run(
     dmc: &MimoDmc,
-    model: &DiscreteSs,
+    plant: &TwinPlant,
     (set_points, zones, disturbances, shown): (
         Channels<'_>,
         Option<(Channels<'_>, Channels<'_>)>,
@@ -696,16 +705,15 @@ fn twin_run(
     let n = set_points.first().map_or(0, |c| c.len());
     let (p, m, q) = (dmc.n_outputs(), dmc.n_inputs(), dmc.n_disturbances());
     let mut state = dmc.new_state()?;
-    let mut x = nalgebra::DVector::zeros(model.n_states());
-    let mut next = nalgebra::DVector::zeros(model.n_states());
+    let mut run = plant.start().map_err(twin_plant_error)?;
     // Preallocated: the twin's steps allocate nothing.
-    let mut measured = nalgebra::DVector::zeros(model.n_outputs());
-    let mut inputs = nalgebra::DVector::zeros(m + q);
+    let mut measured = vec![0.0; p];
+    let mut inputs = vec![0.0; m + q];
     let (mut y, mut r, mut d) = (vec![0.0; p], vec![0.0; p], vec![0.0; q]);
     let mut bounds = vec![Bounds::UNBOUNDED; p];
     let mut out = vec![vec![0.0; n]; p];
     for k in 0..n {
-        measured.gemv(1.0, model.c(), &x, 0.0);
+        run.output(&mut measured);
         for i in 0..p {
             y[i] = measured[i] + shown[i][k];
             r[i] = set_points[i][k];
@@ -723,15 +731,9 @@ fn twin_run(
             }
             None => dmc.step_measured(&mut state, &y, &d, &r)?,
         };
-        for (j, &u) in u.iter().enumerate() {
-            inputs[j] = u;
-        }
-        for (v, &d) in d.iter().enumerate() {
-            inputs[m + v] = d;
-        }
-        next.gemv(1.0, model.a(), &x, 0.0);
-        next.gemv(1.0, model.b(), &inputs, 1.0);
-        std::mem::swap(&mut x, &mut next);
+        inputs[..m].copy_from_slice(u);
+        inputs[m..].copy_from_slice(&d);
+        run.advance(&inputs);
     }
     Ok(out)
 }

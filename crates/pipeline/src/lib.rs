@@ -130,6 +130,7 @@ mod report;
 mod settings;
 mod system;
 mod twin;
+mod twin_plant;
 mod verdict;
 
 pub use assess::{Findings, Prepared, assess, notes};

@@ -7,12 +7,12 @@
 //! loop would have done with a perfect model, which S0 (the unconstrained law's) is not.
 
 use nomsens_assess::{ChannelEvidence, Evidence};
-use nomsens_lti::DiscreteSs;
 use rayon::prelude::*;
 
 use crate::controller::Controller;
 use crate::error::{Place, Result, assess_error};
 use crate::record::ranges;
+use crate::twin_plant::TwinPlant;
 
 /// What the twin is run on: the record in deviation variables, per channel.
 pub(crate) struct TwinInputs<'a> {
@@ -79,7 +79,7 @@ struct TwinRun {
 /// index that is not finite.
 pub(crate) fn twin_evidence(
     controller: &Controller,
-    model: &DiscreteSs,
+    model: &TwinPlant,
     evidence: Option<&ChannelEvidence>,
     inputs: &TwinInputs<'_>,
 ) -> Result<Option<TwinOutcome>> {
@@ -183,7 +183,7 @@ fn outside(violation: &[f64], n: usize) -> f64 {
 /// The twin run segment by segment under y − ŷ − `effect` (`None`: y − ŷ itself).
 fn twin_run(
     controller: &Controller,
-    model: &DiscreteSs,
+    model: &TwinPlant,
     inputs: &TwinInputs<'_>,
     effect: Option<&[Vec<f64>]>,
     (m, p): (usize, usize),

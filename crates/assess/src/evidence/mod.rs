@@ -662,6 +662,7 @@ pub fn mismatch_evidence_channels(
                     .collect(),
                 widening: widening[i],
                 error_variance: error_variance[i] * to_record,
+                linear_variance: indices[i].variance * to_record,
                 defined: evidence[i].is_some(),
             }
         })

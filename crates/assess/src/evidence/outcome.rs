@@ -345,6 +345,8 @@ pub(super) struct TwinReplicates {
     pub(super) linear_changes: Vec<f64>,
     pub(super) widening: f64,
     pub(super) error_variance: f64,
+    /// The linear twin's nominal variance V(ĝ).
+    pub(super) linear_variance: f64,
     /// Whether the CV has evidence at all.
     pub(super) defined: bool,
 }
@@ -442,11 +444,12 @@ impl ChannelEvidence {
     /// error removed), both in the record's units, and `replicate_variances[b]` the
     /// twin's under the kept replicate b of the estimate
     /// ([`ModelErrorEstimate::replicate_effect`]). The index is
-    /// loop_variance/twin_variance; its interval takes the replicates' changes
-    /// D*_b = V_b − V_twin, widened about their median as the set-point index's
-    /// (θ*_b = loop_variance/(V_twin − D*_b)). Unlike [`ChannelEvidence::twin_evidence_resampled`]
-    /// it carries no linearised score term: a violation is not the linear index's control
-    /// error, so its spread comes from the re-simulated twins alone (`docs/method.md` §9).
+    /// loop_variance/twin_variance. Its interval takes, per kept replicate, the twin's
+    /// change V_b − V_twin plus the bootstrap's joint part (D*_b less the linear twin's
+    /// own change V(ĝ + δ*_b) − V(ĝ): the estimate's error against the index's own
+    /// scores), scaled by V_twin/V(ĝ) since a violation has no scores of its own; widened
+    /// about the median as the set-point index's, θ*_b = loop_variance/(V_twin − D*_b)
+    /// (`docs/method.md` §9).
     ///
     /// `None` for a CV without evidence (its zone never moves, or no set-point moves
     /// excite it), a twin or loop variance that is not positive and finite, or fewer
@@ -465,15 +468,22 @@ impl ChannelEvidence {
             return Ok(None);
         };
         let positive = |v: f64| v.is_finite() && v > 0.0;
-        if !(positive(twin_variance) && positive(loop_variance))
+        if !(positive(twin_variance) && positive(loop_variance) && positive(twin.linear_variance))
             || replicate_variances.len() < super::MIN_REPLICATES
             || replicate_variances.len() > twin.linear_changes.len()
         {
             return Ok(None);
         }
+        // The bootstrap's joint part (the estimate's error against the index's own
+        // scores, D* less the linear twin's own change), taken relative to the linear
+        // twin's variance and carried over to the zone's: the violation has no scores of
+        // its own, and without this part the interval is too narrow.
+        let relative = twin_variance / twin.linear_variance;
         let changes: Vec<f64> = replicate_variances
             .iter()
-            .map(|v| v - twin_variance)
+            .zip(&twin.linear_changes)
+            .zip(&twin.changes)
+            .map(|((v, linear), d)| relative * (d - linear) + (v - twin_variance))
             .collect();
         let interval = IntervalSettings {
             replicates: changes.len(),

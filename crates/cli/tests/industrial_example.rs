@@ -1,0 +1,75 @@
+//! The shipped industrial-shaped example (`examples/unit/`, written by `cargo run -p
+//! nomsens-cli --example unit_data -- examples/unit`): a column section of 4 CVs, 3 MVs
+//! and a measured feed under a DMC with feedforward, two CVs in zone control, the reflux's
+//! and the steam's upper limits binding, the model a step-response table with the DV's
+//! channels, a historian's export with a units row. The plant's gain in TI205 ← FC102 is
+//! twice the table's: the channel's score says so, while at this tuning, in zone control,
+//! the harm is small (true indices from the generator: 1.003, 0.986, 0.993, 1.002), and
+//! every interval holds its truth.
+
+mod common;
+
+use common::*;
+
+/// The true index per CV, printed by the generator: the same DMC, its zones and limits,
+/// on the table's own plant under the same disturbances and feed.
+const TRUTH: [f64; 4] = [1.003, 0.986, 0.993, 1.002];
+
+#[test]
+fn the_industrial_example_is_assessed_by_its_replay_twin() {
+    let directory = scratch("industrial-example");
+    for name in ["unit.toml", "model.csv", "unit.csv"] {
+        std::fs::copy(examples_dir().join("unit").join(name), directory.join(name)).unwrap();
+    }
+    let run = nomsens_in(&directory, &["assess", "unit.toml", "-o", "out"]);
+    assert!(run.status.success(), "{}", stderr(&run));
+    let json = report_json(&directory.join("out"));
+    assert_eq!(json["n_samples"], 10_080);
+    assert_eq!(json["dvs"][0]["name"], "FI200.PV");
+    assert_eq!(json["dvs"][0]["moving"], true);
+    let saturated = json["data_quality"]["saturated_fraction"].as_f64().unwrap();
+    assert!(
+        (0.1..=0.4).contains(&saturated),
+        "MVs at limits on {saturated}"
+    );
+    let fits = json["controller_replay"]["fit_percent"].as_array().unwrap();
+    assert!(fits.iter().all(|f| f.as_f64().unwrap() > 99.0), "{fits:?}");
+    for (i, truth) in TRUTH.iter().enumerate() {
+        let cv = &json["cvs"][i];
+        let zoned = i == 1 || i == 2;
+        assert_eq!(cv["zone"].is_null(), !zoned, "CV {i}");
+        let matched = &cv["matched_ivar"];
+        assert_eq!(matched["twin"], "replay");
+        let (lower, upper) = (
+            matched["lower"].as_f64().unwrap(),
+            matched["upper"].as_f64().unwrap(),
+        );
+        // The generator prints three decimals.
+        assert!(
+            lower <= truth + 5e-4 && truth - 5e-4 <= upper,
+            "CV {i}: truth {truth} outside [{lower}, {upper}]"
+        );
+        let effect = cv["effect"].as_str().unwrap();
+        assert!(
+            effect == "negligible" || effect == "inconclusive",
+            "CV {i}: {effect}"
+        );
+    }
+    // The planted error has the largest score (its step response off by about its own
+    // size), whatever its harm.
+    let channels = json["channels"].as_array().unwrap();
+    let top = channels
+        .iter()
+        .max_by(|a, b| {
+            a["score"]
+                .as_f64()
+                .unwrap()
+                .total_cmp(&b["score"].as_f64().unwrap())
+        })
+        .unwrap();
+    assert_eq!(
+        (top["cv"].as_str(), top["mv"].as_str()),
+        (Some("TI205.PV"), Some("FC102.OP"))
+    );
+    assert!(top["score"].as_f64().unwrap() > 0.5);
+}
