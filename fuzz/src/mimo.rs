@@ -26,9 +26,13 @@ use std::collections::HashMap;
 use std::fmt::Write as _;
 use std::path::Path;
 
+mod record;
+
+use record::{record, render_csv};
+
 use super::{
-    Bytes, assert_bounded, assert_report_finite, csv_float, nomsens_assess_min_replicates,
-    toml_float, write_scratch,
+    Bytes, assert_bounded, assert_report_finite, nomsens_assess_min_replicates, toml_float,
+    write_scratch,
 };
 
 /// A TOML basic string.
@@ -565,6 +569,34 @@ pub fn check_assess_mimo(scratch: &Path, data: &[u8]) {
         let _ = writeln!(config, "model_error_length = {value}");
     }
 
+    // Now and then the first CV of data.y in zone control: its set-point left out of
+    // data.r (or not), its limits the set-point's column, constants (NaN, ±inf, inverted
+    // now and then), an MV's column, a column the file lacks, or absent.
+    let zone_choice = bytes.byte();
+    let zoned = zone_choice >= 208 && !lists.y.is_empty() && !lists.r.is_empty();
+    if zoned {
+        let cv = lists.y[0].clone();
+        let r_line = format!("r = {}", toml_names(&lists.r, scalars));
+        if zone_choice % 4 != 3 {
+            let others: Vec<String> = lists.r[1..].to_vec();
+            config = config.replacen(&r_line, &format!("r = {}", toml_names(&others, false)), 1);
+        }
+        let _ = writeln!(config, "[zones.{}]", toml_string(&cv));
+        let level = y_op.first().copied().unwrap_or(0.0);
+        for (end, shift) in [("low", -0.5), ("high", 0.5)] {
+            let value = match bytes.byte() % 8 {
+                0 | 1 => Some(toml_string(&lists.r[0])),
+                2 | 3 => Some(toml_float(level + shift)),
+                4 => Some(toml_float(bytes.float())),
+                5 => Some(toml_string(lists.u.first().map_or("u1", String::as_str))),
+                6 => Some(toml_string("lo9")),
+                _ => None,
+            };
+            if let Some(value) = value {
+                let _ = writeln!(config, "{end} = {value}");
+            }
+        }
+    }
     let table = record(
         &mut bytes,
         (p, m),
@@ -582,165 +614,39 @@ pub fn check_assess_mimo(scratch: &Path, data: &[u8]) {
     match nomsens_files::assess::assess_config(&config_path) {
         Ok(report) => {
             assert_report_finite(&report);
-            assert_channels_kept(&report, &lists, &table, n_samples);
+            assert_channels_kept(&report, &lists, &table, (n_samples, zoned));
         }
         Err(error) => assert_bounded(&error),
     }
 }
 
-/// The record: set-point steps, the nice static law around a simple plant at the
-/// operating point (or fuzzed cells), the time and mode columns, a few odd cells, and
-/// the header's changes.
-fn record(
-    bytes: &mut Bytes<'_>,
-    (p, m): (usize, usize),
-    n_samples: usize,
-    fuzzed: bool,
-    (u_op, y_op): (&[f64], &[f64]),
-    (with_time, with_mode): (bool, bool),
-) -> Table {
-    let record_change = bytes.byte();
-    // The choices that keep a record assessable are those of byte 0, the byte every
-    // read gives once the input has run out.
-    let moving = record_change % 8 != 7;
-    let amplitude = [1.0, -0.5, 1e-9, 1e9][usize::from(record_change / 8 % 4)];
-    let mut r = vec![vec![0.0; n_samples]; p];
-    let mut u = vec![vec![0.0; n_samples]; m];
-    let mut y = vec![vec![0.0; n_samples]; p];
-    let (mut u_dev, mut y_dev) = (vec![0.0; m], vec![0.0; p]);
-    for k in 0..n_samples {
-        for i in 0..p {
-            let period = 40 + 10 * i;
-            let step = moving && ((k + 13 * i) / period) % 2 == 1;
-            r[i][k] = y_op[i] + if step { amplitude } else { 0.0 };
-        }
-        for (j, u_j) in u_dev.iter_mut().enumerate() {
-            let i = j % p;
-            *u_j = 0.05 * ((r[i][k] - y_op[i]) - y_dev[i]);
-        }
-        for i in 0..p {
-            y[i][k] = y_op[i] + y_dev[i];
-        }
-        for j in 0..m {
-            u[j][k] = u_op[j] + u_dev[j];
-        }
-        for (i, y_i) in y_dev.iter_mut().enumerate() {
-            let drive: f64 = (0..m)
-                .map(|j| if j % p == i { u_dev[j] } else { 0.2 * u_dev[j] })
-                .sum();
-            *y_i = 0.8 * *y_i + 0.2 * drive;
-        }
-        if fuzzed && !bytes.is_empty() {
-            for column in r.iter_mut().chain(u.iter_mut()).chain(y.iter_mut()) {
-                column[k] = bytes.float();
-            }
-        }
-    }
-    let mut headers: Vec<String> = Vec::new();
-    let mut values: Vec<Vec<f64>> = Vec::new();
-    for (prefix, columns) in [("r", r), ("u", u), ("y", y)] {
-        for (index, column) in columns.into_iter().enumerate() {
-            headers.push(format!("{prefix}{}", index + 1));
-            values.push(column);
-        }
-    }
-    if with_time {
-        headers.push("t".to_string());
-        values.push((0..n_samples).map(|k| k as f64).collect());
-    }
-    if with_mode {
-        // 1 for AUTO, 0 for MAN, as the mode flag reads them.
-        headers.push("mode".to_string());
-        values.push(
-            (0..n_samples)
-                .map(|k| if k % 97 == 96 { 0.0 } else { 1.0 })
-                .collect(),
-        );
-    }
-    let n_columns = headers.len();
-    let mut odd = vec![false; n_columns];
-    match record_change / 32 {
-        5 => {
-            // A column missing.
-            headers.remove(n_columns - 1 - usize::from(with_time) - usize::from(with_mode));
-            values.remove(n_columns - 1 - usize::from(with_time) - usize::from(with_mode));
-            odd.pop();
-        }
-        6 => {
-            // A column twice.
-            headers.push(headers[p].clone());
-            values.push(values[p].clone());
-            odd.push(false);
-            odd[p] = true;
-        }
-        7 => {
-            // A header that needs quoting, as one of the lists may name it.
-            headers[p + m] = "y \"1\", é".to_string();
-        }
-        _ => {}
-    }
-    // Odd cells: NaN in the values stands for an empty cell, the rest are written as is.
-    let n_odd = if record_change % 4 == 1 {
-        usize::from(bytes.byte() % 4)
-    } else {
-        0
-    };
-    for _ in 0..n_odd {
-        let row = usize::from(bytes.byte()) * n_samples / 256;
-        let column = usize::from(bytes.byte()) % headers.len();
-        let value = [
-            f64::NAN,
-            f64::INFINITY,
-            f64::NEG_INFINITY,
-            1e308,
-            -1e308,
-            5e-324,
-            -0.0,
-            f64::MAX,
-        ][usize::from(bytes.byte() % 8)];
-        if row < n_samples {
-            values[column][row] = value;
-            odd[column] = true;
-        }
-    }
-    Table {
-        headers,
-        values,
-        odd,
-    }
-}
-
-/// The CSV text of `table`: NaN cells written empty, mode cells as AUTO or MAN.
-fn render_csv(table: &Table, n_samples: usize) -> String {
-    let header: Vec<String> = table.headers.iter().map(|h| csv_field(h)).collect();
-    let mut csv = header.join(",");
-    csv.push('\n');
-    for k in 0..n_samples {
-        for (index, (name, column)) in table.headers.iter().zip(&table.values).enumerate() {
-            if index > 0 {
-                csv.push(',');
-            }
-            let value = column[k];
-            if name == "mode" {
-                csv.push_str(if value == 1.0 { "AUTO" } else { "MAN" });
-            } else if !value.is_nan() {
-                csv.push_str(&csv_float(value));
-            }
-        }
-        csv.push('\n');
-    }
-    csv
-}
-
 /// An `Ok` report's channels are the config's, in order, and (when every row was
 /// assessed) carry the file's columns of those names.
 #[track_caller]
-fn assert_channels_kept(report: &nomsens_pipeline::Report, lists: &Lists, table: &Table, n: usize) {
+fn assert_channels_kept(
+    report: &nomsens_pipeline::Report,
+    lists: &Lists,
+    table: &Table,
+    (n, zoned): (usize, bool),
+) {
     let cvs: Vec<&str> = report.cvs.iter().map(|c| c.name.as_str()).collect();
     let set_points: Vec<&str> = report.cvs.iter().map(|c| c.set_point.as_str()).collect();
     let mvs: Vec<&str> = report.mvs.iter().map(|c| c.name.as_str()).collect();
     assert_eq!(cvs, lists.y, "the report's CVs are data.y");
-    assert_eq!(set_points, lists.r, "the report's set-points are data.r");
+    // A zoned first CV's set-point is its zone, its signal the zone's centre.
+    let first = usize::from(zoned);
+    if zoned {
+        assert!(set_points[0].starts_with("zone ["), "{}", set_points[0]);
+        assert!(
+            report.cvs[0].zone.is_some(),
+            "the zoned CV reports its zone"
+        );
+    }
+    assert_eq!(
+        set_points[first..],
+        lists.r[first..],
+        "the report's set-points are data.r"
+    );
     assert_eq!(mvs, lists.u, "the report's MVs are data.u");
     let signals = &report.signals;
     let n_kept = signals.time.len();
@@ -771,12 +677,12 @@ fn assert_channels_kept(report: &nomsens_pipeline::Report, lists: &Lists, table:
         .zip(table.values.iter().zip(&table.odd))
         .map(|(h, (v, &odd))| (h.as_str(), (v, odd)))
         .collect();
-    for (what, names, channels) in [
-        ("r", &lists.r, &signals.set_points),
-        ("u", &lists.u, &signals.inputs),
-        ("y", &lists.y, &signals.outputs),
+    for (what, names, channels, skip) in [
+        ("r", &lists.r, &signals.set_points, first),
+        ("u", &lists.u, &signals.inputs, 0),
+        ("y", &lists.y, &signals.outputs, 0),
     ] {
-        for (name, assessed) in names.iter().zip(channels) {
+        for (name, assessed) in names.iter().zip(channels).skip(skip) {
             let Some(&(values, odd)) = columns.get(name.as_str()) else {
                 panic!("{what} column {name:?} is not in the file, yet the report has it");
             };

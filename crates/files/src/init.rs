@@ -424,6 +424,12 @@ impl InitGuess {
             None => line(&mut t, "# start = 0.0", "first time stamp assessed"),
         }
         line(&mut t, "# end = ...", "last time stamp assessed");
+        t.push_str(
+            "\n# A CV kept within a zone rather than at a set-point (range control, a DMC's):\n\
+             # [zones.\"CV\"]                    # keyed by its header of y; it then has no r column\n\
+             # low = \"CV.LO\"                   # a column's header or a number; an end not given is open\n\
+             # high = 61.5\n",
+        );
         if (p, m) != (1, 1) {
             t.push_str(&multivariable_placeholders(p, m));
             return t;

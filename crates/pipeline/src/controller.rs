@@ -16,7 +16,7 @@ use nomsens_mpc::{
 use crate::error::{Error, Place, Result, invalid};
 use crate::model::{Model, TfReport};
 use crate::nominal::{Nominal, NominalReport};
-use crate::twin_plant::TwinPlant;
+use crate::twin_plant::{TwinPlant, lq_twin_run, twin_run};
 
 /// Signals one slice per channel.
 type Channels<'a> = &'a [&'a [f64]];
@@ -642,100 +642,6 @@ impl Held {
             output_slack_weight: 1e3,
         }
     }
-}
-
-/// The LQ MPC's twin: `lq` (in absolute units, its operating point `offsets`, its
-/// clipping included) on y = C·x + shown, x(k+1) = A·x + B·(u − u_offset), from rest.
-fn lq_twin_run(
-    lq: &LqMpc,
-    offsets: &(Vec<f64>, Vec<f64>),
-    plant: &TwinPlant,
-    (set_points, shown): (Channels<'_>, Channels<'_>),
-) -> std::result::Result<Vec<Vec<f64>>, nomsens_mpc::Error> {
-    let (u_offset, y_offset) = offsets;
-    let n = set_points.first().map_or(0, |c| c.len());
-    let (p, m) = (y_offset.len(), u_offset.len());
-    let mut state = lq.new_state();
-    let mut run = plant.start().map_err(twin_plant_error)?;
-    // Preallocated: the twin's steps allocate nothing.
-    let mut measured = vec![0.0; p];
-    let mut inputs = vec![0.0; m];
-    let (mut y, mut r, mut u) = (vec![0.0; p], vec![0.0; p], vec![0.0; m]);
-    let mut out = vec![vec![0.0; n]; p];
-    for k in 0..n {
-        run.output(&mut measured);
-        for i in 0..p {
-            out[i][k] = measured[i] + shown[i][k];
-            y[i] = out[i][k] + y_offset[i];
-            r[i] = set_points[i][k] + y_offset[i];
-        }
-        lq.step(&state, &r, &mut u)?;
-        lq.update(&mut state, &u, &y)?;
-        for j in 0..m {
-            inputs[j] = u[j] - u_offset[j];
-        }
-        run.advance(&inputs);
-    }
-    Ok(out)
-}
-
-/// The twin's plant could not be started: a delay beyond the simulator's limit, which a
-/// checked G0 does not have.
-fn twin_plant_error(error: Error) -> nomsens_mpc::Error {
-    match error {
-        Error::Lti { source, .. } => nomsens_mpc::Error::Lti(source),
-        other => nomsens_mpc::Error::QpSetup {
-            message: other.to_string(),
-        },
-    }
-}
-
-/// The twin's closed loop: `dmc` stepped on y = G0·[u; d] + shown, at the set-points or,
-/// with `zones`, in each CV's zone.
-fn twin_run(
-    dmc: &MimoDmc,
-    plant: &TwinPlant,
-    (set_points, zones, disturbances, shown): (
-        Channels<'_>,
-        Option<(Channels<'_>, Channels<'_>)>,
-        Channels<'_>,
-        Channels<'_>,
-    ),
-) -> std::result::Result<Vec<Vec<f64>>, nomsens_mpc::Error> {
-    let n = set_points.first().map_or(0, |c| c.len());
-    let (p, m, q) = (dmc.n_outputs(), dmc.n_inputs(), dmc.n_disturbances());
-    let mut state = dmc.new_state()?;
-    let mut run = plant.start().map_err(twin_plant_error)?;
-    // Preallocated: the twin's steps allocate nothing.
-    let mut measured = vec![0.0; p];
-    let mut inputs = vec![0.0; m + q];
-    let (mut y, mut r, mut d) = (vec![0.0; p], vec![0.0; p], vec![0.0; q]);
-    let mut bounds = vec![Bounds::UNBOUNDED; p];
-    let mut out = vec![vec![0.0; n]; p];
-    for k in 0..n {
-        run.output(&mut measured);
-        for i in 0..p {
-            y[i] = measured[i] + shown[i][k];
-            r[i] = set_points[i][k];
-            out[i][k] = y[i];
-        }
-        for (v, d) in d.iter_mut().enumerate() {
-            *d = disturbances[v][k];
-        }
-        let u = match zones {
-            Some((low, high)) => {
-                for (i, zone) in bounds.iter_mut().enumerate() {
-                    *zone = Bounds::new(low[i][k], high[i][k]);
-                }
-                dmc.step_in_zones(&mut state, &y, &d, &bounds)?
-            }
-            None => dmc.step_measured(&mut state, &y, &d, &r)?,
-        };
-        inputs[..m].copy_from_slice(u);
-        inputs[m..].copy_from_slice(&d);
-        run.advance(&inputs);
-    }
-    Ok(out)
 }
 
 /// The p × m DMC's configuration.

@@ -23,7 +23,7 @@ pub(crate) struct TwinInputs<'a> {
     pub(crate) zones: Vec<Option<(Vec<f64>, Vec<f64>)>>,
     /// y − ŷ per CV (absolute or in deviation alike).
     pub(crate) residuals: Vec<Vec<f64>>,
-    /// y − y_offset per CV (a zone CV's violation is measured on it).
+    /// y − y_offset per CV (a zone CV's violation is taken of it).
     pub(crate) outputs: Vec<Vec<f64>>,
     /// G0's inputs less their operating point: the MVs', then the DVs'.
     pub(crate) inputs: &'a [&'a [f64]],

@@ -128,3 +128,31 @@ fn the_constrained_class_meets_loose_targets() {
     };
     assert!(calibration_cases(&pi).is_empty());
 }
+
+/// The zone class (`zone`): the SISO DMC keeping its CV within a moving zone, the index
+/// that of the zone violation against the replay twin's. Loose targets on its few CVs; no
+/// case on a loop without a DMC.
+#[test]
+fn the_zone_class_meets_loose_targets() {
+    let settings = CalibrationSettings {
+        classes: vec![DisturbanceClass::Zone],
+        loops: vec![StudyLoop::SisoDmc],
+        perfect_runs: 3,
+        mismatch_runs: 1,
+        ..CalibrationSettings::quick()
+    };
+    let outcomes = run_calibration(&settings).unwrap();
+    assert!(outcomes.iter().all(|o| o.failure.is_none()));
+    let all = summarise("zone".into(), "all".into(), outcomes.iter());
+    assert!(all.coverage.unwrap() >= 0.75, "coverage {:?}", all.coverage);
+    assert!(all.false_verdict_rate.unwrap() <= 0.2);
+    assert_eq!(all.wrong_direction_rate, Some(0.0));
+    assert!(all.power.unwrap() >= 0.75, "power {:?}", all.power);
+    for loop_without_dmc in [StudyLoop::SisoPi, StudyLoop::WoodBerryLq] {
+        let other = CalibrationSettings {
+            loops: vec![loop_without_dmc],
+            ..settings.clone()
+        };
+        assert!(calibration_cases(&other).is_empty());
+    }
+}
