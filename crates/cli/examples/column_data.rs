@@ -16,6 +16,8 @@
 //! disturbance per CV (AR(1) with a 60-min correlation time, σ 0.05) and white
 //! measurement noise (σ 0.02), from stored seeds. Everything is deterministic.
 
+mod support;
+
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
@@ -25,6 +27,7 @@ use nomsens_mpc::{
     MimoDmc, MimoDmcConfig, MimoEstimator, ModelHorizon, WeightConvention,
     simulate_mimo_closed_loop,
 };
+use support::{Normal, step_table};
 
 const CVS: [&str; 3] = ["AI301", "TI205", "PDI110"];
 const MVS: [&str; 3] = ["FC101", "FC102", "TC104"];
@@ -55,76 +58,17 @@ fn model(channel: (usize, usize), gain: f64) -> Result<DiscreteTfm, Box<dyn std:
     Ok(ContinuousTfm::new(rows)?.zoh(1.0)?)
 }
 
-/// SplitMix64, then Box–Muller: standard normal numbers from a stored seed.
-struct Normal(u64);
-
-impl Normal {
-    fn uniform(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn sample(&mut self) -> f64 {
-        let (a, b) = (self.uniform().max(1e-300), self.uniform());
-        (-2.0 * a.ln()).sqrt() * (std::f64::consts::TAU * b).cos()
-    }
-}
-
 #[allow(clippy::print_stdout)]
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let directory = PathBuf::from(std::env::args().nth(1).unwrap_or("examples/column".into()));
     std::fs::create_dir_all(&directory)?;
     let g0 = model((0, 0), 1.0)?;
-    // The table: s(0) = 0, then s(1..=N); a channel without effect has no column.
-    let mut table = String::from("k");
-    let mut steps: Vec<((usize, usize), Vec<f64>)> = Vec::new();
-    for (i, cv) in CVS.iter().enumerate() {
-        for (j, mv) in MVS.iter().enumerate() {
-            if CHANNELS[i][j].0 != 0.0 {
-                write!(table, ",{cv}:{mv}")?;
-                steps.push(((i, j), g0.element(i, j).step(N_COEFFICIENTS + 1)));
-            }
-        }
-    }
-    table.push('\n');
-    for k in 0..=N_COEFFICIENTS {
-        write!(table, "{k}")?;
-        for (_, s) in &steps {
-            // Six significant digits, as exports round them.
-            write!(table, ",{:.6e}", s[k])?;
-        }
-        table.push('\n');
-    }
+    // The table: s(0) = 0, then s(1..=N); a channel without effect has no column. The
+    // controller runs on the table as the config reads it.
+    let (table, table_model) = step_table(&g0, (&CVS, &MVS), N_COEFFICIENTS, |i, j| {
+        CHANNELS[i][j].0 != 0.0
+    })?;
     std::fs::write(directory.join("model.csv"), &table)?;
-    // The controller on the table as the config reads it: the FIR of its rounded rows.
-    let rows: Vec<Vec<f64>> = table
-        .lines()
-        .skip(1)
-        .map(|line| {
-            line.split(',')
-                .skip(1)
-                .map(|v| v.parse().unwrap_or(0.0))
-                .collect()
-        })
-        .collect();
-    let fir: Vec<Vec<nomsens_lti::DiscreteTf>> = (0..3)
-        .map(|i| {
-            (0..3)
-                .map(|j| {
-                    let h: Vec<f64> = match steps.iter().position(|(c, _)| *c == (i, j)) {
-                        Some(c) => (1..=N_COEFFICIENTS)
-                            .map(|k| rows[k][c] - rows[k - 1][c])
-                            .collect(),
-                        None => vec![0.0],
-                    };
-                    Ok(nomsens_lti::DiscreteTf::new(h, vec![1.0], 1.0)?.with_delay(1))
-                })
-                .collect::<Result<_, nomsens_lti::Error>>()
-        })
-        .collect::<Result<_, _>>()?;
-    let table_model = DiscreteTfm::new(fir)?;
     let dmc = MimoDmc::new(
         MimoDmcConfig {
             prediction_horizon: 40,

@@ -22,14 +22,17 @@
 //! No CV integrates: nomsens does not yet assess integrating CVs (a level's ramp), so this
 //! example holds none.
 
+mod support;
+
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
 use nalgebra::{DMatrix, DVector};
-use nomsens_lti::{ContinuousTf, ContinuousTfm, DiscreteTf, DiscreteTfm};
+use nomsens_lti::{ContinuousTf, ContinuousTfm, DiscreteTfm};
 use nomsens_mpc::{
     Bounds, MimoConstraints, MimoDmc, MimoDmcConfig, MimoEstimator, ModelHorizon, WeightConvention,
 };
+use support::{Normal, step_table};
 
 const CVS: [&str; 4] = ["AI301", "TI205", "PDI110", "AI302"];
 const MVS: [&str; 3] = ["FC101", "FC102", "TC104"];
@@ -99,23 +102,6 @@ fn columns(tfm: &DiscreteTfm, from: usize, to: usize) -> Result<DiscreteTfm, nom
     )
 }
 
-/// SplitMix64, then Box–Muller: standard normal numbers from a stored seed.
-struct Normal(u64);
-
-impl Normal {
-    fn uniform(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn sample(&mut self) -> f64 {
-        let (a, b) = (self.uniform().max(1e-300), self.uniform());
-        (-2.0 * a.ln()).sqrt() * (std::f64::consts::TAU * b).cos()
-    }
-}
-
 /// A level that steps every `hold.0`–`hold.1` samples to a level in `range`, from `first`.
 fn steps(normal: &mut Normal, first: usize, hold: (usize, usize), range: (f64, f64)) -> Vec<f64> {
     let mut out = vec![0.0; N_SAMPLES];
@@ -139,53 +125,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let g0 = channels((0, 0), 1.0)?;
     // The table: s(0) = 0, then s(1..=N); a channel without effect has no column.
     let inputs: Vec<&str> = MVS.iter().copied().chain([DV]).collect();
-    let mut table = String::from("k");
-    let mut steps_of: Vec<((usize, usize), Vec<f64>)> = Vec::new();
-    for (i, cv) in CVS.iter().enumerate() {
-        for (j, input) in inputs.iter().enumerate() {
-            if CHANNELS[i][j].0 != 0.0 {
-                write!(table, ",{cv}:{input}")?;
-                steps_of.push(((i, j), g0.element(i, j).step(N_COEFFICIENTS + 1)));
-            }
-        }
-    }
-    table.push('\n');
-    for k in 0..=N_COEFFICIENTS {
-        write!(table, "{k}")?;
-        for (_, s) in &steps_of {
-            // Six significant digits, as exports round them.
-            write!(table, ",{:.6e}", s[k])?;
-        }
-        table.push('\n');
-    }
+    let (table, table_model) = step_table(&g0, (&CVS, &inputs), N_COEFFICIENTS, |i, j| {
+        CHANNELS[i][j].0 != 0.0
+    })?;
     std::fs::write(directory.join("model.csv"), &table)?;
-    // The controller on the table as the config reads it: the FIR of its rounded rows.
-    let rows: Vec<Vec<f64>> = table
-        .lines()
-        .skip(1)
-        .map(|line| {
-            line.split(',')
-                .skip(1)
-                .map(|v| v.parse().unwrap_or(0.0))
-                .collect()
-        })
-        .collect();
-    let fir: Vec<Vec<DiscreteTf>> = (0..4)
-        .map(|i| {
-            (0..4)
-                .map(|j| {
-                    let h: Vec<f64> = match steps_of.iter().position(|(c, _)| *c == (i, j)) {
-                        Some(c) => (1..=N_COEFFICIENTS)
-                            .map(|k| rows[k][c] - rows[k - 1][c])
-                            .collect(),
-                        None => vec![0.0],
-                    };
-                    Ok(DiscreteTf::new(h, vec![1.0], 1.0)?.with_delay(1))
-                })
-                .collect::<Result<_, nomsens_lti::Error>>()
-        })
-        .collect::<Result<_, _>>()?;
-    let table_model = DiscreteTfm::new(fir)?;
     let m = MVS.len();
     let constraints = MimoConstraints::inputs_only(
         (0..m)

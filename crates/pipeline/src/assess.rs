@@ -682,15 +682,19 @@ impl<'s> Prepared<'s> {
                         .map_err(assess_error(Place::Data, "the control-error variance"))
                 };
                 if let Some(zone) = &self.zones[i] {
-                    // The zone violation's, the twin's NaN (null) when it could not run.
+                    // The zone violations' variances, the loop's and the twin's; without
+                    // a twin, y0's (S0's unconstrained loop without disturbances).
                     let measures = twin.as_ref().and_then(|t| t.zones[i].as_ref());
                     return Ok(match measures {
                         Some(z) => (z.loop_variance, z.twin_variance),
                         None => {
-                            let violation: Vec<f64> = (0..s.time.len())
-                                .map(|k| zone.violation(k, s.outputs[i][k]))
-                                .collect();
-                            (crate::twin::population_variance(&violation), f64::NAN)
+                            let violation = |signal: &[f64]| -> f64 {
+                                let v: Vec<f64> = (0..s.time.len())
+                                    .map(|k| zone.violation(k, signal[k]))
+                                    .collect();
+                                crate::twin::population_variance(&v)
+                            };
+                            (violation(&s.outputs[i]), violation(&s.nominal_outputs[i]))
                         }
                     });
                 }

@@ -16,7 +16,7 @@ use nomsens_mpc::{
 use crate::error::{Error, Place, Result, invalid};
 use crate::model::{Model, TfReport};
 use crate::nominal::{Nominal, NominalReport};
-use crate::twin_plant::{TwinPlant, lq_twin_run, twin_run};
+use crate::twin_plant::{TwinPlant, TwinSignals, lq_twin_run, twin_run};
 
 /// Signals one slice per channel.
 type Channels<'a> = &'a [&'a [f64]];
@@ -424,12 +424,7 @@ impl Controller {
         &self,
         u_offset: &[f64],
         plant: &TwinPlant,
-        (set_points, zones, disturbances, shown): (
-            Channels<'_>,
-            Option<(Channels<'_>, Channels<'_>)>,
-            Channels<'_>,
-            Channels<'_>,
-        ),
+        (set_points, zones, disturbances, shown): TwinSignals<'_>,
     ) -> Option<std::result::Result<Vec<Vec<f64>>, nomsens_mpc::Error>> {
         if let Law::Lq(lq, offsets, true) = &self.law
             && zones.is_none()

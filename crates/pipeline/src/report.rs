@@ -245,9 +245,11 @@ pub struct CvReport {
     pub ivar: Option<f64>,
     /// The matched Ivar and its interval; null where not defined or not estimable.
     pub matched_ivar: Option<MatchedIvar>,
-    /// var(y − r), population variance (divided by n).
+    /// var(y − r), population variance (divided by n); for a zone CV the variance of
+    /// its zone violation.
     pub var_control_error: f64,
-    /// var(y0 − r), population variance.
+    /// var(y0 − r), population variance; for a zone CV the variance of the replay twin's
+    /// zone violation (of y0's when no twin could be run).
     pub var_nominal_control_error: f64,
     /// The ±1.96/√n band of the ACFs.
     pub acf_band: f64,

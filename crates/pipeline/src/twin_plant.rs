@@ -14,6 +14,16 @@ use crate::error::{Error, Place, Result, lti_error};
 /// Signals one slice per channel.
 type Channels<'a> = &'a [&'a [f64]];
 
+/// What a twin runs under, in deviation variables: the set-points, each CV's zone (low,
+/// high; a set-point CV's both its set-point) when the loop is zoned, the DVs and the
+/// output disturbance shown.
+pub(crate) type TwinSignals<'a> = (
+    Channels<'a>,
+    Option<(Channels<'a>, Channels<'a>)>,
+    Channels<'a>,
+    Channels<'a>,
+);
+
 /// G0 as the twin steps it.
 #[derive(Debug, Clone)]
 pub(crate) enum TwinPlant {
@@ -221,12 +231,7 @@ fn twin_plant_error(error: Error) -> nomsens_mpc::Error {
 pub(crate) fn twin_run(
     dmc: &MimoDmc,
     plant: &TwinPlant,
-    (set_points, zones, disturbances, shown): (
-        Channels<'_>,
-        Option<(Channels<'_>, Channels<'_>)>,
-        Channels<'_>,
-        Channels<'_>,
-    ),
+    (set_points, zones, disturbances, shown): TwinSignals<'_>,
 ) -> std::result::Result<Vec<Vec<f64>>, nomsens_mpc::Error> {
     let n = set_points.first().map_or(0, |c| c.len());
     let (p, m, q) = (dmc.n_outputs(), dmc.n_inputs(), dmc.n_disturbances());

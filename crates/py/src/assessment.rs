@@ -91,6 +91,8 @@ pub(crate) struct Arrays {
     pub(crate) offsets: (Option<Vec<f64>>, Option<Vec<f64>>),
     pub(crate) limits: Option<Limits>,
     pub(crate) settings: SettingsSpec,
+    /// Per CV, its zone when it is zone-controlled (none for the SISO call).
+    pub(crate) zones: Vec<Option<nomsens_pipeline::Zone>>,
 }
 
 impl Arrays {
@@ -122,6 +124,10 @@ impl Arrays {
             self.outputs,
             vec![n],
         )
+        .and_then(|record| match self.zones.iter().any(Option::is_some) {
+            true => record.with_zones(self.zones),
+            false => Ok(record),
+        })
         .map_err(|e| e.to_string())?;
         let provenance = Provenance {
             config: "<nomsens.assess>".to_string(),
@@ -209,6 +215,7 @@ pub fn assess(
         outputs: vec![slice(&y, "y")?.to_vec()],
         offsets: (u_offset.map(|v| vec![v]), y_offset.map(|v| vec![v])),
         limits,
+        zones: Vec::new(),
         settings: settings(
             acf_lags,
             ivar_lower,

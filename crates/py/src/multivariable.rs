@@ -6,7 +6,7 @@
 //! user holds, copying once), and come back the same way.
 
 use nomsens_assess::{NominalModel, NominalOutputFilter, RecordedLoop};
-use nomsens_pipeline::{Limits, Model, Names};
+use nomsens_pipeline::{Limits, Model, Names, Zone};
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 
@@ -135,7 +135,8 @@ pub struct ChannelNames {
 #[pyo3(signature = (
     r, u, y, model, sensitivity, names, *, acf_lags = 30, ivar_lower = 0.95,
     ivar_upper = 1.05, u_offset = None, y_offset = None, u_min = None, u_max = None,
-    model_error_length = None, bootstrap_replicates = None, confidence = None, seed = None
+    model_error_length = None, bootstrap_replicates = None, confidence = None, seed = None,
+    zone_low = None, zone_high = None
 ))]
 #[allow(clippy::too_many_arguments)]
 pub fn assess_channels(
@@ -157,8 +158,15 @@ pub fn assess_channels(
     bootstrap_replicates: Option<usize>,
     confidence: Option<f64>,
     seed: Option<u64>,
+    zone_low: Option<PyReadonlyArray2<'_, f64>>,
+    zone_high: Option<PyReadonlyArray2<'_, f64>>,
 ) -> PyResult<MultivariableAssessment> {
     let g0 = pipeline_model(model)?;
+    let zones = match (&zone_low, &zone_high) {
+        (None, None) => Vec::new(),
+        (Some(low), Some(high)) => zones_of(&rows(low, "zone_low")?, &rows(high, "zone_high")?)?,
+        _ => return Err(value_error("give both zone_low and zone_high, or neither")),
+    };
     let limits = match (u_min, u_max) {
         (None, None) => None,
         (Some(u_min), Some(u_max)) => Some(Limits { u_min, u_max }),
@@ -181,6 +189,7 @@ pub fn assess_channels(
         outputs: own(&y, "y")?,
         offsets: (u_offset, y_offset),
         limits,
+        zones,
         settings: settings(
             acf_lags,
             ivar_lower,
@@ -195,4 +204,35 @@ pub fn assess_channels(
         .allow_threads(|| arrays.assess(g0, sensitivity))
         .map_err(value_error)?;
     Ok(MultivariableAssessment { inner })
+}
+
+/// Per CV its zone from the limits' channels (low and high of every CV, ±∞ for an open
+/// side): a CV whose low and high are NaN at every sample has none. A limit constant over
+/// the record is named by its value, one that moves `zone_low[i]` or `zone_high[i]`.
+fn zones_of(low: &[&[f64]], high: &[&[f64]]) -> PyResult<Vec<Option<Zone>>> {
+    if low.len() != high.len() {
+        return Err(value_error(format!(
+            "zone_low has {} channels and zone_high {}; give one per CV",
+            low.len(),
+            high.len()
+        )));
+    }
+    let name = |values: &[f64], key: &str, i: usize| match values.first() {
+        Some(&first) if values.iter().all(|&v| v == first) => first.to_string(),
+        _ => format!("{key}[{i}]"),
+    };
+    Ok(low
+        .iter()
+        .zip(high)
+        .enumerate()
+        .map(|(i, (low, high))| {
+            let none = low.iter().chain(high.iter()).all(|v| v.is_nan());
+            (!none).then(|| Zone {
+                low_name: name(low, "zone_low", i),
+                high_name: name(high, "zone_high", i),
+                low: low.to_vec(),
+                high: high.to_vec(),
+            })
+        })
+        .collect())
 }

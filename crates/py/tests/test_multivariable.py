@@ -219,3 +219,65 @@ def test_multivariable_dmc_refuses_bad_tunings():
         nomsens.MultivariableDmc(g0, **dict(DMC_TUNING, u_min=[-10.0, 20.0]))
     with pytest.raises(ValueError, match="weight_convention"):
         nomsens.MultivariableDmc(g0, **dict(DMC_TUNING, weight_convention="both"))
+
+
+def _without_names(value):
+    """``value`` without the keys that name a zone's sources (a config names its columns,
+    the array call its arrays) and the sentences that repeat them."""
+    if isinstance(value, dict):
+        return {k: _without_names(v) for k, v in value.items()
+                if k not in ("set_point", "low", "high", "sentences")}
+    if isinstance(value, list):
+        return [_without_names(v) for v in value]
+    return value
+
+
+def test_zones_in_the_array_call_equal_the_configs(tmp_path, cli):
+    """The first CV of a Wood–Berry DMC in a zone (its low a column, its high a constant):
+    ``assess(..., zones=...)`` and the config's ``[zones]`` give one report, the zone's
+    sources aside; bad zones raise ValueError."""
+    rng = np.random.default_rng(7)
+    n = 1500
+    r = np.zeros((n, 2))
+    r[600:, 1], r[1100:, 1] = -0.5, 0.3
+    low = np.where(np.arange(n) >= 300, 0.4, -0.2)
+    u = np.cumsum(rng.standard_normal((n, 2)), axis=0) * 0.05
+    y = 0.1 * np.cumsum(rng.standard_normal((n, 2)), axis=0) * 0.05
+    frame = pd.DataFrame({"t": np.arange(n, dtype=float), "r1": r[:, 0], "r2": r[:, 1],
+                          "lo1": low, "u1": u[:, 0], "u2": u[:, 1],
+                          "y1": y[:, 0], "y2": y[:, 1]})
+    frame.to_csv(tmp_path / "run.csv", index=False, float_format="%.17g")
+    lists = lambda key: str(DMC_TUNING[key])
+    (tmp_path / "loop.toml").write_text(
+        'sample_time = 1.0\n[data]\npath = "run.csv"\ntime = "t"\n'
+        'r = ["r2"]\nu = ["u1", "u2"]\ny = ["y1", "y2"]\n'
+        '[zones.y1]\nlow = "lo1"\nhigh = 0.6\n'
+        f'[model]\nnum = {WOOD_BERRY["num"]}\nden = {WOOD_BERRY["den"]}\n'
+        f'dead_time = {WOOD_BERRY["dead_time"]}\n'
+        '[nominal]\nsource = "dmc"\n[nominal.dmc]\nprediction_horizon = 30\n'
+        'control_horizon = 5\nsettling_tolerance = 1e-3\n'
+        f'cv_weight = {lists("cv_weight")}\nmove_suppression = {lists("move_suppression")}\n'
+        f'weight_convention = "linear"\nu_min = {lists("u_min")}\nu_max = {lists("u_max")}\n'
+        '[assess]\nacf_lags = 30\n'
+    )
+    code, _, stderr = cli("assess", tmp_path / "loop.toml", "-o", tmp_path / "out")
+    assert code == 0, stderr
+    expected = __import__("json").loads((tmp_path / "out" / "report.json").read_text())
+    assert expected["cvs"][0]["zone"]["low"] == "lo1"
+
+    g0 = nomsens.discretize(WOOD_BERRY["num"], WOOD_BERRY["den"], WOOD_BERRY["dead_time"], ts=1.0)
+    dmc = nomsens.MultivariableDmc(g0, **DMC_TUNING)
+    signals = (frame[["r1", "r2"]], frame[["u1", "u2"]], frame[["y1", "y2"]], g0, dmc.sensitivity())
+    report = nomsens.assess(*signals, zones={"y1": (low, 0.6)}).to_dict()
+    assert report["cvs"][0]["zone"]["high"] == "0.6"
+    assert report["cvs"][1]["zone"] is None
+    for key in ("cvs", "mvs", "verdict", "data_quality", "channels", "controller_replay"):
+        assert_close(_without_names(report[key]), _without_names(expected[key]), key)
+    # By index, the same.
+    by_index = nomsens.assess(*signals, zones={0: (low, 0.6)}).to_dict()
+    assert_close(by_index["cvs"], report["cvs"], "cvs")
+    for zones, words in [({"y9": (0.0, 1.0)}, "not a CV"), ({"y1": (None, None)}, "neither"),
+                         ({"y1": (1.0, 0.0)}, "low ≤ high"), ({"y1": (low[:10], 1.0)}, "samples"),
+                         ({5: (0.0, 1.0)}, "CV index")]:
+        with pytest.raises(ValueError, match=words):
+            nomsens.assess(*signals, zones=zones)

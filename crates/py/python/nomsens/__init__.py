@@ -292,7 +292,37 @@ def _nominal_output_channels(u, y, model, sensitivity, r, columns, return_model_
     return shape(_nomsens.nominal_output_channels(u_, y_, model, sensitivity))
 
 
-def _assess_channels(r, u, y, model, sensitivity, columns, settings):
+def _zone_limits(zones, cvs, n):
+    """(zone_low, zone_high) of shape (p, n) from ``zones`` ({CV name or index: (low,
+    high)}, each a number, an array of n samples or None for an open side), NaN for a CV
+    without a zone."""
+    p = len(cvs)
+    low = np.full((p, n), np.nan)
+    high = np.full((p, n), np.nan)
+    for key, limits in zones.items():
+        if isinstance(key, (int, np.integer)) and not isinstance(key, bool):
+            if not 0 <= key < p:
+                raise ValueError(f"zones: CV index {key} is not one of the {p} CVs")
+            i = int(key)
+        elif key in cvs:
+            i = cvs.index(key)
+        else:
+            raise ValueError(f"zones: {key!r} is not a CV (the CVs: {', '.join(cvs)})")
+        try:
+            lo, hi = limits
+        except (TypeError, ValueError):
+            raise ValueError(f"zones[{key!r}] must be a pair (low, high)") from None
+        if lo is None and hi is None:
+            raise ValueError(f"zones[{key!r}] has neither low nor high")
+        for target, value, open_end, end in ((low, lo, -np.inf, "low"), (high, hi, np.inf, "high")):
+            value = open_end if value is None else np.asarray(value, dtype=float)
+            if np.ndim(value) not in (0, 1) or (np.ndim(value) == 1 and len(value) != n):
+                raise ValueError(f"zones[{key!r}] {end} must be a number or {n} samples")
+            target[i] = value
+    return np.ascontiguousarray(low), np.ascontiguousarray(high)
+
+
+def _assess_channels(r, u, y, model, sensitivity, columns, settings, zones=None):
     if _is_frame(r) and u is None and y is None:
         r, u, y = _frame_channels(r, columns, ("r", "u", "y"))
     if u is None or y is None:
@@ -308,6 +338,8 @@ def _assess_channels(r, u, y, model, sensitivity, columns, settings):
     for key in ("u_offset", "y_offset", "u_min", "u_max"):
         value = settings.pop(key)
         vectors[key] = None if value is None else [float(v) for v in np.atleast_1d(value)]
+    if zones:
+        vectors["zone_low"], vectors["zone_high"] = _zone_limits(zones, names["cvs"], y_.shape[1])
     return _nomsens.assess_channels(r_, u_, y_, model, sensitivity, names, **settings, **vectors)
 
 
@@ -330,6 +362,7 @@ def assess(
     bootstrap_replicates: Optional[int] = None,
     confidence: Optional[float] = None,
     seed: Optional[int] = None,
+    zones: Optional[Mapping[Any, Tuple[Any, Any]]] = None,
 ) -> Any:
     """Assesses one SISO loop from its signals r, u, y (or a DataFrame as ``r``).
 
@@ -349,6 +382,13 @@ def assess(
     ``u_max`` the MV limits for the saturation check (default: the controller's). Returns a
     :class:`MultivariableAssessment`: Ivar per CV, the channels ranked, saturation and the
     innovations' whiteness, as ``nomsens assess`` reports a multivariable config.
+
+    ``zones`` keeps CVs within zones rather than at set-points (a config's ``[zones]``):
+    ``{CV name or index: (low, high)}``, each limit a number, an array of n samples, or
+    None for an open side. It needs the multivariable call (a SISO loop as a 1 x 1
+    :class:`DiscreteModelMatrix`) and a DMC's ``sensitivity()``; a zone CV's r is not read
+    (its zone's centre stands in), and its indices are those of its zone violation
+    against the replay twin's.
     """
     if model is None or sensitivity is None:
         raise ValueError("assess needs model (G0) and sensitivity (S0)")
@@ -359,7 +399,12 @@ def assess(
             model_error_length=model_error_length,
             bootstrap_replicates=bootstrap_replicates, confidence=confidence, seed=seed,
         )
-        return _assess_channels(r, u, y, model, sensitivity, columns, settings)
+        return _assess_channels(r, u, y, model, sensitivity, columns, settings, zones)
+    if zones:
+        raise ValueError(
+            "zones need the multivariable call: give G0 as a DiscreteModelMatrix (1 x 1 for "
+            "a SISO loop) and the sensitivity() of a MultivariableDmc"
+        )
     if _is_frame(r):
         if u is not None or y is not None:
             raise ValueError("pass either a DataFrame or the signals r, u and y, not both")

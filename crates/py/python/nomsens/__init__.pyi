@@ -297,6 +297,7 @@ def assess(
     bootstrap_replicates: Optional[int] = None,
     confidence: Optional[float] = None,
     seed: Optional[int] = None,
+    zones: Optional[Mapping[Union[str, int], Tuple[Any, Any]]] = None,
 ) -> Union[Assessment, MultivariableAssessment]: ...
 class MultivariableAssessment:
     @property
