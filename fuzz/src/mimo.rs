@@ -12,7 +12,9 @@
 //! (a DMC with fuzzed horizons, weights as scalars or lists, weight convention and
 //! estimator; the offset-free LQ on the state space; a given linear controller) or a
 //! source that does not fit the loop; the MV limits (one side, both, equal, inverted,
-//! infinite, NaN); and the record (a closed loop of the nice static controller around a
+//! infinite, NaN); now and then a zone on the first CV (its set-point left out of the
+//! list or not, its limits a column, a constant, NaN or infinite, an MV's column, a
+//! column the file lacks, or absent); and the record (a closed loop of the nice static controller around a
 //! simple plant at a fuzzed operating point, or fuzzed cells, set-points that never move,
 //! odd cells: empty, NaN, ±inf, text, 1e308).
 //!
