@@ -571,7 +571,16 @@ pub fn check_assess_mimo(scratch: &Path, data: &[u8]) {
         let _ = writeln!(config, "model_error_length = {value}");
     }
 
-    // Now and then the first CV of data.y in zone control: its set-point left out of
+    let table = record(
+        &mut bytes,
+        (p, m),
+        n_samples,
+        fuzzed_record,
+        (&u_op, &y_op),
+        (with_time, with_mode),
+    );
+    // Now and then the first CV of data.y in zone control (its bytes read after the
+    // record's, so that the committed seeds keep their records): its set-point left out of
     // data.r (or not), its limits the set-point's column, constants (NaN, ±inf, inverted
     // now and then), an MV's column, a column the file lacks, or absent.
     let zone_choice = bytes.byte();
@@ -599,14 +608,6 @@ pub fn check_assess_mimo(scratch: &Path, data: &[u8]) {
             }
         }
     }
-    let table = record(
-        &mut bytes,
-        (p, m),
-        n_samples,
-        fuzzed_record,
-        (&u_op, &y_op),
-        (with_time, with_mode),
-    );
     write_scratch(
         scratch,
         "data.csv",

@@ -341,3 +341,36 @@ fn bad_zones_are_refused_in_one_line() {
     let run = nomsens_in(&directory, &["assess", "given.toml", "-o", "given-out"]);
     assert_user_error(&run, &["zones.\"CV1\"", "\"dmc\""]);
 }
+
+/// An MV's lower limit above its operating point with moves too small to reach it in one
+/// step: the twin (from rest at the operating point) meets an infeasible QP at its first
+/// step, so no twin runs. The zone CV is then not judged, its
+/// report finite (y0's violation variance stands for the twin's), with a warning.
+#[test]
+fn a_zone_loop_whose_twin_cannot_run_is_reported_finite() {
+    let directory = scratch("zones-pinned");
+    write_run(&directory, 1.0, 15);
+    let config = CONFIG.replace(
+        "weight_convention = \"linear\"",
+        "weight_convention = \"linear\"\nu_min = [30.5, -inf]\nu_max = [inf, inf]\ndu_max = [0.001, inf]",
+    );
+    let report = assess(&directory, &config);
+    let cv = &report["cvs"][0];
+    assert!(
+        cv["var_nominal_control_error"]
+            .as_f64()
+            .is_some_and(f64::is_finite)
+    );
+    assert!(cv["var_control_error"].as_f64().is_some_and(f64::is_finite));
+    assert!(cv["zone"]["twin_time_outside"].is_null());
+    assert!(cv["zone"]["twin_violation_variance"].is_null());
+    assert_ne!(cv["effect"], "degrades");
+    assert_ne!(cv["effect"], "helps");
+    assert!(
+        report["warnings"]
+            .to_string()
+            .contains("replay twin could not be run"),
+        "{}",
+        report["warnings"]
+    );
+}

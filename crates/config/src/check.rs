@@ -560,9 +560,20 @@ pub(crate) fn per_channel(
     expected: usize,
     meaning: &str,
 ) -> Result<Vec<f64>> {
+    per_channel_with(c, key, value, (expected, meaning), false)
+}
+
+/// As [`per_channel`], ±∞ allowed where `infinite_ok` (a limit that is none).
+pub(crate) fn per_channel_with(
+    c: &Checker<'_>,
+    key: &str,
+    value: Values,
+    (expected, meaning): (usize, &str),
+    infinite_ok: bool,
+) -> Result<Vec<f64>> {
     match value {
-        Values::Scalar(v) => vector(c, key, vec![v; expected], expected, meaning, false),
-        Values::List(list) => vector(c, key, list, expected, meaning, false),
+        Values::Scalar(v) => vector(c, key, vec![v; expected], expected, meaning, infinite_ok),
+        Values::List(list) => vector(c, key, list, expected, meaning, infinite_ok),
     }
 }
 

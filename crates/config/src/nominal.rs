@@ -170,12 +170,13 @@ fn check_dmc(
     let du_max = dmc
         .du_max
         .map(|v| {
-            per_channel(
+            // `inf`: no move limit on that MV.
+            crate::check::per_channel_with(
                 c,
                 "nominal.dmc.du_max",
                 v,
-                m,
-                "one per MV, in the order of data.u",
+                (m, "one per MV, in the order of data.u"),
+                true,
             )
         })
         .transpose()?;

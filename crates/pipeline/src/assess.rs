@@ -297,8 +297,9 @@ impl<'s> Prepared<'s> {
             for (i, &moves) in prepared.set_point_moves.iter().enumerate() {
                 if moves == 0 {
                     warnings.push(format!(
-                        "The set-point {} of {} does not change over the record: Ivar is not defined for that CV (null), and its model error is not identifiable from this record.",
-                        names.set_points[i], names.cvs[i]
+                        "The {} of {} does not change over the record: Ivar is not defined for that CV (null), and its model error is not identifiable from this record.",
+                        crate::verdict::set_point_words(&names.set_points[i]),
+                        names.cvs[i]
                     ));
                 }
             }

@@ -171,10 +171,15 @@ pub(crate) fn judge_cv(e: &CvEvidence<'_>) -> CvVerdict {
             Effect::NotDefined,
             Some(Unjudged::RegulationData),
             format!(
-                "Ivar is not defined: the set-point {} never moves over the record (regulation data). Without external excitation the model error is not identifiable from closed-loop data, so the record cannot say whether the mismatch matters; what it measures is the prediction error's level, rms {:.4} of the {}'s one-step errors. Move the set-point (steps the process tolerates) to assess the model.",
-                e.set_point,
+                "Ivar is not defined: the {} never moves over the record (regulation data). Without external excitation the model error is not identifiable from closed-loop data, so the record cannot say whether the mismatch matters; what it measures is the prediction error's level, rms {:.4} of the {}'s one-step errors. Move the {} (steps the process tolerates) to assess the model.",
+                set_point_words(e.set_point),
                 e.innovations.rms,
-                estimator_words(e.innovations.estimator).0
+                estimator_words(e.innovations.estimator).0,
+                if e.set_point.starts_with("zone [") {
+                    "zone's limits"
+                } else {
+                    "set-point"
+                }
             ),
         ),
         (Some(_), Some((reason, why))) => {
@@ -435,4 +440,13 @@ pub(crate) fn ranked_channels(
         });
     }
     (channels, extra)
+}
+
+/// A set-point as a sentence names it: `set-point SP`, or a zone CV's `zone [low, high]`.
+pub(crate) fn set_point_words(set_point: &str) -> String {
+    if set_point.starts_with("zone [") {
+        set_point.to_string()
+    } else {
+        format!("set-point {set_point}")
+    }
 }
