@@ -22,12 +22,11 @@ use std::fmt::Write as _;
 use std::path::PathBuf;
 
 use nalgebra::DMatrix;
-use nomsens_lti::{ContinuousTf, ContinuousTfm, DiscreteTfm};
 use nomsens_mpc::{
     MimoDmc, MimoDmcConfig, MimoEstimator, ModelHorizon, WeightConvention,
     simulate_mimo_closed_loop,
 };
-use support::{Normal, step_table};
+use support::{Normal, fopdt_matrix, step_table};
 
 const CVS: [&str; 3] = ["AI301", "TI205", "PDI110"];
 const MVS: [&str; 3] = ["FC101", "FC102", "TC104"];
@@ -43,26 +42,11 @@ const CHANNELS: [[(f64, f64, f64); 3]; 3] = [
 const MISMATCH: ((usize, usize), f64) = ((1, 1), 2.5);
 const SEED: u64 = 0x636f_6c75_6d6e; // "column"
 
-/// The channels as a discrete transfer matrix at 1 min, with the gain of `channel`
-/// scaled by `gain`.
-fn model(channel: (usize, usize), gain: f64) -> Result<DiscreteTfm, Box<dyn std::error::Error>> {
-    let mut rows = Vec::new();
-    for (i, row) in CHANNELS.iter().enumerate() {
-        let mut elements = Vec::new();
-        for (j, &(k, tau, dead)) in row.iter().enumerate() {
-            let k = if (i, j) == channel { k * gain } else { k };
-            elements.push(ContinuousTf::new(vec![k], vec![tau, 1.0])?.with_dead_time(dead)?);
-        }
-        rows.push(elements);
-    }
-    Ok(ContinuousTfm::new(rows)?.zoh(1.0)?)
-}
-
 #[allow(clippy::print_stdout)]
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let directory = PathBuf::from(std::env::args().nth(1).unwrap_or("examples/column".into()));
     std::fs::create_dir_all(&directory)?;
-    let g0 = model((0, 0), 1.0)?;
+    let g0 = fopdt_matrix(&CHANNELS, (0, 0), 1.0)?;
     // The table: s(0) = 0, then s(1..=N); a channel without effect has no column. The
     // controller runs on the table as the config reads it.
     let (table, table_model) = step_table(&g0, (&CVS, &MVS), N_COEFFICIENTS, |i, j| {
@@ -84,7 +68,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         },
         &table_model,
     )?;
-    let plant = model(MISMATCH.0, MISMATCH.1)?.to_ss()?;
+    let plant = fopdt_matrix(&CHANNELS, MISMATCH.0, MISMATCH.1)?.to_ss()?;
     let mut normal = Normal(SEED);
     // Set-point steps every 6 to 9 hours per CV, levels within ±1.
     let mut r = DMatrix::zeros(N_SAMPLES, 3);

@@ -28,11 +28,11 @@ use std::fmt::Write as _;
 use std::path::PathBuf;
 
 use nalgebra::{DMatrix, DVector};
-use nomsens_lti::{ContinuousTf, ContinuousTfm, DiscreteTfm};
+use nomsens_lti::DiscreteTfm;
 use nomsens_mpc::{
     Bounds, MimoConstraints, MimoDmc, MimoDmcConfig, MimoEstimator, ModelHorizon, WeightConvention,
 };
-use support::{Normal, step_table};
+use support::{Normal, fopdt_matrix, step_table};
 
 const CVS: [&str; 4] = ["AI301", "TI205", "PDI110", "AI302"];
 const MVS: [&str; 3] = ["FC101", "FC102", "TC104"];
@@ -78,21 +78,6 @@ const U_MAX: [f64; 3] = [42.6, 54.6, f64::INFINITY];
 const MISMATCH: ((usize, usize), f64) = ((1, 1), 2.0);
 const SEED: u64 = 0x756e_6974; // "unit"
 
-/// The channels (the MVs' then the DV's) as a discrete transfer matrix at 1 min, with
-/// the gain of `channel` scaled by `gain`.
-fn channels(channel: (usize, usize), gain: f64) -> Result<DiscreteTfm, Box<dyn std::error::Error>> {
-    let mut rows = Vec::new();
-    for (i, row) in CHANNELS.iter().enumerate() {
-        let mut elements = Vec::new();
-        for (j, &(k, tau, dead)) in row.iter().enumerate() {
-            let k = if (i, j) == channel { k * gain } else { k };
-            elements.push(ContinuousTf::new(vec![k], vec![tau, 1.0])?.with_dead_time(dead)?);
-        }
-        rows.push(elements);
-    }
-    Ok(ContinuousTfm::new(rows)?.zoh(1.0)?)
-}
-
 /// Columns `from..to` of `tfm`.
 fn columns(tfm: &DiscreteTfm, from: usize, to: usize) -> Result<DiscreteTfm, nomsens_lti::Error> {
     DiscreteTfm::new(
@@ -122,7 +107,7 @@ fn steps(normal: &mut Normal, first: usize, hold: (usize, usize), range: (f64, f
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let directory = PathBuf::from(std::env::args().nth(1).unwrap_or("examples/unit".into()));
     std::fs::create_dir_all(&directory)?;
-    let g0 = channels((0, 0), 1.0)?;
+    let g0 = fopdt_matrix(&CHANNELS, (0, 0), 1.0)?;
     // The table: s(0) = 0, then s(1..=N); a channel without effect has no column.
     let inputs: Vec<&str> = MVS.iter().copied().chain([DV]).collect();
     let (table, table_model) = step_table(&g0, (&CVS, &inputs), N_COEFFICIENTS, |i, j| {
@@ -153,7 +138,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         &columns(&table_model, 0, m)?,
         &columns(&table_model, m, m + 1)?,
     )?;
-    let plant = channels(MISMATCH.0, MISMATCH.1)?.to_ss()?;
+    let plant = fopdt_matrix(&CHANNELS, MISMATCH.0, MISMATCH.1)?.to_ss()?;
     let mut normal = Normal(SEED);
     // The compositions' set-points and the zones' centres step every 3–5 hours, the
     // zones' half widths 0.1 °C and 0.02 bar; the feed steps about eight times a

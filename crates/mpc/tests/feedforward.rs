@@ -6,35 +6,18 @@
 
 mod common;
 
+use common::{first_order, small_mimo_config};
 use nalgebra::{DMatrix, DVector};
 use nomsens_lti::{DiscreteSs, DiscreteTf, DiscreteTfm};
 use nomsens_mpc::{
     Bounds, Error, MimoConstraints, MimoDmc, MimoDmcConfig, MimoEstimator, ModelHorizon, Replay,
-    WeightConvention,
 };
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngSeed, TestCaseError, TestRunner};
 
-/// b·z^(−1−delay)/(1 − a·z⁻¹) of DC gain `gain`.
-fn first_order(gain: f64, pole: f64, delay: usize) -> DiscreteTf {
-    DiscreteTf::new(vec![0.0, gain * (1.0 - pole)], vec![1.0, -pole], 1.0)
-        .unwrap()
-        .with_delay(delay)
-}
-
+/// The study's small DMC at move suppression 0.3.
 fn config(p: usize, m: usize, estimator: MimoEstimator) -> MimoDmcConfig {
-    MimoDmcConfig {
-        prediction_horizon: 20,
-        control_horizon: 4,
-        model_horizon: ModelHorizon::Settled,
-        settling_tolerance: 1e-9,
-        cv_weights: vec![1.0; p],
-        move_suppressions: vec![0.3; m],
-        weight_convention: WeightConvention::Linear,
-        estimator,
-        preview: false,
-        constraints: None,
-    }
+    small_mimo_config(p, m, estimator, 0.3)
 }
 
 /// A 2 × 2 model and its two DVs' channels.

@@ -4,34 +4,16 @@
 //! into the zone and held there; the replay reproduces a zone loop's moves; bad zones
 //! are errors.
 
+mod common;
+
+use common::{first_order, small_mimo_config};
 use nalgebra::{DMatrix, DVector};
-use nomsens_lti::{DiscreteSs, DiscreteTf, DiscreteTfm};
-use nomsens_mpc::{
-    Bounds, Error, MimoConstraints, MimoDmc, MimoDmcConfig, MimoEstimator, ModelHorizon,
-    WeightConvention,
-};
+use nomsens_lti::{DiscreteSs, DiscreteTfm};
+use nomsens_mpc::{Bounds, Error, MimoConstraints, MimoDmc, MimoDmcConfig, MimoEstimator};
 use proptest::prelude::*;
 
-/// b·z^(−1−delay)/(1 − a·z⁻¹) of DC gain `gain`.
-fn first_order(gain: f64, pole: f64, delay: usize) -> DiscreteTf {
-    DiscreteTf::new(vec![0.0, gain * (1.0 - pole)], vec![1.0, -pole], 1.0)
-        .unwrap()
-        .with_delay(delay)
-}
-
 fn config(p: usize, m: usize, estimator: MimoEstimator, lambda: f64) -> MimoDmcConfig {
-    MimoDmcConfig {
-        prediction_horizon: 20,
-        control_horizon: 4,
-        model_horizon: ModelHorizon::Settled,
-        settling_tolerance: 1e-9,
-        cv_weights: vec![1.0; p],
-        move_suppressions: vec![lambda; m],
-        weight_convention: WeightConvention::Linear,
-        estimator,
-        preview: false,
-        constraints: None,
-    }
+    small_mimo_config(p, m, estimator, lambda)
 }
 
 fn model(gains: [f64; 4], poles: [f64; 4], delays: [usize; 4]) -> DiscreteTfm {

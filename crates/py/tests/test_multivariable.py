@@ -168,6 +168,23 @@ DMC_TUNING = dict(prediction_horizon=30, control_horizon=5, settling_tolerance=1
                   weight_convention="linear", u_min=[-10.0, -10.0], u_max=[10.0, 10.0])
 
 
+def _wood_berry_config(set_points, zones=""):
+    """The config of the Wood–Berry DMC of ``DMC_TUNING`` on ``run.csv``: set-points
+    ``set_points`` (a TOML list), ``zones`` (TOML tables) after the data."""
+    lists = lambda key: str(DMC_TUNING[key])
+    return (
+        'sample_time = 1.0\n[data]\npath = "run.csv"\ntime = "t"\n'
+        f'r = {set_points}\nu = ["u1", "u2"]\ny = ["y1", "y2"]\n{zones}'
+        f'[model]\nnum = {WOOD_BERRY["num"]}\nden = {WOOD_BERRY["den"]}\n'
+        f'dead_time = {WOOD_BERRY["dead_time"]}\n'
+        '[nominal]\nsource = "dmc"\n[nominal.dmc]\nprediction_horizon = 30\n'
+        'control_horizon = 5\nsettling_tolerance = 1e-3\n'
+        f'cv_weight = {lists("cv_weight")}\nmove_suppression = {lists("move_suppression")}\n'
+        f'weight_convention = "linear"\nu_min = {lists("u_min")}\nu_max = {lists("u_max")}\n'
+        '[assess]\nacf_lags = 30\n'
+    )
+
+
 def test_multivariable_dmc_assess_equals_the_cli_on_the_same_record(tmp_path, cli):
     """A Wood–Berry loop under the multivariable DMC: the CLI's config (transfer matrix,
     [nominal.dmc] with lists) and the Python classes on the same CSV give one report."""
@@ -181,18 +198,7 @@ def test_multivariable_dmc_assess_equals_the_cli_on_the_same_record(tmp_path, cl
     frame = pd.DataFrame({"t": np.arange(n, dtype=float), "r1": r[:, 0], "r2": r[:, 1],
                           "u1": u[:, 0], "u2": u[:, 1], "y1": y[:, 0], "y2": y[:, 1]})
     frame.to_csv(tmp_path / "run.csv", index=False, float_format="%.17g")
-    lists = lambda key: str(DMC_TUNING[key])
-    (tmp_path / "loop.toml").write_text(
-        'sample_time = 1.0\n[data]\npath = "run.csv"\ntime = "t"\n'
-        'r = ["r1", "r2"]\nu = ["u1", "u2"]\ny = ["y1", "y2"]\n'
-        f'[model]\nnum = {WOOD_BERRY["num"]}\nden = {WOOD_BERRY["den"]}\n'
-        f'dead_time = {WOOD_BERRY["dead_time"]}\n'
-        '[nominal]\nsource = "dmc"\n[nominal.dmc]\nprediction_horizon = 30\n'
-        'control_horizon = 5\nsettling_tolerance = 1e-3\n'
-        f'cv_weight = {lists("cv_weight")}\nmove_suppression = {lists("move_suppression")}\n'
-        f'weight_convention = "linear"\nu_min = {lists("u_min")}\nu_max = {lists("u_max")}\n'
-        '[assess]\nacf_lags = 30\n'
-    )
+    (tmp_path / "loop.toml").write_text(_wood_berry_config('["r1", "r2"]'))
     code, _, stderr = cli("assess", tmp_path / "loop.toml", "-o", tmp_path / "out")
     assert code == 0, stderr
     expected = __import__("json").loads((tmp_path / "out" / "report.json").read_text())
@@ -247,19 +253,8 @@ def test_zones_in_the_array_call_equal_the_configs(tmp_path, cli):
                           "lo1": low, "u1": u[:, 0], "u2": u[:, 1],
                           "y1": y[:, 0], "y2": y[:, 1]})
     frame.to_csv(tmp_path / "run.csv", index=False, float_format="%.17g")
-    lists = lambda key: str(DMC_TUNING[key])
     (tmp_path / "loop.toml").write_text(
-        'sample_time = 1.0\n[data]\npath = "run.csv"\ntime = "t"\n'
-        'r = ["r2"]\nu = ["u1", "u2"]\ny = ["y1", "y2"]\n'
-        '[zones.y1]\nlow = "lo1"\nhigh = 0.6\n'
-        f'[model]\nnum = {WOOD_BERRY["num"]}\nden = {WOOD_BERRY["den"]}\n'
-        f'dead_time = {WOOD_BERRY["dead_time"]}\n'
-        '[nominal]\nsource = "dmc"\n[nominal.dmc]\nprediction_horizon = 30\n'
-        'control_horizon = 5\nsettling_tolerance = 1e-3\n'
-        f'cv_weight = {lists("cv_weight")}\nmove_suppression = {lists("move_suppression")}\n'
-        f'weight_convention = "linear"\nu_min = {lists("u_min")}\nu_max = {lists("u_max")}\n'
-        '[assess]\nacf_lags = 30\n'
-    )
+        _wood_berry_config('["r2"]', '[zones.y1]\nlow = "lo1"\nhigh = 0.6\n'))
     code, _, stderr = cli("assess", tmp_path / "loop.toml", "-o", tmp_path / "out")
     assert code == 0, stderr
     expected = __import__("json").loads((tmp_path / "out" / "report.json").read_text())

@@ -3,7 +3,7 @@
 
 use std::fmt::Write as _;
 
-use nomsens_lti::{DiscreteTf, DiscreteTfm};
+use nomsens_lti::{ContinuousTf, ContinuousTfm, DiscreteTf, DiscreteTfm};
 
 /// SplitMix64, then Box–Muller: standard normal numbers from a stored seed.
 pub struct Normal(pub u64);
@@ -22,6 +22,29 @@ impl Normal {
         let (a, b) = (self.uniform().max(1e-300), self.uniform());
         (-2.0 * a.ln()).sqrt() * (std::f64::consts::TAU * b).cos()
     }
+}
+
+/// First-order-plus-dead-time channels ((gain, time constant, dead time) in minutes, rows
+/// CVs) as a discrete transfer matrix at 1 min, with the gain of `channel` scaled by
+/// `gain`.
+///
+/// # Errors
+/// A channel that is not a valid transfer function.
+pub fn fopdt_matrix<const N: usize>(
+    channels: &[[(f64, f64, f64); N]],
+    channel: (usize, usize),
+    gain: f64,
+) -> Result<DiscreteTfm, Box<dyn std::error::Error>> {
+    let mut rows = Vec::new();
+    for (i, row) in channels.iter().enumerate() {
+        let mut elements = Vec::new();
+        for (j, &(k, tau, dead)) in row.iter().enumerate() {
+            let k = if (i, j) == channel { k * gain } else { k };
+            elements.push(ContinuousTf::new(vec![k], vec![tau, 1.0])?.with_dead_time(dead)?);
+        }
+        rows.push(elements);
+    }
+    Ok(ContinuousTfm::new(rows)?.zoh(1.0)?)
 }
 
 /// The step-response table of `g0` (its channels' responses s(0) = 0, s(1..=n), six

@@ -2,7 +2,9 @@
 #![allow(dead_code)]
 
 use nomsens_lti::{ContinuousTf, DiscreteTf};
-use nomsens_mpc::{DmcConfig, Estimator, ModelHorizon, WeightConvention};
+use nomsens_mpc::{
+    DmcConfig, Estimator, MimoDmcConfig, MimoEstimator, ModelHorizon, WeightConvention,
+};
 
 /// Table 2: sample time in seconds.
 pub const SAMPLE_TIME: f64 = 15.0;
@@ -144,5 +146,34 @@ pub fn lq_config() -> nomsens_mpc::LqMpcConfig {
         u_min: vec![0.0, 0.0],
         u_max: vec![100.0, 100.0],
         sample_time: 1.0,
+    }
+}
+
+/// b·z^(−1−delay)/(1 − a·z⁻¹) of DC gain `gain`.
+pub fn first_order(gain: f64, pole: f64, delay: usize) -> DiscreteTf {
+    DiscreteTf::new(vec![0.0, gain * (1.0 - pole)], vec![1.0, -pole], 1.0)
+        .unwrap()
+        .with_delay(delay)
+}
+
+/// A p × m DMC of P = 20, M = 4, unit CV weights and move suppression `lambda` (linear
+/// weights), N until the steps settle to 1e-9, no preview, no limits.
+pub fn small_mimo_config(
+    p: usize,
+    m: usize,
+    estimator: MimoEstimator,
+    lambda: f64,
+) -> MimoDmcConfig {
+    MimoDmcConfig {
+        prediction_horizon: 20,
+        control_horizon: 4,
+        model_horizon: ModelHorizon::Settled,
+        settling_tolerance: 1e-9,
+        cv_weights: vec![1.0; p],
+        move_suppressions: vec![lambda; m],
+        weight_convention: WeightConvention::Linear,
+        estimator,
+        preview: false,
+        constraints: None,
     }
 }
