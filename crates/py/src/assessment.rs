@@ -173,7 +173,8 @@ pub(crate) fn settings(
 #[pyo3(signature = (
     r, u, y, model, sensitivity, *, acf_lags = 30, ivar_lower = 0.95, ivar_upper = 1.05,
     u_offset = None, y_offset = None, u_min = None, u_max = None, model_error_length = None,
-    bootstrap_replicates = None, confidence = None, seed = None
+    bootstrap_replicates = None, confidence = None, seed = None, zone_low = None,
+    zone_high = None
 ))]
 #[allow(clippy::too_many_arguments)]
 pub fn assess(
@@ -194,7 +195,17 @@ pub fn assess(
     bootstrap_replicates: Option<usize>,
     confidence: Option<f64>,
     seed: Option<u64>,
+    zone_low: Option<PyReadonlyArray1<'_, f64>>,
+    zone_high: Option<PyReadonlyArray1<'_, f64>>,
 ) -> PyResult<Assessment> {
+    let zones = match (&zone_low, &zone_high) {
+        (None, None) => Vec::new(),
+        (Some(low), Some(high)) => crate::multivariable::zones_of(
+            &[slice(low, "zone_low")?],
+            &[slice(high, "zone_high")?],
+        )?,
+        _ => return Err(value_error("give both zone_low and zone_high, or neither")),
+    };
     if sensitivity.n_outputs() != 1 {
         let p = sensitivity.n_outputs();
         return Err(value_error(format!(
@@ -215,7 +226,7 @@ pub fn assess(
         outputs: vec![slice(&y, "y")?.to_vec()],
         offsets: (u_offset.map(|v| vec![v]), y_offset.map(|v| vec![v])),
         limits,
-        zones: Vec::new(),
+        zones,
         settings: settings(
             acf_lags,
             ivar_lower,

@@ -209,7 +209,7 @@ pub fn assess_channels(
 /// Per CV its zone from the limits' channels (low and high of every CV, ±∞ for an open
 /// side): a CV whose low and high are NaN at every sample has none. A limit constant over
 /// the record is named by its value, one that moves `zone_low[i]` or `zone_high[i]`.
-fn zones_of(low: &[&[f64]], high: &[&[f64]]) -> PyResult<Vec<Option<Zone>>> {
+pub(crate) fn zones_of(low: &[&[f64]], high: &[&[f64]]) -> PyResult<Vec<Option<Zone>>> {
     if low.len() != high.len() {
         return Err(value_error(format!(
             "zone_low has {} channels and zone_high {}; give one per CV",

@@ -276,3 +276,30 @@ def test_zones_in_the_array_call_equal_the_configs(tmp_path, cli):
                          ({5: (0.0, 1.0)}, "CV index")]:
         with pytest.raises(ValueError, match=words):
             nomsens.assess(*signals, zones=zones)
+
+
+def test_a_siso_zone_equals_the_configs(tmp_path, cli):
+    """The M2F loop's CV judged in a zone around its set-point (low a column, high a
+    constant above the record): the SISO call's ``zones={"y": ...}`` and the config's
+    ``[zones.y]`` give one report, the zone's sources aside."""
+    from test_examples import m2f_loop
+
+    data, g0, dmc = m2f_loop()
+    frame = data.assign(lo=data["r"] - 0.5)
+    frame.to_csv(tmp_path / "data.csv", index=False, float_format="%.17g")
+    (tmp_path / "loop.toml").write_text(
+        'sample_time = 15.0\n[data]\npath = "data.csv"\n[zones.y]\nlow = "lo"\nhigh = 1e6\n'
+        '[model]\nnum = [3.04]\nden = [63.1, 1.0]\n[nominal]\nsource = "dmc"\n'
+        '[nominal.dmc]\nprediction_horizon = 32\ncontrol_horizon = 8\ncv_weight = 550.0\n'
+        'move_suppression = 15778.794187655858\nweight_convention = "linear"\n'
+        '[assess]\nacf_lags = 40\n'
+    )
+    code, _, stderr = cli("assess", tmp_path / "loop.toml", "-o", tmp_path / "out")
+    assert code == 0, stderr
+    expected = __import__("json").loads((tmp_path / "out" / "report.json").read_text())
+    report = nomsens.assess(frame["r"], frame["u"], frame["y"], model=g0,
+                            sensitivity=dmc.sensitivity(), acf_lags=40,
+                            zones={"y": (frame["lo"].to_numpy(), 1e6)}).to_dict()
+    assert report["cvs"][0]["zone"]["time_outside"] == expected["cvs"][0]["zone"]["time_outside"]
+    for key in ("cvs", "verdict", "data_quality", "controller_replay"):
+        assert_close(_without_names(report[key]), _without_names(expected[key]), key)

@@ -385,10 +385,9 @@ def assess(
 
     ``zones`` keeps CVs within zones rather than at set-points (a config's ``[zones]``):
     ``{CV name or index: (low, high)}``, each limit a number, an array of n samples, or
-    None for an open side. It needs the multivariable call (a SISO loop as a 1 x 1
-    :class:`DiscreteModelMatrix`) and a DMC's ``sensitivity()``; a zone CV's r is not read
-    (its zone's centre stands in), and its indices are those of its zone violation
-    against the replay twin's.
+    None for an open side (a SISO loop's CV is ``"y"`` or 0). It needs a DMC's
+    ``sensitivity()``; a zone CV's r is not read (its zone's centre stands in), and its
+    indices are those of its zone violation against the replay twin's.
     """
     if model is None or sensitivity is None:
         raise ValueError("assess needs model (G0) and sensitivity (S0)")
@@ -400,11 +399,6 @@ def assess(
             bootstrap_replicates=bootstrap_replicates, confidence=confidence, seed=seed,
         )
         return _assess_channels(r, u, y, model, sensitivity, columns, settings, zones)
-    if zones:
-        raise ValueError(
-            "zones need the multivariable call: give G0 as a DiscreteModelMatrix (1 x 1 for "
-            "a SISO loop) and the sensitivity() of a MultivariableDmc"
-        )
     if _is_frame(r):
         if u is not None or y is not None:
             raise ValueError("pass either a DataFrame or the signals r, u and y, not both")
@@ -414,6 +408,10 @@ def assess(
             raise ValueError("assess needs the signals r, u and y")
         r_, u_, y_ = _signal(r, "r"), _signal(u, "u"), _signal(y, "y")
     _check_lengths(r=r_, u=u_, y=y_)
+    limits = {}
+    if zones:
+        low, high = _zone_limits(zones, ["y"], len(y_))
+        limits = {"zone_low": low[0], "zone_high": high[0]}
     return _nomsens.assess(
         r_,
         u_,
@@ -431,6 +429,7 @@ def assess(
         bootstrap_replicates=bootstrap_replicates,
         confidence=confidence,
         seed=seed,
+        **limits,
     )
 
 
