@@ -19,7 +19,7 @@ use crate::nominal::{Nominal, NominalReport};
 use crate::twin_plant::{TwinPlant, TwinSignals, lq_twin_run, twin_run};
 
 /// Signals one slice per channel.
-type Channels<'a> = &'a [&'a [f64]];
+pub(crate) type Channels<'a> = &'a [&'a [f64]];
 
 /// MV limits in absolute units (±∞ for none).
 #[derive(Debug, Clone, PartialEq)]

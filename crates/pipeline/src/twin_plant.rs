@@ -11,8 +11,7 @@ use nomsens_mpc::{Bounds, LqMpc, MimoDmc};
 
 use crate::error::{Error, Place, Result, lti_error};
 
-/// Signals one slice per channel.
-type Channels<'a> = &'a [&'a [f64]];
+use crate::controller::Channels;
 
 /// What a twin runs under, in deviation variables: the set-points, each CV's zone (low,
 /// high; a set-point CV's both its set-point) when the loop is zoned, the DVs and the
