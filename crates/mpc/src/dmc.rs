@@ -33,13 +33,27 @@
 //! level ŷ(k) + d(k), ŷ the truncated step-response model's output and
 //! d_i(k) = d_i(k−1) + L_i·(y_i(k) − ŷ_i(k) − d_i(k−1)): O(ny·nu·N) more work per step, a
 //! two-degree-of-freedom law (S0 ≠ 1 − T0), as preview makes it too.
+//!
+//! **Integrating channels** (a level: one pole at z = 1, DMC's ramp CVs; MV channels only,
+//! plain bias only): the step response ramps beyond N at its last slope,
+//! s_ij(N + m) = s_ij(N) + m·c_ij, c_ij = s_ij(N) − s_ij(N − 1), N chosen where the
+//! channel's impulse response has settled to c_ij. The moves older than N then still move
+//! the prediction t samples ahead by t·c_ij·u_j(k−N), and with
+//! u_j(k−N) = u_j(k−1) − Σ_(n<N) Δu_j(k−n) the law gains a term in the held inputs,
+//! −Σ_j h_j·u_j(k−1), h_j[a] = Σ_t Σ_i K[a, (t−1)·ny + i]·t·c_ij, while each g_j(n) uses
+//! s_ij(n+t) − s_ij(n) − t·c_ij. u is in deviation from the operating point, where a level
+//! is at rest only with its inputs balanced. Under a constant inflow the plain bias leaves
+//! the level off its set-point (K_r·(r − y) = h·u at rest); DMC products add a ramp
+//! correction against that, which is not built here.
 
 use nalgebra::DMatrix;
 use nomsens_lti::{DiscreteTf, DiscreteTfm};
 use pulp::Arch;
 
 use crate::config::{DmcConfig, MimoConstraints, MimoDmcConfig, MimoEstimator};
-use crate::dmc_checks::{effective_weights, first_moves_gain, model_horizon, step_table, validate};
+use crate::dmc_checks::{
+    effective_weights, first_moves_gain, model_horizon, rate_element, step_table, validate,
+};
 use crate::dmc_state::MimoDmcState;
 use crate::feedforward::Feedforward;
 use crate::qp::{QpProblem, QpSpec};
@@ -120,6 +134,9 @@ pub struct MimoDmc {
     model_horizon: usize,
     /// s_ij(0..=N) at `((i·nu + j)·(N + 1)) + n`.
     step_response: Vec<f64>,
+    /// The ramp's slope c_ij = s_ij(N) − s_ij(N − 1) of each integrating channel (at
+    /// `i·nu + j`), zero for one that settles: beyond N, s_ij(N + m) = s_ij(N) + m·c_ij.
+    slopes: Vec<f64>,
     dynamic_matrix: DMatrix<f64>,
     gain: DMatrix<f64>,
     /// K_r (nu × ny), row-major: `a·ny + i`.
@@ -127,6 +144,10 @@ pub struct MimoDmc {
     /// g_j(n)[a] as row a of input j, lag n − 1: the rows of one input together, so that
     /// one pass over its past moves serves every output move.
     past_move_gain: CoefficientRows,
+    /// With integrating channels, h_j[a] = Σ_t Σ_i K[a, (t−1)·ny + i]·t·c_ij at `a·nu + j`:
+    /// how the held input u_j(k−1) enters MV a's move (the ramp the model predicts from
+    /// the moves older than N); empty without.
+    held_input_gain: Vec<f64>,
     /// With the filtered bias, s_ij(n) − s_ij(N) as row i of input j, lag n − 1: the
     /// truncated model's output in the same layout (`None` for the plain bias).
     model_output_gain: Option<CoefficientRows>,
@@ -217,7 +238,17 @@ impl MimoDmc {
         let p = config.prediction_horizon;
         let m = config.control_horizon;
         let step_response = step_table(model, n);
-        let s = |i: usize, j: usize, idx: usize| step_response[(i * nu + j) * (n + 1) + idx.min(n)];
+        // An integrating channel's step response ramps beyond N at its last slope.
+        let slopes: Vec<f64> = (0..ny * nu)
+            .map(|c| match rate_element(model.element(c / nu, c % nu)) {
+                Some(_) => step_response[c * (n + 1) + n] - step_response[c * (n + 1) + n - 1],
+                None => 0.0,
+            })
+            .collect();
+        let s = |i: usize, j: usize, idx: usize| {
+            let c = i * nu + j;
+            step_response[c * (n + 1) + idx.min(n)] + idx.saturating_sub(n) as f64 * slopes[c]
+        };
         let dynamic_matrix = DMatrix::from_fn(p * ny, m * nu, |row, col| {
             let (t, i) = (row / ny + 1, row % ny);
             let (l, j) = (col / nu, col % nu);
@@ -233,16 +264,37 @@ impl MimoDmc {
                 }
             }
         }
+        // With a ramp, the moves older than N still move the prediction t samples ahead
+        // by t·c (c the slope): Σ_(n ≥ N) t·c·Δu(k−n) = t·c·u(k−N), and
+        // u(k−N) = u(k−1) − Σ_(n < N) Δu(k−n), so each past move's coefficient loses t·c
+        // and the held input gains it.
         let past_move_gain = CoefficientRows::new(nu, nu, n - 1, |j, a, lag| {
             let lag = lag + 1;
             let mut acc = 0.0;
             for t in 1..=p {
                 for i in 0..ny {
-                    acc += gain[(a, (t - 1) * ny + i)] * (s(i, j, lag + t) - s(i, j, lag));
+                    let ramp = t as f64 * slopes[i * nu + j];
+                    acc += gain[(a, (t - 1) * ny + i)] * (s(i, j, lag + t) - s(i, j, lag) - ramp);
                 }
             }
             acc
         });
+        let held_input_gain = if slopes.iter().any(|&c| c != 0.0) {
+            let mut h = vec![0.0; nu * nu];
+            for a in 0..nu {
+                for j in 0..nu {
+                    for t in 1..=p {
+                        for i in 0..ny {
+                            h[a * nu + j] +=
+                                gain[(a, (t - 1) * ny + i)] * t as f64 * slopes[i * nu + j];
+                        }
+                    }
+                }
+            }
+            h
+        } else {
+            Vec::new()
+        };
         let model_output_gain = match config.estimator {
             MimoEstimator::Bias => None,
             MimoEstimator::FilteredBias { .. } => {
@@ -257,9 +309,11 @@ impl MimoDmc {
             n_inputs: nu,
             model_horizon: n,
             step_response,
+            slopes,
             dynamic_matrix,
             error_gain,
             past_move_gain,
+            held_input_gain,
             model_output_gain,
             cv_weights_effective: q,
             move_weights_effective: lambda,
@@ -400,10 +454,35 @@ impl MimoDmc {
         );
         self.past_move_gain.get(input, output_move, lag - 1)
     }
-    /// s_ij(n) for n ≥ 0, held at s_ij(N) beyond N.
+    /// s_ij(n) for n ≥ 0, held at s_ij(N) beyond N (ramping at the slope c_ij for an
+    /// integrating channel).
     pub(crate) fn step_at(&self, output: usize, input: usize, n: usize) -> f64 {
         let len = self.model_horizon + 1;
-        self.step_response[(output * self.n_inputs + input) * len + n.min(self.model_horizon)]
+        let c = output * self.n_inputs + input;
+        self.step_response[c * len + n.min(self.model_horizon)]
+            + n.saturating_sub(self.model_horizon) as f64 * self.slopes[c]
+    }
+    /// The ramp's slope c_ij of the channel from input `input` to output `output` (its
+    /// step response beyond N is s_ij(N) + m·c_ij): zero unless the channel integrates.
+    ///
+    /// # Panics
+    /// When `output` or `input` is out of range (a bug in the caller).
+    #[track_caller]
+    pub fn ramp_slope(&self, output: usize, input: usize) -> f64 {
+        assert!(output < self.n_outputs && input < self.n_inputs);
+        self.slopes[output * self.n_inputs + input]
+    }
+    /// True when some channel integrates (a ramp CV).
+    pub fn is_integrating(&self) -> bool {
+        !self.held_input_gain.is_empty()
+    }
+    /// h_j[a], how the held input u_j(k−1) enters MV a's move in the closed-form law
+    /// (zero without integrating channels).
+    pub fn held_input_gain(&self, input: usize, output_move: usize) -> f64 {
+        match self.held_input_gain.is_empty() {
+            true => 0.0,
+            false => self.held_input_gain[output_move * self.n_inputs + input],
+        }
     }
     /// The filtered bias's gains (`None` for the plain bias).
     pub(crate) fn filter_gains(&self) -> Option<&[f64]> {

@@ -161,8 +161,15 @@ pub(crate) fn model_horizon(
             }
             reaches[j] |= acts_within(element, p);
             let n_integrators = poles_at_one(element.den());
-            if n_integrators > 0 {
+            // An MV channel may integrate once (a level, DMC's ramp CV); a DV's may not.
+            if n_integrators > usize::from(j < manipulated) {
                 return Err(at(i, j)(Error::IntegratingModel { n_integrators }));
+            }
+            if n_integrators > 0 && config.estimator != crate::MimoEstimator::Bias {
+                return Err(Error::IntegratingWithFilteredBias {
+                    output: i,
+                    input: j,
+                });
             }
         }
     }
@@ -179,6 +186,9 @@ pub(crate) fn model_horizon(
             if is_zero(element) {
                 continue;
             }
+            // An integrating channel settles in its rate: its impulse response.
+            let rate = rate_element(element);
+            let element = rate.as_ref().unwrap_or(element);
             let spectral_radius = element.spectral_radius().map_err(|e| at(i, j)(e.into()))?;
             if spectral_radius.is_nan() || spectral_radius >= 1.0 {
                 return Err(at(i, j)(Error::UnstableModel { spectral_radius }));
@@ -323,6 +333,23 @@ pub(crate) fn acts_within(model: &DiscreteTf, prediction_horizon: usize) -> bool
 /// each root at one accepted when the polynomial's value at z = 1 is within rounding
 /// (64 ε times the sum of the coefficients' moduli, the error bound of that sum).
 pub(crate) fn poles_at_one(den: &[f64]) -> usize {
+    deflated_at_one(den).0
+}
+
+/// The channel's rate, element·(1 − z⁻¹), when the element integrates once: its step
+/// response is the element's impulse response, which settles to the ramp's slope.
+/// `None` for an element without a pole at one (or with more than one).
+pub(crate) fn rate_element(element: &DiscreteTf) -> Option<DiscreteTf> {
+    match deflated_at_one(element.den()) {
+        (1, quotient) => DiscreteTf::new(element.num().to_vec(), quotient, element.sample_time())
+            .ok()
+            .map(|rate| rate.with_delay(element.delay())),
+        _ => None,
+    }
+}
+
+/// [`poles_at_one`]'s count and the quotient of `den` by (1 − z⁻¹) that many times.
+fn deflated_at_one(den: &[f64]) -> (usize, Vec<f64>) {
     let mut poly = den.to_vec();
     let mut count = 0;
     while poly.len() > 1 {
@@ -343,7 +370,7 @@ pub(crate) fn poles_at_one(den: &[f64]) -> usize {
         poly = quotient;
         count += 1;
     }
-    count
+    (count, poly)
 }
 
 /// The smallest N from which on |s_m − s_∞| ≤ tolerance·max|s| for all m.

@@ -70,6 +70,18 @@ pub enum Error {
         /// How many poles lie at z = 1.
         n_integrators: usize,
     },
+    /// An integrating channel under the filtered bias, whose truncated model output of an
+    /// integrating channel would need the whole history of the inputs.
+    #[error(
+        "the channel from input {input} to output {output} integrates: an integrating CV \
+         needs the plain output bias (estimator = \"bias\"), not the filtered bias"
+    )]
+    IntegratingWithFilteredBias {
+        /// The CV (row of the model).
+        output: usize,
+        /// The MV (column of the model).
+        input: usize,
+    },
     /// A configuration value that sizes the controller's arrays exceeds its documented limit.
     #[error("{field} = {value} exceeds the limit of {limit}")]
     HorizonTooLarge {

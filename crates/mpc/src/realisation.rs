@@ -74,6 +74,48 @@ const IMPULSE_WORK_BUDGET: usize = 200_000_000;
 /// value the transient left it at, as the DMC's move suppression makes it.
 const DECAYED: f64 = 1e-17;
 
+/// The tolerance at which the model's integrators are cut from the low-order law
+/// ([`without_unread_modes`]): far below any other tolerance, so that only modes the law
+/// does not read at all go.
+const UNREAD_MODE_TOLERANCE: f64 = 1e-12;
+
+/// `law` without the modes it never reads: with an integrating model, the integrator's
+/// direction of x̂ drives no prediction difference C·(A^t − I)·x̂ (the plain bias reads a
+/// level's change, not the level), so it is a mode at z = 1 that only counts up the
+/// inputs; lti's `minreal` removes it, and the law's input–output map is unchanged (to
+/// [`UNREAD_MODE_TOLERANCE`]).
+fn without_unread_modes(
+    law: &LinearController,
+    domain: nomsens_lti::Discrete,
+) -> Result<LinearController> {
+    let nr = law.b_r().ncols();
+    let b = DMatrix::from_fn(law.a().nrows(), nr + law.b_y().ncols(), |row, col| {
+        if col < nr {
+            law.b_r()[(row, col)]
+        } else {
+            law.b_y()[(row, col - nr)]
+        }
+    });
+    let d = DMatrix::from_fn(law.c().nrows(), b.ncols(), |row, col| {
+        if col < nr {
+            law.d_r()[(row, col)]
+        } else {
+            law.d_y()[(row, col - nr)]
+        }
+    });
+    let reduced = DiscreteSs::new(law.a().clone(), b, law.c().clone(), d, domain)?
+        .minreal(UNREAD_MODE_TOLERANCE)?;
+    let b = reduced.b();
+    LinearController::new(
+        reduced.a().clone(),
+        b.columns(0, nr).into_owned(),
+        b.columns(nr, b.ncols() - nr).into_owned(),
+        reduced.c().clone(),
+        reduced.d().columns(0, nr).into_owned(),
+        reduced.d().columns(nr, b.ncols() - nr).into_owned(),
+    )
+}
+
 /// What a realisation keeps of the past, z, and how the law reads it:
 /// z(k+1) = a·z(k) + b_input·u(k) + b_move·Δu(k); the model output ŷ(k) = output·z(k) +
 /// output_input·u(k−1); the past-move term of the law past·z(k) + past_input·u(k−1).
@@ -117,7 +159,7 @@ impl MimoDmc {
             past += block * (&power - c);
             past_input += block * &held;
         }
-        self.law_realisation(Memory {
+        let law = self.law_realisation(Memory {
             a: a.clone(),
             b_input: b.clone(),
             b_move: DMatrix::zeros(n, nu),
@@ -125,7 +167,11 @@ impl MimoDmc {
             output_input: DMatrix::zeros(ny, nu),
             past,
             past_input,
-        })
+        })?;
+        match self.is_integrating() {
+            true => without_unread_modes(&law, model.domain()),
+            false => Ok(law),
+        }
     }
 
     /// The unconstrained law exactly as [`MimoDmc::step`] runs it, as a
@@ -172,6 +218,7 @@ impl MimoDmc {
                 for lag in 0..n_past {
                     memory.past[(a, block + lag)] = self.past_move_gain(j, a, lag + 1);
                 }
+                memory.past_input[(a, j)] = self.held_input_gain(j, a);
             }
         }
         self.law_realisation(memory)

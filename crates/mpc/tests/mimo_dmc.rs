@@ -305,11 +305,12 @@ fn bad_input_is_a_typed_error() {
         &model,
         |e| matches!(e, Error::MimoChannel { .. }),
     );
-    // An integrating channel: 1/(z − 1) from input 1 to output 0.
+    // A doubly integrating channel: 1/(z − 1)² from input 1 to output 0 (one integrator
+    // is a ramp CV, tests/integrating.rs).
     let mut rows: Vec<Vec<DiscreteTf>> = (0..2)
         .map(|i| (0..2).map(|j| model.element(i, j).clone()).collect())
         .collect();
-    rows[0][1] = DiscreteTf::new(vec![0.0, 1.0], vec![1.0, -1.0], 1.0).unwrap();
+    rows[0][1] = DiscreteTf::new(vec![0.0, 1.0], vec![1.0, -2.0, 1.0], 1.0).unwrap();
     let integrating = DiscreteTfm::new(rows.clone()).unwrap();
     expect_error(good(), &integrating, |e| match e {
         Error::MimoChannel {
@@ -317,7 +318,7 @@ fn bad_input_is_a_typed_error() {
             input: 1,
             source,
         } => {
-            matches!(**source, Error::IntegratingModel { n_integrators: 1 })
+            matches!(**source, Error::IntegratingModel { n_integrators: 2 })
         }
         _ => false,
     });

@@ -138,27 +138,25 @@ fn models_are_checked() {
         matches!(e, Error::UnstableModel { spectral_radius } if (spectral_radius - 1.1).abs() < 1e-12),
         "{e}"
     );
-    // An integrator is named as such, not as a model too slow to settle; a double one
-    // counts both poles.
+    // One integrator is a ramp CV (tests/integrating.rs); a double one is named as such,
+    // not as a model too slow to settle, and counts both poles.
     let integrator = DiscreteTf::new(vec![0.0, 1.0], vec![1.0, -1.0], 15.0).unwrap();
-    let e = MimoDmc::siso(base(), &integrator).unwrap_err();
-    assert_eq!(e, Error::IntegratingModel { n_integrators: 1 });
-    assert!(e.to_string().contains("z = 1"), "{e}");
+    assert!(MimoDmc::siso(base(), &integrator).unwrap().is_integrating());
     let double = DiscreteTf::new(vec![0.0, 1.0], vec![1.0, -2.0, 1.0], 15.0).unwrap();
-    check(
-        base(),
-        &double,
-        Error::IntegratingModel { n_integrators: 2 },
-    );
-    // The ZOH of 3/(s (10 s + 1)): an integrator with a lag, poles at 1 and e^(−1.5).
+    let e = MimoDmc::siso(base(), &double).unwrap_err();
+    assert_eq!(e, Error::IntegratingModel { n_integrators: 2 });
+    assert!(e.to_string().contains("z = 1"), "{e}");
+    // The ZOH of 3/(s (10 s + 1)): an integrator with a lag, poles at 1 and e^(−1.5); its
+    // ramp's slope is the integrator's gain per sample, 3·15.
     let lagged = nomsens_lti::ContinuousTf::new(vec![3.0], vec![10.0, 1.0, 0.0])
         .unwrap()
         .zoh(15.0)
         .unwrap();
-    check(
-        base(),
-        &lagged,
-        Error::IntegratingModel { n_integrators: 1 },
+    let dmc = MimoDmc::siso(base(), &lagged).unwrap();
+    assert!(
+        (dmc.ramp_slope(0, 0) - 45.0).abs() < 1e-6 * 45.0,
+        "{}",
+        dmc.ramp_slope(0, 0)
     );
     let feedthrough = DiscreteTf::new(vec![1.0, 0.5], vec![1.0, -0.5], 15.0).unwrap();
     check(base(), &feedthrough, Error::ModelNotStrictlyProper);

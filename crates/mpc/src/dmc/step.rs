@@ -274,7 +274,7 @@ impl MimoDmc {
                     for (&k, &level) in self.error_gain[a * ny..(a + 1) * ny].iter().zip(level) {
                         correction += k * level;
                     }
-                    *input_move = (reference - correction) - past;
+                    *input_move = (reference - correction) - past - self.ramp_term(a, &state.input);
                 }
             } else {
                 for (a, (input_move, &past)) in state
@@ -288,7 +288,7 @@ impl MimoDmc {
                     for ((&k, &r), &level) in error_gain.iter().zip(setpoint).zip(level) {
                         feedback += k * (r - level);
                     }
-                    *input_move = feedback - past;
+                    *input_move = feedback - past - self.ramp_term(a, &state.input);
                 }
             }
             if let Some(feedforward) = &self.feedforward {
@@ -402,6 +402,19 @@ impl MimoDmc {
         }
     }
 
+    /// Σ_j h_j[a]·u_j(k−1), the held inputs' term of MV `a`'s move (`held` = u(k−1)): the
+    /// ramp the model predicts from the moves older than N; zero without integrating
+    /// channels.
+    #[inline]
+    fn ramp_term(&self, a: usize, held: &[f64]) -> f64 {
+        if self.held_input_gain.is_empty() {
+            return 0.0;
+        }
+        let nu = self.n_inputs;
+        let row = &self.held_input_gain[a * nu..(a + 1) * nu];
+        row.iter().zip(held).map(|(h, u)| h * u).sum()
+    }
+
     /// The moves of a constrained or zone step into `state.input_move`: the free response
     /// over the horizon (from the estimator's level), the target (r(k) held, the preview,
     /// or the free response clamped to the zones), then the QP (module `qp`), or without
@@ -425,6 +438,16 @@ impl MimoDmc {
                 let window_start = j * 2 * state.n_past + state.head;
                 let window = &state.past_moves[window_start..window_start + state.n_past];
                 add_free_response(step_response, window, &mut state.free_response[i..], ny);
+                let slope = self.slopes[i * nu + j];
+                if slope != 0.0 {
+                    add_ramp(
+                        slope,
+                        window,
+                        state.input[j],
+                        &mut state.free_response[i..],
+                        ny,
+                    );
+                }
             }
         }
         if let Some(feedforward) = &self.feedforward {
@@ -469,6 +492,26 @@ impl MimoDmc {
         }
         state.input_move.copy_from_slice(qp.first_moves());
         Ok(())
+    }
+}
+
+/// Adds to `out[(t−1)·stride]` what an integrating channel's ramp adds to
+/// [`add_free_response`]'s free response: with the step response s_N + m·c beyond N, each
+/// past move Δu(k−n) of `window` (n = 1..N−1) whose n + t passes N adds
+/// c·(n + t − N)·Δu(k−n), and the moves older than N add t·c·u(k−N), with
+/// u(k−N) = u(k−1) − Σ_n Δu(k−n) (`held` = u(k−1)).
+fn add_ramp(slope: f64, window: &[f64], held: f64, out: &mut [f64], stride: usize) {
+    let n_past = window.len();
+    let oldest = held - window.iter().sum::<f64>();
+    for (idx, free) in out.iter_mut().step_by(stride).enumerate() {
+        let t = idx + 1;
+        // n + t > N = n_past + 1 for n ≥ n_past + 2 − t.
+        let first = (n_past + 2).saturating_sub(t).max(1);
+        let mut beyond = 0.0;
+        for n in first..=n_past {
+            beyond += (n + t - n_past - 1) as f64 * window[n - 1];
+        }
+        *free += slope * (beyond + t as f64 * oldest);
     }
 }
 
