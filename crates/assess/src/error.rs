@@ -109,6 +109,20 @@ pub enum Error {
         /// The largest pole modulus.
         spectral_radius: f64,
     },
+    /// S0 does not vanish at z = 1 on an integrating CV: the loop does not remove a constant
+    /// there, so the rate form S0·(1 − z⁻¹)⁻¹ the matched Ivar needs is not stable.
+    #[error(
+        "the nominal sensitivity does not vanish at z = 1 on integrating CV {channel} (its \
+         column's DC gain is {}): a loop around an integrating CV removes a constant there, \
+         so S0 and the model disagree",
+        nomsens_lti::number_text(*dc_gain)
+    )]
+    NoIntegralAction {
+        /// The CV (column of S0).
+        channel: usize,
+        /// The largest |S0_ik(1)| over the column's rows.
+        dc_gain: f64,
+    },
     /// Two systems or a system and a record that must share a sample time do not.
     #[error("sample times differ: the {left} has {left_time_text} s, the {right} has {right_time_text} s", left_time_text = nomsens_lti::number_text(*.left_time), right_time_text = nomsens_lti::number_text(*.right_time))]
     SampleTimeMismatch {

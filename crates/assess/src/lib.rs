@@ -83,6 +83,7 @@ mod error;
 mod evidence;
 mod identify;
 mod indices;
+mod integrating;
 mod localise;
 mod nominal_output;
 mod quality;
@@ -115,6 +116,7 @@ pub use indices::{
     ACF_BAND_QUANTILE, Autocorrelation, SquaredResidual, control_error_acf, control_error_variance,
     population_variance, squared_residual, variance_index,
 };
+pub use integrating::INTEGRAL_ACTION_TOLERANCE;
 pub use localise::{ChannelScore, Localisation, SEPARABILITY_LIMIT, localise_mismatch};
 pub use nominal_output::{CASCADE_MAX_ORDER, FIXED_MAX_STATES, Kernel, NominalOutputFilter};
 pub use quality::{LEVEL_TOLERANCE, RecordQuality, START_SAMPLES, StartState, record_quality};

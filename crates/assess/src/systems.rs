@@ -462,8 +462,10 @@ impl NominalModel {
 /// delay line).
 #[derive(Debug, Clone, PartialEq)]
 pub struct NominalSensitivity {
-    inner: Form,
+    pub(crate) inner: Form,
     spectral_radius: f64,
+    /// Per CV, whether it integrates (module `integrating`); empty when none does.
+    pub(crate) integrating: Vec<bool>,
 }
 
 impl NominalSensitivity {
@@ -488,6 +490,7 @@ impl NominalSensitivity {
         Ok(Self {
             inner: Form::from_ss(system),
             spectral_radius,
+            integrating: Vec::new(),
         })
     }
 
@@ -508,6 +511,7 @@ impl NominalSensitivity {
             inner: Form::Siso(Siso::from_tf(sensitivity)?),
             // Roots within rounding of the circle may pass the test and round to 1 here.
             spectral_radius: spectral_radius.min(1.0 - f64::EPSILON / 2.0),
+            integrating: Vec::new(),
         })
     }
 
@@ -660,7 +664,7 @@ pub(crate) enum ColumnFilter {
 }
 
 impl ColumnFilter {
-    fn realised(ss: &DiscreteSs) -> Self {
+    pub(crate) fn realised(ss: &DiscreteSs) -> Self {
         Self::Realised {
             simulator: Box::new(MimoSimulator::new(ss)),
             state: vec![0.0; ss.n_states()],

@@ -309,8 +309,15 @@ pub fn mismatch_evidence_channels(
     let difference = |x: &[f64], y: &[f64], s: f64| -> Vec<f64> {
         x.iter().zip(y).map(|(x, y)| (x - y) * s).collect()
     };
+    // An integrating CV's equation is its rate's (module `integrating`).
     let e: Vec<Vec<f64>> = (0..p)
-        .map(|i| difference(outputs[i], model_outputs[i], sy[i]))
+        .map(|i| {
+            let mut e = difference(outputs[i], model_outputs[i], sy[i]);
+            if sensitivity.integrates(i) {
+                crate::integrating::difference_within(&mut e, segment_lengths);
+            }
+            e
+        })
         .collect();
     let a: Vec<Vec<f64>> = (0..p)
         .map(|i| difference(outputs[i], set_points[i], sy[i]))
@@ -413,7 +420,7 @@ pub fn mismatch_evidence_channels(
 
     // Stage 4: each CV's index as a quadratic form and the gradient of its index, its
     // design streamed (`index.rs`).
-    let filters = sensitivity.column_filters()?;
+    let filters = sensitivity.estimator_column_filters()?;
     let stream_of = |i: usize| Runs {
         sources: index_sources(&filters, i, (&u, &sy), k_tail),
         segments: &segments,
