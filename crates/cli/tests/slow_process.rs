@@ -126,13 +126,14 @@ fn a_dead_time_beyond_the_prediction_horizon_is_refused_at_once() {
     assert_user_error(&run, &["prediction_horizon"]);
 }
 
+/// One integrator is a level (tests/integrating.rs); two are refused by name.
 #[test]
-fn an_integrating_model_is_named() {
+fn a_doubly_integrating_model_is_named() {
     let directory = slow_loop("integrator", "");
     edit(
         &directory.join("slow.toml"),
         "den = [2000.0, 1.0]",
-        "den = [2000.0, 1.0, 0.0]",
+        "den = [2000.0, 1.0, 0.0, 0.0]",
     );
     let run = nomsens_guarded(&directory, &["assess", "slow.toml", "--out", "out"], 20);
     assert_user_error(&run, &["integrat"]);

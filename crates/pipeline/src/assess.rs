@@ -591,7 +591,7 @@ impl<'s> Prepared<'s> {
                     nominal_deviations: y0_dev.clone(),
                     segment_lengths: lengths,
                 },
-                self.system.model.nominal(),
+                self.system.model.estimated_model(),
                 self.system.nominal.sensitivity(),
                 self.settings,
                 (

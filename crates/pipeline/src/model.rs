@@ -178,6 +178,11 @@ pub struct Model {
     notes: Notes,
     /// How many of G0's inputs, the last ones, are measured disturbances (DVs).
     n_disturbances: usize,
+    /// Per CV, whether a channel into it integrates (a level); empty when none does.
+    integrating: Vec<bool>,
+    /// With integrating CVs, G0 with those rows' rates, (1 − z⁻¹)·G0_i: the model the
+    /// matched Ivar's estimate of ΔG is sized and localised against.
+    rates: Option<NominalModel>,
 }
 
 impl Model {
@@ -323,12 +328,7 @@ impl Model {
                     .collect()
             })
             .collect();
-        Ok(Self::with_transfer(
-            tfm,
-            nominal,
-            order,
-            (notes, Some(summaries)),
-        ))
+        Self::with_transfer(tfm, nominal, order, (notes, Some(summaries)))
     }
 
     /// G0 of the transfer matrix `tfm`, simulated as `nominal`, its realisation of
@@ -338,7 +338,15 @@ impl Model {
         nominal: NominalModel,
         order: usize,
         (notes, step_response): (Notes, Option<Vec<Vec<StepReport>>>),
-    ) -> Self {
+    ) -> Result<Self> {
+        let integrating = integrating_rows(&tfm);
+        let rates = match integrating.is_empty() {
+            true => None,
+            false => Some(
+                NominalModel::from_tfm(&rate_rows(&tfm, &integrating)?)
+                    .map_err(assess_error(Place::Config, MODEL))?,
+            ),
+        };
         let (p, m) = tfm.shape();
         let elements = (0..p)
             .map(|i| {
@@ -347,7 +355,7 @@ impl Model {
                     .collect()
             })
             .collect();
-        Self {
+        Ok(Self {
             nominal,
             system: None,
             report: ModelReport {
@@ -355,10 +363,12 @@ impl Model {
                 elements: Some(elements),
                 step_response,
             },
+            integrating,
+            rates,
             transfer: Some(tfm),
             notes,
             n_disturbances: 0,
-        }
+        })
     }
 
     /// G0 from a discrete transfer matrix, checked element by element.
@@ -376,7 +386,7 @@ impl Model {
         } else {
             nominal.state_space().map_or(0, DiscreteSs::n_states)
         };
-        Ok(Self::with_transfer(tfm, nominal, order, (Vec::new(), None)))
+        Self::with_transfer(tfm, nominal, order, (Vec::new(), None))
     }
 
     /// G0 from a discrete state space (D must be zero), checked to be stable.
@@ -411,6 +421,8 @@ impl Model {
             system: Some(ss),
             notes: Vec::new(),
             n_disturbances: 0,
+            integrating: Vec::new(),
+            rates: None,
         })
     }
 
@@ -528,8 +540,37 @@ impl Model {
                 ),
             ));
         }
+        if let Some(tfm) = &self.transfer {
+            let (p, m) = tfm.shape();
+            for i in 0..p {
+                for j in total - n_disturbances..m {
+                    if integrates(tfm.element(i, j)) {
+                        return Err(invalid(
+                            element_key("model", (i, j), (p, m)),
+                            "integrates, and it is a measured disturbance's channel (data.d): only an MV's channel into a CV may integrate (a level), since the DMC's feedforward predicts with a step response that settles",
+                        ));
+                    }
+                }
+            }
+        }
         self.n_disturbances = n_disturbances;
         Ok(self)
+    }
+
+    /// G0 as the matched Ivar's estimate of ΔG sees it: with integrating CVs, their rows'
+    /// rates (1 − z⁻¹)·G0_i (the estimate is the rates' error); else G0 itself.
+    pub fn estimated_model(&self) -> &NominalModel {
+        self.rates.as_ref().unwrap_or(&self.nominal)
+    }
+
+    /// Per CV, whether it integrates: a channel into it has a pole at z = 1 (a level).
+    /// Its matched Ivar is then judged on its rate (`nomsens_assess`'s
+    /// `NominalSensitivity::with_integrating_outputs`).
+    pub fn integrating_outputs(&self) -> Vec<bool> {
+        match self.integrating.is_empty() {
+            true => vec![false; self.n_outputs()],
+            false => self.integrating.clone(),
+        }
     }
 
     /// The transfer matrix's columns `columns` (the MVs' or the DVs'), when G0 was given
@@ -550,6 +591,54 @@ impl Model {
     /// G0 as reported.
     pub fn report(&self) -> &ModelReport {
         &self.report
+    }
+}
+
+/// `tfm` with each integrating row's elements times (1 − z⁻¹): an integrating element's
+/// rate, another's numerator differenced.
+fn rate_rows(tfm: &DiscreteTfm, integrating: &[bool]) -> Result<DiscreteTfm> {
+    let (p, m) = tfm.shape();
+    let rows = (0..p)
+        .map(|i| {
+            (0..m)
+                .map(|j| {
+                    let element = tfm.element(i, j);
+                    match (integrating[i], rate(element)) {
+                        (false, _) => Ok(element.clone()),
+                        (true, Some(rate)) => Ok(rate),
+                        (true, None) => {
+                            let num = element.num();
+                            let differenced: Vec<f64> = (0..=num.len())
+                                .map(|k| {
+                                    num.get(k).copied().unwrap_or(0.0)
+                                        - k.checked_sub(1).map_or(0.0, |l| num[l])
+                                })
+                                .collect();
+                            DiscreteTf::new(
+                                differenced,
+                                element.den().to_vec(),
+                                element.sample_time(),
+                            )
+                            .map(|d| d.with_delay(element.delay()))
+                            .map_err(lti_error(Place::Config, MODEL))
+                        }
+                    }
+                })
+                .collect::<Result<Vec<_>>>()
+        })
+        .collect::<Result<Vec<_>>>()?;
+    DiscreteTfm::new(rows).map_err(lti_error(Place::Config, MODEL))
+}
+
+/// Per row of `tfm`, whether an element integrates; empty when none does.
+fn integrating_rows(tfm: &DiscreteTfm) -> Vec<bool> {
+    let (p, m) = tfm.shape();
+    let rows: Vec<bool> = (0..p)
+        .map(|i| (0..m).any(|j| integrates(tfm.element(i, j))))
+        .collect();
+    match rows.iter().any(|&b| b) {
+        true => rows,
+        false => Vec::new(),
     }
 }
 
@@ -641,7 +730,52 @@ fn element_tf(
     }
 }
 
-/// The checks of a discrete element: strictly proper, not integrating, stable.
+/// How many times (1 − z⁻¹) divides the monic `den` (ascending powers of z⁻¹), a root
+/// at one accepted within rounding of the coefficients' sum, and the quotient.
+fn deflated_at_one(den: &[f64]) -> (usize, Vec<f64>) {
+    let mut poly = den.to_vec();
+    let mut count = 0;
+    while poly.len() > 1 {
+        let value: f64 = poly.iter().sum();
+        let size: f64 = poly.iter().map(|c| c.abs()).sum();
+        if value.abs() > 64.0 * f64::EPSILON * size {
+            break;
+        }
+        let mut acc = 0.0;
+        poly = poly[..poly.len() - 1]
+            .iter()
+            .map(|c| {
+                acc += c;
+                acc
+            })
+            .collect();
+        count += 1;
+    }
+    (count, poly)
+}
+
+/// The number of poles at z = 1 of `den`.
+fn poles_at_one(den: &[f64]) -> usize {
+    deflated_at_one(den).0
+}
+
+/// An integrating element's rate, element·(1 − z⁻¹); `None` unless it integrates once.
+fn rate(element: &DiscreteTf) -> Option<DiscreteTf> {
+    match deflated_at_one(element.den()) {
+        (1, quotient) => DiscreteTf::new(element.num().to_vec(), quotient, element.sample_time())
+            .ok()
+            .map(|r| r.with_delay(element.delay())),
+        _ => None,
+    }
+}
+
+/// Whether `element` integrates (one pole at z = 1).
+pub(crate) fn integrates(element: &DiscreteTf) -> bool {
+    poles_at_one(element.den()) == 1
+}
+
+/// The checks of a discrete element: strictly proper, at most one integrator (an
+/// integrating CV), stable apart from it.
 fn check_element(model: &DiscreteTf, key: &str) -> Result<()> {
     if !model.is_strictly_proper() {
         return Err(invalid(
@@ -649,13 +783,20 @@ fn check_element(model: &DiscreteTf, key: &str) -> Result<()> {
             "has direct feedthrough (y(k) depends on u(k)); a controller's model must be strictly proper (give a discrete num starting with 0, or a continuous model of lower numerator degree)",
         ));
     }
-    if !model.dc_gain().is_finite() {
+    let integrators = poles_at_one(model.den());
+    if integrators > 1 {
         return Err(invalid(
             key,
-            "is integrating (a pole at z = 1, s = 0): its output never settles, so ŷ = G0·u drifts over the record and a DMC's step model never ends; nomsens needs a self-regulating G0",
+            format!(
+                "integrates {integrators} times (poles at z = 1, s = 0): an integrating CV (a level) has one integrator; a double one ramps its rate too, which nomsens does not hold"
+            ),
         ));
     }
-    let spectral_radius = model
+    // An integrating channel is judged by its rate (module `nomsens_assess::integrating`).
+    let rate = rate(model);
+    let spectral_radius = rate
+        .as_ref()
+        .unwrap_or(model)
         .spectral_radius()
         .map_err(lti_error(Place::Config, MODEL))?;
     if spectral_radius >= 1.0 {

@@ -132,13 +132,25 @@ impl Nominal {
         offsets: (Option<&[f64]>, Option<&[f64]>),
         limits: Option<&Limits>,
     ) -> Result<Self> {
-        match spec {
+        let mut nominal = match spec {
             NominalSpec::Controller(spec) => {
                 Controller::new(spec, model, offsets, limits)?.nominal()
             }
             NominalSpec::Identify(spec) => identified(spec, model),
             NominalSpec::Given(spec) => given(spec, model),
+        }?;
+        let integrating = model.integrating_outputs();
+        if integrating.iter().any(|&b| b) {
+            nominal.sensitivity = nominal
+                .sensitivity
+                .with_integrating_outputs(&integrating)
+                .map_err(|source| Error::Assess {
+                    place: Place::Config,
+                    what: "the nominal sensitivity of the integrating CVs".to_string(),
+                    source,
+                })?;
         }
+        Ok(nominal)
     }
 
     /// S0 given as such (a p × p state space, or a transfer function), with `description`

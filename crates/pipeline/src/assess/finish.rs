@@ -203,10 +203,34 @@ impl Prepared<'_> {
             g0: self.system.model.report().clone(),
             nominal: self.system.nominal.report().clone(),
             warnings,
-            notes: notes(),
+            notes: {
+                let mut notes = notes();
+                notes.extend(integrating_note(
+                    &self.names.cvs,
+                    &self.system.model.integrating_outputs(),
+                ));
+                notes
+            },
             signals: self.signals,
         }
     }
+}
+
+/// The note on the CVs that integrate (levels), when there are any.
+fn integrating_note(cvs: &[String], integrating: &[bool]) -> Option<String> {
+    let names: Vec<&str> = cvs
+        .iter()
+        .zip(integrating)
+        .filter(|(_, b)| **b)
+        .map(|(name, _)| name.as_str())
+        .collect();
+    (!names.is_empty()).then(|| {
+        format!(
+            "{} integrate{} (a pole of G0 at z = 1: a level): the model error of such a CV is estimated on its rate, (1 − z⁻¹)·(y − ŷ), and its harm through S0·(1 − z⁻¹)⁻¹, which S0's zero at z = 1 keeps stable; a constant error of the MVs' operating point is a ramp of ŷ there, which the estimate's constant takes (docs/method.md §9).",
+            names.join(", "),
+            if names.len() == 1 { "s" } else { "" }
+        )
+    })
 }
 
 /// What a zone-controlled CV's record shows of its zone, beside its replay twin.
