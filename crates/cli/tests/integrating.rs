@@ -3,15 +3,16 @@
 //! inflow (a ramping output disturbance) and measurement noise. The config is an ordinary
 //! one; nomsens finds the integrator and judges the level on its rate. A perfect model is
 //! not called `degrades` or `helps`; a plant with half the gain is called `degrades`, its
-//! interval holding the truth (the same DMC on the model under the same disturbance). A
-//! doubly integrating model is refused, naming the key.
+//! interval holding the truth (the same DMC on the model under the same disturbance). The
+//! same level held in a zone is judged by its replay twin, whose interval holds the zone
+//! violation's truth. A doubly integrating model is refused, naming the key.
 
 mod common;
 
 use common::*;
 use nalgebra::DVector;
 use nomsens_lti::{ContinuousTf, DiscreteTf, DiscreteTfm};
-use nomsens_mpc::{MimoDmc, MimoDmcConfig, MimoEstimator, ModelHorizon, WeightConvention};
+use nomsens_mpc::{Bounds, MimoDmc, MimoDmcConfig, MimoEstimator, ModelHorizon, WeightConvention};
 
 const N: usize = 10_080;
 
@@ -46,14 +47,24 @@ fn dmc() -> MimoDmc {
     .unwrap()
 }
 
+/// Half the width of the zone of the zone-controlled level, about its set-point's square
+/// wave (the zone moves as a set-point would, which is what identifies the model).
+const HALF_WIDTH: f64 = 0.15;
+
 /// (r, u, y) of the loop on the plant of `gain`, and the truth.
 fn record(gain: f64) -> (Vec<f64>, Vec<f64>, Vec<f64>, f64) {
+    record_in(gain, false, 0.0)
+}
+
+/// (r, u, y) of the loop on the plant of `gain`, with the level at its set-point or in
+/// [`ZONE`], and the truth (the zone violation's variances' ratio in a zone).
+fn record_in(gain: f64, zoned: bool, phase: f64) -> (Vec<f64>, Vec<f64>, Vec<f64>, f64) {
     let controller = dmc();
     // A deterministic inflow (a few slow sinusoids) integrated by the level, and noise.
     let inflow: Vec<f64> = (0..N)
         .map(|k| {
             let t = k as f64;
-            0.01 * ((t / 97.0).sin() + 0.6 * (t / 211.0 + 1.0).sin())
+            0.01 * ((t / 97.0 + phase).sin() + 0.6 * (t / 211.0 + 1.0 + 2.0 * phase).sin())
         })
         .collect();
     let disturbance = DiscreteTfm::from(level(1.0)).to_ss().unwrap();
@@ -62,7 +73,7 @@ fn record(gain: f64) -> (Vec<f64>, Vec<f64>, Vec<f64>, f64) {
         .map(|k| {
             let out = (disturbance.c() * &x)[0];
             x = disturbance.a() * &x + disturbance.b() * DVector::from_element(1, inflow[k]);
-            out + 0.02 * ((k as f64 * 12.9898).sin() * 43758.5453).fract()
+            out + 0.02 * (((k as f64 + 1e4 * phase) * 12.9898).sin() * 43758.5453).fract()
         })
         .collect();
     let r: Vec<f64> = (0..N)
@@ -74,23 +85,63 @@ fn record(gain: f64) -> (Vec<f64>, Vec<f64>, Vec<f64>, f64) {
         let (mut u, mut y) = (vec![0.0; N], vec![0.0; N]);
         for k in 0..N {
             y[k] = (plant.c() * &x)[0] + v[k];
-            u[k] = controller.step(&mut state, &[y[k]], &[r[k]]).unwrap()[0];
+            let zone = [Bounds {
+                min: r[k] - HALF_WIDTH,
+                max: r[k] + HALF_WIDTH,
+            }];
+            u[k] = match zoned {
+                true => controller.step_in_zones(&mut state, &[y[k]], &[], &zone),
+                false => controller.step(&mut state, &[y[k]], &[r[k]]),
+            }
+            .unwrap()[0];
             x = plant.a() * &x + plant.b() * DVector::from_element(1, u[k]);
         }
         (u, y)
     };
     let (u, y) = run(&DiscreteTfm::from(level(gain)).to_ss().unwrap());
     let (_, y_nominal) = run(&DiscreteTfm::from(level(1.0)).to_ss().unwrap());
-    let error = |y: &[f64]| -> Vec<f64> { y.iter().zip(&r).map(|(y, r)| y - r).collect() };
+    let error = |y: &[f64]| -> Vec<f64> {
+        match zoned {
+            true => y
+                .iter()
+                .zip(&r)
+                .map(|(&y, r)| y - y.clamp(r - HALF_WIDTH, r + HALF_WIDTH))
+                .collect(),
+            false => y.iter().zip(&r).map(|(y, r)| y - r).collect(),
+        }
+    };
     let truth = population_variance(&error(&y)) / population_variance(&error(&y_nominal));
     (r, u, y, truth)
 }
 
 fn assess(name: &str, gain: f64) -> (serde_json::Value, f64) {
+    assess_in(name, gain, false, 0.0)
+}
+
+fn assess_in(name: &str, gain: f64, zoned: bool, phase: f64) -> (serde_json::Value, f64) {
     let directory = scratch(name);
-    let (r, u, y, truth) = record(gain);
+    let (r, u, y, truth) = record_in(gain, zoned, phase);
     write_loop_csv(&directory, &r, &u, &y);
-    std::fs::write(directory.join("level.toml"), CONFIG).unwrap();
+    let config = match zoned {
+        true => {
+            // The zone's limits as columns beside the record.
+            let mut csv = String::from("r,u,y,low,high\n");
+            for k in 0..N {
+                csv.push_str(&format!(
+                    "{},{},{},{},{}\n",
+                    r[k],
+                    u[k],
+                    y[k],
+                    r[k] - HALF_WIDTH,
+                    r[k] + HALF_WIDTH
+                ));
+            }
+            std::fs::write(directory.join("data.csv"), csv).unwrap();
+            format!("{CONFIG}[zones.\"y\"]\nlow = \"low\"\nhigh = \"high\"\n")
+        }
+        false => CONFIG.to_string(),
+    };
+    std::fs::write(directory.join("level.toml"), config).unwrap();
     let run = nomsens_in(&directory, &["assess", "level.toml", "--out", "out"]);
     assert!(run.status.success(), "{}", stderr(&run));
     (report_json(&directory.join("out")), truth)
@@ -125,6 +176,38 @@ fn a_level_is_judged_on_its_rate() {
         lower <= truth && truth <= upper,
         "truth {truth} outside [{lower}, {upper}]"
     );
+}
+
+/// Four records (the inflow's phase and the noise differ) of each model: a perfect
+/// model is never called `degrades` or `helps`, half the gain always `degrades`, and the
+/// intervals hold their truth on at least six of the eight (the replay twin's coverage,
+/// measured by the calibration study's `zone` class, is about 92 %).
+#[test]
+fn a_level_in_its_zone_is_judged_by_its_replay_twin() {
+    let mut covered = 0;
+    for phase in [0.0, 1.0, 2.0, 3.0] {
+        for (name, gain) in [("level_zone_perfect", 1.0), ("level_zone_half_gain", 0.5)] {
+            let (json, truth) = assess_in(name, gain, true, phase);
+            let cv = &json["cvs"][0];
+            let matched = &cv["matched_ivar"];
+            assert_eq!(matched["twin"], "replay", "{}", json["warnings"]);
+            assert!(!cv["zone"].is_null());
+            let (lower, upper) = (
+                matched["lower"].as_f64().unwrap(),
+                matched["upper"].as_f64().unwrap(),
+            );
+            let effect = cv["effect"].as_str().unwrap();
+            match gain == 1.0 {
+                true => assert!(
+                    effect == "negligible" || effect == "inconclusive",
+                    "phase {phase}: a perfect model {effect}, [{lower}, {upper}]"
+                ),
+                false => assert_eq!(effect, "degrades", "phase {phase}: [{lower}, {upper}]"),
+            }
+            covered += usize::from(lower <= truth && truth <= upper);
+        }
+    }
+    assert!(covered >= 6, "{covered} of 8 intervals hold their truth");
 }
 
 #[test]

@@ -796,6 +796,7 @@ pub fn mismatch_evidence_channels(
         parameters,
         tail_pole: pole,
         input_condition: condition,
+        integrating: sensitivity.integrating.clone(),
     };
     Ok(ChannelEvidence {
         evidence,

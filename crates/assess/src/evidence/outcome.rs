@@ -102,6 +102,9 @@ pub struct ModelErrorEstimate {
     /// The kept replicates' δ* in the record's units, each laid out as `parameters` and
     /// then one constant per CV ([`crate::EvidenceSettings::kept_replicates`]).
     pub(super) replicate_parameters: Vec<Vec<f64>>,
+    /// Per CV, whether it integrates: its channels and constant are then its rate's
+    /// (module `integrating`), empty when none does.
+    pub(super) integrating: Vec<bool>,
 }
 
 impl ModelErrorEstimate {
@@ -174,7 +177,9 @@ impl ModelErrorEstimate {
     /// The tail is applied through its Laguerre recursion, exactly (not through the
     /// truncated impulse response of [`ModelErrorEstimate::impulse`]). With the residual
     /// e = y − ŷ, e − ΔĜ·u − ĉ is the disturbance the data show with the estimated model
-    /// error removed, which the replay twin is run under (`docs/method.md` §9).
+    /// error removed, which the replay twin is run under (`docs/method.md` §9). For an
+    /// integrating CV, whose estimate is its rate's, the effect is the rate's summed over
+    /// each segment from rest: (1 − z⁻¹)⁻¹·(ΔĜ′·u + ĉ′).
     ///
     /// Fails when there is not one input per model input or their lengths are not the
     /// segments' total.
@@ -268,6 +273,23 @@ impl ModelErrorEstimate {
                     }
                     start += length;
                 }
+            }
+        }
+        // An integrating CV's estimate is its rate's: its effect on the level is the
+        // rate's effect summed, each segment from rest.
+        for (effect, _) in out
+            .iter_mut()
+            .zip(&self.integrating)
+            .filter(|(_, integrates)| **integrates)
+        {
+            let mut start = 0;
+            for &length in segment_lengths {
+                let mut level = 0.0;
+                for v in &mut effect[start..start + length] {
+                    level += *v;
+                    *v = level;
+                }
+                start += length;
             }
         }
         if let Some(value) = out.iter().flatten().copied().find(|v| !v.is_finite()) {

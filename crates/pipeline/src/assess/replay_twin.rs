@@ -72,26 +72,13 @@ impl Prepared<'_> {
                     crate::twin_plant::TwinPlant::new(self.system.model.transfer(), || {
                         self.system.model.state_space()
                     })?;
-                // The twin re-runs the estimated error as the level's error; an integrating
-                // CV's estimate is its rate's, which the twin does not integrate.
-                let integrating = self.system.model.integrating_outputs();
-                let twin = match integrating.iter().any(|&b| b) {
-                    true => Err(format!(
-                        "the replay twin of a loop with integrating CVs ({}) is not built",
-                        (0..p)
-                            .filter(|&i| integrating[i])
-                            .map(|i| self.names.cvs[i].as_str())
-                            .collect::<Vec<_>>()
-                            .join(", ")
-                    )),
-                    false => crate::twin::twin_evidence(
-                        controller,
-                        &model,
-                        mismatch.evidence.as_ref(),
-                        &inputs,
-                    )
-                    .map_err(|error| error.to_string()),
-                };
+                let twin = crate::twin::twin_evidence(
+                    controller,
+                    &model,
+                    mismatch.evidence.as_ref(),
+                    &inputs,
+                )
+                .map_err(|error| error.to_string());
                 match twin {
                     Ok(twin) => twin,
                     Err(error) if zoned => {
