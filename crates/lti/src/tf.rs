@@ -326,6 +326,27 @@ impl DiscreteTf {
     pub fn dc_gain(&self) -> f64 {
         self.num.iter().sum::<f64>() / self.den.iter().sum::<f64>()
     }
+    /// How many times (1 − z⁻¹) divides the denominator: the poles at z = 1 (integrators),
+    /// each accepted when the polynomial's value at z = 1 is within rounding (64 ε times
+    /// the sum of its coefficients' moduli, that sum's error bound).
+    pub fn poles_at_one(&self) -> usize {
+        deflated_at_one(&self.den).0
+    }
+    /// The rate (1 − z⁻¹)·H of a system with exactly one pole at z = 1 (an integrating
+    /// channel, such as a level): its denominator divided by (1 − z⁻¹), the numerator and
+    /// delay kept. Its step response is H's impulse response. `None` unless H has exactly
+    /// one pole at one.
+    pub fn rate(&self) -> Option<Self> {
+        match deflated_at_one(&self.den) {
+            (1, quotient) => Some(Self {
+                num: self.num.clone(),
+                den: quotient,
+                delay: self.delay,
+                domain: self.domain,
+            }),
+            _ => None,
+        }
+    }
     /// The largest pole modulus (the delay's poles at the origin do not count), from the
     /// denominator's roots; fails above degree [`crate::MAX_ROOT_ORDER`].
     pub fn spectral_radius(&self) -> Result<f64> {
@@ -528,4 +549,29 @@ impl Bode {
     pub fn magnitude_db(&self) -> Vec<f64> {
         self.magnitude.iter().map(|m| 20.0 * m.log10()).collect()
     }
+}
+
+/// The number of times (1 − z⁻¹) divides the monic `den` (ascending powers of z⁻¹) within
+/// rounding, and the quotient: synthetic division, whose quotient coefficients are the
+/// partial sums.
+fn deflated_at_one(den: &[f64]) -> (usize, Vec<f64>) {
+    let mut poly = den.to_vec();
+    let mut count = 0;
+    while poly.len() > 1 {
+        let value: f64 = poly.iter().sum();
+        let size: f64 = poly.iter().map(|c| c.abs()).sum();
+        if value.abs() > 64.0 * f64::EPSILON * size {
+            break;
+        }
+        let mut acc = 0.0;
+        poly = poly[..poly.len() - 1]
+            .iter()
+            .map(|c| {
+                acc += c;
+                acc
+            })
+            .collect();
+        count += 1;
+    }
+    (count, poly)
 }

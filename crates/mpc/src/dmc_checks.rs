@@ -160,7 +160,7 @@ pub(crate) fn model_horizon(
                 continue;
             }
             reaches[j] |= acts_within(element, p);
-            let n_integrators = poles_at_one(element.den());
+            let n_integrators = element.poles_at_one();
             // An MV channel may integrate once (a level, DMC's ramp CV); a DV's may not.
             if n_integrators > usize::from(j < manipulated) {
                 return Err(at(i, j)(Error::IntegratingModel { n_integrators }));
@@ -329,48 +329,11 @@ pub(crate) fn acts_within(model: &DiscreteTf, prediction_horizon: usize) -> bool
         .is_some_and(|first| first <= prediction_horizon)
 }
 
-/// How many times (1 − z⁻¹) divides the monic denominator `den` (ascending powers of z⁻¹),
-/// each root at one accepted when the polynomial's value at z = 1 is within rounding
-/// (64 ε times the sum of the coefficients' moduli, the error bound of that sum).
-pub(crate) fn poles_at_one(den: &[f64]) -> usize {
-    deflated_at_one(den).0
-}
-
 /// The channel's rate, element·(1 − z⁻¹), when the element integrates once: its step
 /// response is the element's impulse response, which settles to the ramp's slope.
 /// `None` for an element without a pole at one (or with more than one).
 pub(crate) fn rate_element(element: &DiscreteTf) -> Option<DiscreteTf> {
-    match deflated_at_one(element.den()) {
-        (1, quotient) => DiscreteTf::new(element.num().to_vec(), quotient, element.sample_time())
-            .ok()
-            .map(|rate| rate.with_delay(element.delay())),
-        _ => None,
-    }
-}
-
-/// [`poles_at_one`]'s count and the quotient of `den` by (1 − z⁻¹) that many times.
-fn deflated_at_one(den: &[f64]) -> (usize, Vec<f64>) {
-    let mut poly = den.to_vec();
-    let mut count = 0;
-    while poly.len() > 1 {
-        let value: f64 = poly.iter().sum();
-        let size: f64 = poly.iter().map(|c| c.abs()).sum();
-        if value.abs() > 64.0 * f64::EPSILON * size {
-            break;
-        }
-        // Synthetic division by (1 − q): quotient coefficients are the partial sums.
-        let mut acc = 0.0;
-        let quotient: Vec<f64> = poly[..poly.len() - 1]
-            .iter()
-            .map(|c| {
-                acc += c;
-                acc
-            })
-            .collect();
-        poly = quotient;
-        count += 1;
-    }
-    (count, poly)
+    element.rate()
 }
 
 /// The smallest N from which on |s_m − s_∞| ≤ tolerance·max|s| for all m.

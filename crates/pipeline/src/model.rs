@@ -730,48 +730,14 @@ fn element_tf(
     }
 }
 
-/// How many times (1 − z⁻¹) divides the monic `den` (ascending powers of z⁻¹), a root
-/// at one accepted within rounding of the coefficients' sum, and the quotient.
-fn deflated_at_one(den: &[f64]) -> (usize, Vec<f64>) {
-    let mut poly = den.to_vec();
-    let mut count = 0;
-    while poly.len() > 1 {
-        let value: f64 = poly.iter().sum();
-        let size: f64 = poly.iter().map(|c| c.abs()).sum();
-        if value.abs() > 64.0 * f64::EPSILON * size {
-            break;
-        }
-        let mut acc = 0.0;
-        poly = poly[..poly.len() - 1]
-            .iter()
-            .map(|c| {
-                acc += c;
-                acc
-            })
-            .collect();
-        count += 1;
-    }
-    (count, poly)
-}
-
-/// The number of poles at z = 1 of `den`.
-fn poles_at_one(den: &[f64]) -> usize {
-    deflated_at_one(den).0
-}
-
 /// An integrating element's rate, element·(1 − z⁻¹); `None` unless it integrates once.
 fn rate(element: &DiscreteTf) -> Option<DiscreteTf> {
-    match deflated_at_one(element.den()) {
-        (1, quotient) => DiscreteTf::new(element.num().to_vec(), quotient, element.sample_time())
-            .ok()
-            .map(|r| r.with_delay(element.delay())),
-        _ => None,
-    }
+    element.rate()
 }
 
 /// Whether `element` integrates (one pole at z = 1).
 pub(crate) fn integrates(element: &DiscreteTf) -> bool {
-    poles_at_one(element.den()) == 1
+    element.poles_at_one() == 1
 }
 
 /// The checks of a discrete element: strictly proper, at most one integrator (an
@@ -783,7 +749,7 @@ fn check_element(model: &DiscreteTf, key: &str) -> Result<()> {
             "has direct feedthrough (y(k) depends on u(k)); a controller's model must be strictly proper (give a discrete num starting with 0, or a continuous model of lower numerator degree)",
         ));
     }
-    let integrators = poles_at_one(model.den());
+    let integrators = model.poles_at_one();
     if integrators > 1 {
         return Err(invalid(
             key,
