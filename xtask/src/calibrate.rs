@@ -163,6 +163,17 @@ fn cases_csv(outcomes: &[CaseOutcome]) -> String {
             .first_channel
             .map_or(String::new(), |(i, j)| format!("y{}<-u{}", i + 1, j + 1));
         let failure = o.failure.as_deref().unwrap_or("").replace([',', '\n'], ";");
+        // A case whose real loop is unstable is not assessed: one row without a CV.
+        if let Some(radius) = o.unstable {
+            let _ = writeln!(
+                out,
+                "{},{},{},{channel},{},{radius},,,,,,,,,,",
+                o.case.class.name(),
+                o.case.study_loop.name(),
+                o.case.mismatch.name(),
+                o.case.seed,
+            );
+        }
         for (i, cv) in o.cvs.iter().enumerate() {
             let (index, lower, upper) = cv.estimate.map_or(
                 (String::new(), String::new(), String::new()),

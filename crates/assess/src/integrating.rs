@@ -19,8 +19,13 @@ use crate::systems::{ColumnFilter, Form, NominalSensitivity, Siso};
 
 /// The largest |S0_ik(1)| of an integrating CV's column accepted as zero, relative to
 /// 1 + the column's direct term (S0's direct term is the identity for a strictly proper
-/// loop): a reduced S0 holds its zero at one to far better than this.
-pub const INTEGRAL_ACTION_TOLERANCE: f64 = 1e-6;
+/// loop). The loop's S0 vanishes there exactly, but a reduced realisation holds the zero
+/// only to its reduction's accuracy (a DMC's nominal loop is accepted within 1e-3 of its
+/// law, and a balanced truncation does not keep DC gains), so S0′ is formed from S0 less
+/// that residue, S0_k − S0_k(1), whose effect on y0's rate is of the residue's size; a
+/// column far from zero is a loop without integral action on the level, which is
+/// refused.
+pub const INTEGRAL_ACTION_TOLERANCE: f64 = 1e-2;
 
 impl NominalSensitivity {
     /// The same S0 for a loop whose CVs with `integrating[i]` true integrate (one flag per

@@ -91,7 +91,15 @@ pub fn simulate_mimo_closed_loop(
     let law = dmc.linear_controller()?;
     if !dmc.is_constrained() {
         let spectral_radius = law.nominal_spectral_radius(plant)?;
-        if spectral_radius.is_nan() || spectral_radius >= 1.0 {
+        // A CV that integrates through several MVs has, in a realisation of its elements,
+        // one integrator per element: their differences are modes at z = 1 that neither
+        // the loop's inputs nor its outputs see (marginal within rounding, not unstable).
+        let marginal = if dmc.is_integrating() {
+            crate::MARGINAL_ROUNDING
+        } else {
+            0.0
+        };
+        if spectral_radius.is_nan() || spectral_radius >= 1.0 + marginal {
             return Err(Error::UnstableLoop { spectral_radius });
         }
     }

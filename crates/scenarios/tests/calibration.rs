@@ -156,3 +156,39 @@ fn the_zone_class_meets_loose_targets() {
         assert!(calibration_cases(&other).is_empty());
     }
 }
+
+/// The integrating class (`integrating`): a level (SISO and in a 2 × 2) under its DMC,
+/// judged on its rate. Loose targets on few cases; the level loops run no other class,
+/// and no other loop runs this one.
+#[test]
+fn the_integrating_class_meets_loose_targets() {
+    let settings = CalibrationSettings {
+        classes: vec![DisturbanceClass::Integrating],
+        loops: vec![StudyLoop::SisoLevelDmc, StudyLoop::LevelDmc],
+        perfect_runs: 3,
+        mismatch_runs: 1,
+        ..CalibrationSettings::quick()
+    };
+    let outcomes = run_calibration(&settings).unwrap();
+    assert!(
+        outcomes
+            .iter()
+            .all(|o| o.failure.is_none() && o.unstable.is_none())
+    );
+    let all = summarise("integrating".into(), "all".into(), outcomes.iter());
+    assert!(all.coverage.unwrap() >= 0.8, "coverage {:?}", all.coverage);
+    assert!(all.false_verdict_rate.unwrap() <= 0.2);
+    assert_eq!(all.wrong_direction_rate, Some(0.0));
+    assert!(all.power.unwrap() >= 0.75, "power {:?}", all.power);
+    for (class, study_loop) in [
+        (DisturbanceClass::White, StudyLoop::SisoLevelDmc),
+        (DisturbanceClass::Integrating, StudyLoop::SisoDmc),
+    ] {
+        let other = CalibrationSettings {
+            classes: vec![class],
+            loops: vec![study_loop],
+            ..settings.clone()
+        };
+        assert!(calibration_cases(&other).is_empty());
+    }
+}

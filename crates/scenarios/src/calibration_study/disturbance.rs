@@ -58,6 +58,14 @@ pub enum DisturbanceClass {
     /// the nominal twin's (the same zone controller on the model's plant under the same
     /// disturbance); the assessment's is the replay twin's. Only the DMC loops run it.
     Zone,
+    /// Integrating CVs: the loops with a level ([`StudyLoop::has_integrating`], which run
+    /// only this class). A level's disturbance is an unmeasured inflow (first-order
+    /// autoregressive, correlation time three settling times) through its disturbance
+    /// path and integrated, from rest, scaled so that its change over one settling time
+    /// has a standard deviation of [`DISTURBANCE_SIZE`]: a disturbance that ramps. The
+    /// other CVs have a first-order autoregressive one of [`DISTURBANCE_SIZE`] and the
+    /// same correlation time.
+    Integrating,
 }
 
 /// Half the width of a zone of the class [`DisturbanceClass::Zone`]: about the
@@ -66,7 +74,7 @@ pub const ZONE_HALF_WIDTH: f64 = 0.5 * DISTURBANCE_SIZE;
 
 impl DisturbanceClass {
     /// Every class, in table order.
-    pub const ALL: [Self; 10] = [
+    pub const ALL: [Self; 11] = [
         Self::White,
         Self::Ar1(1),
         Self::Ar1(3),
@@ -77,6 +85,7 @@ impl DisturbanceClass {
         Self::Measured,
         Self::Constrained,
         Self::Zone,
+        Self::Integrating,
     ];
 
     /// The name in tables and in `calibration.json`.
@@ -90,6 +99,7 @@ impl DisturbanceClass {
             Self::Measured => "dv".to_string(),
             Self::Constrained => "constrained".to_string(),
             Self::Zone => "zone".to_string(),
+            Self::Integrating => "integrating".to_string(),
         }
     }
 
@@ -97,6 +107,10 @@ impl DisturbanceClass {
     /// with feedforward (the DMC loops), MV limits one that holds them in its law (the DMC
     /// loops' QP, the LQ MPC's clipping).
     pub fn runs_on(self, study_loop: StudyLoop) -> bool {
+        // The loops with a level run the integrating class, and only it.
+        if study_loop.has_integrating() || self == Self::Integrating {
+            return study_loop.has_integrating() && self == Self::Integrating;
+        }
         match self {
             Self::Measured | Self::Zone => matches!(
                 study_loop,
@@ -165,6 +179,42 @@ pub fn disturbance(
         DisturbanceClass::Constrained | DisturbanceClass::Zone => {
             for i in 0..p {
                 let d = ar1(&mut rng, n, 3.0 * settling, DISTURBANCE_SIZE);
+                v.column_mut(i).copy_from_slice(&d);
+            }
+        }
+        DisturbanceClass::Integrating => {
+            let integrating = study_loop.integrating_rows();
+            let paths = study_loop.disturbance_path();
+            let span = (settling as usize).max(1);
+            for i in 0..p {
+                let d = if integrating[i] {
+                    let inflow = ar1(&mut rng, n, 3.0 * settling, 1.0);
+                    let mut level = 0.0;
+                    let integrated: Vec<f64> = lag(&inflow, paths[i], ts)
+                        .iter()
+                        .map(|x| {
+                            let before = level;
+                            level += x;
+                            before
+                        })
+                        .collect();
+                    // Its change over one settling time of the class's size.
+                    let changes: Vec<f64> = (span..n)
+                        .map(|k| integrated[k] - integrated[k - span])
+                        .collect();
+                    let mean = changes.iter().sum::<f64>() / changes.len().max(1) as f64;
+                    let spread = (changes.iter().map(|c| (c - mean).powi(2)).sum::<f64>()
+                        / changes.len().max(1) as f64)
+                        .sqrt();
+                    let scale = if spread > 0.0 {
+                        DISTURBANCE_SIZE / spread
+                    } else {
+                        0.0
+                    };
+                    integrated.iter().map(|x| scale * x).collect()
+                } else {
+                    ar1(&mut rng, n, 3.0 * settling, DISTURBANCE_SIZE)
+                };
                 v.column_mut(i).copy_from_slice(&d);
             }
         }

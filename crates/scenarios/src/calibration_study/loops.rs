@@ -30,16 +30,26 @@ pub enum StudyLoop {
     /// controller with set-point weight 0.5, given as a linear controller (two degrees
     /// of freedom, so S0 ≠ 1 − T0).
     SisoPi,
+    /// A surge drum's level 0.2·e^(−s)/(s·(5 s + 1)) (minutes, 1-minute samples: it
+    /// integrates its inflow) under a DMC (P = 30, M = 4, λ = 0.5): an integrating CV.
+    SisoLevelDmc,
+    /// A 2 × 2 with a level: CV 1 a drum level filled by MV 1 and drained by MV 2
+    /// (0.2·e^(−s)/(s·(5 s + 1)), −0.15·e^(−2s)/(s·(8 s + 1))), CV 2 a temperature that
+    /// settles (0.5·e^(−3s)/(10 s + 1), e^(−2s)/(14 s + 1)); minutes, under the MIMO DMC
+    /// (P = 30, M = 5, λ = 2).
+    LevelDmc,
 }
 
 impl StudyLoop {
     /// Every loop, in table order.
-    pub const ALL: [Self; 5] = [
+    pub const ALL: [Self; 7] = [
         Self::SisoDmc,
         Self::WoodBerryDmc,
         Self::ShellDmc,
         Self::WoodBerryLq,
         Self::SisoPi,
+        Self::SisoLevelDmc,
+        Self::LevelDmc,
     ];
 
     /// The name in tables and in `calibration.json`.
@@ -50,7 +60,24 @@ impl StudyLoop {
             Self::ShellDmc => "3x3-dmc",
             Self::WoodBerryLq => "2x2-lq",
             Self::SisoPi => "siso-pi",
+            Self::SisoLevelDmc => "siso-level-dmc",
+            Self::LevelDmc => "2x2-level-dmc",
         }
+    }
+
+    /// Per CV, whether it integrates (a level: its elements are
+    /// gain·e^(−θs)/(s·(τ s + 1)), the triple's gain per time unit).
+    pub fn integrating_rows(self) -> Vec<bool> {
+        match self {
+            Self::SisoLevelDmc => vec![true],
+            Self::LevelDmc => vec![true, false],
+            _ => vec![false; self.shape().0],
+        }
+    }
+
+    /// Whether a CV of the loop integrates.
+    pub fn has_integrating(self) -> bool {
+        self.integrating_rows().iter().any(|&b| b)
     }
 
     /// The loop named `name` ([`StudyLoop::name`]).
@@ -62,7 +89,11 @@ impl StudyLoop {
     pub fn sample_time(self) -> f64 {
         match self {
             Self::SisoDmc => 15.0,
-            Self::WoodBerryDmc | Self::WoodBerryLq | Self::SisoPi => 1.0,
+            Self::WoodBerryDmc
+            | Self::WoodBerryLq
+            | Self::SisoPi
+            | Self::SisoLevelDmc
+            | Self::LevelDmc => 1.0,
             Self::ShellDmc => 4.0,
         }
     }
@@ -92,6 +123,11 @@ impl StudyLoop {
                 vec![(4.38, 33.0, 20.0), (4.42, 44.0, 22.0), (7.20, 19.0, 0.0)],
             ],
             Self::SisoPi => vec![vec![(2.0, 10.0, 3.0)]],
+            Self::SisoLevelDmc => vec![vec![(0.2, 5.0, 1.0)]],
+            Self::LevelDmc => vec![
+                vec![(0.2, 5.0, 1.0), (-0.15, 8.0, 2.0)],
+                vec![(0.5, 10.0, 3.0), (1.0, 14.0, 2.0)],
+            ],
         }
     }
 
@@ -162,6 +198,7 @@ pub fn plant(
     mismatch: Mismatch,
 ) -> Result<DiscreteTfm> {
     let ts = study_loop.sample_time();
+    let integrating = study_loop.integrating_rows();
     let mut rows = Vec::new();
     for (i, row) in study_loop.elements().iter().enumerate() {
         let mut out = Vec::new();
@@ -171,11 +208,34 @@ pub fn plant(
             } else {
                 element
             };
-            out.push(ContinuousTf::new(vec![k], vec![tau, 1.0])?.with_dead_time(dead)?);
+            let den = match integrating[i] {
+                true => vec![tau, 1.0, 0.0],
+                false => vec![tau, 1.0],
+            };
+            out.push(ContinuousTf::new(vec![k], den)?.with_dead_time(dead)?);
         }
         rows.push(out);
     }
     Ok(ContinuousTfm::new(rows)?.zoh(ts)?)
+}
+
+/// G0 as the matched Ivar's estimate sees it: each integrating CV's elements replaced by
+/// their rates (1 − z⁻¹)·G0_ij (`nomsens_lti::DiscreteTf::rate`); G0 itself without
+/// integrating CVs.
+pub fn rate_model(study_loop: StudyLoop) -> Result<DiscreteTfm> {
+    let model = model(study_loop)?;
+    let (p, m) = model.shape();
+    let rows = (0..p)
+        .map(|i| {
+            (0..m)
+                .map(|j| {
+                    let element = model.element(i, j);
+                    element.rate().unwrap_or_else(|| element.clone())
+                })
+                .collect()
+        })
+        .collect();
+    Ok(DiscreteTfm::new(rows)?)
 }
 
 /// The loop's disturbance path as a p × 1 transfer matrix (the channels of a measured
@@ -284,10 +344,16 @@ impl Controller {
         let model = model(study_loop)?;
         let (p, m) = model.shape();
         Ok(match study_loop {
-            StudyLoop::SisoDmc | StudyLoop::WoodBerryDmc | StudyLoop::ShellDmc => {
+            StudyLoop::SisoDmc
+            | StudyLoop::WoodBerryDmc
+            | StudyLoop::ShellDmc
+            | StudyLoop::SisoLevelDmc
+            | StudyLoop::LevelDmc => {
                 let (horizons, weight, lambda) = match study_loop {
                     StudyLoop::SisoDmc => ((32, 8), 550.0, 1.58e4),
                     StudyLoop::WoodBerryDmc => ((30, 5), 1.0, 2.0),
+                    StudyLoop::SisoLevelDmc => ((30, 4), 1.0, 0.5),
+                    StudyLoop::LevelDmc => ((30, 5), 1.0, 2.0),
                     _ => ((30, 5), 1.0, 1.0),
                 };
                 let config = MimoDmcConfig {

@@ -50,7 +50,9 @@ pub use disturbance::{
     DISTURBANCE_SIZE, DisturbanceClass, MEASUREMENT_NOISE, ZONE_HALF_WIDTH, disturbance,
     measured_disturbance,
 };
-pub use loops::{Controller, Mismatch, StudyLoop, disturbance_model, joint, model, plant};
+pub use loops::{
+    Controller, Mismatch, StudyLoop, disturbance_model, joint, model, plant, rate_model,
+};
 
 use crate::error::Result;
 
@@ -494,7 +496,11 @@ fn run_case(case: &CalibrationCase, prepared: &Prepared) -> Result<CaseOutcome> 
         }
     };
     let (rc, uc, yc) = (columns(&r), columns(&u), columns(&y));
-    let s0 = NominalSensitivity::from_ss(prepared.s0.clone())?;
+    // A level is judged on its rate (nomsens-assess's module `integrating`), against the
+    // model's rates.
+    let s0 = NominalSensitivity::from_ss(prepared.s0.clone())?
+        .with_integrating_outputs(&study_loop.integrating_rows())?;
+
     let (record, nominal_model) = match &d {
         None => {
             let model = NominalModel::from_ss(prepared.model.to_ss()?)?;
@@ -514,6 +520,11 @@ fn run_case(case: &CalibrationCase, prepared: &Prepared) -> Result<CaseOutcome> 
             (record, model)
         }
     };
+    let rates = match study_loop.has_integrating() {
+        true => Some(NominalModel::from_tfm(&rate_model(study_loop)?)?),
+        false => None,
+    };
+    let estimated = rates.as_ref().unwrap_or(&nominal_model);
     let y0 = record.nominal_outputs(&s0)?;
     let constrained = case.class == DisturbanceClass::Constrained;
     let evidence_settings = EvidenceSettings {
@@ -523,7 +534,7 @@ fn run_case(case: &CalibrationCase, prepared: &Prepared) -> Result<CaseOutcome> 
         } else {
             0
         },
-        ..EvidenceSettings::for_model(&nominal_model, n)?
+        ..EvidenceSettings::for_model(estimated, n)?
     };
     let diagnosis = DiagnosisSettings::default();
     let result = mismatch_evidence_channels(&record, &refs(&y0), &[n], &s0, &evidence_settings);
@@ -549,7 +560,7 @@ fn run_case(case: &CalibrationCase, prepared: &Prepared) -> Result<CaseOutcome> 
             } else {
                 evidence.evidence().to_vec()
             };
-            let localisation = localise_mismatch(evidence.model_error(), &nominal_model, p)?;
+            let localisation = localise_mismatch(evidence.model_error(), estimated, p)?;
             let first = localisation.first();
             outcome.first_channel = Some((first.output, first.input));
             outcome.cvs = per_cv
