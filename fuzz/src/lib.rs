@@ -286,7 +286,7 @@ fn assert_config_finite(config: &Config) {
             }
         }
         // The numbers are the table's, read and checked by the front end.
-        ModelSource::Given(ModelSpec::StepResponse { steps }) => {
+        ModelSource::Given(ModelSpec::StepResponse { steps, .. }) => {
             for s in steps.iter().flatten() {
                 assert_finite("model.step_response", s);
             }

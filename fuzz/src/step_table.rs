@@ -27,11 +27,12 @@ pub fn check_step_table(scratch: &Path, data: &[u8]) {
         &path,
         &names(cvs),
         (&names(mvs), &names(dvs)),
+        &[],
     ) {
         Ok(spec) => spec,
         Err(error) => return assert_bounded(&error),
     };
-    let ModelSpec::StepResponse { steps } = &spec else {
+    let ModelSpec::StepResponse { steps, .. } = &spec else {
         panic!("a step-response table read as another model: {spec:?}");
     };
     assert_eq!(steps.len(), cvs.len(), "rows of CVs");

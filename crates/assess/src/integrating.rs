@@ -97,6 +97,20 @@ impl NominalSensitivity {
         Ok(out)
     }
 
+    /// The residual `e` of CV `channel` as the estimator's equation takes it: its rate
+    /// within each segment for an integrating CV ([`difference_within`]), else itself.
+    pub(crate) fn equation_of(
+        &self,
+        channel: usize,
+        mut e: Vec<f64>,
+        segments: &[usize],
+    ) -> Vec<f64> {
+        if self.integrates(channel) {
+            difference_within(&mut e, segments);
+        }
+        e
+    }
+
     /// Whether CV `channel` integrates.
     pub(crate) fn integrates(&self, channel: usize) -> bool {
         self.integrating.get(channel).copied().unwrap_or(false)
@@ -197,7 +211,7 @@ fn rate_transfer(tf: &DiscreteTf) -> Result<DiscreteTf> {
 
 /// The rate of each integrating CV's residual in place: e′(t) = e(t) − e(t − 1) within
 /// each segment, e(t − 1) = 0 before its start (the segment from rest).
-pub(crate) fn difference_within(signal: &mut [f64], segment_lengths: &[usize]) {
+fn difference_within(signal: &mut [f64], segment_lengths: &[usize]) {
     let mut start = 0;
     for &length in segment_lengths {
         let segment = &mut signal[start..start + length];

@@ -46,12 +46,16 @@ const SEED: u64 = 0x636f_6c75_6d6e; // "column"
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let directory = PathBuf::from(std::env::args().nth(1).unwrap_or("examples/column".into()));
     std::fs::create_dir_all(&directory)?;
-    let g0 = fopdt_matrix(&CHANNELS, (0, 0), 1.0)?;
+    let g0 = fopdt_matrix(&CHANNELS, &[], (0, 0), 1.0)?;
     // The table: s(0) = 0, then s(1..=N); a channel without effect has no column. The
     // controller runs on the table as the config reads it.
-    let (table, table_model) = step_table(&g0, (&CVS, &MVS), N_COEFFICIENTS, |i, j| {
-        CHANNELS[i][j].0 != 0.0
-    })?;
+    let (table, table_model) = step_table(
+        &g0,
+        (&CVS, &MVS),
+        N_COEFFICIENTS,
+        |i, j| CHANNELS[i][j].0 != 0.0,
+        &[],
+    )?;
     std::fs::write(directory.join("model.csv"), &table)?;
     let dmc = MimoDmc::new(
         MimoDmcConfig {
@@ -68,7 +72,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         },
         &table_model,
     )?;
-    let plant = fopdt_matrix(&CHANNELS, MISMATCH.0, MISMATCH.1)?.to_ss()?;
+    let plant = fopdt_matrix(&CHANNELS, &[], MISMATCH.0, MISMATCH.1)?.to_ss()?;
     let mut normal = Normal(SEED);
     // Set-point steps every 6 to 9 hours per CV, levels within ±1.
     let mut r = DMatrix::zeros(N_SAMPLES, 3);

@@ -1,7 +1,8 @@
 //! Writes the industrial-shaped example (`examples/unit/` at the workspace root): a column
-//! section of 4 CVs, 3 MVs and one measured disturbance under a multivariable DMC with
-//! feedforward, two CVs in zone control, MV limits that bind, its model a step-response
-//! table, exported as a historian would (ISO time stamps, a units row, engineering units).
+//! section of 5 CVs (one of them a level), 3 MVs and one measured disturbance under a
+//! multivariable DMC with feedforward, two CVs in zone control, MV limits that bind, its
+//! model a step-response table, exported as a historian would (ISO time stamps, a units
+//! row, engineering units).
 //!
 //! ```sh
 //! cargo run -p nomsens-cli --example unit_data -- examples/unit
@@ -19,8 +20,10 @@
 //! 2 times the model's. Disturbances: an AR(1) per CV (60-min correlation) and white
 //! measurement noise, from a stored seed. Everything is deterministic.
 //!
-//! No CV integrates: nomsens does not yet assess integrating CVs (a level's ramp), so this
-//! example holds none.
+//! The fifth CV, `LI120.PV`, is the reflux drum's level: it integrates (the steam's vapour
+//! fills the drum, the reflux drains it), its set-point `LI120.SP` moves every 3–5 hours,
+//! its disturbance is an unmeasured inflow that ramps it, and the table's level channels
+//! ramp beyond N at their last slope (`[model] integrating`).
 
 mod support;
 
@@ -34,14 +37,16 @@ use nomsens_mpc::{
 };
 use support::{Normal, fopdt_matrix, step_table};
 
-const CVS: [&str; 4] = ["AI301", "TI205", "PDI110", "AI302"];
+const CVS: [&str; 5] = ["AI301", "TI205", "PDI110", "AI302", "LI120"];
+/// Which CVs integrate: the drum level.
+const INTEGRATING: [bool; 5] = [false, false, false, false, true];
 const MVS: [&str; 3] = ["FC101", "FC102", "TC104"];
 const DV: &str = "FI200";
 const N_SAMPLES: usize = 10_080;
 const N_COEFFICIENTS: usize = 90;
 /// (gain, time constant in min, dead time in min) per channel, rows CVs, columns the MVs
-/// and then the DV.
-const CHANNELS: [[(f64, f64, f64); 4]; 4] = [
+/// and then the DV; the level's gains per minute (it integrates).
+const CHANNELS: [[(f64, f64, f64); 4]; 5] = [
     [
         (0.8, 12.0, 2.0),
         (-0.5, 18.0, 4.0),
@@ -66,10 +71,16 @@ const CHANNELS: [[(f64, f64, f64); 4]; 4] = [
         (0.0, 1.0, 0.0),
         (0.3, 18.0, 2.0),
     ],
+    [
+        (-0.04, 3.0, 1.0),
+        (0.05, 5.0, 1.0),
+        (0.0, 1.0, 0.0),
+        (0.0, 1.0, 0.0),
+    ],
 ];
 /// The operating point: the MVs', the CVs' and the DV's.
 const U_OFFSET: [f64; 3] = [42.0, 54.0, 30.0];
-const Y_OFFSET: [f64; 4] = [96.5, 181.0, 0.45, 2.5];
+const Y_OFFSET: [f64; 5] = [96.5, 181.0, 0.45, 2.5, 50.0];
 const D_OFFSET: f64 = 120.0;
 /// The MVs' upper limits, in their units (the reflux's and the steam's bind for part of
 /// the week).
@@ -107,12 +118,17 @@ fn steps(normal: &mut Normal, first: usize, hold: (usize, usize), range: (f64, f
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let directory = PathBuf::from(std::env::args().nth(1).unwrap_or("examples/unit".into()));
     std::fs::create_dir_all(&directory)?;
-    let g0 = fopdt_matrix(&CHANNELS, (0, 0), 1.0)?;
+    let g0 = fopdt_matrix(&CHANNELS, &INTEGRATING, (0, 0), 1.0)?;
     // The table: s(0) = 0, then s(1..=N); a channel without effect has no column.
     let inputs: Vec<&str> = MVS.iter().copied().chain([DV]).collect();
-    let (table, table_model) = step_table(&g0, (&CVS, &inputs), N_COEFFICIENTS, |i, j| {
-        CHANNELS[i][j].0 != 0.0
-    })?;
+    let (table, table_model) = step_table(
+        &g0,
+        (&CVS, &inputs),
+        N_COEFFICIENTS,
+        |i, j| CHANNELS[i][j].0 != 0.0,
+        &INTEGRATING,
+    )?;
+    let p = CVS.len();
     std::fs::write(directory.join("model.csv"), &table)?;
     let m = MVS.len();
     let constraints = MimoConstraints::inputs_only(
@@ -120,7 +136,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             .map(|j| Bounds::new(f64::NEG_INFINITY, U_MAX[j] - U_OFFSET[j]))
             .collect(),
         vec![Bounds::UNBOUNDED; m],
-        4,
+        p,
     );
     let dmc = MimoDmc::with_measured_disturbances(
         MimoDmcConfig {
@@ -128,7 +144,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             control_horizon: 6,
             model_horizon: ModelHorizon::Settled,
             settling_tolerance: 1e-3,
-            cv_weights: vec![1.0, 2.0, 1.0, 1.0],
+            cv_weights: vec![1.0, 2.0, 1.0, 1.0, 1.0],
             move_suppressions: vec![0.2, 0.2, 0.2],
             weight_convention: WeightConvention::Linear,
             estimator: MimoEstimator::Bias,
@@ -138,7 +154,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         &columns(&table_model, 0, m)?,
         &columns(&table_model, m, m + 1)?,
     )?;
-    let plant = fopdt_matrix(&CHANNELS, MISMATCH.0, MISMATCH.1)?.to_ss()?;
+    let plant = fopdt_matrix(&CHANNELS, &INTEGRATING, MISMATCH.0, MISMATCH.1)?.to_ss()?;
     let mut normal = Normal(SEED);
     // The compositions' set-points and the zones' centres step every 3–5 hours, the
     // zones' half widths 0.1 °C and 0.02 bar; the feed steps about eight times a
@@ -148,28 +164,46 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let pressure = steps(&mut normal, 330, (180, 300), (-0.08, 0.08));
     let bottoms = steps(&mut normal, 130, (180, 300), (-0.5, 0.5));
     let feed = steps(&mut normal, 500, (900, 1500), (-1.5, 1.5));
-    let half_width = [0.0, 0.1, 0.02, 0.0];
-    let centre = |k: usize| [set_point[k], temperature[k], pressure[k], bottoms[k]];
+    let level = steps(&mut normal, 90, (180, 300), (-3.0, 3.0));
+    let half_width = [0.0, 0.1, 0.02, 0.0, 0.0];
+    let centre = |k: usize| {
+        [
+            set_point[k],
+            temperature[k],
+            pressure[k],
+            bottoms[k],
+            level[k],
+        ]
+    };
     let phi = (-1.0f64 / 60.0).exp();
-    let size = [0.03, 0.1, 0.01, 0.02];
-    let mut v = DMatrix::zeros(N_SAMPLES, 4);
-    for c in 0..4 {
-        let mut d = 0.0;
+    let size = [0.03, 0.1, 0.01, 0.02, 0.003];
+    let mut v = DMatrix::zeros(N_SAMPLES, p);
+    for c in 0..p {
+        // An AR(1) per CV; the level's is an inflow, which it integrates (from rest).
+        let (mut d, mut integrated) = (0.0, 0.0);
         for t in 0..N_SAMPLES {
             d = phi * d + size[c] * (1.0 - phi * phi).sqrt() * normal.sample();
-            v[(t, c)] = d + 0.2 * size[c] * normal.sample();
+            let disturbance = match INTEGRATING[c] {
+                true => {
+                    let before = integrated;
+                    integrated += d;
+                    before
+                }
+                false => d,
+            };
+            v[(t, c)] = disturbance + 0.2 * size[c].max(0.02) * normal.sample();
         }
     }
     // The loop on the plant, and on the table's own plant (the truth's nominal twin).
     let run = |plant: &nomsens_lti::DiscreteSs| -> Result<(DMatrix<f64>, DMatrix<f64>), Box<dyn std::error::Error>> {
         let mut state = dmc.new_state()?;
         let mut x = DVector::zeros(plant.n_states());
-        let (mut u, mut y) = (DMatrix::zeros(N_SAMPLES, m), DMatrix::zeros(N_SAMPLES, 4));
+        let (mut u, mut y) = (DMatrix::zeros(N_SAMPLES, m), DMatrix::zeros(N_SAMPLES, p));
         let mut inputs_now = DVector::zeros(m + 1);
         for k in 0..N_SAMPLES {
             let measured = plant.c() * &x;
-            let yk: Vec<f64> = (0..4).map(|i| measured[i] + v[(k, i)]).collect();
-            let zones: Vec<Bounds> = (0..4)
+            let yk: Vec<f64> = (0..p).map(|i| measured[i] + v[(k, i)]).collect();
+            let zones: Vec<Bounds> = (0..p)
                 .map(|i| Bounds::new(centre(k)[i] - half_width[i], centre(k)[i] + half_width[i]))
                 .collect();
             let uk = dmc.step_in_zones(&mut state, &yk, &[feed[k]], &zones)?;
@@ -178,7 +212,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 inputs_now[j] = uk[j];
             }
             inputs_now[m] = feed[k];
-            for i in 0..4 {
+            for i in 0..p {
                 y[(k, i)] = yk[i];
             }
             x = plant.a() * &x + plant.b() * &inputs_now;
@@ -199,7 +233,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let mean = e.iter().sum::<f64>() / e.len() as f64;
         e.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / e.len() as f64
     };
-    let truth: Vec<f64> = (0..4)
+    let truth: Vec<f64> = (0..p)
         .map(|i| variance(&error(&y, i)) / variance(&error(&y_nominal, i)))
         .collect();
     let at_limit = (0..N_SAMPLES)
@@ -207,9 +241,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .count() as f64
         / N_SAMPLES as f64;
     let mut text = String::from(
-        "Timestamp,AI301.SP,AI302.SP,TI205.LO,TI205.HI,PDI110.LO,PDI110.HI,FC101.OP,FC102.OP,TC104.OP,FI200.PV,AI301.PV,TI205.PV,PDI110.PV,AI302.PV\n",
+        "Timestamp,AI301.SP,AI302.SP,LI120.SP,TI205.LO,TI205.HI,PDI110.LO,PDI110.HI,FC101.OP,FC102.OP,TC104.OP,FI200.PV,AI301.PV,TI205.PV,PDI110.PV,AI302.PV,LI120.PV\n",
     );
-    text.push_str(",mol%,mol%,degC,degC,bar,bar,%,%,%,t/h,mol%,degC,bar,mol%\n");
+    text.push_str(",mol%,mol%,%,degC,degC,bar,bar,%,%,%,t/h,mol%,degC,bar,mol%,%\n");
     for k in 0..N_SAMPLES {
         let (day, minute) = (2 + k / 1440, k % 1440);
         write!(
@@ -220,6 +254,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         )?;
         write!(text, ",{:.4}", set_point[k] + Y_OFFSET[0])?;
         write!(text, ",{:.4}", bottoms[k] + Y_OFFSET[3])?;
+        write!(text, ",{:.4}", level[k] + Y_OFFSET[4])?;
         for i in 1..3 {
             let c = centre(k)[i] + Y_OFFSET[i];
             write!(text, ",{:.4},{:.4}", c - half_width[i], c + half_width[i])?;
@@ -228,7 +263,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             write!(text, ",{:.4}", u[(k, j)] + U_OFFSET[j])?;
         }
         write!(text, ",{:.4}", feed[k] + D_OFFSET)?;
-        for i in 0..4 {
+        for i in 0..p {
             write!(text, ",{:.5}", y[(k, i)] + Y_OFFSET[i])?;
         }
         text.push('\n');

@@ -1,11 +1,11 @@
 //! The shipped industrial-shaped example (`examples/unit/`, written by `cargo run -p
-//! nomsens-cli --example unit_data -- examples/unit`): a column section of 4 CVs, 3 MVs
-//! and a measured feed under a DMC with feedforward, two CVs in zone control, the reflux's
-//! and the steam's upper limits binding, the model a step-response table with the DV's
-//! channels, a historian's export with a units row. The plant's gain in TI205 ← FC102 is
-//! twice the table's: the channel's score says so, while at this tuning, in zone control,
-//! the harm is small (true indices from the generator: 1.003, 0.986, 0.993, 1.002), and
-//! every interval holds its truth.
+//! nomsens-cli --example unit_data -- examples/unit`): a column section of 5 CVs (one of
+//! them the reflux drum's level, which integrates), 3 MVs and a measured feed under a DMC
+//! with feedforward, two CVs in zone control, the reflux's and the steam's upper limits
+//! binding, the model a step-response table with the DV's channels and the level's
+//! ramping ones, a historian's export with a units row. The plant's gain in TI205 ← FC102
+//! is twice the table's: the channel's score names it, the zone CV it feeds is called
+//! `degrades` (true index 2.09), the others are not, and every interval holds its truth.
 
 mod common;
 
@@ -13,7 +13,7 @@ use common::*;
 
 /// The true index per CV, printed by the generator: the same DMC, its zones and limits,
 /// on the table's own plant under the same disturbances and feed.
-const TRUTH: [f64; 4] = [1.003, 0.986, 0.993, 1.002];
+const TRUTH: [f64; 5] = [1.003, 2.089, 0.987, 0.996, 1.012];
 
 #[test]
 fn the_industrial_example_is_assessed_by_its_replay_twin() {
@@ -40,9 +40,10 @@ fn the_industrial_example_is_assessed_by_its_replay_twin() {
         assert_eq!(cv["zone"].is_null(), !zoned, "CV {i}");
         let matched = &cv["matched_ivar"];
         assert_eq!(matched["twin"], "replay");
+        // An upper end the record does not bound is null (+∞).
         let (lower, upper) = (
             matched["lower"].as_f64().unwrap(),
-            matched["upper"].as_f64().unwrap(),
+            matched["upper"].as_f64().unwrap_or(f64::INFINITY),
         );
         // The generator prints three decimals.
         assert!(
@@ -50,11 +51,22 @@ fn the_industrial_example_is_assessed_by_its_replay_twin() {
             "CV {i}: truth {truth} outside [{lower}, {upper}]"
         );
         let effect = cv["effect"].as_str().unwrap();
-        assert!(
-            effect == "negligible" || effect == "inconclusive",
-            "CV {i}: {effect}"
-        );
+        match *truth > 1.25 {
+            true => assert_eq!(effect, "degrades", "CV {i}"),
+            false => assert!(
+                effect == "negligible" || effect == "inconclusive",
+                "CV {i}: {effect}"
+            ),
+        }
     }
+    // The level is judged on its rate, and the report says so.
+    let notes = json["notes"].as_array().unwrap();
+    assert!(
+        notes
+            .iter()
+            .any(|n| n.as_str().unwrap().starts_with("LI120.PV integrates")),
+        "{notes:?}"
+    );
     // The planted error has the largest score (its step response off by about its own
     // size), whatever its harm.
     let channels = json["channels"].as_array().unwrap();

@@ -312,6 +312,27 @@ fn bad_tables_are_named_with_their_column_or_line() {
     std::fs::write(directory.join("both.toml"), both).unwrap();
     let run = nomsens_in(&directory, &["assess", "both.toml", "-o", "out"]);
     assert_user_error(&run, &["both.toml", "step_response", "give one"]);
+    // `integrating` names CVs of a table only.
+    for (line, fragments) in [
+        (
+            "integrating = \"x\"",
+            &["model.integrating", "\"x\"", "not a CV"][..],
+        ),
+        (
+            "integrating = [\"y\", \"y\"]",
+            &["model.integrating", "twice"][..],
+        ),
+    ] {
+        let config =
+            with_table(&config).replace("step_response", &format!("{line}\nstep_response"));
+        std::fs::write(directory.join("levels.toml"), config).unwrap();
+        let run = nomsens_in(&directory, &["assess", "levels.toml", "-o", "out"]);
+        assert_user_error(&run, fragments);
+    }
+    let transfer = config.replace("[model]", "[model]\nintegrating = \"y\"");
+    std::fs::write(directory.join("levels.toml"), transfer).unwrap();
+    let run = nomsens_in(&directory, &["assess", "levels.toml", "-o", "out"]);
+    assert_user_error(&run, &["model.integrating", "poles"]);
     std::fs::remove_file(directory.join("steps.csv")).unwrap();
     let run = nomsens_in(&directory, &["assess", "table.toml", "-o", "out"]);
     assert_user_error(&run, &["steps.csv"]);

@@ -127,7 +127,7 @@ impl Config {
         } = model::check_model(
             &c,
             model,
-            (shape.0, shape.1, n_disturbances),
+            (&data.columns.outputs, shape.1, n_disturbances),
             sample_time,
             time_unit,
         )?;

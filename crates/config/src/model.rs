@@ -22,11 +22,12 @@ pub(crate) struct ModelTable {
 /// shape (p CVs, m MVs, q DVs): G0 is p × (m + q), the MVs' columns first.
 pub(crate) fn check_model(
     c: &Checker<'_>,
-    model: RawModel,
-    (p, n_mvs, q): (usize, usize, usize),
+    mut model: RawModel,
+    (cvs, n_mvs, q): (&[String], usize, usize),
     sample_time: f64,
     unit: TimeUnit,
 ) -> Result<ModelTable> {
+    let p = cvs.len();
     let m = n_mvs + q;
     // What G0's columns are, for the messages.
     let (columns, column_sources) = if q == 0 {
@@ -85,6 +86,13 @@ pub(crate) fn check_model(
     };
     let state_space = model.a.is_some() || model.b.is_some() || model.c.is_some();
     let transfer = model.num.is_some() || model.den.is_some() || model.dead_time.is_some();
+    let integrating = integrating_cvs(c, model.integrating.take(), cvs)?;
+    if integrating.is_some() && model.step_response.is_none() {
+        return Err(c.invalid(
+            "model.integrating",
+            "marks the CVs of a step-response table that integrate; a transfer function's integrators are found from its poles (den ending in 0: 1/(s·(τ s + 1))), so leave integrating out",
+        ));
+    }
     if let Some(file) = &model.step_response {
         if state_space || transfer || model.d.is_some() {
             return Err(c.invalid(
@@ -101,6 +109,7 @@ pub(crate) fn check_model(
         return Ok(ModelTable {
             spec: ModelSource::StepResponse(StepResponseFile {
                 path: c.resolve(file),
+                integrating: integrating.unwrap_or_else(|| vec![false; p]),
             }),
             u_offset,
             y_offset,
@@ -291,4 +300,40 @@ fn check_dead_time(
         ));
     }
     Ok(())
+}
+
+/// `[model] integrating`: CV headers of data.y (one or a list), each once; per CV whether
+/// it is listed.
+fn integrating_cvs(
+    c: &Checker<'_>,
+    names: Option<crate::raw::Names>,
+    cvs: &[String],
+) -> Result<Option<Vec<bool>>> {
+    let Some(names) = names else {
+        return Ok(None);
+    };
+    let mut out = vec![false; cvs.len()];
+    for name in names.into_vec() {
+        let Some(index) = cvs.iter().position(|cv| *cv == name) else {
+            let hint = crate::suggest::closest(&name, cvs.iter().map(String::as_str))
+                .map_or_else(String::new, |n| {
+                    format!(" (did you mean \"{}\"?)", crate::error::quoted(n))
+                });
+            return Err(c.invalid(
+                "model.integrating",
+                format!(
+                    "lists \"{}\", which is not a CV: it takes headers of data.y{hint}",
+                    crate::error::quoted(&name)
+                ),
+            ));
+        };
+        if out[index] {
+            return Err(c.invalid(
+                "model.integrating",
+                format!("lists \"{}\" twice", crate::error::quoted(&name)),
+            ));
+        }
+        out[index] = true;
+    }
+    Ok(Some(out))
 }

@@ -133,7 +133,7 @@ pub(crate) enum Names {
 }
 
 impl Names {
-    pub(super) fn into_vec(self) -> Vec<String> {
+    pub(crate) fn into_vec(self) -> Vec<String> {
         match self {
             Self::One(name) => vec![name],
             Self::Many(names) => names,
@@ -170,6 +170,7 @@ pub(super) struct RawModel {
     pub(super) c: Option<Vec<Vec<f64>>>,
     pub(super) d: Option<Vec<Vec<f64>>>,
     pub(super) step_response: Option<String>,
+    pub(super) integrating: Option<Names>,
     pub(super) u_offset: Option<Values>,
     pub(super) y_offset: Option<Values>,
     pub(super) d_offset: Option<Values>,

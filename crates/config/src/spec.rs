@@ -189,6 +189,9 @@ pub enum ModelSource {
 pub struct StepResponseFile {
     /// The table, resolved against the config's directory.
     pub path: PathBuf,
+    /// Per CV (in the order of data.y), whether it integrates (`[model] integrating`): its
+    /// channels ramp beyond the table's end at their last slope.
+    pub integrating: Vec<bool>,
 }
 
 /// A checked assessment configuration; paths are resolved.

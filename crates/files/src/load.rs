@@ -78,6 +78,7 @@ pub fn loop_spec(config: &Config) -> Result<LoopSpec> {
                 &config.data.columns.inputs,
                 &config.data.columns.disturbances,
             ),
+            &file.integrating,
         )?,
     };
     Ok(LoopSpec {

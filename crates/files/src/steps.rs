@@ -28,6 +28,7 @@ pub fn read_step_response(
     path: &Path,
     cvs: &[String],
     (mvs, dvs): (&[String], &[String]),
+    integrating: &[bool],
 ) -> Result<ModelSpec> {
     let inputs: Vec<String> = mvs.iter().chain(dvs).cloned().collect();
     let names_of = |names: &[String]| listed(names.iter().map(|m| format!("\"{}\"", quoted(m))));
@@ -189,7 +190,13 @@ pub fn read_step_response(
             s.resize(length, 0.0);
         }
     }
-    Ok(ModelSpec::StepResponse { steps })
+    Ok(ModelSpec::StepResponse {
+        steps,
+        integrating: match integrating.len() == cvs.len() {
+            true => integrating.to_vec(),
+            false => vec![false; cvs.len()],
+        },
+    })
 }
 
 /// The channel of `headers` a table's `name` is: the header itself, or else the one header

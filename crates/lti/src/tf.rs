@@ -332,6 +332,22 @@ impl DiscreteTf {
     pub fn poles_at_one(&self) -> usize {
         deflated_at_one(&self.den).0
     }
+    /// (1 − z⁻¹)·H by its numerator: the rate of a system without an integrator (its
+    /// numerator convolved with 1 − z⁻¹, the denominator and delay kept).
+    pub fn differenced(&self) -> Self {
+        let num: Vec<f64> = (0..=self.num.len())
+            .map(|k| {
+                self.num.get(k).copied().unwrap_or(0.0)
+                    - k.checked_sub(1).map_or(0.0, |l| self.num[l])
+            })
+            .collect();
+        Self {
+            num,
+            den: self.den.clone(),
+            delay: self.delay,
+            domain: self.domain,
+        }
+    }
     /// The rate (1 − z⁻¹)·H of a system with exactly one pole at z = 1 (an integrating
     /// channel, such as a level): its denominator divided by (1 − z⁻¹), the numerator and
     /// delay kept. Its step response is H's impulse response. `None` unless H has exactly

@@ -283,6 +283,12 @@ impl DiscreteTfm {
     /// for every element of a row. The impulse response of each row stays within about
     /// `tol` (ℓ1, relative) of the row's.
     ///
+    /// A row with an integrating element (one pole at z = 1, [`DiscreteTf::rate`]) is
+    /// realised as its rates, (1 − z⁻¹) times each element (an integrating element's rate,
+    /// another's numerator differenced), reduced as above, followed by one integrator of
+    /// the row's output: the reduction then works on a stable row, and the row's one
+    /// integrator is exact.
+    ///
     /// # Errors
     /// As [`StateSpace::minreal`] per element and per row ([`Error::InvalidTolerance`],
     /// [`Error::OrderTooHigh`] for an element above [`MAX_DENSE_ORDER`] states).
@@ -312,16 +318,26 @@ impl DiscreteTfm {
         };
         let mut rows = Vec::with_capacity(p);
         for i in 0..p {
+            let integrating = (0..m).any(|j| self.element(i, j).rate().is_some());
             let mut elements = Vec::with_capacity(m);
             for j in 0..m {
                 let g = self.element(i, j);
                 if g.num().iter().all(|&v| v == 0.0) {
                     continue;
                 }
-                let element = Self::new(vec![vec![g.clone()]])?.to_ss()?.minreal(half)?;
+                let g = match (integrating, g.rate()) {
+                    (false, _) => g.clone(),
+                    (true, Some(rate)) => rate,
+                    (true, None) => g.differenced(),
+                };
+                let element = Self::new(vec![vec![g]])?.to_ss()?.minreal(half)?;
                 elements.push((element, vec![j], 0));
             }
             let row = stack(&elements, m, 1)?.minreal(half)?;
+            let row = match integrating {
+                true => with_output_integrator(&row)?,
+                false => row,
+            };
             rows.push((row, (0..m).collect::<Vec<usize>>(), i));
         }
         stack(&rows, m, p)
@@ -559,4 +575,20 @@ impl From<DiscreteTf> for DiscreteTfm {
             },
         }
     }
+}
+
+/// (1 − z⁻¹)⁻¹ after the one-output, strictly proper `row`: y(t) = w(t) + y′(t) with
+/// w(t + 1) = w(t) + y′(t), y′ = C·x the row's output, so states [x; w].
+fn with_output_integrator(row: &DiscreteSs) -> Result<DiscreteSs> {
+    let (n, m) = (row.n_states(), row.n_inputs());
+    let mut a = DMatrix::zeros(n + 1, n + 1);
+    a.view_mut((0, 0), (n, n)).copy_from(row.a());
+    a.view_mut((n, 0), (1, n)).copy_from(row.c());
+    a[(n, n)] = 1.0;
+    let mut b = DMatrix::zeros(n + 1, m);
+    b.view_mut((0, 0), (n, m)).copy_from(row.b());
+    let mut c = DMatrix::zeros(1, n + 1);
+    c.view_mut((0, 0), (1, n)).copy_from(row.c());
+    c[(0, n)] = 1.0;
+    StateSpace::new(a, b, c, DMatrix::zeros(1, m), row.domain())
 }

@@ -17,6 +17,10 @@ use serde::Serialize;
 
 use crate::error::{Place, Result, assess_error, invalid, lti_error};
 
+mod integrating;
+
+use integrating::{check_element, integrates, integrating_rows, rate_rows};
+
 /// What the messages call the model.
 pub(crate) const MODEL: &str = "[model] (the controller's model G0)";
 
@@ -70,6 +74,9 @@ pub enum ModelSpec {
     StepResponse {
         /// The coefficients, rows CVs, columns MVs.
         steps: Vec<Vec<Vec<f64>>>,
+        /// Per CV, whether it integrates (a level): its channels' step responses ramp
+        /// beyond the table's end at their last slope, s(N + k) = s(N) + k·(s(N) − s(N − 1)).
+        integrating: Vec<bool>,
     },
 }
 
@@ -220,7 +227,9 @@ impl Model {
                     .map_err(lti_error(Place::Config, MODEL))?;
                 Self::from_ss(ss)
             }
-            ModelSpec::StepResponse { steps } => Self::from_steps(steps, sample_time),
+            ModelSpec::StepResponse { steps, integrating } => {
+                Self::from_steps(steps, integrating, sample_time)
+            }
         }
     }
 
@@ -230,7 +239,11 @@ impl Model {
     ///
     /// Fails when the table is empty or ragged in its CVs and MVs, when a coefficient is
     /// not finite, or when no channel has an effect.
-    pub fn from_steps(steps: &[Vec<Vec<f64>>], sample_time: f64) -> Result<Self> {
+    pub fn from_steps(
+        steps: &[Vec<Vec<f64>>],
+        integrating: &[bool],
+        sample_time: f64,
+    ) -> Result<Self> {
         const KEY: &str = "model.step_response";
         let (p, m) = (steps.len(), steps.first().map_or(0, Vec::len));
         if p == 0 || m == 0 || steps.iter().any(|row| row.len() != m) {
@@ -276,11 +289,9 @@ impl Model {
                         ),
                     ));
                 }
-                if let Some(note) = unsettled(s) {
-                    notes.push(((i, j), note));
-                }
-                // The impulse response h(k) = s(k) − s(k − 1), without its settled end.
-                let mut impulse: Vec<f64> = s
+                let ramps = integrating.get(i).copied().unwrap_or(false);
+                // The impulse response h(k) = s(k) − s(k − 1).
+                let impulse: Vec<f64> = s
                     .iter()
                     .scan(0.0, |before, &v| {
                         let h = v - *before;
@@ -288,6 +299,27 @@ impl Model {
                         Some(h)
                     })
                     .collect();
+                // A level's impulse response must settle (to the ramp's slope), another's
+                // step response.
+                if let Some(note) = unsettled(if ramps { &impulse } else { s }) {
+                    notes.push(((i, j), note));
+                }
+                if ramps && s.iter().any(|&v| v != 0.0) {
+                    // The ramp beyond N: h(k) = h(N) for k > N, so G = Δh/(1 − z⁻¹) with
+                    // Δh(k) = h(k) − h(k − 1) for k = 1..N (the held h(N) has no term).
+                    let dead = impulse.iter().position(|&h| h != 0.0).unwrap_or(0);
+                    let held = &impulse[dead..];
+                    let num: Vec<f64> = (0..held.len())
+                        .map(|k| held[k] - if k > 0 { held[k - 1] } else { 0.0 })
+                        .collect();
+                    elements.push(
+                        DiscreteTf::new(num, vec![1.0, -1.0], sample_time)
+                            .map_err(lti_error(Place::Config, MODEL))?
+                            .with_delay(1 + dead),
+                    );
+                    continue;
+                }
+                let mut impulse = impulse;
                 let kept = impulse.iter().rposition(|&h| h != 0.0).map_or(1, |k| k + 1);
                 impulse.truncate(kept);
                 impulse.resize(kept.max(1), 0.0);
@@ -343,7 +375,7 @@ impl Model {
         let rates = match integrating.is_empty() {
             true => None,
             false => Some(
-                NominalModel::from_tfm(&rate_rows(&tfm, &integrating)?)
+                NominalModel::from_elements(&rate_rows(&tfm, &integrating)?)
                     .map_err(assess_error(Place::Config, MODEL))?,
             ),
         };
@@ -594,54 +626,6 @@ impl Model {
     }
 }
 
-/// `tfm` with each integrating row's elements times (1 − z⁻¹): an integrating element's
-/// rate, another's numerator differenced.
-fn rate_rows(tfm: &DiscreteTfm, integrating: &[bool]) -> Result<DiscreteTfm> {
-    let (p, m) = tfm.shape();
-    let rows = (0..p)
-        .map(|i| {
-            (0..m)
-                .map(|j| {
-                    let element = tfm.element(i, j);
-                    match (integrating[i], rate(element)) {
-                        (false, _) => Ok(element.clone()),
-                        (true, Some(rate)) => Ok(rate),
-                        (true, None) => {
-                            let num = element.num();
-                            let differenced: Vec<f64> = (0..=num.len())
-                                .map(|k| {
-                                    num.get(k).copied().unwrap_or(0.0)
-                                        - k.checked_sub(1).map_or(0.0, |l| num[l])
-                                })
-                                .collect();
-                            DiscreteTf::new(
-                                differenced,
-                                element.den().to_vec(),
-                                element.sample_time(),
-                            )
-                            .map(|d| d.with_delay(element.delay()))
-                            .map_err(lti_error(Place::Config, MODEL))
-                        }
-                    }
-                })
-                .collect::<Result<Vec<_>>>()
-        })
-        .collect::<Result<Vec<_>>>()?;
-    DiscreteTfm::new(rows).map_err(lti_error(Place::Config, MODEL))
-}
-
-/// Per row of `tfm`, whether an element integrates; empty when none does.
-fn integrating_rows(tfm: &DiscreteTfm) -> Vec<bool> {
-    let (p, m) = tfm.shape();
-    let rows: Vec<bool> = (0..p)
-        .map(|i| (0..m).any(|j| integrates(tfm.element(i, j))))
-        .collect();
-    match rows.iter().any(|&b| b) {
-        true => rows,
-        false => Vec::new(),
-    }
-}
-
 /// `model.<key>` for a 1 × 1 model, `model.<key>[i][j]` (1-based) for a larger one.
 fn element_key(key: &str, (i, j): (usize, usize), (p, m): (usize, usize)) -> String {
     let key = if key == "model" {
@@ -674,7 +658,7 @@ fn unsettled(s: &[f64]) -> Option<String> {
     let moved = (high - low) / largest;
     (moved > STEP_SETTLED).then(|| {
         format!(
-            "still moves by {:.1} % of its largest value over its last {tail} of {} coefficients: the controller holds it at s(N) beyond the table, and so does G0 here, so a ramping (integrating) CV is modelled as one that stops at N; nomsens does not yet assess integrating CVs.",
+            "still moves by {:.1} % of its largest value over its last {tail} of {} coefficients: the controller holds it at s(N) beyond the table, and so does G0 here, so a ramping (integrating) CV is modelled as one that stops at N; a CV that integrates (a level) is listed in [model] integrating, whose channels ramp on at their last slope.",
             100.0 * moved,
             s.len()
         )
@@ -728,52 +712,6 @@ fn element_tf(
             )
         }
     }
-}
-
-/// An integrating element's rate, element·(1 − z⁻¹); `None` unless it integrates once.
-fn rate(element: &DiscreteTf) -> Option<DiscreteTf> {
-    element.rate()
-}
-
-/// Whether `element` integrates (one pole at z = 1).
-pub(crate) fn integrates(element: &DiscreteTf) -> bool {
-    element.poles_at_one() == 1
-}
-
-/// The checks of a discrete element: strictly proper, at most one integrator (an
-/// integrating CV), stable apart from it.
-fn check_element(model: &DiscreteTf, key: &str) -> Result<()> {
-    if !model.is_strictly_proper() {
-        return Err(invalid(
-            key,
-            "has direct feedthrough (y(k) depends on u(k)); a controller's model must be strictly proper (give a discrete num starting with 0, or a continuous model of lower numerator degree)",
-        ));
-    }
-    let integrators = model.poles_at_one();
-    if integrators > 1 {
-        return Err(invalid(
-            key,
-            format!(
-                "integrates {integrators} times (poles at z = 1, s = 0): an integrating CV (a level) has one integrator; a double one ramps its rate too, which nomsens does not hold"
-            ),
-        ));
-    }
-    // An integrating channel is judged by its rate (module `nomsens_assess::integrating`).
-    let rate = rate(model);
-    let spectral_radius = rate
-        .as_ref()
-        .unwrap_or(model)
-        .spectral_radius()
-        .map_err(lti_error(Place::Config, MODEL))?;
-    if spectral_radius >= 1.0 {
-        return Err(invalid(
-            key,
-            format!(
-                "is unstable after discretisation (largest pole modulus {spectral_radius:.6} ≥ 1); nomsens needs a stable G0 to simulate ŷ = G0·u over the record"
-            ),
-        ));
-    }
-    Ok(())
 }
 
 /// A continuous model's ZOH discretisation, as `nomsens discretize` prints it.

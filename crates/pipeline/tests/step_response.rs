@@ -42,6 +42,7 @@ fn a_three_by_four_table_of_ninety_coefficients() {
     let spec = LoopSpec {
         model: ModelSpec::StepResponse {
             steps: steps.clone(),
+            integrating: vec![false; steps.len()],
         },
         n_disturbances: 0,
         u_offset: None,
@@ -124,7 +125,10 @@ proptest! {
             .zoh(1.0)
             .unwrap();
         let s = g.step(n + 1);
-        let table = ModelSpec::StepResponse { steps: vec![vec![s[1..].to_vec()]] };
+        let table = ModelSpec::StepResponse {
+            steps: vec![vec![s[1..].to_vec()]],
+            integrating: vec![false],
+        };
         let from_table = nomsens_pipeline::Model::new(&table, 1.0).unwrap();
         let u: Vec<f64> = (0..400).map(|t| ((t / 37) % 3) as f64 - 1.0).collect();
         let y_table = from_table.nominal().simulate(&u).unwrap();
@@ -139,4 +143,48 @@ proptest! {
             prop_assert!((step[k] - s[k]).abs() <= 1e-13 * gain.abs() * (k as f64 + 1.0), "s({k})");
         }
     }
+}
+
+/// A level's table (`integrating`): its channel ramps beyond the table at its last slope,
+/// so ŷ of a step follows the level 0.2·e^(−2s)/(s·(4 s + 1)) for three times the table's
+/// length (to 1e-9 of its size: the lag has decayed by the table's end), and the model
+/// knows the CV integrates; the same table read as settling stops at N.
+#[test]
+fn a_levels_table_ramps_beyond_its_end() {
+    let level = ContinuousTf::new(vec![0.2], vec![4.0, 1.0, 0.0])
+        .unwrap()
+        .with_dead_time(2.0)
+        .unwrap()
+        .zoh(1.0)
+        .unwrap();
+    let n = 120;
+    let s = level.step(n + 1);
+    let read = |integrating: bool| {
+        nomsens_pipeline::Model::new(
+            &ModelSpec::StepResponse {
+                steps: vec![vec![s[1..].to_vec()]],
+                integrating: vec![integrating],
+            },
+            1.0,
+        )
+        .unwrap()
+    };
+    let model = read(true);
+    assert_eq!(model.integrating_outputs(), vec![true]);
+    let u = vec![1.0; 3 * n];
+    let y = model.nominal().simulate(&u).unwrap();
+    let exact = level.step(3 * n);
+    let scale = exact[3 * n - 1].abs();
+    for k in 0..3 * n {
+        assert!(
+            (y[k] - exact[k]).abs() <= 1e-9 * scale,
+            "sample {k}: {} against {}",
+            y[k],
+            exact[k]
+        );
+    }
+    let settled = read(false);
+    assert_eq!(settled.integrating_outputs(), vec![false]);
+    let y = settled.nominal().simulate(&u).unwrap();
+    assert!((y[3 * n - 1] - s[n]).abs() <= 1e-9 * scale);
 }

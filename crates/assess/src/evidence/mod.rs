@@ -112,6 +112,7 @@ mod laguerre_products;
 mod noise;
 mod outcome;
 mod settings;
+mod siso;
 mod stream;
 #[cfg(test)]
 mod test_support;
@@ -139,48 +140,8 @@ pub use settings::{
     EvidenceSettings, FIR_BEYOND_DELAY, FIRST_STAGE_FOLDS, FIRST_STAGE_LAGS, FIRST_STAGE_TAILS,
     MAX_NOISE_ORDER, MAX_TAIL_FUNCTIONS, MEMORY_HORIZON, MIN_REPLICATES, SAMPLES_PER_PARAMETER,
 };
+pub use siso::mismatch_evidence;
 use stream::Runs;
-
-/// The matched Ivar of a SISO record (r, u, y, ŷ, y0) under the nominal sensitivity S0,
-/// and its bootstrap interval (see the module documentation for the method and its
-/// assumptions): [`mismatch_evidence_channels`] of the 1 × 1 loop.
-/// The record may be made of segments concatenated with the lengths `segment_lengths`
-/// (`&[n]` for one), each filtered from its own start as y0 was: no lag reaches across a
-/// segment's edge.
-/// The record's input must be in deviation variables (the operating point subtracted), as
-/// the model saw it.
-///
-/// Fails when the lengths differ, a sample is not finite, the set-point does not change,
-/// the record has fewer than [`SAMPLES_PER_PARAMETER`] samples per parameter (L_g at least
-/// 4), y − r has no variance, or a setting is out of range.
-pub fn mismatch_evidence(
-    record: &RecordedLoop<'_>,
-    nominal_output: &[f64],
-    segment_lengths: &[usize],
-    sensitivity: &NominalSensitivity,
-    settings: &EvidenceSettings,
-) -> Result<Evidence> {
-    record.require_siso("the matched Ivar's record")?;
-    check_len(
-        "nominal_output",
-        nominal_output.len(),
-        "set_point",
-        record.n_samples(),
-    )?;
-    require_changing_set_point(record.set_point())?;
-    let channels = mismatch_evidence_channels(
-        record,
-        &[nominal_output],
-        segment_lengths,
-        sensitivity,
-        settings,
-    )?;
-    channels.evidence[0].ok_or(Error::ZeroVariance {
-        signal: "y - r",
-        quantity: "the matched Ivar",
-        variance: 0.0,
-    })
-}
 
 /// The matched Ivar of each CV of a record of any shape (p CVs, m MVs; SISO is the 1 × 1
 /// case) under the p × p nominal sensitivity S0, with bootstrap intervals, and the
@@ -312,11 +273,11 @@ pub fn mismatch_evidence_channels(
     // An integrating CV's equation is its rate's (module `integrating`).
     let e: Vec<Vec<f64>> = (0..p)
         .map(|i| {
-            let mut e = difference(outputs[i], model_outputs[i], sy[i]);
-            if sensitivity.integrates(i) {
-                crate::integrating::difference_within(&mut e, segment_lengths);
-            }
-            e
+            sensitivity.equation_of(
+                i,
+                difference(outputs[i], model_outputs[i], sy[i]),
+                segment_lengths,
+            )
         })
         .collect();
     let a: Vec<Vec<f64>> = (0..p)

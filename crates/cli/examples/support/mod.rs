@@ -26,12 +26,14 @@ impl Normal {
 
 /// First-order-plus-dead-time channels ((gain, time constant, dead time) in minutes, rows
 /// CVs) as a discrete transfer matrix at 1 min, with the gain of `channel` scaled by
-/// `gain`.
+/// `gain`. The rows `integrating[i]` (none when empty) are levels: their channels
+/// gain·e^(−θs)/(s·(τ s + 1)), the gain per minute.
 ///
 /// # Errors
 /// A channel that is not a valid transfer function.
 pub fn fopdt_matrix<const N: usize>(
     channels: &[[(f64, f64, f64); N]],
+    integrating: &[bool],
     channel: (usize, usize),
     gain: f64,
 ) -> Result<DiscreteTfm, Box<dyn std::error::Error>> {
@@ -40,7 +42,11 @@ pub fn fopdt_matrix<const N: usize>(
         let mut elements = Vec::new();
         for (j, &(k, tau, dead)) in row.iter().enumerate() {
             let k = if (i, j) == channel { k * gain } else { k };
-            elements.push(ContinuousTf::new(vec![k], vec![tau, 1.0])?.with_dead_time(dead)?);
+            let den = match integrating.get(i).copied().unwrap_or(false) {
+                true => vec![tau, 1.0, 0.0],
+                false => vec![tau, 1.0],
+            };
+            elements.push(ContinuousTf::new(vec![k], den)?.with_dead_time(dead)?);
         }
         rows.push(elements);
     }
@@ -50,7 +56,9 @@ pub fn fopdt_matrix<const N: usize>(
 /// The step-response table of `g0` (its channels' responses s(0) = 0, s(1..=n), six
 /// significant digits, one column per channel headed `CV:input` by the tags `cvs` and
 /// `inputs`, a channel whose `present` is false left out), and the model a config reads
-/// from that text: each channel the FIR of its rounded rows, an absent one zero.
+/// from that text: each channel the FIR of its rounded rows, an absent one zero; a CV
+/// of `integrating` ramps beyond the table at its last slope, Δh/(1 − z⁻¹) (as
+/// `[model] integrating` reads it).
 ///
 /// # Errors
 /// Writing the text, or building the FIR.
@@ -59,6 +67,7 @@ pub fn step_table(
     (cvs, inputs): (&[&str], &[&str]),
     n: usize,
     present: impl Fn(usize, usize) -> bool,
+    integrating: &[bool],
 ) -> Result<(String, DiscreteTfm), Box<dyn std::error::Error>> {
     let mut table = String::from("k");
     let mut steps: Vec<((usize, usize), Vec<f64>)> = Vec::new();
@@ -97,7 +106,16 @@ pub fn step_table(
                         Some(c) => (1..=n).map(|k| rows[k][c] - rows[k - 1][c]).collect(),
                         None => vec![0.0],
                     };
-                    Ok(DiscreteTf::new(h, vec![1.0], 1.0)?.with_delay(1))
+                    let ramps = integrating.get(i).copied().unwrap_or(false);
+                    match ramps && h.iter().any(|&v| v != 0.0) {
+                        true => {
+                            let dh: Vec<f64> = (0..h.len())
+                                .map(|k| h[k] - if k > 0 { h[k - 1] } else { 0.0 })
+                                .collect();
+                            Ok(DiscreteTf::new(dh, vec![1.0, -1.0], 1.0)?.with_delay(1))
+                        }
+                        false => Ok(DiscreteTf::new(h, vec![1.0], 1.0)?.with_delay(1)),
+                    }
                 })
                 .collect::<Result<_, nomsens_lti::Error>>()
         })
