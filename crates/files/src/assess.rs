@@ -44,7 +44,21 @@ pub fn assess_config(path: &Path) -> Result<Report> {
 
 /// Assesses the config at `config_path` and writes `report.json`, `y0.csv`, `report.md`
 /// and `report.html` into `out` (created if needed), all or nothing.
+///
+/// When it fails, the directories it created for `out` (and only those, and only while
+/// they are empty) are removed again: a failed run leaves the disk as it found it.
 pub fn assess_and_write(config_path: &Path, out: &Path) -> Result<Written> {
+    let created = crate::write::NewDirectories::of(out);
+    let written = assess_and_write_into(config_path, out);
+    if written.is_err() {
+        created.remove_if_empty();
+    }
+    written
+}
+
+/// [`assess_and_write`] without removing what it made on failure: a batch leaves its
+/// `error.txt` there.
+pub(crate) fn assess_and_write_into(config_path: &Path, out: &Path) -> Result<Written> {
     let config = read_config(config_path)?;
     refuse_overwriting_inputs(out, &OUTPUT_FILES, &config.inputs())?;
     refuse_replacing_foreign(out, &OUTPUT_FILES)?;

@@ -65,7 +65,7 @@ pub fn run_batch(
         .par_iter()
         .map(|entry| {
             let loop_out = out.join(&entry.name);
-            let result = crate::assess::assess_and_write(&entry.config, &loop_out)
+            let result = crate::assess::assess_and_write_into(&entry.config, &loop_out)
                 .map(|written| LoopSummary::of(&written.report));
             match &result {
                 Ok(_) => crate::write::clear_failed(&loop_out),

@@ -397,6 +397,32 @@ pub fn commit(staged: Vec<Staged>) -> Result<Vec<PathBuf>> {
     Ok(staged.into_iter().map(|file| file.target).collect())
 }
 
+/// The directories a path's creation would make: `path` and its ancestors that do not
+/// exist yet, the deepest first, so that a failed run can remove what it made.
+pub(crate) struct NewDirectories(Vec<PathBuf>);
+
+impl NewDirectories {
+    /// The directories of `path` that do not exist now.
+    pub(crate) fn of(path: &Path) -> Self {
+        Self(
+            path.ancestors()
+                .take_while(|p| !p.as_os_str().is_empty() && !p.exists())
+                .map(Path::to_path_buf)
+                .collect(),
+        )
+    }
+
+    /// Removes each of them that is an empty directory now, the deepest first; one that
+    /// holds anything (or is not there) is left, and so are its ancestors.
+    pub(crate) fn remove_if_empty(&self) {
+        for directory in &self.0 {
+            if std::fs::remove_dir(directory).is_err() {
+                break;
+            }
+        }
+    }
+}
+
 /// The files an assessment writes into its output directory.
 pub const OUTPUT_FILES: [&str; 4] = ["y0.csv", "report.md", "report.html", "report.json"];
 

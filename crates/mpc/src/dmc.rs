@@ -476,7 +476,7 @@ impl MimoDmc {
     pub fn is_integrating(&self) -> bool {
         !self.held_input_gain.is_empty()
     }
-    /// h_j[a], how the held input u_j(k−1) enters MV a's move in the closed-form law
+    /// h_j\[a\], how the held input u_j(k−1) enters MV a's move in the closed-form law
     /// (zero without integrating channels).
     pub fn held_input_gain(&self, input: usize, output_move: usize) -> f64 {
         match self.held_input_gain.is_empty() {
