@@ -316,21 +316,20 @@ impl DiscreteTfm {
             }
             StateSpace::new(a, b, c, DMatrix::zeros(outputs, inputs), self.domain)
         };
+        let integrating: Vec<bool> = (0..p)
+            .map(|i| (0..m).any(|j| self.element(i, j).rate().is_some()))
+            .collect();
+        let rated = self.with_rates(&integrating);
         let mut rows = Vec::with_capacity(p);
         for i in 0..p {
-            let integrating = (0..m).any(|j| self.element(i, j).rate().is_some());
+            let integrating = integrating[i];
             let mut elements = Vec::with_capacity(m);
             for j in 0..m {
-                let g = self.element(i, j);
+                let g = rated.element(i, j);
                 if g.num().iter().all(|&v| v == 0.0) {
                     continue;
                 }
-                let g = match (integrating, g.rate()) {
-                    (false, _) => g.clone(),
-                    (true, Some(rate)) => rate,
-                    (true, None) => g.differenced(),
-                };
-                let element = Self::new(vec![vec![g]])?.to_ss()?.minreal(half)?;
+                let element = Self::new(vec![vec![g.clone()]])?.to_ss()?.minreal(half)?;
                 elements.push((element, vec![j], 0));
             }
             let row = stack(&elements, m, 1)?.minreal(half)?;
@@ -396,6 +395,21 @@ impl DiscreteTfm {
     #[track_caller]
     pub fn element(&self, i: usize, j: usize) -> &DiscreteTf {
         self.grid.get(i, j)
+    }
+
+    /// The rows marked in `rows` (one flag per output) as their rates, (1 − z⁻¹) times
+    /// each element: an integrating element's [`DiscreteTf::rate`], another's numerator
+    /// differenced ([`DiscreteTf::differenced`]); the other rows as they are. A level's
+    /// row in its rates settles.
+    pub fn with_rates(&self, rows: &[bool]) -> Self {
+        let mut out = self.clone();
+        let m = self.shape().1;
+        for (k, element) in out.grid.elements.iter_mut().enumerate() {
+            if rows.get(k / m).copied().unwrap_or(false) {
+                *element = element.rate().unwrap_or_else(|| element.differenced());
+            }
+        }
+        out
     }
 
     /// The elements row-major: (0, 0), (0, 1), …

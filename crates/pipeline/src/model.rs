@@ -19,7 +19,7 @@ use crate::error::{Place, Result, assess_error, invalid, lti_error};
 
 mod integrating;
 
-use integrating::{check_element, integrates, integrating_rows, rate_rows};
+use integrating::{check_element, integrates, integrating_rows};
 
 /// What the messages call the model.
 pub(crate) const MODEL: &str = "[model] (the controller's model G0)";
@@ -375,7 +375,7 @@ impl Model {
         let rates = match integrating.is_empty() {
             true => None,
             false => Some(
-                NominalModel::from_elements(&rate_rows(&tfm, &integrating)?)
+                NominalModel::from_elements(&tfm.with_rates(&integrating))
                     .map_err(assess_error(Place::Config, MODEL))?,
             ),
         };

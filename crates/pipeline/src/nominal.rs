@@ -132,25 +132,31 @@ impl Nominal {
         offsets: (Option<&[f64]>, Option<&[f64]>),
         limits: Option<&Limits>,
     ) -> Result<Self> {
-        let mut nominal = match spec {
+        match spec {
             NominalSpec::Controller(spec) => {
                 Controller::new(spec, model, offsets, limits)?.nominal()
             }
             NominalSpec::Identify(spec) => identified(spec, model),
             NominalSpec::Given(spec) => given(spec, model),
-        }?;
-        let integrating = model.integrating_outputs();
+        }
+    }
+
+    /// The same loop for a model whose CVs `integrating[i]` integrate: S0's rate form for
+    /// the matched Ivar (`nomsens_assess::NominalSensitivity::with_integrating_outputs`).
+    ///
+    /// Fails when S0 does not vanish at z = 1 on an integrating CV.
+    pub(crate) fn with_integrating_outputs(mut self, integrating: &[bool]) -> Result<Self> {
         if integrating.iter().any(|&b| b) {
-            nominal.sensitivity = nominal
+            self.sensitivity = self
                 .sensitivity
-                .with_integrating_outputs(&integrating)
+                .with_integrating_outputs(integrating)
                 .map_err(|source| Error::Assess {
                     place: Place::Config,
                     what: "the nominal sensitivity of the integrating CVs".to_string(),
                     source,
                 })?;
         }
-        Ok(nominal)
+        Ok(self)
     }
 
     /// S0 given as such (a p × p state space, or a transfer function), with `description`

@@ -91,13 +91,16 @@ impl System {
     /// one finite value per channel (limits may be infinite, u_min ≤ u_max).
     pub fn from_parts(
         model: Model,
-        nominal: Nominal,
+        mut nominal: Nominal,
         u_offset: Option<Vec<f64>>,
         y_offset: Option<Vec<f64>>,
         limits: Option<Limits>,
     ) -> Result<Self> {
         let (p, m) = (model.n_outputs(), model.n_manipulated());
-        if nominal.n_outputs() != p {
+        if nominal.n_outputs() == p {
+            // A level is judged on its rate, whichever front end built the loop.
+            nominal = nominal.with_integrating_outputs(&model.integrating_outputs())?;
+        } else {
             let q = nominal.n_outputs();
             return Err(invalid(
                 "nominal",

@@ -162,3 +162,43 @@ def test_a_bad_transfer_matrix_names_its_element():
         nomsens.discretize(**bad, ts=1.0)
     with pytest.raises(ValueError, match="same shape"):
         nomsens.discretize([[[1.0], [2.0]]], [[[1.0, 1.0]]], ts=1.0)
+
+
+def level_loop(gain, r, g0, kp, seed):
+    """A level G0·gain under u = kp (r - y), with an integrated inflow and noise at y."""
+    rng = np.random.default_rng(seed)
+    num, den, d = np.asarray(g0.num) * gain, np.asarray(g0.den), g0.delay
+    n = len(r)
+    inflow = np.zeros(n)
+    for k in range(1, n):
+        inflow[k] = 0.98 * inflow[k - 1] + 0.002 * rng.standard_normal()
+    v = np.cumsum(inflow) + 0.01 * rng.standard_normal(n)
+    x, u, y = np.zeros(n), np.zeros(n), np.zeros(n)
+    for k in range(n):
+        acc = sum(num[i] * u[k - d - i] for i in range(len(num)) if k - d - i >= 0)
+        acc -= sum(den[j] * x[k - j] for j in range(1, len(den)) if k - j >= 0)
+        x[k] = acc
+        y[k] = x[k] + v[k]
+        u[k] = kp * (r[k] - y[k])
+    return y, u
+
+
+def test_a_level_is_judged_on_its_rate():
+    """G0 = 0.2/(s (5 s + 1)) at 1 min integrates: the Python route finds it, as the
+    config does, and judges the level on its rate (a P controller, S0 zero at z = 1)."""
+    g0 = nomsens.discretize([0.2], [5.0, 1.0, 0.0], ts=1.0)
+    kp = 1.5
+    controller = nomsens.LinearController(
+        a=[[0.0]], b_r=[[0.0]], b_y=[[0.0]], c=[[0.0]], d_r=[[kp]], d_y=[[-kp]], model=g0
+    )
+    s0 = controller.sensitivity()
+    r = np.repeat(np.random.default_rng(3).uniform(-1, 1, size=40), 250)
+    r[:250] = 0.0
+    y, u = level_loop(1.0, r, g0, kp, 1)
+    perfect = nomsens.assess(r, u, y, g0, s0)
+    assert perfect.effect in ("negligible", "inconclusive"), perfect.matched_ivar
+    matched = perfect.matched_ivar
+    assert matched["lower"] <= 1.0 <= matched["upper"], matched
+    y, u = level_loop(0.5, r, g0, kp, 1)
+    weak = nomsens.assess(r, u, y, g0, s0)
+    assert weak.effect == "degrades", weak.matched_ivar

@@ -6,27 +6,6 @@ use nomsens_lti::{DiscreteTf, DiscreteTfm};
 use super::MODEL;
 use crate::error::{Place, Result, invalid, lti_error};
 
-/// `tfm` with each integrating row's elements times (1 − z⁻¹): an integrating element's
-/// rate, another's numerator differenced.
-pub(super) fn rate_rows(tfm: &DiscreteTfm, integrating: &[bool]) -> Result<DiscreteTfm> {
-    let (p, m) = tfm.shape();
-    let rows = (0..p)
-        .map(|i| {
-            (0..m)
-                .map(|j| {
-                    let element = tfm.element(i, j);
-                    match (integrating[i], rate(element)) {
-                        (false, _) => Ok(element.clone()),
-                        (true, Some(rate)) => Ok(rate),
-                        (true, None) => Ok(element.differenced()),
-                    }
-                })
-                .collect::<Result<Vec<_>>>()
-        })
-        .collect::<Result<Vec<_>>>()?;
-    DiscreteTfm::new(rows).map_err(lti_error(Place::Config, MODEL))
-}
-
 /// Per row of `tfm`, whether an element integrates; empty when none does.
 pub(super) fn integrating_rows(tfm: &DiscreteTfm) -> Vec<bool> {
     let (p, m) = tfm.shape();

@@ -223,19 +223,7 @@ pub fn plant(
 /// their rates (1 − z⁻¹)·G0_ij (`nomsens_lti::DiscreteTf::rate`); G0 itself without
 /// integrating CVs.
 pub fn rate_model(study_loop: StudyLoop) -> Result<DiscreteTfm> {
-    let model = model(study_loop)?;
-    let (p, m) = model.shape();
-    let rows = (0..p)
-        .map(|i| {
-            (0..m)
-                .map(|j| {
-                    let element = model.element(i, j);
-                    element.rate().unwrap_or_else(|| element.clone())
-                })
-                .collect()
-        })
-        .collect();
-    Ok(DiscreteTfm::new(rows)?)
+    Ok(model(study_loop)?.with_rates(&study_loop.integrating_rows()))
 }
 
 /// The loop's disturbance path as a p × 1 transfer matrix (the channels of a measured
