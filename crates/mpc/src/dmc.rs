@@ -51,9 +51,7 @@ use nomsens_lti::{DiscreteTf, DiscreteTfm};
 use pulp::Arch;
 
 use crate::config::{DmcConfig, MimoConstraints, MimoDmcConfig, MimoEstimator};
-use crate::dmc_checks::{
-    effective_weights, first_moves_gain, model_horizon, rate_element, step_table, validate,
-};
+use crate::dmc_checks::{effective_weights, first_moves_gain, model_horizon, step_table, validate};
 use crate::dmc_state::MimoDmcState;
 use crate::feedforward::Feedforward;
 use crate::qp::{QpProblem, QpSpec};
@@ -240,7 +238,7 @@ impl MimoDmc {
         let step_response = step_table(model, n);
         // An integrating channel's step response ramps beyond N at its last slope.
         let slopes: Vec<f64> = (0..ny * nu)
-            .map(|c| match rate_element(model.element(c / nu, c % nu)) {
+            .map(|c| match model.element(c / nu, c % nu).rate() {
                 Some(_) => step_response[c * (n + 1) + n] - step_response[c * (n + 1) + n - 1],
                 None => 0.0,
             })

@@ -187,7 +187,7 @@ pub(crate) fn model_horizon(
                 continue;
             }
             // An integrating channel settles in its rate: its impulse response.
-            let rate = rate_element(element);
+            let rate = element.rate();
             let element = rate.as_ref().unwrap_or(element);
             let spectral_radius = element.spectral_radius().map_err(|e| at(i, j)(e.into()))?;
             if spectral_radius.is_nan() || spectral_radius >= 1.0 {
@@ -327,13 +327,6 @@ pub(crate) fn acts_within(model: &DiscreteTf, prediction_horizon: usize) -> bool
         .position(|&c| c != 0.0)
         .map(|lead| lead.saturating_add(model.delay()))
         .is_some_and(|first| first <= prediction_horizon)
-}
-
-/// The channel's rate, element·(1 − z⁻¹), when the element integrates once: its step
-/// response is the element's impulse response, which settles to the ramp's slope.
-/// `None` for an element without a pole at one (or with more than one).
-pub(crate) fn rate_element(element: &DiscreteTf) -> Option<DiscreteTf> {
-    element.rate()
 }
 
 /// The smallest N from which on |s_m − s_∞| ≤ tolerance·max|s| for all m.

@@ -18,11 +18,6 @@ pub(super) fn integrating_rows(tfm: &DiscreteTfm) -> Vec<bool> {
     }
 }
 
-/// An integrating element's rate, element·(1 − z⁻¹); `None` unless it integrates once.
-fn rate(element: &DiscreteTf) -> Option<DiscreteTf> {
-    element.rate()
-}
-
 /// Whether `element` integrates (one pole at z = 1).
 pub(crate) fn integrates(element: &DiscreteTf) -> bool {
     element.poles_at_one() == 1
@@ -47,7 +42,7 @@ pub(super) fn check_element(model: &DiscreteTf, key: &str) -> Result<()> {
         ));
     }
     // An integrating channel is judged by its rate (module `nomsens_assess::integrating`).
-    let rate = rate(model);
+    let rate = model.rate();
     let spectral_radius = rate
         .as_ref()
         .unwrap_or(model)
