@@ -27,7 +27,9 @@
 //!   [`NominalOutputFilter::nominal_output_channels`] gives y0 per CV (SISO is the 1 × 1
 //!   case, on the SISO kernels). [`mismatch_evidence_channels`] estimates the model error
 //!   ΔG of every channel and the matched Ivar of every CV; [`localise_mismatch`] ranks the
-//!   channels and says whether the data can separate them; [`saturation`] counts samples
+//!   channels and says whether the data can separate them; [`propose_channels`] puts each
+//!   channel's error in a step test's terms (gain ratio, added dead time, time-constant
+//!   ratio, with simultaneous intervals); [`saturation`] counts samples
 //!   at MV limits; [`ljung_box_segmented`] of the innovations ([`bias_innovations`],
 //!   [`filtered_bias_innovations`], [`filter_innovations`]) is the regulation check on
 //!   records whose set-points do not move.
@@ -86,6 +88,7 @@ mod indices;
 mod integrating;
 mod localise;
 mod nominal_output;
+mod proposal;
 mod quality;
 mod rational;
 mod record;
@@ -119,6 +122,10 @@ pub use indices::{
 pub use integrating::INTEGRAL_ACTION_TOLERANCE;
 pub use localise::{ChannelScore, Localisation, SEPARABILITY_LIMIT, localise_mismatch};
 pub use nominal_output::{CASCADE_MAX_ORDER, FIXED_MAX_STATES, Kernel, NominalOutputFilter};
+pub use proposal::{
+    ChannelProposal, MAX_ADDED_DEAD_TIME, MIN_PROPOSAL_REPLICATES, ProcessTerms, Proposal,
+    TIME_CONSTANT_RANGE, TIME_CONSTANT_STEPS, propose_channels,
+};
 pub use quality::{LEVEL_TOLERANCE, RecordQuality, START_SAMPLES, StartState, record_quality};
 pub use record::{MIN_SAMPLES, RecordedLoop};
 pub use saturation::{LIMIT_TOLERANCE, SATURATION_WARNING, Saturation, saturation};

@@ -48,6 +48,17 @@ pub(super) fn t_widening(dof: f64, confidence: f64) -> f64 {
     (t / z).max(1.0)
 }
 
+/// Student's t quantile with two-sided tail `alpha` and `dof` degrees of freedom,
+/// P(|T| > t) = α; the normal's for infinite (or NaN) `dof`, at least one degree of
+/// freedom otherwise.
+pub(crate) fn student_two_sided_quantile(alpha: f64, dof: f64) -> f64 {
+    if dof.is_nan() || dof.is_infinite() {
+        return quantile(|x| chi_square_survival(x * x, 1.0), alpha);
+    }
+    let dof = dof.max(1.0);
+    quantile(|x| student_two_sided_tail(x, dof), alpha)
+}
+
 /// The replicates θ* = `numerator`/(`variance` − D*) of the changes D* of the nominal
 /// variance, their spread about their median widened by `widening` (θ is monotone in D,
 /// so its quantiles follow D's); ∞ where the denominator is not positive.

@@ -128,6 +128,7 @@ use crate::systems::NominalSensitivity;
 use basis::{expand, laguerre_impulses};
 use bootstrap::{BlockBootstrap, grid, politis_white};
 use design::{Layout, SegmentRows, apply_within, block_sums, cross, gram};
+pub(crate) use dof::student_two_sided_quantile;
 use dof::{effective_blocks, t_widening, widened_replicates};
 use fit::{CvFit, design_in, filtered_sources, fit_cv};
 use index::{IndexForm, channel_design, index_sources};
@@ -458,7 +459,7 @@ pub fn mismatch_evidence_channels(
     // Per CV: the rule's block length of its influence series, and its index's widening
     // for the degrees of freedom of its spread (`dof.rs`), from the series' sums over
     // blocks of that length.
-    let rules: Vec<Option<(f64, f64)>> = indices
+    let rules: Vec<Option<(f64, f64, f64)>> = indices
         .par_iter()
         .enumerate()
         .map(|(i, index)| {
@@ -483,17 +484,18 @@ pub fn mismatch_evidence_channels(
             }
             let own = politis_white(&influence);
             let length = (own.ceil() as usize).clamp(1, (n / 20).max(1));
-            let widening = effective_blocks(&influence, length)
-                .map_or(1.0, |dof| t_widening(dof, settings.confidence));
-            Ok(Some((own, widening)))
+            let dof = effective_blocks(&influence, length).unwrap_or(f64::INFINITY);
+            Ok(Some((own, t_widening(dof, settings.confidence), dof)))
         })
         .collect::<Result<_>>()?;
     let mut block = 1.0f64;
     let mut widening = vec![1.0f64; p];
+    let mut score_dof = vec![f64::INFINITY; p];
     for (i, rule) in rules.iter().enumerate() {
-        if let Some((own, w)) = *rule {
+        if let Some((own, w, dof)) = *rule {
             block = block.max(own);
             widening[i] = w;
+            score_dof[i] = dof;
         }
     }
     let block = (block.ceil() as usize).clamp(1, (n / 20).max(1));
@@ -756,6 +758,8 @@ pub fn mismatch_evidence_channels(
         harm: channel_harm,
         parameters,
         tail_pole: pole,
+        tail_basis: tail_impulses,
+        score_dof,
         input_condition: condition,
         integrating: sensitivity.integrating.clone(),
     };

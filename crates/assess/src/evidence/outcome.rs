@@ -99,6 +99,12 @@ pub struct ModelErrorEstimate {
     pub(super) parameters: Vec<f64>,
     /// The tail's Laguerre pole.
     pub(super) tail_pole: f64,
+    /// The K tail functions' impulse responses over the window's tail (function k at
+    /// k·(W − L_g) ..), to expand parameters into impulse responses.
+    pub(super) tail_basis: Vec<f64>,
+    /// Per CV, the degrees of freedom of its scores' spread (Satterthwaite's effective
+    /// number of blocks of its index's influence series; infinite when not formed).
+    pub(super) score_dof: Vec<f64>,
     /// The kept replicates' δ* in the record's units, each laid out as `parameters` and
     /// then one constant per CV ([`crate::EvidenceSettings::kept_replicates`]).
     pub(super) replicate_parameters: Vec<Vec<f64>>,
@@ -224,6 +230,42 @@ impl ModelErrorEstimate {
             .map(|(a, b)| a + b)
             .collect();
         self.effect_of(&parameters, &constant, inputs, segment_lengths)
+    }
+
+    /// The degrees of freedom of CV `output`'s bootstrap spread: the effective number of
+    /// blocks of its index's influence series, which widens its interval from the
+    /// normal's to Student's (infinite when there is no such series).
+    pub fn score_dof(&self, output: usize) -> f64 {
+        self.score_dof[output]
+    }
+
+    /// The impulse responses of the bootstrap's replicate `replicate` of the estimate,
+    /// ĝ + δ*, laid out as [`ModelErrorEstimate::impulse`]'s: channel (i, j)'s lags
+    /// 1..=W at `(i·(m + q) + j)·W ..`. Fails for a replicate that is not kept.
+    pub fn replicate_impulses(&self, replicate: usize) -> Result<Vec<f64>> {
+        let Some(delta) = self.replicate_parameters.get(replicate) else {
+            return Err(Error::InvalidSetting {
+                setting: "replicate",
+                value: replicate as f64,
+                requirement: "must be one of the kept replicates",
+            });
+        };
+        let nb = self.fir_length + self.tail_functions;
+        let window = self.length;
+        let basis = (
+            self.fir_length,
+            self.tail_basis.as_slice(),
+            window - self.fir_length,
+        );
+        let mut out = vec![0.0; self.fir.len()];
+        let mut parameters = vec![0.0; nb];
+        for (channel, target) in out.chunks_exact_mut(window).enumerate() {
+            for (q, p) in parameters.iter_mut().enumerate() {
+                *p = self.parameters[channel * nb + q] + delta[channel * nb + q];
+            }
+            super::basis::expand(&parameters, basis, 1.0, target);
+        }
+        Ok(out)
     }
 
     /// ΔG·u + c for the parameters `parameters` (laid out as the estimate's) and constants
