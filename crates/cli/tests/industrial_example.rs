@@ -5,7 +5,8 @@
 //! binding, the model a step-response table with the DV's channels and the level's
 //! ramping ones, a historian's export with a units row. The plant's gain in TI205 ← FC102
 //! is twice the table's: the channel's score names it, the zone CV it feeds is called
-//! `degrades` (true index 2.09), the others are not, and every interval holds its truth.
+//! `degrades` (true index 2.09), the others are not, every interval holds its truth, and
+//! the proposal doubles that channel's gain.
 
 mod common;
 
@@ -84,4 +85,23 @@ fn the_industrial_example_is_assessed_by_its_replay_twin() {
         (Some("TI205.PV"), Some("FC102.OP"))
     );
     assert!(top["score"].as_f64().unwrap() > 0.5);
+    // What to change: the planted channel, its gain doubled within ±15 % (the table holds
+    // the model's channel to its end, so its shape is the model's); a channel proposed
+    // for change states every term with an interval.
+    let proposal = &json["proposal"];
+    let changed: Vec<&serde_json::Value> = proposal["channels"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|c| c["changed"].as_bool().unwrap())
+        .collect();
+    let planted = changed
+        .iter()
+        .find(|c| c["cv"] == "TI205.PV" && c["mv"] == "FC102.OP")
+        .unwrap_or_else(|| panic!("{proposal:#}"));
+    let ratio = planted["gain_ratio"].as_f64().unwrap();
+    assert!((ratio / 2.0 - 1.0).abs() <= 0.15, "{planted:#}");
+    let interval = planted["gain_ratio_interval"].as_array().unwrap();
+    assert!(interval[0].as_f64().unwrap() <= ratio && ratio <= interval[1].as_f64().unwrap());
+    assert!(proposal["harm_shown"].as_bool().unwrap());
 }

@@ -594,15 +594,7 @@ impl<'s> Prepared<'s> {
                 self.system.model.estimated_model(),
                 self.system.nominal.sensitivity(),
                 self.settings,
-                (
-                    moving,
-                    zoned
-                        || self
-                            .system
-                            .nominal
-                            .controller()
-                            .is_some_and(|c| c.is_constrained()),
-                ),
+                moving,
             )
         };
         let spec = self.settings.spec();

@@ -124,6 +124,7 @@ mod mismatch;
 mod model;
 mod nominal;
 mod operating_point;
+mod proposal;
 mod record;
 mod replay;
 mod report;
@@ -153,9 +154,9 @@ pub use record::{
 pub use replay::{MIN_REPLAY_FIT_PERCENT, REPLAY_VERDICT_FIT};
 pub use report::{
     Advice, Channel, ControllerReplay, CvReport, DataQuality, DvReport, Effect, Estimator,
-    Innovations, InputKind, Localisation, LoopVerdict, MatchedIvar, MvReport, OperatingPointSource,
-    Oscillation, Report, SaturationSource, Segment, Signals, Sqr, Start, Unjudged, UnjudgedCv,
-    ZoneReport,
+    FittedTerms, Innovations, InputKind, Localisation, LoopVerdict, MatchedIvar, MvReport,
+    OperatingPointSource, Oscillation, ProposalReport, ProposedChannel, Report, SaturationSource,
+    Segment, Signals, Sqr, Start, Unjudged, UnjudgedCv, ZoneReport,
 };
 pub use settings::{MAX_ACF_LAGS, MAX_MODEL_ERROR_LENGTH, MAX_REPLICATES, Settings, SettingsSpec};
 pub use system::{LoopSpec, System};

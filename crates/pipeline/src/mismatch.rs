@@ -2,7 +2,8 @@
 //! `nomsens_assess::mismatch_evidence_channels` and `localise_mismatch`.
 
 use nomsens_assess::{
-    ChannelEvidence, EvidenceSettings, Localisation, NominalModel, NominalSensitivity, RecordedLoop,
+    ChannelEvidence, EvidenceSettings, Localisation, NominalModel, NominalSensitivity, Proposal,
+    RecordedLoop,
 };
 
 use crate::error::{Place, Result, assess_error};
@@ -16,6 +17,8 @@ pub(crate) struct Mismatch {
     pub(crate) evidence: Option<ChannelEvidence>,
     /// The channels ranked.
     pub(crate) localisation: Option<Localisation>,
+    /// Each channel's error in process terms.
+    pub(crate) proposal: Option<Proposal>,
     /// Why the estimate could not be formed, when it could not.
     pub(crate) failure: Option<String>,
     /// The warnings of the estimate.
@@ -56,27 +59,27 @@ pub(crate) fn evidence_settings(
     })
 }
 
-/// The replicates a replay twin is re-simulated under (at most the bootstrap's).
+/// The replicates a replay twin is re-simulated under and the proposal's terms are fitted
+/// to (at most the bootstrap's).
 pub(crate) const TWIN_REPLICATES: usize = 200;
 
-/// Estimates the model error, the matched Ivar of every CV and the localisation, when a
-/// set-point moves (`moving_set_points` > 0); with `twin`, the replicates' changes of the
-/// estimate that a replay twin is re-simulated under are kept.
+/// Estimates the model error, the matched Ivar of every CV, the localisation and the
+/// proposal, when a set-point moves (`moving_set_points` > 0); the replicates' changes of
+/// the estimate that a replay twin is re-simulated under (and the proposal's intervals
+/// are formed from) are kept.
 pub(crate) fn estimate(
     input: &EstimatorInput<'_>,
     model: &NominalModel,
     sensitivity: &NominalSensitivity,
     settings: &Settings,
-    (moving_set_points, twin): (usize, bool),
+    moving_set_points: usize,
 ) -> Result<Mismatch> {
     if moving_set_points == 0 {
         return Ok(Mismatch::default());
     }
     let n = input.set_points.first().map_or(0, |r| r.len());
     let mut evidence_settings = evidence_settings(model, n, settings)?;
-    if twin {
-        evidence_settings.kept_replicates = TWIN_REPLICATES.min(evidence_settings.replicates);
-    }
+    evidence_settings.kept_replicates = TWIN_REPLICATES.min(evidence_settings.replicates);
     let record = RecordedLoop::multivariable_with_outputs(
         &input.set_points,
         &input.input_deviations,
@@ -112,6 +115,14 @@ pub(crate) fn estimate(
                 ));
             }
             Err(error) => return Err(assess_error(Place::Config, "the localisation")(error)),
+        }
+        let proposed =
+            nomsens_assess::propose_channels(estimate, model, settings.spec().confidence);
+        match proposed {
+            Ok(proposal) => mismatch.proposal = Some(proposal),
+            Err(error) => mismatch.warnings.push(format!(
+                "The channels' errors could not be put in process terms ({error}): no proposal."
+            )),
         }
     }
     Ok(mismatch)

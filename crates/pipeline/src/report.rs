@@ -348,6 +348,70 @@ pub struct Channel {
     pub model_norm: f64,
 }
 
+/// A channel's terms as fitted to its estimated model error.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct FittedTerms {
+    /// The gain ratio, plant over model.
+    pub gain_ratio: f64,
+    /// The added dead time in samples (negative: the model's is too long).
+    pub dead_time_samples: f64,
+    /// The time-constant ratio, plant over model.
+    pub time_constant_ratio: f64,
+}
+
+/// One channel's proposal: the model's channel corrected in process terms
+/// (`nomsens_assess::propose_channels`). For a channel consistent with the model the
+/// terms are 1, 0 and 1 and the intervals contain them.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ProposedChannel {
+    /// The CV.
+    pub cv: String,
+    /// The input: an MV, or a DV when `kind` says so.
+    pub mv: String,
+    /// Whether the input is an MV or a DV.
+    pub kind: InputKind,
+    /// Whether the channel is proposed for change: the data resolve its error (an interval
+    /// excludes no change) and a CV degrades.
+    pub changed: bool,
+    /// Whether the data resolve its error, whether or not a CV degrades.
+    pub resolved: bool,
+    /// The proposed gain ratio.
+    pub gain_ratio: f64,
+    /// Its interval.
+    pub gain_ratio_interval: [f64; 2],
+    /// The proposed added dead time, in samples.
+    pub dead_time_samples: f64,
+    /// Its interval, in samples.
+    pub dead_time_interval: [f64; 2],
+    /// The proposed added dead time in `time_unit`.
+    pub dead_time: f64,
+    /// The proposed time-constant ratio.
+    pub time_constant_ratio: f64,
+    /// Its interval.
+    pub time_constant_interval: [f64; 2],
+    /// The largest distance of a fitted term from no change in units of its interval's
+    /// half-width (above one: changed); null when infinite.
+    pub evidence: Option<f64>,
+    /// The share of the corrected step response the fitted terms leave unexplained
+    /// (√ of the misfit over ‖ŝ‖²).
+    pub misfit: f64,
+    /// The terms fitted, whether or not the channel is changed.
+    pub fitted: FittedTerms,
+}
+
+/// What to change in the model.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ProposalReport {
+    /// The intervals' simultaneous confidence, over every channel's three terms.
+    pub confidence: f64,
+    /// The bootstrap replicates the intervals come from.
+    pub replicates: usize,
+    /// Whether a CV degrades: only then are channels proposed for change.
+    pub harm_shown: bool,
+    /// Every channel the model has, CV by CV.
+    pub channels: Vec<ProposedChannel>,
+}
+
 /// Whether the data separate the channels.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Localisation {
@@ -520,6 +584,8 @@ pub struct Report {
     pub channels: Vec<Channel>,
     /// Whether the data separate the channels (null when not estimated).
     pub localisation: Option<Localisation>,
+    /// What to change: each channel's error in process terms (null when not estimated).
+    pub proposal: Option<ProposalReport>,
     /// The record's quality.
     pub data_quality: DataQuality,
     /// The controller replayed on the record (null when S0 does not come from a

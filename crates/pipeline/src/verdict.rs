@@ -19,8 +19,8 @@ use nomsens_assess::{Diagnosis, MismatchEffect, NotDefined};
 
 use crate::record::Names;
 use crate::report::{
-    Advice, Channel, CvReport, Effect, Estimator, Innovations, InputKind, LoopVerdict, Unjudged,
-    UnjudgedCv,
+    Advice, Channel, CvReport, Effect, Estimator, Innovations, InputKind, LoopVerdict,
+    ProposalReport, Unjudged, UnjudgedCv,
 };
 
 /// Moves beyond this many times the record's are not advised: no practical record would
@@ -365,6 +365,7 @@ pub(crate) fn ranked_channels(
     l: &nomsens_assess::Localisation,
     (names, dvs, dv_moving): (&Names, &[String], &[bool]),
     diagnoses: &[Diagnosis],
+    proposal: Option<&ProposalReport>,
     warnings: &mut Vec<String>,
 ) -> (Vec<Channel>, Vec<String>) {
     let m = names.mvs.len();
@@ -408,15 +409,29 @@ pub(crate) fn ranked_channels(
         .map(|c| {
             let dv = if c.kind == InputKind::Dv { " (DV)" } else { "" };
             format!(
-                "{} ← {}{dv} (its error alone: matched Ivar {:.3}; score {:.3})",
-                c.cv, c.mv, c.harm, c.score
+                "{} ← {}{dv} (its error alone: matched Ivar {:.3}; its size {:.1} % of the model's channel)",
+                c.cv,
+                c.mv,
+                c.harm,
+                100.0 * c.score
             )
         })
         .collect();
-    extra.push(if l.separable() {
+    // The first channel is named as the error's seat only when the data resolve its error.
+    let first_changed = proposal.is_none_or(|p| {
+        p.channels
+            .iter()
+            .any(|c| c.changed && c.cv == channels[0].cv && c.mv == channels[0].mv)
+    });
+    extra.push(if l.separable() && first_changed {
         format!(
             "The model error sits mostly in channel {}; the channels ranked: {}.",
             ranked[0],
+            ranked.join(", ")
+        )
+    } else if l.separable() {
+        format!(
+            "The channels ranked by the harm their estimated error alone would do (none of the first's terms is resolved, see what to change): {}.",
             ranked.join(", ")
         )
     } else {

@@ -353,6 +353,15 @@ macro_rules! with_report {
                 self.inner.warnings.clone()
             }
 
+            /// What to change in the model, as `report.json`'s `proposal` holds it (a dict
+            /// with `confidence`, `replicates` and `channels`: per channel `cv`, `mv`,
+            /// `changed`, `gain_ratio`, `dead_time_samples`, `time_constant_ratio` and
+            /// their intervals); `None` when the model error could not be estimated.
+            #[getter]
+            fn proposal<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+                to_python(py, &self.inner.proposal)
+            }
+
             /// The report as `report.json` of `nomsens assess` holds it.
             fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
                 report_dict(py, &self.inner)

@@ -51,7 +51,7 @@ def test_assess_of_arrays_equals_the_cli_report(run, cli_report):
     )
     assert isinstance(result, nomsens.MultivariableAssessment)
     report = result.to_dict()
-    for key in ("cvs", "mvs", "verdict", "channels", "localisation", "data_quality",
+    for key in ("cvs", "mvs", "verdict", "channels", "localisation", "proposal", "data_quality",
                 "controller_replay", "nominal", "g0", "n_samples", "notes", "warnings"):
         assert_close(report[key], expected[key], key)
     assert result.cvs == ["T1", "T2"] and result.mvs == ["Q1", "Q2"]
@@ -210,10 +210,24 @@ def test_multivariable_dmc_assess_equals_the_cli_on_the_same_record(tmp_path, cl
                             g0, dmc.sensitivity())
     report = result.to_dict()
     for key in ("cvs", "mvs", "verdict", "data_quality", "channels", "localisation",
-                "controller_replay", "warnings"):
+                "proposal", "controller_replay", "warnings"):
         assert_close(report[key], expected[key], key)
     for key in ("spectral_radius", "s0_order", "t_r_order", "full_order"):
         assert_close(report["nominal"][key], expected["nominal"][key], key)
+    # What to change, as a dict: every channel of the model with its terms and intervals;
+    # a channel not changed keeps the model's terms, inside its intervals unless its error
+    # is resolved on a loop that shows no harm.
+    proposal = result.proposal
+    assert proposal == report["proposal"]
+    assert [(c["cv"], c["mv"]) for c in proposal["channels"]] == [
+        ("y1", "u1"), ("y1", "u2"), ("y2", "u1"), ("y2", "u2")]
+    for c in proposal["channels"]:
+        if not c["changed"]:
+            assert (c["gain_ratio"], c["dead_time_samples"], c["time_constant_ratio"]) == (1, 0, 1)
+        if not c["resolved"]:
+            lo, hi = c["gain_ratio_interval"]
+            assert lo <= 1 <= hi
+        assert c["changed"] <= (c["resolved"] and proposal["harm_shown"])
 
 
 def test_multivariable_dmc_refuses_bad_tunings():

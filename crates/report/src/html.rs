@@ -13,28 +13,43 @@ use crate::plot::{
 };
 use crate::text::{
     coefficients, effect_words, escape, estimator_name, headline, inputs, matched_text,
-    model_channels, number, quality_rows, samples, time_range_text,
+    model_channels, number, proposal_note, proposal_rows, quality_rows, samples, time_range_text,
 };
 
-/// A heat map of the channel scores as inline SVG: one cell per (CV, MV), darker for a
-/// larger score, the score written in it.
+/// A map of the channels as inline SVG: one cell per (CV, MV), coloured by the evidence
+/// that its error is resolved (white: consistent with the model; red, the deeper the
+/// stronger, when an interval of its terms excludes no change), with the error's size
+/// relative to the model's channel written in it.
 fn channel_map(a: &Report) -> String {
     let inputs = inputs(a);
     let (p, m) = (a.cvs.len(), inputs.len());
-    let mut scores = vec![vec![0.0f64; m]; p];
-    for channel in &a.channels {
-        let i = a.cvs.iter().position(|c| c.name == channel.cv);
+    let cell = |cv: &str, mv: &str, kind: InputKind| {
+        let i = a.cvs.iter().position(|c| c.name == cv);
         let j = inputs
             .iter()
-            .position(|(name, kind)| *name == channel.mv && *kind == channel.kind);
-        if let (Some(i), Some(j)) = (i, j) {
-            scores[i][j] = channel.score;
+            .position(|(name, k)| *name == mv && *k == kind);
+        i.zip(j)
+    };
+    let mut scores = vec![vec![None::<f64>; m]; p];
+    for channel in &a.channels {
+        if let Some((i, j)) = cell(&channel.cv, &channel.mv, channel.kind) {
+            scores[i][j] = Some(channel.score);
+        }
+    }
+    // The evidence of a changed channel, 0 for one consistent with the model.
+    let mut evidence = vec![vec![0.0f64; m]; p];
+    for channel in a.proposal.iter().flat_map(|p| &p.channels) {
+        if let Some((i, j)) = cell(&channel.cv, &channel.mv, channel.kind) {
+            evidence[i][j] = if channel.changed {
+                channel.evidence.unwrap_or(f64::INFINITY)
+            } else {
+                0.0
+            };
         }
     }
     let (cell_w, cell_h, left, top) = (150.0, 56.0, 150.0, 40.0);
     let width = left + cell_w * m as f64 + 20.0;
     let height = top + cell_h * p as f64 + 20.0;
-    let largest = scores.iter().flatten().fold(0.0f64, |acc, v| acc.max(*v));
     let mut svg = format!(
         "<svg xmlns=\"http://www.w3.org/2000/svg\" viewBox=\"0 0 {width} {height}\" width=\"{width}\" height=\"{height}\" font-family=\"sans-serif\" font-size=\"14\">"
     );
@@ -59,8 +74,15 @@ fn channel_map(a: &Report) -> String {
             left - 10.0,
             escape(&cv.name)
         );
-        for (j, &value) in scores[i].iter().enumerate() {
-            let level = if largest > 0.0 { value / largest } else { 0.0 };
+        for (j, score) in scores[i].iter().enumerate() {
+            // A changed channel from 0.35 (evidence just above one) to full at four.
+            let e = evidence[i][j];
+            let level = if e > 1.0 {
+                0.35 + 0.65 * ((e - 1.0) / 3.0).min(1.0)
+            } else {
+                0.0
+            };
+            let text = score.map_or("–".to_string(), |s| format!("{:.1} %", 100.0 * s));
             // White to the mismatch red (214, 39, 40).
             let mix = |full: f64| (255.0 - level * (255.0 - full)).round() as u8;
             let (r, g, b) = (mix(214.0), mix(39.0), mix(40.0));
@@ -68,7 +90,7 @@ fn channel_map(a: &Report) -> String {
             let text_colour = if level > 0.6 { "#fff" } else { "#222" };
             let _ = write!(
                 svg,
-                "<rect x=\"{x}\" y=\"{y0}\" width=\"{cell_w}\" height=\"{cell_h}\" fill=\"rgb({r},{g},{b})\" stroke=\"#999\"/><text x=\"{}\" y=\"{}\" text-anchor=\"middle\" fill=\"{text_colour}\">{value:.3}</text>",
+                "<rect x=\"{x}\" y=\"{y0}\" width=\"{cell_w}\" height=\"{cell_h}\" fill=\"rgb({r},{g},{b})\" stroke=\"#999\"/><text x=\"{}\" y=\"{}\" text-anchor=\"middle\" fill=\"{text_colour}\">{text}</text>",
                 x + cell_w / 2.0,
                 y0 + cell_h / 2.0 + 5.0
             );
@@ -403,10 +425,22 @@ code {{ font-size: 0.9em; word-break: break-all; }}
         } else {
             let _ = writeln!(
                 page,
-                "<p>Score of each channel: the estimated model error's step-response norm over the model's, its estimation noise removed (larger: more mismatch).</p>\n<figure>{}</figure>",
+                "<p>Each channel's estimated model error: its step response's size relative to the model channel's, its estimation noise removed; red where the data resolve the error (an interval of its gain, dead time or time constant excludes no change; the deeper, the stronger the evidence), white where the channel is consistent with the model.</p>\n<figure>{}</figure>",
                 channel_map(a)
             );
         }
+    }
+    if let (Some(rows), Some(note)) = (proposal_rows(a), proposal_note(a)) {
+        page.push_str("<h2>What to change</h2>\n<table>\n<tr><th>CV</th><th>input</th><th>proposal</th><th>gain ratio</th><th>added dead time, samples</th><th>time-constant ratio</th></tr>\n");
+        for row in rows {
+            let cells: Vec<String> = row.iter().map(|c| escape(c)).collect();
+            let _ = writeln!(
+                page,
+                "<tr><th>{}</th><td>{}</td><td>{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td><td class=\"num\">{}</td></tr>",
+                cells[0], cells[1], cells[2], cells[3], cells[4], cells[5]
+            );
+        }
+        let _ = writeln!(page, "</table>\n<p class=\"notes\">{}</p>", escape(&note));
     }
     for i in 0..p {
         let _ = writeln!(page, "<h2>CV {}</h2>\n<ul>", escape(&a.cvs[i].name));

@@ -6,7 +6,7 @@ use nomsens_pipeline::Report;
 
 use crate::text::{
     effect_words, estimator_name, headline, input_label, matched_text, model_channels, number,
-    quality_rows, tf_text, time_range_text,
+    proposal_note, proposal_rows, quality_rows, tf_text, time_range_text,
 };
 
 /// `report.md` of `a`.
@@ -89,18 +89,28 @@ pub(crate) fn render(a: &Report) -> String {
     if p * (m + a.dvs.len()) > 1 && !a.channels.is_empty() {
         let _ = writeln!(
             md,
-            "\n## Channels (most harmful first)\n\n| CV | MV or DV | its error alone: matched Ivar | score |\n|---|---|---|---|"
+            "\n## Channels (most harmful first)\n\n| CV | MV or DV | its error alone: matched Ivar | its size, % of the model's channel |\n|---|---|---|---|"
         );
         for c in &a.channels {
             let _ = writeln!(
                 md,
-                "| {} | {} | {:.4} | {:.4} |",
+                "| {} | {} | {:.4} | {:.1} |",
                 c.cv,
                 input_label(&c.mv, c.kind),
                 c.harm,
-                c.score
+                100.0 * c.score
             );
         }
+    }
+    if let (Some(rows), Some(note)) = (proposal_rows(a), proposal_note(a)) {
+        let _ = writeln!(
+            md,
+            "\n## What to change\n\n| CV | input | proposal | gain ratio | added dead time, samples | time-constant ratio |\n|---|---|---|---|---|---|"
+        );
+        for row in rows {
+            let _ = writeln!(md, "| {} |", row.join(" | "));
+        }
+        let _ = writeln!(md, "\n{note}");
     }
     for cv in &a.cvs {
         let _ = writeln!(md, "\n## CV {}\n", cv.name);

@@ -381,3 +381,55 @@ pub fn console_text(a: &Report) -> String {
     }
     text
 }
+
+/// The proposal's table, one row per channel the model has: CV, input, whether it is
+/// proposed for change, then the gain ratio, the added dead time (samples and time units)
+/// and the time-constant ratio, each with its interval; `None` without a proposal.
+pub(crate) fn proposal_rows(a: &Report) -> Option<Vec<[String; 6]>> {
+    let proposal = a.proposal.as_ref()?;
+    let unit = a.time_unit.symbol();
+    Some(
+        proposal
+            .channels
+            .iter()
+            .map(|c| {
+                [
+                    c.cv.clone(),
+                    input_label(&c.mv, c.kind),
+                    if c.changed {
+                        "change".to_string()
+                    } else {
+                        "consistent with the model".to_string()
+                    },
+                    format!(
+                        "×{:.3} [{:.3}, {:.3}]",
+                        c.gain_ratio, c.gain_ratio_interval[0], c.gain_ratio_interval[1]
+                    ),
+                    format!(
+                        "{:+.1} [{:+.1}, {:+.1}] ({:+.4} {unit})",
+                        c.dead_time_samples,
+                        c.dead_time_interval[0],
+                        c.dead_time_interval[1],
+                        c.dead_time
+                    ),
+                    format!(
+                        "×{:.3} [{:.3}, {:.3}]",
+                        c.time_constant_ratio,
+                        c.time_constant_interval[0],
+                        c.time_constant_interval[1]
+                    ),
+                ]
+            })
+            .collect(),
+    )
+}
+
+/// The line under the proposal's table.
+pub(crate) fn proposal_note(a: &Report) -> Option<String> {
+    let p = a.proposal.as_ref()?;
+    Some(format!(
+        "The corrected channel G0 + ΔĜ fitted to the model channel's own shape, stretched and shifted: gain ratio, added dead time (samples), time-constant ratio (plant over model); intervals from {} bootstrap replicates at {:.0} % simultaneous over every channel's three terms; a channel is proposed for change when an interval excludes no change (×1, +0, ×1), and its terms are otherwise the model's.",
+        p.replicates,
+        100.0 * p.confidence
+    ))
+}

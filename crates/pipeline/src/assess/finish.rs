@@ -3,6 +3,7 @@
 
 use nomsens_assess::ACF_BAND_QUANTILE;
 
+use crate::proposal::{proposal_report, proposal_sentence};
 use crate::replay::REPLAY_VERDICT_FIT;
 use crate::report::{
     CvReport, DvReport, Localisation, MatchedIvar, MvReport, Oscillation, Report, SaturationSource,
@@ -137,14 +138,30 @@ impl Prepared<'_> {
             })
             .collect();
         let localisation = mismatch.localisation.as_ref();
-        let (channels, mut extra) = localisation.map_or((Vec::new(), Vec::new()), |l| {
-            ranked_channels(
-                l,
-                (names, &self.disturbances.names, &self.dv_moving),
-                &diagnoses,
-                &mut warnings,
-            )
+        let inputs = (
+            names,
+            self.disturbances.names.as_slice(),
+            self.dv_moving.as_slice(),
+        );
+        let sample_time = self.system.model.sample_time();
+        // Channels are proposed for change only where a CV degrades.
+        let degrades = cvs
+            .iter()
+            .any(|c| c.effect == crate::report::Effect::Degrades);
+        let proposal = mismatch.proposal.clone().map(|p| {
+            let p = if degrades { p } else { p.without_harm() };
+            proposal_report(&p, inputs, sample_time)
         });
+        let (channels, mut extra) = localisation.map_or((Vec::new(), Vec::new()), |l| {
+            ranked_channels(l, inputs, &diagnoses, proposal.as_ref(), &mut warnings)
+        });
+        if let Some(p) = &proposal {
+            extra.push(proposal_sentence(
+                p,
+                self.provenance.time_unit.symbol(),
+                sample_time,
+            ));
+        }
         let dvs: Vec<DvReport> = self
             .disturbances
             .names
@@ -198,6 +215,7 @@ impl Prepared<'_> {
             dvs,
             channels,
             localisation,
+            proposal,
             data_quality: self.quality,
             controller_replay,
             g0: self.system.model.report().clone(),
