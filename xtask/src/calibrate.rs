@@ -133,12 +133,12 @@ fn percent(v: Option<f64>) -> String {
 /// The markdown table of `rows`.
 pub fn table(rows: &[CalibrationRow]) -> String {
     let mut out = String::from(
-        "| class | loop | CVs | coverage % | false verdicts % | power % | wrong direction % | localisation % | inconclusive % |\n|---|---|---|---|---|---|---|---|---|\n",
+        "| class | loop | CVs | coverage % | false verdicts % | power % | wrong direction % | localisation % | inconclusive % | recovered % | false proposals % | other channels proposed % |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for row in rows {
         let _ = writeln!(
             out,
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
             row.class,
             row.loop_name,
             row.cvs,
@@ -147,7 +147,10 @@ pub fn table(rows: &[CalibrationRow]) -> String {
             percent(row.power),
             percent(row.wrong_direction_rate),
             percent(row.localisation),
-            percent(row.inconclusive_rate)
+            percent(row.inconclusive_rate),
+            percent(row.repair_recovery),
+            percent(row.false_proposal_rate),
+            percent(row.other_proposal_rate)
         );
     }
     out
@@ -155,7 +158,7 @@ pub fn table(rows: &[CalibrationRow]) -> String {
 
 fn cases_csv(outcomes: &[CaseOutcome]) -> String {
     let mut out = String::from(
-        "class,loop,mismatch,channel,seed,unstable,cv,truth,index,lower,upper,raw,block,effect,first_channel,failure\n",
+        "class,loop,mismatch,channel,seed,unstable,cv,truth,index,lower,upper,raw,block,effect,first_channel,failure,proposed,gain_ratio,dead_time,time_constant_ratio\n",
     );
     for o in outcomes {
         let channel = format!("y{}<-u{}", o.case.channel.0 + 1, o.case.channel.1 + 1);
@@ -163,11 +166,26 @@ fn cases_csv(outcomes: &[CaseOutcome]) -> String {
             .first_channel
             .map_or(String::new(), |(i, j)| format!("y{}<-u{}", i + 1, j + 1));
         let failure = o.failure.as_deref().unwrap_or("").replace([',', '\n'], ";");
+        // The channels proposed for change, and the case channel's proposed terms.
+        let (proposed, terms) = o
+            .repair
+            .as_ref()
+            .map_or((String::new(), ",,".to_string()), |r| {
+                let proposed: Vec<String> = r
+                    .proposed
+                    .iter()
+                    .map(|(i, j)| format!("y{}<-u{}", i + 1, j + 1))
+                    .collect();
+                let terms = r.channel.map_or(",,".to_string(), |t| {
+                    format!("{},{},{}", t.gain_ratio, t.dead_time, t.time_constant_ratio)
+                });
+                (proposed.join(";"), terms)
+            });
         // A case whose real loop is unstable is not assessed: one row without a CV.
         if let Some(radius) = o.unstable {
             let _ = writeln!(
                 out,
-                "{},{},{},{channel},{},{radius},,,,,,,,,,",
+                "{},{},{},{channel},{},{radius},,,,,,,,,,,,,,",
                 o.case.class.name(),
                 o.case.study_loop.name(),
                 o.case.mismatch.name(),
@@ -181,7 +199,7 @@ fn cases_csv(outcomes: &[CaseOutcome]) -> String {
             );
             let _ = writeln!(
                 out,
-                "{},{},{},{channel},{},{},{},{},{index},{lower},{upper},{},{},{:?},{first},{failure}",
+                "{},{},{},{channel},{},{},{},{},{index},{lower},{upper},{},{},{:?},{first},{failure},{proposed},{terms}",
                 o.case.class.name(),
                 o.case.study_loop.name(),
                 o.case.mismatch.name(),

@@ -144,14 +144,7 @@ pub fn localise_mismatch(
     moving_set_points: usize,
 ) -> Result<Localisation> {
     let (p, m) = (model.n_outputs(), model.n_inputs());
-    if (estimate.n_outputs(), estimate.n_inputs()) != (p, m) {
-        return Err(Error::ChannelCount {
-            what: "model-error estimate",
-            expected: p * m,
-            found: estimate.n_outputs() * estimate.n_inputs(),
-            reason: "one FIR per channel of the model",
-        });
-    }
+    check_shape(estimate, model)?;
     // Step responses over the estimate's window: the set-points identify the low-frequency
     // part of ΔG (its gain, its time constant, its delay) far better than individual FIR
     // coefficients, which collinear lags make noisy; their sum over a step is what an
@@ -217,6 +210,20 @@ pub fn localise_mismatch(
         // The DVs excite their own channels; the MVs need the set-points'.
         n_inputs: m - estimate.n_disturbances(),
     })
+}
+
+/// Fails unless `estimate` has one channel per channel of `model`.
+pub(crate) fn check_shape(estimate: &ModelErrorEstimate, model: &NominalModel) -> Result<()> {
+    let (p, m) = (model.n_outputs(), model.n_inputs());
+    if (estimate.n_outputs(), estimate.n_inputs()) != (p, m) {
+        return Err(Error::ChannelCount {
+            what: "model-error estimate",
+            expected: p * m,
+            found: estimate.n_outputs() * estimate.n_inputs(),
+            reason: "one estimate per channel of the model",
+        });
+    }
+    Ok(())
 }
 
 /// ‖s0_ij‖₂ of G0's step response over samples 1..=`length`, channel (i, j) at i·m + j.

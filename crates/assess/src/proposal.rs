@@ -34,9 +34,9 @@
 //! the time constant) times Student's t quantile with the CV's degrees of freedom
 //! ([`ModelErrorEstimate::score_dof`], as the matched Ivar's interval is widened),
 //! simultaneous over the 3·M terms of the M channels fitted (Bonferroni: each at
-//! 1 − α/(3M), α = 1 − `confidence`). A term fitted on a bound of its search range is not
-//! identified, nor are the dead time and the time constant of a channel whose gain
-//! interval holds zero: such a term's interval is its whole range. A channel is
+//! 1 − α/(3M), α = 1 − `confidence`). A term whose interval reaches a bound of its search
+//! range is not identified, nor are the dead time and the time constant of a channel whose
+//! gain interval holds zero: such a term's interval is its whole range. A channel is
 //! **resolved** when one of its intervals excludes the unchanged value (ρ = 1, d = 0,
 //! r = 1); [`ChannelProposal::evidence`] is the largest distance of a fitted term from its
 //! unchanged value in units of its interval's half-width (above one: resolved).
@@ -196,14 +196,7 @@ pub fn propose_channels(
     confidence: f64,
 ) -> Result<Proposal> {
     let (p, m) = (model.n_outputs(), model.n_inputs());
-    if (estimate.n_outputs(), estimate.n_inputs()) != (p, m) {
-        return Err(Error::ChannelCount {
-            what: "model-error estimate",
-            expected: p * m,
-            found: estimate.n_outputs() * estimate.n_inputs(),
-            reason: "one estimate per channel of the model",
-        });
-    }
+    crate::localise::check_shape(estimate, model)?;
     if !(confidence > 0.0 && confidence < 1.0) {
         return Err(Error::InvalidSetting {
             setting: "confidence",
@@ -276,9 +269,10 @@ pub fn propose_channels(
 
 /// The proposal of channel (`output`, `input`) from its fit and its replicates' terms
 /// (ρ, d, ln r), at the simultaneous quantile `z`; `bounds` are the search ranges of d
-/// and ln r. A term fitted on a bound of its range is not identified by the data, nor
-/// are the dead time and time constant of a channel whose gain interval holds zero: such
-/// a term's interval is its whole range, and it resolves nothing.
+/// and ln r. A term whose interval reaches a bound of its range is not identified by the
+/// data (the search cannot see the values it allows), nor are the dead time and time
+/// constant of a channel whose gain interval holds zero: such a term's interval is its
+/// whole range, and it resolves nothing.
 fn proposal_of(
     (output, input): (usize, usize),
     point: &Fit,
@@ -303,7 +297,7 @@ fn proposal_of(
         let half = z * spread(k);
         if k > 0 {
             let (lo, hi) = bounds[k - 1];
-            if !shown || centre[k] <= lo + 1e-9 || centre[k] >= hi - 1e-9 {
+            if !shown || centre[k] - half <= lo || centre[k] + half >= hi {
                 intervals[k] = (lo, hi);
                 continue;
             }

@@ -29,6 +29,14 @@ fn quick_study_meets_loose_targets() {
     assert!(power >= 0.75, "power {power}");
     assert!(localisation >= 0.75, "localisation {localisation}");
     assert_eq!(all.wrong_direction_rate, Some(0.0));
+    // The proposal: the mismatched channel's terms recovered, nothing proposed on a
+    // perfect model.
+    let (recovered, false_proposals) = (
+        all.repair_recovery.unwrap(),
+        all.false_proposal_rate.unwrap(),
+    );
+    assert!(recovered >= 0.75, "recovered {recovered}");
+    assert!(false_proposals <= 0.1, "false proposals {false_proposals}");
     // A row per class and loop, and one per class.
     assert_eq!(calibration_rows(&settings, &outcomes).len(), 4);
     assert_eq!(class_rows(&settings, &outcomes).len(), 2);

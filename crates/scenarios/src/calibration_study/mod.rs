@@ -32,6 +32,7 @@
 
 mod disturbance;
 mod loops;
+mod repair;
 mod twins;
 
 pub(crate) use loops::simulate_lq;
@@ -41,6 +42,7 @@ use nalgebra::DMatrix;
 use nomsens_assess::{
     DiagnosisSettings, Evidence, EvidenceSettings, MismatchEffect, NominalModel,
     NominalSensitivity, RecordedLoop, localise_mismatch, mismatch_evidence_channels,
+    propose_channels,
 };
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -52,6 +54,10 @@ pub use disturbance::{
 };
 pub use loops::{
     Controller, Mismatch, StudyLoop, disturbance_model, joint, model, plant, rate_model,
+};
+pub use repair::{
+    DEAD_TIME_TOLERANCE, GAIN_TOLERANCE, RepairCounts, RepairOutcome, TIME_CONSTANT_TOLERANCE,
+    recovers, true_terms,
 };
 
 use crate::error::Result;
@@ -149,6 +155,8 @@ pub struct CaseOutcome {
     pub cvs: Vec<CvOutcome>,
     /// The channel ranked first, when localised.
     pub first_channel: Option<(usize, usize)>,
+    /// What the proposal says, when one was formed.
+    pub repair: Option<RepairOutcome>,
     /// Why no evidence was formed, when it was not.
     pub failure: Option<String>,
 }
@@ -479,6 +487,7 @@ fn run_case(case: &CalibrationCase, prepared: &Prepared) -> Result<CaseOutcome> 
         unstable: None,
         cvs: Vec::new(),
         first_channel: None,
+        repair: None,
         failure: None,
     };
     let Simulated {
@@ -529,11 +538,8 @@ fn run_case(case: &CalibrationCase, prepared: &Prepared) -> Result<CaseOutcome> 
     let constrained = case.class == DisturbanceClass::Constrained;
     let evidence_settings = EvidenceSettings {
         seed: case.seed,
-        kept_replicates: if constrained || zones.is_some() {
-            TWIN_REPLICATES
-        } else {
-            0
-        },
+        // The proposal's intervals need them, as the replay twin does.
+        kept_replicates: TWIN_REPLICATES,
         ..EvidenceSettings::for_model(estimated, n)?
     };
     let diagnosis = DiagnosisSettings::default();
@@ -563,6 +569,14 @@ fn run_case(case: &CalibrationCase, prepared: &Prepared) -> Result<CaseOutcome> 
             let localisation = localise_mismatch(evidence.model_error(), estimated, p)?;
             let first = localisation.first();
             outcome.first_channel = Some((first.output, first.input));
+            // The product proposes changes only where a CV degrades.
+            let degrades = per_cv.iter().flatten().any(|e| {
+                e.effect(diagnosis.ivar_lower, diagnosis.ivar_upper) == MismatchEffect::Degrades
+            });
+            outcome.repair = propose_channels(evidence.model_error(), estimated, 0.95)
+                .ok()
+                .map(|p| if degrades { p } else { p.without_harm() })
+                .map(|proposal| RepairOutcome::of(&proposal, case.channel));
             outcome.cvs = per_cv
                 .iter()
                 .zip(&truth)
@@ -638,6 +652,15 @@ pub struct CalibrationRow {
     pub localisation: Option<f64>,
     /// CVs called `inconclusive`, of all.
     pub inconclusive_rate: Option<f64>,
+    /// Mismatched cases (largest true matched Ivar ≥ [`POWER_THRESHOLD`]) whose
+    /// mismatched channel's proposed terms recover the truth within [`GAIN_TOLERANCE`],
+    /// [`DEAD_TIME_TOLERANCE`] and [`TIME_CONSTANT_TOLERANCE`].
+    pub repair_recovery: Option<f64>,
+    /// Perfect-model cases with a channel proposed for change.
+    pub false_proposal_rate: Option<f64>,
+    /// Mismatched cases (largest true matched Ivar ≥ [`POWER_THRESHOLD`]) with a channel
+    /// other than the mismatched one proposed for change.
+    pub other_proposal_rate: Option<f64>,
 }
 
 /// A count and its total as a fraction (`None` without a total).
@@ -693,6 +716,7 @@ pub fn summarise<'a>(
         .filter(|(_, cv)| cv.effect == MismatchEffect::Inconclusive)
         .count();
     let total = cvs().count();
+    let repair = repair::repair_counts(outcomes.clone());
     CalibrationRow {
         class,
         loop_name,
@@ -703,6 +727,9 @@ pub fn summarise<'a>(
         wrong_direction_rate: rate(wrong, confident_mismatched),
         localisation: rate(named, localisable.len()),
         inconclusive_rate: rate(inconclusive, total),
+        repair_recovery: rate(repair.recovered, repair.strong),
+        false_proposal_rate: rate(repair.proposed, repair.perfect),
+        other_proposal_rate: rate(repair.other_proposed, repair.strong),
     }
 }
 
