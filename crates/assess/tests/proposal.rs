@@ -4,16 +4,16 @@
 //! truth; for a perfect model it proposes nothing. Bad calls are refused with typed
 //! errors.
 
+mod common;
+
+use common::wood_berry_dmc;
 use nalgebra::DMatrix;
 use nomsens_assess::{
     ChannelEvidence, Error, EvidenceSettings, NominalModel, NominalSensitivity, ProcessTerms,
     RecordedLoop, mismatch_evidence_channels, propose_channels,
 };
 use nomsens_lti::{ContinuousTf, ContinuousTfm, DiscreteTfm};
-use nomsens_mpc::{
-    MimoDmc, MimoDmcConfig, MimoEstimator, ModelHorizon, WeightConvention,
-    simulate_mimo_closed_loop,
-};
+use nomsens_mpc::simulate_mimo_closed_loop;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
@@ -79,19 +79,7 @@ fn assess_keeping(
     kept: usize,
 ) -> (ChannelEvidence, NominalModel) {
     let model_tfm = column((0, 0), ProcessTerms::UNCHANGED);
-    let config = MimoDmcConfig {
-        prediction_horizon: 30,
-        control_horizon: 5,
-        model_horizon: ModelHorizon::Settled,
-        settling_tolerance: 1e-3,
-        cv_weights: vec![1.0, 1.0],
-        move_suppressions: vec![2.0, 2.0],
-        weight_convention: WeightConvention::Linear,
-        estimator: MimoEstimator::Bias,
-        preview: false,
-        constraints: None,
-    };
-    let controller = MimoDmc::new(config, &model_tfm).unwrap();
+    let controller = wood_berry_dmc(&model_tfm, 1e-3);
     let plant = column(channel, terms).to_ss().unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut r = DMatrix::zeros(N, 2);

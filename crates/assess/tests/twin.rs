@@ -9,15 +9,15 @@
 //! states its distance from the law, below 1e-9 here) and rounding over a few thousand
 //! samples: 1e-7 relative on the variances and the interval's ends.
 
+mod common;
+
+use common::wood_berry_dmc;
 use nalgebra::DMatrix;
 use nomsens_assess::{
     EvidenceSettings, NominalModel, NominalSensitivity, RecordedLoop, mismatch_evidence_channels,
 };
 use nomsens_lti::{ContinuousTf, ContinuousTfm, DiscreteTfm};
-use nomsens_mpc::{
-    MimoDmc, MimoDmcConfig, MimoEstimator, ModelHorizon, WeightConvention,
-    simulate_mimo_closed_loop,
-};
+use nomsens_mpc::simulate_mimo_closed_loop;
 
 const N: usize = 4000;
 
@@ -56,22 +56,7 @@ fn variance(x: &[f64]) -> f64 {
 #[test]
 fn the_replay_twin_of_a_linear_controller_is_the_linear_twin() {
     let model = wood_berry(1.0);
-    let dmc = MimoDmc::new(
-        MimoDmcConfig {
-            prediction_horizon: 30,
-            control_horizon: 5,
-            model_horizon: ModelHorizon::Settled,
-            settling_tolerance: 1e-9,
-            cv_weights: vec![1.0, 1.0],
-            move_suppressions: vec![2.0, 2.0],
-            weight_convention: WeightConvention::Linear,
-            estimator: MimoEstimator::Bias,
-            preview: false,
-            constraints: None,
-        },
-        &model,
-    )
-    .unwrap();
+    let dmc = wood_berry_dmc(&model, 1e-9);
     let r = DMatrix::from_fn(N, 2, |k, c| {
         let period = if c == 0 { 400 } else { 560 };
         [0.0, 1.0, -0.5, 0.3][(k / period) % 4]

@@ -353,3 +353,25 @@ pub fn integral_loop(
     let nominal = record.nominal_output(&sensitivity).unwrap();
     (u, y, model_output, nominal, sensitivity)
 }
+
+/// The MIMO DMC of the Wood–Berry tests on `model`: P = 30, M = 5, unit CV weights, move
+/// suppression 2 on each MV, linear weights, the output bias, its step model settled to
+/// `settling_tolerance`.
+pub fn wood_berry_dmc(
+    model: &nomsens_lti::DiscreteTfm,
+    settling_tolerance: f64,
+) -> nomsens_mpc::MimoDmc {
+    let config = nomsens_mpc::MimoDmcConfig {
+        prediction_horizon: 30,
+        control_horizon: 5,
+        model_horizon: nomsens_mpc::ModelHorizon::Settled,
+        settling_tolerance,
+        cv_weights: vec![1.0, 1.0],
+        move_suppressions: vec![2.0, 2.0],
+        weight_convention: nomsens_mpc::WeightConvention::Linear,
+        estimator: nomsens_mpc::MimoEstimator::Bias,
+        preview: false,
+        constraints: None,
+    };
+    nomsens_mpc::MimoDmc::new(config, model).unwrap()
+}
